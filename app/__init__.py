@@ -1,0 +1,1 @@
+"""GearWatch service layer: CLI, REST API, storage, jobs. Imports simulator/ and diagnostics/."""

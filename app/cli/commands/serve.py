@@ -1,0 +1,19 @@
+"""``gearwatch serve``: the API and the dashboard."""
+
+from __future__ import annotations
+
+import typer
+
+
+def register(app: typer.Typer) -> None:
+    @app.command()
+    def serve(
+        host: str = typer.Option("127.0.0.1", help="interface to listen on"),
+        port: int = typer.Option(8000, help="TCP port"),
+        workers: int = typer.Option(1, help="uvicorn worker processes"),
+    ) -> None:
+        """Serve the REST API and the browser dashboard."""
+        import uvicorn
+
+        typer.echo(f"GearWatch on http://{host}:{port}", err=True)
+        uvicorn.run("app.main:create_app", factory=True, host=host, port=port, workers=workers)

@@ -1,0 +1,260 @@
+"""Frozen, validated parameter objects of a gearbox, loaded from TOML.
+
+The reference gearbox is the high-speed-train helical pair of the seed paper (Table 1),
+completed with the values the paper leaves out (``simulator/data/reference_gearbox.toml``, a
+copy of ``shared/gearbox/reference-gearbox.toml``). Every simulation, test and benchmark uses
+it unless a caller overrides a value with :meth:`Gearbox.replace`.
+
+Units are SI unless the field name says otherwise (``_mm``, ``_um``, ``_deg``, ``_hz``, ``_nm``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+REFERENCE_GEARBOX_PATH = Path(__file__).with_name("data") / "reference_gearbox.toml"
+
+# Phase of the 2x-mesh static transmission-error harmonic relative to the 1x one; the gearbox
+# file states it only in a comment ("phase 0.7 rad after the first").
+DEFAULT_TE_HARMONIC_2_PHASE_RAD = 0.7
+
+
+def _check(cond: bool, name: str, msg: str) -> None:
+    if not cond:
+        raise ValueError(f"`{name}` {msg}")
+
+
+def _positive(obj: Any, *names: str) -> None:
+    for n in names:
+        v = getattr(obj, n)
+        _check(isinstance(v, int | float) and math.isfinite(v) and v > 0, n,
+               f"must be a positive finite number, got {v!r}")
+
+
+def _nonneg(obj: Any, *names: str) -> None:
+    for n in names:
+        v = getattr(obj, n)
+        _check(isinstance(v, int | float) and math.isfinite(v) and v >= 0, n,
+               f"must be a non-negative finite number, got {v!r}")
+
+
+def _range(obj: Any, *names: str) -> None:
+    for n in names:
+        v = getattr(obj, n)
+        _check(len(v) == 2 and all(math.isfinite(x) for x in v) and v[0] <= v[1], n,
+               f"must be [low, high] with low <= high, got {v!r}")
+
+
+@dataclass(frozen=True)
+class GearPair:
+    """Geometry and material of the gear pair (seed paper, Table 1)."""
+
+    normal_module_mm: float = 7.0
+    teeth_pinion: int = 36
+    teeth_wheel: int = 90
+    normal_pressure_angle_deg: float = 20.0
+    helix_angle_deg: float = 26.0
+    face_width_mm: float = 70.0
+    youngs_modulus_pa: float = 2.1e11
+    poisson_ratio: float = 0.3
+    addendum_coefficient: float = 1.0
+    dedendum_coefficient: float = 1.25
+    root_fillet_radius_coefficient: float = 0.38
+
+    def __post_init__(self) -> None:
+        _positive(self, "normal_module_mm", "face_width_mm", "youngs_modulus_pa",
+                  "addendum_coefficient", "dedendum_coefficient")
+        _nonneg(self, "root_fillet_radius_coefficient")
+        for n in ("teeth_pinion", "teeth_wheel"):
+            v = getattr(self, n)
+            _check(isinstance(v, int) and not isinstance(v, bool) and 8 <= v <= 1000, n,
+                   f"must be a whole number of teeth between 8 and 1000, got {v!r}")
+        _check(0 < self.normal_pressure_angle_deg < 45, "normal_pressure_angle_deg",
+               f"must lie in (0, 45) degrees, got {self.normal_pressure_angle_deg!r}")
+        _check(0 <= self.helix_angle_deg < 45, "helix_angle_deg",
+               f"must lie in [0, 45) degrees, got {self.helix_angle_deg!r}")
+        _check(0 <= self.poisson_ratio < 0.5, "poisson_ratio",
+               f"must lie in [0, 0.5), got {self.poisson_ratio!r}")
+
+
+@dataclass(frozen=True)
+class Bodies:
+    """Mass properties of the gear bodies (not in the paper)."""
+
+    density_kg_m3: float = 7850.0
+    pinion_bore_mm: float = 0.0
+    wheel_mass_factor: float = 0.7
+    wheel_inertia_factor: float = 0.63
+
+    def __post_init__(self) -> None:
+        _positive(self, "density_kg_m3", "wheel_mass_factor", "wheel_inertia_factor")
+        _nonneg(self, "pinion_bore_mm")
+
+
+@dataclass(frozen=True)
+class Supports:
+    """Bearing supports and damping ratios (not in the paper)."""
+
+    bearing_stiffness_transverse_n_m: float = 6.0e8
+    bearing_stiffness_axial_n_m: float = 3.0e8
+    bearing_damping_ratio: float = 0.04
+    mesh_damping_ratio: float = 0.06
+
+    def __post_init__(self) -> None:
+        _positive(self, "bearing_stiffness_transverse_n_m", "bearing_stiffness_axial_n_m")
+        _nonneg(self, "bearing_damping_ratio", "mesh_damping_ratio")
+
+
+@dataclass(frozen=True)
+class Mesh:
+    """Backlash and static transmission error of the mesh (not in the paper)."""
+
+    half_backlash_um: float = 40.0
+    static_te_mesh_harmonic_1_um: float = 4.0
+    static_te_mesh_harmonic_2_um: float = 1.2
+    static_te_harmonic_2_phase_rad: float = DEFAULT_TE_HARMONIC_2_PHASE_RAD
+    wear_adds_to_half_backlash: bool = True
+
+    def __post_init__(self) -> None:
+        _nonneg(self, "half_backlash_um", "static_te_mesh_harmonic_1_um",
+                "static_te_mesh_harmonic_2_um")
+        _check(math.isfinite(self.static_te_harmonic_2_phase_rad),
+               "static_te_harmonic_2_phase_rad", "must be finite")
+
+
+@dataclass(frozen=True)
+class Operation:
+    """Service envelope of the gearbox."""
+
+    shaft_speed_range_hz: tuple[float, float] = (40.0, 80.0)
+    test_bench_speed_rpm: float = 4380.0
+    test_bench_torque_nm: float = 100.0
+    service_torque_range_nm: tuple[float, float] = (100.0, 3000.0)
+    wear_depth_range_mm: tuple[float, float] = (0.0, 0.4)
+
+    def __post_init__(self) -> None:
+        _positive(self, "test_bench_speed_rpm")
+        _nonneg(self, "test_bench_torque_nm")
+        _range(self, "shaft_speed_range_hz", "service_torque_range_nm", "wear_depth_range_mm")
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """What the accelerometer on the pinion bearing housing reads."""
+
+    sampling_rate_hz: float = 25600.0
+    housing_modal_mass_kg: float = 40.0
+    channel: str = "pinion bearing housing, transverse (line-of-action) direction, m/s^2"
+
+    def __post_init__(self) -> None:
+        _positive(self, "sampling_rate_hz", "housing_modal_mass_kg")
+
+
+_SECTIONS: dict[str, type] = {
+    "gear_pair": GearPair,
+    "bodies": Bodies,
+    "supports": Supports,
+    "mesh": Mesh,
+    "operation": Operation,
+    "measurement": Measurement,
+}
+
+
+@dataclass(frozen=True)
+class Gearbox:
+    """A complete gearbox: the six TOML sections plus calibrated extra effects.
+
+    ``effects`` maps a model-effect name (see the closed-loop calibration) to its parameters;
+    it is empty for the paper's model.
+    """
+
+    gear_pair: GearPair = field(default_factory=GearPair)
+    bodies: Bodies = field(default_factory=Bodies)
+    supports: Supports = field(default_factory=Supports)
+    mesh: Mesh = field(default_factory=Mesh)
+    operation: Operation = field(default_factory=Operation)
+    measurement: Measurement = field(default_factory=Measurement)
+    effects: Mapping[str, Mapping[str, float]] = field(default_factory=dict)
+    name: str = "reference"
+
+    def replace(self, **changes: Any) -> Gearbox:
+        """Return a copy with values changed, by section (``gear_pair=GearPair(...)``) or by
+        dotted key (``replace(**{"mesh.half_backlash_um": 60.0})``)."""
+        sections: dict[str, Any] = {}
+        top: dict[str, Any] = {}
+        for key, value in changes.items():
+            if "." in key:
+                sec, fname = key.split(".", 1)
+                if sec not in _SECTIONS:
+                    raise ValueError(f"`{key}`: unknown section `{sec}`")
+                if fname not in {f.name for f in fields(_SECTIONS[sec])}:
+                    raise ValueError(f"`{key}`: section `{sec}` has no field `{fname}`")
+                sections.setdefault(sec, {})[fname] = value
+            else:
+                top[key] = value
+        for sec, vals in sections.items():
+            top[sec] = dataclasses.replace(top.get(sec, getattr(self, sec)), **vals)
+        return dataclasses.replace(self, **top)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain nested dict (JSON-ready), the inverse of :func:`gearbox_from_dict`."""
+        d: dict[str, Any] = {}
+        for sec in _SECTIONS:
+            d[sec] = {k: (list(v) if isinstance(v, tuple) else v)
+                      for k, v in dataclasses.asdict(getattr(self, sec)).items()}
+        d["effects"] = {k: dict(v) for k, v in self.effects.items()}
+        d["name"] = self.name
+        return d
+
+    def model_hash(self, code_version: str = "") -> str:
+        """Stable hash of every parameter and effect (and a code version), for caches."""
+        d = self.to_dict()
+        d.pop("name")
+        payload = json.dumps([d, code_version], sort_keys=True, default=str)
+        return hashlib.sha256(payload.encode()).hexdigest()[:16]
+
+
+def gearbox_from_dict(data: Mapping[str, Any], name: str = "custom") -> Gearbox:
+    """Build a :class:`Gearbox` from a nested mapping (a parsed TOML file).
+
+    Unknown sections or keys raise ``ValueError`` naming them, so a typo in a gearbox file is
+    never silently ignored.
+    """
+    kwargs: dict[str, Any] = {}
+    for sec, values in data.items():
+        if sec in ("effects", "name"):
+            continue
+        if sec not in _SECTIONS:
+            raise ValueError(f"unknown gearbox section `{sec}`; expected one of {sorted(_SECTIONS)}")
+        cls = _SECTIONS[sec]
+        known = {f.name for f in fields(cls)}
+        unknown = set(values) - known
+        if unknown:
+            raise ValueError(f"section `{sec}` has unknown key(s) {sorted(unknown)}")
+        vals = {k: (tuple(v) if isinstance(v, list) else v) for k, v in values.items()}
+        kwargs[sec] = cls(**vals)
+    effects = {k: dict(v) for k, v in dict(data.get("effects", {})).items()}
+    return Gearbox(**kwargs, effects=effects, name=str(data.get("name", name)))
+
+
+def load_gearbox(path: str | Path | None = None) -> Gearbox:
+    """Load a gearbox TOML file; without a path, the reference gearbox."""
+    p = Path(path) if path is not None else REFERENCE_GEARBOX_PATH
+    with p.open("rb") as fh:
+        data = tomllib.load(fh)
+    return gearbox_from_dict(data, name="reference" if path is None else p.stem)
+
+
+@lru_cache(maxsize=1)
+def reference_gearbox() -> Gearbox:
+    """The reference gearbox (cached; it is immutable)."""
+    return load_gearbox()
