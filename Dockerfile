@@ -1,0 +1,30 @@
+# GearWatch service image: slim Python base, the package installed, a non-root user.
+FROM python:3.11-slim
+
+ENV PYTHONDONTWRITEBYTECODE=1 \
+    PYTHONUNBUFFERED=1 \
+    PIP_NO_CACHE_DIR=1 \
+    GEARWATCH_DATA_DIR=/data \
+    NUMBA_CACHE_DIR=/tmp/numba-cache
+
+RUN apt-get update \
+    && apt-get install -y --no-install-recommends curl \
+    && rm -rf /var/lib/apt/lists/* \
+    && useradd --create-home --uid 10001 gearwatch \
+    && mkdir -p /data /inbox \
+    && chown gearwatch:gearwatch /data /inbox
+
+WORKDIR /srv/gearwatch
+COPY pyproject.toml README.md ./
+COPY simulator ./simulator
+COPY diagnostics ./diagnostics
+COPY app ./app
+COPY frontend ./frontend
+RUN pip install --no-cache-dir . \
+    && chown -R gearwatch:gearwatch /srv/gearwatch
+
+USER gearwatch
+EXPOSE 8000
+HEALTHCHECK --interval=30s --timeout=5s --start-period=60s --retries=3 \
+    CMD curl -fsS http://127.0.0.1:8000/healthz || exit 1
+CMD ["gearwatch", "serve", "--host", "0.0.0.0", "--port", "8000", "--workers", "2"]
