@@ -20,7 +20,8 @@ COPY simulator ./simulator
 COPY diagnostics ./diagnostics
 COPY app ./app
 COPY frontend ./frontend
-RUN pip install --no-cache-dir . \
+# editable install: app/main.py serves ../frontend next to the packages
+RUN pip install --no-cache-dir -e . \
     && chown -R gearwatch:gearwatch /srv/gearwatch
 
 USER gearwatch

@@ -1,0 +1,92 @@
+# GearWatch on several machines' worth of engines: PostgreSQL for storage, Dask distributed for
+# simulation and batch work. Configuration only through GEARWATCH_ settings; secrets from env files
+# that are not committed (copy deploy/gearwatch.env.example to deploy/gearwatch.env).
+#
+#   docker compose up -d --scale dask-worker=4
+#
+# Checked by tests/app/test_compose.py (every command, port and variable must exist in the code).
+
+x-gearwatch: &gearwatch
+  build: .
+  image: gearwatch:latest
+  env_file:
+    - deploy/gearwatch.env
+  environment: &gearwatch-env
+    GEARWATCH_DATA_DIR: /data
+    GEARWATCH_DASK_SCHEDULER: tcp://dask-scheduler:8786
+    GEARWATCH_AUTH: "on"
+  volumes:
+    - gearwatch-data:/data
+  restart: unless-stopped
+
+services:
+  api:
+    <<: *gearwatch
+    command: ["gearwatch", "serve", "--host", "0.0.0.0", "--port", "8000", "--workers", "2"]
+    ports:
+      - "8000:8000"
+    environment:
+      <<: *gearwatch-env
+      GEARWATCH_MAX_UPLOAD_MB: "50"
+    depends_on:
+      postgres:
+        condition: service_healthy
+      dask-scheduler:
+        condition: service_started
+    healthcheck:
+      test: ["CMD", "curl", "-fsS", "http://127.0.0.1:8000/healthz"]
+      interval: 30s
+      timeout: 5s
+      retries: 3
+      start_period: 60s
+
+  scheduler:
+    <<: *gearwatch
+    command: ["gearwatch", "batch", "/inbox", "--watch", "--json"]
+    environment:
+      <<: *gearwatch-env
+      GEARWATCH_INBOX_DIR: /inbox
+      GEARWATCH_BATCH_INTERVAL_S: "300"
+    volumes:
+      - gearwatch-data:/data
+      - gearwatch-inbox:/inbox
+    depends_on:
+      postgres:
+        condition: service_healthy
+      dask-scheduler:
+        condition: service_started
+
+  dask-scheduler:
+    <<: *gearwatch
+    command: ["dask", "scheduler", "--host", "0.0.0.0", "--port", "8786", "--dashboard-address", ":8787"]
+    ports:
+      - "8786:8786"
+      - "8787:8787"
+
+  dask-worker:
+    <<: *gearwatch
+    command: ["dask", "worker", "tcp://dask-scheduler:8786", "--nthreads", "1", "--nworkers", "1"]
+    depends_on:
+      dask-scheduler:
+        condition: service_started
+
+  postgres:
+    image: postgres:16
+    env_file:
+      - deploy/postgres.env
+    environment:
+      POSTGRES_DB: gearwatch
+      POSTGRES_USER: gearwatch
+    volumes:
+      - postgres-data:/var/lib/postgresql/data
+    healthcheck:
+      test: ["CMD-SHELL", "pg_isready -U gearwatch -d gearwatch"]
+      interval: 5s
+      timeout: 5s
+      retries: 10
+    restart: unless-stopped
+
+volumes:
+  gearwatch-data:
+  gearwatch-inbox:
+  postgres-data:
