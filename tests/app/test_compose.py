@@ -1,0 +1,117 @@
+"""docker-compose.yml cannot run here (no Docker engine), so it is kept from rotting by reading it:
+every service's command, port and GEARWATCH_ variable must exist in the code."""
+
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import typer
+import yaml
+
+from app.cli import cli
+from app.core.config import Settings
+from tests.conftest import REPO
+
+COMPOSE = yaml.safe_load((REPO / "docker-compose.yml").read_text())
+SERVICES = COMPOSE["services"]
+EXPECTED = {"api", "scheduler", "dask-scheduler", "dask-worker", "postgres"}
+
+
+def _click_root():
+    return typer.main.get_command(cli)
+
+
+def _env(service: dict) -> dict[str, str]:
+    env = service.get("environment", {})
+    if isinstance(env, list):
+        env = dict(item.split("=", 1) for item in env)
+    return {k: str(v) for k, v in env.items()}
+
+
+def test_all_services_present():
+    assert EXPECTED <= set(SERVICES), f"missing: {EXPECTED - set(SERVICES)}"
+
+
+def test_named_volumes_declared():
+    declared = set(COMPOSE.get("volumes", {}))
+    for name, svc in SERVICES.items():
+        for vol in svc.get("volumes", []):
+            src = vol.split(":", 1)[0]
+            if not src.startswith((".", "/")):
+                assert src in declared, f"service {name} uses undeclared volume {src}"
+    assert any("postgresql" in v.split(":", 1)[1] for v in SERVICES["postgres"]["volumes"])
+
+
+@pytest.mark.parametrize("name", sorted(n for n in EXPECTED if n != "postgres"))
+def test_gearwatch_variables_are_settings(name):
+    fields = set(Settings.model_fields)
+    env = _env(SERVICES[name])
+    assert env, f"{name} sets no environment"
+    for var in env:
+        if var.startswith("GEARWATCH_"):
+            assert var.removeprefix("GEARWATCH_") in fields, f"{name}: {var} is not a setting"
+    # values must validate as settings too
+    Settings(**{k.removeprefix("GEARWATCH_"): v for k, v in env.items()
+                if k.startswith("GEARWATCH_")})
+
+
+def test_env_files_have_committed_examples_and_no_secrets():
+    for name, svc in SERVICES.items():
+        for f in svc.get("env_file", []):
+            assert (REPO / f"{f}.example").is_file(), f"{name}: {f}.example missing"
+    tracked = subprocess.run(["git", "ls-files", "deploy"], cwd=REPO, capture_output=True,
+                             text=True).stdout.split()
+    assert not [t for t in tracked if t.endswith(".env")], "an env file with secrets is committed"
+
+
+@pytest.mark.parametrize("name", ["api", "scheduler"])
+def test_gearwatch_commands_and_flags_exist(name):
+    argv = SERVICES[name]["command"]
+    assert argv[0] == "gearwatch"
+    root = _click_root()
+    cmd = root.commands.get(argv[1])
+    assert cmd is not None, f"{name}: `gearwatch {argv[1]}` is not a command"
+    known = {opt for p in cmd.params for opt in getattr(p, "opts", [])}
+    for tok in argv[2:]:
+        if tok.startswith("--"):
+            assert tok in known, f"{name}: `gearwatch {argv[1]}` has no option {tok}"
+
+
+def test_api_port_and_healthcheck_match_the_code():
+    api = SERVICES["api"]
+    argv = api["command"]
+    port = argv[argv.index("--port") + 1]
+    assert any(p.split(":")[-1] == port for p in api["ports"])
+    assert int(argv[argv.index("--workers") + 1]) >= 2
+    from app.main import create_app
+
+    paths = {getattr(r, "path", None) for r in create_app(background=False).routes}
+    health = " ".join(api["healthcheck"]["test"])
+    assert f":{port}/healthz" in health and "/healthz" in paths
+    dockerfile = (REPO / "Dockerfile").read_text()
+    assert "USER " in dockerfile and "/healthz" in dockerfile
+
+
+@pytest.mark.parametrize("name", ["dask-scheduler", "dask-worker"])
+def test_dask_commands_accept_their_flags(name):
+    argv = SERVICES[name]["command"]
+    assert argv[0] == "dask"
+    exe = shutil.which("dask", path=str(Path(sys.executable).parent))
+    assert exe, "the dask CLI (dask[distributed]) is not installed"
+    helptext = subprocess.run([exe, argv[1], "--help"], capture_output=True, text=True,
+                              timeout=60).stdout
+    for tok in argv[2:]:
+        if tok.startswith("--"):
+            assert re.search(rf"{re.escape(tok)}\b", helptext), f"{name}: no flag {tok}"
+    if name == "dask-scheduler":
+        port = argv[argv.index("--port") + 1]
+        assert any(p.split(":")[-1] == port for p in SERVICES[name]["ports"])
+    else:
+        sched = SERVICES["dask-scheduler"]["command"]
+        assert argv[2].endswith(":" + sched[sched.index("--port") + 1])
+        assert _env(SERVICES["api"])["GEARWATCH_DASK_SCHEDULER"] == argv[2]
