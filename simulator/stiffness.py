@@ -43,7 +43,7 @@ from simulator.tooth import ToothSlices, contact_point, involute_point, tooth_sl
 # Default discretisation: micro-elements per tooth, thin slices across the face, points of the
 # single-pair table used for the staggered helical slices (linear interpolation).
 TOOTH_SLICES = 200
-FACE_SLICES = 200
+FACE_SLICES = 1000
 TABLE_POINTS = 1025
 _CACHE_SIZE = 512
 
@@ -255,15 +255,15 @@ def _check_points(points: int) -> int:
     return int(points)
 
 
-def stiffness_curve(model: MeshModel, wear_mm: float = 0.0, points: int = 256,
-                    stagger: bool = True) -> StiffnessCurve:
-    """Uncached mesh stiffness over one mesh period for a :class:`MeshModel`.
+def contact_points(model: MeshModel, wear_mm: float, points: int, stagger: bool = True
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Every potential contact point (tooth pair x face slice) at each sample of the period.
 
-    ``stagger=False`` stacks the face slices without the helix offset: the same transverse
-    section meshing as a spur pair of the same face width (the helical pair "unwound").
+    Returns ``(phase, roll_m, stiffness_n_m, inside)`` with ``phase`` shape (points,) and the
+    others shape (points, pairs * slices): pinion roll distance, stiffness of the point
+    (slice width x single-pair stiffness per width, N/m; 0 where not in contact) and the
+    in-contact mask. Summing ``stiffness_n_m`` over axis 1 gives k_m (Eq. 11 in parallel).
     """
-    wear_mm = _check_wear(wear_mm)
-    points = _check_points(points)
     geo = model.geometry
     pair = _pair(model)
     wear_m = wear_mm * 1e-3
@@ -277,21 +277,36 @@ def stiffness_curve(model: MeshModel, wear_mm: float = 0.0, points: int = 256,
         z = (np.arange(nz) + 0.5) * b / nz
         offsets, weight = z * math.tan(geo.base_helix_angle_rad) / geo.base_pitch_m, b / nz
     psi = np.mod(phase[:, None] - offsets[None, :], 1.0)
-    total = np.zeros(points)
-    count = np.zeros(points)
     s_tab, k_tab = (None, None) if spur else pair.table(wear_m)
+    rolls, ks, masks = [], [], []
     for n in range(int(math.ceil(geo.contact_ratio_transverse)) + 1):
         s = geo.path_start_m + (psi + n) * geo.base_pitch_m
         inside = s < geo.path_end_m
-        if not inside.any():
-            break
         if spur:
             k = np.zeros_like(s)
             k[inside] = pair.per_width(s[inside], wear_m)
         else:
             k = np.interp(s, s_tab, k_tab)
-        total += np.where(inside, k, 0.0).sum(axis=1) * weight
-        count += inside.sum(axis=1) / offsets.size
+        rolls.append(s)
+        ks.append(np.where(inside, k * weight, 0.0))
+        masks.append(inside)
+    return phase, np.hstack(rolls), np.hstack(ks), np.hstack(masks)
+
+
+def stiffness_curve(model: MeshModel, wear_mm: float = 0.0, points: int = 256,
+                    stagger: bool = True) -> StiffnessCurve:
+    """Uncached mesh stiffness over one mesh period for a :class:`MeshModel`.
+
+    ``stagger=False`` stacks the face slices without the helix offset: the same transverse
+    section meshing as a spur pair of the same face width (the helical pair "unwound").
+    """
+    wear_mm = _check_wear(wear_mm)
+    points = _check_points(points)
+    geo = model.geometry
+    phase, _, k, inside = contact_points(model, wear_mm, points, stagger)
+    n_slices = 1 if (geo.base_helix_angle_rad == 0.0 or not stagger) else model.face_slices
+    total = k.sum(axis=1)
+    count = inside.sum(axis=1) / n_slices
     arrays = [phase, phase * 360.0 / geo.teeth_pinion, total, count]
     for a in arrays:
         a.setflags(write=False)
