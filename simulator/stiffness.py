@@ -164,6 +164,8 @@ class _Pair:
 
     def table(self, wear_m: float) -> tuple[np.ndarray, np.ndarray]:
         if wear_m not in self.tables:
+            if len(self.tables) >= 64:           # bound the memory of long wear sweeps
+                self.tables.pop(next(iter(self.tables)))
             geo = self.model.geometry
             s = np.linspace(geo.path_start_m, geo.path_end_m, self.model.table_points)
             self.tables[wear_m] = (s, self.per_width(s, wear_m))
