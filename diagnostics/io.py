@@ -1,0 +1,342 @@
+"""Readers of accelerometer recordings: CSV (plain or .gz), WAV and .npy, from a path or bytes.
+
+CSV: optional header, optional time column (``time``, ``time_s``, ``t``), ``,`` ``;`` or tab
+separated (``;`` files may use a decimal comma), one or more acceleration channels. The body is
+parsed by a compiled one-pass kernel (:mod:`diagnostics._csvparse`), well over ten times faster
+than ``numpy.loadtxt`` (``bench/bench_io.py``). The sampling rate comes from the time column
+(jitter tolerated; gaps and non-increasing time refused) or from ``fs_hz`` or the sidecar
+``FILE.json`` (``{"rpm":..,"torque_nm":..,"fs_hz":..,"asset":..}``).
+
+Every refusal is a :class:`diagnostics.validate.RecordingError` with a one-line reason.
+"""
+
+from __future__ import annotations
+
+import gzip
+import io
+import json
+import zlib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from diagnostics._csvparse import ERR_CELL, OK, parse_table
+from diagnostics.validate import RecordingError, check_signal, msg_empty
+
+G_M_S2 = 9.80665  # standard gravity, m/s^2 per g (ISO 80000-3)
+DEFAULT_MAX_BYTES = 512 * 2**20  # decompressed-size limit, bytes (guards against gzip bombs)
+TIME_NAMES = ("time", "time_s", "t")
+UNITS = {"m/s2": 1.0, "m/s^2": 1.0, "m_s2": 1.0, "g": G_M_S2}
+# A time step larger than this multiple of the median step is a gap (missing samples).
+GAP_FACTOR = 1.5
+# Relative step-to-step scatter of the time column tolerated as jitter.
+JITTER_REL = 0.25
+
+
+@dataclass
+class Recording:
+    """One acceleration channel ready for analysis.
+
+    Attributes
+    ----------
+    signal : ndarray, shape (n,)
+        Acceleration, m/s^2 (float64).
+    fs_hz : float
+        Sampling rate, Hz.
+    channel : str
+        Name of the chosen channel.
+    meta : dict
+        Sidecar metadata (``rpm``, ``torque_nm``, ``fs_hz``, ``asset``, ...), may be empty.
+    warnings : list of str
+        Non-fatal findings of the reader.
+    channels : list of str
+        All acceleration channels the file holds.
+    """
+
+    signal: np.ndarray
+    fs_hz: float
+    channel: str
+    meta: dict[str, Any] = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
+    channels: list[str] = field(default_factory=list)
+    filename: str | None = None
+
+
+def read_recording(source: str | Path | bytes, *, filename: str | None = None,
+                   fs_hz: float | None = None, channel: str | int | None = None,
+                   units: str = "m/s2", max_bytes: int | None = None,
+                   wav_scale: float | None = None) -> Recording:
+    """Read one acceleration channel from a file path or from the bytes of an upload.
+
+    Parameters
+    ----------
+    source : str, Path or bytes
+        A path, or the raw file content (then ``filename`` tells the format).
+    filename : str, optional
+        Name used to pick the format (``.csv``, ``.txt``, ``.csv.gz``, ``.wav``, ``.npy``).
+    fs_hz : float, optional
+        Sampling rate, Hz; required when the file has no time column (unless the sidecar
+        gives ``fs_hz``). When a time column exists too, ``fs_hz`` wins and a disagreement
+        above 1 % is reported in ``warnings``.
+    channel : str or int, optional
+        Channel name (header) or 0-based index among the acceleration columns; default first.
+    units : {"m/s2", "g"}
+        Unit of the samples; the result is always m/s^2.
+    max_bytes : int, optional
+        Limit of the (decompressed) size, bytes; default 512 MiB.
+    wav_scale : float, optional
+        m/s^2 per full-scale unit of a WAV file (integer PCM is first scaled to +-1); default
+        the sidecar's ``wav_scale`` or 1.
+
+    Returns
+    -------
+    Recording
+    """
+    if units not in UNITS:
+        raise ValueError(f"`units` must be one of {sorted(UNITS)}, got {units!r}")
+    if fs_hz is not None and not (np.isfinite(fs_hz) and fs_hz > 0):
+        raise ValueError(f"`fs_hz` must be a positive finite number, got {fs_hz!r}")
+    limit = DEFAULT_MAX_BYTES if max_bytes is None else int(max_bytes)
+    meta: dict[str, Any] = {}
+    if isinstance(source, bytes | bytearray | memoryview):
+        raw = bytes(source)
+        name = filename or "upload.csv"
+    else:
+        path = Path(source)
+        name = filename or path.name
+        if not path.is_file():
+            raise RecordingError(f"recording `{path}` not found: check the path")
+        meta = _read_sidecar(path)
+        if path.stat().st_size > limit:
+            raise RecordingError(
+                f"recording `{name}` is {path.stat().st_size} bytes, above the {limit}-byte limit")
+        raw = path.read_bytes()
+    lname = name.lower()
+    if lname.endswith(".gz"):
+        raw = _gunzip(raw, limit, name)
+        lname = lname[:-3]
+    if len(raw) > limit:
+        raise RecordingError(f"recording `{name}` is {len(raw)} bytes, above the {limit}-byte limit")
+    if fs_hz is None and meta.get("fs_hz") is not None:
+        fs_hz = float(meta["fs_hz"])
+    warnings: list[str] = []
+    if lname.endswith(".wav"):
+        scale = wav_scale if wav_scale is not None else float(meta.get("wav_scale", 1.0))
+        data, fs_wav = _read_wav(raw, scale)
+        names, fs_t = None, fs_wav
+    elif lname.endswith(".npy"):
+        data, names, fs_t = _read_npy(raw), None, None
+    else:
+        data, names, fs_t = _read_csv(raw, warnings)
+    if names is None:
+        names = [f"ch{i}" for i in range(data.shape[1])]
+    fs = _choose_fs(fs_hz, fs_t, warnings)
+    col = _choose_channel(channel, names)
+    x = np.ascontiguousarray(data[:, col], dtype=np.float64) * UNITS[units]
+    check_signal(x, channel=names[col])
+    return Recording(signal=x, fs_hz=fs, channel=names[col], meta=meta, warnings=warnings,
+                     channels=list(names), filename=name)
+
+
+def _read_sidecar(path: Path) -> dict[str, Any]:
+    for cand in (path.with_name(path.name + ".json"), path.with_suffix(".json")):
+        if cand.is_file() and cand != path:
+            try:
+                meta = json.loads(cand.read_text())
+            except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+                raise RecordingError(f"sidecar `{cand.name}` is not valid JSON: {exc}") from None
+            if not isinstance(meta, dict):
+                raise RecordingError(f"sidecar `{cand.name}` must hold one JSON object")
+            return meta
+    return {}
+
+
+def _gunzip(raw: bytes, limit: int, name: str) -> bytes:
+    """Decompress with a hard limit on the output size (gzip-bomb guard)."""
+    d = zlib.decompressobj(16 + zlib.MAX_WBITS)
+    try:
+        out = d.decompress(raw, limit + 1)
+    except zlib.error as exc:
+        raise RecordingError(f"`{name}` is not a valid gzip file ({exc})") from None
+    if len(out) > limit or d.unconsumed_tail:
+        raise RecordingError(
+            f"`{name}` decompresses to more than the {limit}-byte limit: refused")
+    if d.unused_data:  # a multi-member gzip file: fall back to the stream reader, still limited
+        with gzip.GzipFile(fileobj=io.BytesIO(raw)) as fh:
+            out = fh.read(limit + 1)
+        if len(out) > limit:
+            raise RecordingError(
+                f"`{name}` decompresses to more than the {limit}-byte limit: refused")
+    return out
+
+
+def _is_number(tok: str) -> bool:
+    try:
+        float(tok)
+    except ValueError:
+        return False
+    return True
+
+
+def _read_csv(raw: bytes, warnings: list[str]) -> tuple[np.ndarray, list[str] | None, float | None]:
+    if raw.startswith(b"\xef\xbb\xbf"):
+        raw = raw[3:]
+    raw = raw.strip()
+    if not raw:
+        raise RecordingError(msg_empty())
+    nl = raw.find(b"\n")
+    first = (raw if nl < 0 else raw[:nl]).rstrip(b"\r").decode("utf-8", "replace")
+    delim = max((",", ";", "\t"), key=first.count)
+    if first.count(delim) == 0:
+        delim = ","
+    cells = [c.strip().strip('"').strip("'") for c in first.split(delim)]
+    header = not all(_is_number(c) for c in cells)
+    body = (b"" if nl < 0 else raw[nl + 1:]) if header else raw
+    line0 = 2 if header else 1  # file line number of the first body row
+    ncols = len(cells)
+    if delim == ";" and b"," in body[:4096]:
+        body = body.replace(b",", b".")  # decimal comma
+    if not body.strip():
+        raise RecordingError(msg_empty())
+    buf = np.frombuffer(body, dtype=np.uint8)
+    maxrows = int(np.count_nonzero(buf == 10)) + 1
+    out = np.empty((maxrows, ncols))
+    status, rows, bad_row, bad_col, off = parse_table(buf, ord(delim), ncols, out)
+    if status != OK:
+        _raise_parse_error(body, status, bad_row, bad_col, off, delim, ncols, cells if header
+                           else None, line0)
+    data = out[:rows]
+    names = [c for c in cells] if header else None
+    tcol = None
+    if header:
+        low = [c.lower() for c in cells]
+        for tn in TIME_NAMES:
+            if tn in low:
+                tcol = low.index(tn)
+                break
+    elif ncols >= 2 and rows >= 3:
+        d = np.diff(data[:, 0])
+        med = float(np.median(d))
+        if med > 0 and (d > 0).all() and np.abs(d - med).max() <= JITTER_REL * med:
+            tcol = 0
+            warnings.append("no header: column 1 taken as time in s (it increases uniformly)")
+    fs_t = None
+    if tcol is not None:
+        fs_t = _fs_from_time(data[:, tcol], names[tcol] if names else "column 1", line0)
+        keep = [i for i in range(ncols) if i != tcol]
+        if not keep:
+            raise RecordingError("the file holds only a time column: add an acceleration column")
+        data = data[:, keep]
+        if names is not None:
+            names = [names[i] for i in keep]
+    if data.shape[0] == 0:
+        raise RecordingError(msg_empty())
+    return data, names, fs_t
+
+
+def _raise_parse_error(body: bytes, status: int, row: int, col: int, off: int, delim: str,
+                       ncols: int, names: list[str] | None, line0: int) -> None:
+    # count blank lines before `off` so the reported line number is the file's
+    line_no = body.count(b"\n", 0, off) + line0
+    end = body.find(b"\n", off)
+    text = body[off: end if end >= 0 else len(body)].decode("utf-8", "replace").rstrip("\r")
+    if status == ERR_CELL:
+        cell = text.split(delim)[0].strip()
+        cname = f"`{names[col]}`" if names and col < len(names) else f"{col + 1}"
+        if cell.strip("+-").lower() in ("nan", "inf", "infinity"):
+            raise RecordingError(
+                f"line {line_no}, column {cname}: value `{cell}` is not finite: remove or repair"
+                " NaN/inf samples before analysis")
+        shown = cell if cell else "(empty)"
+        raise RecordingError(
+            f"line {line_no}, column {cname}: cell `{shown}` is not a number: the file must hold"
+            " only numeric cells below the header")
+    got = text.count(delim) + 1
+    raise RecordingError(
+        f"line {line_no} has {got} columns, expected {ncols}: every row must have as many cells"
+        " as the first")
+
+
+def _fs_from_time(t: np.ndarray, name: str, line0: int) -> float:
+    if t.size < 2:
+        raise RecordingError(msg_empty())
+    d = np.diff(t)
+    bad = np.flatnonzero(d <= 0)
+    if bad.size:
+        i = int(bad[0]) + 1
+        raise RecordingError(
+            f"column `{name}` is not increasing at line {i + line0}: sort the samples by time")
+    med = float(np.median(d))
+    gaps = np.flatnonzero(d > GAP_FACTOR * med)
+    if gaps.size:
+        i = int(gaps[0])
+        raise RecordingError(
+            f"column `{name}` has a gap of {d[i]:.6g} s (median step {med:.6g} s) at line"
+            f" {i + 1 + line0}: samples are missing; give a gap-free recording")
+    return float((t.size - 1) / (t[-1] - t[0]))
+
+
+def _choose_fs(fs_hz: float | None, fs_t: float | None, warnings: list[str]) -> float:
+    if fs_hz is None and fs_t is None:
+        raise RecordingError(
+            "no time column and no sampling rate: pass --fs (fs_hz) or add `fs_hz` to the sidecar")
+    if fs_hz is None:
+        assert fs_t is not None
+        return fs_t
+    if fs_t is not None and abs(fs_t / fs_hz - 1.0) > 0.01:
+        warnings.append(f"time column gives {fs_t:.6g} Hz but fs is {fs_hz:.6g} Hz: using fs")
+    return float(fs_hz)
+
+
+def _choose_channel(channel: str | int | None, names: list[str]) -> int:
+    if channel is None:
+        return 0
+    if isinstance(channel, str):
+        low = [n.lower() for n in names]
+        if channel.lower() in low:
+            return low.index(channel.lower())
+        if channel.strip().isdigit():
+            channel = int(channel)
+        else:
+            raise RecordingError(
+                f"channel `{channel}` not in the file: choose one of {', '.join(names)}")
+    if not 0 <= int(channel) < len(names):
+        raise RecordingError(
+            f"channel index {channel} out of range: the file has {len(names)} channel(s)"
+            f" ({', '.join(names)})")
+    return int(channel)
+
+
+def _read_wav(raw: bytes, scale: float) -> tuple[np.ndarray, float]:
+    from scipy.io import wavfile
+
+    try:
+        fs, data = wavfile.read(io.BytesIO(raw))
+    except (ValueError, EOFError) as exc:
+        raise RecordingError(f"not a readable WAV file ({exc})") from None
+    data = np.asarray(data)
+    if data.ndim == 1:
+        data = data[:, None]
+    if data.dtype.kind in "iu":
+        info = np.iinfo(data.dtype)
+        full = float(max(abs(info.min), info.max))
+        offset = 0.0 if data.dtype.kind == "i" else (info.max + 1) / 2.0
+        data = (data.astype(np.float64) - offset) / full
+    data = data.astype(np.float64) * scale
+    return data, float(fs)
+
+
+def _read_npy(raw: bytes) -> np.ndarray:
+    try:
+        data = np.load(io.BytesIO(raw), allow_pickle=False)
+    except (ValueError, OSError, EOFError) as exc:
+        raise RecordingError(f"not a readable .npy file ({exc})") from None
+    if data.dtype.kind not in "iuf":
+        raise RecordingError(f".npy array has dtype {data.dtype}: it must be numeric")
+    if data.ndim == 1:
+        data = data[:, None]
+    elif data.ndim != 2:
+        raise RecordingError(f".npy array has {data.ndim} dimensions: give (n,) or (n, channels)")
+    return data.astype(np.float64)

@@ -1,0 +1,202 @@
+"""Tacho-less speed refinement, angular resampling and time-synchronous averaging (TSA).
+
+1. The mesh line is located by a harmonic sum over 1-3x mesh within +-6 % of the declared
+   speed (:func:`refine_mesh_hz`).
+2. The shaft angle is tracked through the phase of the mesh line: the band
+   f_m -+ f_pinion / 2 of the spectrum is shifted to baseband and inverted, its unwrapped
+   phase divided by 2 pi Z_pinion is the pinion angle in revolutions (:func:`track_angle`), so
+   slow speed drift (motor slip) does not smear the average.
+3. The signal is resampled at uniform angle (Keys cubic interpolation) with a power of two
+   samples per revolution and averaged revolution by revolution (:func:`tsa`).
+4. Regular, residual and difference signals follow Lebold et al. (2000) and the MATLAB
+   ``tsaregular`` / ``tsaresidual`` / ``tsadifference`` definitions (:func:`gear_signals`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.fft as sfft
+
+from diagnostics.spectrum import Spectrum, peak_near
+
+SEARCH_FRACTION = 0.06  # half-width of the mesh-line search around the declared mesh, relative
+EDGE_REVS = 1.5  # revolutions dropped at each end: the band-limited phase wraps circularly there
+SHAFT_ORDERS_REMOVED = 3  # low shaft orders removed in the residual (eccentricity, misalignment)
+
+
+def refine_mesh_hz(spec: Spectrum, mesh_hz: float) -> float:
+    """Mesh frequency from the spectrum, starting from the declared ``mesh_hz``.
+
+    A harmonic sum of the max-held amplitude at 1, 2, 3 x the candidate picks the mesh family;
+    the lines found are Hann-interpolated and combined weighted by h * amplitude.
+    """
+    a = spec.amplitude
+    amax = np.maximum(np.maximum(a, np.roll(a, 1)), np.roll(a, -1))
+    nyq = spec.hz[-1]
+    f = np.arange(mesh_hz * (1 - SEARCH_FRACTION), mesh_hz * (1 + SEARCH_FRACTION), spec.df / 2)
+    score = np.zeros(f.size)
+    for h in (1, 2, 3):
+        ok = h * f < nyq - 2 * spec.df
+        if not ok.any():
+            continue
+        idx = np.rint(h * f[ok] / spec.df).astype(np.int64)
+        score[ok] += amax[idx]
+    f0 = float(f[int(np.argmax(score))])
+    num = den = 0.0
+    for h in (1, 2, 3):
+        if h * f0 >= nyq - 3 * spec.df:
+            continue
+        fh, ah, is_peak = peak_near(spec, h * f0, 1.5 * spec.df * max(1, h))
+        if is_peak:
+            num += ah * h * (fh / h)
+            den += ah * h
+    return num / den if den > 0 else f0
+
+
+@dataclass(frozen=True)
+class AngleTrack:
+    """Pinion angle against time.
+
+    Attributes
+    ----------
+    t_s : ndarray, shape (m,)
+        Times, s (sample index / fs).
+    rev : ndarray, shape (m,)
+        Pinion angle, revolutions, increasing.
+    pinion_hz : float
+        Mean pinion speed over the tracked span, Hz.
+    tracked : bool
+        True when the angle comes from the mesh phase; False for a constant-speed ramp.
+    """
+
+    t_s: np.ndarray
+    rev: np.ndarray
+    pinion_hz: float
+    tracked: bool
+
+
+def track_angle(x: np.ndarray, fs_hz: float, mesh_hz: float, teeth_pinion: int) -> AngleTrack:
+    """Pinion angle from the phase of the mesh line (tacho-less), see the module docstring."""
+    n = x.size
+    dur = n / fs_hz
+    pin = mesh_hz / teeth_pinion
+    df = fs_hz / n
+    k0 = max(int(np.floor((mesh_hz - 0.5 * pin) / df)), 1)
+    k1 = int(np.ceil((mesh_hz + 0.5 * pin) / df))
+    ramp = _constant_speed(n, fs_hz, pin)
+    if k1 - k0 < 4 or k1 >= n // 2:
+        return ramp
+    xf = sfft.rfft(x - x.mean())
+    band = xf[k0:k1 + 1]
+    m = 1 << int(np.ceil(np.log2(8 * band.size)))
+    z = sfft.ifft(band, n=m)
+    t = np.arange(m) * (dur / m)
+    mag = np.abs(z)
+    ph = np.unwrap(np.angle(z)) / (2 * np.pi) + k0 * df * t  # mesh cycles
+    keep = (t >= EDGE_REVS / pin) & (t <= dur - EDGE_REVS / pin)
+    if keep.sum() < 8:
+        return ramp
+    t, ph, mag = t[keep], ph[keep], mag[keep]
+    # reliable only if the line dominates its band everywhere and the phase advances steadily
+    step = np.diff(ph)
+    nominal = mesh_hz * (dur / m)
+    if mag.min() < 0.2 * np.median(mag) or step.min() < 0.5 * nominal or step.max() > 1.5 * nominal:
+        return ramp
+    rev = ph / teeth_pinion
+    pinion = float(np.polyfit(t, rev, 1)[0])
+    return AngleTrack(t_s=t, rev=rev, pinion_hz=pinion, tracked=True)
+
+
+def _constant_speed(n: int, fs_hz: float, pinion_hz: float) -> AngleTrack:
+    t = np.array([0.0, (n - 1) / fs_hz])
+    return AngleTrack(t_s=t, rev=t * pinion_hz, pinion_hz=pinion_hz, tracked=False)
+
+
+def samples_per_rev(fs_hz: float, shaft_hz: float) -> int:
+    """Power of two at or above the number of time samples per revolution."""
+    return 1 << int(np.ceil(np.log2(max(fs_hz / shaft_hz, 8.0))))
+
+
+def cubic_at(x: np.ndarray, pos: np.ndarray) -> np.ndarray:
+    """Keys (a = -1/2) cubic interpolation of ``x`` at fractional sample positions ``pos``."""
+    i = np.floor(pos).astype(np.int64)
+    u = pos - i
+    n = x.size
+    im1 = np.clip(i - 1, 0, n - 1)
+    i0 = np.clip(i, 0, n - 1)
+    i1 = np.clip(i + 1, 0, n - 1)
+    i2 = np.clip(i + 2, 0, n - 1)
+    u2 = u * u
+    u3 = u2 * u
+    return (x[im1] * (-0.5 * u3 + u2 - 0.5 * u) + x[i0] * (1.5 * u3 - 2.5 * u2 + 1.0)
+            + x[i1] * (-1.5 * u3 + 2.0 * u2 + 0.5 * u) + x[i2] * (0.5 * u3 - 0.5 * u2))
+
+
+@dataclass(frozen=True)
+class TSA:
+    """Time-synchronous average over one shaft's revolutions.
+
+    Attributes
+    ----------
+    signal : ndarray, shape (N,)
+        Average over one revolution, m/s^2, N samples per revolution (power of two).
+    revolutions : int
+        Number of revolutions averaged.
+    order_amplitude : ndarray, shape (N // 2 + 1,)
+        Amplitude of shaft order k (k cycles per revolution), m/s^2.
+    """
+
+    signal: np.ndarray
+    revolutions: int
+    order_amplitude: np.ndarray
+
+
+def tsa(x: np.ndarray, fs_hz: float, track: AngleTrack, ratio: float = 1.0) -> TSA:
+    """TSA of ``x`` over revolutions of a shaft turning ``ratio`` times the pinion.
+
+    Parameters
+    ----------
+    x : ndarray, shape (n,)
+    fs_hz : float
+    track : AngleTrack
+        Pinion angle against time.
+    ratio : float
+        Shaft revolutions per pinion revolution (1 for the pinion, Z1 / Z2 for the wheel).
+    """
+    shaft_rev = track.rev * ratio
+    shaft_hz = track.pinion_hz * ratio
+    npr = samples_per_rev(fs_hz, shaft_hz)
+    r0 = float(shaft_rev[0])
+    revs = int(np.floor(shaft_rev[-1] - r0))
+    if revs < 1:
+        raise ValueError("`x` spans less than one revolution of the shaft")
+    theta = r0 + np.arange(revs * npr) / npr
+    t = np.interp(theta, shaft_rev, track.t_s)
+    y = cubic_at(x, t * fs_hz).reshape(revs, npr).mean(axis=0)
+    amp = np.abs(sfft.rfft(y)) * (2.0 / npr)
+    amp[0] *= 0.5
+    amp[-1] *= 0.5
+    return TSA(signal=y, revolutions=revs, order_amplitude=amp)
+
+
+def gear_signals(avg: TSA, teeth: int) -> dict[str, np.ndarray]:
+    """Regular, residual and difference signals of a TSA over a shaft whose gear has ``teeth``.
+
+    - regular: the mesh orders k Z only (MATLAB ``tsaregular`` with order list Z);
+    - residual: TSA minus its mean, the mesh orders and shaft orders 1-3 (Lebold 2000);
+    - difference: residual minus the first-order sidebands k Z -+ 1 (MATLAB ``tsadifference``,
+      ``NumSidebands`` = 1).
+    """
+    n = avg.signal.size
+    spec = sfft.rfft(avg.signal)
+    orders = np.arange(spec.size)
+    mesh = (orders % teeth == 0) & (orders > 0)
+    low = (orders >= 1) & (orders <= SHAFT_ORDERS_REMOVED)
+    side = ((orders % teeth == 1) | (orders % teeth == teeth - 1)) & (orders > 1)
+    regular = sfft.irfft(np.where(mesh, spec, 0), n=n)
+    resid_spec = np.where(mesh | low | (orders == 0), 0, spec)
+    residual = sfft.irfft(resid_spec, n=n)
+    difference = sfft.irfft(np.where(side, 0, resid_spec), n=n)
+    return {"regular": regular, "residual": residual, "difference": difference}
