@@ -1,10 +1,12 @@
 """Compiled one-pass parser of a delimited numeric table (the hot loop of the CSV reader).
 
 The kernel reads raw bytes once, checks that every row has the same number of cells and
-converts each cell with the Clinger fast path (mantissa below 2^53 and |exponent| <= 22 give
-the correctly rounded double; longer or larger numbers fall back to ``m * 10**e``, within a few
-ulp). It stops at the first fault and reports where it is; the Python caller turns that into a
-one-line message. Cells may carry spaces around them; ``\\r`` before a newline is ignored.
+converts each cell with the Clinger fast path: a mantissa below 2^53 (up to 15 significant
+digits) with |exponent| <= 22 gives the correctly rounded double; 16-19 digits or larger
+exponents round two or three times and land within a few ulp (relative error < 1e-15); digits
+beyond the 19th are dropped. It stops at the first fault and reports where it is; the Python
+caller turns that into a one-line message. Cells may carry spaces around them; ``\\r`` before a
+newline is ignored.
 """
 
 from __future__ import annotations
@@ -14,7 +16,9 @@ from numba import njit
 
 OK, ERR_CELL, ERR_COLUMNS = 0, 1, 2
 
-_POW10 = np.array([10.0 ** k for k in range(23)])
+_POW10 = np.array([10.0 ** k for k in range(23)])  # exact doubles
+_P10_LO = -325
+_POW10_ALL = np.array([float(f"1e{k}") for k in range(_P10_LO, 309)])  # correctly rounded
 
 
 @njit(cache=True, nogil=True)
@@ -28,6 +32,7 @@ def parse_table(buf, delim, ncols, out):  # pragma: no cover - compiled
     pos = 0
     row = 0
     pow10 = _POW10
+    pall = _POW10_ALL
     maxrows = out.shape[0]
     while pos < n:
         # skip blank lines
@@ -50,20 +55,23 @@ def parse_table(buf, delim, ncols, out):  # pragma: no cover - compiled
             mant = 0
             ndig = 0
             exp10 = 0
+            seen = False
             while pos < n and 48 <= buf[pos] <= 57:
+                seen = True
                 if ndig < 19:
                     mant = mant * 10 + (buf[pos] - 48)
-                    ndig += 1
+                    if mant > 0:  # leading zeros are not significant digits
+                        ndig += 1
                 else:
                     exp10 += 1
                 pos += 1
-            seen = ndig > 0 or exp10 > 0
             if pos < n and buf[pos] == 46:
                 pos += 1
                 while pos < n and 48 <= buf[pos] <= 57:
                     if ndig < 19:
                         mant = mant * 10 + (buf[pos] - 48)
-                        ndig += 1
+                        if mant > 0:
+                            ndig += 1
                         exp10 -= 1
                     pos += 1
                     seen = True
@@ -87,13 +95,18 @@ def parse_table(buf, delim, ncols, out):  # pragma: no cover - compiled
                 exp10 += -e if eneg else e
             while pos < n and buf[pos] == 32:
                 pos += 1
+            v = float(mant)
             if mant == 0:
                 v = 0.0
-            elif mant < 9007199254740992 and -22 <= exp10 <= 22:
-                v = float(mant)
-                v = v * pow10[exp10] if exp10 >= 0 else v / pow10[-exp10]
+            elif exp10 >= 0:
+                v = v * pow10[exp10] if exp10 <= 22 else (
+                    v * pall[exp10 - _P10_LO] if exp10 <= 308 else np.inf)
+            elif exp10 >= -22:
+                v = v / pow10[-exp10]
+            elif exp10 >= _P10_LO + 22:
+                v = v / pow10[22] * pall[exp10 + 22 - _P10_LO]
             else:
-                v = float(mant) * 10.0 ** exp10
+                v = 0.0
             if col < ncols:
                 out[row, col] = -v if neg else v
             col += 1

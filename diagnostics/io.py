@@ -118,7 +118,8 @@ def read_recording(source: str | Path | bytes, *, filename: str | None = None,
         raw = _gunzip(raw, limit, name)
         lname = lname[:-3]
     if len(raw) > limit:
-        raise RecordingError(f"recording `{name}` is {len(raw)} bytes, above the {limit}-byte limit")
+        raise RecordingError(
+            f"recording `{name}` is {len(raw)} bytes, above the {limit}-byte limit")
     if fs_hz is None and meta.get("fs_hz") is not None:
         fs_hz = float(meta["fs_hz"])
     warnings: list[str] = []
@@ -208,7 +209,7 @@ def _read_csv(raw: bytes, warnings: list[str]) -> tuple[np.ndarray, list[str] | 
         _raise_parse_error(body, status, bad_row, bad_col, off, delim, ncols, cells if header
                            else None, line0)
     data = out[:rows]
-    names = [c for c in cells] if header else None
+    names = list(cells) if header else None
     tcol = None
     if header:
         low = [c.lower() for c in cells]

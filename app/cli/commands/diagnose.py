@@ -1,0 +1,46 @@
+"""``gearwatch diagnose FILE``: features and matched wear state of one recording."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import typer
+
+
+def register(app: typer.Typer) -> None:
+    @app.command()
+    def diagnose(
+        file: Path = typer.Argument(..., help="recording: .csv, .csv.gz, .wav or .npy"),
+        rpm: float = typer.Option(None, "--rpm", help="pinion shaft speed, r/min"),
+        torque_nm: float = typer.Option(None, "--torque-nm", help="torque, N m"),
+        fs: float = typer.Option(None, "--fs", help="sampling rate, Hz (no time column)"),
+        units: str = typer.Option("m/s2", "--units", help="m/s2 or g"),
+        channel: str = typer.Option(None, "--channel", help="channel name or 0-based index"),
+        teeth_pinion: int = typer.Option(None, "--teeth-pinion", help="pinion teeth Z1"),
+        teeth_wheel: int = typer.Option(None, "--teeth-wheel",
+                                        help="wheel teeth Z2 (0 = unknown)"),
+        asset: str = typer.Option(None, "--asset", help="asset id (overrides the sidecar)"),
+        as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
+    ) -> None:
+        """Features + matched wear state for one recording."""
+        from diagnostics.diagnose import diagnose as run
+        from diagnostics.io import read_recording
+
+        rec = read_recording(file, fs_hz=fs, channel=channel, units=units)
+        if asset is not None:
+            rec.meta["asset"] = asset
+        out = run(rec, rpm=rpm, torque_nm=torque_nm, teeth_pinion=teeth_pinion,
+                  teeth_wheel=teeth_wheel)
+        for w in out["warnings"]:
+            typer.echo(f"warning: {w}", err=True)
+        if as_json:
+            typer.echo(json.dumps(out))
+            return
+        f = out["features"]
+        typer.echo(f"{file.name}: mesh {out['mesh_hz']:.2f} Hz at {out['rpm']:.1f} r/min,"
+                   f" motion {out['motion']}, condition {out['condition']}")
+        for k in ("rms", "kurtosis", "peak_to_peak", "crest_factor", "fm0", "fm4", "na4", "er",
+                  "sideband_index", "velocity_rms_mm_s"):
+            v = f[k]
+            typer.echo(f"  {k:20s} {v:.4g}" if isinstance(v, float) else f"  {k:20s} {v}")

@@ -1,0 +1,83 @@
+"""The ``diagnose --json`` object of shared/docs/interfaces.md for one recording.
+
+The wear match is delegated to an optional ``matcher`` (the reference-library issue fills it
+in); without one, ``wear_mm`` and ``wear_interval_mm`` are None and ``condition`` is
+``"unknown"``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+from diagnostics.features import compute_features
+from diagnostics.io import Recording
+from diagnostics.validate import RecordingError
+from simulator.params import Gearbox, reference_gearbox
+
+Matcher = Callable[[Any, dict[str, Any]], dict[str, Any]]
+CONDITIONS = ("healthy", "early_wear", "worn", "severe", "unknown")
+
+
+def _number(name: str, v: Any) -> float | None:
+    if v is None:
+        return None
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        raise RecordingError(f"`{name}` must be a number, got {v!r}") from None
+    if not math.isfinite(f):
+        raise RecordingError(f"`{name}` must be finite, got {v!r}")
+    return f
+
+
+def diagnose(recording: Recording, *, rpm: float | None = None, torque_nm: float | None = None,
+             gearbox: Gearbox | None = None, teeth_pinion: int | None = None,
+             teeth_wheel: int | None = None, matcher: Matcher | None = None) -> dict[str, Any]:
+    """Features and (when a matcher is given) the wear state of one recording.
+
+    Parameters
+    ----------
+    recording : Recording
+        From :func:`diagnostics.io.read_recording`.
+    rpm : float, optional
+        Pinion shaft speed, r/min; default the sidecar's ``rpm``.
+    torque_nm : float, optional
+        Torque, N m; default the sidecar's ``torque_nm`` (passed to the matcher).
+    gearbox : Gearbox, optional
+        Default :func:`simulator.params.reference_gearbox`; gives tooth counts and model hash.
+    teeth_pinion, teeth_wheel : int, optional
+        Override the gearbox tooth counts. ``teeth_wheel=0`` means unknown.
+    matcher : callable, optional
+        ``matcher(features, operating_point) -> {"wear_mm", "wear_interval_mm", "condition"}``.
+    """
+    gb = gearbox or reference_gearbox()
+    meta = recording.meta or {}
+    rpm_v = _number("rpm", rpm if rpm is not None else meta.get("rpm"))
+    if rpm_v is None:
+        raise RecordingError(
+            "no operating point: pass --rpm (pinion r/min) or add `rpm` to the sidecar FILE.json")
+    if rpm_v <= 0:
+        raise RecordingError(f"`rpm` must be positive, got {rpm_v:g}")
+    torque = _number("torque_nm", torque_nm if torque_nm is not None else meta.get("torque_nm"))
+    z1 = int(teeth_pinion) if teeth_pinion else gb.gear_pair.teeth_pinion
+    z2 = gb.gear_pair.teeth_wheel if teeth_wheel is None else (int(teeth_wheel) or None)
+    fs = compute_features(recording.signal, recording.fs_hz, pinion_hz=rpm_v / 60.0,
+                          teeth_pinion=z1, teeth_wheel=z2)
+    op = {"rpm": fs.refined_pinion_hz * 60.0, "rpm_declared": rpm_v, "torque_nm": torque,
+          "pinion_hz": fs.refined_pinion_hz, "mesh_hz": fs.mesh_hz}
+    match: dict[str, Any] = {"wear_mm": None, "wear_interval_mm": None, "condition": "unknown"}
+    if matcher is not None:
+        match |= matcher(fs, op)
+    if match["condition"] not in CONDITIONS:
+        raise ValueError(f"`matcher` returned unknown condition {match['condition']!r}")
+    return {
+        "wear_mm": match["wear_mm"], "wear_interval_mm": match["wear_interval_mm"],
+        "condition": match["condition"], "motion": fs.motion, "mesh_hz": fs.mesh_hz,
+        "features": fs.features_block(), "model_version": gb.model_hash(),
+        "rpm": op["rpm"], "rpm_declared": rpm_v, "torque_nm": torque,
+        "teeth_pinion": z1, "teeth_wheel": z2, "fs_hz": recording.fs_hz,
+        "channel": recording.channel, "n_samples": fs.n_samples,
+        "asset": meta.get("asset"), "warnings": [*recording.warnings, *fs.warnings],
+    }

@@ -1,0 +1,198 @@
+import gzip
+import io
+import json
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+from numpy.testing import assert_allclose, assert_array_equal, assert_array_max_ulp
+
+from diagnostics.io import G_M_S2, read_recording
+from diagnostics.validate import RecordingError
+
+FS = 25600.0
+RNG = np.random.default_rng(0)
+SIG = RNG.standard_normal(2000)
+SIG2 = RNG.standard_normal(2000)
+
+
+def _ulp_equal(a, b):
+    """Equal within a few ulp: 16-19 significant digits (or exponents beyond +-22) leave the
+    correctly rounded fast path (``diagnostics._csvparse`` docstring)."""
+    assert_array_max_ulp(a, b, maxulp=4)
+
+
+def _csv(delim=",", header=True, time_name="time_s", decimals=".", fs=FS, cols=(SIG, SIG2)):
+    t = np.arange(cols[0].size) / fs
+    lines = []
+    names = ([time_name] if time_name else []) + [f"acc{i}" for i in range(len(cols))]
+    if header:
+        lines.append(delim.join(names))
+    for i in range(cols[0].size):
+        vals = ([repr(float(t[i]))] if time_name else []) + [repr(float(c[i])) for c in cols]
+        lines.append(delim.join(v.replace(".", decimals) for v in vals))
+    return ("\n".join(lines) + "\n").encode()
+
+
+@pytest.mark.parametrize("delim", [",", ";", "\t"])
+@pytest.mark.parametrize("time_name", ["time", "time_s", "t", "TIME_S"])
+def test_csv_with_header_and_time(delim, time_name):
+    rec = read_recording(_csv(delim, time_name=time_name), filename="r.csv")
+    _ulp_equal(rec.signal, SIG)
+    assert_allclose(rec.fs_hz, FS, rtol=1e-9)
+    assert rec.channel == "acc0" and rec.channels == ["acc0", "acc1"]
+
+
+def test_semicolon_with_decimal_comma():
+    rec = read_recording(_csv(";", decimals=","), filename="r.csv")
+    _ulp_equal(rec.signal, SIG)
+
+
+def test_channel_by_name_and_index_and_units_g():
+    raw = _csv()
+    _ulp_equal(read_recording(raw, filename="r.csv", channel="acc1").signal, SIG2)
+    _ulp_equal(read_recording(raw, filename="r.csv", channel=1).signal, SIG2)
+    _ulp_equal(read_recording(raw, filename="r.csv", channel="1").signal, SIG2)
+    assert_allclose(read_recording(raw, filename="r.csv", units="g").signal, SIG * G_M_S2)
+
+
+def test_no_header_no_time_needs_fs():
+    raw = _csv(header=False, time_name=None)
+    rec = read_recording(raw, filename="r.csv", fs_hz=1000.0)
+    _ulp_equal(rec.signal, SIG) and rec.fs_hz == 1000.0
+    with pytest.raises(RecordingError) as e:
+        read_recording(raw, filename="r.csv")
+    assert str(e.value) == ("no time column and no sampling rate: pass --fs (fs_hz) or add"
+                            " `fs_hz` to the sidecar")
+
+
+def test_no_header_with_time_column_is_detected():
+    rec = read_recording(_csv(header=False), filename="r.csv")
+    _ulp_equal(rec.signal, SIG)
+    assert_allclose(rec.fs_hz, FS, rtol=1e-9)
+    assert rec.warnings
+
+
+def test_jittered_time_is_tolerated_and_fs_is_the_mean_rate():
+    t = np.arange(SIG.size) / FS + RNG.uniform(-0.1, 0.1, SIG.size) / FS
+    rows = (f"{float(a)!r},{float(b)!r}" for a, b in zip(t, SIG, strict=True))
+    raw = ("t,a\n" + "\n".join(rows)).encode()
+    rec = read_recording(raw, filename="r.csv")
+    assert_allclose(rec.fs_hz, (t.size - 1) / (t[-1] - t[0]))
+
+
+def test_gz_path_sidecar_and_bytes_agree(tmp_path):
+    p = tmp_path / "rec.csv.gz"
+    p.write_bytes(gzip.compress(_csv()))
+    (tmp_path / "rec.csv.gz.json").write_text(json.dumps({"rpm": 1500, "asset": "T1"}))
+    rec = read_recording(p)
+    assert rec.meta == {"rpm": 1500, "asset": "T1"}
+    _ulp_equal(rec.signal, SIG)
+    rec2 = read_recording(p.read_bytes(), filename="rec.csv.gz")
+    _ulp_equal(rec2.signal, SIG) and rec2.meta == {}
+
+
+def test_sidecar_gives_fs(tmp_path):
+    p = tmp_path / "r.csv"
+    p.write_bytes(_csv(time_name=None))
+    (tmp_path / "r.json").write_text(json.dumps({"fs_hz": 5000}))
+    assert read_recording(p).fs_hz == 5000.0
+
+
+def test_gzip_bomb_is_refused():
+    bomb = gzip.compress(b"0\n" * 5_000_000)  # 10 MB of zeros compresses to ~10 kB
+    with pytest.raises(RecordingError) as e:
+        read_recording(bomb, filename="b.csv.gz", fs_hz=1.0, max_bytes=1_000_000)
+    assert str(e.value) == "`b.csv.gz` decompresses to more than the 1000000-byte limit: refused"
+
+
+def test_wav_with_scale_and_npy():
+    from scipy.io import wavfile
+
+    pcm = (SIG / 5 * 32767).astype(np.int16)
+    buf = io.BytesIO()
+    wavfile.write(buf, 12800, pcm)
+    rec = read_recording(buf.getvalue(), filename="r.wav", wav_scale=50.0)
+    assert rec.fs_hz == 12800.0
+    assert_allclose(rec.signal, pcm / 32768 * 50.0)
+    b = io.BytesIO()
+    np.save(b, np.column_stack([SIG, SIG2]))
+    rec = read_recording(b.getvalue(), filename="r.npy", fs_hz=FS, channel=1)
+    assert_array_equal(rec.signal, SIG2)
+
+
+@pytest.mark.parametrize(("raw", "msg"), [
+    (b"", "the recording holds no samples: give a file with at least one data row"),
+    (b"time_s,a\n", "the recording holds no samples: give a file with at least one data row"),
+    (b"t,a\n0,1\n0.1,abc\n0.2,3\n",
+     "line 3, column `a`: cell `abc` is not a number: the file must hold only numeric cells"
+     " below the header"),
+    (b"t,a\n0,1\n0.1,\n0.2,3\n",
+     "line 3, column `a`: cell `(empty)` is not a number: the file must hold only numeric cells"
+     " below the header"),
+    (b"t,a\n0,1\n0.1,2,7\n0.2,3\n",
+     "line 3 has 3 columns, expected 2: every row must have as many cells as the first"),
+    (b"t,a\n0,1\n0.1\n0.2,3\n",
+     "line 3 has 1 columns, expected 2: every row must have as many cells as the first"),
+    (b"t,a\n0,1\n0.1,nan\n0.2,3\n",
+     "line 3, column `a`: value `nan` is not finite: remove or repair NaN/inf samples before"
+     " analysis"),
+    (b"t,a\n0,1\n0.1,-inf\n0.2,3\n",
+     "line 3, column `a`: value `-inf` is not finite: remove or repair NaN/inf samples before"
+     " analysis"),
+    (b"t,a\n0,1\n0.1,2\n0.1,3\n",
+     "column `t` is not increasing at line 4: sort the samples by time"),
+    (b"t,a\n0,1\n0.1,2\n0.2,3\n0.5,4\n0.6,5\n",
+     "column `t` has a gap of 0.3 s (median step 0.1 s) at line 5: samples are missing; give a"
+     " gap-free recording"),
+    (b"t,a\n0,1\n0.1,1\n0.2,1\n",
+     "channel `a` is constant (1): the sensor is disconnected or the wrong column was chosen"),
+])
+def test_refusals_exact_messages(raw, msg):
+    with pytest.raises(RecordingError) as e:
+        read_recording(raw, filename="r.csv", fs_hz=None if b"t," in raw else 10.0)
+    assert str(e.value) == msg
+
+
+def test_missing_channel_message():
+    with pytest.raises(RecordingError) as e:
+        read_recording(_csv(), filename="r.csv", channel="z")
+    assert str(e.value) == "channel `z` not in the file: choose one of acc0, acc1"
+
+
+# measurement magnitudes: |v| in [1e-30, 1e6] or 0 (subnormal doubles are not sensor data)
+floats = st.floats(min_value=-1e6, max_value=1e6, allow_nan=False, allow_infinity=False).filter(
+    lambda v: v == 0 or abs(v) >= 1e-30)
+
+
+@given(vals=st.lists(floats, min_size=2, max_size=200, unique=True),
+       delim=st.sampled_from([",", ";", "\t"]),
+       fmt=st.sampled_from(["{!r}", "{:.6g}", "{:.3e}", "{:.9f}"]),
+       crlf=st.booleans())
+def test_reader_round_trips_numbers(vals, delim, fmt, crlf):
+    x = np.array(vals)
+    text = [fmt.format(v) for v in vals]
+    nl = "\r\n" if crlf else "\n"
+    raw = ("acc" + nl + nl.join(text) + nl).encode()
+    expect = np.array([float(s) for s in text])
+    if np.ptp(expect) == 0:
+        return  # constant: refused, covered above
+    rec = read_recording(raw, filename="r.csv", fs_hz=100.0)
+    _ulp_equal(rec.signal, expect)
+    if fmt in ("{:.6g}", "{:.3e}"):  # <= 15 digits and |exponent| <= 22: correctly rounded
+        fast = (expect == 0) | ((np.abs(expect) > 1e-15) & (np.abs(expect) < 1e15))
+        assert_array_equal(rec.signal[fast], expect[fast])
+    assert rec.signal.size == x.size
+
+
+@given(n=st.integers(3, 60), k=st.integers(0, 59), junk=st.sampled_from(["x", "1.2.3", "--1",
+                                                                       "1e", "0x10"]))
+def test_reader_locates_any_bad_cell(n, k, junk):
+    k = k % n
+    rows = [f"{i},{i * 0.5 + 1}" for i in range(n)]
+    rows[k] = f"{k},{junk}"
+    raw = ("t,a\n" + "\n".join(rows)).encode()
+    with pytest.raises(RecordingError) as e:
+        read_recording(raw, filename="r.csv")
+    assert str(e.value).startswith(f"line {k + 2}, column `a`: cell `{junk}` is not a number")
