@@ -159,7 +159,8 @@ def compute_features(signal: np.ndarray, fs_hz: float, *, pinion_hz: float, teet
     if vel is None:
         warnings.append("sampling rate does not cover 10-1000 Hz: no velocity RMS / ISO zone")
     harm = mesh_harmonics(spec, mesh, pin)
-    sbs = find_sidebands(spec, mesh, shafts)
+    centers = {hh["harmonic"]: hh["hz"] for hh in harm if hh["is_peak"]}
+    sbs = find_sidebands(spec, mesh, shafts, centers)
 
     tsas: dict[str, dict] = {}
     top: dict[str, float] = {}

@@ -26,19 +26,21 @@ def tolerance_hz(spec: Spectrum, shaft_hz: float) -> float:
 
 
 def mesh_harmonics(spec: Spectrum, mesh_hz: float, pinion_hz: float) -> list[dict]:
-    """Mesh harmonics 1-3x: ``[{"harmonic": h, "hz": f, "amplitude": a}, ...]`` below Nyquist."""
+    """Mesh harmonics 1-3x below Nyquist: ``[{"harmonic", "hz", "amplitude", "is_peak"}, ...]``,
+    each the largest line within the sideband tolerance of h * mesh_hz."""
     out = []
     nyq = spec.hz[-1]
     tol = tolerance_hz(spec, pinion_hz)
     for h in HARMONICS:
         if h * mesh_hz + tol >= nyq:
             continue
-        f, a, _ = peak_near(spec, h * mesh_hz, tol)
-        out.append({"harmonic": h, "hz": f, "amplitude": a})
+        f, a, ok = peak_near(spec, h * mesh_hz, tol)
+        out.append({"harmonic": h, "hz": f, "amplitude": a, "is_peak": ok})
     return out
 
 
-def find_sidebands(spec: Spectrum, mesh_hz: float, shafts: dict[str, float]) -> list[dict]:
+def find_sidebands(spec: Spectrum, mesh_hz: float, shafts: dict[str, float],
+                   centers: dict[int, float] | None = None) -> list[dict]:
     """Sidebands of every shaft around every mesh harmonic.
 
     Parameters
@@ -48,6 +50,10 @@ def find_sidebands(spec: Spectrum, mesh_hz: float, shafts: dict[str, float]) -> 
         Mesh frequency, Hz.
     shafts : dict
         Shaft name -> shaft frequency, Hz (e.g. ``{"pinion": 33.3}``; wheel omitted if unknown).
+    centers : dict, optional
+        Harmonic -> measured line frequency, Hz; the sidebands are predicted around the
+        measured line (a smeared or shifted harmonic carries its sidebands with it), else
+        around h * mesh_hz.
 
     Returns
     -------
@@ -60,7 +66,7 @@ def find_sidebands(spec: Spectrum, mesh_hz: float, shafts: dict[str, float]) -> 
         for name, fs_ in shafts.items():
             tol = tolerance_hz(spec, fs_)
             for o in ORDERS:
-                f0 = h * mesh_hz + o * fs_
+                f0 = (centers or {}).get(h, h * mesh_hz) + o * fs_
                 if f0 - tol <= 0 or f0 + tol >= nyq:
                     continue
                 f, a, is_peak = peak_near(spec, f0, tol)
