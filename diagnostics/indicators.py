@@ -29,9 +29,10 @@ def global_stats(x: np.ndarray) -> dict[str, float]:
     """RMS (of the mean-removed signal), kurtosis (non-excess: 3 for a Gaussian, 1.5 for a sine),
     peak-to-peak and crest factor (max |x - mean| / RMS)."""
     xc = x - x.mean()
-    m2 = float(np.dot(xc, xc) / xc.size)
+    x2 = xc * xc  # not np.dot: a threaded BLAS call costs milliseconds on a busy machine
+    m2 = float(x2.mean())
     rms = float(np.sqrt(m2))
-    m4 = float(np.mean((xc * xc) ** 2))
+    m4 = float(np.mean(x2 * x2))
     return {"rms": rms, "kurtosis": m4 / (m2 * m2) if m2 > 0 else float("nan"),
             "peak_to_peak": float(x.max() - x.min()),
             "crest_factor": float(np.abs(xc).max() / rms) if rms > 0 else float("nan")}

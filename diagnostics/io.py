@@ -201,14 +201,8 @@ def _read_csv(raw: bytes, warnings: list[str]) -> tuple[np.ndarray, list[str] | 
         body = body.replace(b",", b".")  # decimal comma
     if not body.strip():
         raise RecordingError(msg_empty())
-    buf = np.frombuffer(body, dtype=np.uint8)
-    maxrows = int(np.count_nonzero(buf == 10)) + 1
-    out = np.empty((maxrows, ncols))
-    status, rows, bad_row, bad_col, off = parse_table(buf, ord(delim), ncols, out)
-    if status != OK:
-        _raise_parse_error(body, status, bad_row, bad_col, off, delim, ncols, cells if header
-                           else None, line0)
-    data = out[:rows]
+    data = _parse_body(body, delim, ncols, cells if header else None, line0)
+    rows = data.shape[0]
     names = list(cells) if header else None
     tcol = None
     if header:
@@ -235,6 +229,28 @@ def _read_csv(raw: bytes, warnings: list[str]) -> tuple[np.ndarray, list[str] | 
     if data.shape[0] == 0:
         raise RecordingError(msg_empty())
     return data, names, fs_t
+
+
+def _parse_chunk(buf: np.ndarray, delim: str, ncols: int) -> tuple[np.ndarray, tuple]:
+    # a row takes at least 2 * ncols bytes ("d,d\n"); np.empty maps pages lazily, so the
+    # over-allocation costs nothing until written
+    out = np.empty((buf.size // (2 * ncols) + 1, ncols))
+    res = parse_table(buf, ord(delim), ncols, out)
+    return out[:res[1]], res
+
+
+def _parse_body(body: bytes, delim: str, ncols: int, names: list[str] | None,
+                line0: int) -> np.ndarray:
+    """Parse the table body with the compiled kernel; a fault becomes a one-line refusal.
+
+    (Splitting the body over two threads was measured no faster on the shared 2-core machine,
+    so the parse is serial.)
+    """
+    buf = np.frombuffer(body, dtype=np.uint8)
+    data, (status, _rows, bad_row, bad_col, off) = _parse_chunk(buf, delim, ncols)
+    if status != OK:
+        _raise_parse_error(body, status, bad_row, bad_col, off, delim, ncols, names, line0)
+    return data
 
 
 def _raise_parse_error(body: bytes, status: int, row: int, col: int, off: int, delim: str,

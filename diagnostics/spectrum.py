@@ -10,6 +10,7 @@ window's response at delta is W(delta) = sinc(delta) / (1 - delta^2).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 import scipy.fft as sfft
@@ -34,6 +35,14 @@ class Spectrum:
     df: float
 
 
+@lru_cache(maxsize=8)
+def _hann(n: int) -> np.ndarray:
+    """Periodic Hann window (exact DFT sidelobes), cached by length; read-only."""
+    w = np.hanning(n + 1)[:-1] if n > 1 else np.ones(1)
+    w.setflags(write=False)
+    return w
+
+
 def amplitude_spectrum(x: np.ndarray, fs_hz: float) -> Spectrum:
     """Hann-windowed one-sided amplitude spectrum of ``x`` (mean removed).
 
@@ -45,7 +54,7 @@ def amplitude_spectrum(x: np.ndarray, fs_hz: float) -> Spectrum:
         Sampling rate, Hz.
     """
     n = x.size
-    w = np.hanning(n + 1)[:-1] if n > 1 else np.ones(1)  # periodic Hann (exact DFT sidelobes)
+    w = _hann(n)
     xf = sfft.rfft((x - x.mean()) * w)
     amp = np.abs(xf) * (2.0 / w.sum())
     amp[0] *= 0.5

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.fft as sfft
+from numba import njit
 
 from diagnostics.spectrum import Spectrum, peak_near
 
@@ -105,7 +106,8 @@ def track_angle(x: np.ndarray, fs_hz: float, mesh_hz: float, teeth_pinion: int) 
     if mag.min() < 0.2 * np.median(mag) or step.min() < 0.5 * nominal or step.max() > 1.5 * nominal:
         return ramp
     rev = ph / teeth_pinion
-    pinion = float(np.polyfit(t, rev, 1)[0])
+    tc = t - t.mean()  # least-squares slope, closed form (no BLAS call)
+    pinion = float(np.sum(tc * (rev - rev.mean())) / np.sum(tc * tc))
     return AngleTrack(t_s=t, rev=rev, pinion_hz=pinion, tracked=True)
 
 
@@ -119,19 +121,30 @@ def samples_per_rev(fs_hz: float, shaft_hz: float) -> int:
     return 1 << int(np.ceil(np.log2(max(fs_hz / shaft_hz, 8.0))))
 
 
-def cubic_at(x: np.ndarray, pos: np.ndarray) -> np.ndarray:
-    """Keys (a = -1/2) cubic interpolation of ``x`` at fractional sample positions ``pos``."""
-    i = np.floor(pos).astype(np.int64)
-    u = pos - i
+@njit(cache=True, nogil=True)
+def _cubic_kernel(x, pos, out):  # pragma: no cover - compiled
     n = x.size
-    im1 = np.clip(i - 1, 0, n - 1)
-    i0 = np.clip(i, 0, n - 1)
-    i1 = np.clip(i + 1, 0, n - 1)
-    i2 = np.clip(i + 2, 0, n - 1)
-    u2 = u * u
-    u3 = u2 * u
-    return (x[im1] * (-0.5 * u3 + u2 - 0.5 * u) + x[i0] * (1.5 * u3 - 2.5 * u2 + 1.0)
-            + x[i1] * (-1.5 * u3 + 2.0 * u2 + 0.5 * u) + x[i2] * (0.5 * u3 - 0.5 * u2))
+    for j in range(pos.size):
+        p = pos[j]
+        i = int(np.floor(p))
+        u = p - i
+        i0 = min(max(i, 0), n - 1)
+        im1 = min(max(i - 1, 0), n - 1)
+        i1 = min(max(i + 1, 0), n - 1)
+        i2 = min(max(i + 2, 0), n - 1)
+        u2 = u * u
+        u3 = u2 * u
+        out[j] = (x[im1] * (-0.5 * u3 + u2 - 0.5 * u) + x[i0] * (1.5 * u3 - 2.5 * u2 + 1.0)
+                  + x[i1] * (-1.5 * u3 + 2.0 * u2 + 0.5 * u) + x[i2] * (0.5 * u3 - 0.5 * u2))
+
+
+def cubic_at(x: np.ndarray, pos: np.ndarray) -> np.ndarray:
+    """Keys (a = -1/2) cubic interpolation of ``x`` at fractional sample positions ``pos``
+    (edge samples repeated beyond the ends); exact at integer positions."""
+    out = np.empty(pos.size)
+    _cubic_kernel(np.ascontiguousarray(x, dtype=np.float64),
+                  np.ascontiguousarray(pos, dtype=np.float64), out)
+    return out
 
 
 @dataclass(frozen=True)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Annotated
 
 import typer
 
@@ -11,7 +12,7 @@ import typer
 def register(app: typer.Typer) -> None:
     @app.command()
     def diagnose(
-        file: Path = typer.Argument(..., help="recording: .csv, .csv.gz, .wav or .npy"),
+        file: Annotated[Path, typer.Argument(help="recording: .csv, .csv.gz, .wav or .npy")],
         rpm: float = typer.Option(None, "--rpm", help="pinion shaft speed, r/min"),
         torque_nm: float = typer.Option(None, "--torque-nm", help="torque, N m"),
         fs: float = typer.Option(None, "--fs", help="sampling rate, Hz (no time column)"),

@@ -1,0 +1,63 @@
+"""CSV reader speed: ``read_recording`` vs ``numpy.loadtxt`` on the same 2 s / 25.6 kHz file.
+
+Target (issue 4): >= 10x faster than numpy.loadtxt. Prints the best-of-N times and the ratio,
+both measured in this run on this machine.
+"""
+
+from __future__ import annotations
+
+import gzip
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from diagnostics.io import read_recording
+
+FS = 25600.0
+N = int(2 * FS)
+
+
+def best(fn, repeat: int = 15) -> float:
+    ts = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        ts.append(time.perf_counter() - t0)
+    return min(ts)
+
+
+def main() -> None:
+    rng = np.random.default_rng(0)
+    t = np.arange(N) / FS
+    x = 3.0 * np.sin(2 * np.pi * 900 * t) + rng.standard_normal(N)
+    with tempfile.TemporaryDirectory() as d:
+        cases = {
+            "time_s,accel (%.8f,%.6g)": "\n".join(f"{a:.8f},{b:.6g}" for a, b in zip(t, x, strict=True)),
+            "time_s,accel (repr, 17 digits)": "\n".join(f"{a!r},{b!r}" for a, b in
+                                                         zip(t.tolist(), x.tolist(), strict=True)),
+        }
+        for label, body in cases.items():
+            p = Path(d) / "rec.csv"
+            p.write_text("time_s,accel_m_s2\n" + body + "\n")
+            read_recording(p)  # compile / warm caches
+            ours = best(lambda p=p: read_recording(p))
+            base = best(lambda p=p: np.loadtxt(p, delimiter=",", skiprows=1), repeat=5)
+            r = read_recording(p)
+            ref = np.loadtxt(p, delimiter=",", skiprows=1)
+            assert np.allclose(r.signal, ref[:, 1], rtol=1e-15, atol=0)
+            print(f"{label:34s} {p.stat().st_size / 1e6:5.2f} MB  read_recording"
+                  f" {ours * 1e3:6.2f} ms  numpy.loadtxt {base * 1e3:6.2f} ms"
+                  f"  ratio {base / ours:5.1f}x (target >= 10x)")
+        gz = Path(d) / "rec.csv.gz"
+        gz.write_bytes(gzip.compress(p.read_bytes()))
+        ours = best(lambda: read_recording(gz))
+        base = best(lambda: np.loadtxt(gz, delimiter=",", skiprows=1), repeat=5)
+        print(f"{'same, .csv.gz':34s} {gz.stat().st_size / 1e6:5.2f} MB  read_recording"
+              f" {ours * 1e3:6.2f} ms  numpy.loadtxt {base * 1e3:6.2f} ms"
+              f"  ratio {base / ours:5.1f}x")
+
+
+if __name__ == "__main__":
+    main()
