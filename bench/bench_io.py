@@ -34,9 +34,10 @@ def main() -> None:
     x = 3.0 * np.sin(2 * np.pi * 900 * t) + rng.standard_normal(N)
     with tempfile.TemporaryDirectory() as d:
         cases = {
-            "time_s,accel (%.8f,%.6g)": "\n".join(f"{a:.8f},{b:.6g}" for a, b in zip(t, x, strict=True)),
-            "time_s,accel (repr, 17 digits)": "\n".join(f"{a!r},{b!r}" for a, b in
-                                                         zip(t.tolist(), x.tolist(), strict=True)),
+            "time_s,accel (%.8f,%.6g)": "\n".join(
+                f"{a:.8f},{b:.6g}" for a, b in zip(t, x, strict=True)),
+            "time_s,accel (repr, 17 digits)": "\n".join(
+                f"{a!r},{b!r}" for a, b in zip(t.tolist(), x.tolist(), strict=True)),
         }
         for label, body in cases.items():
             p = Path(d) / "rec.csv"

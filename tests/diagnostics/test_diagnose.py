@@ -18,7 +18,8 @@ def rec_file(tmp_path):
     x = gear_signal(seconds=2.5, noise=0.1)
     t = np.arange(x.size) / FS
     p = tmp_path / "rec.csv"
-    p.write_text("time_s,accel_m_s2\n" + "\n".join(f"{a:.8f},{b:.6g}" for a, b in zip(t, x, strict=True)))
+    rows = (f"{a:.8f},{b:.6g}" for a, b in zip(t, x, strict=True))
+    p.write_text("time_s,accel_m_s2\n" + "\n".join(rows))
     return p
 
 
