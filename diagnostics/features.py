@@ -86,6 +86,14 @@ def _clean(v: Any) -> Any:
     return v
 
 
+def _phase_plane(v: np.ndarray, a: np.ndarray, fs_hz: float, mesh_hz: float,
+                 periods: int = 20, points: int = 1000) -> dict[str, list[float]]:
+    """(velocity, acceleration) over the first ``periods`` mesh periods, at most ``points``."""
+    m = min(a.size, int(np.ceil(periods * fs_hz / mesh_hz)) + 1)
+    step = max(1, int(np.ceil(m / points)))
+    return {"velocity_m_s": v[:m:step].tolist(), "accel_m_s2": a[:m:step].tolist()}
+
+
 def _check_args(signal: Any, fs_hz: Any, pinion_hz: Any, teeth_pinion: Any,
                 teeth_wheel: Any) -> np.ndarray:
     x = np.asarray(signal, dtype=np.float64)
@@ -104,7 +112,8 @@ def _check_args(signal: Any, fs_hz: Any, pinion_hz: Any, teeth_pinion: Any,
 
 def compute_features(signal: np.ndarray, fs_hz: float, *, pinion_hz: float, teeth_pinion: int,
                      teeth_wheel: int | None, baseline: dict | None = None,
-                     refine_speed: bool = True) -> FeatureSet:
+                     refine_speed: bool = True,
+                     envelope_band_hz: tuple[float, float] | None = None) -> FeatureSet:
     """All condition features of one acceleration signal.
 
     Parameters
@@ -124,6 +133,9 @@ def compute_features(signal: np.ndarray, fs_hz: float, *, pinion_hz: float, teet
     refine_speed : bool
         Locate the mesh line and track the shaft angle from it (tacho-less); when False the
         declared speed is taken as exact and constant.
+    envelope_band_hz : (float, float), optional
+        Demodulation band of the envelope spectrum (around a chosen resonance), Hz; default
+        :func:`diagnostics.envelope.default_band`.
 
     Raises
     ------
@@ -138,6 +150,9 @@ def compute_features(signal: np.ndarray, fs_hz: float, *, pinion_hz: float, teet
     spec = amplitude_spectrum(x, fs_hz)
     if refine_speed:
         mesh0 = ts.refine_mesh_hz(spec, pinion_hz * teeth_pinion)
+        if abs(mesh0 / (pinion_hz * teeth_pinion) - 1) > 0.9 * ts.SEARCH_FRACTION:
+            warnings.append(f"mesh line found at the edge of the +-{ts.SEARCH_FRACTION:.0%}"
+                            " search window: the declared speed may be further off; check it")
         track = ts.track_angle(x, fs_hz, mesh0, teeth_pinion)
         if not track.tracked:
             warnings.append("mesh line too weak or unsteady for phase tracking: constant speed"
@@ -185,7 +200,7 @@ def compute_features(signal: np.ndarray, fs_hz: float, *, pinion_hz: float, teet
             top = m
     nan = float("nan")
 
-    band = env.default_band(fs_hz, mesh)
+    band = env.default_band(fs_hz, mesh) if envelope_band_hz is None else tuple(envelope_band_hz)
     es = env.envelope_spectrum(x, fs_hz, band)
     env_lines = []
     for name, f in shafts.items():
@@ -215,5 +230,6 @@ def compute_features(signal: np.ndarray, fs_hz: float, *, pinion_hz: float, teet
         sidebands=sbs, tsa=tsas,
         envelope={"band_hz": list(band), "lines": env_lines,
                   "compact": compact(es, min(nyq, 10 * pin * 3.5), 600)},
-        poincare={"velocity_m_s": pv[:1000].tolist(), "accel_m_s2": pa[:1000].tolist()},
+        poincare={"velocity_m_s": pv[:1000].tolist(), "accel_m_s2": pa[:1000].tolist(),
+                  "phase_plane": _phase_plane(velsig, x, fs_hz, mesh)},
         spectrum=spectrum, warnings=warnings)

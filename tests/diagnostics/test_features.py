@@ -92,8 +92,9 @@ def test_declared_speed_off_by_more_than_2_percent_warns_and_uses_the_refined():
     (np.full(60000, 2.5), {},
      "channel `signal` is constant (2.5): the sensor is disconnected or the wrong column was"
      " chosen"),
-    (np.clip(X, -1.2, 1.2), {},
-     None),  # message built below (run count depends on the signal)
+    (np.where((np.arange(X.size) % 20000) < 4, 10.0, X), {},
+     "channel `signal` is clipped: 4 flat runs of >= 3 samples at 10; lower the gain or use a"
+     " sensor with a larger range"),
     (X[:int(1.9 * FS)], {},
      "recording too short: 19.0 revolutions of the slower shaft (wheel, 10 Hz), at least 20"
      " needed: record at least 2 s"),
@@ -107,12 +108,19 @@ def test_declared_speed_off_by_more_than_2_percent_warns_and_uses_the_refined():
 def test_refusals_exact_messages(x, kw, msg):
     with pytest.raises(RecordingError) as e:
         _f(x, **kw)
-    if msg is None:
-        assert str(e.value).startswith("channel `signal` is clipped: ")
-        assert str(e.value).endswith(" flat runs of >= 3 samples at 1.2; lower the gain or use a"
-                                     " sensor with a larger range")
-    else:
-        assert str(e.value) == msg
+    assert str(e.value) == msg
+
+
+def test_envelope_spectrum_shows_the_once_per_rev_impacts():
+    # the impulse of X is a 4 kHz burst once per pinion revolution: demodulating 3-5 kHz shows
+    # the pinion order in the envelope spectrum
+    f = _f(X, envelope_band_hz=(3000.0, 5000.0))
+    lines = {(ln["shaft"], ln["order"]): ln for ln in f.envelope["lines"]}
+    assert lines["pinion", 1]["is_peak"]
+    assert abs(lines["pinion", 1]["hz"] - PINION_HZ) < 0.1
+    assert lines["pinion", 1]["amplitude"] > 3 * lines["wheel", 1]["amplitude"]
+    pp = f.to_dict()["poincare"]["phase_plane"]
+    assert len(pp["velocity_m_s"]) == len(pp["accel_m_s2"]) > 100
 
 
 def test_a_sampled_sine_peak_is_not_clipping():
