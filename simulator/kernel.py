@@ -1,0 +1,217 @@
+"""Compiled right-hand sides of the gear-pair equations of motion (numba ``njit``, cached on disk).
+
+Two forms of the same physics, selected by the integer ``model``:
+
+``MODEL_DIM`` (0)
+    Eq. (1)-(3) of the seed paper, dimensional, 12 states
+    ``x = [y_p, y_g, z_p, z_g, theta_p, theta_g, and their 6 velocities]`` (m, rad, m/s, rad/s).
+    The angles are the vibratory parts about the nominal rotation. Typos corrected per
+    ``shared/docs/model-notes.md``: third line an acceleration, last line ``-T_g + F_y R_g``,
+    one transmission-error displacement ``e(t)`` and its derivative in the damping bracket, the
+    same combination in both brackets. The mesh force acts along the tooth normal on the normal
+    mesh deflection ``delta_n = cos(b) (y_p - y_g + R_p theta_p - R_g theta_g)
+    + sin(b) (z_p - z_g) - e(t)``, with the backlash dead zone of normal half-clearance ``b``
+    (``+ h`` with wear) applied to ``delta_n``; the transverse part is ``F_n cos(b)``, the axial
+    part ``F_n sin(b)``.
+
+``MODEL_NONDIM`` (1)
+    Eq. (4)-(10), dimensionless, 10 states ``[zeta_1..zeta_5, their 5 derivatives]`` with
+    ``zeta_i = (y_p, y_g, z_p, z_g, R_p theta_p - R_g theta_g) / b_s`` and ``tau = w_n t``.
+    The paper's two relative displacements y_1, y_2 (Eq. 4-5) with their projected thresholds
+    (Eq. 17-18) are replaced by the one normal deflection
+    ``y_n = cos(b)(zeta_1 - zeta_2 + zeta_5) + sin(b)(zeta_3 - zeta_4) - e/b_s``, whose dead-zone
+    threshold is ``(b + h) / b_s`` (the dimensional form, made dimensionless), and the second
+    derivatives on the left of Eq. (10) are restored; zeta_5 has no support stiffness.
+
+Excitation tables
+    The mesh stiffness ``k`` and the static transmission error ``e`` are periodic cubic splines
+    over P mesh periods (1 by default; ``z_p`` when a once-per-revolution or per-tooth
+    effect is present; ``p[P_TABINV] = 1/P``), stored as ascending polynomial coefficients per
+    knot interval, ``tab[:, 0:4]`` for k (N/m) and ``tab[:, 4:8]`` for e (m), in powers of the
+    fractional position inside the interval (0..1). The table is read at the mesh cycle count ``u(t)``, computed from the
+    pinion angle by :func:`mesh_cycles` (the place where a speed fluctuation will modulate it).
+
+External forces
+    ``ext``, shape ``(m, 6)``: generalised forces on the six coordinates (N, N, N, N, N m, N m),
+    tabulated uniformly over one period of frequency ``p[P_EXTF]`` (Hz) and linearly
+    interpolated; ``None`` means none and compiles a specialisation without that code (numba
+    prunes the branch), so the paper's model pays nothing for the hook. Only the dimensional
+    model reads it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+MODEL_DIM = 0
+MODEL_NONDIM = 1
+N_STATE = (12, 10)
+
+# --- parameter vector layout, dimensional model (SI units) ---
+P_MP, P_MG, P_IP, P_IG, P_RP, P_RG = 0, 1, 2, 3, 4, 5
+P_KPY, P_KGY, P_KPZ, P_KGZ = 6, 7, 8, 9
+P_CPY, P_CGY, P_CPZ, P_CGZ, P_CM = 10, 11, 12, 13, 14
+P_COSB, P_SINB, P_BH, P_TP, P_TG = 15, 16, 17, 18, 19
+P_FMESH, P_TABINV, P_U0, P_EXTF, P_MH, P_KMEAN = 20, 21, 22, 23, 24, 25  # TABINV 1/periods
+P_IMP, P_IMG, P_IIP, P_IIG = 26, 27, 28, 29  # reciprocals of m_p, m_g, I_p, I_g
+# --- dimensionless model (Eq. 10 coefficients) ---
+D_ETA11, D_ETA21, D_ETA12, D_ETA22 = 30, 31, 32, 33
+D_K11, D_K21, D_K12, D_K22, D_K10, D_K20, D_K0 = 34, 35, 36, 37, 38, 39, 40
+D_EPS10, D_EPS20, D_EPS0, D_THR, D_FK30B = 41, 42, 43, 44, 45
+D_CYC, D_BS, D_WN = 46, 47, 48  # mesh cycles per unit tau, length scale b_s (m), w_n (rad/s)
+N_PARAM = 50
+
+
+@njit(cache=True, inline="always")
+def dead_zone(x, half_clearance):
+    """Backlash function, Eq. (16)/(22) in dimensional form: ``x -+ b`` outside ``|x| <= b``."""
+    if x > half_clearance:
+        return x - half_clearance
+    if x < -half_clearance:
+        return x + half_clearance
+    return 0.0
+
+
+@njit(cache=True, inline="always")
+def table_eval(tab, p, u):
+    """Stiffness k, TE e and de/du at mesh cycle ``u`` from the spline table (see module doc)."""
+    n = tab.shape[0]
+    v = u * p[P_TABINV]
+    v = (v - np.floor(v)) * n
+    i = int(v)
+    if i >= n:
+        i = n - 1
+    s = v - i
+    k = tab[i, 0] + s * (tab[i, 1] + s * (tab[i, 2] + s * tab[i, 3]))
+    e = tab[i, 4] + s * (tab[i, 5] + s * (tab[i, 6] + s * tab[i, 7]))
+    de = (tab[i, 5] + s * (2.0 * tab[i, 6] + 3.0 * s * tab[i, 7])) * (n * p[P_TABINV])
+    return k, e, de
+
+
+@njit(cache=True, inline="always")
+def mesh_cycles(model, t, p):
+    """Mesh cycles elapsed at time ``t`` and their rate (cycles per unit time of the model).
+
+    The pinion angle is nominal here (constant speed); a speed fluctuation (issue 6) modulates
+    it in this one place.
+    """
+    if model == MODEL_DIM:
+        return p[P_FMESH] * t + p[P_U0], p[P_FMESH]
+    return p[D_CYC] * t + p[P_U0], p[D_CYC]
+
+
+@njit(cache=True, inline="always")
+def mesh_deflection(model, t, x, p, tab):
+    """Normal mesh deflection and its rate: (m, m/s) or dimensionless (Eq. 4-5 combined)."""
+    u, rate = mesh_cycles(model, t, p)
+    k, e, de = table_eval(tab, p, u)
+    cb = p[P_COSB]
+    sb = p[P_SINB]
+    if model == MODEL_DIM:
+        rp = p[P_RP]
+        rg = p[P_RG]
+        dt_ = x[0] - x[1] + rp * x[4] - rg * x[5]
+        vt = x[6] - x[7] + rp * x[10] - rg * x[11]
+        return cb * dt_ + sb * (x[2] - x[3]) - e, cb * vt + sb * (x[8] - x[9]) - de * rate, k
+    bs = p[D_BS]
+    dn = cb * (x[0] - x[1] + x[4]) + sb * (x[2] - x[3]) - e / bs
+    vn = cb * (x[5] - x[6] + x[9]) + sb * (x[7] - x[8]) - de * rate / bs
+    return dn, vn, k
+
+
+@njit(cache=True, inline="always")
+def rhs_dim(t, x, p, tab, ext, dx):
+    """Eq. (1)-(3), dimensional (see module doc); writes dx/dt."""
+    u = p[P_FMESH] * t + p[P_U0]
+    k, e, de = table_eval(tab, p, u)
+    cb = p[P_COSB]
+    sb = p[P_SINB]
+    rp = p[P_RP]
+    rg = p[P_RG]
+    dn = cb * (x[0] - x[1] + rp * x[4] - rg * x[5]) + sb * (x[2] - x[3]) - e
+    vn = cb * (x[6] - x[7] + rp * x[10] - rg * x[11]) + sb * (x[8] - x[9]) - de * p[P_FMESH]
+    fn = k * dead_zone(dn, p[P_BH]) + p[P_CM] * vn  # normal mesh force, N
+    fy = fn * cb
+    fz = fn * sb
+    g0 = -fy
+    g1 = fy
+    g2 = -fz
+    g3 = fz
+    g4 = p[P_TP] - fy * rp
+    g5 = -p[P_TG] + fy * rg
+    if ext is not None:  # resolved at compile time: None compiles no external-force code
+        m = ext.shape[0]
+        s = t * p[P_EXTF]
+        s = (s - np.floor(s)) * m
+        i = int(s)
+        if i >= m:
+            i = m - 1
+        j = i + 1 if i + 1 < m else 0
+        a = s - i
+        g0 += ext[i, 0] + a * (ext[j, 0] - ext[i, 0])
+        g1 += ext[i, 1] + a * (ext[j, 1] - ext[i, 1])
+        g2 += ext[i, 2] + a * (ext[j, 2] - ext[i, 2])
+        g3 += ext[i, 3] + a * (ext[j, 3] - ext[i, 3])
+        g4 += ext[i, 4] + a * (ext[j, 4] - ext[i, 4])
+        g5 += ext[i, 5] + a * (ext[j, 5] - ext[i, 5])
+    dx[0] = x[6]
+    dx[1] = x[7]
+    dx[2] = x[8]
+    dx[3] = x[9]
+    dx[4] = x[10]
+    dx[5] = x[11]
+    dx[6] = (g0 - p[P_CPY] * x[6] - p[P_KPY] * x[0]) * p[P_IMP]
+    dx[7] = (g1 - p[P_CGY] * x[7] - p[P_KGY] * x[1]) * p[P_IMG]
+    dx[8] = (g2 - p[P_CPZ] * x[8] - p[P_KPZ] * x[2]) * p[P_IMP]
+    dx[9] = (g3 - p[P_CGZ] * x[9] - p[P_KGZ] * x[3]) * p[P_IMG]
+    dx[10] = g4 * p[P_IIP]
+    dx[11] = g5 * p[P_IIG]
+
+
+@njit(cache=True, inline="always")
+def rhs_nondim(t, x, p, tab, dx):
+    """Eq. (10), dimensionless (see module doc); k / k_mean multiplies the K coefficients."""
+    u = p[D_CYC] * t + p[P_U0]
+    k, e, de = table_eval(tab, p, u)
+    cb = p[P_COSB]
+    sb = p[P_SINB]
+    bs = p[D_BS]
+    dn = cb * (x[0] - x[1] + x[4]) + sb * (x[2] - x[3]) - e / bs
+    vn = cb * (x[5] - x[6] + x[9]) + sb * (x[7] - x[8]) - de * p[D_CYC] / bs
+    f = k / p[P_KMEAN] * dead_zone(dn, p[D_THR])
+    for i in range(5):
+        dx[i] = x[5 + i]
+    dx[5] = -2 * p[D_ETA11] * x[5] - p[D_K11] * x[0] - cb * (p[D_K10] * f + 2 * p[D_EPS10] * vn)
+    dx[6] = -2 * p[D_ETA21] * x[6] - p[D_K21] * x[1] + cb * (p[D_K20] * f + 2 * p[D_EPS20] * vn)
+    dx[7] = -2 * p[D_ETA12] * x[7] - p[D_K12] * x[2] - sb * (p[D_K10] * f + 2 * p[D_EPS10] * vn)
+    dx[8] = -2 * p[D_ETA22] * x[8] - p[D_K22] * x[3] + sb * (p[D_K20] * f + 2 * p[D_EPS20] * vn)
+    dx[9] = p[D_FK30B] - cb * (p[D_K0] * f + 2 * p[D_EPS0] * vn)
+
+
+@njit(cache=True, inline="always")
+def rhs(model, t, x, p, tab, ext, dx):
+    """Write dx/dt into ``dx``: Eq. (1)-(3) for MODEL_DIM, Eq. (10) for MODEL_NONDIM."""
+    if model == MODEL_DIM:
+        rhs_dim(t, x, p, tab, ext, dx)
+    else:
+        rhs_nondim(t, x, p, tab, dx)
+
+
+@njit(cache=True, inline="always")
+def measured(model, x, p):
+    """Pinion-housing acceleration, m/s^2: dynamic pinion transverse bearing force / modal mass.
+
+    The bearing force is ``k_py y_p + c_py y_p'``; its static part ``T_p / R_p`` (the mean of the
+    transverse mesh force in any bounded steady motion, by the torque balance) is removed, as an
+    AC-coupled accelerometer does.
+    """
+    if model == MODEL_DIM:
+        f = p[P_KPY] * x[0] + p[P_CPY] * x[6]
+    else:
+        f = p[P_KPY] * p[D_BS] * x[0] + p[P_CPY] * p[D_BS] * p[D_WN] * x[5]
+    return (f + p[P_TP] / p[P_RP]) / p[P_MH]
+
+
