@@ -64,7 +64,7 @@ def rk4_run(model, x0, t0, dt, n_skip, n_rec, spp, p, tab, ext, t_out, out, poin
     dt : float   step (s, or tau units)
     n_skip, n_rec : int   transient and recorded steps; ``n_rec`` a multiple of ``spp``
     spp : int   steps per mesh period
-    t_out : ndarray, shape (m,)   increasing output times in the recorded span
+    t_out : ndarray, shape (m,)   increasing output times >= t0 (any in the run are filled)
     out : ndarray, shape (m, n + 3)   filled: state, accel, delta_n, delta_n'
     poinc : ndarray, shape (n_rec // spp, n + 3)   filled at the start of each recorded period
     stats : ndarray, shape (7,)   acceleration moments over the recorded steps (accumulated)
@@ -87,9 +87,14 @@ def rk4_run(model, x0, t0, dt, n_skip, n_rec, spp, p, tab, ext, t_out, out, poin
     m_out = t_out.shape[0]
     j_out = 0
     n_tot = n_skip + n_rec
-    t_rec0 = t0 + n_skip * dt
-    while j_out < m_out and t_out[j_out] < t_rec0:
-        j_out += 1  # before the recorded span: not filled
+    while j_out < m_out and t_out[j_out] < t0:
+        j_out += 1  # before the start: not filled
+    while j_out < m_out and t_out[j_out] == t0:
+        row = out[j_out]
+        for c in range(n):
+            row[c] = x[c]
+        _derived(model, t0, x, p, tab, row, n)
+        j_out += 1
     h2 = 0.5 * dt
     for i in range(n_tot):
         t = t0 + i * dt

@@ -46,6 +46,8 @@ import math
 import numpy as np
 from numba import njit
 
+from simulator.backlash import dead_zone  # Eq. (16)/(22), dimensional, normal clearance
+
 MODEL_DIM = 0
 MODEL_NONDIM = 1
 N_STATE = (12, 10)
@@ -63,16 +65,6 @@ D_K11, D_K21, D_K12, D_K22, D_K10, D_K20, D_K0 = 34, 35, 36, 37, 38, 39, 40
 D_EPS10, D_EPS20, D_EPS0, D_THR, D_FK30B = 41, 42, 43, 44, 45
 D_CYC, D_BS, D_WN = 46, 47, 48  # mesh cycles per unit tau, length scale b_s (m), w_n (rad/s)
 N_PARAM = 50
-
-
-@njit(cache=True, inline="always")
-def dead_zone(x, half_clearance):
-    """Backlash function, Eq. (16)/(22) in dimensional form: ``x -+ b`` outside ``|x| <= b``."""
-    if x > half_clearance:
-        return x - half_clearance
-    if x < -half_clearance:
-        return x + half_clearance
-    return 0.0
 
 
 @njit(cache=True, inline="always")
