@@ -1,0 +1,58 @@
+"""``gearwatch simulate``: a simulated pinion-housing recording (interfaces.md)."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import typer
+
+
+def register(app: typer.Typer) -> None:
+    @app.command()
+    def simulate(
+        rpm: float = typer.Option(..., "--rpm", help="pinion shaft speed, r/min"),
+        torque_nm: float = typer.Option(..., "--torque-nm", help="pinion torque, N m"),
+        wear_mm: float = typer.Option(0.0, "--wear-mm", help="uniform flank wear depth h, mm"),
+        seconds: float = typer.Option(1.0, "--seconds", help="recorded duration after the "
+                                      "start-up transient, s"),
+        fs: float | None = typer.Option(None, "--fs", help="sampling rate, Hz (default: the "
+                                        "gearbox file's measurement rate)"),
+        out: Path | None = typer.Option(None, "--out", help="write CSV time_s,accel_m_s2 here"),
+        method: str = typer.Option("rk4", "--method", help="rk4 (fixed step) or dp45 "
+                                   "(adaptive Dormand-Prince)"),
+        gearbox: Path | None = typer.Option(None, "--gearbox", help="gearbox TOML file "
+                                            "(default: the reference gearbox)"),
+        as_json: bool = typer.Option(False, "--json", help="print a JSON summary on stdout"),
+    ) -> None:
+        """Simulate the 6-DOF gear pair and output the pinion-housing acceleration."""
+        import numpy as np
+
+        from simulator.dynamics import simulate as run
+        from simulator.params import load_gearbox, reference_gearbox
+        from simulator.sweeps import stats_features
+
+        gb = reference_gearbox() if gearbox is None else load_gearbox(gearbox)
+        r = run(gb, rpm=rpm, torque_nm=torque_nm, wear_mm=wear_mm, seconds=seconds, fs_hz=fs,
+                method=method)
+        a = r.accel_m_s2
+        if out is not None:
+            np.savetxt(out, np.column_stack([r.t_s, a]), delimiter=",", header="time_s,accel_m_s2",
+                       comments="", fmt="%.9g")
+            typer.echo(f"wrote {a.size} samples to {out}", err=True)
+        if as_json:
+            stats = np.array([a.size, a.sum(), (a**2).sum(), (a**3).sum(), (a**4).sum(),
+                              a.min(), a.max()])
+            rms, kurt, p2p = stats_features(stats)
+            typer.echo(json.dumps({
+                "rms": rms, "kurtosis": kurt, "peak_to_peak": p2p, "mesh_hz": r.mesh_hz,
+                "motion": r.motion, "pinion_hz": r.pinion_hz, "wheel_hz": r.wheel_hz,
+                "fs_hz": r.fs_hz, "seconds": float(seconds), "wear_mm": float(wear_mm),
+                "transient_mesh_periods": r.transient_periods,
+                "motion_evidence": {k: (None if isinstance(v, float) and v != v else v)
+                                    for k, v in r.motion_evidence.items()},
+            }))
+        elif out is None:
+            sys.stdout.write("time_s,accel_m_s2\n")
+            np.savetxt(sys.stdout, np.column_stack([r.t_s, a]), delimiter=",", fmt="%.9g")
