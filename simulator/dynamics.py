@@ -25,7 +25,10 @@ from simulator import integrators as ig
 from simulator import kernel as kn
 from simulator.excitation import GearPairModel
 
-TRANSIENT_DECAY_FACTOR = 1e6  # start-up transient decays to 1e-6 of its initial size
+# The start-up offset from the attractor is at most of the order of the transmission-error
+# amplitude (~0.1 b_s); decaying it 1e4-fold leaves 1e-5 b_s, 100x below the Poincaré
+# return tolerance of simulator.motion (PERIOD_TOL = 1e-3 b_s).
+TRANSIENT_DECAY_FACTOR = 1e4
 MIN_TRANSIENT_PERIODS = 20  # never fewer mesh periods than this (nonlinear settling)
 STEPS_PER_FASTEST_PERIOD = 40  # RK4 steps per period of the highest linearised mode
 MIN_STEPS_PER_MESH = 32  # and at least this many per mesh period
@@ -132,9 +135,10 @@ def transient_periods(m: GearPairModel) -> int:
 
 
 def steps_per_mesh(m: GearPairModel) -> int:
-    """RK4 steps per mesh period: STEPS_PER_FASTEST_PERIOD per period of the fastest mode."""
+    """RK4 steps per mesh period: STEPS_PER_FASTEST_PERIOD per period of the fastest mode,
+    and at least MIN_STEPS_PER_MESH (to follow the stiffness and TE tables)."""
     f, _ = linear_modes(m)
-    fmax = max(float(np.max(f)), m.mesh_hz)
+    fmax = float(np.max(f))
     return max(MIN_STEPS_PER_MESH, math.ceil(STEPS_PER_FASTEST_PERIOD * fmax / m.mesh_hz))
 
 

@@ -23,7 +23,7 @@ import numpy as np
 PERIOD_TOL = 1e-3  # return distance, in units of the relative-motion scales, counting as "same"
 MAX_PERIOD = 16  # longest period named period-n
 LYAPUNOV_TOL = 0.01  # per mesh period; above it the motion is chaotic
-LYAPUNOV_PERIODS = 300  # mesh periods over which the exponent is averaged
+LYAPUNOV_PERIODS = 200  # mesh periods over which the exponent is averaged
 LYAPUNOV_BURN = 20  # periods to align the separation first
 LYAPUNOV_D0 = 1e-7  # initial separation, in units of the relative-motion scales
 
