@@ -128,6 +128,8 @@ def build(gb, *, wear_mm: float = 0.0, rpm: float, torque_nm: float,
     Stiffness ``k_m(t)`` (potential-energy method, worn by ``wear_mm``, Eq. 11-14, 20-21), static
     transmission error (Eq. 15), normal half-clearance widened by the wear (Eq. 22-24), mesh
     damping (Eq. 19) from the mean stiffness, masses and inertias, all from issue 2's modules.
+    The tooth normal is taken at the base helix angle beta_b (``helix_angle_rad`` of the
+    result); k, e and c_m are converted from the transverse line of action to the normal.
     """
     from simulator import backlash, bodies, damping, geometry, stiffness, transmission_error, wear
 
@@ -150,7 +152,17 @@ def build(gb, *, wear_mm: float = 0.0, rpm: float, torque_nm: float,
         grid = np.arange(n) / n
         k = np.interp(grid, phase, k, period=1.0)
         e = np.interp(grid, phase, e, period=1.0)
-    k_mean = float(ms.mean_n_m)
+    # issue 2 refers k_m, e and c_m (Eq. 19) to the transverse line of action; the kernel's
+    # mesh spring acts on the normal deflection, inclined at the base helix angle beta_b in
+    # the plane of action: k_n = k_t / cos^2(beta_b), e_n = e_t cos(beta_b),
+    # c_n = c_t / cos^2(beta_b), so the torsional coordinate R_p theta_p - R_g theta_g still
+    # sees k_t, c_t and e_t exactly.
+    beta_b = float(geo.base_helix_angle_rad)
+    cb2 = math.cos(beta_b) ** 2
+    k = k / cb2
+    e = e * math.cos(beta_b)
+    k_mean = float(ms.mean_n_m) / cb2
+    c_m = float(damping.mesh_damping(gb, float(ms.mean_n_m))) / cb2
     sup = gb.supports
     return GearPairModel(
         mass_pinion_kg=float(bp.mass_pinion_kg), mass_wheel_kg=float(bp.mass_wheel_kg),
@@ -161,8 +173,7 @@ def build(gb, *, wear_mm: float = 0.0, rpm: float, torque_nm: float,
         k_py_n_m=sup.bearing_stiffness_transverse_n_m, k_gy_n_m=sup.bearing_stiffness_transverse_n_m,
         k_pz_n_m=sup.bearing_stiffness_axial_n_m, k_gz_n_m=sup.bearing_stiffness_axial_n_m,
         bearing_damping_ratio=sup.bearing_damping_ratio,
-        mesh_damping_n_s_m=float(damping.mesh_damping(gb, k_mean)),
-        helix_angle_rad=math.radians(gb.gear_pair.helix_angle_deg),
+        mesh_damping_n_s_m=c_m, helix_angle_rad=beta_b,
         half_clearance_m=float(wear.half_clearance_m(gb, wear_mm)),
         torque_pinion_nm=float(torque_nm),
         teeth_pinion=gb.gear_pair.teeth_pinion, teeth_wheel=gb.gear_pair.teeth_wheel,

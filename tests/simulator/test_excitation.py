@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from simulator import dynamics, excitation, stiffness, transmission_error
+from simulator.geometry import GearGeometry
 from simulator.params import reference_gearbox
 from tests.conftest import REPO
 
@@ -36,10 +37,17 @@ def test_spline_table_reproduces_its_samples_and_is_periodic():
 def test_build_uses_the_stiffness_side_tables(gb):
     m = excitation.build(gb, rpm=4380.0, torque_nm=100.0, wear_mm=0.1)
     ms = stiffness.mesh_stiffness(gb, wear_mm=0.1)
+    cb = np.cos(GearGeometry.from_gearbox(gb).base_helix_angle_rad)
+    assert m.helix_angle_rad == pytest.approx(np.arccos(cb))
     k, e = excitation.table_values(m.table, 1, ms.phase)
-    np.testing.assert_allclose(k, ms.stiffness_n_m, rtol=1e-12)
-    np.testing.assert_allclose(e, transmission_error.static_te_m(gb, ms.phase), atol=1e-18)
-    assert m.k_mean_n_m == pytest.approx(ms.mean_n_m)
+    # transverse-line-of-action values (issue 2) referred to the tooth normal
+    np.testing.assert_allclose(k * cb**2, ms.stiffness_n_m, rtol=1e-12)
+    np.testing.assert_allclose(e / cb, transmission_error.static_te_m(gb, ms.phase), atol=1e-18)
+    assert m.k_mean_n_m * cb**2 == pytest.approx(ms.mean_n_m)
+    # so the torsional mode sees k_t: the linearised mesh stiffness on R_p theta_p is k_t
+    _, _, stiff, _ = dynamics.linear_matrices(m)
+    rp = m.base_radius_pinion_m
+    assert stiff[4, 4] / rp**2 == pytest.approx(ms.mean_n_m, rel=1e-12)
     assert m.half_clearance_m == pytest.approx(40e-6 + 0.1e-3)
     assert m.mesh_hz == pytest.approx(2628.0)
     assert m.wheel_hz == pytest.approx(29.2)
