@@ -305,7 +305,8 @@ def run(m: GearPairModel, *, seconds: float = 1.0, fs_hz: float = 25600.0,
         cls, ev = "unclassified", {}
     return SimulationResult(
         t_s=t_out - t_rec0, accel_m_s2=out[:, ns + ig.C_ACCEL].copy(), states=out[:, :ns].copy(),
-        mesh_deflection_m=out[:, ns + ig.C_DN].copy(), mesh_velocity_m_s=out[:, ns + ig.C_VN].copy(),
+        mesh_deflection_m=out[:, ns + ig.C_DN].copy(),
+        mesh_velocity_m_s=out[:, ns + ig.C_VN].copy(),
         poincare=px.copy(), poincare_velocity=pv.copy(), mesh_hz=m.mesh_hz, pinion_hz=m.pinion_hz,
         wheel_hz=m.wheel_hz, fs_hz=float(fs_hz), motion=cls, motion_evidence=ev,
         transient_periods=n_tr, steps_per_mesh=spp, method=method, model=m)

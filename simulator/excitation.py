@@ -19,7 +19,6 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 
-
 def spline_table(k_n_m: np.ndarray, e_m: np.ndarray, periods: int = 1) -> np.ndarray:
     """Periodic cubic-spline table of stiffness and transmission error for the kernel.
 
@@ -170,7 +169,8 @@ def build(gb, *, wear_mm: float = 0.0, rpm: float, torque_nm: float,
         inertia_wheel_kg_m2=float(bp.inertia_wheel_kg_m2),
         base_radius_pinion_m=float(geo.base_radius_pinion_m),
         base_radius_wheel_m=float(geo.base_radius_wheel_m),
-        k_py_n_m=sup.bearing_stiffness_transverse_n_m, k_gy_n_m=sup.bearing_stiffness_transverse_n_m,
+        k_py_n_m=sup.bearing_stiffness_transverse_n_m,
+        k_gy_n_m=sup.bearing_stiffness_transverse_n_m,
         k_pz_n_m=sup.bearing_stiffness_axial_n_m, k_gz_n_m=sup.bearing_stiffness_axial_n_m,
         bearing_damping_ratio=sup.bearing_damping_ratio,
         mesh_damping_n_s_m=c_m, helix_angle_rad=beta_b,

@@ -28,8 +28,9 @@ Excitation tables
     over P mesh periods (1 by default; ``z_p`` when a once-per-revolution or per-tooth
     effect is present; ``p[P_TABINV] = 1/P``), stored as ascending polynomial coefficients per
     knot interval, ``tab[:, 0:4]`` for k (N/m) and ``tab[:, 4:8]`` for e (m), in powers of the
-    fractional position inside the interval (0..1). The table is read at the mesh cycle count ``u(t)``, computed from the
-    pinion angle by :func:`mesh_cycles` (the place where a speed fluctuation will modulate it).
+    fractional position inside the interval (0..1). The table is read at the mesh cycle count
+    ``u(t)``, computed from the pinion angle by :func:`mesh_cycles` (the place where a speed
+    fluctuation will modulate it).
 
 External forces
     ``ext``, shape ``(m, 6)``: generalised forces on the six coordinates (N, N, N, N, N m, N m),
@@ -40,8 +41,6 @@ External forces
 """
 
 from __future__ import annotations
-
-import math
 
 import numpy as np
 from numba import njit

@@ -109,10 +109,10 @@ def lyapunov(m, x_start: np.ndarray, t_start: float, spp: int,
     d_dir[10] /= m.base_radius_pinion_m
     d_dir[11] /= m.base_radius_wheel_m
     dt = 1.0 / m.mesh_hz / spp
+    ext = None if m.ext is None else np.ascontiguousarray(m.ext, dtype=float)
     lam, logs = integrators.rk4_lyapunov(kernel.MODEL_DIM, np.asarray(x_start, dtype=float),
                                          t_start, dt, n_periods, spp, LYAPUNOV_BURN, p, m.table,
-                                         None if m.ext is None else np.ascontiguousarray(m.ext, dtype=float), d_dir,
-                                         LYAPUNOV_D0, ls, vs)
+                                         ext, d_dir, LYAPUNOV_D0, ls, vs)
     return float(lam), logs
 
 

@@ -33,7 +33,8 @@ def model(*, pinion_hz=73.0, torque_nm=100.0, half_clearance_m=40e-6, k_var=0.1,
           te2_um=1.2, sub_um=0.0, periods=1, zeta_b=0.04, mesh_zeta=0.06, n=256, **kw):
     me = IP * IG / (IP * RG**2 + IG * RP**2)
     cm = 2 * mesh_zeta * math.sqrt(KMEAN * me)
-    args = dict(mass_pinion_kg=MP, mass_wheel_kg=MG, inertia_pinion_kg_m2=IP,
+    args = dict(  # noqa: C408 - keyword form mirrors the dataclass
+        mass_pinion_kg=MP, mass_wheel_kg=MG, inertia_pinion_kg_m2=IP,
                 inertia_wheel_kg_m2=IG, base_radius_pinion_m=RP, base_radius_wheel_m=RG,
                 k_py_n_m=6e8, k_gy_n_m=6e8, k_pz_n_m=3e8, k_gz_n_m=3e8,
                 bearing_damping_ratio=zeta_b, mesh_damping_n_s_m=cm,

@@ -94,3 +94,17 @@ def test_warm_start_costs_no_compile():
                          capture_output=True, text=True).stdout.split()
     misses, hits = out[-2], out[-1]
     assert int(misses) == 0 and int(hits) >= 1
+
+
+def test_paper_fit_gearbox_differs_from_the_reference_only_in_the_searched_values(gb):
+    from simulator.params import load_gearbox
+
+    fit = load_gearbox(REPO / "simulator" / "data" / "paper_fit_gearbox.toml")
+    d_ref, d_fit = gb.to_dict(), fit.to_dict()
+    changed = {(sec, k) for sec in d_ref if isinstance(d_ref[sec], dict)
+               for k in d_ref[sec] if d_ref[sec][k] != d_fit[sec][k]}
+    assert changed <= {("supports", "mesh_damping_ratio"), ("mesh", "half_backlash_um"),
+                       ("mesh", "static_te_mesh_harmonic_1_um"),
+                       ("mesh", "static_te_mesh_harmonic_2_um")}
+    assert changed  # the search did change something
+    assert gb.supports.mesh_damping_ratio == 0.06  # reference defaults untouched

@@ -22,8 +22,8 @@ def register(app: typer.Typer) -> None:
         torque_nm: float | None = typer.Option(None, "--torque-nm", help="pinion torque, N m "
                                                "(default: the test-bench torque)"),
         periods: int = typer.Option(300, "--periods", help="recorded mesh periods per value"),
-        gearbox: Path | None = typer.Option(None, "--gearbox", help="gearbox TOML file"),
-        out: Path | None = typer.Option(None, "--out", help="write the full result (JSON) here"),
+        gearbox: Path | None = typer.Option(None, "--gearbox", help="gearbox TOML file"),  # noqa: B008
+        out: Path | None = typer.Option(None, "--out", help="write the full result (JSON) here"),  # noqa: B008
         as_json: bool = typer.Option(False, "--json", help="print one JSON object on stdout"),
     ) -> None:
         """Per value: the Poincaré samples of the mesh deflection and the motion class."""

@@ -19,10 +19,10 @@ def register(app: typer.Typer) -> None:
                                       "start-up transient, s"),
         fs: float | None = typer.Option(None, "--fs", help="sampling rate, Hz (default: the "
                                         "gearbox file's measurement rate)"),
-        out: Path | None = typer.Option(None, "--out", help="write CSV time_s,accel_m_s2 here"),
+        out: Path | None = typer.Option(None, "--out", help="write CSV time_s,accel_m_s2 here"),  # noqa: B008
         method: str = typer.Option("rk4", "--method", help="rk4 (fixed step) or dp45 "
                                    "(adaptive Dormand-Prince)"),
-        gearbox: Path | None = typer.Option(None, "--gearbox", help="gearbox TOML file "
+        gearbox: Path | None = typer.Option(None, "--gearbox", help="gearbox TOML file "  # noqa: B008
                                             "(default: the reference gearbox)"),
         as_json: bool = typer.Option(False, "--json", help="print a JSON summary on stdout"),
     ) -> None:
