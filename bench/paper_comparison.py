@@ -339,9 +339,9 @@ def narrative_a(gb, ref, spec):
     return (
         "**Where the reference gearbox differs, and why.** At the test-bench load the static "
         f"normal mesh deflection is {d:.2f} um while the static transmission error swings "
-        f"+-{te:.2f} um (normal direction): the load cannot hold the teeth together against the error, they "
-        f"separate and impact inside the +-{b:.0f} um clearance, and this motion is chaotic "
-        "at almost "
+        f"+-{te:.2f} um (normal direction): the load cannot hold the teeth together against "
+        f"the error, they separate and impact inside the +-{b:.0f} um clearance, and this "
+        "motion is chaotic at almost "
         "every shaft frequency (positive largest Lyapunov exponent, 0-1 K near 1). The paper's "
         "period-1 window at 40-55 Hz, which needs the teeth to stay in contact, is therefore "
         "absent; the chaos above 72 Hz and the chaotic test-bench state at 4380 r/min are "
