@@ -39,8 +39,10 @@ def user_rhs(gb, m):
     """Eq. (1)-(3) as a user would write them: plain Python/numpy, scipy splines."""
     ms = stiffness.mesh_stiffness(gb)
     u = np.append(ms.phase, 1.0)
-    k_s = CubicSpline(u, np.append(ms.stiffness_n_m, ms.stiffness_n_m[0]), bc_type="periodic")
-    e0 = transmission_error.static_te_m(gb, ms.phase)
+    cbb = math.cos(m.helix_angle_rad)  # base helix angle: transverse -> normal
+    kn = ms.stiffness_n_m / cbb**2
+    k_s = CubicSpline(u, np.append(kn, kn[0]), bc_type="periodic")
+    e0 = transmission_error.static_te_m(gb, ms.phase) * cbb
     e_s = CubicSpline(u, np.append(e0, e0[0]), bc_type="periodic")
     de_s = e_s.derivative()
     cb, sb = math.cos(m.helix_angle_rad), math.sin(m.helix_angle_rad)

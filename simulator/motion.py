@@ -7,7 +7,8 @@ The Poincaré section samples the normal mesh deflection and its rate once per m
    within ``tol`` of the point n samples earlier (distances in the relative-motion scales
    b_s and b_s w_mesh) — clustering the section into n points;
 2. otherwise the largest Lyapunov exponent, by two nearby trajectories renormalised once per
-   mesh period (:func:`simulator.integrators.rk4_lyapunov`): chaotic if it exceeds
+   mesh period (:func:`simulator.integrators.rk4_lyapunov`; a short estimate first, accepted
+   when clearly positive, else the full LYAPUNOV_PERIODS average): chaotic if it exceeds
    :data:`LYAPUNOV_TOL` per mesh period, quasi-periodic if not; the 0-1 test for chaos
    (Gottwald & Melbourne 2009, correlation method) on the Poincaré series is reported beside it
    as corroborating evidence (K near 1: chaos, near 0: regular).
@@ -25,6 +26,8 @@ MAX_PERIOD = 16  # longest period named period-n
 LYAPUNOV_TOL = 0.01  # per mesh period; above it the motion is chaotic
 LYAPUNOV_PERIODS = 200  # mesh periods over which the exponent is averaged
 LYAPUNOV_BURN = 20  # periods to align the separation first
+LYAPUNOV_SHORT_PERIODS = 80  # first, short estimate ...
+LYAPUNOV_CLEAR = 5 * LYAPUNOV_TOL  # ... accepted when it is this clearly positive
 LYAPUNOV_D0 = 1e-7  # initial separation, in units of the relative-motion scales
 
 
@@ -58,18 +61,18 @@ def zero_one_test(phi: np.ndarray, n_c: int = 64, seed: int = 0) -> float:
     phi = phi - phi.mean()
     rng = np.random.default_rng(seed)
     ncut = n_tot // 10
-    j = np.arange(1, n_tot + 1)
+    j = np.arange(1, n_tot + 1)[:, None]
     ns = np.arange(1, ncut + 1)
-    ks = []
-    for c in rng.uniform(math.pi / 5, 4 * math.pi / 5, n_c):
-        p = np.cumsum(phi * np.cos(j * c))
-        q = np.cumsum(phi * np.sin(j * c))
-        msd = np.array([np.mean((p[n:] - p[:-n]) ** 2 + (q[n:] - q[:-n]) ** 2) for n in ns])
-        d = msd - (phi.mean() ** 2) * (1 - np.cos(ns * c)) / (1 - math.cos(c))
-        if np.std(d) == 0:
-            ks.append(0.0)
-            continue
-        ks.append(float(np.corrcoef(ns, d)[0, 1]))
+    c = rng.uniform(math.pi / 5, 4 * math.pi / 5, n_c)[None, :]
+    p = np.cumsum(phi[:, None] * np.cos(j * c), axis=0)  # (N, n_c)
+    q = np.cumsum(phi[:, None] * np.sin(j * c), axis=0)
+    msd = np.array([np.mean((p[n:] - p[:-n]) ** 2 + (q[n:] - q[:-n]) ** 2, axis=0)
+                    for n in ns])  # (ncut, n_c)
+    d = msd - (phi.mean() ** 2) * (1 - np.cos(ns[:, None] * c)) / (1 - np.cos(c))
+    dn = d - d.mean(axis=0)
+    nn = ns - ns.mean()
+    den = np.sqrt(np.sum(dn**2, axis=0) * np.sum(nn**2))
+    ks = np.where(den > 0, (nn @ dn) / np.where(den > 0, den, 1.0), 0.0)
     return float(np.median(ks))
 
 
@@ -127,7 +130,12 @@ def classify_model(m, px: np.ndarray, pv: np.ndarray, *, x_start: np.ndarray, t_
     lam_p = None
     extra: dict[str, Any] = {}
     if not n:
-        lam, _ = lyapunov(m, x_start, t_start, spp)
+        # sequential: a short estimate settles clear chaos; otherwise the full average
+        lam, _ = lyapunov(m, x_start, t_start, spp, n_periods=LYAPUNOV_SHORT_PERIODS)
+        extra["lyapunov_periods"] = LYAPUNOV_SHORT_PERIODS
+        if lam / m.mesh_hz < LYAPUNOV_CLEAR:
+            lam, _ = lyapunov(m, x_start, t_start, spp)
+            extra["lyapunov_periods"] = LYAPUNOV_PERIODS
         lam_p = lam / m.mesh_hz
         extra["lyapunov_per_s"] = lam
     cls, ev = classify(px, pv, ls, vs, lam_p)
