@@ -56,3 +56,23 @@ def test_bifurcation_rejects_bad_arguments():
         sweeps.bifurcation(gb, over="wear_mm", values=[0.1], torque_nm=100.0)
     with pytest.raises(ValueError, match="`values`"):
         sweeps.bifurcation(gb, over="shaft_hz", values=[], torque_nm=100.0)
+
+
+def test_wear_sweep_on_the_reference_gearbox():
+    from simulator.params import reference_gearbox
+
+    r = sweeps.bifurcation(reference_gearbox(), over="wear_mm", values=[0.0, 0.3], rpm=3000.0,
+                           torque_nm=2000.0, periods=20, workers=1)
+    assert r.over == "wear_mm" and r.poincare.shape == (2, 20)
+    # a heavy load keeps the teeth in contact: period-1, and the clearance b + h never matters
+    assert r.motion == ["period-1", "period-1"]
+    assert np.all(r.rms > 0)
+
+
+def test_transient_rule_follows_the_slowest_decay_rate():
+    m = syn.model()
+    _, rates = dynamics.linear_modes(m)
+    expected = np.log(dynamics.TRANSIENT_DECAY_FACTOR) / rates.min() * m.mesh_hz
+    assert dynamics.transient_periods(m) == int(np.ceil(expected))
+    slower = syn.model(zeta_b=0.02)  # half the bearing damping: about twice the periods
+    assert dynamics.transient_periods(slower) > 1.6 * dynamics.transient_periods(m)
