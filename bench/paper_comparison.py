@@ -90,7 +90,10 @@ def score(p, base, workers):
     s2 = high.count("chaotic") / len(high)
     s3 = (0.5 if low[1] == "period-1" else 0.0) + (0.5 if "period-2" in wear and
                                                    low[1] == "period-1" else 0.0)
-    return s1 + s2 + s3, {"low": code(low), "high": code(high), "wear43": code(wear)}
+    ev_high = r.evidence[len(S_LOW):len(S_LOW) + len(S_HIGH)]
+    lam = float(np.mean([e.get("lyapunov_per_mesh_period") or 0.0 for e in ev_high]))
+    return s1 + s2 + s3, {"low": code(low), "high": code(high), "wear43": code(wear),
+                          "lam_high": lam}
 
 
 def search(workers, log):
@@ -113,7 +116,7 @@ def search(workers, log):
         s, det = score(p, base, workers)
         tried.append((s, p, det))
         log(f"  random {len(tried):3d}: score {s:.2f} {det} {fmt(p)}")
-    tried.sort(key=lambda x: -x[0])
+    tried.sort(key=lambda x: (-x[0], -x[2]['lam_high']))
     for i in range(N_LOCAL):
         _, p0, _ = tried[i % 6]
         p = {}
@@ -123,8 +126,37 @@ def search(workers, log):
         s, det = score(p, base, workers)
         tried.append((s, p, det))
         log(f"  local  {len(tried):3d}: score {s:.2f} {det} {fmt(p)}")
-        tried.sort(key=lambda x: -x[0])
+        tried.sort(key=lambda x: (-x[0], -x[2]['lam_high']))
     return tried, time.time() - t0
+
+
+REFINE_TOP = 8  # tied top sets re-scored on the full 0.5 Hz grid
+
+
+def fine_score(classes):
+    """Full-grid agreement with Fig. 6 in [0, 3]: period-1 share over 40-55 Hz, chaos share
+    above 72 Hz, and non-chaotic share over 55-72 Hz (the paper: chaos only above ~72 Hz)."""
+    c = np.asarray(classes)
+    low, mid, high = c[SHAFT <= 55], c[(SHAFT > 55) & (SHAFT <= 72)], c[SHAFT > 72]
+    return (float(np.mean(low == "period-1")) + float(np.mean(high == "chaotic"))
+            + float(np.mean(mid != "chaotic")))
+
+
+def refine(tried, workers):
+    t0 = time.time()
+    base = excitation.build(reference_gearbox(), rpm=60 * 43.0, torque_nm=100.0)
+    top = [t for t in tried if t[0] == tried[0][0]][:REFINE_TOP]
+    out = []
+    for _, p, _ in top:
+        ms = [variant(base.with_speed(f), p, 0.0) for f in SHAFT]
+        r = run_models(ms, SEARCH_PERIODS, workers)
+        out.append((fine_score(r.motion), p, code(r.motion)))
+    out.sort(key=lambda x: -x[0])
+    REFINED[:] = out
+    return out, time.time() - t0
+
+
+REFINED: list = []
 
 
 def fmt(p):
@@ -255,7 +287,11 @@ def main() -> None:
     rb3, sp3 = bench_spectrum(gb, t_ref, 0.3)
     log("part B: search")
     tried, t_search = search(args.workers, log)
+    log("refining the tied top sets on the full shaft grid")
+    refined, t_ref = refine(tried, args.workers)
+    t_search += t_ref
     best_s, best_p, best_d = tried[0]
+    best_p = refined[0][1]
     fit = write_toml(best_p)
     log(f"best {best_s:.2f} {best_d} {fmt(best_p)}; verifying")
     fitres = part_a(fit, best_p["torque_nm"], args.workers, "paper_fit")
@@ -311,12 +347,21 @@ def render(gb, ref, spec, tried, t_search, fitres, best_p, fitspec, t_all):
           f"h = {', '.join(f'{h:g}' for h in S_WEAR)} mm at 43 Hz (want period-1 at h = 0 and "
           f"period-2 when worn), {SEARCH_PERIODS} recorded periods per point; score 0-3. "
           f"Search time {t_search:.0f} s.", "",
-          "| rank | score | 40-55 Hz | 73-80 Hz | 43 Hz wear | parameters |",
-          "|---|---|---|---|---|---|"]
+          "Ties are ranked by the mean largest Lyapunov exponent over 73-80 Hz (stronger "
+          "chaos first).", "",
+          "| rank | score | 40-55 Hz | 73-80 Hz | mean exponent 73-80 Hz | 43 Hz wear | "
+          "parameters |",
+          "|---|---|---|---|---|---|---|"]
     for i, (s, p, d) in enumerate(tried[:8]):
-        L.append(f"| {i + 1} | {s:.2f} | `{d['low']}` | `{d['high']}` | `{d['wear43']}` | "
-                 f"{fmt(p)} |")
-    L += ["", f"Best set (score {best_s:.2f} of 3): {fmt(best_p)}, written as "
+        L.append(f"| {i + 1} | {s:.2f} | `{d['low']}` | `{d['high']}` | {d['lam_high']:+.3f} | "
+                 f"`{d['wear43']}` | {fmt(p)} |")
+    L += ["", f"The {len(REFINED)} best-scoring sets re-scored on the full 0.5 Hz grid "
+          "(period-1 share over 40-55 Hz + chaos share above 72 Hz + non-chaotic share over "
+          f"55-72 Hz, 0-3; {SEARCH_PERIODS} recorded periods):", "",
+          "| fine score | 40-80 Hz code | parameters |", "|---|---|---|"]
+    L += [f"| {fs:.2f} | `{cd}` | {fmt(p)} |" for fs, p, cd in REFINED]
+    L += ["", f"Best set (coarse score {best_s:.2f} of 3, fine score {REFINED[0][0]:.2f} of 3): "
+          f"{fmt(best_p)}, written as "
           "`simulator/data/paper_fit_gearbox.toml` (load is an operating point: pass "
           f"`--torque-nm {best_p['torque_nm']:.0f}`). Verified at full resolution:", "",
           section(fitres, best_p["torque_nm"]), "Test bench with the fitted set:", "",
@@ -366,23 +411,47 @@ def _loss(gb, h):
     return 100 * (1 - excitation.build(gb, rpm=2700.0, torque_nm=100.0, wear_mm=h).k_mean_n_m / k0)
 
 
+def _runs(classes):
+    out = []
+    for c in classes:
+        if not out or out[-1] != c:
+            out.append(c)
+    return out
+
+
 def narrative_b(fitres, best_p, tried, fitspec):
     w43 = fitres["wear43"].motion
     ev75 = fitres["resp75"].motion_evidence
     r_bench = fitspec[0]
+    top = [t for t in tried if t[0] == tried[0][0]]
+    cls = np.asarray(fitres["shaft"].motion)
+    lowc, midc, highc = cls[SHAFT <= 55], cls[(SHAFT > 55) & (SHAFT <= 72)], cls[SHAFT > 72]
+    lam75 = ev75.get("lyapunov_per_mesh_period") or 0.0
     found = "period-2" in w43 and w43[0] == "period-1"
     any43 = any("2" in d["wear43"] for _, _, d in tried)
     return (
-        "**What the search found.** The shaft-frequency sequence of Fig. 6 is reproduced in "
-        "its coarse form: period-1 over the low range up to the high-60s Hz, a period-doubling "
-        "and quasi-periodic transition near 70-72 Hz, and chaos above (the paper's "
-        "intermediate 1 -> 2 -> 1 -> 2 stages are not all resolved). It needs a load of "
-        f"about {best_p['torque_nm']:.0f} N m, so that the static deflection approaches the "
-        "transmission-error swing and the teeth separate only when the dynamic response grows "
-        "with speed. The chaos of this set is weak: at 75 Hz the largest exponent is "
+        "**What the search found.** With the chosen set the full-resolution shaft sweep gives "
+        f"period-1 at {np.mean(lowc == 'period-1') * 100:.0f} % of the points of 40-55 Hz, "
+        f"chaos at {np.mean(highc == 'chaotic') * 100:.0f} % of the points above 72 Hz and "
+        f"at {np.mean(midc == 'chaotic') * 100:.0f} % of those of 55-72 Hz, where the paper "
+        "has none; over 55-72 Hz it shows, in order, "
+        + " -> ".join(_runs(midc))
+        + " (the paper: 1 -> 2 -> 1 -> 2 -> chaos). What it needs is a "
+        "transmission-error swing small enough against the static deflection that the teeth "
+        "stay in contact at low speed and separate only when the dynamic response grows near "
+        "the mesh resonance; the load itself is not identified: the sets tied at the top score "
+        f"span {min(p['torque_nm'] for _, p, _ in top):.0f}-"
+        f"{max(p['torque_nm'] for _, p, _ in top):.0f} N m with TE scaled by "
+        f"{min(p['te_scale'] for _, p, _ in top):.2f}-"
+        f"{max(p['te_scale'] for _, p, _ in top):.2f}"
+        f" and half-backlash {min(p['half_backlash_um'] for _, p, _ in top):.0f}-"
+        f"{max(p['half_backlash_um'] for _, p, _ in top):.0f} um. The chosen set's chaos: "
+        "at 75 Hz the largest exponent is "
         f"{ev75.get('lyapunov_per_mesh_period', float('nan')):+.3f} per mesh period (threshold "
         f"{motion.LYAPUNOV_TOL}), and the test-bench point (4380 r/min, 1 s record) classifies "
-        f"as {r_bench.motion}; near this boundary the class depends on the record length. "
+        f"as {r_bench.motion}"
+        + ("; this chaos is weak, so near the threshold the class depends on the record "
+           "length. " if lam75 < 3 * motion.LYAPUNOV_TOL else ". ")
         + ("The wear-driven period-1 -> period-2 change at 43 Hz is reproduced by this set."
            if found else
            "The wear-driven period-1 -> period-2 change at 43 Hz (Fig. 9) is NOT reproduced "
@@ -393,6 +462,9 @@ def narrative_b(fitres, best_p, tried, fitspec):
            "stiffness drop, and its dimensionless threshold 1 + h (Eq. 22) may have taken h in "
            "units of the gap b rather than in mm; either would make wear act much more "
            "strongly than the dimensional form implemented here.")
+        + f" At 72.5 Hz wear gives {segments(WEAR, fitres['wear72.5'].motion)} (the paper: "
+        "chaos turning to period-2/4); here the extra clearance does not regularise the "
+        "impacting motion."
         + " The reference defaults are unchanged; the set is the named alternative gearbox "
         "`simulator/data/paper_fit_gearbox.toml` (gearwatch ... --gearbox "
         "simulator/data/paper_fit_gearbox.toml --torque-nm "
