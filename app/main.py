@@ -2,23 +2,64 @@
 
 from __future__ import annotations
 
+import contextlib
+import logging
+from collections.abc import AsyncIterator
 from pathlib import Path
 
 from fastapi import FastAPI
-from fastapi.responses import FileResponse
+from fastapi.staticfiles import StaticFiles
+
+from app.api.errors import install_error_handlers
+from app.api.limits import BodySizeLimit
+from app.api.routes import (
+    apikeys,
+    assets,
+    batch,
+    calibrations,
+    health,
+    jobs,
+    library,
+    recordings,
+    simulations,
+)
+from app.api.security import SecurityHeaders
+from app.core.config import get_settings
+from app.db.session import migrate
+from app.services.worker import InboxScheduler, JobRunner
 
 FRONTEND_DIR = Path(__file__).resolve().parent.parent / "frontend"
+ROUTERS = (health, recordings, assets, calibrations, simulations, jobs, library, batch, apikeys)
+log = logging.getLogger("gearwatch")
 
 
-def create_app() -> FastAPI:
-    app = FastAPI(title="GearWatch", version="0.1.0")
+@contextlib.asynccontextmanager
+async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+    settings = get_settings()
+    migrate(settings.database_url, lock_dir=Path(settings.DATA_DIR))
+    if not settings.auth_enabled:
+        log.warning("authentication is OFF (GEARWATCH_AUTH=off): local single-user run only")
+    runner, inbox = JobRunner(settings), InboxScheduler(settings)
+    if app.state.background:
+        runner.start()
+        inbox.start()
+    try:
+        yield
+    finally:
+        inbox.stop()
+        runner.stop()
 
-    @app.get("/healthz")
-    def healthz() -> dict[str, str]:
-        return {"status": "ok"}
 
-    @app.get("/", include_in_schema=False)
-    def index() -> FileResponse:
-        return FileResponse(FRONTEND_DIR / "index.html")
-
+def create_app(*, background: bool = True) -> FastAPI:
+    """The GearWatch app; ``background=False`` skips the job runner and inbox scheduler."""
+    app = FastAPI(title="GearWatch", version="0.1.0", lifespan=lifespan,
+                  description="Helical-gear wear monitoring. Authenticate with X-API-Key.")
+    app.state.background = background
+    install_error_handlers(app)
+    for mod in ROUTERS:
+        app.include_router(mod.router)
+    app.add_middleware(BodySizeLimit)
+    app.add_middleware(SecurityHeaders)
+    if FRONTEND_DIR.is_dir():
+        app.mount("/", StaticFiles(directory=FRONTEND_DIR, html=True), name="frontend")
     return app

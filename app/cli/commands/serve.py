@@ -12,8 +12,15 @@ def register(app: typer.Typer) -> None:
         port: int = typer.Option(8000, help="TCP port"),
         workers: int = typer.Option(1, help="uvicorn worker processes"),
     ) -> None:
-        """Serve the REST API and the browser dashboard."""
+        """Serve the REST API and the browser dashboard (first start: creates an admin key)."""
         import uvicorn
 
-        typer.echo(f"GearWatch on http://{host}:{port}", err=True)
-        uvicorn.run("app.main:create_app", factory=True, host=host, port=port, workers=workers)
+        from app.core.config import get_settings
+        from app.services.bootstrap import init_service, sign_in_message
+
+        settings = get_settings()
+        url = f"http://{host}:{port}/"
+        typer.echo(sign_in_message(settings, init_service(settings), url), err=True)
+        typer.echo(f"GearWatch on {url}", err=True)
+        uvicorn.run("app.main:create_app", factory=True, host=host, port=port, workers=workers,
+                    log_level="info")

@@ -1,0 +1,79 @@
+"""FastAPI dependency aliases: settings, a database session, the caller's API key and role."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from typing import Annotated
+
+from fastapi import Depends, HTTPException, Request, status
+from fastapi.security import APIKeyHeader
+from sqlalchemy.orm import Session
+
+from app.core.config import Settings, get_settings
+from app.crud import apikeys
+from app.db.session import session_factory
+
+SettingsDep = Annotated[Settings, Depends(get_settings)]
+_header = APIKeyHeader(name="X-API-Key", auto_error=False,
+                       description="an API key from `gearwatch apikey create --role ROLE`")
+
+
+def get_session(settings: SettingsDep) -> Iterator[Session]:
+    """One session per request; committed when the route returns, rolled back on error."""
+    session = session_factory(settings.database_url)()
+    try:
+        yield session
+        session.commit()
+    except BaseException:
+        session.rollback()
+        raise
+    finally:
+        session.close()
+
+
+SessionDep = Annotated[Session, Depends(get_session)]
+
+
+@dataclass(frozen=True)
+class Principal:
+    """Who is calling: the key's role and public prefix (``auth-off`` when auth is off)."""
+
+    role: str
+    key_prefix: str
+
+
+def require_role(required: str) -> Callable[..., Principal]:
+    """A dependency admitting keys whose role is ``required`` or higher (read < ingest < admin)."""
+
+    def dep(request: Request, settings: SettingsDep,
+            key: Annotated[str | None, Depends(_header)]) -> Principal:
+        if not settings.auth_enabled:
+            return Principal(role="admin", key_prefix="auth-off")
+        if not key:
+            raise HTTPException(status.HTTP_401_UNAUTHORIZED,
+                                "missing API key: send it in the X-API-Key header "
+                                "(create one with `gearwatch apikey create --role read`)",
+                                headers={"WWW-Authenticate": "X-API-Key"})
+        with session_factory(settings.database_url)() as s:
+            row = apikeys.verify_api_key(session=s, presented=key)
+            role, prefix = (row.role, row.prefix) if row else (None, "")
+        if role is None:
+            raise HTTPException(status.HTTP_401_UNAUTHORIZED,
+                                "invalid or revoked API key",
+                                headers={"WWW-Authenticate": "X-API-Key"})
+        if not apikeys.role_allows(role, required):
+            raise HTTPException(status.HTTP_403_FORBIDDEN,
+                                f"this route needs a key with role `{required}` "
+                                f"(or higher); yours has role `{role}`")
+        request.state.key_prefix = prefix
+        return Principal(role=role, key_prefix=prefix)
+
+    dep.__name__ = f"require_{required}"
+    return dep
+
+
+ReadKey = Annotated[Principal, Depends(require_role("read"))]
+IngestKey = Annotated[Principal, Depends(require_role("ingest"))]
+AdminKey = Annotated[Principal, Depends(require_role("admin"))]
+ApiKeyDep = ReadKey  # any valid key

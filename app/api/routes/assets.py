@@ -1,0 +1,83 @@
+"""Assets (train -> car -> gearbox) and each gearbox's wear trend."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter, HTTPException, Path, Response
+
+from app.api.deps import AdminKey, ReadKey, SessionDep
+from app.crud import assets as assets_crud
+from app.crud import recordings as rec_crud
+from app.schemas import (
+    ASSET_PATTERN,
+    AssetCreate,
+    AssetList,
+    AssetPublic,
+    ErrorPublic,
+    TrendPoint,
+    TrendPublic,
+)
+from app.services import trends
+
+router = APIRouter(prefix="/api/v1/assets", tags=["assets"])
+ERRORS = {401: {"model": ErrorPublic}, 403: {"model": ErrorPublic}}
+TREND_FEATURES = ("rms", "kurtosis", "peak_to_peak", "crest_factor", "sideband_index",
+                  "sideband_level_factor", "fm4", "na4")
+
+
+def _one(session: SessionDep, asset: str) -> AssetPublic:
+    for a in assets_crud.list_assets(session=session):
+        if a["asset"] == asset:
+            return AssetPublic(**a)
+    raise HTTPException(404, f"no asset `{asset}`; list them with GET /api/v1/assets")
+
+
+@router.get("", response_model=AssetList, responses=ERRORS)
+def list_assets(session: SessionDep, _key: ReadKey) -> AssetList:
+    """Every gearbox with its train, car, geometry and latest condition."""
+    return AssetList(items=[AssetPublic(**a) for a in assets_crud.list_assets(session=session)])
+
+
+@router.post("", response_model=AssetPublic, status_code=201,
+             responses={200: {"model": AssetPublic, "description": "updated"},
+                        422: {"model": ErrorPublic}, **ERRORS})
+def upsert_asset(body: AssetCreate, response: Response, session: SessionDep,
+                 _key: AdminKey) -> AssetPublic:
+    """Register a gearbox (creating its train and car) or update its place and geometry."""
+    try:
+        _, created = assets_crud.upsert_gearbox(session=session, asset=body.asset,
+                                                train=body.train, car=body.car,
+                                                geometry=body.geometry)
+    except (ValueError, TypeError) as exc:
+        raise HTTPException(422, f"bad gear geometry: {exc}") from exc
+    if not created:
+        response.status_code = 200
+    return _one(session, body.asset)
+
+
+@router.get("/{asset}", response_model=AssetPublic,
+            responses={404: {"model": ErrorPublic}, **ERRORS})
+def get_asset(session: SessionDep, _key: ReadKey,
+              asset: str = Path(pattern=ASSET_PATTERN)) -> AssetPublic:
+    return _one(session, asset)
+
+
+@router.get("/{asset}/trend", response_model=TrendPublic,
+            responses={404: {"model": ErrorPublic}, **ERRORS})
+def get_trend(session: SessionDep, _key: ReadKey,
+              asset: str = Path(pattern=ASSET_PATTERN)) -> TrendPublic:
+    """Wear estimate and features over time, oldest first, with the alarm level (hysteresis:
+    see ``thresholds_mm``) after each recording and now."""
+    if assets_crud.get_gearbox(session=session, asset=asset) is None:
+        raise HTTPException(404, f"no asset `{asset}`; list them with GET /api/v1/assets")
+    rows = rec_crud.trend_rows(session=session, asset=asset)
+    levels = trends.alarm_levels([d.wear_mm for _, d in rows])
+    points = []
+    for (rec, diag), level in zip(rows, levels, strict=True):
+        feats = diag.result.get("features", {}) or {}
+        points.append(TrendPoint(
+            recording_id=rec.id, recorded_at=rec.recorded_at, wear_mm=diag.wear_mm,
+            wear_interval_mm=diag.result.get("wear_interval_mm"), condition=diag.condition,
+            motion=diag.motion, alarm=level,
+            features={k: feats.get(k) for k in TREND_FEATURES if k in feats}))
+    return TrendPublic(asset=asset, alarm=levels[-1] if levels else "normal",
+                       thresholds_mm=trends.THRESHOLDS, points=points)

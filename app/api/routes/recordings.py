@@ -1,0 +1,124 @@
+"""Recordings: upload (diagnosed on arrival), read back, spectrum."""
+
+from __future__ import annotations
+
+import datetime as dt
+from typing import Annotated
+
+from fastapi import APIRouter, File, Form, HTTPException, Query, Response, UploadFile, status
+
+from app.api.deps import IngestKey, ReadKey, SessionDep, SettingsDep
+from app.crud import recordings as rec_crud
+from app.db.models import Gearbox, Recording
+from app.schemas import (
+    ASSET_PATTERN,
+    DiagnosisPublic,
+    ErrorPublic,
+    RecordingList,
+    RecordingPublic,
+    SpectrumPublic,
+)
+from app.services import analysis
+from app.services.ingest import IngestParams, ingest_recording
+from simulator.errors import InputError
+
+router = APIRouter(prefix="/api/v1/recordings", tags=["recordings"])
+CHUNK = 1 << 20
+ERRORS = {401: {"model": ErrorPublic}, 403: {"model": ErrorPublic}}
+
+
+def to_public(rec: Recording) -> RecordingPublic:
+    diag = rec_crud.latest_diagnosis(rec)
+    return RecordingPublic(
+        id=rec.id, asset=rec.asset_code or None, filename=rec.filename,
+        content_hash=rec.content_hash, size_bytes=rec.size_bytes, fs_hz=rec.fs_hz,
+        n_samples=rec.n_samples, channel=rec.channel, units=rec.units, rpm=rec.rpm,
+        torque_nm=rec.torque_nm, recorded_at=rec.recorded_at, created_at=rec.created_at,
+        source=rec.source, warnings=list(rec.warnings or []),
+        diagnosis=DiagnosisPublic.model_validate(diag.result) if diag else None)
+
+
+def _read_limited(file: UploadFile, limit: int, mb: float) -> bytes:
+    buf = bytearray()
+    while chunk := file.file.read(CHUNK):
+        buf += chunk
+        if len(buf) > limit:
+            raise HTTPException(status.HTTP_413_REQUEST_ENTITY_TOO_LARGE,
+                                f"upload too large: the limit is {mb:g} MB "
+                                "(GEARWATCH_MAX_UPLOAD_MB)")
+    if not buf:
+        raise InputError("the uploaded file is empty: send the recording as the `file` part")
+    return bytes(buf)
+
+
+@router.post("", response_model=RecordingPublic, status_code=201,
+             responses={200: {"model": RecordingPublic,
+                              "description": "this file was already stored for this asset"},
+                        413: {"model": ErrorPublic}, 422: {"model": ErrorPublic}, **ERRORS})
+def upload_recording(
+    response: Response, session: SessionDep, settings: SettingsDep, _key: IngestKey,
+    file: Annotated[UploadFile, File(description="CSV (.csv, .csv.gz), WAV or .npy")],
+    rpm: Annotated[float | None, Form(gt=0, le=30000)] = None,
+    torque_nm: Annotated[float | None, Form(ge=0, le=1e5)] = None,
+    fs_hz: Annotated[float | None, Form(gt=0, le=1e6)] = None,
+    asset: Annotated[str | None, Form(pattern=ASSET_PATTERN)] = None,
+    units: Annotated[str, Form(pattern=r"^(m/s2|g)$")] = "m/s2",
+    channel: Annotated[str | None, Form(max_length=100)] = None,
+    recorded_at: Annotated[dt.datetime | None, Form()] = None,
+) -> RecordingPublic:
+    """Upload a recording; it is diagnosed and stored in one transaction.
+
+    The same file for the same asset returns the stored recording with 200 instead of 201.
+    A file the reader refuses gives 422 with the reader's reason, and nothing is stored.
+    """
+    data = _read_limited(file, settings.max_upload_bytes, settings.MAX_UPLOAD_MB)
+    if recorded_at is not None and recorded_at.tzinfo is None:
+        recorded_at = recorded_at.replace(tzinfo=dt.UTC)
+    params = IngestParams(rpm=rpm, torque_nm=torque_nm, fs_hz=fs_hz, asset=asset or None,
+                          units=units, channel=channel or None, recorded_at=recorded_at)
+    res = ingest_recording(session=session, data=data, filename=file.filename or "upload",
+                           params=params, max_bytes=settings.max_upload_bytes)
+    if not res.created:
+        response.status_code = status.HTTP_200_OK
+    return to_public(res.recording)
+
+
+@router.get("", response_model=RecordingList, responses=ERRORS)
+def list_recordings(session: SessionDep, _key: ReadKey,
+                    asset: Annotated[str | None, Query(pattern=ASSET_PATTERN)] = None,
+                    limit: Annotated[int, Query(ge=1, le=1000)] = 100,
+                    offset: Annotated[int, Query(ge=0)] = 0) -> RecordingList:
+    """Recordings, newest first (optionally of one asset)."""
+    rows = rec_crud.list_recordings(session=session, asset=asset, limit=limit, offset=offset)
+    return RecordingList(items=[to_public(r) for r in rows])
+
+
+def _get(session: SessionDep, recording_id: int) -> Recording:
+    rec = rec_crud.get_recording(session=session, recording_id=recording_id)
+    if rec is None:
+        raise HTTPException(404, f"no recording with id {recording_id}")
+    return rec
+
+
+@router.get("/{recording_id}", response_model=RecordingPublic,
+            responses={404: {"model": ErrorPublic}, **ERRORS})
+def get_recording(recording_id: int, session: SessionDep, _key: ReadKey) -> RecordingPublic:
+    """One recording with its latest diagnosis."""
+    return to_public(_get(session, recording_id))
+
+
+@router.get("/{recording_id}/spectrum", response_model=SpectrumPublic,
+            responses={404: {"model": ErrorPublic}, 503: {"model": ErrorPublic}, **ERRORS})
+def get_spectrum(recording_id: int, session: SessionDep, settings: SettingsDep, _key: ReadKey,
+                 max_points: Annotated[int, Query(ge=16, le=65536)] = 4096) -> SpectrumPublic:
+    """Amplitude spectrum of the stored samples (computed by the diagnostics package)."""
+    rec = _get(session, recording_id)
+    data = rec_crud.recording_bytes(session=session, recording_id=rec.id)
+    gb = session.get(Gearbox, rec.gearbox_id) if rec.gearbox_id else None
+    gearbox = analysis.gearbox_for(gb.geometry if gb else None)
+    parsed = analysis.read_recording(data, filename=rec.filename,
+                                     fs_hz=(rec.meta or {}).get("fs_hz_given"),
+                                     channel=rec.channel, units=rec.units,
+                                     max_bytes=settings.max_upload_bytes)
+    spec = analysis.spectrum(parsed, rpm=rec.rpm, gearbox=gearbox, max_points=max_points)
+    return SpectrumPublic(recording_id=rec.id, **spec)

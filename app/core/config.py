@@ -1,0 +1,82 @@
+"""Service settings: one :class:`Settings` read from ``GEARWATCH_*`` environment variables.
+
+Names and defaults follow ``shared/docs/interfaces.md`` (Settings table). Read them through the
+cached :func:`get_settings`; tests call ``get_settings.cache_clear()`` after changing the
+environment, or override the FastAPI dependency.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from pathlib import Path
+from typing import Literal
+
+from pydantic import Field, field_validator
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+REPO_DIR = Path(__file__).resolve().parents[2]
+# Default data directory: `var/` of the checkout (git-ignored), as interfaces.md says.
+DEFAULT_DATA_DIR = REPO_DIR / "var"
+
+
+class Settings(BaseSettings):
+    """GearWatch service settings (environment variables ``GEARWATCH_<NAME>``, or ``.env``)."""
+
+    model_config = SettingsConfigDict(env_prefix="GEARWATCH_", env_file=".env",
+                                      extra="ignore")
+
+    DATABASE_URL: str = Field(
+        default="", description="SQLAlchemy URL: sqlite:///... or postgresql+psycopg://...; "
+        "empty = sqlite file gearwatch.db under DATA_DIR")
+    DATA_DIR: Path = Field(default=DEFAULT_DATA_DIR,
+                           description="where raw recordings, keys and caches live")
+    DASK_SCHEDULER: str | None = Field(
+        default=None, description="tcp://host:8786 of a Dask scheduler; unset = local pool")
+    AUTH: Literal["on", "off"] = Field(default="on", description="API-key authentication")
+    INBOX_DIR: Path | None = Field(default=None, description="batch inbox; unset = idle")
+    BATCH_INTERVAL_S: float = Field(default=300.0, gt=0, description="seconds between scans")
+    MAX_UPLOAD_MB: float = Field(default=50.0, gt=0, description="upload size limit, MB")
+    JOB_WORKERS: int = Field(default=1, ge=1, le=64,
+                             description="local worker processes for simulation jobs")
+
+    @field_validator("AUTH", mode="before")
+    @classmethod
+    def _auth_words(cls, v: object) -> object:
+        if isinstance(v, bool):
+            return "on" if v else "off"
+        if isinstance(v, str):
+            w = v.strip().lower()
+            return {"true": "on", "1": "on", "yes": "on", "false": "off", "0": "off",
+                    "no": "off"}.get(w, w)
+        return v
+
+    @field_validator("DASK_SCHEDULER", "INBOX_DIR", mode="before")
+    @classmethod
+    def _empty_is_unset(cls, v: object) -> object:
+        return None if isinstance(v, str) and not v.strip() else v
+
+    @property
+    def database_url(self) -> str:
+        """The effective database URL (the default sqlite file when none is set)."""
+        if self.DATABASE_URL:
+            return self.DATABASE_URL
+        return f"sqlite:///{(Path(self.DATA_DIR) / 'gearwatch.db').resolve()}"
+
+    @property
+    def auth_enabled(self) -> bool:
+        return self.AUTH == "on"
+
+    @property
+    def max_upload_bytes(self) -> int:
+        return int(self.MAX_UPLOAD_MB * 1024 * 1024)
+
+    @property
+    def admin_key_path(self) -> Path:
+        """Where ``gearwatch init`` writes the first admin key (mode 0600)."""
+        return Path(self.DATA_DIR) / "admin.key"
+
+
+@lru_cache(maxsize=1)
+def get_settings() -> Settings:
+    """The process-wide settings (cached; ``get_settings.cache_clear()`` re-reads them)."""
+    return Settings()

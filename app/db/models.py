@@ -1,0 +1,194 @@
+"""SQLAlchemy 2 ORM models of GearWatch (the same schema on sqlite and PostgreSQL).
+
+The schema is created and evolved only by the Alembic migrations in ``app/db/migrations``;
+these classes describe it for the ORM. Times are UTC, timezone-aware.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+from typing import Any
+
+from sqlalchemy import (
+    JSON,
+    DateTime,
+    Float,
+    ForeignKey,
+    Integer,
+    LargeBinary,
+    String,
+    Text,
+    UniqueConstraint,
+)
+from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
+
+
+def utcnow() -> dt.datetime:
+    return dt.datetime.now(dt.UTC)
+
+
+class Base(DeclarativeBase):
+    type_annotation_map = {dict[str, Any]: JSON, list[Any]: JSON,
+                           dt.datetime: DateTime(timezone=True)}
+
+
+class Train(Base):
+    __tablename__ = "trains"
+    id: Mapped[int] = mapped_column(primary_key=True)
+    code: Mapped[str] = mapped_column(String(100), unique=True)
+    cars: Mapped[list[Car]] = relationship(back_populates="train")
+
+
+class Car(Base):
+    __tablename__ = "cars"
+    __table_args__ = (UniqueConstraint("train_id", "code", name="uq_car_train_code"),)
+    id: Mapped[int] = mapped_column(primary_key=True)
+    train_id: Mapped[int] = mapped_column(ForeignKey("trains.id", ondelete="CASCADE"))
+    code: Mapped[str] = mapped_column(String(100))
+    train: Mapped[Train] = relationship(back_populates="cars")
+    gearboxes: Mapped[list[Gearbox]] = relationship(back_populates="car")
+
+
+class Gearbox(Base):
+    """A monitored gearbox: the asset id of the API, with its gear geometry."""
+
+    __tablename__ = "gearboxes"
+    id: Mapped[int] = mapped_column(primary_key=True)
+    code: Mapped[str] = mapped_column(String(100), unique=True)  # the public asset id
+    car_id: Mapped[int | None] = mapped_column(ForeignKey("cars.id", ondelete="SET NULL"))
+    # dotted overrides of simulator.params.Gearbox, e.g. {"gear_pair.teeth_pinion": 36}
+    geometry: Mapped[dict[str, Any]] = mapped_column(default=dict)
+    model_hash: Mapped[str] = mapped_column(String(64))
+    created_at: Mapped[dt.datetime] = mapped_column(default=utcnow)
+    car: Mapped[Car | None] = relationship(back_populates="gearboxes")
+
+
+class Recording(Base):
+    """Metadata of one ingested recording; the raw bytes live in :class:`RecordingBlob`."""
+
+    __tablename__ = "recordings"
+    __table_args__ = (UniqueConstraint("content_hash", "asset_code", name="uq_recording_hash_asset"),)
+    id: Mapped[int] = mapped_column(primary_key=True)
+    content_hash: Mapped[str] = mapped_column(String(64), index=True)  # sha256 of the file
+    asset_code: Mapped[str] = mapped_column(String(100), default="")  # "" = no asset
+    gearbox_id: Mapped[int | None] = mapped_column(ForeignKey("gearboxes.id"), index=True)
+    filename: Mapped[str] = mapped_column(String(255))
+    size_bytes: Mapped[int] = mapped_column(Integer)
+    fs_hz: Mapped[float] = mapped_column(Float)
+    n_samples: Mapped[int] = mapped_column(Integer)
+    channel: Mapped[str | None] = mapped_column(String(100))
+    units: Mapped[str] = mapped_column(String(10))
+    rpm: Mapped[float | None] = mapped_column(Float)
+    torque_nm: Mapped[float | None] = mapped_column(Float)
+    recorded_at: Mapped[dt.datetime] = mapped_column(default=utcnow, index=True)
+    created_at: Mapped[dt.datetime] = mapped_column(default=utcnow)
+    source: Mapped[str] = mapped_column(String(20), default="api")  # api | batch
+    warnings: Mapped[list[Any]] = mapped_column(default=list)
+    meta: Mapped[dict[str, Any]] = mapped_column(default=dict)
+    blob: Mapped[RecordingBlob] = relationship(cascade="all, delete-orphan", lazy="raise")
+    diagnoses: Mapped[list[Diagnosis]] = relationship(back_populates="recording",
+                                                      order_by="Diagnosis.id")
+
+
+class RecordingBlob(Base):
+    """The uploaded file itself, byte for byte (lossless), optionally zlib-compressed."""
+
+    __tablename__ = "recording_blobs"
+    recording_id: Mapped[int] = mapped_column(
+        ForeignKey("recordings.id", ondelete="CASCADE"), primary_key=True)
+    compression: Mapped[str] = mapped_column(String(10), default="none")  # none | zlib
+    data: Mapped[bytes] = mapped_column(LargeBinary)
+
+
+class Diagnosis(Base):
+    __tablename__ = "diagnoses"
+    id: Mapped[int] = mapped_column(primary_key=True)
+    recording_id: Mapped[int] = mapped_column(
+        ForeignKey("recordings.id", ondelete="CASCADE"), index=True)
+    model_version: Mapped[str] = mapped_column(String(100))
+    wear_mm: Mapped[float | None] = mapped_column(Float)
+    condition: Mapped[str] = mapped_column(String(20))
+    motion: Mapped[str | None] = mapped_column(String(20))
+    mesh_hz: Mapped[float | None] = mapped_column(Float)
+    result: Mapped[dict[str, Any]] = mapped_column()  # the full `diagnose --json` object
+    created_at: Mapped[dt.datetime] = mapped_column(default=utcnow)
+    recording: Mapped[Recording] = relationship(back_populates="diagnoses")
+
+
+class Calibration(Base):
+    __tablename__ = "calibrations"
+    id: Mapped[int] = mapped_column(primary_key=True)
+    gearbox_id: Mapped[int | None] = mapped_column(ForeignKey("gearboxes.id"), index=True)
+    content_hash: Mapped[str] = mapped_column(String(64))
+    result: Mapped[dict[str, Any]] = mapped_column()  # the `calibrate --json` object
+    created_at: Mapped[dt.datetime] = mapped_column(default=utcnow)
+
+
+class LibrarySignature(Base):
+    """One reference signature of the wear library (filled by the library builder, issue 5)."""
+
+    __tablename__ = "library_signatures"
+    __table_args__ = (UniqueConstraint("model_hash", "wear_mm", "rpm", "torque_nm",
+                                       name="uq_signature_point"),)
+    id: Mapped[int] = mapped_column(primary_key=True)
+    model_hash: Mapped[str] = mapped_column(String(64), index=True)
+    wear_mm: Mapped[float] = mapped_column(Float)
+    rpm: Mapped[float] = mapped_column(Float)
+    torque_nm: Mapped[float] = mapped_column(Float)
+    features: Mapped[dict[str, Any]] = mapped_column()
+    spread: Mapped[dict[str, Any]] = mapped_column(default=dict)
+    spectrum: Mapped[dict[str, Any]] = mapped_column(default=dict)
+    created_at: Mapped[dt.datetime] = mapped_column(default=utcnow)
+
+
+class Job(Base):
+    """A background job (simulation, library build ...) with persisted progress 0..1."""
+
+    __tablename__ = "jobs"
+    id: Mapped[str] = mapped_column(String(36), primary_key=True)
+    kind: Mapped[str] = mapped_column(String(30))
+    status: Mapped[str] = mapped_column(String(12), index=True)  # queued|running|done|failed
+    progress: Mapped[float] = mapped_column(Float, default=0.0)
+    params: Mapped[dict[str, Any]] = mapped_column(default=dict)
+    result: Mapped[dict[str, Any] | None] = mapped_column(JSON, nullable=True)
+    error: Mapped[str | None] = mapped_column(Text)
+    attempts: Mapped[int] = mapped_column(Integer, default=0)
+    lease_owner: Mapped[str | None] = mapped_column(String(100))
+    heartbeat_at: Mapped[dt.datetime | None] = mapped_column()
+    created_at: Mapped[dt.datetime] = mapped_column(default=utcnow)
+    updated_at: Mapped[dt.datetime] = mapped_column(default=utcnow)
+
+
+class ApiKey(Base):
+    """An API key: only a SHA-256 of the secret is stored, never the key itself."""
+
+    __tablename__ = "api_keys"
+    id: Mapped[int] = mapped_column(primary_key=True)
+    prefix: Mapped[str] = mapped_column(String(16), unique=True)  # public lookup part
+    key_hash: Mapped[str] = mapped_column(String(64))
+    role: Mapped[str] = mapped_column(String(10))  # read | ingest | admin
+    name: Mapped[str] = mapped_column(String(100), default="")
+    created_at: Mapped[dt.datetime] = mapped_column(default=utcnow)
+    revoked_at: Mapped[dt.datetime | None] = mapped_column()
+
+
+class BatchRun(Base):
+    __tablename__ = "batch_runs"
+    id: Mapped[int] = mapped_column(primary_key=True)
+    directory: Mapped[str] = mapped_column(Text)
+    started_at: Mapped[dt.datetime] = mapped_column(default=utcnow)
+    finished_at: Mapped[dt.datetime | None] = mapped_column()
+    report: Mapped[dict[str, Any]] = mapped_column(default=dict)
+
+
+class BatchLedger(Base):
+    """Exactly-once ledger of the batch runner: one row per file content ever processed."""
+
+    __tablename__ = "batch_ledger"
+    content_hash: Mapped[str] = mapped_column(String(64), primary_key=True)
+    filename: Mapped[str] = mapped_column(Text)
+    status: Mapped[str] = mapped_column(String(10))  # done | rejected
+    reason: Mapped[str | None] = mapped_column(Text)
+    recording_id: Mapped[int | None] = mapped_column(ForeignKey("recordings.id"))
+    run_id: Mapped[int | None] = mapped_column(ForeignKey("batch_runs.id"))
+    processed_at: Mapped[dt.datetime] = mapped_column(default=utcnow)

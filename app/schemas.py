@@ -1,0 +1,193 @@
+"""Pydantic models of the REST API (``XxxCreate`` in, ``XxxPublic`` out)."""
+
+from __future__ import annotations
+
+import datetime as dt
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+Role = Literal["read", "ingest", "admin"]
+ASSET_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.:-]{0,99}$"
+
+
+class ErrorPublic(BaseModel):
+    detail: str = Field(description="what was wrong and how to fix it")
+
+
+class Health(BaseModel):
+    status: Literal["ok"]
+
+
+class DiagnosisPublic(BaseModel):
+    """The ``diagnose --json`` object of interfaces.md (more keys may be present)."""
+
+    model_config = ConfigDict(extra="allow")
+    wear_mm: float | None = None
+    wear_interval_mm: list[float] | None = None
+    condition: str
+    motion: str | None = None
+    mesh_hz: float | None = None
+    features: dict[str, Any] = Field(default_factory=dict)
+    model_version: str
+
+
+class RecordingPublic(BaseModel):
+    id: int
+    asset: str | None
+    filename: str
+    content_hash: str = Field(description="sha256 of the uploaded file, hex")
+    size_bytes: int
+    fs_hz: float
+    n_samples: int
+    channel: str | None
+    units: str
+    rpm: float | None
+    torque_nm: float | None
+    recorded_at: dt.datetime
+    created_at: dt.datetime
+    source: str
+    warnings: list[str]
+    diagnosis: DiagnosisPublic | None
+
+
+class RecordingList(BaseModel):
+    items: list[RecordingPublic]
+
+
+class SpectrumPublic(BaseModel):
+    model_config = ConfigDict(extra="allow")
+    recording_id: int
+    freq_hz: list[float]
+    amplitude: list[float]
+
+
+class AssetCreate(BaseModel):
+    asset: str = Field(pattern=ASSET_PATTERN, description="gearbox id used by recordings")
+    train: str | None = Field(default=None, min_length=1, max_length=100)
+    car: str | None = Field(default=None, min_length=1, max_length=100)
+    geometry: dict[str, float | int] = Field(
+        default_factory=dict,
+        description="dotted overrides of the reference gearbox, e.g. "
+                    "{\"gear_pair.teeth_pinion\": 23}")
+
+    @field_validator("car")
+    @classmethod
+    def _car_needs_train(cls, v: str | None, info: Any) -> str | None:
+        if v is not None and not info.data.get("train"):
+            raise ValueError("`car` needs `train` (train -> car -> gearbox)")
+        return v
+
+
+class AssetPublic(BaseModel):
+    asset: str
+    train: str | None
+    car: str | None
+    geometry: dict[str, Any]
+    model_hash: str
+    created_at: dt.datetime
+    n_recordings: int = 0
+    last_condition: str | None = None
+    last_wear_mm: float | None = None
+    last_recorded_at: dt.datetime | None = None
+
+
+class AssetList(BaseModel):
+    items: list[AssetPublic]
+
+
+class TrendPoint(BaseModel):
+    recording_id: int
+    recorded_at: dt.datetime
+    wear_mm: float | None
+    wear_interval_mm: list[float] | None
+    condition: str
+    motion: str | None
+    features: dict[str, float | None]
+    alarm: str
+
+
+class TrendPublic(BaseModel):
+    asset: str
+    alarm: Literal["normal", "warning", "alarm"]
+    thresholds_mm: dict[str, float]
+    points: list[TrendPoint]
+
+
+class CalibrationPublic(BaseModel):
+    """The ``calibrate --json`` object of interfaces.md."""
+
+    model_config = ConfigDict(extra="allow")
+    metric: str
+    error_before: float
+    error_after: float
+    effects_added: list[dict[str, Any]]
+    candidates: list[dict[str, Any]]
+
+
+class SimulationCreate(BaseModel):
+    rpm: float = Field(gt=0, le=30000)
+    torque_nm: float = Field(ge=0, le=1e5)
+    wear_mm: float = Field(default=0.0, ge=0, le=2.0)
+    seconds: float = Field(default=1.0, gt=0, le=30)
+    fs_hz: float | None = Field(default=None, gt=0, le=1e6)
+    asset: str | None = Field(default=None, pattern=ASSET_PATTERN)
+
+
+class JobPublic(BaseModel):
+    id: str
+    kind: str
+    status: Literal["queued", "running", "done", "failed"]
+    progress: float = Field(ge=0, le=1)
+    params: dict[str, Any]
+    result: dict[str, Any] | None
+    error: str | None
+    attempts: int
+    created_at: dt.datetime
+    updated_at: dt.datetime
+
+
+class SignaturePublic(BaseModel):
+    id: int
+    model_hash: str
+    wear_mm: float
+    rpm: float
+    torque_nm: float
+    features: dict[str, Any]
+    spread: dict[str, Any]
+
+
+class LibraryPublic(BaseModel):
+    count: int
+    model_hashes: list[str]
+    items: list[SignaturePublic]
+
+
+class BatchReport(BaseModel):
+    run_id: int
+    directory: str
+    started_at: dt.datetime
+    finished_at: dt.datetime | None
+    seen: int
+    processed: int
+    skipped: int
+    rejected: int
+    files: list[dict[str, Any]]
+
+
+class BatchRunList(BaseModel):
+    items: list[BatchReport]
+
+
+class ApiKeyCreate(BaseModel):
+    role: Role
+    name: str = Field(default="", max_length=100)
+
+
+class ApiKeyPublic(BaseModel):
+    id: int
+    prefix: str
+    role: Role
+    name: str
+    created_at: dt.datetime
+    key: str | None = Field(default=None, description="the clear key, shown once at creation")

@@ -1,0 +1,140 @@
+"""The ONE adapter between the service and the analysis layers (``diagnostics``, ``simulator``).
+
+Every call the service makes into signal processing or physics goes through this module, so the
+routes, the batch runner and the job workers never depend on those packages' internals. The
+service does no signal processing of its own. Imports are lazy: when a layer is not installed
+(or not built yet) the call raises :class:`AnalysisUnavailable` with the reason, which the API
+maps to 503 and the CLI to exit 1.
+"""
+
+from __future__ import annotations
+
+import importlib
+import inspect
+from collections.abc import Callable, Mapping
+from typing import Any
+
+from simulator.errors import GearWatchError
+
+ProgressFn = Callable[[float], None]
+
+
+class AnalysisUnavailable(GearWatchError):
+    """The analysis code needed for this call is not available in this installation."""
+
+
+class CalibrationUnavailable(AnalysisUnavailable):
+    """The closed-loop calibration (issue 6) is not part of this installation yet."""
+
+
+def _attr(module: str, name: str) -> Any:
+    try:
+        mod = importlib.import_module(module)
+    except ImportError as exc:
+        raise AnalysisUnavailable(f"`{module}` is not installed: {exc}") from exc
+    try:
+        return getattr(mod, name)
+    except AttributeError as exc:
+        raise AnalysisUnavailable(f"`{module}.{name}` does not exist in this build") from exc
+
+
+def gearbox_for(geometry: Mapping[str, Any] | None) -> Any:
+    """The :class:`simulator.params.Gearbox` of an asset: the reference gearbox with the asset's
+    dotted overrides (``{"gear_pair.teeth_pinion": 23}``); ``ValueError`` names a bad key."""
+    from simulator.params import reference_gearbox
+
+    gb = reference_gearbox()
+    return gb.replace(**dict(geometry)) if geometry else gb
+
+
+def read_recording(data: bytes, *, filename: str, fs_hz: float | None = None,
+                   channel: str | None = None, units: str = "m/s2",
+                   max_bytes: int | None = None) -> Any:
+    """Parse an uploaded file with the diagnostics reader.
+
+    Returns the reader's ``Recording(signal, fs_hz, channel, meta, warnings)``; a bad file
+    raises its :class:`simulator.errors.InputError` (one-line reason, mapped to 422).
+    """
+    fn = _attr("diagnostics.io", "read_recording")
+    return fn(data, filename=filename, fs_hz=fs_hz, channel=channel, units=units,
+              max_bytes=max_bytes)
+
+
+def diagnose(recording: Any, *, rpm: float | None, torque_nm: float | None,
+             gearbox: Any | None = None) -> dict[str, Any]:
+    """The ``diagnose --json`` object of a parsed recording (keys of interfaces.md)."""
+    fn = _attr("diagnostics.diagnose", "diagnose")
+    kwargs: dict[str, Any] = {"rpm": rpm, "torque_nm": torque_nm}
+    if gearbox is not None:
+        kwargs.update(gearbox=gearbox, teeth_pinion=gearbox.gear_pair.teeth_pinion,
+                      teeth_wheel=gearbox.gear_pair.teeth_wheel)
+    return dict(fn(recording, **kwargs))
+
+
+def spectrum(recording: Any, *, rpm: float | None, gearbox: Any | None = None,
+             max_points: int = 4096) -> dict[str, Any]:
+    """Amplitude spectrum of a recording for plots: ``{"freq_hz": [...], "amplitude": [...],
+    ...}`` as computed by the diagnostics package (its compact spectrum summary)."""
+    fn = _attr("diagnostics.features", "spectrum_summary")
+    kwargs: dict[str, Any] = {"rpm": rpm, "max_points": max_points}
+    if gearbox is not None:
+        kwargs["gearbox"] = gearbox
+    return dict(fn(recording.signal, recording.fs_hz, **_accepted(fn, kwargs)))
+
+
+def simulate_summary(*, geometry: Mapping[str, Any] | None, rpm: float, torque_nm: float,
+                     wear_mm: float, seconds: float, fs_hz: float | None,
+                     progress: ProgressFn | None = None) -> dict[str, Any]:
+    """Simulate a recording and summarise it (``simulate --json`` keys: rms, kurtosis,
+    peak_to_peak, mesh_hz, motion), with the features from the diagnostics package."""
+    sim = _attr("simulator.dynamics", "simulate")
+    gb = gearbox_for(geometry)
+    kwargs: dict[str, Any] = {"rpm": rpm, "torque_nm": torque_nm, "wear_mm": wear_mm,
+                              "seconds": seconds, "fs_hz": fs_hz}
+    if progress is not None:
+        kwargs["progress"] = progress
+    res = sim(gb, **_accepted(sim, kwargs))
+    if progress is not None:
+        progress(0.9)
+    feats = _attr("diagnostics.features", "compute_features")
+    f = feats(res.accel_m_s2, fs_hz or gb.measurement.sampling_rate_hz,
+              **_accepted(feats, {"rpm": rpm, "gearbox": gb}))
+    f = dict(f) if isinstance(f, Mapping) else dict(vars(f))
+    return {"rms": f.get("rms"), "kurtosis": f.get("kurtosis"),
+            "peak_to_peak": f.get("peak_to_peak"), "mesh_hz": float(res.mesh_hz),
+            "motion": str(res.motion), "n_samples": int(len(res.accel_m_s2))}
+
+
+def calibrate(recording: Any, *, rpm: float | None, torque_nm: float | None,
+              gearbox: Any | None = None, progress: ProgressFn | None = None) -> dict[str, Any]:
+    """The ``calibrate --json`` object (closed loop, issue 6).
+
+    Raises :class:`CalibrationUnavailable` when ``diagnostics.calibrate.calibrate`` does not
+    exist in this build.
+    """
+    try:
+        fn = _attr("diagnostics.calibrate", "calibrate")
+    except AnalysisUnavailable as exc:
+        raise CalibrationUnavailable(f"calibration not available yet: {exc}") from exc
+    kwargs = {"rpm": rpm, "torque_nm": torque_nm, "gearbox": gearbox, "progress": progress}
+    return dict(fn(recording, **_accepted(fn, kwargs)))
+
+
+def model_version() -> str:
+    """Version string stored with every diagnosis (the diagnostics package's, when it says)."""
+    try:
+        mod = importlib.import_module("diagnostics")
+        return str(getattr(mod, "MODEL_VERSION", getattr(mod, "__version__", "unversioned")))
+    except ImportError:
+        return "unavailable"
+
+
+def _accepted(fn: Callable[..., Any], kwargs: dict[str, Any]) -> dict[str, Any]:
+    """The keyword arguments ``fn`` accepts (so optional extras degrade gracefully)."""
+    try:
+        params = inspect.signature(fn).parameters
+    except (TypeError, ValueError):
+        return kwargs
+    if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values()):
+        return kwargs
+    return {k: v for k, v in kwargs.items() if k in params and v is not None}

@@ -1,0 +1,141 @@
+"""Ingest one recording: hash, dedupe, read, diagnose, store — as one transaction.
+
+Used by ``POST /api/v1/recordings`` and by the batch runner, so both store the same thing.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import hashlib
+from dataclasses import dataclass, field
+from typing import Any
+
+from sqlalchemy.exc import IntegrityError
+from sqlalchemy.orm import Session
+
+from app.crud import assets as assets_crud
+from app.crud import recordings as rec_crud
+from app.db.models import Recording
+from app.services import analysis
+from simulator.errors import InputError
+
+UNITS = ("m/s2", "g")
+
+
+@dataclass(frozen=True)
+class IngestParams:
+    """Operating point and metadata given with a file (form fields or a sidecar JSON)."""
+
+    rpm: float | None = None
+    torque_nm: float | None = None
+    fs_hz: float | None = None
+    asset: str | None = None
+    units: str = "m/s2"
+    channel: str | None = None
+    recorded_at: dt.datetime | None = None
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        for name, lo, hi in (("rpm", 1.0, 30000.0), ("torque_nm", 0.0, 1e5),
+                             ("fs_hz", 100.0, 1e6)):
+            v = getattr(self, name)
+            if v is not None and not (lo <= v <= hi):  # also rejects NaN
+                raise InputError(f"`{name}` must lie in [{lo:g}, {hi:g}], got {v!r}")
+        if self.units not in UNITS:
+            raise InputError(f"`units` must be one of {', '.join(UNITS)}, got {self.units!r}")
+
+
+@dataclass(frozen=True)
+class IngestResult:
+    recording: Recording
+    created: bool  # False: the same file for the same asset was already stored
+
+
+def content_hash(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+@dataclass(frozen=True)
+class Analysed:
+    """What the analysis made of a file: reader metadata and the diagnosis (picklable)."""
+
+    fs_hz: float
+    n_samples: int
+    channel: str | None
+    warnings: list[str]
+    diagnosis: dict[str, Any]
+
+
+def analyse(data: bytes, *, filename: str, params: IngestParams,
+            geometry: dict[str, Any] | None, max_bytes: int | None = None) -> Analysed:
+    """Read and diagnose a file (no storage; safe to run in a worker process).
+
+    A bad file raises the reader's :class:`~simulator.errors.InputError`.
+    """
+    gearbox = analysis.gearbox_for(geometry)
+    rec = analysis.read_recording(data, filename=filename, fs_hz=params.fs_hz,
+                                  channel=params.channel, units=params.units,
+                                  max_bytes=max_bytes)
+    diag = analysis.diagnose(rec, rpm=params.rpm, torque_nm=params.torque_nm, gearbox=gearbox)
+    diag.setdefault("model_version", analysis.model_version())
+    return Analysed(fs_hz=float(rec.fs_hz), n_samples=int(len(rec.signal)),
+                    channel=getattr(rec, "channel", None),
+                    warnings=[str(w) for w in (getattr(rec, "warnings", None) or [])],
+                    diagnosis=_jsonable(diag))
+
+
+def ingest_recording(*, session: Session, data: bytes, filename: str, params: IngestParams,
+                     max_bytes: int | None = None, source: str = "api",
+                     digest: str | None = None, analysed: Analysed | None = None
+                     ) -> IngestResult:
+    """Store a recording and its diagnosis, or return the stored one (idempotent).
+
+    Nothing is committed here: the caller commits, and any error (a bad file raises the
+    reader's :class:`~simulator.errors.InputError`) leaves the database untouched.
+    ``analysed`` lets the batch runner pass an analysis done in a worker process.
+    """
+    digest = digest or content_hash(data)
+    existing = rec_crud.find_recording(session=session, content_hash=digest, asset=params.asset)
+    if existing is not None:
+        return IngestResult(existing, False)
+    gb_row = (assets_crud.ensure_gearbox(session=session, asset=params.asset)
+              if params.asset else None)
+    if analysed is None:
+        analysed = analyse(data, filename=filename, params=params,
+                           geometry=gb_row.geometry if gb_row else None, max_bytes=max_bytes)
+    try:
+        with session.begin_nested():
+            row = rec_crud.create_recording(
+                session=session, content_hash=digest, data=data, asset=params.asset,
+                gearbox_id=gb_row.id if gb_row else None, filename=filename,
+                fs_hz=analysed.fs_hz, n_samples=analysed.n_samples, channel=analysed.channel,
+                units=params.units, rpm=params.rpm, torque_nm=params.torque_nm,
+                recorded_at=params.recorded_at, source=source, warnings=analysed.warnings,
+                meta=_jsonable(_meta(params)), diagnosis=analysed.diagnosis)
+    except IntegrityError:  # a concurrent upload of the same file won the race
+        existing = rec_crud.find_recording(session=session, content_hash=digest,
+                                           asset=params.asset)
+        if existing is None:
+            raise
+        return IngestResult(existing, False)
+    return IngestResult(row, True)
+
+
+def _meta(params: IngestParams) -> dict[str, Any]:
+    meta = dict(params.meta)
+    if params.fs_hz is not None:  # re-reading the stored file needs the rate it was read with
+        meta["fs_hz_given"] = params.fs_hz
+    return meta
+
+
+def _jsonable(obj: Any) -> Any:
+    """Plain JSON types (numpy scalars/arrays from the analysis become floats/lists)."""
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_jsonable(v) for v in obj]
+    if hasattr(obj, "tolist"):
+        return obj.tolist()
+    if isinstance(obj, float) and obj != obj:  # NaN is not JSON
+        return None
+    return obj

@@ -1,0 +1,38 @@
+"""Wear trend of an asset and its alarm level with hysteresis.
+
+The level rises as soon as the estimated wear reaches a rise threshold and falls only when the
+wear drops below the lower fall threshold, so a gearbox hovering at a boundary does not make
+the alarm flicker. Thresholds follow the condition classes of the library issue (early wear
+from 0.1 mm, worn from 0.2 mm, severe from 0.3 mm): warning at "worn", alarm at "severe".
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+WARNING_RISE_MM = 0.20  # worn (issue 5 classes)
+WARNING_FALL_MM = 0.17  # 0.03 mm hysteresis, about the spread of one wear estimate
+ALARM_RISE_MM = 0.30  # severe
+ALARM_FALL_MM = 0.27
+THRESHOLDS = {"warning_rise_mm": WARNING_RISE_MM, "warning_fall_mm": WARNING_FALL_MM,
+              "alarm_rise_mm": ALARM_RISE_MM, "alarm_fall_mm": ALARM_FALL_MM}
+LEVELS = ("normal", "warning", "alarm")
+
+
+def alarm_levels(wear_mm: Sequence[float | None]) -> list[str]:
+    """Alarm level after each wear estimate (oldest first); ``None`` keeps the level."""
+    level = 0
+    out: list[str] = []
+    for w in wear_mm:
+        if w is not None:
+            if level == 2:
+                if w < ALARM_FALL_MM:
+                    level = 1 if w >= WARNING_FALL_MM else 0
+            elif w >= ALARM_RISE_MM:
+                level = 2
+            elif level == 1:
+                level = 0 if w < WARNING_FALL_MM else 1
+            elif w >= WARNING_RISE_MM:
+                level = 1
+        out.append(LEVELS[level])
+    return out

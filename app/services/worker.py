@@ -1,0 +1,180 @@
+"""Background work inside the service: the job runner and the inbox scheduler.
+
+The job runner is one thread per API process. It re-queues jobs whose worker died (lease
+expired), claims queued jobs atomically and runs each in a worker process (a local process
+pool, or the Dask cluster at ``GEARWATCH_DASK_SCHEDULER``). The worker writes its own progress
+to the database, so ``GET /api/v1/jobs/{id}`` shows it from any API process, and a restart
+loses nothing: queued jobs wait, interrupted ones are re-run.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import socket
+import threading
+import traceback
+from collections.abc import Callable
+from concurrent.futures import Future, ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+from app.core.config import Settings
+from app.crud import jobs as jobs_crud
+from app.db.session import session_scope
+from app.services import analysis
+
+log = logging.getLogger("gearwatch.worker")
+POLL_S = 0.5  # how often an idle runner looks for queued jobs
+
+JobFn = Callable[[dict[str, Any], Callable[[float], None]], dict[str, Any]]
+
+
+def _simulation(params: dict[str, Any], progress: Callable[[float], None]) -> dict[str, Any]:
+    return analysis.simulate_summary(
+        geometry=params.get("geometry"), rpm=params["rpm"], torque_nm=params["torque_nm"],
+        wear_mm=params.get("wear_mm", 0.0), seconds=params.get("seconds", 1.0),
+        fs_hz=params.get("fs_hz"), progress=progress)
+
+
+# kind -> function(params, progress) -> result; other issues register more kinds here
+JOB_KINDS: dict[str, JobFn] = {"simulation": _simulation}
+
+
+def execute_job(job_id: str, database_url: str) -> None:
+    """Run one claimed job to completion in this (worker) process, persisting progress."""
+    with session_scope(database_url) as s:
+        job = jobs_crud.get_job(session=s, job_id=job_id)
+        if job is None or job.status != "running":
+            return
+        kind, params = job.kind, dict(job.params)
+
+    def progress(p: float) -> None:
+        with session_scope(database_url) as s2:
+            jobs_crud.set_progress(session=s2, job_id=job_id, progress=p)
+
+    try:
+        fn = JOB_KINDS[kind]
+        result = fn(params, progress)
+    except Exception as exc:  # noqa: BLE001 - a failed job is reported on its row
+        log.warning("job %s (%s) failed: %s", job_id, kind, exc)
+        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        if not isinstance(exc, ValueError | analysis.AnalysisUnavailable):
+            msg = f"{type(exc).__name__}: {msg}\n{traceback.format_exc(limit=3)}"
+        with session_scope(database_url) as s:
+            jobs_crud.fail_job(session=s, job_id=job_id, error=msg)
+        return
+    with session_scope(database_url) as s:
+        jobs_crud.finish_job(session=s, job_id=job_id, result=result)
+
+
+class JobRunner:
+    """Claims queued jobs and runs them in worker processes (see module docstring)."""
+
+    def __init__(self, settings: Settings) -> None:
+        self.settings = settings
+        self.owner = f"{socket.gethostname()}:{os.getpid()}"
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._running: dict[str, Future[Any]] = {}
+        self._pool: Any = None
+
+    def _submit(self, job_id: str) -> Future[Any]:
+        url = self.settings.database_url
+        if self.settings.DASK_SCHEDULER:
+            if self._pool is None:
+                from distributed import Client
+
+                self._pool = Client(self.settings.DASK_SCHEDULER)
+            return self._pool.submit(execute_job, job_id, url, pure=False)
+        if self._pool is None:
+            import multiprocessing as mp
+
+            self._pool = ProcessPoolExecutor(max_workers=self.settings.JOB_WORKERS,
+                                             mp_context=mp.get_context("spawn"))
+        return self._pool.submit(execute_job, job_id, url)
+
+    def step(self) -> bool:
+        """One scheduling round; True when a job was started."""
+        url = self.settings.database_url
+        for jid in [j for j, f in self._running.items() if f.done()]:
+            fut = self._running.pop(jid)
+            if fut.exception() is not None:  # the worker process itself died
+                with session_scope(url) as s:
+                    jobs_crud.fail_job(session=s, job_id=jid,
+                                       error=f"worker process failed: {fut.exception()}")
+        with session_scope(url) as s:
+            jobs_crud.recover_stale_jobs(session=s)
+            jobs_crud.heartbeat(session=s, job_ids=list(self._running))
+        if len(self._running) >= self.settings.JOB_WORKERS:
+            return False
+        with session_scope(url) as s:
+            job = jobs_crud.claim_next_job(session=s, owner=self.owner, kinds=list(JOB_KINDS))
+        if job is None:
+            return False
+        self._running[job.id] = self._submit(job.id)
+        return True
+
+    def _loop(self) -> None:
+        while not self._stop.is_set():
+            try:
+                started = self.step()
+            except Exception:  # noqa: BLE001 - keep the runner alive; log and retry
+                log.exception("job runner round failed")
+                started = False
+            self._stop.wait(0.05 if started else POLL_S)
+
+    def start(self) -> None:
+        self._thread = threading.Thread(target=self._loop, name="gearwatch-jobs", daemon=True)
+        self._thread.start()
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=5)
+        if self._pool is not None:
+            if hasattr(self._pool, "shutdown"):
+                self._pool.shutdown(wait=False, cancel_futures=True)
+            else:
+                self._pool.close()
+
+
+class InboxScheduler:
+    """Runs :func:`app.services.batch.run_batch` on ``INBOX_DIR`` every ``BATCH_INTERVAL_S``."""
+
+    def __init__(self, settings: Settings) -> None:
+        self.settings = settings
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self.last_report: dict[str, Any] | None = None
+
+    def scan_once(self) -> dict[str, Any] | None:
+        from app.services.batch import run_batch, scan_lock
+
+        inbox = self.settings.INBOX_DIR
+        if inbox is None or not Path(inbox).is_dir():
+            return None
+        with scan_lock(self.settings) as got:
+            if not got:
+                return None
+            self.last_report = run_batch(settings=self.settings, directory=Path(inbox))
+            return self.last_report
+
+    def _loop(self) -> None:
+        while not self._stop.is_set():
+            try:
+                self.scan_once()
+            except Exception:  # noqa: BLE001
+                log.exception("inbox scan failed")
+            self._stop.wait(self.settings.BATCH_INTERVAL_S)
+
+    def start(self) -> None:
+        if self.settings.INBOX_DIR is None:
+            return
+        self._thread = threading.Thread(target=self._loop, name="gearwatch-inbox", daemon=True)
+        self._thread.start()
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=5)
