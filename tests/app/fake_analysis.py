@@ -1,0 +1,111 @@
+"""A stand-in for the diagnostics package, for service tests only.
+
+The service's storage, auth, jobs and batch logic are tested without depending on the analysis
+code (developed in parallel). The stand-in reads a two-column CSV ``time_s,accel_m_s2`` (or one
+column with ``fs_hz``), refuses bad files with a one-line InputError like the real reader, and
+"diagnoses" with ``wear_mm = rms / 100`` so a test sets the wear through the amplitude. It is
+NOT signal processing for the product; the real adapter calls ``diagnostics``.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from simulator.errors import InputError
+
+MODEL_VERSION = "fake-analysis-1"
+
+
+@dataclass
+class FakeRecording:
+    signal: np.ndarray
+    fs_hz: float
+    channel: str | None = "accel_m_s2"
+    meta: dict[str, Any] = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
+
+
+def read_recording(data: bytes, *, filename: str, fs_hz: float | None = None,
+                   channel: str | None = None, units: str = "m/s2",
+                   max_bytes: int | None = None) -> FakeRecording:
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError:
+        raise InputError(f"`{filename}` is not UTF-8 text (not a CSV recording)") from None
+    lines = [ln for ln in text.splitlines() if ln.strip()]
+    if lines and not lines[0].replace(",", "").replace(".", "").replace("-", "").replace(
+            "e", "").strip().isdigit():
+        lines = lines[1:]  # header
+    if len(lines) < 100:
+        raise InputError(f"`{filename}` has {len(lines)} samples; at least 100 are needed")
+    try:
+        arr = np.loadtxt(io.StringIO("\n".join(lines)), delimiter=",", ndmin=2)
+    except ValueError as exc:
+        raise InputError(f"`{filename}` has a non-numeric cell: {exc}") from None
+    if arr.shape[1] >= 2:
+        t, x = arr[:, 0], arr[:, 1]
+        fs = 1.0 / float(np.median(np.diff(t)))
+    else:
+        if fs_hz is None:
+            raise InputError(f"`{filename}` has no time column: give `fs_hz`")
+        x, fs = arr[:, 0], float(fs_hz)
+    if units == "g":
+        x = x * 9.80665
+    return FakeRecording(signal=x, fs_hz=fs)
+
+
+def diagnose(recording: FakeRecording, *, rpm: float | None = None,
+             torque_nm: float | None = None, gearbox: Any = None,
+             teeth_pinion: int | None = None, teeth_wheel: int | None = None) -> dict[str, Any]:
+    delay = float(os.environ.get("GEARWATCH_FAKE_DIAG_DELAY_S", "0"))
+    if delay:
+        time.sleep(delay)
+    rms = float(np.sqrt(np.mean(recording.signal ** 2)))
+    wear = round(rms / 100.0, 6)
+    cond = ("healthy" if wear < 0.1 else "early_wear" if wear < 0.2 else
+            "worn" if wear < 0.3 else "severe")
+    return {"wear_mm": wear, "wear_interval_mm": [wear - 0.02, wear + 0.02], "condition": cond,
+            "motion": "period-1", "mesh_hz": 2628.0,
+            "features": {"rms": rms, "kurtosis": 1.5, "peak_to_peak": float(np.ptp(
+                recording.signal)), "crest_factor": 1.414, "sidebands": []},
+            "model_version": MODEL_VERSION}
+
+
+def spectrum(recording: FakeRecording, *, rpm: float | None, gearbox: Any = None,
+             max_points: int = 4096) -> dict[str, Any]:
+    n = len(recording.signal)
+    amp = np.abs(np.fft.rfft(recording.signal)) * 2 / n
+    f = np.fft.rfftfreq(n, 1 / recording.fs_hz)
+    return {"freq_hz": f[:max_points].tolist(), "amplitude": amp[:max_points].tolist()}
+
+
+def install(monkeypatch: Any = None) -> None:
+    """Route the service's analysis adapter to this stand-in."""
+    from app.services import analysis
+
+    for name, fn in (("read_recording", read_recording), ("diagnose", diagnose),
+                     ("spectrum", spectrum), ("model_version", lambda: MODEL_VERSION)):
+        if monkeypatch is not None:
+            monkeypatch.setattr(analysis, name, fn)
+        else:
+            setattr(analysis, name, fn)
+
+
+def sine_csv(amplitude: float, *, seconds: float = 0.05, fs_hz: float = 25600.0,
+             freq_hz: float = 2628.0, phase: float = 0.0) -> bytes:
+    """A ``time_s,accel_m_s2`` CSV of a sine (RMS = amplitude / sqrt 2)."""
+    t = np.arange(int(seconds * fs_hz)) / fs_hz
+    x = amplitude * np.sin(2 * np.pi * freq_hz * t + phase)
+    body = "\n".join(f"{a:.9f},{b:.9f}" for a, b in zip(t, x, strict=True))
+    return ("time_s,accel_m_s2\n" + body + "\n").encode()
+
+
+def amplitude_for_wear(wear_mm: float) -> float:
+    """Sine amplitude whose fake diagnosis is ``wear_mm``."""
+    return wear_mm * 100.0 * np.sqrt(2.0)

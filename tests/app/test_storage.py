@@ -1,0 +1,117 @@
+"""Storage suite, run on sqlite and on PostgreSQL (the ``db_url``/``db_settings`` fixtures)."""
+
+from __future__ import annotations
+
+import datetime as dt
+import hashlib
+
+import pytest
+from sqlalchemy import func, select, text
+
+from app.crud import apikeys, jobs
+from app.crud import recordings as rec_crud
+from app.crud.library import list_signatures, replace_signatures
+from app.db.models import ApiKey, Diagnosis, Job, Recording, RecordingBlob
+from app.db.session import get_engine, session_scope
+from app.services.ingest import IngestParams, ingest_recording
+from simulator.errors import InputError
+from tests.app.fake_analysis import amplitude_for_wear, sine_csv
+
+
+def _count(url: str, model: type) -> int:
+    with session_scope(url) as s:
+        return int(s.scalar(select(func.count()).select_from(model)))
+
+
+def test_sqlite_runs_in_wal_mode(sqlite_url: str) -> None:
+    with get_engine(sqlite_url).connect() as c:
+        assert c.execute(text("PRAGMA journal_mode")).scalar() == "wal"
+
+
+def test_ingest_is_idempotent_and_lossless(db_url: str, fake: None) -> None:
+    data = sine_csv(amplitude_for_wear(0.12))
+    params = IngestParams(rpm=4380, torque_nm=100, asset="T1-C1-GB1")
+    with session_scope(db_url) as s:
+        first = ingest_recording(session=s, data=data, filename="a.csv", params=params)
+        rid = first.recording.id
+    with session_scope(db_url) as s:
+        again = ingest_recording(session=s, data=data, filename="renamed.csv", params=params)
+        assert (again.created, again.recording.id) == (False, rid)
+        # the stored file comes back byte for byte, and its hash is the sha256 of the file
+        assert rec_crud.recording_bytes(session=s, recording_id=rid) == data
+        assert again.recording.content_hash == hashlib.sha256(data).hexdigest()
+    # the same file for another asset is another recording
+    with session_scope(db_url) as s:
+        other = ingest_recording(session=s, data=data, filename="a.csv",
+                                 params=IngestParams(asset="T1-C1-GB2"))
+        assert other.created and other.recording.id != rid
+    assert _count(db_url, Recording) == 2
+    assert _count(db_url, Diagnosis) == 2
+
+
+def test_failed_ingest_stores_nothing(db_url: str, fake: None) -> None:
+    with pytest.raises(InputError, match="non-numeric"):
+        with session_scope(db_url) as s:
+            bad = b"time_s,accel\n" + b"".join(b"%d,1.0\n" % i for i in range(200)) + b"x,y\n"
+            ingest_recording(session=s, data=bad, filename="bad.csv",
+                             params=IngestParams(asset="NEW-ASSET"))
+    assert _count(db_url, Recording) == 0
+    assert _count(db_url, RecordingBlob) == 0
+    with session_scope(db_url) as s:  # not even the asset it would have auto-registered
+        assert s.execute(text("SELECT count(*) FROM gearboxes")).scalar() == 0
+
+
+def test_api_keys_are_stored_hashed_and_verified(db_url: str) -> None:
+    with session_scope(db_url) as s:
+        row, clear = apikeys.create_api_key(session=s, role="ingest")
+    with session_scope(db_url) as s:
+        stored = s.scalar(select(ApiKey))
+        assert clear not in (stored.key_hash, stored.prefix)
+        assert stored.key_hash == hashlib.sha256(clear.encode()).hexdigest()
+        assert apikeys.verify_api_key(session=s, presented=clear).role == "ingest"
+        assert apikeys.verify_api_key(session=s, presented=clear[:-1] + "X") is None
+        assert apikeys.verify_api_key(session=s, presented="nonsense") is None
+        assert apikeys.revoke_api_key(session=s, prefix=row.prefix)
+    with session_scope(db_url) as s:
+        assert apikeys.verify_api_key(session=s, presented=clear) is None
+
+
+def test_job_claim_is_exclusive_and_stale_jobs_are_requeued(db_url: str) -> None:
+    with session_scope(db_url) as s:
+        job_id = jobs.create_job(session=s, kind="simulation", params={"rpm": 1}).id
+    with session_scope(db_url) as s:
+        got = jobs.claim_next_job(session=s, owner="w1")
+        assert got is not None and got.id == job_id and got.attempts == 1
+    with session_scope(db_url) as s:
+        assert jobs.claim_next_job(session=s, owner="w2") is None  # already taken
+        jobs.set_progress(session=s, job_id=job_id, progress=0.4)
+    with session_scope(db_url) as s:
+        assert s.get(Job, job_id).progress == pytest.approx(0.4)
+        # the worker dies: its heartbeat goes stale, the job goes back to the queue
+        s.get(Job, job_id).heartbeat_at = dt.datetime.now(dt.UTC) - dt.timedelta(minutes=5)
+    with session_scope(db_url) as s:
+        assert jobs.recover_stale_jobs(session=s) == 1
+        assert s.get(Job, job_id).status == "queued"
+    for attempt in (2, 3):
+        with session_scope(db_url) as s:
+            assert jobs.claim_next_job(session=s, owner="w3").attempts == attempt
+            s.get(Job, job_id).heartbeat_at = dt.datetime.now(dt.UTC) - dt.timedelta(minutes=5)
+        with session_scope(db_url) as s:
+            jobs.recover_stale_jobs(session=s)
+    with session_scope(db_url) as s:  # out of attempts: failed, visibly
+        job = s.get(Job, job_id)
+        assert job.status == "failed" and "worker lost 3 times" in job.error
+
+
+def test_library_signatures_replace_and_list(db_url: str) -> None:
+    sig = [{"wear_mm": w, "rpm": 4380.0, "torque_nm": 100.0, "features": {"rms": w}}
+           for w in (0.0, 0.1, 0.2)]
+    with session_scope(db_url) as s:
+        assert replace_signatures(session=s, model_hash="abc", signatures=sig) == 3
+        assert replace_signatures(session=s, model_hash="abc", signatures=sig[:2]) == 2
+        replace_signatures(session=s, model_hash="def", signatures=sig[:1])
+    with session_scope(db_url) as s:
+        total, hashes, rows = list_signatures(session=s)
+        assert (total, hashes) == (3, ["abc", "def"])
+        total, _, rows = list_signatures(session=s, model_hash="abc")
+        assert total == 2 and [r.wear_mm for r in rows] == [0.0, 0.1]
