@@ -71,38 +71,51 @@ def diagnose(recording: Any, *, rpm: float | None, torque_nm: float | None,
     return dict(fn(recording, **kwargs))
 
 
+def _features(signal: Any, fs_hz: float, *, rpm: float, gearbox: Any) -> Any:
+    fn = _attr("diagnostics.features", "compute_features")
+    gb = gearbox if gearbox is not None else gearbox_for(None)
+    return fn(signal, fs_hz, pinion_hz=rpm / 60.0, teeth_pinion=gb.gear_pair.teeth_pinion,
+              teeth_wheel=gb.gear_pair.teeth_wheel)
+
+
 def spectrum(recording: Any, *, rpm: float | None, gearbox: Any | None = None,
              max_points: int = 4096) -> dict[str, Any]:
-    """Amplitude spectrum of a recording for plots: ``{"freq_hz": [...], "amplitude": [...],
-    ...}`` as computed by the diagnostics package (its compact spectrum summary)."""
-    fn = _attr("diagnostics.features", "spectrum_summary")
-    kwargs: dict[str, Any] = {"rpm": rpm, "max_points": max_points}
-    if gearbox is not None:
-        kwargs["gearbox"] = gearbox
-    return dict(fn(recording.signal, recording.fs_hz, **_accepted(fn, kwargs)))
+    """Amplitude spectrum of a recording for plots, as the diagnostics package computes it.
+
+    With a speed: the compact (max-hold) spectrum up to 3.5x mesh, zoom spectra around 1x and
+    2x mesh, mesh harmonics and sidebands. Without: the compact spectrum up to Nyquist.
+    Returns ``{"freq_hz": [...], "amplitude": [...], ...}``.
+    """
+    if rpm:
+        fs = _features(recording.signal, recording.fs_hz, rpm=rpm, gearbox=gearbox)
+        spec = fs.spectrum
+        return {"freq_hz": spec["compact"]["hz"], "amplitude": spec["compact"]["amplitude"],
+                "df_hz": spec["df_hz"], "zoom": spec["zoom"], "mesh_hz": fs.mesh_hz,
+                "harmonics": _clean(fs.harmonics), "sidebands": _clean(fs.sidebands)}
+    amp = _attr("diagnostics.spectrum", "amplitude_spectrum")(recording.signal, recording.fs_hz)
+    comp = _attr("diagnostics.spectrum", "compact")(amp, recording.fs_hz / 2, points=max_points)
+    return {"freq_hz": comp["hz"], "amplitude": comp["amplitude"], "df_hz": amp.df,
+            "zoom": [], "mesh_hz": None}
 
 
 def simulate_summary(*, geometry: Mapping[str, Any] | None, rpm: float, torque_nm: float,
                      wear_mm: float, seconds: float, fs_hz: float | None,
                      progress: ProgressFn | None = None) -> dict[str, Any]:
-    """Simulate a recording and summarise it (``simulate --json`` keys: rms, kurtosis,
-    peak_to_peak, mesh_hz, motion), with the features from the diagnostics package."""
+    """Simulate a recording and summarise it (the ``simulate --json`` keys: rms, kurtosis,
+    peak_to_peak, mesh_hz, motion), features computed by the diagnostics package."""
     sim = _attr("simulator.dynamics", "simulate")
     gb = gearbox_for(geometry)
     kwargs: dict[str, Any] = {"rpm": rpm, "torque_nm": torque_nm, "wear_mm": wear_mm,
-                              "seconds": seconds, "fs_hz": fs_hz}
-    if progress is not None:
-        kwargs["progress"] = progress
+                              "seconds": seconds, "fs_hz": fs_hz, "progress": progress}
     res = sim(gb, **_accepted(sim, kwargs))
     if progress is not None:
         progress(0.9)
-    feats = _attr("diagnostics.features", "compute_features")
-    f = feats(res.accel_m_s2, fs_hz or gb.measurement.sampling_rate_hz,
-              **_accepted(feats, {"rpm": rpm, "gearbox": gb}))
-    f = dict(f) if isinstance(f, Mapping) else dict(vars(f))
-    return {"rms": f.get("rms"), "kurtosis": f.get("kurtosis"),
-            "peak_to_peak": f.get("peak_to_peak"), "mesh_hz": float(res.mesh_hz),
-            "motion": str(res.motion), "n_samples": int(len(res.accel_m_s2))}
+    fs = fs_hz or gb.measurement.sampling_rate_hz
+    f = _features(res.accel_m_s2, fs, rpm=rpm, gearbox=gb)
+    return {"rms": float(f.rms), "kurtosis": float(f.kurtosis),
+            "peak_to_peak": float(f.peak_to_peak), "mesh_hz": float(res.mesh_hz),
+            "motion": str(res.motion), "n_samples": int(len(res.accel_m_s2)),
+            "features": f.features_block()}
 
 
 def calibrate(recording: Any, *, rpm: float | None, torque_nm: float | None,
@@ -120,13 +133,23 @@ def calibrate(recording: Any, *, rpm: float | None, torque_nm: float | None,
     return dict(fn(recording, **_accepted(fn, kwargs)))
 
 
-def model_version() -> str:
-    """Version string stored with every diagnosis (the diagnostics package's, when it says)."""
-    try:
-        mod = importlib.import_module("diagnostics")
-        return str(getattr(mod, "MODEL_VERSION", getattr(mod, "__version__", "unversioned")))
-    except ImportError:
-        return "unavailable"
+def model_version(gearbox: Any | None = None) -> str:
+    """Version stored with a diagnosis when the analysis does not give one: the model hash of
+    the gearbox (parameters and calibrated effects)."""
+    return (gearbox if gearbox is not None else gearbox_for(None)).model_hash()
+
+
+def _clean(obj: Any) -> Any:
+    """JSON-ready copy (numpy scalars to floats, NaN to None)."""
+    if isinstance(obj, dict):
+        return {k: _clean(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_clean(v) for v in obj]
+    if hasattr(obj, "item"):
+        obj = obj.item()
+    if isinstance(obj, float) and obj != obj:
+        return None
+    return obj
 
 
 def _accepted(fn: Callable[..., Any], kwargs: dict[str, Any]) -> dict[str, Any]:

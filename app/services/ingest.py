@@ -77,7 +77,7 @@ def analyse(data: bytes, *, filename: str, params: IngestParams,
                                   channel=params.channel, units=params.units,
                                   max_bytes=max_bytes)
     diag = analysis.diagnose(rec, rpm=params.rpm, torque_nm=params.torque_nm, gearbox=gearbox)
-    diag.setdefault("model_version", analysis.model_version())
+    diag.setdefault("model_version", analysis.model_version(gearbox))
     return Analysed(fs_hz=float(rec.fs_hz), n_samples=int(len(rec.signal)),
                     channel=getattr(rec, "channel", None),
                     warnings=[str(w) for w in (getattr(rec, "warnings", None) or [])],

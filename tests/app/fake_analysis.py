@@ -90,7 +90,7 @@ def install(monkeypatch: Any = None) -> None:
     from app.services import analysis
 
     for name, fn in (("read_recording", read_recording), ("diagnose", diagnose),
-                     ("spectrum", spectrum), ("model_version", lambda: MODEL_VERSION)):
+                     ("spectrum", spectrum), ("model_version", lambda gearbox=None: MODEL_VERSION)):
         if monkeypatch is not None:
             monkeypatch.setattr(analysis, name, fn)
         else:
