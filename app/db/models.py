@@ -67,7 +67,8 @@ class Recording(Base):
     """Metadata of one ingested recording; the raw bytes live in :class:`RecordingBlob`."""
 
     __tablename__ = "recordings"
-    __table_args__ = (UniqueConstraint("content_hash", "asset_code", name="uq_recording_hash_asset"),)
+    __table_args__ = (UniqueConstraint("content_hash", "asset_code",
+                                       name="uq_recording_hash_asset"),)
     id: Mapped[int] = mapped_column(primary_key=True)
     content_hash: Mapped[str] = mapped_column(String(64), index=True)  # sha256 of the file
     asset_code: Mapped[str] = mapped_column(String(100), default="")  # "" = no asset

@@ -35,9 +35,31 @@ def _sqlite_pragmas(dbapi_conn, _record) -> None:  # noqa: ANN001 - DBAPI hook
     cur.close()
 
 
+# Execution option marking a transaction that will write. On sqlite it starts with BEGIN
+# IMMEDIATE: the write lock is taken (waiting up to the busy timeout) before the first read, so
+# a read-then-write transaction can never fail with SQLITE_BUSY_SNAPSHOT when another process
+# committed in between. WAL readers are never blocked by it. PostgreSQL ignores the option.
+WRITE = {"gearwatch_write": True}
+
+
 def _sqlite_begin(conn) -> None:  # noqa: ANN001
-    # BEGIN IMMEDIATE would serialise readers too; plain BEGIN with a busy timeout suffices.
-    conn.exec_driver_sql("BEGIN")
+    write = conn.get_execution_options().get("gearwatch_write", False)
+    conn.exec_driver_sql("BEGIN IMMEDIATE" if write else "BEGIN")
+
+
+def end_read(session: Session) -> None:
+    """End ``session``'s read-only transaction (releases its sqlite snapshot)."""
+    if session.new or session.dirty or session.deleted:
+        raise RuntimeError("end_read() with pending changes; commit or roll back first")
+    if session.in_transaction():
+        session.rollback()
+
+
+def begin_write(session: Session) -> None:
+    """Start ``session``'s next transaction as a writing one (see :data:`WRITE`); an open
+    read-only transaction is ended first, pending changes are an error."""
+    end_read(session)
+    session.connection(execution_options=WRITE)
 
 
 def get_engine(url: str) -> Engine:
@@ -73,10 +95,13 @@ def session_factory(url: str) -> sessionmaker[Session]:
 
 
 @contextlib.contextmanager
-def session_scope(url: str) -> Iterator[Session]:
-    """A session committed on success and rolled back on any error (one transaction)."""
+def session_scope(url: str, *, write: bool = True) -> Iterator[Session]:
+    """A session committed on success and rolled back on any error (one transaction);
+    ``write`` (default) starts it as a writing transaction (:func:`begin_write`)."""
     session = session_factory(url)()
     try:
+        if write:
+            session.connection(execution_options=WRITE)
         yield session
         session.commit()
     except BaseException:

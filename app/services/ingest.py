@@ -16,6 +16,7 @@ from sqlalchemy.orm import Session
 from app.crud import assets as assets_crud
 from app.crud import recordings as rec_crud
 from app.db.models import Recording
+from app.db.session import begin_write, end_read
 from app.services import analysis
 from simulator.errors import InputError
 
@@ -98,11 +99,21 @@ def ingest_recording(*, session: Session, data: bytes, filename: str, params: In
     existing = rec_crud.find_recording(session=session, content_hash=digest, asset=params.asset)
     if existing is not None:
         return IngestResult(existing, False)
+    if analysed is None:
+        # analyse with no transaction open, so no lock is held during the slow part
+        gb_row = assets_crud.get_gearbox(session=session, asset=params.asset) if params.asset \
+            else None
+        geometry = dict(gb_row.geometry) if gb_row else None
+        end_read(session)
+        analysed = analyse(data, filename=filename, params=params, geometry=geometry,
+                           max_bytes=max_bytes)
+        begin_write(session)
+        existing = rec_crud.find_recording(session=session, content_hash=digest,
+                                           asset=params.asset)
+        if existing is not None:  # stored by someone else meanwhile
+            return IngestResult(existing, False)
     gb_row = (assets_crud.ensure_gearbox(session=session, asset=params.asset)
               if params.asset else None)
-    if analysed is None:
-        analysed = analyse(data, filename=filename, params=params,
-                           geometry=gb_row.geometry if gb_row else None, max_bytes=max_bytes)
     try:
         with session.begin_nested():
             row = rec_crud.create_recording(

@@ -7,6 +7,7 @@ from fastapi import APIRouter, HTTPException, Path, Response
 from app.api.deps import AdminKey, ReadKey, SessionDep
 from app.crud import assets as assets_crud
 from app.crud import recordings as rec_crud
+from app.db.session import begin_write
 from app.schemas import (
     ASSET_PATTERN,
     AssetCreate,
@@ -43,6 +44,7 @@ def list_assets(session: SessionDep, _key: ReadKey) -> AssetList:
 def upsert_asset(body: AssetCreate, response: Response, session: SessionDep,
                  _key: AdminKey) -> AssetPublic:
     """Register a gearbox (creating its train and car) or update its place and geometry."""
+    begin_write(session)
     try:
         _, created = assets_crud.upsert_gearbox(session=session, asset=body.asset,
                                                 train=body.train, car=body.car,

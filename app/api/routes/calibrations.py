@@ -10,6 +10,7 @@ from app.api.deps import IngestKey, SessionDep, SettingsDep
 from app.api.routes.recordings import _read_limited
 from app.crud import assets as assets_crud
 from app.db.models import Calibration
+from app.db.session import begin_write, end_read
 from app.schemas import ASSET_PATTERN, CalibrationPublic, ErrorPublic
 from app.services import analysis
 from app.services.ingest import content_hash
@@ -32,12 +33,15 @@ def calibrate(
 ) -> CalibrationPublic:
     """Residual, traced effects and error before/after (the ``calibrate --json`` object)."""
     data = _read_limited(file, settings.max_upload_bytes, settings.MAX_UPLOAD_MB)
-    gb = assets_crud.ensure_gearbox(session=session, asset=asset) if asset else None
+    gb = assets_crud.get_gearbox(session=session, asset=asset) if asset else None
     gearbox = analysis.gearbox_for(gb.geometry if gb else None)
+    end_read(session)  # no transaction open during the (long) analysis
     rec = analysis.read_recording(data, filename=file.filename or "upload", fs_hz=fs_hz,
                                   units=units, max_bytes=settings.max_upload_bytes)
     result = analysis.calibrate(rec, rpm=rpm, torque_nm=torque_nm, gearbox=gearbox)
     out = CalibrationPublic.model_validate(result)
+    begin_write(session)
+    gb = assets_crud.ensure_gearbox(session=session, asset=asset) if asset else None
     session.add(Calibration(gearbox_id=gb.id if gb else None, content_hash=content_hash(data),
                             result=out.model_dump(mode="json")))
     return out

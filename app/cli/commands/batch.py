@@ -6,6 +6,7 @@ import json
 import os
 import time
 from pathlib import Path
+from typing import Annotated
 
 import typer
 
@@ -13,7 +14,8 @@ import typer
 def register(app: typer.Typer) -> None:
     @app.command()
     def batch(
-        directory: Path = typer.Argument(..., help="folder of recordings (+ FILE.json sidecars)"),
+        directory: Annotated[Path, typer.Argument(
+            help="folder of recordings (+ FILE.json sidecars)")],
         as_json: bool = typer.Option(False, "--json", help="print the run report as JSON"),
         workers: int = typer.Option(min(2, os.cpu_count() or 1),
                                     help="analysis worker processes"),

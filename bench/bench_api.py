@@ -1,0 +1,206 @@
+"""Load generator on loopback against a real uvicorn: the REST acceptance figures of issue 7.
+
+Diagnoses a 2 s / 25.6 kHz CSV (time_s,accel_m_s2; a mesh tone at 2628 Hz with pinion and wheel
+sidebands and noise, written here) through ``POST /api/v1/recordings``:
+  1. one client, sequential: p50 latency (bar 40 ms);
+  2. 8 concurrent clients: recordings/s (bar 40/s), p99 (bar 300 ms), errors (bar 0);
+  3. ``gearwatch batch`` over 1000 files (bar 60 s).
+Baselines measured in the same run: the in-process analysis (read + diagnose) of the same file,
+and a ``GET /healthz`` round trip, so the printed ratios show what HTTP + storage add.
+
+    .venv/bin/python bench/bench_api.py [--n-batch 1000] [--workers 2]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import socket
+import statistics
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+import httpx
+import numpy as np
+
+REPO = Path(__file__).resolve().parent.parent
+FS_HZ, SECONDS, RPM, TORQUE = 25600.0, 2.0, 4380.0, 100.0
+TEETH_PINION, TEETH_WHEEL = 36, 90
+
+
+def make_csv(seed: int = 0) -> bytes:
+    """A 2 s gear-mesh-like test recording (line of sight: not a physics result)."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(int(FS_HZ * SECONDS)) / FS_HZ
+    fp = RPM / 60
+    fm, fw = fp * TEETH_PINION, fp * TEETH_PINION / TEETH_WHEEL
+    x = 10 * np.sin(2 * np.pi * fm * t) + 3 * np.sin(2 * np.pi * 2 * fm * t + 0.7)
+    for fs_, a in ((fp, 1.0), (fw, 0.6)):
+        x += a * (np.sin(2 * np.pi * (fm + fs_) * t) + np.sin(2 * np.pi * (fm - fs_) * t))
+    x += rng.normal(0, 1.0, t.size)
+    lines = [f"{a:.7f},{b:.6f}" for a, b in zip(t, x, strict=True)]
+    return ("time_s,accel_m_s2\n" + "\n".join(lines) + "\n").encode()
+
+
+def variant(base: bytes, i: int) -> bytes:
+    """A distinct file (other content hash) with the same signal to within 1e-6 m/s^2."""
+    head, first, rest = base.split(b"\n", 2)
+    t0, a0 = first.split(b",")
+    return b"\n".join([head, t0 + b"," + (b"%.6f" % (float(a0) + (i % 997) * 1e-6)), rest])
+
+
+def pct(xs: list[float], q: float) -> float:
+    return float(np.percentile(np.asarray(xs), q))
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def start(env: dict[str, str], port: int, workers: int) -> subprocess.Popen:
+    p = subprocess.Popen([str(REPO / ".venv/bin/gearwatch"), "serve", "--port", str(port),
+                          "--workers", str(workers)], env=env, cwd=REPO,
+                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                         start_new_session=True)
+    for _ in range(600):
+        try:
+            if httpx.get(f"http://127.0.0.1:{port}/healthz", timeout=1).status_code == 200:
+                return p
+        except httpx.HTTPError:
+            time.sleep(0.1)
+    p.kill()
+    raise SystemExit("server did not start")
+
+
+def post(c: httpx.Client, key: str, data: bytes, i: int) -> tuple[float, int, str]:
+    t0 = time.perf_counter()
+    r = c.post("/api/v1/recordings", headers={"X-API-Key": key},
+               data={"rpm": str(RPM), "torque_nm": str(TORQUE), "asset": f"BENCH-{i % 8}"},
+               files={"file": (f"b{i}.csv", data, "text/csv")})
+    return time.perf_counter() - t0, r.status_code, r.text[:200]
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--n-single", type=int, default=60)
+    ap.add_argument("--n-concurrent", type=int, default=240)
+    ap.add_argument("--clients", type=int, default=8)
+    ap.add_argument("--n-batch", type=int, default=1000)
+    ap.add_argument("--workers", type=int, default=2, help="uvicorn workers / batch processes")
+    a = ap.parse_args()
+
+    base = make_csv()
+    print(f"recording: {SECONDS:g} s at {FS_HZ:g} Hz, {len(base) / 1e6:.2f} MB CSV")
+    # baseline 1: the analysis alone, in process
+    from app.services.analysis import gearbox_for
+    from app.services.ingest import IngestParams, analyse
+
+    params, gb = IngestParams(rpm=RPM, torque_nm=TORQUE), None
+    analyse(base, filename="w.csv", params=params, geometry=gb)  # warm up (numba)
+    tin = []
+    for i in range(20):
+        t0 = time.perf_counter()
+        analyse(variant(base, i), filename="w.csv", params=params, geometry=gb)
+        tin.append(time.perf_counter() - t0)
+    inproc = statistics.median(tin)
+    del gearbox_for
+    print(f"baseline  in-process read+diagnose p50 {inproc * 1e3:.1f} ms")
+
+    tmp = Path(tempfile.mkdtemp(prefix="gw-bench-"))
+    env = {**os.environ, "GEARWATCH_DATA_DIR": str(tmp / "data"), "GEARWATCH_DATABASE_URL": "",
+           "GEARWATCH_AUTH": "on"}
+    port = free_port()
+    srv = start(env, port, a.workers)
+    ok = True
+    try:
+        key = (tmp / "data" / "admin.key").read_text().strip()
+        url = f"http://127.0.0.1:{port}"
+        with httpx.Client(base_url=url, timeout=60) as c:
+            th = []
+            for _ in range(50):
+                t0 = time.perf_counter()
+                c.get("/healthz")
+                th.append(time.perf_counter() - t0)
+            hz = statistics.median(th)
+            print(f"baseline  GET /healthz p50 {hz * 1e3:.2f} ms")
+            for i in range(4):  # warm every worker
+                post(c, key, variant(base, 100000 + i), i)
+            lat, errs = [], 0
+            for i in range(a.n_single):
+                dt_, code, _ = post(c, key, variant(base, i), i)
+                lat.append(dt_)
+                errs += code != 201
+        p50 = pct(lat, 50)
+        print(f"1 client   : p50 {p50 * 1e3:.1f} ms  p99 {pct(lat, 99) * 1e3:.1f} ms  "
+              f"errors {errs}  (bar p50 <= 40 ms: {'PASS' if p50 <= 0.040 else 'FAIL'}; "
+              f"{p50 / inproc:.2f}x the in-process analysis)")
+        ok &= p50 <= 0.040 and errs == 0
+
+        lat_c: list[float] = []
+        errs_c: list[str] = []
+        lock = threading.Lock()
+        per = a.n_concurrent // a.clients
+
+        def client(k: int) -> None:
+            with httpx.Client(base_url=url, timeout=60) as c2:
+                for j in range(per):
+                    i = 10000 + k * per + j
+                    dt_, code, text = post(c2, key, variant(base, i), i)
+                    with lock:
+                        lat_c.append(dt_)
+                        if code != 201:
+                            errs_c.append(f"{code} {text}")
+
+        t0 = time.perf_counter()
+        ts = [threading.Thread(target=client, args=(k,)) for k in range(a.clients)]
+        for t in ts:
+            t.start()
+        for t in ts:
+            t.join()
+        wall = time.perf_counter() - t0
+        rate, p99 = len(lat_c) / wall, pct(lat_c, 99)
+        print(f"{a.clients} clients  : {rate:.1f} recordings/s  p50 {pct(lat_c, 50) * 1e3:.1f} ms"
+              f"  p99 {p99 * 1e3:.1f} ms  errors {len(errs_c)}  (bars >= 40/s, p99 <= 300 ms, "
+              f"0 errors: {'PASS' if rate >= 40 and p99 <= 0.3 and not errs_c else 'FAIL'}; "
+              f"{rate * inproc:.2f}x one in-process analyser)")
+        if errs_c:
+            print("   first error:", errs_c[0])
+        ok &= rate >= 40 and p99 <= 0.3 and not errs_c
+    finally:
+        os.killpg(srv.pid, signal.SIGTERM)
+        srv.wait(timeout=30)
+
+    inbox = tmp / "inbox"
+    inbox.mkdir()
+    side = json.dumps({"rpm": RPM, "torque_nm": TORQUE, "asset": "BATCH-1"})
+    for i in range(a.n_batch):
+        (inbox / f"r{i:05d}.csv").write_bytes(variant(base, 500000 + i))
+        (inbox / f"r{i:05d}.csv.json").write_text(side)
+    t0 = time.perf_counter()
+    out = subprocess.run([str(REPO / ".venv/bin/gearwatch"), "batch", str(inbox), "--json",
+                          "--workers", str(a.workers)], env=env, cwd=REPO, capture_output=True,
+                         text=True)
+    wall = time.perf_counter() - t0
+    if out.returncode != 0:
+        print("batch failed:", out.stderr[-1000:])
+        return 1
+    rep = json.loads(out.stdout)
+    print(f"batch      : {rep['processed']} of {a.n_batch} recordings in {wall:.1f} s "
+          f"({rep['processed'] / wall:.1f}/s; bar <= 60 s for 1000: "
+          f"{'PASS' if wall <= 60 and rep['processed'] == a.n_batch else 'FAIL'}; "
+          f"{wall / (a.n_batch * inproc):.2f}x the serial in-process analysis time)")
+    ok &= wall <= 60 and rep["processed"] == a.n_batch
+    print("ALL BARS MET" if ok else "SOME BARS NOT MET")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
