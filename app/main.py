@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import asyncio
 import contextlib
 import logging
 from collections.abc import AsyncIterator
@@ -26,6 +27,7 @@ from app.api.routes import (
 from app.api.security import SecurityHeaders
 from app.core.config import get_settings
 from app.db.session import migrate
+from app.services import analysis
 from app.services.worker import InboxScheduler, JobRunner
 
 FRONTEND_DIR = Path(__file__).resolve().parent.parent / "frontend"
@@ -41,6 +43,7 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         log.warning("authentication is OFF (GEARWATCH_AUTH=off): local single-user run only")
     runner, inbox = JobRunner(settings), InboxScheduler(settings)
     if app.state.background:
+        await asyncio.to_thread(analysis.warm_up)
         runner.start()
         inbox.start()
     try:

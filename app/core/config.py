@@ -36,6 +36,9 @@ class Settings(BaseSettings):
     INBOX_DIR: Path | None = Field(default=None, description="batch inbox; unset = idle")
     BATCH_INTERVAL_S: float = Field(default=300.0, gt=0, description="seconds between scans")
     MAX_UPLOAD_MB: float = Field(default=50.0, gt=0, description="upload size limit, MB")
+    BLOB_COMPRESSION: Literal["none", "zlib"] = Field(
+        default="none", description="how uploaded files are stored (both lossless): none is "
+        "fastest, zlib about 2.5x smaller on CSV for ~10 ms per MB")
     JOB_WORKERS: int = Field(default=1, ge=1, le=64,
                              description="local worker processes for simulation jobs")
 

@@ -40,16 +40,21 @@ def create_recording(*, session: Session, content_hash: str, data: bytes, asset:
                      channel: str | None, units: str, rpm: float | None,
                      torque_nm: float | None, recorded_at: dt.datetime | None,
                      source: str, warnings: list[str], meta: dict[str, Any],
-                     diagnosis: dict[str, Any]) -> Recording:
-    """Insert a recording, its raw bytes (zlib, lossless) and its diagnosis (flush, no commit:
-    the caller's transaction makes the three one unit)."""
+                     diagnosis: dict[str, Any], compression: str = "none") -> Recording:
+    """Insert a recording, its raw bytes (as sent, or zlib: lossless either way) and its
+    diagnosis (flush, no commit: the caller's transaction makes the three one unit)."""
     rec = Recording(content_hash=content_hash, asset_code=asset or "", gearbox_id=gearbox_id,
                     filename=filename[:255], size_bytes=len(data), fs_hz=float(fs_hz),
                     n_samples=int(n_samples), channel=channel, units=units, rpm=rpm,
                     torque_nm=torque_nm, source=source, warnings=list(warnings), meta=meta)
     if recorded_at is not None:
         rec.recorded_at = recorded_at
-    rec.blob = RecordingBlob(compression="zlib", data=zlib.compress(data, BLOB_ZLIB_LEVEL))
+    if compression == "zlib":
+        rec.blob = RecordingBlob(compression="zlib", data=zlib.compress(data, BLOB_ZLIB_LEVEL))
+    elif compression == "none":
+        rec.blob = RecordingBlob(compression="none", data=data)
+    else:
+        raise ValueError(f"`compression` must be none or zlib, got {compression!r}")
     wi = diagnosis.get("wear_mm")
     rec.diagnoses.append(Diagnosis(
         model_version=str(diagnosis.get("model_version", "unversioned")),

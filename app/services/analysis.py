@@ -133,6 +133,26 @@ def calibrate(recording: Any, *, rpm: float | None, torque_nm: float | None,
     return dict(fn(recording, **_accepted(fn, kwargs)))
 
 
+def warm_up() -> bool:
+    """Run the analysis once on a synthetic mesh tone so compiled kernels are loaded before
+    the first real request (each worker process pays this once). False when unavailable."""
+    import numpy as np
+
+    gb = gearbox_for(None)
+    fs, rpm = gb.measurement.sampling_rate_hz, gb.operation.test_bench_speed_rpm
+    t = np.arange(int(fs)) / fs  # 1 s: more than 20 revolutions of the wheel
+    mesh = rpm / 60.0 * gb.gear_pair.teeth_pinion
+    x = np.sin(2 * np.pi * mesh * t) + 0.3 * np.sin(2 * np.pi * (mesh + rpm / 60.0) * t)
+    x += 0.05 * np.random.default_rng(0).standard_normal(t.size)
+    csv = "time_s,accel_m_s2\n" + "\n".join(f"{a:.8f},{b:.6f}" for a, b in zip(t, x, strict=True))
+    try:
+        rec = read_recording(csv.encode(), filename="warm-up.csv")
+        diagnose(rec, rpm=rpm, torque_nm=gb.operation.test_bench_torque_nm, gearbox=gb)
+    except (AnalysisUnavailable, ValueError):
+        return False
+    return True
+
+
 def model_version(gearbox: Any | None = None) -> str:
     """Version stored with a diagnosis when the analysis does not give one: the model hash of
     the gearbox (parameters and calibrated effects)."""

@@ -15,6 +15,7 @@ import fcntl
 import json
 import logging
 import math
+from collections import deque
 from collections.abc import Iterator
 from concurrent.futures import Executor, ProcessPoolExecutor
 from pathlib import Path
@@ -27,6 +28,7 @@ from app.core.config import Settings
 from app.crud import assets as assets_crud
 from app.db.models import BatchLedger, BatchRun, utcnow
 from app.db.session import session_scope
+from app.services import analysis
 from app.services.ingest import Analysed, IngestParams, analyse, content_hash, ingest_recording
 from simulator.errors import InputError
 
@@ -110,38 +112,44 @@ def run_batch(*, settings: Settings, directory: Path, workers: int = 1) -> dict[
     report: dict[str, Any] = {"run_id": run_id, "directory": str(directory),
                               "started_at": started.isoformat(), "seen": len(files),
                               "processed": 0, "skipped": 0, "rejected": 0, "files": []}
-    with session_scope(url) as s:
+    with session_scope(url, write=False) as s:
         done = set(s.scalars(select(BatchLedger.content_hash)))
-    todo: list[tuple[Path, bytes, str, IngestParams | InputError]] = []
-    for p in files:
-        data, digest, params = _prepare(p)
-        if digest in done:
-            report["skipped"] += 1
-            report["files"].append({"file": p.name, "status": "skipped"})
-        else:
-            done.add(digest)  # the same content twice in one run counts once
-            todo.append((p, data, digest, params))
     max_bytes = settings.max_upload_bytes
+    window: deque[tuple[Path, bytes, str, IngestParams | InputError, Any]] = deque()
+
+    def drain_one() -> None:
+        p, data, digest, params, fut = window.popleft()
+        if isinstance(params, InputError):
+            outcome: Analysed | InputError = params
+        elif isinstance(fut, tuple):
+            outcome = _analyse_job(*fut)
+        else:
+            outcome = fut.result()
+        entry = _store(url=url, path=p, data=data, digest=digest, params=params,
+                       outcome=outcome, run_id=run_id, max_bytes=max_bytes,
+                       compression=settings.BLOB_COMPRESSION)
+        report[entry["status"]] += 1
+        report["files"].append(entry)
+
+    if workers > 1:
+        analysis.warm_up()  # compile once here; forked workers inherit the compiled code
     with _executor(workers) as pool:
-        futures = []
-        for p, data, _digest, params in todo:
-            if isinstance(params, InputError):
-                futures.append(None)
+        for p in files:  # stream: at most 2 x workers files in memory
+            data, digest, params = _prepare(p)
+            if digest in done:
+                report["skipped"] += 1
+                report["files"].append({"file": p.name, "status": "skipped"})
                 continue
-            geometry = _geometry(url, params.asset)
-            args = (data, p.name, params, geometry, max_bytes)
-            futures.append(pool.submit(_analyse_job, *args) if pool else args)
-        for (p, data, digest, params), fut in zip(todo, futures, strict=True):
-            if fut is None:
-                outcome: Analysed | InputError = params  # type: ignore[assignment]
-            elif isinstance(fut, tuple):
-                outcome = _analyse_job(*fut)
-            else:
-                outcome = fut.result()
-            entry = _store(url=url, path=p, data=data, digest=digest, params=params,
-                           outcome=outcome, run_id=run_id, max_bytes=max_bytes)
-            report[entry["status"]] += 1
-            report["files"].append(entry)
+            done.add(digest)  # the same content twice in one run counts once
+            fut: Any = None
+            if not isinstance(params, InputError):
+                args = (data, p.name, params, _geometry(url, params.asset), max_bytes)
+                fut = pool.submit(_analyse_job, *args) if pool else args
+            window.append((p, data, digest, params, fut))
+            while len(window) > 2 * max(workers, 1) - 1:
+                drain_one()
+        while window:
+            drain_one()
     report["finished_at"] = utcnow().isoformat()
     with session_scope(url) as s:
         run = s.get(BatchRun, run_id)
@@ -155,14 +163,14 @@ def run_batch(*, settings: Settings, directory: Path, workers: int = 1) -> dict[
 def _geometry(url: str, asset: str | None) -> dict[str, Any] | None:
     if not asset:
         return None
-    with session_scope(url) as s:
+    with session_scope(url, write=False) as s:
         gb = assets_crud.get_gearbox(session=s, asset=asset)
         return dict(gb.geometry) if gb else None
 
 
 def _store(*, url: str, path: Path, data: bytes, digest: str,
            params: IngestParams | InputError, outcome: Analysed | InputError, run_id: int,
-           max_bytes: int) -> dict[str, Any]:
+           max_bytes: int, compression: str) -> dict[str, Any]:
     """Commit the result of one file and its ledger row together."""
     try:
         with session_scope(url) as s:
@@ -177,7 +185,7 @@ def _store(*, url: str, path: Path, data: bytes, digest: str,
             assert isinstance(params, IngestParams)
             res = ingest_recording(session=s, data=data, filename=path.name, params=params,
                                    max_bytes=max_bytes, source="batch", digest=digest,
-                                   analysed=outcome)
+                                   analysed=outcome, compression=compression)
             s.add(BatchLedger(content_hash=digest, filename=path.name, status="done",
                               recording_id=res.recording.id, run_id=run_id))
             s.flush()

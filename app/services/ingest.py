@@ -87,8 +87,8 @@ def analyse(data: bytes, *, filename: str, params: IngestParams,
 
 def ingest_recording(*, session: Session, data: bytes, filename: str, params: IngestParams,
                      max_bytes: int | None = None, source: str = "api",
-                     digest: str | None = None, analysed: Analysed | None = None
-                     ) -> IngestResult:
+                     digest: str | None = None, analysed: Analysed | None = None,
+                     compression: str = "none") -> IngestResult:
     """Store a recording and its diagnosis, or return the stored one (idempotent).
 
     Nothing is committed here: the caller commits, and any error (a bad file raises the
@@ -122,7 +122,8 @@ def ingest_recording(*, session: Session, data: bytes, filename: str, params: In
                 fs_hz=analysed.fs_hz, n_samples=analysed.n_samples, channel=analysed.channel,
                 units=params.units, rpm=params.rpm, torque_nm=params.torque_nm,
                 recorded_at=params.recorded_at, source=source, warnings=analysed.warnings,
-                meta=_jsonable(_meta(params)), diagnosis=analysed.diagnosis)
+                meta=_jsonable(_meta(params)), diagnosis=analysed.diagnosis,
+                compression=compression)
     except IntegrityError:  # a concurrent upload of the same file won the race
         existing = rec_crud.find_recording(session=session, content_hash=digest,
                                            asset=params.asset)

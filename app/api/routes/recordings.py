@@ -77,7 +77,8 @@ def upload_recording(
     params = IngestParams(rpm=rpm, torque_nm=torque_nm, fs_hz=fs_hz, asset=asset or None,
                           units=units, channel=channel or None, recorded_at=recorded_at)
     res = ingest_recording(session=session, data=data, filename=file.filename or "upload",
-                           params=params, max_bytes=settings.max_upload_bytes)
+                           params=params, max_bytes=settings.max_upload_bytes,
+                           compression=settings.BLOB_COMPRESSION)
     if not res.created:
         response.status_code = status.HTTP_200_OK
     return to_public(res.recording)
