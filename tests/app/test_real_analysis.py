@@ -1,0 +1,87 @@
+"""The service with the real diagnostics package behind its adapter (no stand-in)."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterator
+from pathlib import Path
+
+import httpx
+import numpy as np
+import pytest
+from fastapi.testclient import TestClient
+
+from app.core.config import Settings
+from tests.app.test_e2e import free_port, start_server, stop_server
+
+pytest.importorskip("diagnostics.diagnose", reason="diagnostics.diagnose not merged yet")
+
+FS, RPM, Z1, Z2 = 25600.0, 4380.0, 36, 90
+
+
+def mesh_csv(seconds: float = 2.0, seed: int = 0) -> bytes:
+    """A mesh tone at 36 x 73 Hz = 2628 Hz with a 2x harmonic, pinion sidebands and noise."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(int(FS * seconds)) / FS
+    fp = RPM / 60
+    fm = fp * Z1
+    x = (10 * np.sin(2 * np.pi * fm * t) + 3 * np.sin(2 * np.pi * 2 * fm * t)
+         + np.sin(2 * np.pi * (fm + fp) * t) + np.sin(2 * np.pi * (fm - fp) * t)
+         + rng.normal(0, 0.5, t.size))
+    return ("time_s,accel_m_s2\n" + "\n".join(f"{a:.7f},{b:.6f}" for a, b in zip(t, x, strict=True))
+            + "\n").encode()
+
+
+@pytest.fixture
+def real_client(settings: Settings) -> Iterator[TestClient]:
+    from app.main import create_app
+
+    with TestClient(create_app(background=False)) as c:
+        yield c
+
+
+def test_upload_diagnosed_by_the_real_package(real_client: TestClient, keys: dict) -> None:
+    h = {"X-API-Key": keys["ingest"]}
+    r = real_client.post("/api/v1/recordings", headers=h, data={"rpm": str(RPM), "asset": "R1"},
+                         files={"file": ("m.csv", mesh_csv(1.0), "text/csv")})
+    assert r.status_code == 201, r.text
+    d = r.json()["diagnosis"]
+    assert abs(d["mesh_hz"] - 2628.0) < 3.0
+    assert {"rms", "kurtosis", "peak_to_peak", "sideband_index", "fm4"} <= set(d["features"])
+    s = real_client.get(f"/api/v1/recordings/{r.json()['id']}/spectrum", headers=h).json()
+    f, a = np.array(s["freq_hz"]), np.array(s["amplitude"])
+    assert abs(f[a.argmax()] - 2628.0) < 5.0 and abs(a.max() - 10.0) < 0.5  # Hann-corrected
+
+
+def test_reader_refusal_is_422_with_its_message(real_client: TestClient, keys: dict) -> None:
+    bad = b"time_s,accel\n" + b"".join(b"%g,1.0\n" % (i / FS) for i in range(100)) + b"0.1,abc\n"
+    r = real_client.post("/api/v1/recordings", headers={"X-API-Key": keys["ingest"]},
+                         data={"rpm": str(RPM)}, files={"file": ("bad.csv", bad, "text/csv")})
+    from diagnostics.io import read_recording
+
+    with pytest.raises(ValueError) as exc:
+        read_recording(bad, filename="bad.csv")
+    assert r.status_code == 422
+    assert r.json()["detail"] == str(exc.value).splitlines()[0]  # the reader's own words
+    assert "abc" in r.json()["detail"]
+    no_rpm = real_client.post("/api/v1/recordings", headers={"X-API-Key": keys["ingest"]},
+                              files={"file": ("m.csv", mesh_csv(1.0, seed=1), "text/csv")})
+    assert no_rpm.status_code == 422 and "rpm" in no_rpm.json()["detail"]
+    listed = real_client.get("/api/v1/recordings", headers={"X-API-Key": keys["read"]}).json()
+    assert listed["items"] == []
+
+
+def test_real_uvicorn_with_the_real_analysis(tmp_path: Path) -> None:
+    data = tmp_path / "data"
+    env = {**os.environ, "GEARWATCH_DATA_DIR": str(data), "GEARWATCH_DATABASE_URL": ""}
+    port = free_port()
+    proc = start_server(env, port, launcher="app")
+    try:
+        key = (data / "admin.key").read_text().strip()
+        r = httpx.post(f"http://127.0.0.1:{port}/api/v1/recordings",
+                       headers={"X-API-Key": key}, data={"rpm": str(RPM), "asset": "U1"},
+                       files={"file": ("u.csv", mesh_csv(1.0), "text/csv")}, timeout=60)
+        assert r.status_code == 201, r.text
+        assert r.json()["diagnosis"]["motion"]
+    finally:
+        stop_server(proc)
