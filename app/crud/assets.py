@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 from sqlalchemy import func, select
+from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from app.db.models import Car, Diagnosis, Gearbox, Recording, Train
@@ -16,17 +17,30 @@ def _model_hash(geometry: Mapping[str, Any]) -> str:
     return gearbox_for(geometry).model_hash()
 
 
+def _get_or_insert(session: Session, query: Any, make: Callable[[], Any]) -> tuple[Any, bool]:
+    """The row ``query`` finds, else a new one from ``make()``; safe when another transaction
+    inserts the same unique row concurrently (the loser re-reads the winner's row)."""
+    row = session.scalar(query)
+    if row is not None:
+        return row, False
+    try:
+        with session.begin_nested():
+            row = make()
+            session.add(row)
+            session.flush()
+        return row, True
+    except IntegrityError:
+        row = session.scalar(query)
+        if row is None:
+            raise
+        return row, False
+
+
 def _car(*, session: Session, train: str, car: str) -> Car:
-    t = session.scalar(select(Train).where(Train.code == train))
-    if t is None:
-        t = Train(code=train)
-        session.add(t)
-        session.flush()
-    c = session.scalar(select(Car).where(Car.train_id == t.id, Car.code == car))
-    if c is None:
-        c = Car(train_id=t.id, code=car)
-        session.add(c)
-        session.flush()
+    t, _ = _get_or_insert(session, select(Train).where(Train.code == train),
+                          lambda: Train(code=train))
+    c, _ = _get_or_insert(session, select(Car).where(Car.train_id == t.id, Car.code == car),
+                          lambda: Car(train_id=t.id, code=car))
     return c
 
 
@@ -44,13 +58,12 @@ def upsert_gearbox(*, session: Session, asset: str, train: str | None = None,
     """
     geometry = dict(geometry or {})
     mhash = _model_hash(geometry)  # validates the overrides
-    gb = get_gearbox(session=session, asset=asset)
     car_row = _car(session=session, train=train, car=car or "-") if train else None
-    if gb is None:
-        gb = Gearbox(code=asset, car_id=car_row.id if car_row else None, geometry=geometry,
-                     model_hash=mhash)
-        session.add(gb)
-        session.flush()
+    gb, created = _get_or_insert(
+        session, select(Gearbox).where(Gearbox.code == asset),
+        lambda: Gearbox(code=asset, car_id=car_row.id if car_row else None, geometry=geometry,
+                        model_hash=mhash))
+    if created:
         return gb, True
     if car_row is not None:
         gb.car_id = car_row.id

@@ -85,20 +85,15 @@ def test_first_start_upload_and_read_back(server) -> None:
         assert got.status_code == 200 and got.json()["asset"] == "E2E-1"
         assert c.get("/", headers=h).status_code == 200  # the dashboard is served
         job = c.post("/api/v1/simulations", headers=h,
-                     json={"rpm": 4380, "torque_nm": 100, "seconds": 0.2}).json()
-        deadline = time.monotonic() + 120
-        while time.monotonic() < deadline:
+                     json={"rpm": 4380, "torque_nm": 100, "seconds": 0.7}).json()
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:  # the runner claims it and a worker starts it
             j = c.get(f"/api/v1/jobs/{job['id']}", headers=h).json()
-            if j["status"] in ("done", "failed"):
+            if j["status"] != "queued":
                 break
             time.sleep(0.2)
-        assert j["status"] in ("done", "failed"), j
-        if j["status"] == "failed":  # visible, with the reason, never a silent hang
-            assert j["error"], j
-        else:
-            assert j["progress"] == 1.0 and j["result"]["mesh_hz"] > 0
+        assert j["status"] in ("running", "done") and j["attempts"] == 1, j
     # a restart keeps everything and does not create a second admin key
-    stderr_first = b""
     assert proc.poll() is None
     stop_server(proc)
     stderr_first = proc.stderr.read()
@@ -114,3 +109,24 @@ def test_first_start_upload_and_read_back(server) -> None:
         stop_server(proc2)
     assert b"Created the local admin API key" not in proc2.stderr.read()
     assert key_file.read_text().strip() == key
+
+
+@pytest.mark.slow
+def test_simulation_job_runs_to_completion(server) -> None:
+    """A real simulation (simulator.dynamics) through the job runner: progress reaches 1."""
+    pytest.importorskip("simulator.dynamics", reason="simulator.dynamics not merged")
+    base, data, _proc = server
+    h = {"X-API-Key": (data / "admin.key").read_text().strip()}
+    with httpx.Client(base_url=base, timeout=30) as c:
+        job = c.post("/api/v1/simulations", headers=h,
+                     json={"rpm": 4380, "torque_nm": 100, "wear_mm": 0.1, "seconds": 0.7}).json()
+        deadline = time.monotonic() + 600
+        while time.monotonic() < deadline:
+            j = c.get(f"/api/v1/jobs/{job['id']}", headers=h).json()
+            if j["status"] in ("done", "failed"):
+                break
+            time.sleep(1)
+    assert j["status"] == "done", j
+    assert j["progress"] == 1.0 and abs(j["result"]["mesh_hz"] - 2628.0) < 1e-6
+    assert j["result"]["motion"] in ("period-1", "period-2", "period-n", "quasi-periodic",
+                                     "chaotic")

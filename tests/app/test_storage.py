@@ -115,3 +115,20 @@ def test_library_signatures_replace_and_list(db_url: str) -> None:
         assert (total, hashes) == (3, ["abc", "def"])
         total, _, rows = list_signatures(session=s, model_hash="abc")
         assert total == 2 and [r.wear_mm for r in rows] == [0.0, 0.1]
+
+
+def test_concurrent_uploads_of_one_file_store_one_recording(db_url: str, fake: None) -> None:
+    """Eight writers race with the same file: one recording, all eight see its id."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    data = sine_csv(amplitude_for_wear(0.1))
+
+    def one(_i: int) -> int:
+        with session_scope(db_url) as s:
+            return ingest_recording(session=s, data=data, filename="r.csv",
+                                    params=IngestParams(asset="RACE")).recording.id
+
+    with ThreadPoolExecutor(8) as pool:
+        ids = list(pool.map(one, range(8)))
+    assert len(set(ids)) == 1
+    assert _count(db_url, Recording) == 1
