@@ -128,3 +128,37 @@ def test_missing_directory_is_input_error(settings: Settings, bad: str) -> None:
 
     with pytest.raises(InputError, match="does not exist"):
         run_batch(settings=settings, directory=Path(bad))
+
+
+def test_in_service_scheduler_scans_the_inbox(settings: Settings, fake: None, tmp_path: Path,
+                                              monkeypatch: pytest.MonkeyPatch) -> None:
+    """With GEARWATCH_INBOX_DIR set, the running service diagnoses new files by itself."""
+    from fastapi.testclient import TestClient
+
+    from app.core.config import get_settings
+    from app.main import create_app
+
+    inbox = tmp_path / "inbox"
+    _write(inbox, 3)
+    monkeypatch.setenv("GEARWATCH_INBOX_DIR", str(inbox))
+    monkeypatch.setenv("GEARWATCH_BATCH_INTERVAL_S", "0.2")
+    get_settings.cache_clear()
+    with TestClient(create_app()) as c:
+        deadline = time.monotonic() + 30
+        while _counts(settings.database_url)[0] < 3 and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert _counts(settings.database_url)[0] == 3
+        _write(inbox, 2, start=3)  # files arriving later are picked up by a later scan
+        while _counts(settings.database_url)[0] < 5 and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert _counts(settings.database_url) == (5, 5, 5)
+        key = {"X-API-Key": _admin_key(settings)}
+        runs = c.get("/api/v1/batch/runs", headers=key).json()["items"]
+        assert sum(r["processed"] for r in runs) == 5
+
+
+def _admin_key(settings: Settings) -> str:
+    from app.crud.apikeys import create_api_key
+
+    with session_scope(settings.database_url) as s:
+        return create_api_key(session=s, role="read")[1]
