@@ -10,9 +10,15 @@ import json
 from collections.abc import Awaitable, Callable
 from typing import Any
 
+from starlette.formparsers import MultiPartParser
+
 from app.core.config import get_settings
 
 MULTIPART_OVERHEAD_BYTES = 64 * 1024  # form fields and part headers around the file itself
+# Uploads up to this size are parsed in memory instead of a temporary file (Starlette's default
+# of 1 MiB sends a 2 s / 25.6 kHz CSV, ~1 MB, to disk and doubles the parse time).
+UPLOAD_SPOOL_BYTES = 8 * 1024 * 1024
+MultiPartParser.spool_max_size = UPLOAD_SPOOL_BYTES
 
 
 class _TooLarge(Exception):
