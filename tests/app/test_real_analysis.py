@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import os
+import subprocess
+import sys
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -13,6 +15,7 @@ from fastapi.testclient import TestClient
 
 from app.core.config import Settings
 from tests.app.test_e2e import free_port, start_server, stop_server
+from tests.conftest import REPO
 
 pytest.importorskip("diagnostics.diagnose", reason="diagnostics.diagnose not merged yet")
 
@@ -83,5 +86,18 @@ def test_real_uvicorn_with_the_real_analysis(tmp_path: Path) -> None:
                        files={"file": ("u.csv", mesh_csv(1.0), "text/csv")}, timeout=60)
         assert r.status_code == 201, r.text
         assert r.json()["diagnosis"]["motion"]
+        f = tmp_path / "depot.csv"
+        f.write_bytes(mesh_csv(1.0, seed=7))
+        out = subprocess.run([sys.executable, str(REPO / "examples" / "depot_client.py"), str(f),
+                              "--url", f"http://127.0.0.1:{port}", "--key", key, "--rpm",
+                              str(RPM), "--asset", "DEPOT-1"], capture_output=True, text=True,
+                             timeout=120)
+        assert out.returncode == 0, out.stderr
+        assert "(stored) asset=DEPOT-1" in out.stdout and "mesh: 2628" in out.stdout
+        again = subprocess.run([sys.executable, str(REPO / "examples" / "depot_client.py"),
+                                str(f), "--url", f"http://127.0.0.1:{port}", "--key", key,
+                                "--asset", "DEPOT-1"], capture_output=True, text=True,
+                               timeout=120)
+        assert again.returncode == 0 and "(already stored)" in again.stdout
     finally:
         stop_server(proc)
