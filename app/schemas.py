@@ -172,6 +172,7 @@ class BatchReport(BaseModel):
     processed: int
     skipped: int
     rejected: int
+    pending: int = 0
     files: list[dict[str, Any]]
 
 

@@ -12,12 +12,15 @@ from __future__ import annotations
 import contextlib
 import datetime as dt
 import fcntl
+import hashlib
 import json
 import logging
 import math
+import time
 from collections import deque
 from collections.abc import Iterator
 from concurrent.futures import Executor, ProcessPoolExecutor
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -78,13 +81,39 @@ def sidecar_params(path: Path) -> IngestParams:
     return IngestParams(**kw, meta=extra)
 
 
-def _prepare(path: Path) -> tuple[bytes, str, IngestParams | InputError]:
-    data = path.read_bytes()
-    try:
-        params: IngestParams | InputError = sidecar_params(path)
-    except InputError as exc:
-        params = exc
-    return data, content_hash(data), params
+@dataclass
+class _Item:
+    path: Path
+    data: bytes
+    digest: str  # sha256 of the file: the recording's content hash
+    key: str  # ledger key: sha256 of the file and of its sidecar, if any
+    params: IngestParams | InputError
+
+
+def _prepare(path: Path, max_bytes: int) -> _Item:
+    side = path.with_name(path.name + ".json")
+    side_bytes = side.read_bytes() if side.exists() else b""
+    size = path.stat().st_size
+    if size > max_bytes:  # never read an oversized file into memory: hash it in chunks
+        h = hashlib.sha256()
+        with path.open("rb") as fh:
+            while chunk := fh.read(1 << 20):
+                h.update(chunk)
+        digest = h.hexdigest()
+        params: IngestParams | InputError = InputError(
+            f"`{path.name}` is {size} bytes, above the {max_bytes}-byte limit "
+            "(GEARWATCH_MAX_UPLOAD_MB)")
+        data = b""
+    else:
+        data = path.read_bytes()
+        digest = content_hash(data)
+        try:
+            params = sidecar_params(path)
+        except InputError as exc:
+            params = exc
+    key = digest if not side_bytes else hashlib.sha256(
+        digest.encode() + b"\0sidecar\0" + side_bytes).hexdigest()
+    return _Item(path, data, digest, key, params)
 
 
 def _analyse_job(data: bytes, filename: str, params: IngestParams, geometry: dict[str, Any] | None,
@@ -96,10 +125,14 @@ def _analyse_job(data: bytes, filename: str, params: IngestParams, geometry: dic
         return exc
 
 
-def run_batch(*, settings: Settings, directory: Path, workers: int = 1) -> dict[str, Any]:
+def run_batch(*, settings: Settings, directory: Path, workers: int = 1,
+              min_age_s: float = 0.0) -> dict[str, Any]:
     """Diagnose every new file of ``directory``; returns the run's summary report.
 
     ``workers > 1`` analyses files in a process pool while this process stores results.
+    Files modified less than ``min_age_s`` ago are left for the next run (``pending``): the
+    scheduler uses this so a file still being copied into the inbox is not read half-written.
+    A file counts as new when its bytes or its sidecar's bytes have not been seen before.
     """
     url = settings.database_url
     directory = Path(directory).resolve()
@@ -111,41 +144,47 @@ def run_batch(*, settings: Settings, directory: Path, workers: int = 1) -> dict[
         run_id, started = run.id, run.started_at
     report: dict[str, Any] = {"run_id": run_id, "directory": str(directory),
                               "started_at": started.isoformat(), "seen": len(files),
-                              "processed": 0, "skipped": 0, "rejected": 0, "files": []}
+                              "processed": 0, "skipped": 0, "rejected": 0, "pending": 0,
+                              "files": []}
     with session_scope(url, write=False) as s:
         done = set(s.scalars(select(BatchLedger.content_hash)))
     max_bytes = settings.max_upload_bytes
-    window: deque[tuple[Path, bytes, str, IngestParams | InputError, Any]] = deque()
+    window: deque[tuple[_Item, Any]] = deque()
 
     def drain_one() -> None:
-        p, data, digest, params, fut = window.popleft()
-        if isinstance(params, InputError):
-            outcome: Analysed | InputError = params
+        item, fut = window.popleft()
+        if isinstance(item.params, InputError):
+            outcome: Analysed | InputError = item.params
         elif isinstance(fut, tuple):
             outcome = _analyse_job(*fut)
         else:
             outcome = fut.result()
-        entry = _store(url=url, path=p, data=data, digest=digest, params=params,
-                       outcome=outcome, run_id=run_id, max_bytes=max_bytes,
+        entry = _store(url=url, item=item, outcome=outcome, run_id=run_id, max_bytes=max_bytes,
                        compression=settings.BLOB_COMPRESSION)
         report[entry["status"]] += 1
         report["files"].append(entry)
 
     if workers > 1:
         analysis.warm_up()  # compile once here; forked workers inherit the compiled code
+    now = time.time()
     with _executor(workers) as pool:
         for p in files:  # stream: at most 2 x workers files in memory
-            data, digest, params = _prepare(p)
-            if digest in done:
+            if min_age_s and now - p.stat().st_mtime < min_age_s:
+                report["pending"] += 1  # may still be being written: next scan
+                report["files"].append({"file": p.name, "status": "pending"})
+                continue
+            item = _prepare(p, max_bytes)
+            if item.key in done:
                 report["skipped"] += 1
                 report["files"].append({"file": p.name, "status": "skipped"})
                 continue
-            done.add(digest)  # the same content twice in one run counts once
+            done.add(item.key)  # the same content twice in one run counts once
             fut: Any = None
-            if not isinstance(params, InputError):
-                args = (data, p.name, params, _geometry(url, params.asset), max_bytes)
+            if not isinstance(item.params, InputError):
+                args = (item.data, p.name, item.params, _geometry(url, item.params.asset),
+                        max_bytes)
                 fut = pool.submit(_analyse_job, *args) if pool else args
-            window.append((p, data, digest, params, fut))
+            window.append((item, fut))
             while len(window) > 2 * max(workers, 1) - 1:
                 drain_one()
         while window:
@@ -168,32 +207,33 @@ def _geometry(url: str, asset: str | None) -> dict[str, Any] | None:
         return dict(gb.geometry) if gb else None
 
 
-def _store(*, url: str, path: Path, data: bytes, digest: str,
-           params: IngestParams | InputError, outcome: Analysed | InputError, run_id: int,
+def _store(*, url: str, item: _Item, outcome: Analysed | InputError, run_id: int,
            max_bytes: int, compression: str) -> dict[str, Any]:
     """Commit the result of one file and its ledger row together."""
+    name = item.path.name
     try:
         with session_scope(url) as s:
-            if s.get(BatchLedger, digest) is not None:
-                return {"file": path.name, "status": "skipped"}
+            if s.get(BatchLedger, item.key) is not None:
+                return {"file": name, "status": "skipped"}
             if isinstance(outcome, InputError):
                 reason = str(outcome).splitlines()[0] if str(outcome) else "unreadable file"
-                s.add(BatchLedger(content_hash=digest, filename=path.name, status="rejected",
+                s.add(BatchLedger(content_hash=item.key, filename=name, status="rejected",
                                   reason=reason, run_id=run_id))
                 s.flush()
-                return {"file": path.name, "status": "rejected", "reason": reason}
-            assert isinstance(params, IngestParams)
-            res = ingest_recording(session=s, data=data, filename=path.name, params=params,
-                                   max_bytes=max_bytes, source="batch", digest=digest,
-                                   analysed=outcome, compression=compression)
-            s.add(BatchLedger(content_hash=digest, filename=path.name, status="done",
+                return {"file": name, "status": "rejected", "reason": reason}
+            assert isinstance(item.params, IngestParams)
+            res = ingest_recording(session=s, data=item.data, filename=name,
+                                   params=item.params, max_bytes=max_bytes, source="batch",
+                                   digest=item.digest, analysed=outcome,
+                                   compression=compression)
+            s.add(BatchLedger(content_hash=item.key, filename=name, status="done",
                               recording_id=res.recording.id, run_id=run_id))
             s.flush()
             diag = res.recording.diagnoses[-1].result if res.recording.diagnoses else {}
-            return {"file": path.name, "status": "processed", "recording_id": res.recording.id,
+            return {"file": name, "status": "processed", "recording_id": res.recording.id,
                     "condition": diag.get("condition"), "wear_mm": diag.get("wear_mm")}
     except IntegrityError:  # another runner committed this content first
-        return {"file": path.name, "status": "skipped"}
+        return {"file": name, "status": "skipped"}
 
 
 @contextlib.contextmanager

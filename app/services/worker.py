@@ -26,6 +26,7 @@ from app.services import analysis
 
 log = logging.getLogger("gearwatch.worker")
 POLL_S = 0.5  # how often an idle runner looks for queued jobs
+SETTLE_S = 2.0  # inbox files younger than this may still be being copied: next scan
 
 JobFn = Callable[[dict[str, Any], Callable[[float], None]], dict[str, Any]]
 
@@ -157,7 +158,8 @@ class InboxScheduler:
         with scan_lock(self.settings) as got:
             if not got:
                 return None
-            self.last_report = run_batch(settings=self.settings, directory=Path(inbox))
+            self.last_report = run_batch(settings=self.settings, directory=Path(inbox),
+                                         min_age_s=SETTLE_S)
             return self.last_report
 
     def _loop(self) -> None:

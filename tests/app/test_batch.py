@@ -45,6 +45,7 @@ def test_each_file_once_with_sidecars_and_rejections(settings: Settings, fake: N
     _write(inbox, 5)
     (inbox / "broken.csv").write_bytes(b"time_s,a\n0,1\n")
     (inbox / "copy_of_rec000.csv").write_bytes((inbox / "rec000.csv").read_bytes())
+    (inbox / "copy_of_rec000.csv.json").write_bytes((inbox / "rec000.csv.json").read_bytes())
     (inbox / ".hidden.csv").write_bytes(b"ignored")
     (inbox / "upload.csv.part").write_bytes(b"still being copied")
     r1 = run_batch(settings=settings, directory=inbox)
@@ -162,3 +163,28 @@ def _admin_key(settings: Settings) -> str:
 
     with session_scope(settings.database_url) as s:
         return create_api_key(session=s, role="read")[1]
+
+
+def test_sidecar_added_later_oversized_and_young_files(settings: Settings, fake: None,
+                                                       tmp_path: Path) -> None:
+    inbox = tmp_path / "inbox"
+    _write(inbox, 1)
+    side = inbox / "rec000.csv.json"
+    side_text = side.read_text()
+    side.unlink()
+    (inbox / "huge.csv").write_bytes(b"0" * (settings.max_upload_bytes + 1))
+    r1 = run_batch(settings=settings, directory=inbox)
+    status = {f["file"]: f["status"] for f in r1["files"]}
+    assert status == {"rec000.csv": "processed", "huge.csv": "rejected"}
+    huge = next(f for f in r1["files"] if f["file"] == "huge.csv")
+    assert "above the" in huge["reason"] and "GEARWATCH_MAX_UPLOAD_MB" in huge["reason"]
+    side.write_text(side_text)  # the metadata arrives after the file: a new unit of work
+    r2 = run_batch(settings=settings, directory=inbox)
+    assert {f["file"]: f["status"] for f in r2["files"]} == {"rec000.csv": "processed",
+                                                             "huge.csv": "skipped"}
+    with session_scope(settings.database_url) as s:
+        assets = sorted(r.asset_code for r in s.scalars(select(Recording)))
+    assert assets == ["", "GB0"]  # the second run stored it under the sidecar's asset
+    (inbox / "fresh.csv").write_bytes(sine_csv(1.0))
+    r3 = run_batch(settings=settings, directory=inbox, min_age_s=60)
+    assert r3["pending"] == 3 and r3["processed"] == 0  # everything here is younger than 60 s

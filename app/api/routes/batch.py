@@ -26,5 +26,6 @@ def list_runs(session: SessionDep, _key: ReadKey,
                                  finished_at=r.finished_at, seen=rep.get("seen", 0),
                                  processed=rep.get("processed", 0),
                                  skipped=rep.get("skipped", 0), rejected=rep.get("rejected", 0),
+                                 pending=rep.get("pending", 0),
                                  files=rep.get("files", [])))
     return BatchRunList(items=items)
