@@ -25,6 +25,7 @@ from app.api.routes import (
     simulations,
 )
 from app.api.security import SecurityHeaders
+from app.api.timing import ServerTiming
 from app.core.config import get_settings
 from app.db.session import migrate
 from app.services import analysis
@@ -63,6 +64,7 @@ def create_app(*, background: bool = True) -> FastAPI:
         app.include_router(mod.router)
     app.add_middleware(BodySizeLimit)
     app.add_middleware(SecurityHeaders)
+    app.add_middleware(ServerTiming)
     if FRONTEND_DIR.is_dir():
         app.mount("/", StaticFiles(directory=FRONTEND_DIR, html=True), name="frontend")
     return app

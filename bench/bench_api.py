@@ -49,10 +49,14 @@ def make_csv(seed: int = 0) -> bytes:
 
 
 def variant(base: bytes, i: int) -> bytes:
-    """A distinct file (other content hash) with the same signal to within 1e-6 m/s^2."""
-    head, first, rest = base.split(b"\n", 2)
-    t0, a0 = first.split(b",")
-    return b"\n".join([head, t0 + b"," + (b"%.6f" % (float(a0) + (i % 997) * 1e-6)), rest])
+    """A distinct file for each ``i`` < 1e6 (another content hash): two samples moved by at
+    most 1 mm/s^2, otherwise the same signal."""
+    head, first, second, rest = base.split(b"\n", 3)
+    lines = []
+    for line, k in ((first, i % 1000), (second, i // 1000)):
+        t0, a0 = line.split(b",")
+        lines.append(t0 + b"," + (b"%.6f" % (float(a0) + k * 1e-6)))
+    return b"\n".join([head, *lines, rest])
 
 
 def pct(xs: list[float], q: float) -> float:
@@ -80,12 +84,19 @@ def start(env: dict[str, str], port: int, workers: int) -> subprocess.Popen:
     raise SystemExit("server did not start")
 
 
+SERVER_MS: list[float] = []
+
+
 def post(c: httpx.Client, key: str, data: bytes, i: int) -> tuple[float, int, str]:
     t0 = time.perf_counter()
     r = c.post("/api/v1/recordings", headers={"X-API-Key": key},
                data={"rpm": str(RPM), "torque_nm": str(TORQUE), "asset": f"BENCH-{i % 8}"},
                files={"file": (f"b{i}.csv", data, "text/csv")})
-    return time.perf_counter() - t0, r.status_code, r.text[:200]
+    dt_ = time.perf_counter() - t0
+    st = r.headers.get("server-timing", "")
+    if st.startswith("app;dur="):
+        SERVER_MS.append(float(st[8:]))
+    return dt_, r.status_code, r.text[:200]
 
 
 def main() -> int:
@@ -95,9 +106,14 @@ def main() -> int:
     ap.add_argument("--clients", type=int, default=8)
     ap.add_argument("--n-batch", type=int, default=1000)
     ap.add_argument("--workers", type=int, default=2, help="uvicorn workers / batch processes")
+    ap.add_argument("--database-url", default="",
+                    help="default: a fresh sqlite file; e.g. postgresql+psycopg://...")
     a = ap.parse_args()
 
     base = make_csv()
+    la = os.getloadavg()
+    print(f"load average (1, 5, 15 min) at start: {la[0]:.1f} {la[1]:.1f} {la[2]:.1f} "
+          f"on {os.cpu_count()} CPUs (other work on the machine inflates every figure)")
     print(f"recording: {SECONDS:g} s at {FS_HZ:g} Hz, {len(base) / 1e6:.2f} MB CSV")
     # baseline 1: the analysis alone, in process
     from app.services.analysis import gearbox_for
@@ -115,7 +131,8 @@ def main() -> int:
     print(f"baseline  in-process read+diagnose p50 {inproc * 1e3:.1f} ms")
 
     tmp = Path(tempfile.mkdtemp(prefix="gw-bench-"))
-    env = {**os.environ, "GEARWATCH_DATA_DIR": str(tmp / "data"), "GEARWATCH_DATABASE_URL": "",
+    env = {**os.environ, "GEARWATCH_DATA_DIR": str(tmp / "data"),
+           "GEARWATCH_DATABASE_URL": a.database_url,
            "GEARWATCH_AUTH": "on"}
     port = free_port()
     srv = start(env, port, a.workers)
@@ -159,6 +176,7 @@ def main() -> int:
                         if code != 201:
                             errs_c.append(f"{code} {text}")
 
+        SERVER_MS.clear()
         t0 = time.perf_counter()
         ts = [threading.Thread(target=client, args=(k,)) for k in range(a.clients)]
         for t in ts:
@@ -171,6 +189,8 @@ def main() -> int:
               f"  p99 {p99 * 1e3:.1f} ms  errors {len(errs_c)}  (bars >= 40/s, p99 <= 300 ms, "
               f"0 errors: {'PASS' if rate >= 40 and p99 <= 0.3 and not errs_c else 'FAIL'}; "
               f"{rate * inproc:.2f}x one in-process analyser)")
+        print(f"             time inside the app (Server-Timing): p50 {pct(SERVER_MS, 50):.1f} ms"
+              f"  p99 {pct(SERVER_MS, 99):.1f} ms")
         if errs_c:
             print("   first error:", errs_c[0])
         ok &= rate >= 40 and p99 <= 0.3 and not errs_c
@@ -198,6 +218,8 @@ def main() -> int:
           f"{'PASS' if wall <= 60 and rep['processed'] == a.n_batch else 'FAIL'}; "
           f"{wall / (a.n_batch * inproc):.2f}x the serial in-process analysis time)")
     ok &= wall <= 60 and rep["processed"] == a.n_batch
+    la = os.getloadavg()
+    print(f"load average at end: {la[0]:.1f} {la[1]:.1f} {la[2]:.1f}")
     print("ALL BARS MET" if ok else "SOME BARS NOT MET")
     return 0
 
