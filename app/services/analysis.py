@@ -1,0 +1,183 @@
+"""The ONE adapter between the service and the analysis layers (``diagnostics``, ``simulator``).
+
+Every call the service makes into signal processing or physics goes through this module, so the
+routes, the batch runner and the job workers never depend on those packages' internals. The
+service does no signal processing of its own. Imports are lazy: when a layer is not installed
+(or not built yet) the call raises :class:`AnalysisUnavailable` with the reason, which the API
+maps to 503 and the CLI to exit 1.
+"""
+
+from __future__ import annotations
+
+import importlib
+import inspect
+from collections.abc import Callable, Mapping
+from typing import Any
+
+from simulator.errors import GearWatchError
+
+ProgressFn = Callable[[float], None]
+
+
+class AnalysisUnavailable(GearWatchError):
+    """The analysis code needed for this call is not available in this installation."""
+
+
+class CalibrationUnavailable(AnalysisUnavailable):
+    """The closed-loop calibration (issue 6) is not part of this installation yet."""
+
+
+def _attr(module: str, name: str) -> Any:
+    try:
+        mod = importlib.import_module(module)
+    except ImportError as exc:
+        raise AnalysisUnavailable(f"`{module}` is not installed: {exc}") from exc
+    try:
+        return getattr(mod, name)
+    except AttributeError as exc:
+        raise AnalysisUnavailable(f"`{module}.{name}` does not exist in this build") from exc
+
+
+def gearbox_for(geometry: Mapping[str, Any] | None) -> Any:
+    """The :class:`simulator.params.Gearbox` of an asset: the reference gearbox with the asset's
+    dotted overrides (``{"gear_pair.teeth_pinion": 23}``); ``ValueError`` names a bad key."""
+    from simulator.params import reference_gearbox
+
+    gb = reference_gearbox()
+    return gb.replace(**dict(geometry)) if geometry else gb
+
+
+def read_recording(data: bytes, *, filename: str, fs_hz: float | None = None,
+                   channel: str | None = None, units: str = "m/s2",
+                   max_bytes: int | None = None) -> Any:
+    """Parse an uploaded file with the diagnostics reader.
+
+    Returns the reader's ``Recording(signal, fs_hz, channel, meta, warnings)``; a bad file
+    raises its :class:`simulator.errors.InputError` (one-line reason, mapped to 422).
+    """
+    fn = _attr("diagnostics.io", "read_recording")
+    return fn(data, filename=filename, fs_hz=fs_hz, channel=channel, units=units,
+              max_bytes=max_bytes)
+
+
+def diagnose(recording: Any, *, rpm: float | None, torque_nm: float | None,
+             gearbox: Any | None = None) -> dict[str, Any]:
+    """The ``diagnose --json`` object of a parsed recording (keys of interfaces.md)."""
+    fn = _attr("diagnostics.diagnose", "diagnose")
+    kwargs: dict[str, Any] = {"rpm": rpm, "torque_nm": torque_nm}
+    if gearbox is not None:
+        kwargs.update(gearbox=gearbox, teeth_pinion=gearbox.gear_pair.teeth_pinion,
+                      teeth_wheel=gearbox.gear_pair.teeth_wheel)
+    return dict(fn(recording, **kwargs))
+
+
+def _features(signal: Any, fs_hz: float, *, rpm: float, gearbox: Any) -> Any:
+    fn = _attr("diagnostics.features", "compute_features")
+    gb = gearbox if gearbox is not None else gearbox_for(None)
+    return fn(signal, fs_hz, pinion_hz=rpm / 60.0, teeth_pinion=gb.gear_pair.teeth_pinion,
+              teeth_wheel=gb.gear_pair.teeth_wheel)
+
+
+def spectrum(recording: Any, *, rpm: float | None, gearbox: Any | None = None,
+             max_points: int = 4096) -> dict[str, Any]:
+    """Amplitude spectrum of a recording for plots, as the diagnostics package computes it.
+
+    With a speed: the compact (max-hold) spectrum up to 3.5x mesh, zoom spectra around 1x and
+    2x mesh, mesh harmonics and sidebands. Without: the compact spectrum up to Nyquist.
+    Returns ``{"freq_hz": [...], "amplitude": [...], ...}``.
+    """
+    if rpm:
+        fs = _features(recording.signal, recording.fs_hz, rpm=rpm, gearbox=gearbox)
+        spec = fs.spectrum
+        return {"freq_hz": spec["compact"]["hz"], "amplitude": spec["compact"]["amplitude"],
+                "df_hz": spec["df_hz"], "zoom": spec["zoom"], "mesh_hz": fs.mesh_hz,
+                "harmonics": _clean(fs.harmonics), "sidebands": _clean(fs.sidebands)}
+    amp = _attr("diagnostics.spectrum", "amplitude_spectrum")(recording.signal, recording.fs_hz)
+    comp = _attr("diagnostics.spectrum", "compact")(amp, recording.fs_hz / 2, points=max_points)
+    return {"freq_hz": comp["hz"], "amplitude": comp["amplitude"], "df_hz": amp.df,
+            "zoom": [], "mesh_hz": None}
+
+
+def simulate_summary(*, geometry: Mapping[str, Any] | None, rpm: float, torque_nm: float,
+                     wear_mm: float, seconds: float, fs_hz: float | None,
+                     progress: ProgressFn | None = None) -> dict[str, Any]:
+    """Simulate a recording and summarise it (the ``simulate --json`` keys: rms, kurtosis,
+    peak_to_peak, mesh_hz, motion), features computed by the diagnostics package."""
+    sim = _attr("simulator.dynamics", "simulate")
+    gb = gearbox_for(geometry)
+    kwargs: dict[str, Any] = {"rpm": rpm, "torque_nm": torque_nm, "wear_mm": wear_mm,
+                              "seconds": seconds, "fs_hz": fs_hz, "progress": progress}
+    res = sim(gb, **_accepted(sim, kwargs))
+    if progress is not None:
+        progress(0.9)
+    fs = fs_hz or gb.measurement.sampling_rate_hz
+    f = _features(res.accel_m_s2, fs, rpm=rpm, gearbox=gb)
+    return {"rms": float(f.rms), "kurtosis": float(f.kurtosis),
+            "peak_to_peak": float(f.peak_to_peak), "mesh_hz": float(res.mesh_hz),
+            "motion": str(res.motion), "n_samples": int(len(res.accel_m_s2)),
+            "features": f.features_block()}
+
+
+def calibrate(recording: Any, *, rpm: float | None, torque_nm: float | None,
+              gearbox: Any | None = None, progress: ProgressFn | None = None) -> dict[str, Any]:
+    """The ``calibrate --json`` object (closed loop, issue 6).
+
+    Raises :class:`CalibrationUnavailable` when ``diagnostics.calibrate.calibrate`` does not
+    exist in this build.
+    """
+    try:
+        fn = _attr("diagnostics.calibrate", "calibrate")
+    except AnalysisUnavailable as exc:
+        raise CalibrationUnavailable(f"calibration not available yet: {exc}") from exc
+    kwargs = {"rpm": rpm, "torque_nm": torque_nm, "gearbox": gearbox, "progress": progress}
+    return dict(fn(recording, **_accepted(fn, kwargs)))
+
+
+def warm_up() -> bool:
+    """Run the analysis once on a synthetic mesh tone so compiled kernels are loaded before
+    the first real request (each worker process pays this once). False when unavailable."""
+    import numpy as np
+
+    gb = gearbox_for(None)
+    fs, rpm = gb.measurement.sampling_rate_hz, gb.operation.test_bench_speed_rpm
+    t = np.arange(int(fs)) / fs  # 1 s: more than 20 revolutions of the wheel
+    mesh = rpm / 60.0 * gb.gear_pair.teeth_pinion
+    x = np.sin(2 * np.pi * mesh * t) + 0.3 * np.sin(2 * np.pi * (mesh + rpm / 60.0) * t)
+    x += 0.05 * np.random.default_rng(0).standard_normal(t.size)
+    csv = "time_s,accel_m_s2\n" + "\n".join(f"{a:.8f},{b:.6f}" for a, b in zip(t, x, strict=True))
+    try:
+        rec = read_recording(csv.encode(), filename="warm-up.csv")
+        diagnose(rec, rpm=rpm, torque_nm=gb.operation.test_bench_torque_nm, gearbox=gb)
+    except (AnalysisUnavailable, ValueError):
+        return False
+    return True
+
+
+def model_version(gearbox: Any | None = None) -> str:
+    """Version stored with a diagnosis when the analysis does not give one: the model hash of
+    the gearbox (parameters and calibrated effects)."""
+    return (gearbox if gearbox is not None else gearbox_for(None)).model_hash()
+
+
+def _clean(obj: Any) -> Any:
+    """JSON-ready copy (numpy scalars to floats, NaN to None)."""
+    if isinstance(obj, dict):
+        return {k: _clean(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_clean(v) for v in obj]
+    if hasattr(obj, "item"):
+        obj = obj.item()
+    if isinstance(obj, float) and obj != obj:
+        return None
+    return obj
+
+
+def _accepted(fn: Callable[..., Any], kwargs: dict[str, Any]) -> dict[str, Any]:
+    """The keyword arguments ``fn`` accepts (so optional extras degrade gracefully)."""
+    try:
+        params = inspect.signature(fn).parameters
+    except (TypeError, ValueError):
+        return kwargs
+    if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values()):
+        return kwargs
+    return {k: v for k, v in kwargs.items() if k in params and v is not None}
