@@ -1,0 +1,448 @@
+"""Wear matching: a recording's features against the reference library at its operating point.
+
+The method
+----------
+1. Every matching feature is put on a scale where its scatter is roughly Gaussian: the log of a
+   feature that is positive everywhere in the library (RMS, peak-to-peak, kurtosis, FM4, ...),
+   the value itself otherwise.
+2. Per grid point the library gives the mean ``mu`` and spread ``s`` of each feature over the
+   signature's realisations (noise, initial conditions, small parameter perturbations); the
+   correlation of the features' scatter is pooled over the whole library (it is the same noise
+   process everywhere) and shrunk towards the identity so the few realisations per point do not
+   make it singular. Correlated features are therefore not counted as independent evidence.
+3. ``mu`` and ``s`` are interpolated bilinearly in (shaft speed, log torque) to the recording's
+   operating point, for each library wear level, then linearly in wear onto a fine wear grid.
+   The interpolation error is estimated from the library's own curvature (second divided
+   differences along each axis: a linear interpolant between nodes ``h`` apart errs by
+   ``t (1 - t) h^2 |f''| / 2``) and added to the variance, as is a model floor.
+4. Log-likelihood ``-1/2 r^T S^-1 r - 1/2 log det S`` of the residual ``r = x - mu(h)`` for every
+   wear depth ``h``; when the best fit's reduced chi-square exceeds 1 the covariance is scaled
+   up by it (the PDG scale factor), so a recording the library cannot explain gets a wide
+   interval; a flat prior over the library's wear range gives the posterior. The point
+   estimate is the maximum (maximum likelihood); the interval is the highest-posterior-density
+   region of ``interval_level`` mass (its hull if the posterior has several modes).
+5. Condition class of the estimate (:class:`ConditionThresholds`); when the interval spans more
+   than ``max_classes`` classes the evidence does not decide and the condition is ``unknown``.
+   Where uniform wear barely changes the features (high torque: the mesh never separates and
+   only the stiffness loss of Eq. (20)-(21) acts) the likelihood is flat, the interval wide and
+   the condition ``unknown`` - by construction, not by a rule on torque.
+
+Per-asset baseline: with a healthy recording of the asset (:class:`Baseline`), the amplitude
+features (which carry the unknown transfer-path gain) are matched as differences of logs against
+the same differences in the library, ``mu(h, op) - mu(0, op_baseline)``; NA4, whose definition
+changes when the baseline's variance is used, is then left out of the likelihood.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from scipy.interpolate import PchipInterpolator
+
+from diagnostics.library import AMPLITUDE_FEATURES, Library, scalar_features
+from simulator.errors import ExtrapolationWarning
+
+CONDITIONS: tuple[str, ...] = ("healthy", "early_wear", "worn", "severe")
+
+
+@dataclass(frozen=True)
+class ConditionThresholds:
+    """Wear-depth bounds of the condition classes, mm: healthy < ``healthy_below`` <= early_wear
+    < ``early_wear_below`` <= worn < ``worn_below`` <= severe."""
+
+    healthy_below: float = 0.1
+    early_wear_below: float = 0.2
+    worn_below: float = 0.3
+
+    def __post_init__(self) -> None:
+        vals = (self.healthy_below, self.early_wear_below, self.worn_below)
+        if not all(math.isfinite(v) and v > 0 for v in vals) or not vals[0] < vals[1] < vals[2]:
+            raise ValueError(f"`thresholds` must be positive and increasing "
+                             f"(healthy < early_wear < worn), got {vals!r}")
+
+    def classify(self, wear_mm: float) -> str:
+        """Condition class of a wear depth, mm."""
+        if wear_mm < self.healthy_below:
+            return "healthy"
+        if wear_mm < self.early_wear_below:
+            return "early_wear"
+        if wear_mm < self.worn_below:
+            return "worn"
+        return "severe"
+
+    def edges(self, lo: float, hi: float) -> list[float]:
+        return [lo, self.healthy_below, self.early_wear_below, self.worn_below, hi]
+
+
+@dataclass(frozen=True)
+class MatchSettings:
+    """Tuning of the matcher.
+
+    Attributes
+    ----------
+    interval_level : float
+        Posterior mass of the reported interval.
+    model_floor : float
+        Standard deviation added to every feature on its matching scale (log units for log
+        features): what no realisation spread captures (model error).
+    correlation_shrinkage : float
+        Weight of the identity in the pooled feature correlation, in [0, 1].
+    wear_step_mm : float
+        Resolution of the posterior's wear grid, mm.
+    max_classes : int
+        An interval spanning more condition classes than this gives condition ``unknown``.
+    """
+
+    interval_level: float = 0.95
+    model_floor: float = 0.03
+    correlation_shrinkage: float = 0.3
+    wear_step_mm: float = 0.0025
+    max_classes: int = 2
+
+    def __post_init__(self) -> None:
+        if not 0.5 <= self.interval_level < 1:
+            raise ValueError(f"`interval_level` must lie in [0.5, 1), got {self.interval_level!r}")
+        if not self.model_floor > 0:
+            raise ValueError(f"`model_floor` must be positive, got {self.model_floor!r}")
+        if not 0 <= self.correlation_shrinkage <= 1:
+            raise ValueError("`correlation_shrinkage` must lie in [0, 1], got "
+                             f"{self.correlation_shrinkage!r}")
+        if not self.wear_step_mm > 0:
+            raise ValueError(f"`wear_step_mm` must be positive, got {self.wear_step_mm!r}")
+        if self.max_classes not in (1, 2, 3, 4):
+            raise ValueError(f"`max_classes` must be 1..4, got {self.max_classes!r}")
+
+
+@dataclass(frozen=True)
+class OperatingPoint:
+    """Pinion shaft speed and torque of a recording (torque may be unknown)."""
+
+    shaft_hz: float
+    torque_nm: float | None = None
+
+    @classmethod
+    def parse(cls, op: Any) -> OperatingPoint:
+        """From an :class:`OperatingPoint` or a mapping with ``pinion_hz``/``shaft_hz`` or
+        ``rpm``, and optionally ``torque_nm``."""
+        if isinstance(op, OperatingPoint):
+            return op
+        if not isinstance(op, Mapping):
+            raise ValueError(f"`operating_point` must be a mapping with `rpm` or `pinion_hz`, "
+                             f"got {type(op).__name__}")
+        hz = None
+        for key in ("pinion_hz", "shaft_hz"):
+            if op.get(key) is not None:
+                hz = float(op[key])
+                break
+        if hz is None and op.get("rpm") is not None:
+            hz = float(op["rpm"]) / 60.0
+        if hz is None or not (math.isfinite(hz) and hz > 0):
+            raise ValueError("`operating_point` needs a positive `rpm` or `pinion_hz`, got "
+                             f"{dict(op)!r}")
+        tq = op.get("torque_nm")
+        if tq is not None:
+            tq = float(tq)
+            if not (math.isfinite(tq) and tq > 0):
+                raise ValueError(f"`torque_nm` must be positive, got {tq!r}")
+        return cls(hz, tq)
+
+
+@dataclass(frozen=True)
+class Baseline:
+    """A healthy recording of the asset: its matching features and operating point."""
+
+    features: Mapping[str, float]
+    operating_point: OperatingPoint
+
+    @classmethod
+    def from_features(cls, features: Mapping[str, Any], operating_point: Any) -> Baseline:
+        return cls(scalar_features(features), OperatingPoint.parse(operating_point))
+
+
+# -- interpolation helpers ------------------------------------------------------------------
+
+
+def _cell(levels: np.ndarray, x: float) -> tuple[int, float, bool]:
+    """Cell index ``j`` with ``levels[j] <= x <= levels[j+1]`` and fraction ``t``; clamps."""
+    n = len(levels)
+    if n == 1:
+        return 0, 0.0, not np.isclose(x, levels[0])
+    out = x < levels[0] - 1e-9 or x > levels[-1] + 1e-9
+    xc = min(max(x, levels[0]), levels[-1])
+    j = int(np.clip(np.searchsorted(levels, xc, side="right") - 1, 0, n - 2))
+    t = (xc - levels[j]) / (levels[j + 1] - levels[j])
+    return j, float(t), out
+
+
+def _interp_axis(levels: np.ndarray, values: np.ndarray, x: float, axis: int
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """Monotone piecewise-cubic (PCHIP, Fritsch-Carlson) and linear interpolation of
+    ``values`` along ``axis`` at ``x`` (clamped to the levels); both drop that axis."""
+    if len(levels) == 1:
+        v = np.take(values, 0, axis=axis)
+        return v, v
+    j, t, _ = _cell(levels, x)
+    lin = (1 - t) * np.take(values, j, axis=axis) + t * np.take(values, j + 1, axis=axis)
+    xc = min(max(x, levels[0]), levels[-1])
+    cub = PchipInterpolator(levels, values, axis=axis)(xc)
+    return np.asarray(cub), lin
+
+
+class LibraryMatcher:
+    """Wear estimation against one :class:`~diagnostics.library.Library`.
+
+    Call it as ``matcher(features, operating_point)`` (the ``matcher=`` hook of
+    ``diagnostics.diagnose.diagnose``): ``features`` is a ``FeatureSet.to_dict()`` (or the
+    ``features`` object of ``diagnose --json``), ``operating_point`` a mapping with ``rpm`` or
+    ``pinion_hz`` and optionally ``torque_nm`` (unknown torque: the likelihood is averaged over
+    the library's torque levels). Returns ``wear_mm``, ``wear_interval_mm``, ``condition`` and
+    the evidence behind them.
+    """
+
+    def __init__(self, library: Library, *, thresholds: ConditionThresholds | None = None,
+                 settings: MatchSettings | None = None, baseline: Baseline | None = None,
+                 features: Sequence[str] | None = None) -> None:
+        if not isinstance(library, Library):
+            raise ValueError(f"`library` must be a diagnostics.library.Library, got "
+                             f"{type(library).__name__}")
+        self.library = library
+        self.thresholds = thresholds or ConditionThresholds()
+        self.settings = settings or MatchSettings()
+        self.baseline = baseline
+        g = library.grid
+        self._wear = np.asarray(g.wear_mm)
+        self._speed = np.asarray(g.shaft_hz)
+        self._logtq = np.log(np.asarray(g.torque_nm))
+        lo, hi = float(self._wear[0]), float(self._wear[-1])
+        n_fine = max(2, int(round((hi - lo) / self.settings.wear_step_mm)) + 1)
+        self._fine = np.linspace(lo, hi, n_fine)
+        self._prepare(features)
+
+    # ---- library statistics (once per matcher) -------------------------------------------
+
+    def _prepare(self, only: Sequence[str] | None) -> None:
+        lib = self.library
+        s = lib.samples  # (nw, ns, nt, nr, nf)
+        keep, logs = [], []
+        for f, name in enumerate(lib.feature_names):
+            if only is not None and name not in only:
+                continue
+            v = s[..., f]
+            if not np.all(np.isfinite(v).sum(axis=3) >= 2):
+                continue  # undefined somewhere: cannot be interpolated
+            is_log = bool(np.all(v[np.isfinite(v)] > 0))
+            tv = np.log(v) if is_log else v
+            if np.nanstd(tv) < 1e-12:
+                continue  # constant over the whole library: no information
+            keep.append(f)
+            logs.append(is_log)
+        if not keep:
+            raise ValueError("`library` has no feature defined at every grid point")
+        self.feature_names = tuple(lib.feature_names[f] for f in keep)
+        self._is_log = np.array(logs)
+        tv = s[..., keep].copy()
+        tv[..., self._is_log] = np.log(tv[..., self._is_log])
+        nr = np.isfinite(tv).sum(axis=3)
+        self._mu = np.nanmean(tv, axis=3)  # (nw, ns, nt, nf)
+        sd = np.nanstd(tv, axis=3, ddof=1)
+        # few realisations: inflate as the predictive spread of one new draw, sqrt(1 + 1/n)
+        self._sd = sd * np.sqrt(1 + 1 / nr)
+        z = (tv - self._mu[..., None, :]) / np.where(sd > 0, sd, np.inf)[..., None, :]
+        z = z.reshape(-1, len(keep))
+        z = z[np.all(np.isfinite(z), axis=1)]
+        corr = np.corrcoef(z, rowvar=False) if len(z) > len(keep) else np.eye(len(keep))
+        corr = np.nan_to_num(np.atleast_2d(corr))
+        np.fill_diagonal(corr, 1.0)
+        lam = self.settings.correlation_shrinkage
+        self._corr = (1 - lam) * corr + lam * np.eye(len(keep))
+
+    # ---- interpolation to an operating point ---------------------------------------------
+
+    def _at(self, shaft_hz: float, log_torque: float
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
+        """Mean, spread and interpolation error per library wear level at an operating point,
+        each shape (n_wear, n_feat).
+
+        The mean is interpolated by PCHIP along speed, then along log torque; the error of that
+        interpolation is taken as its distance from the linear interpolant (a conservative
+        estimate: for a smooth response the cubic's error is a fraction of it, and it vanishes
+        at the nodes). The spread is interpolated linearly.
+        """
+        out = (_cell(self._speed, shaft_hz)[2] or _cell(self._logtq, log_torque)[2])
+        cub_s, lin_s = _interp_axis(self._speed, self._mu, shaft_hz, axis=1)
+        mu, lin_t = _interp_axis(self._logtq, cub_s, log_torque, axis=1)
+        err_s = np.abs(_interp_axis(self._logtq, cub_s - lin_s, log_torque, axis=1)[1])
+        err = np.hypot(err_s, np.abs(mu - lin_t))
+        sd = _interp_axis(self._logtq, _interp_axis(self._speed, self._sd, shaft_hz, 1)[1],
+                          log_torque, 1)[1]
+        return mu, sd, err, out
+
+    def _observed(self, features: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray]:
+        vals = scalar_features(features)
+        x = np.full(len(self.feature_names), np.nan)
+        for f, name in enumerate(self.feature_names):
+            v = vals.get(name)
+            if v is None:
+                continue
+            if self._is_log[f]:
+                x[f] = math.log(v) if v > 0 else np.nan
+            else:
+                x[f] = v
+        if self.baseline is not None:
+            base = self.baseline.features
+            for f, name in enumerate(self.feature_names):
+                if name == "na4":
+                    x[f] = np.nan  # defined with the baseline's variance: not the library's
+                elif name in AMPLITUDE_FEATURES:
+                    bv = base.get(name)
+                    x[f] = x[f] - math.log(bv) if bv is not None and bv > 0 else np.nan
+        return x, np.isfinite(x)
+
+    # ---- likelihood ------------------------------------------------------------------------
+
+    def _loglik(self, x: np.ndarray, use: np.ndarray, mu: np.ndarray, sd: np.ndarray,
+                err: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Chi-square and half log-determinant on the fine wear grid for one operating point,
+        from the arrays per library wear level (shape (n_wear, n_feat)); PCHIP in wear, its
+        distance from the linear interpolant added to the interpolation error."""
+        wf = self._fine
+        if len(self._wear) > 1:
+            m = PchipInterpolator(self._wear, mu, axis=0)(wf)
+            m_lin = np.stack([np.interp(wf, self._wear, mu[:, f]) for f in range(mu.shape[1])],
+                             axis=1)
+            s = np.stack([np.interp(wf, self._wear, sd[:, f]) for f in range(sd.shape[1])], 1)
+            e = np.stack([np.interp(wf, self._wear, err[:, f]) for f in range(err.shape[1])], 1)
+            e = np.hypot(e, m - m_lin)
+        else:
+            m, s, e = (np.repeat(a[:1], len(wf), axis=0) for a in (mu, sd, err))
+        r = (x[None, :] - m)[:, use]
+        s, e = s[:, use], e[:, use]
+        corr = self._corr[np.ix_(use, use)]
+        cov = corr[None] * s[:, :, None] * s[:, None, :]
+        idx = np.arange(len(corr))
+        cov[:, idx, idx] += e**2 + self.settings.model_floor ** 2
+        c = np.linalg.cholesky(cov)
+        y = np.linalg.solve(c, r[..., None])[..., 0]
+        return np.sum(y * y, axis=1), np.log(np.diagonal(c, axis1=1, axis2=2)).sum(1)
+
+    def __call__(self, features: Mapping[str, Any], operating_point: Any = None,
+                 **kwargs: Any) -> dict[str, Any]:
+        """Match one recording; see the class docstring. Extra keyword arguments ``rpm``,
+        ``pinion_hz``, ``torque_nm`` may stand in for ``operating_point``."""
+        if operating_point is None:
+            operating_point = kwargs
+        op = OperatingPoint.parse(operating_point)
+        x, use = self._observed(features)
+        if use.sum() == 0:
+            raise ValueError("`features` contains none of the library's matching features "
+                             f"{list(self.feature_names)}")
+        extrapolated = False
+        if op.torque_nm is None:
+            # unknown torque: average the likelihood over log torque (flat prior), on three
+            # sub-steps per library torque cell
+            n_tq = max(1, 3 * (len(self._logtq) - 1) + 1)
+            parts = []
+            for lt in np.linspace(self._logtq[0], self._logtq[-1], n_tq):
+                chi2_k, hld_k, out = self._loglik_at(x, use, op.shaft_hz, float(lt))
+                parts.append((chi2_k, hld_k))
+                extrapolated |= out
+        else:
+            chi2, hld, extrapolated = self._loglik_at(x, use, op.shaft_hz,
+                                                      math.log(op.torque_nm))
+            parts = [(chi2, hld)]
+        # scale factor (the Particle Data Group's convention): when even the best wear depth
+        # leaves a reduced chi-square above 1, the errors were understated - inflate them by
+        # it, so a recording the library does not explain gets a wide interval
+        dof = max(int(use.sum()) - 1, 1)
+        red_chi2 = min(float(c.min()) for c, _ in parts) / dof
+        scale2 = max(1.0, red_chi2)
+        lls_arr = np.array([-0.5 * c / scale2 - h for c, h in parts])
+        ll = np.logaddexp.reduce(lls_arr, axis=0) - math.log(len(parts))
+        if extrapolated:
+            g = self.library.grid
+            warnings.warn(
+                f"operating point {op.shaft_hz:.1f} Hz / {op.torque_nm} N m lies outside the "
+                f"library ({g.shaft_hz[0]}-{g.shaft_hz[-1]} Hz, {g.torque_nm[0]}-"
+                f"{g.torque_nm[-1]} N m); matched at the nearest edge", ExtrapolationWarning,
+                stacklevel=2)
+        result = self._summarise(ll, op, use, extrapolated)
+        result["fit_reduced_chi2"] = round(red_chi2, 3)
+        return result
+
+    def _loglik_at(self, x: np.ndarray, use: np.ndarray, shaft_hz: float,
+                   log_torque: float) -> tuple[np.ndarray, np.ndarray, bool]:
+        mu, sd, err, out = self._at(shaft_hz, log_torque)
+        if self.baseline is not None:
+            mu, sd, err = self._relative(mu, sd, err)
+        chi2, half_logdet = self._loglik(x, use, mu, sd, err)
+        return chi2, half_logdet, out
+
+    def _relative(self, mu: np.ndarray, sd: np.ndarray, err: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Amplitude features relative to the healthy baseline: library ``mu(h, op) -
+        mu(0, op_b)``; the baseline's own spread and interpolation error add in quadrature."""
+        b = self.baseline
+        assert b is not None
+        bop = b.operating_point
+        ltq = (math.log(bop.torque_nm) if bop.torque_nm is not None
+               else float(np.mean(self._logtq)))
+        mu_b, sd_b, err_b, _ = self._at(bop.shaft_hz, ltq)
+        amp = np.array([n in AMPLITUDE_FEATURES for n in self.feature_names])
+        mu, sd, err = mu.copy(), sd.copy(), err.copy()
+        mu[:, amp] -= mu_b[0, amp]
+        sd[:, amp] = np.hypot(sd[:, amp], sd_b[0, amp])
+        err[:, amp] = np.hypot(err[:, amp], err_b[0, amp])
+        return mu, sd, err
+
+    def _summarise(self, ll: np.ndarray, op: OperatingPoint, use: np.ndarray,
+                   extrapolated: bool) -> dict[str, Any]:
+        st, th = self.settings, self.thresholds
+        wf = self._fine
+        p = np.exp(ll - ll.max())
+        p /= p.sum()
+        i_map = int(np.argmax(p))
+        order = np.argsort(p)[::-1]
+        n_in = int(np.searchsorted(np.cumsum(p[order]), st.interval_level) + 1)
+        region = np.sort(order[:n_in])
+        step = wf[1] - wf[0]
+        lo = max(float(wf[region[0]] - step / 2), float(wf[0]))
+        hi = min(float(wf[region[-1]] + step / 2), float(wf[-1]))
+        wear = float(wf[i_map])
+        edges = th.edges(float(wf[0]), float(wf[-1]) + 1e-12)
+        probs = {}
+        for c, (a, b) in zip(CONDITIONS, zip(edges[:-1], edges[1:], strict=False), strict=False):
+            probs[c] = float(p[(wf >= a) & (wf < b)].sum())
+        n_span = CONDITIONS.index(th.classify(max(lo, hi - 1e-9))) - CONDITIONS.index(
+            th.classify(lo)) + 1
+        condition = th.classify(wear) if n_span <= st.max_classes else "unknown"
+        # motion class of the nearest library point at the estimate
+        i_w = int(np.argmin(np.abs(self._wear - wear)))
+        j_s = int(np.argmin(np.abs(self._speed - op.shaft_hz)))
+        k_t = (int(np.argmin(np.abs(self._logtq - math.log(op.torque_nm))))
+               if op.torque_nm is not None else 0)
+        return {
+            "wear_mm": round(wear, 4),
+            "wear_interval_mm": [round(lo, 4), round(hi, 4)],
+            "condition": condition,
+            "condition_probabilities": {k: round(v, 4) for k, v in probs.items()},
+            "interval_level": st.interval_level,
+            "motion_library": str(self.library.motion[i_w, j_s, k_t]),
+            "features_used": [n for n, u in zip(self.feature_names, use, strict=True) if u],
+            "relative_to_baseline": self.baseline is not None,
+            "extrapolated": bool(extrapolated),
+            "library_key": self.library.key,
+            "posterior": {"wear_mm": [round(float(w), 5) for w in wf[::4]],
+                          "density": [float(v) for v in (p / step)[::4]]},
+        }
+
+
+def condition_of(wear_mm: float, thresholds: ConditionThresholds | None = None) -> str:
+    """Condition class of a wear depth in mm (healthy/early_wear/worn/severe)."""
+    if not math.isfinite(wear_mm) or wear_mm < 0:
+        raise ValueError(f"`wear_mm` must be a non-negative number, got {wear_mm!r}")
+    return (thresholds or ConditionThresholds()).classify(wear_mm)

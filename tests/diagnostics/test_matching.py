@@ -1,0 +1,209 @@
+"""The matching math on a synthetic library whose answer is known (no simulator involved)."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+from diagnostics.library import LibraryGrid
+from diagnostics.matching import (
+    Baseline,
+    ConditionThresholds,
+    LibraryMatcher,
+    MatchSettings,
+    OperatingPoint,
+    condition_of,
+)
+from simulator.errors import ExtrapolationWarning
+from tests.diagnostics import synthetic_library as syn
+
+
+@pytest.fixture(scope="module")
+def lib():
+    return syn.make_library()
+
+
+@pytest.fixture(scope="module")
+def matcher(lib):
+    return LibraryMatcher(lib)
+
+
+def _cases(rng, torques, n):
+    wears = (0.07, 0.17, 0.26, 0.33)
+    return [(wears[c % 4], float(rng.uniform(42, 78)), float(rng.choice(torques)))
+            for c in range(n)]
+
+
+def test_condition_thresholds_classify_the_boundaries():
+    th = ConditionThresholds()
+    assert [th.classify(h) for h in (0.0, 0.0999, 0.1, 0.1999, 0.2, 0.2999, 0.3, 0.4)] == [
+        "healthy", "healthy", "early_wear", "early_wear", "worn", "worn", "severe", "severe"]
+    custom = ConditionThresholds(0.05, 0.15, 0.25)
+    assert condition_of(0.27, custom) == "severe"
+    with pytest.raises(ValueError, match="`thresholds`"):
+        ConditionThresholds(0.2, 0.1, 0.3)
+    with pytest.raises(ValueError, match="`wear_mm`"):
+        condition_of(-0.1)
+
+
+def test_noise_free_grid_point_is_recovered_exactly(lib):
+    # the library's own realisation mean at a grid point is the best match: the estimate is
+    # that node's wear
+    m = LibraryMatcher(lib)
+    i, j, k = 4, 2, 0
+    mean = np.exp(np.log(lib.samples[i, j, k]).mean(axis=0))
+    res = m(dict(zip(syn.NAMES, mean, strict=True)),
+            {"pinion_hz": lib.grid.shaft_hz[j], "torque_nm": lib.grid.torque_nm[k]})
+    assert res["wear_mm"] == pytest.approx(lib.grid.wear_mm[i], abs=0.006)
+    lo, hi = res["wear_interval_mm"]
+    assert lo <= lib.grid.wear_mm[i] <= hi
+
+
+def test_off_grid_cases_coverage_and_light_load_accuracy(matcher):
+    rng = np.random.default_rng(7)
+    cases = _cases(rng, [120.0, 200.0, 450.0, 800.0, 2000.0], 50)
+    covered = 0
+    for h, s, t in cases:
+        res = matcher(syn.draw(h, s, t, rng), {"pinion_hz": s, "torque_nm": t})
+        lo, hi = res["wear_interval_mm"]
+        covered += lo <= h <= hi
+    assert covered / len(cases) >= 0.9
+    # where the synthetic features are sensitive (g >= 0.4: wear moves log rms by >= 0.08
+    # per 0.05 mm against a scatter of 0.04) the point estimate is within 0.05 mm
+    light = _cases(rng, [110.0, 170.0, 240.0], 40)
+    close = sum(abs(matcher(syn.draw(h, s, t, rng), {"pinion_hz": s, "torque_nm": t})["wear_mm"]
+                    - h) <= 0.05 for h, s, t in light)
+    assert close / len(light) >= 0.9
+
+
+def test_high_load_interval_is_wide_and_condition_unknown(matcher):
+    rng = np.random.default_rng(3)
+    widths_low, widths_high = [], []
+    for h, s, t in _cases(rng, [2500.0], 12):
+        res = matcher(syn.draw(h, s, t, rng), {"pinion_hz": s, "torque_nm": t})
+        widths_high.append(np.diff(res["wear_interval_mm"])[0])
+        assert res["condition"] in ("unknown", syn_condition(res)), res
+    for h, s, t in _cases(rng, [150.0], 12):
+        res = matcher(syn.draw(h, s, t, rng), {"pinion_hz": s, "torque_nm": t})
+        widths_low.append(np.diff(res["wear_interval_mm"])[0])
+    # sensitivity falls 17x from 150 to 2500 N m: the interval must say so
+    assert np.median(widths_high) > 0.25
+    assert np.median(widths_high) > 3 * np.median(widths_low)
+
+
+def syn_condition(res):
+    return ConditionThresholds().classify(res["wear_mm"])
+
+
+def test_healthy_never_severe_nor_the_reverse(matcher):
+    rng = np.random.default_rng(11)
+    for t in (100.0, 400.0, 1500.0, 3000.0):
+        for _ in range(5):
+            s = float(rng.uniform(40, 80))
+            healthy = matcher(syn.draw(0.02, s, t, rng), {"pinion_hz": s, "torque_nm": t})
+            severe = matcher(syn.draw(0.37, s, t, rng), {"pinion_hz": s, "torque_nm": t})
+            assert healthy["condition"] != "severe"
+            assert severe["condition"] != "healthy"
+
+
+def test_posterior_is_normalised_and_probabilities_sum_to_one(matcher):
+    rng = np.random.default_rng(5)
+    res = matcher(syn.draw(0.2, 55.0, 300.0, rng), {"rpm": 3300.0, "torque_nm": 300.0})
+    post = res["posterior"]
+    w = np.array(post["wear_mm"])
+    d = np.array(post["density"])
+    assert np.trapezoid(d, w) == pytest.approx(1.0, rel=0.05)
+    assert sum(res["condition_probabilities"].values()) == pytest.approx(1.0, abs=1e-6)
+    assert res["interval_level"] == 0.95
+
+
+def test_wider_level_gives_wider_interval(lib):
+    rng = np.random.default_rng(9)
+    obs = syn.draw(0.17, 63.0, 250.0, rng)
+    op = {"pinion_hz": 63.0, "torque_nm": 250.0}
+    narrow = LibraryMatcher(lib, settings=MatchSettings(interval_level=0.6))(obs, op)
+    wide = LibraryMatcher(lib, settings=MatchSettings(interval_level=0.99))(obs, op)
+    assert np.diff(wide["wear_interval_mm"])[0] > np.diff(narrow["wear_interval_mm"])[0]
+
+
+def test_unknown_torque_is_marginalised(matcher):
+    rng = np.random.default_rng(21)
+    cases = _cases(rng, [150.0, 250.0], 20)
+    covered = 0
+    for h, s, t in cases:
+        res = matcher(syn.draw(h, s, t, rng), {"pinion_hz": s})
+        lo, hi = res["wear_interval_mm"]
+        covered += lo <= h <= hi
+    assert covered / len(cases) >= 0.85
+    # a torque wrongly given as 3000 N m (where nothing depends on wear) gives a wide interval,
+    # the marginal over torque does not
+    obs = syn.draw(0.17, 47.0, 150.0, rng)
+    wrong = matcher(obs, {"pinion_hz": 47.0, "torque_nm": 3000.0})
+    marginal = matcher(obs, {"pinion_hz": 47.0})
+    assert np.diff(marginal["wear_interval_mm"])[0] < np.diff(wrong["wear_interval_mm"])[0]
+
+
+def test_baseline_cancels_an_unknown_transfer_path_gain(lib):
+    rng = np.random.default_rng(13)
+    gain = 3.0  # the real sensor reads 3x what the model predicts
+    base_op = {"pinion_hz": 52.0, "torque_nm": 180.0}
+    base = Baseline.from_features(syn.draw(0.0, 52.0, 180.0, rng, gain=gain), base_op)
+    plain = LibraryMatcher(lib, features=("rms", "peak_to_peak"))
+    rel = LibraryMatcher(lib, features=("rms", "peak_to_peak"), baseline=base)
+    errs_plain, errs_rel = [], []
+    for h, s, t in _cases(rng, [150.0, 250.0], 12):
+        obs = syn.draw(h, s, t, rng, gain=gain)
+        op = {"pinion_hz": s, "torque_nm": t}
+        errs_plain.append(abs(plain(obs, op)["wear_mm"] - h))
+        r = rel(obs, op)
+        assert r["relative_to_baseline"] is True
+        errs_rel.append(abs(r["wear_mm"] - h))
+    assert np.median(errs_rel) < 0.05
+    assert np.median(errs_plain) > 2 * np.median(errs_rel)
+
+
+def test_outside_the_grid_warns_and_says_so(matcher):
+    rng = np.random.default_rng(2)
+    with pytest.warns(ExtrapolationWarning, match="outside the library"):
+        res = matcher(syn.draw(0.1, 95.0, 200.0, rng), {"pinion_hz": 95.0, "torque_nm": 200.0})
+    assert res["extrapolated"] is True
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert matcher(syn.draw(0.1, 60.0, 200.0, rng),
+                       {"rpm": 3600.0, "torque_nm": 200.0})["extrapolated"] is False
+
+
+def test_missing_features_are_skipped_and_none_raises(matcher):
+    rng = np.random.default_rng(4)
+    obs = syn.draw(0.26, 60.0, 150.0, rng)
+    obs.pop("fm4")
+    res = matcher({"features": obs}, {"pinion_hz": 60.0, "torque_nm": 150.0})
+    assert "fm4" not in res["features_used"] and "rms" in res["features_used"]
+    with pytest.raises(ValueError, match="`features`"):
+        matcher({"unrelated": 1.0}, {"pinion_hz": 60.0, "torque_nm": 150.0})
+
+
+def test_operating_point_validation():
+    assert OperatingPoint.parse({"rpm": 4380}).shaft_hz == pytest.approx(73.0)
+    with pytest.raises(ValueError, match="`operating_point`"):
+        OperatingPoint.parse({"torque_nm": 100})
+    with pytest.raises(ValueError, match="`torque_nm`"):
+        OperatingPoint.parse({"rpm": 3000, "torque_nm": -1})
+
+
+def test_motion_class_comes_from_the_library(lib):
+    m = LibraryMatcher(lib)
+    rng = np.random.default_rng(8)
+    res = m(syn.draw(0.35, 40.0, 100.0, rng), {"pinion_hz": 40.0, "torque_nm": 100.0})
+    assert res["motion_library"] == "period-2"
+
+
+def test_single_torque_level_library_works():
+    grid = LibraryGrid(tuple(np.linspace(0, 0.4, 9)), (40.0, 60.0, 80.0), (200.0,))
+    lib = syn.make_library(grid)
+    rng = np.random.default_rng(6)
+    res = LibraryMatcher(lib)(syn.draw(0.17, 50.0, 200.0, rng),
+                              {"pinion_hz": 50.0, "torque_nm": 200.0})
+    assert abs(res["wear_mm"] - 0.17) < 0.06
