@@ -38,6 +38,14 @@ class Settings(BaseSettings):
     MAX_UPLOAD_MB: float = Field(default=50.0, gt=0, description="upload size limit, MB")
     JOB_WORKERS: int = Field(default=1, ge=1, le=64,
                              description="local worker processes for simulation jobs")
+    # condition classes of the wear matcher (issue 5): healthy < HEALTHY <= early_wear < EARLY
+    # <= worn < WORN <= severe, wear depth in mm
+    WEAR_HEALTHY_BELOW_MM: float = Field(default=0.1, gt=0, description="healthy below, mm")
+    WEAR_EARLY_BELOW_MM: float = Field(default=0.2, gt=0, description="early_wear below, mm")
+    WEAR_WORN_BELOW_MM: float = Field(default=0.3, gt=0, description="worn below; severe above")
+    LIBRARY_WORKERS: int | None = Field(
+        default=None, ge=1, le=256, description="local processes building the reference "
+        "library; unset = one per CPU")
 
     @field_validator("AUTH", mode="before")
     @classmethod

@@ -192,3 +192,19 @@ class BatchLedger(Base):
     recording_id: Mapped[int | None] = mapped_column(ForeignKey("recordings.id"))
     run_id: Mapped[int | None] = mapped_column(ForeignKey("batch_runs.id"))
     processed_at: Mapped[dt.datetime] = mapped_column(default=utcnow)
+
+
+class ReferenceLibrary(Base):
+    """One reference-signature library (issue 5): its grid and how it was built. Its signatures
+    are the :class:`LibrarySignature` rows with ``model_hash == key``."""
+
+    __tablename__ = "reference_libraries"
+    key: Mapped[str] = mapped_column(String(64), primary_key=True)  # diagnostics.library_key
+    asset_code: Mapped[str] = mapped_column(String(100), default="", index=True)  # "" = reference
+    status: Mapped[str] = mapped_column(String(12), default="building")  # building | complete
+    grid: Mapped[dict[str, Any]] = mapped_column()
+    settings: Mapped[dict[str, Any]] = mapped_column(default=dict)
+    gearbox: Mapped[dict[str, Any]] = mapped_column(default=dict)
+    meta: Mapped[dict[str, Any]] = mapped_column(default=dict)
+    created_at: Mapped[dt.datetime] = mapped_column(default=utcnow)
+    updated_at: Mapped[dt.datetime] = mapped_column(default=utcnow)
