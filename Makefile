@@ -15,6 +15,7 @@ $(STAMP): pyproject.toml | $(BIN)/python
 	touch $(STAMP)
 
 run: $(STAMP)
+	@$(BIN)/gearwatch library build || echo "reference library not built: diagnoses report condition unknown" >&2
 	$(BIN)/gearwatch serve --host 127.0.0.1 --port 8000
 
 # Debian's chromium for the Playwright browser tests (never a browser download).

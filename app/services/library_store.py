@@ -240,3 +240,23 @@ def matcher_for(*, settings: Settings, gearbox: Gearbox,
     if lib is None:
         return None
     return LibraryMatcher(lib, thresholds=thresholds_from(settings), baseline=baseline)
+
+
+def build_job(params: Mapping[str, Any], progress: Callable[[float], None]) -> dict[str, Any]:
+    """The service's ``library_build`` job: ``params`` may hold ``asset``, ``wear_mm``,
+    ``rpm``, ``torque_nm`` (lists) and ``force``; returns the library summary."""
+    from app.core.config import get_settings
+
+    settings = get_settings()
+    gearbox = gearbox_of_asset(settings=settings, asset=params.get("asset"))
+    base = default_grid(gearbox)
+    rpm = params.get("rpm")
+    grid = LibraryGrid(wear_mm=tuple(params.get("wear_mm") or base.wear_mm),
+                       shaft_hz=tuple(r / 60.0 for r in rpm) if rpm else base.shaft_hz,
+                       torque_nm=tuple(params.get("torque_nm") or base.torque_nm))
+    lib, built = ensure_library(settings=settings, gearbox=gearbox, grid=grid,
+                                asset_code=params.get("asset") or "",
+                                force=bool(params.get("force")),
+                                progress=lambda f, _m: progress(0.99 * f),
+                                max_workers=settings.LIBRARY_WORKERS)
+    return lib.summary() | {"built": built}

@@ -37,8 +37,14 @@ def _simulation(params: dict[str, Any], progress: Callable[[float], None]) -> di
         fs_hz=params.get("fs_hz"), progress=progress)
 
 
+def _library_build(params: dict[str, Any], progress: Callable[[float], None]) -> dict[str, Any]:
+    from app.services.library_store import build_job
+
+    return build_job(params, progress)
+
+
 # kind -> function(params, progress) -> result; other issues register more kinds here
-JOB_KINDS: dict[str, JobFn] = {"simulation": _simulation}
+JOB_KINDS: dict[str, JobFn] = {"simulation": _simulation, "library_build": _library_build}
 
 
 def execute_job(job_id: str, database_url: str) -> None:

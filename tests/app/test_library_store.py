@@ -109,3 +109,26 @@ def test_thresholds_come_from_the_settings(tmp_path):
                   WEAR_WORN_BELOW_MM=0.15)
     th = store.thresholds_from(st)
     assert th.classify(0.12) == "worn" and th.classify(0.16) == "severe"
+
+
+def test_library_build_job_through_the_api(client, keys, settings, monkeypatch, fake_job):
+    from app.core.config import get_settings
+    from app.crud import jobs as jobs_crud
+    from app.services.worker import execute_job
+
+    body = {"wear_mm": [0.0, 0.2], "rpm": [2400, 4800], "torque_nm": [100, 3000]}
+    assert client.post("/api/v1/library/builds", headers={"X-API-Key": keys["read"]},
+                       json=body).status_code == 403
+    r = client.post("/api/v1/library/builds", headers={"X-API-Key": keys["admin"]}, json=body)
+    assert r.status_code == 202 and r.json()["kind"] == "library_build"
+    monkeypatch.setenv("GEARWATCH_DASK_SCHEDULER", "serial")
+    get_settings.cache_clear()
+    with session_scope(settings.database_url) as s:
+        job = jobs_crud.claim_next_job(session=s, owner="test", kinds=["library_build"])
+    execute_job(job.id, settings.database_url)  # in this process: the stand-in job applies
+    g = client.get(f"/api/v1/jobs/{job.id}", headers={"X-API-Key": keys["read"]}).json()
+    assert g["status"] == "done", g
+    assert g["progress"] == 1.0 and g["result"]["points"] == 8 and g["result"]["built"]
+    assert len(fake_job) == 8
+    lib = client.get("/api/v1/library", headers={"X-API-Key": keys["read"]}).json()
+    assert lib["count"] == 8 and g["result"]["key"] in lib["model_hashes"]

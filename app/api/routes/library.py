@@ -5,10 +5,13 @@ from __future__ import annotations
 from typing import Annotated
 
 from fastapi import APIRouter, Query
+from pydantic import BaseModel, Field
 
-from app.api.deps import ReadKey, SessionDep
+from app.api.deps import AdminKey, ReadKey, SessionDep
+from app.api.routes.jobs import to_public
+from app.crud import jobs as jobs_crud
 from app.crud import library as lib_crud
-from app.schemas import ErrorPublic, LibraryPublic, SignaturePublic
+from app.schemas import ErrorPublic, JobPublic, LibraryPublic, SignaturePublic
 
 router = APIRouter(prefix="/api/v1/library", tags=["library"])
 
@@ -25,3 +28,27 @@ def list_library(session: SessionDep, _key: ReadKey,
         SignaturePublic(id=r.id, model_hash=r.model_hash, wear_mm=r.wear_mm, rpm=r.rpm,
                         torque_nm=r.torque_nm, features=r.features, spread=r.spread)
         for r in rows])
+
+
+class LibraryBuildCreate(BaseModel):
+    """A library build request: the asset's model (default: the reference gearbox) over a grid
+    (defaults: 9 wear x 5 speeds x 3 torques over the gearbox's service envelope)."""
+
+    asset: str | None = Field(default=None, max_length=100)
+    wear_mm: list[Annotated[float, Field(ge=0, le=2)]] | None = Field(default=None,
+                                                                      max_length=64)
+    rpm: list[Annotated[float, Field(gt=0, le=60000)]] | None = Field(default=None,
+                                                                      max_length=64)
+    torque_nm: list[Annotated[float, Field(gt=0, le=1e6)]] | None = Field(default=None,
+                                                                          max_length=64)
+    force: bool = False
+
+
+@router.post("/builds", response_model=JobPublic, status_code=202,
+             responses={401: {"model": ErrorPublic}, 403: {"model": ErrorPublic}})
+def create_library_build(body: LibraryBuildCreate, session: SessionDep,
+                         _key: AdminKey) -> JobPublic:
+    """Queue a ``library_build`` job (progress at ``/api/v1/jobs/{id}``)."""
+    job = jobs_crud.create_job(session=session, kind="library_build",
+                               params=body.model_dump())
+    return to_public(job)
