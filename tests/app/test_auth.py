@@ -23,6 +23,7 @@ REQUIRED = {
     ("GET", "/api/v1/jobs"): "read",
     ("GET", "/api/v1/jobs/{job_id}"): "read",
     ("GET", "/api/v1/library"): "read",
+    ("POST", "/api/v1/library/builds"): "admin",
     ("GET", "/api/v1/batch/runs"): "read",
     ("POST", "/api/v1/apikeys"): "admin",
     ("DELETE", "/api/v1/apikeys/{prefix}"): "admin",
