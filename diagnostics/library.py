@@ -253,13 +253,16 @@ def add_sensor_noise(signal: np.ndarray, snr_db: float, rng: np.random.Generator
     return x + rng.normal(0.0, sigma, size=x.shape)
 
 
-def scalar_features(features: Mapping[str, Any]) -> dict[str, float]:
-    """The matching features (:data:`MATCH_FEATURES`) of a ``FeatureSet.to_dict()`` result.
+def scalar_features(features: Any) -> dict[str, float]:
+    """The matching features (:data:`MATCH_FEATURES`) of a ``FeatureSet`` or its ``to_dict()``.
 
     Accepts the flat dict or one nested under ``"features"`` (the ``diagnose --json`` layout);
     a missing or non-finite feature is left out.
     """
-    src = features.get("features", features) if isinstance(features, Mapping) else {}
+    if not isinstance(features, Mapping):  # a FeatureSet
+        block = getattr(features, "features_block", None) or getattr(features, "to_dict", None)
+        features = block() if block is not None else {}
+    src = features.get("features", features)
     out: dict[str, float] = {}
     for name in MATCH_FEATURES:
         v = src.get(name)

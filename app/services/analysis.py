@@ -68,7 +68,23 @@ def diagnose(recording: Any, *, rpm: float | None, torque_nm: float | None,
     if gearbox is not None:
         kwargs.update(gearbox=gearbox, teeth_pinion=gearbox.gear_pair.teeth_pinion,
                       teeth_wheel=gearbox.gear_pair.teeth_wheel)
-    return dict(fn(recording, **kwargs))
+    matcher = library_matcher(gearbox)
+    if matcher is not None:
+        kwargs["matcher"] = matcher
+    return dict(fn(recording, **_accepted(fn, kwargs)))
+
+
+def library_matcher(gearbox: Any | None) -> Any | None:
+    """The wear matcher of the gearbox's reference library (issue 5), or None when the
+    library is not built yet (the diagnosis then says condition ``unknown``)."""
+    from app.core.config import get_settings
+    from app.services.library_store import diagnosis_matcher
+
+    try:
+        return diagnosis_matcher(settings=get_settings(), gearbox=gearbox_for(None)
+                                 if gearbox is None else gearbox)
+    except ImportError:
+        return None
 
 
 def spectrum(recording: Any, *, rpm: float | None, gearbox: Any | None = None,

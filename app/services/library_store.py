@@ -260,3 +260,32 @@ def build_job(params: Mapping[str, Any], progress: Callable[[float], None]) -> d
                                 progress=lambda f, _m: progress(0.99 * f),
                                 max_workers=settings.LIBRARY_WORKERS)
     return lib.summary() | {"built": built}
+
+
+def diagnosis_matcher(*, settings: Settings, gearbox: Gearbox,
+                      baseline: Baseline | None = None
+                      ) -> Callable[[Any, Mapping[str, Any]], dict[str, Any]] | None:
+    """The ``matcher=`` hook of ``diagnostics.diagnose.diagnose`` for this gearbox, or None
+    when its library is not built.
+
+    The hook returns the matcher's whole answer: ``wear_mm``, ``wear_interval_mm``,
+    ``condition`` and, under ``match``, the evidence (class probabilities, reduced chi-square,
+    library key, features used). A recording the matcher cannot use (no matching feature)
+    gives condition ``unknown`` with the reason in ``match.error`` rather than a failure.
+    """
+    m = matcher_for(settings=settings, gearbox=gearbox, baseline=baseline)
+    if m is None:
+        return None
+
+    def hook(features: Any, operating_point: Mapping[str, Any]) -> dict[str, Any]:
+        try:
+            res = m(features, operating_point)
+        except ValueError as exc:
+            return {"wear_mm": None, "wear_interval_mm": None, "condition": "unknown",
+                    "match": {"error": str(exc)}}
+        evidence = {k: v for k, v in res.items()
+                    if k not in ("wear_mm", "wear_interval_mm", "condition")}
+        return {"wear_mm": res["wear_mm"], "wear_interval_mm": res["wear_interval_mm"],
+                "condition": res["condition"], "match": evidence}
+
+    return hook

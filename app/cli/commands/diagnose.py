@@ -30,8 +30,14 @@ def register(app: typer.Typer) -> None:
         rec = read_recording(file, fs_hz=fs, channel=channel, units=units)
         if asset is not None:
             rec.meta["asset"] = asset
+        matcher, evidence = _wear_matcher(asset or rec.meta.get("asset"))
         out = run(rec, rpm=rpm, torque_nm=torque_nm, teeth_pinion=teeth_pinion,
-                  teeth_wheel=teeth_wheel)
+                  teeth_wheel=teeth_wheel, matcher=matcher)
+        if evidence:
+            out["match"] = evidence[-1]
+        elif matcher is None:
+            out["warnings"].append("reference library not built (`gearwatch library build`):"
+                                   " wear not estimated")
         for w in out["warnings"]:
             typer.echo(f"warning: {w}", err=True)
         if as_json:
@@ -44,3 +50,30 @@ def register(app: typer.Typer) -> None:
                   "sideband_index", "velocity_rms_mm_s"):
             v = f[k]
             typer.echo(f"  {k:20s} {v:.4g}" if isinstance(v, float) else f"  {k:20s} {v}")
+
+
+def _wear_matcher(asset: str | None):  # noqa: ANN202
+    """The stored library's matcher (issue 5) for the asset's model (the reference gearbox
+    when the asset is unknown), wrapped to keep its evidence; (None, []) when not built."""
+    from app.core.config import get_settings
+    from app.services import library_store as store
+
+    settings = get_settings()
+    try:
+        try:
+            gearbox = store.gearbox_of_asset(settings=settings, asset=asset)
+        except ValueError:  # an asset the service does not know: the reference model
+            gearbox = store.gearbox_of_asset(settings=settings, asset=None)
+        hook = store.diagnosis_matcher(settings=settings, gearbox=gearbox)
+    except Exception:  # noqa: BLE001 - no database yet: diagnose without a library
+        hook = None
+    if hook is None:
+        return None, []
+    evidence: list = []
+
+    def matcher(features, operating_point):  # noqa: ANN001, ANN202
+        res = hook(features, operating_point)
+        evidence.append(res.pop("match", {}))
+        return res
+
+    return matcher, evidence
