@@ -37,13 +37,17 @@ from simulator.params import Gearbox
 SIGNATURE_SCHEMA = 1
 
 # The scalar features of ``diagnose --json`` (shared/docs/interfaces.md) used for matching.
+# plus the amplitudes of the first three mesh harmonics (``FeatureSet.harmonics``), the features
+# the worn mesh stiffness of Eq. (20)-(21) moves most directly.
 MATCH_FEATURES: tuple[str, ...] = (
     "rms", "kurtosis", "peak_to_peak", "crest_factor", "sideband_index",
     "sideband_level_factor", "fm0", "fm4", "na4", "m6a", "m8a", "er",
+    "mesh_h1", "mesh_h2", "mesh_h3",
 )
 # Features proportional to the acceleration's amplitude: they carry the transfer-path gain and
 # are taken relative to an asset's healthy baseline when one is known.
-AMPLITUDE_FEATURES: frozenset[str] = frozenset({"rms", "peak_to_peak"})
+AMPLITUDE_FEATURES: frozenset[str] = frozenset({"rms", "peak_to_peak", "mesh_h1", "mesh_h2",
+                                                "mesh_h3"})
 
 
 @dataclass(frozen=True)
@@ -124,7 +128,10 @@ class SignatureSettings:
     Attributes
     ----------
     seconds : float
-        Simulated duration kept after the transient, s.
+        Least simulated duration kept after the transient, s; it is lengthened to
+        ``wheel_revolutions`` of the wheel (the feature code's TSA needs them).
+    wheel_revolutions : float
+        Wheel revolutions each realisation covers at least.
     fs_hz : float or None
         Sampling rate, Hz; ``None``: the gearbox's ``measurement.sampling_rate_hz``.
     snr_db : float
@@ -141,6 +148,7 @@ class SignatureSettings:
     """
 
     seconds: float = 0.25
+    wheel_revolutions: float = 22.0
     fs_hz: float | None = None
     snr_db: float = 20.0
     realisations: int = 3
@@ -260,9 +268,13 @@ def scalar_features(features: Any) -> dict[str, float]:
     a missing or non-finite feature is left out.
     """
     if not isinstance(features, Mapping):  # a FeatureSet
-        block = getattr(features, "features_block", None) or getattr(features, "to_dict", None)
-        features = block() if block is not None else {}
-    src = features.get("features", features)
+        block = getattr(features, "features_block", None)
+        harmonics = list(getattr(features, "harmonics", None) or [])
+        features = {**block(), "harmonics": harmonics} if block is not None else {}
+    src = dict(features.get("features", features))
+    for h in features.get("harmonics") or src.get("harmonics") or []:
+        if isinstance(h, Mapping) and h.get("harmonic") in (1, 2, 3):
+            src.setdefault(f"mesh_h{h['harmonic']}", h.get("amplitude"))
     out: dict[str, float] = {}
     for name in MATCH_FEATURES:
         v = src.get(name)
@@ -287,6 +299,8 @@ def compute_signature(job: SignatureJob) -> Signature:
     gb = job.gearbox
     st = job.settings
     fs = st.fs_hz or gb.measurement.sampling_rate_hz
+    wheel_hz = job.rpm / 60.0 * gb.gear_pair.teeth_pinion / gb.gear_pair.teeth_wheel
+    seconds = max(st.seconds, st.wheel_revolutions / wheel_hz)
     samples: dict[str, list[float]] = {}
     first: dict[str, Any] = {}
     motion = "unknown"
@@ -295,7 +309,7 @@ def compute_signature(job: SignatureJob) -> Signature:
         rng = np.random.default_rng(seed)
         gb_r = gb if r == 0 or st.perturbation == 0 else perturbed_gearbox(gb, rng, st.perturbation)
         res = simulate(gb_r, rpm=job.rpm, torque_nm=job.torque_nm, wear_mm=job.wear_mm,
-                       seconds=st.seconds, fs_hz=fs, seed=seed)
+                       seconds=seconds, fs_hz=fs, seed=seed)
         x = add_sensor_noise(np.asarray(res.accel_m_s2, dtype=float), st.snr_db, rng)
         fset = compute_features(x, fs, pinion_hz=float(res.pinion_hz),
                                 teeth_pinion=gb.gear_pair.teeth_pinion,
