@@ -143,13 +143,14 @@ class DaskExecutor:
         from distributed import as_completed as dask_as_completed
 
         # pure=False: every job is submitted even if two are equal (they carry their own seeds).
-        futures = [self._client.submit(fn, item, pure=False) for item in items]
-        index = {f.key: i for i, f in enumerate(futures)}
-        out: list[Any] = [None] * len(items)
-        _report(progress, 0, len(items), self.name)
-        for done, fut in enumerate(dask_as_completed(futures), start=1):
-            out[index[fut.key]] = fut.result()
-            _report(progress, done, len(items), self.name)
+        with self._client.as_current():
+            futures = [self._client.submit(fn, item, pure=False) for item in items]
+            index = {f.key: i for i, f in enumerate(futures)}
+            out: list[Any] = [None] * len(items)
+            _report(progress, 0, len(items), self.name)
+            for done, fut in enumerate(dask_as_completed(futures), start=1):
+                out[index[fut.key]] = fut.result()
+                _report(progress, done, len(items), self.name)
         return out
 
     def close(self) -> None:
