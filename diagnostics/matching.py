@@ -6,7 +6,8 @@ The method
    feature that is positive everywhere in the library (RMS, peak-to-peak, kurtosis, FM4, ...),
    the value itself otherwise.
 2. Per grid point the library gives the mean ``mu`` and spread ``s`` of each feature over the
-   signature's realisations (noise, initial conditions, small parameter perturbations); the
+   signature's realisations (noise, initial conditions, small parameter perturbations), the
+   spread widened by the roughness of ``mu`` along wear (residual of a quadratic trend); the
    correlation of the features' scatter is pooled over the whole library (it is the same noise
    process everywhere) and shrunk towards the identity so the few realisations per point do not
    make it singular. Correlated features are therefore not counted as independent evidence.
@@ -252,6 +253,16 @@ class LibraryMatcher:
         sd = np.nanstd(tv, axis=3, ddof=1)
         # few realisations: inflate as the predictive spread of one new draw, sqrt(1 + 1/n)
         self._sd = sd * np.sqrt(1 + 1 / nr)
+        # roughness along wear: what a smooth (quadratic) trend in wear does not explain at a
+        # given speed and torque is scatter (a chaotic response jumps between realisations and
+        # wear levels alike), not wear information - it is added to the spread
+        nw = self._mu.shape[0]
+        if nw >= 5:
+            basis = np.vander(self._wear, 3)
+            flat = self._mu.reshape(nw, -1)
+            coef, *_ = np.linalg.lstsq(basis, flat, rcond=None)
+            rough = np.sqrt(np.sum((flat - basis @ coef) ** 2, axis=0) / (nw - 3))
+            self._sd = np.hypot(self._sd, rough.reshape(self._mu.shape[1:])[None])
         z = (tv - self._mu[..., None, :]) / np.where(sd > 0, sd, np.inf)[..., None, :]
         z = z.reshape(-1, len(keep))
         z = z[np.all(np.isfinite(z), axis=1)]
