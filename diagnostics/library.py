@@ -291,9 +291,8 @@ def compute_signature(job: SignatureJob) -> Signature:
     ``diagnostics.features.compute_features`` (the diagnostic features) and nothing else
     physical.
     """
-    from simulator.dynamics import simulate
-
     from diagnostics.features import compute_features
+    from simulator.dynamics import simulate
 
     t0 = time.perf_counter()
     gb = job.gearbox
