@@ -2,12 +2,9 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 from fastapi import FastAPI
-from fastapi.responses import FileResponse
 
-FRONTEND_DIR = Path(__file__).resolve().parent.parent / "frontend"
+from app.api.routes import dashboard
 
 
 def create_app() -> FastAPI:
@@ -17,8 +14,5 @@ def create_app() -> FastAPI:
     def healthz() -> dict[str, str]:
         return {"status": "ok"}
 
-    @app.get("/", include_in_schema=False)
-    def index() -> FileResponse:
-        return FileResponse(FRONTEND_DIR / "index.html")
-
+    app.include_router(dashboard.router)
     return app

@@ -1,0 +1,89 @@
+// Recording: waveform, spectrum with mesh harmonics and shaft sidebands, zooms around 1x and 2x
+// mesh (seed paper Fig. 14), spectrogram, envelope spectrum, TSA, phase plane and Poincaré section.
+"use strict";
+
+document.addEventListener("DOMContentLoaded", async () => {
+  const { h } = GW;
+  const main = GW.frame("Recording");
+  const id = GW.param("id");
+  if (!id) {
+    main.append(GW.note("info", "Open a recording from the ", h("a", { href: "/fleet.html" }, "fleet"),
+      " or ", h("a", { href: "/" }, "upload one"), "."));
+    return;
+  }
+  const head = h("div", { id: "head" });
+  const plot = (pid, cls = "plot") => h("div", { class: cls, id: pid });
+  const P = {
+    spectrum: plot("spectrum", "plot tall"), zoom1: plot("zoom1"), zoom2: plot("zoom2"), wave: plot("waveform"),
+    sgram: plot("spectrogram"), env: plot("envelope"), tsa: plot("tsa"), phase: plot("phase"),
+  };
+  main.append(head,
+    h("h2", {}, "Amplitude spectrum"), P.spectrum,
+    h("div", { class: "grid" }, P.zoom1, P.zoom2),
+    h("h2", {}, "Time signal and its transforms"),
+    h("div", { class: "grid" }, P.wave, P.sgram, P.env, P.tsa, P.phase));
+
+  let rec;
+  try {
+    rec = Shapes.recording(await GW.api(`/recordings/${encodeURIComponent(id)}`));
+  } catch (err) { GW.showError(head, err); return; }
+  const d = rec.diagnosis;
+  head.append(
+    h("p", { class: "muted" }, "file ", h("strong", { "data-testid": "filename" }, rec.filename ?? "–"),
+      " · asset ", h("strong", { "data-testid": "asset" }, rec.asset ?? "–"),
+      rec.rpm ? ` · ${GW.fmt(rec.rpm, 5)} r/min` : "", rec.torque_nm ? ` · ${GW.fmt(rec.torque_nm, 4)} N m` : "",
+      rec.created ? ` · ${rec.created}` : ""),
+    Cards.diagnosis(d, rec.warnings),
+    h("div", { class: "actions" },
+      h("a", { href: `/context.html?id=${encodeURIComponent(id)}` }, "Diagnosis in context"),
+      h("a", { href: `/calibration.html?id=${encodeURIComponent(id)}` }, "Calibrate on this recording")));
+
+  const mesh = d.mesh_hz;
+  const sidebands = (d.features || {}).sidebands || [];
+  try {
+    const spec = Shapes.spectrum(await GW.api(`/recordings/${encodeURIComponent(id)}/spectrum`));
+    const m = mesh || spec.meshHz;
+    const top = m ? Math.min(spec.freq[spec.freq.length - 1], 3.4 * m) : null;
+    await Plots.spectrum(P.spectrum, spec, m, { xmax: top, sidebands, unit: spec.unit });
+    if (m) {
+      const fw = 4.5 * GW.shaftsFromMesh(m).pinion; // +- 4.5 pinion orders shows the +-3 sideband families
+      await Plots.spectrum(P.zoom1, spec, m, { xmin: m - fw, xmax: m + fw, title: "zoom around 1× mesh", sidebands,
+        labelSidebands: true, unit: spec.unit });
+      await Plots.spectrum(P.zoom2, spec, m, { xmin: 2 * m - fw, xmax: 2 * m + fw, title: "zoom around 2× mesh",
+        sidebands, labelSidebands: true, unit: spec.unit });
+    }
+  } catch (err) { GW.showError(P.spectrum, err); }
+
+  let an;
+  try {
+    an = await GW.api(`/recordings/${encodeURIComponent(id)}/analysis`);
+  } catch (err) {
+    for (const k of ["wave", "sgram", "env", "tsa", "phase"]) GW.showError(P[k], err);
+    return;
+  }
+  const w = an.waveform;
+  await Plots.lines(P.wave, [{ x: w.time_s, y: w.accel, color: "#37474f", width: 0.8 }],
+    { title: `time waveform (first ${GW.fmt(w.time_s[w.time_s.length - 1], 2)} s)`, xlabel: "time, s", ylabel: "acceleration, m/s²" });
+  const s = an.spectrogram;
+  await Plots.heatmap(P.sgram, { x: s.time_s, y: s.freq_hz, z: s.level_db, title: "spectrogram",
+    xlabel: "time, s", ylabel: "frequency, Hz", zlabel: "dB" });
+  const e = an.envelope;
+  await Plots.lines(P.env, [{ x: e.freq_hz, y: e.amplitude, color: "#6a1b9a" }],
+    { title: `envelope spectrum (band ${GW.fmt(e.band_hz[0], 4)}–${GW.fmt(e.band_hz[1], 4)} Hz)`,
+      xlabel: "frequency, Hz", ylabel: "envelope amplitude, m/s²",
+      shapes: [1, 2, 3].flatMap((k) => ["pinion", "wheel"].map((sh) => ({ type: "line", xref: "x", yref: "paper",
+        x0: k * an.shaft_hz[sh], x1: k * an.shaft_hz[sh], y0: 0, y1: 1,
+        line: { dash: "dot", width: 1, color: sh === "pinion" ? "#1565c0" : "#2e7d32" } }))) });
+  const t = an.tsa;
+  await Plots.lines(P.tsa, [
+    { x: t.pinion.angle_deg, y: t.pinion.signal, name: "over pinion revolutions", color: "#1565c0" },
+    { x: t.wheel.angle_deg, y: t.wheel.signal, name: "over wheel revolutions", color: "#2e7d32" },
+  ], { title: "time-synchronous average", xlabel: "shaft angle, deg", ylabel: "m/s²", showlegend: true });
+  const ph = an.phase;
+  await Plots.lines(P.phase, [
+    { x: ph.velocity, y: ph.accel, name: "phase plane", color: "#90a4ae", width: 0.6 },
+    { x: ph.poincare_velocity, y: ph.poincare_accel, name: "Poincaré (once per mesh)", mode: "markers",
+      color: "#c62828", size: 4 },
+  ], { title: `phase plane and Poincaré section (motion: ${an.motion || d.motion || "–"})`,
+    xlabel: "velocity, m/s", ylabel: "acceleration, m/s²", showlegend: true });
+});
