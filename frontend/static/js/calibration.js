@@ -5,8 +5,14 @@
 document.addEventListener("DOMContentLoaded", () => {
   const { h } = GW;
   const main = GW.frame("Calibration");
-  const rid = h("input", { name: "recording_id", id: "c-recording", value: GW.param("id") || "", placeholder: "recording id" });
-  const form = h("form", { class: "fields card", id: "cal-form" }, h("label", {}, "recording", rid),
+  const field = (name, label, attrs = {}) => h("label", {}, label, h("input", Object.assign({ name, id: `c-${name}` }, attrs)));
+  const form = h("form", { class: "fields card", id: "cal-form" },
+    h("label", {}, "recording file (CSV, WAV, .npy)", h("input", { type: "file", name: "file", id: "c-file", accept: ".csv,.gz,.wav,.npy" })),
+    field("asset", "asset", { autocomplete: "off" }),
+    field("rpm", "pinion speed, r/min", { type: "number", step: "any", min: "0" }),
+    field("torque_nm", "torque, N m", { type: "number", step: "any", min: "0" }),
+    field("fs_hz", "sampling rate, Hz (if no time column)", { type: "number", step: "any", min: "0" }),
+    h("label", {}, "units", h("select", { name: "units", id: "c-units" }, h("option", { value: "m/s2" }, "m/s²"), h("option", { value: "g" }, "g"))),
     h("div", { class: "actions" }, h("button", { class: "primary", type: "submit" }, "Calibrate")));
   const progress = GW.progressBar(); progress.hidden = true;
   const msg = h("div", { "aria-live": "polite" });
@@ -14,18 +20,32 @@ document.addEventListener("DOMContentLoaded", () => {
   main.append(h("p", { class: "muted" }, "Fits the model to one recording: each candidate effect is tried and kept only when it ",
     "earns its place by reducing the residual."), form, progress, msg, out);
 
+  const rid = GW.param("id");
+  if (rid) {
+    GW.api(`/recordings/${encodeURIComponent(rid)}`).then((r) => {
+      for (const k of ["asset", "rpm", "torque_nm", "units"]) if (r[k] !== null && r[k] !== undefined) form.elements[k].value = String(r[k]);
+      msg.append(GW.note("info", "Operating point taken from recording ", h("strong", {}, r.filename), "; choose the same file to calibrate on it."));
+    }).catch((err) => GW.showError(msg, err));
+  }
+
   form.addEventListener("submit", async (e) => {
     e.preventDefault();
     GW.clear(msg); GW.clear(out);
-    const id = rid.value.trim();
-    if (!id) { msg.append(GW.note("error", "give the id of a stored recording (open one from the fleet page)")); return; }
-    progress.hidden = false; progress.set(null, "calibrating…");
+    const file = form.elements.file.files[0];
+    if (!file) { msg.append(GW.note("error", "choose the recording file to calibrate against")); return; }
+    const fd = new FormData();
+    fd.append("file", file, file.name);
+    for (const k of ["asset", "rpm", "torque_nm", "fs_hz", "units"]) {
+      const v = form.elements[k].value.trim();
+      if (v) fd.append(k, v);
+    }
+    progress.hidden = false; progress.set(0, "uploading");
     try {
-      let r = await GW.api("/calibrations", { method: "POST", body: { recording_id: /^\d+$/.test(id) ? Number(id) : id } });
-      const jobId = r && r.error_before === undefined ? Shapes.pick(r, "job_id") : undefined;
-      if (jobId !== undefined) r = Shapes.jobResult(await GW.pollJob(jobId, (p) => progress.set(p, `calibrating ${Math.round(p * 100)} %`)));
+      const { data } = await GW.upload("/calibrations", fd, (phase, frac) => {
+        progress.set(phase === "upload" ? frac : null, phase === "upload" ? `uploading ${Math.round(frac * 100)} %` : "calibrating…");
+      });
       progress.set(1, "done");
-      await render(r);
+      await render(data);
     } catch (err) { progress.hidden = true; GW.showError(msg, err); }
   });
 

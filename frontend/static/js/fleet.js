@@ -47,10 +47,12 @@ document.addEventListener("DOMContentLoaded", async () => {
     const wearPlot = h("div", { class: "plot tall", id: "trend-wear" });
     const featPlot = h("div", { class: "plot", id: "trend-features" });
     const list = h("div", { class: "table-wrap" });
-    detail.append(h("h2", {}, "Gearbox ", h("span", { "data-testid": "asset-title" }, a.id)), h("p", {}, GW.conditionBadge(a.condition),
+    detail.append(h("h2", {}, "Gearbox ", h("span", { "data-testid": "asset-title" }, a.id)), h("p", {}, GW.conditionBadge(a.condition), " ",
+      h("span", { id: "alarm-level" }), 
       " ", h("a", { href: `/?asset=${encodeURIComponent(a.id)}` }, "upload a recording for it")), wearPlot, featPlot, list);
     let tr;
     try { tr = Shapes.trend(await GW.api(`/assets/${encodeURIComponent(a.id)}/trend`)); } catch (err) { GW.showError(wearPlot, err); return; }
+    detail.querySelector("#alarm-level").textContent = tr.alarm ? `alarm level: ${tr.alarm}` : "";
     const pts = tr.points.filter((p) => p.t);
     if (!pts.length) { GW.clear(wearPlot).append(GW.note("info", "No recordings for this gearbox yet.")); return; }
     const t = pts.map((p) => p.t);
@@ -60,7 +62,7 @@ document.addEventListener("DOMContentLoaded", async () => {
         fill: "toself", fillcolor: "rgba(21,101,192,0.15)", color: "rgba(0,0,0,0)", name: "interval" } : null,
       { x: t, y: pts.map((p) => p.wear), mode: "lines+markers", color: "#1565c0", name: "wear estimate" },
     ].filter(Boolean), { title: "wear depth over time, with the alarm bands", xlabel: "time", ylabel: "wear, mm",
-      shapes: Plots.wearBands("y") });
+      shapes: Plots.wearBands("y").concat(alarmLines(tr.thresholds)) });
     Plotly.relayout(wearPlot, { "yaxis.range": [0, 0.42] });
     const feats = [["rms", "RMS", "#37474f"], ["kurtosis", "kurtosis", "#6a1b9a"], ["peak_to_peak", "peak-to-peak", "#ef6c00"]];
     await Plots.lines(featPlot, feats.map(([k, label, color]) => ({ x: t, y: pts.map((p) => p.features[k]),
@@ -70,6 +72,17 @@ document.addEventListener("DOMContentLoaded", async () => {
       h("tbody", {}, [...pts].reverse().map((p) => h("tr", {}, h("td", {}, p.t), h("td", { class: "num" }, GW.fmt(p.wear, 2)),
         h("td", {}, GW.conditionBadge(p.condition)), h("td", {}, p.alarm ?? "–"),
         h("td", {}, p.recording !== undefined ? h("a", { href: `/recording.html?id=${encodeURIComponent(p.recording)}` }, "open") : ""))))));
+  }
+  // Alarm thresholds of the trend (rise solid, fall dotted: the hysteresis of the alarm level).
+  function alarmLines(th) {
+    const out = [];
+    for (const [k, v] of Object.entries(th || {})) {
+      if (typeof v !== "number") continue;
+      const alarm = k.startsWith("alarm");
+      out.push({ type: "line", xref: "paper", yref: "y", x0: 0, x1: 1, y0: v, y1: v,
+        line: { color: alarm ? "#c62828" : "#ef6c00", width: 1, dash: k.includes("fall") ? "dot" : "solid" } });
+    }
+    return out;
   }
   const pre = GW.param("asset");
   const first = buttons.find((b) => b.dataset.asset === pre) || buttons[0];

@@ -20,8 +20,8 @@ const Plots = (() => {
   }
 
   /** Mesh harmonics k*f_m (k = 1..nHarm) and shaft sidebands k*f_m +- n*f_s (n = 1..nSide). */
-  function meshLines(meshHz, nHarm = 3, nSide = 3) {
-    const shafts = GW.shaftsFromMesh(meshHz);
+  function meshLines(meshHz, nHarm = 3, nSide = 3, teeth = GW.TEETH) {
+    const shafts = GW.shaftsFromMesh(meshHz, teeth);
     const lines = [];
     for (let k = 1; k <= nHarm; k++) {
       lines.push({ hz: k * meshHz, kind: "mesh", label: `${k}× mesh`, harmonic: k, order: 0 });
@@ -38,9 +38,9 @@ const Plots = (() => {
   }
 
   /** Shapes and annotations marking mesh harmonics (solid, labelled) and sidebands (dotted). */
-  function markers(meshHz, xmin, xmax, { labelSidebands = false } = {}) {
+  function markers(meshHz, xmin, xmax, { labelSidebands = false, teeth = GW.TEETH } = {}) {
     const shapes = []; const annotations = [];
-    for (const l of meshLines(meshHz)) {
+    for (const l of meshLines(meshHz, 3, 3, teeth)) {
       if (l.hz < xmin || l.hz > xmax) continue;
       const mesh = l.kind === "mesh";
       shapes.push({
@@ -60,7 +60,7 @@ const Plots = (() => {
 
   /** Amplitude spectrum with mesh harmonics and sidebands marked; measured sidebands as dots. */
   function spectrum(el, spec, meshHz, { xmin = 0, xmax = null, title = "Amplitude spectrum", sidebands = [],
-    labelSidebands = false, unit = "m/s²" } = {}) {
+    labelSidebands = false, unit = "m/s²", teeth = GW.TEETH } = {}) {
     const f = spec.freq; const a = spec.amp;
     const hi = xmax === null ? f[f.length - 1] : xmax;
     const i0 = lowerBound(f, xmin); const i1 = Math.min(f.length, lowerBound(f, hi) + 1);
@@ -72,7 +72,7 @@ const Plots = (() => {
         marker: { color: "#1565c0", size: 7, symbol: "diamond" }, name: "measured sidebands",
         hovertemplate: "sideband %{x:.1f} Hz<br>%{y:.3g}<extra></extra>" });
     }
-    const m = meshHz ? markers(meshHz, xmin, hi, { labelSidebands }) : { shapes: [], annotations: [] };
+    const m = meshHz ? markers(meshHz, xmin, hi, { labelSidebands, teeth }) : { shapes: [], annotations: [] };
     return draw(el, traces, { title: { text: title, font: { size: 13 } }, shapes: m.shapes, annotations: m.annotations,
       xaxis: { title: { text: "frequency, Hz" }, range: [xmin, hi] }, yaxis: { title: { text: `amplitude, ${unit}` } },
       margin: { t: 48 } });

@@ -28,47 +28,46 @@ const Shapes = (() => {
     };
   }
 
-  /** Asset list payload -> [{id, train, car, gearbox, condition, wear_mm, rpm, torque_nm, fs_hz, updated}]. */
+  /** Asset list payload (AssetList) -> [{id, train, car, gearbox, condition, wear_mm, teeth, updated}]. */
   function assets(payload) {
-    const list = Array.isArray(payload) ? payload : (pick(payload, "assets", "items") || []);
+    const list = Array.isArray(payload) ? payload : (pick(payload, "items", "assets") || []);
     return list.map((a) => {
-      const id = String(pick(a, "asset", "id", "name", "asset_id"));
-      const parts = id.split("/");
-      const latest = pick(a, "latest", "last_diagnosis", "diagnosis") || {};
+      const id = String(pick(a, "asset", "id"));
+      const geo = pick(a, "geometry") || {};
       return {
         id,
-        train: String(pick(a, "train") ?? (parts.length === 3 ? parts[0] : "unassigned")),
-        car: String(pick(a, "car") ?? (parts.length === 3 ? parts[1] : "–")),
-        gearbox: String(pick(a, "gearbox") ?? (parts.length === 3 ? parts[2] : id)),
-        condition: pick(a, "condition") || pick(latest, "condition") || "unknown",
-        wear_mm: pick(a, "wear_mm") ?? pick(latest, "wear_mm"),
-        rpm: pick(a, "rpm", "last_rpm"), torque_nm: pick(a, "torque_nm", "last_torque_nm"),
-        fs_hz: pick(a, "fs_hz", "last_fs_hz"),
-        updated: pick(a, "last_recorded_at", "updated_at", "last_seen"),
+        train: String(pick(a, "train") ?? "no train"),
+        car: String(pick(a, "car") ?? "no car"),
+        gearbox: id,
+        condition: pick(a, "last_condition", "condition") || "unknown",
+        wear_mm: pick(a, "last_wear_mm", "wear_mm"),
+        n: pick(a, "n_recordings"),
+        teeth: { pinion: Number(geo["gear_pair.teeth_pinion"] || GW.TEETH.pinion),
+          wheel: Number(geo["gear_pair.teeth_wheel"] || GW.TEETH.wheel) },
+        updated: pick(a, "last_recorded_at"),
       };
     });
   }
 
-  /** Trend payload -> {points: [{t, wear, lo, hi, alarm, condition, features}], alarm}. */
+  /** Trend payload (TrendPublic) -> {points: [{t, wear, lo, hi, alarm, condition, features}], alarm, thresholds}. */
   function trend(payload) {
-    const list = Array.isArray(payload) ? payload : (pick(payload, "points", "trend", "items") || []);
+    const list = Array.isArray(payload) ? payload : (pick(payload, "points") || []);
     const points = list.map((p) => {
-      const d = pick(p, "diagnosis") || p;
-      const iv = pick(d, "wear_interval_mm") || [null, null];
+      const iv = pick(p, "wear_interval_mm") || [null, null];
       return {
-        t: pick(p, "recorded_at", "time", "created_at", "t"), wear: pick(d, "wear_mm"), lo: iv[0], hi: iv[1],
-        condition: pick(d, "condition") || "unknown", alarm: pick(p, "alarm", "alarm_level"),
-        features: pick(d, "features") || {}, recording: pick(p, "recording_id", "id"),
+        t: pick(p, "recorded_at"), wear: pick(p, "wear_mm"), lo: iv[0], hi: iv[1],
+        condition: pick(p, "condition") || "unknown", alarm: pick(p, "alarm"), motion: pick(p, "motion"),
+        features: pick(p, "features") || {}, recording: pick(p, "recording_id"),
       };
     });
-    return { points, alarm: pick(payload, "alarm", "alarm_level", "current_alarm") };
+    return { points, alarm: pick(payload, "alarm"), thresholds: pick(payload, "thresholds_mm") || {} };
   }
 
   /** Library payload -> {hash, signatures: [{wear, rpm, torque, features, spread}]}. */
   function library(payload) {
-    const list = Array.isArray(payload) ? payload : (pick(payload, "signatures", "points", "items") || []);
+    const list = Array.isArray(payload) ? payload : (pick(payload, "items") || []);
     return {
-      hash: pick(payload, "model_hash", "hash"),
+      hash: (pick(payload, "model_hashes") || [])[0],
       signatures: list.map((s) => ({
         wear: Number(pick(s, "wear_mm")), rpm: Number(pick(s, "rpm")), torque: Number(pick(s, "torque_nm")),
         features: pick(s, "features", "mean") || {}, spread: pick(s, "spread", "std", "features_std") || {},

@@ -34,12 +34,15 @@ document.addEventListener("DOMContentLoaded", () => {
 
   const setField = (name, v) => { if (v !== undefined && v !== null && v !== "") form.elements[name].value = String(v); };
 
-  function prefillFromAsset(id) {
-    const a = assets.find((x) => x.id === id);
-    if (!a) return;
-    if (!form.elements.rpm.value) setField("rpm", a.rpm);
-    if (!form.elements.torque_nm.value) setField("torque_nm", a.torque_nm);
-    if (!form.elements.fs_hz.value) setField("fs_hz", a.fs_hz);
+  // The asset's last recording gives its usual operating point.
+  async function prefillFromAsset(id) {
+    if (!assets.some((x) => x.id === id)) return;
+    try {
+      const last = ((await GW.api(`/recordings?asset=${encodeURIComponent(id)}&limit=1`)).items || [])[0];
+      if (!last) return;
+      for (const k of ["rpm", "torque_nm"]) if (!form.elements[k].value) setField(k, last[k]);
+      if (!form.elements.units.value && last.units) setField("units", last.units);
+    } catch (err) { if (err.status !== 401) status.append(GW.note("warn", `asset history unavailable: ${err.message}`)); }
   }
   form.elements.asset.addEventListener("change", () => prefillFromAsset(form.elements.asset.value));
 
@@ -100,6 +103,7 @@ document.addEventListener("DOMContentLoaded", () => {
   async function showResult(data) {
     const id = data.id;
     const warnings = [].concat(data.warnings || [], (data.diagnosis && data.diagnosis.warnings) || []);
+    const asset = assets.find((a) => a.id === data.asset);
     result.append(
       h("h2", {}, "Diagnosis"), Cards.diagnosis(data.diagnosis || {}, warnings),
       h("div", { class: "actions" },
@@ -113,7 +117,7 @@ document.addEventListener("DOMContentLoaded", () => {
       const mesh = (data.diagnosis && data.diagnosis.mesh_hz) || spec.meshHz;
       const hi = mesh ? Math.min(spec.freq[spec.freq.length - 1], 3.4 * mesh) : null;
       await Plots.spectrum(plot, spec, mesh, { xmax: hi, sidebands: ((data.diagnosis || {}).features || {}).sidebands || [],
-        unit: spec.unit });
+        unit: spec.unit, teeth: asset ? asset.teeth : GW.TEETH });
     } catch (err) {
       GW.showError(plot, err);
     }
