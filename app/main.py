@@ -21,6 +21,7 @@ from app.api.routes import (
     health,
     jobs,
     library,
+    model,
     recordings,
     simulations,
 )
@@ -31,7 +32,7 @@ from app.services.worker import InboxScheduler, JobRunner
 
 FRONTEND_DIR = Path(__file__).resolve().parent.parent / "frontend"
 ROUTERS = (health, recordings, assets, calibrations, simulations, jobs, library, batch, apikeys,
-           dashboard)
+           model, dashboard)
 log = logging.getLogger("gearwatch")
 
 

@@ -61,7 +61,7 @@ document.addEventListener("DOMContentLoaded", () => {
         h("thead", {}, h("tr", {}, ["effect", "parameters", "error reduction", "evidence"].map((c) => h("th", {}, c)))),
         h("tbody", {}, effects.map((ef) => h("tr", {}, h("td", {}, ef.name),
           h("td", {}, Object.entries(ef.parameters || {}).map(([k, v]) => `${k} = ${typeof v === "number" ? GW.fmt(v, 4) : v}`).join(", ")),
-          h("td", { class: "num" }, GW.fmt(ef.error_reduction, 3)), h("td", {}, ef.evidence || "")))))))
+          h("td", { class: "num" }, GW.fmt(ef.error_reduction, 3)), h("td", {}, ef.evidence || ""))))))
         : GW.note("info", "No candidate effect earned its place: the model explains this recording as it is.")));
     const cands = r.candidates || [];
     out.append(h("section", { class: "card" }, h("h2", {}, "Every candidate, scored"), h("div", { class: "table-wrap" },

@@ -38,7 +38,7 @@ document.addEventListener("DOMContentLoaded", async () => {
           b.addEventListener("click", () => show(a, b));
           buttons.push(b);
           return h("li", {}, b);
-        })))))))));
+        }))))))));
   treeBox.append(tree);
 
   async function show(a, button) {

@@ -1,0 +1,185 @@
+"""Browser tests of the dashboard against a real uvicorn (see conftest): every page opens with no
+console error and no request leaving 127.0.0.1, stored strings render as text, an upload shows
+the diagnosis and the spectrum with its mesh marker, and the layout fits 1280x800 and 390 px."""
+
+from __future__ import annotations
+
+import io
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tests.frontend.conftest import PAGES, REPO, LiveServer, Watched, open_watched
+
+pytestmark = pytest.mark.browser
+XSS = "<img src=x onerror=alert(1)>"
+# Chromium logs every non-2xx response as a console error. 503 is the service's answer for an
+# analysis piece not in this build (app.services.analysis.AnalysisUnavailable): the page shows
+# the reason; any other failed request, and any other console error, fails the test.
+UNWIRED = "the server responded with a status of 503"
+RPM, FS, MESH = 4380.0, 25600.0, 4380.0 / 60 * 36  # seed Section 4 test bench: 2628 Hz mesh
+
+
+def synthetic_csv(seconds: float = 1.0) -> bytes:
+    """Mesh tone at 2628 Hz with +-1 pinion-order sidebands and noise, as `time_s,accel_m_s2`."""
+    t = np.arange(int(seconds * FS)) / FS
+    fp = RPM / 60
+    x = (np.sin(2 * np.pi * MESH * t) * (1 + 0.3 * np.cos(2 * np.pi * fp * t))
+         + 0.4 * np.sin(2 * np.pi * 2 * MESH * t + 0.7)
+         + 0.05 * np.random.default_rng(0).standard_normal(t.size))
+    buf = io.StringIO()
+    buf.write("time_s,accel_m_s2\n")
+    np.savetxt(buf, np.column_stack([t, x]), fmt="%.8g", delimiter=",")
+    return buf.getvalue().encode()
+
+
+@pytest.fixture(scope="module")
+def seeded(live_server: LiveServer) -> dict:
+    """An asset whose train and car names are hostile markup, and a recording when ingest works."""
+    out: dict = {"recording_id": None, "ingest_error": None}
+    with live_server.client() as c:
+        r = c.post("/api/v1/assets", json={"asset": "GB-1", "train": XSS,
+                                           "car": "<script>alert(2)</script>"})
+        assert r.status_code in (200, 201), r.text
+        r = c.post("/api/v1/recordings", files={"file": (f"{XSS}.csv", synthetic_csv(), "text/csv")},
+                   data={"rpm": str(RPM), "torque_nm": "100", "asset": "GB-1"})
+        if r.status_code in (200, 201):
+            out["recording_id"] = r.json()["id"]
+        else:
+            out["ingest_error"] = f"{r.status_code}: {r.text[:300]}"
+    return out
+
+
+def page_url(server: LiveServer, path: str, seeded: dict) -> str:
+    rid = seeded["recording_id"]
+    if rid is not None and path in ("/recording.html", "/context.html", "/calibration.html"):
+        return f"{server.url}{path}?id={rid}"
+    return server.url + path
+
+
+def settle(w: Watched) -> None:
+    w.page.wait_for_load_state("networkidle")
+    w.page.wait_for_timeout(300)
+
+
+def assert_clean(w: Watched, where: str) -> None:
+    assert not w.page_errors, f"{where}: uncaught script errors {w.page_errors}"
+    other = [m for m in w.console_errors if UNWIRED not in m]
+    assert not other, f"{where}: console errors {other}; failed requests {w.failed}"
+    assert all(f.startswith("503 ") for f in w.failed), f"{where}: failed requests {w.failed}"
+    assert not w.foreign_requests(), f"{where}: requests leaving 127.0.0.1: {w.foreign_requests()}"
+    assert not w.dialogs, f"{where}: a dialog fired: {w.dialogs}"
+    assert any(u.endswith("/static/vendor/plotly.min.js") for u in w.requests) or where.endswith(
+        "signin.html"), f"{where}: plotly.js not loaded from this origin"
+
+
+@pytest.mark.parametrize("path", PAGES)
+def test_page_opens_clean(browser, live_server, seeded, path) -> None:
+    w = open_watched(browser, live_server)
+    try:
+        w.page.goto(page_url(live_server, path, seeded))
+        settle(w)
+        assert w.page.locator("header.top .brand").inner_text() == "GearWatch"
+        assert w.page.locator("main h1").count() == 1
+        assert_clean(w, path)
+        for u in w.requests:  # the first assertion of the brief, spelled out
+            assert u.startswith(live_server.url) or u.startswith(("data:", "blob:")), u
+    finally:
+        w.page.context.close()
+
+
+def test_hostile_asset_names_render_as_text(browser, live_server, seeded) -> None:
+    w = open_watched(browser, live_server)
+    try:
+        w.page.goto(live_server.url + "/fleet.html")
+        settle(w)
+        tree = w.page.locator("#asset-tree")
+        text = tree.inner_text()
+        assert XSS in text, text
+        assert "<script>alert(2)</script>" in text
+        # no element was created from the stored strings, no handler ran
+        assert w.page.locator("#asset-tree img").count() == 0
+        assert w.page.locator("main script").count() == 0
+        assert w.page.evaluate("document.querySelectorAll('img[src=\"x\"]').length") == 0
+        assert not w.dialogs
+        assert_clean(w, "fleet")
+    finally:
+        w.page.context.close()
+
+
+def test_sign_in_with_a_key(browser, live_server) -> None:
+    w = open_watched(browser, live_server, signed_in=False)
+    try:
+        w.page.goto(live_server.url + "/fleet.html")
+        w.page.wait_for_url("**/signin.html?next=*")
+        w.page.fill("#api-key", "gw_wrong_key")
+        w.page.click("#signin button[type=submit]")
+        w.page.locator(".note.error").wait_for()
+        assert "not valid" in w.page.locator(".note.error").inner_text()
+        assert w.page.evaluate("sessionStorage.getItem('gearwatch.apiKey')") is None
+        w.page.fill("#api-key", live_server.admin_key)
+        w.page.click("#signin button[type=submit]")
+        w.page.wait_for_url("**/fleet.html")
+        assert w.page.evaluate("sessionStorage.getItem('gearwatch.apiKey')") == live_server.admin_key
+        w.page.locator("#asset-tree").wait_for()
+        # the key lives in sessionStorage only, never in localStorage or a cookie
+        assert w.page.evaluate("localStorage.length") == 0
+        assert w.page.context.cookies() == []
+    finally:
+        w.page.context.close()
+
+
+def test_upload_shows_diagnosis_and_spectrum_with_mesh_marker(browser, live_server, seeded,
+                                                              tmp_path) -> None:
+    if seeded["ingest_error"] and "503" in seeded["ingest_error"][:4]:
+        pytest.skip(f"ingest needs the diagnostics pipeline, not in this build: "
+                    f"{seeded['ingest_error']}")
+    csv = tmp_path / "bench_4380rpm.csv"
+    csv.write_bytes(synthetic_csv(1.2))
+    sidecar = tmp_path / "bench_4380rpm.csv.json"
+    sidecar.write_text('{"rpm": 4380, "torque_nm": 100, "asset": "GB-1"}')
+    w = open_watched(browser, live_server)
+    try:
+        w.page.goto(live_server.url + "/")
+        settle(w)
+        w.page.set_input_files("#file", [str(csv), str(sidecar)])
+        assert w.page.input_value("#f-rpm") == "4380"  # prefilled from the sidecar
+        assert w.page.input_value("#f-asset") == "GB-1"
+        w.page.click("#send")
+        card = w.page.locator("[data-testid=diagnosis]")
+        card.wait_for(timeout=60_000)
+        assert w.page.locator("[data-testid=diagnosis] .badge").get_attribute("data-condition") in (
+            "healthy", "early_wear", "worn", "severe", "unknown")
+        w.page.wait_for_function("document.querySelector('#spectrum')?._fullLayout !== undefined",
+                                 timeout=30_000)
+        mesh = w.page.evaluate("""() => {
+            const lay = document.querySelector('#spectrum').layout;
+            const a = lay.annotations.find((x) => x.text === '1× mesh');
+            return a ? a.x : null; }""")
+        assert mesh == pytest.approx(MESH, abs=2.0)
+        assert "1× mesh" in w.page.locator("#spectrum").inner_text()
+        assert_clean(w, "upload")
+    finally:
+        w.page.context.close()
+
+
+@pytest.mark.parametrize("width,height", [(1280, 800), (390, 844)])
+def test_layout_fits_and_screenshots(browser, live_server, seeded, width, height) -> None:
+    """No page scrolls sideways at 1280x800 nor on a 390-px phone; a screenshot of each page is
+    saved (under var/screenshots/ with ``make screenshots``, else a temporary folder)."""
+    out = Path(os.environ.get("GEARWATCH_SCREENSHOT_DIR", REPO / "var" / "test-screenshots"))
+    out.mkdir(parents=True, exist_ok=True)
+    for path in PAGES:
+        w = open_watched(browser, live_server, width=width, height=height)
+        try:
+            w.page.goto(page_url(live_server, path, seeded))
+            settle(w)
+            overflow = w.page.evaluate("document.documentElement.scrollWidth - window.innerWidth")
+            assert overflow <= 1, f"{path} at {width} px scrolls sideways by {overflow} px"
+            name = (path.strip("/").removesuffix(".html") or "upload")
+            w.page.screenshot(path=str(out / f"{name}-{width}.png"), full_page=True)
+            assert_clean(w, f"{path}@{width}")
+        finally:
+            w.page.context.close()
