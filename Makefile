@@ -32,6 +32,10 @@ test-all: $(STAMP) chromium
 bench: $(STAMP)
 	@for f in bench/bench_*.py; do echo "== $$f"; $(BIN)/python $$f || exit 1; done
 
+# A screenshot of every dashboard page at 1280x800 and at 390 px width, under var/screenshots/.
+screenshots: $(STAMP) chromium
+	GEARWATCH_SCREENSHOT_DIR=var/screenshots $(BIN)/python -m pytest -q tests/frontend -k layout_fits
+
 lint: $(STAMP)
 	$(BIN)/ruff check app simulator diagnostics tests bench
 

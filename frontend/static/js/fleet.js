@@ -54,7 +54,7 @@ document.addEventListener("DOMContentLoaded", async () => {
     try { tr = Shapes.trend(await GW.api(`/assets/${encodeURIComponent(a.id)}/trend`)); } catch (err) { GW.showError(wearPlot, err); return; }
     detail.querySelector("#alarm-level").textContent = tr.alarm ? `alarm level: ${tr.alarm}` : "";
     const pts = tr.points.filter((p) => p.t);
-    if (!pts.length) { GW.clear(wearPlot).append(GW.note("info", "No recordings for this gearbox yet.")); return; }
+    if (!pts.length) { GW.clear(wearPlot).append(GW.note("info", "No recordings for this gearbox yet.")); featPlot.remove(); return; }
     const t = pts.map((p) => p.t);
     const hasIv = pts.some((p) => p.lo !== null && p.lo !== undefined);
     await Plots.lines(wearPlot, [

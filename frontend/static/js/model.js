@@ -87,6 +87,7 @@ document.addEventListener("DOMContentLoaded", () => {
     try {
       const r = await runJob(body, bifProgress, bifMsg);
       const pts = r.points || [];
+      if (!pts.length) { bifMsg.append(GW.note("warn", "The service returned no bifurcation points: its job runner does not know the `bifurcation` job kind in this build.")); return; }
       const xs = []; const ys = [];
       for (const p of pts) for (const y of (p.poincare || [])) { xs.push(p.value); ys.push(Array.isArray(y) ? y[0] : y); }
       await Plots.lines(bifPlot, [{ x: xs, y: ys.map((y) => y * 1e6), mode: "markers", size: 2, color: "#102a43" }],
@@ -101,6 +102,7 @@ document.addEventListener("DOMContentLoaded", () => {
     try {
       const r = await runJob({ kind: "response", rpm: v.shaft_hz * 60, wear_mm: v.wear_mm, torque_nm: v.torque_nm }, ptProgress, ptMsg);
       const ph = r.phase || {}; const pc = r.poincare || {};
+      if (!ph.x) ptMsg.append(GW.note("warn", "The service returned a summary without the trajectory: its `simulation` job does not return the phase plane in this build."));
       ptMsg.append(GW.note("info", "motion class: ", h("strong", { id: "pt-motion" }, r.motion || "–")));
       await Plots.lines(ptPlot, [
         { x: (ph.x || []).map((x) => x * 1e6), y: ph.v || [], name: "trajectory", color: "#90a4ae", width: 0.7 },
