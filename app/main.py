@@ -13,6 +13,7 @@ from fastapi.staticfiles import StaticFiles
 from app.api.errors import install_error_handlers
 from app.api.limits import BodySizeLimit
 from app.api.routes import (
+    analysis,
     apikeys,
     assets,
     batch,
@@ -32,7 +33,7 @@ from app.services.worker import InboxScheduler, JobRunner
 
 FRONTEND_DIR = Path(__file__).resolve().parent.parent / "frontend"
 ROUTERS = (health, recordings, assets, calibrations, simulations, jobs, library, batch, apikeys,
-           model, dashboard)
+           analysis, model, dashboard)
 log = logging.getLogger("gearwatch")
 
 

@@ -133,7 +133,8 @@ def open_watched(browser, server: LiveServer, *, width: int = 1280, height: int 
     w = Watched(page=page)
     page.on("request", lambda r: w.requests.append(r.url))
     page.on("console", lambda m: w.console_errors.append(m.text) if m.type == "error" else None)
-    page.on("response", lambda r: w.failed.append(f"{r.status} {r.url}") if r.status >= 400 else None)
+    page.on("response",
+            lambda r: w.failed.append(f"{r.status} {r.url}") if r.status >= 400 else None)
     page.on("pageerror", lambda e: w.page_errors.append(str(e)))
 
     def on_dialog(d) -> None:

@@ -43,7 +43,8 @@ def seeded(live_server: LiveServer) -> dict:
         r = c.post("/api/v1/assets", json={"asset": "GB-1", "train": XSS,
                                            "car": "<script>alert(2)</script>"})
         assert r.status_code in (200, 201), r.text
-        r = c.post("/api/v1/recordings", files={"file": (f"{XSS}.csv", synthetic_csv(), "text/csv")},
+        upload = {"file": (f"{XSS}.csv", synthetic_csv(), "text/csv")}
+        r = c.post("/api/v1/recordings", files=upload,
                    data={"rpm": str(RPM), "torque_nm": "100", "asset": "GB-1"})
         if r.status_code in (200, 201):
             out["recording_id"] = r.json()["id"]
@@ -122,7 +123,8 @@ def test_sign_in_with_a_key(browser, live_server) -> None:
         w.page.fill("#api-key", live_server.admin_key)
         w.page.click("#signin button[type=submit]")
         w.page.wait_for_url("**/fleet.html")
-        assert w.page.evaluate("sessionStorage.getItem('gearwatch.apiKey')") == live_server.admin_key
+        stored = w.page.evaluate("sessionStorage.getItem('gearwatch.apiKey')")
+        assert stored == live_server.admin_key
         w.page.locator("#asset-tree").wait_for()
         # the key lives in sessionStorage only, never in localStorage or a cookie
         assert w.page.evaluate("localStorage.length") == 0
@@ -152,8 +154,7 @@ def test_upload_shows_diagnosis_and_spectrum_with_mesh_marker(browser, live_serv
         card.wait_for(timeout=60_000)
         assert w.page.locator("[data-testid=diagnosis] .badge").get_attribute("data-condition") in (
             "healthy", "early_wear", "worn", "severe", "unknown")
-        w.page.wait_for_function("document.querySelector('#spectrum')?._fullLayout !== undefined",
-                                 timeout=30_000)
+        w.page.locator("#spectrum .main-svg").first.wait_for(timeout=30_000)
         mesh = w.page.evaluate("""() => {
             const lay = document.querySelector('#spectrum').layout;
             const a = lay.annotations.find((x) => x.text === '1× mesh');

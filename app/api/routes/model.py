@@ -1,7 +1,7 @@
 """Model explorer data (read-only): mesh stiffness over a mesh period and the backlash function.
 
 Thin routes over the simulator: ``simulator.stiffness.mesh_stiffness`` (seed Eq. 11-14 and the
-wear of Eq. 20-21, Fig. 2 and 5) and the dead zone ``simulator.kernel.dead_zone`` with the
+wear of Eq. 20-21, Fig. 2 and 5) and the dead zone ``simulator.backlash.dead_zone_array`` with the
 wear-widened half clearance ``simulator.wear.half_clearance_m`` (Eq. 16-18, 22-24, Fig. 3-4).
 Imports are lazy: a simulator piece not in this build answers 503 with the reason.
 """
@@ -83,12 +83,12 @@ def stiffness(_key: ReadKey, wear_mm: WearList = [0.0],  # noqa: B006 - FastAPI 
 def backlash(_key: ReadKey, wear_mm: WearList = [0.0],  # noqa: B006 - FastAPI query default
              points: Annotated[int, Query(ge=11, le=4001)] = 401) -> BacklashPublic:
     """The backlash (dead-zone) function f(x) for each wear depth's half clearance."""
-    dead_zone = _sim("simulator.kernel", "dead_zone")
+    dead_zone_array = _sim("simulator.backlash", "dead_zone_array")
     half_clearance_m = _sim("simulator.wear", "half_clearance_m")
     gb = reference_gearbox()
     bs = [float(half_clearance_m(gb, float(w))) for w in _check_wears(wear_mm)]
     x = np.linspace(-BACKLASH_SPAN * max(bs), BACKLASH_SPAN * max(bs), points)
     return BacklashPublic(curves=[
         BacklashCurvePublic(wear_mm=float(w), half_backlash_m=b, displacement_m=x.tolist(),
-                            function_m=[float(dead_zone(float(xi), b)) for xi in x])
+                            function_m=dead_zone_array(x, b).tolist())
         for w, b in zip(wear_mm, bs, strict=True)])
