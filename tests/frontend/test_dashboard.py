@@ -106,6 +106,12 @@ def test_hostile_asset_names_render_as_text(browser, live_server, seeded) -> Non
         assert w.page.evaluate("document.querySelectorAll('img[src=\"x\"]').length") == 0
         assert not w.dialogs
         assert_clean(w, "fleet")
+        if seeded["recording_id"] is not None:  # the file name, stored from the upload
+            w.page.goto(f"{live_server.url}/recording.html?id={seeded['recording_id']}")
+            settle(w)
+            assert w.page.locator("[data-testid=filename]").inner_text() == f"{XSS}.csv"
+            assert w.page.evaluate("document.querySelectorAll('img[src=\"x\"]').length") == 0
+            assert not w.dialogs
     finally:
         w.page.context.close()
 
