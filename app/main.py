@@ -14,13 +14,16 @@ from fastapi.staticfiles import StaticFiles
 from app.api.errors import install_error_handlers
 from app.api.limits import BodySizeLimit
 from app.api.routes import (
+    analysis,
     apikeys,
     assets,
     batch,
     calibrations,
+    dashboard,
     health,
     jobs,
     library,
+    model,
     recordings,
     simulations,
 )
@@ -32,7 +35,8 @@ from app.services import analysis
 from app.services.worker import InboxScheduler, JobRunner
 
 FRONTEND_DIR = Path(__file__).resolve().parent.parent / "frontend"
-ROUTERS = (health, recordings, assets, calibrations, simulations, jobs, library, batch, apikeys)
+ROUTERS = (health, recordings, assets, calibrations, simulations, jobs, library, batch, apikeys,
+           analysis, model, dashboard)
 log = logging.getLogger("gearwatch")
 
 
