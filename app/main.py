@@ -14,7 +14,7 @@ from fastapi.staticfiles import StaticFiles
 from app.api.errors import install_error_handlers
 from app.api.limits import BodySizeLimit
 from app.api.routes import (
-    analysis,
+    analysis as analysis_routes,
     apikeys,
     assets,
     batch,
@@ -31,12 +31,12 @@ from app.api.security import SecurityHeaders
 from app.api.timing import ServerTiming
 from app.core.config import get_settings
 from app.db.session import migrate
-from app.services import analysis
+from app.services import analysis as analysis_service
 from app.services.worker import InboxScheduler, JobRunner
 
 FRONTEND_DIR = Path(__file__).resolve().parent.parent / "frontend"
 ROUTERS = (health, recordings, assets, calibrations, simulations, jobs, library, batch, apikeys,
-           analysis, model, dashboard)
+           analysis_routes, model, dashboard)
 log = logging.getLogger("gearwatch")
 
 
@@ -48,7 +48,7 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         log.warning("authentication is OFF (GEARWATCH_AUTH=off): local single-user run only")
     runner, inbox = JobRunner(settings), InboxScheduler(settings)
     if app.state.background:
-        await asyncio.to_thread(analysis.warm_up)
+        await asyncio.to_thread(analysis_service.warm_up)
         runner.start()
         inbox.start()
     try:

@@ -90,7 +90,7 @@ def test_api_port_and_healthcheck_match_the_code():
     assert int(argv[argv.index("--workers") + 1]) >= 2
     from app.main import create_app
 
-    paths = {getattr(r, "path", None) for r in create_app(background=False).routes}
+    paths = set(create_app(background=False).openapi()["paths"])
     health = " ".join(api["healthcheck"]["test"])
     assert f":{port}/healthz" in health and "/healthz" in paths
     dockerfile = (REPO / "Dockerfile").read_text()
