@@ -1,0 +1,404 @@
+"""The closed loop: residual -> missing effect -> add it -> error before and after.
+
+:func:`calibrate` simulates the asset's current model at the recording's refined operating point,
+measures the residual in the cause-separating feature space of :mod:`diagnostics.residual`, and
+tries every candidate effect of :mod:`simulator.effects`:
+
+1. *guess* its non-linear parameters from the residual (a resonance from the band that the model
+   under-predicts most, a bearing-defect order from the recording's strongest non-synchronous
+   envelope line, a speed-fluctuation rate from non-synchronous sidebands of the mesh);
+2. *fit* its amplitude parameters on the first half of the recording, through a linear surrogate
+   ``model + sum_i c_i Delta_i`` where ``Delta_i`` are full simulations at trial amplitudes minus
+   the current model (the response to a small added excitation is linear about the steady
+   motion; quadrature pairs carry the phases); angle and sensor-side effects are exact there;
+3. *verify* with a full simulation at the fitted parameters and *score* on the second half of
+   the recording, which the fit never saw.
+
+Greedy, best first: the candidate with the lowest held-out error is accepted when it lowers the
+held-out error by at least :data:`MIN_RELATIVE_GAIN` and :data:`MIN_ABSOLUTE_GAIN_DB`; it joins
+the model, and the remaining candidates are tried again on top of it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import minimize, minimize_scalar
+
+from diagnostics import residual as rs
+from diagnostics.spectrum import amplitude_spectrum
+from diagnostics.tsa import refine_mesh_hz
+from simulator import effects as fx
+
+MIN_RELATIVE_GAIN = 0.10  # held-out error must fall by 10 % ...
+MIN_ABSOLUTE_GAIN_DB = 0.3  # ... and by 0.3 dB, to earn a place
+MAX_ROUNDS = 4
+
+TRIAL = {  # trial amplitudes of the surrogate's basis simulations
+    "eccentricity": 10.0,  # um
+    "bearing_defect": 200.0,  # N
+    "tooth_friction": 0.1,
+    "wear_profile": 20.0,  # um
+    "local_tooth_defect": (0.2, 10.0),  # stiffness loss, spall um
+}
+EVIDENCE_FEATURES = 3
+
+
+@dataclass
+class _State:
+    """Everything the loop knows about the current model against the recording."""
+
+    gb: object
+    rpm: float
+    torque_nm: float
+    wear_mm: float
+    fs: float
+    seconds: float
+    pinion_hz: float
+    space: rs.FeatureSpace
+    meas_a: np.ndarray
+    meas_b: np.ndarray
+    meas_full: np.ndarray
+    effects: dict = field(default_factory=dict)
+    raw: np.ndarray | None = None  # pre-sensor run of the current model
+    basis: dict = field(default_factory=dict)  # (name, key) -> Delta raw signal
+    sims: int = 0
+
+    def raw_sim(self, effects: dict) -> np.ndarray:
+        self.sims += 1
+        raw, _ = fx.simulate_raw(self.gb, rpm=self.rpm, torque_nm=self.torque_nm,
+                                 wear_mm=self.wear_mm, seconds=self.seconds, fs_hz=self.fs,
+                                 effects=effects)
+        return raw
+
+    def signal(self, raw: np.ndarray, effects: dict) -> np.ndarray:
+        return fx.sensor_chain(raw, self.fs, self.pinion_hz, effects, self.seconds)
+
+    def errors(self, x: np.ndarray) -> tuple[float, float, float]:
+        """(fit-half, held-out-half, full-record) errors of model signal ``x``."""
+        h = x.size // 2
+        fa = rs.features(x[:h], self.space)
+        fb = rs.features(x[h:2 * h], self.space)
+        ff = rs.features(x, self.space)
+        return (rs.compare(self.meas_a, fa, self.space).error,
+                rs.compare(self.meas_b, fb, self.space).error,
+                rs.compare(self.meas_full, ff, self.space).error)
+
+    def fit_error(self, x: np.ndarray) -> float:
+        h = x.size // 2
+        return rs.compare(self.meas_a, rs.features(x[:h], self.space), self.space).error
+
+    def residual(self, x: np.ndarray) -> rs.Residual:
+        return rs.compare(self.meas_full, rs.features(x, self.space), self.space)
+
+
+# ----------------------------------------------------------------------------- candidates
+def _with(effects: dict, name: str, params: dict) -> dict:
+    out = {k: dict(v) for k, v in effects.items()}
+    out[name] = dict(params)
+    return out
+
+
+def _clip(name: str, params: dict | None) -> dict | None:
+    if params is None:
+        return None
+    spec = fx.PARAMETERS[name]
+    return {k: float(np.clip(v, spec[k][1], spec[k][2])) for k, v in params.items()}
+
+
+def _delta(st: _State, name: str, key: str, params: dict) -> np.ndarray:
+    if (name, key) not in st.basis:
+        st.basis[(name, key)] = st.raw_sim(_with(st.effects, name, params)) - st.raw
+    return st.basis[(name, key)]
+
+
+def _fit_linear(st: _State, deltas: list[np.ndarray], bounds: list[tuple[float, float]],
+                starts: Sequence[Sequence[float]]) -> np.ndarray:
+    """Coefficients ``c`` minimising the fit-half error of ``raw + sum c_i Delta_i``."""
+
+    def cost(c: np.ndarray) -> float:
+        c = np.clip(c, [b[0] for b in bounds], [b[1] for b in bounds])
+        x = st.raw + sum(ci * d for ci, d in zip(c, deltas, strict=True))
+        return st.fit_error(st.signal(x, st.effects))
+
+    if len(deltas) == 1:
+        grid = np.geomspace(max(bounds[0][0], 1e-3), bounds[0][1], 9)
+        vals = [cost(np.array([g])) for g in grid]
+        i = int(np.argmin(vals))
+        lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]
+        r = minimize_scalar(lambda v: cost(np.array([v])), bounds=(lo, hi), method="bounded",
+                            options={"xatol": 1e-2 * hi, "maxiter": 20})
+        c = np.array([r.x]) if r.fun < vals[i] else np.array([grid[i]])
+        return np.clip(c, bounds[0][0], bounds[0][1])
+    best = None
+    for s0 in starts:
+        r = minimize(cost, np.asarray(s0, float), method="Nelder-Mead",
+                     options={"maxfev": 60, "xatol": 0.02, "fatol": 1e-3})
+        if best is None or r.fun < best.fun:
+            best = r
+    return np.clip(best.x, [b[0] for b in bounds], [b[1] for b in bounds])
+
+
+def _guess_resonance(st: _State, res: rs.Residual) -> float:
+    d = res.centred()
+    sel = np.nonzero(st.space.groups == rs.GROUPS.index("band"))[0]
+    return float(st.space.hz[sel[int(np.argmax(d[sel]))]])
+
+
+def _nonsync(st: _State, group: str) -> list[float]:
+    g = rs.GROUPS.index(group)
+    return [float(f) for f, nm, gi in zip(st.space.hz, st.space.names, st.space.groups,
+                                          strict=True)
+            if gi == g and ("nonsync" in nm or (group == "envelope" and "Hz" in nm))]
+
+
+def fit_eccentricity(st: _State, res: rs.Residual) -> dict:
+    a0 = TRIAL["eccentricity"]
+    keys = [("pinion", 0.0), ("pinion", math.pi / 2), ("wheel", 0.0), ("wheel", math.pi / 2)]
+    deltas = [_delta(st, "eccentricity", f"{g}{ph:.2f}", {f"{g}_um": a0, f"{g}_phase_rad": ph})
+              for g, ph in keys]
+    c = _fit_linear(st, deltas, [(-15.0, 15.0)] * 4,
+                    starts=[(0.5, 0.0, 0.0, 0.0), (0.0, 0.5, 0.0, 0.0), (0.0, 0.0, 0.5, 0.5)])
+    p = {}
+    for i, g in enumerate(("pinion", "wheel")):
+        amp = a0 * math.hypot(c[2 * i], c[2 * i + 1])
+        p[f"{g}_um"] = min(amp, 200.0)
+        p[f"{g}_phase_rad"] = math.atan2(c[2 * i + 1], c[2 * i])
+    return p
+
+
+def fit_transfer_path(st: _State, res: rs.Residual) -> dict:
+    f0 = _guess_resonance(st, res)
+    base = st.signal(st.raw, st.effects)
+
+    def make(v: np.ndarray) -> dict:
+        return {"freq_hz": float(np.clip(f0 * math.exp(np.clip(v[0], -5, 5)), 10.0, 0.49 * st.fs)),
+                "damping_ratio": float(np.clip(math.exp(np.clip(v[1], -8, 0)), 1e-3, 0.5)),
+                "gain": float(np.clip(math.exp(np.clip(v[2], -12, 4)), 0.0, 50.0))}
+
+    def cost(v: np.ndarray) -> float:
+        p = make(v)
+        x = fx.housing_mode(base, st.fs, p["freq_hz"], p["damping_ratio"], p["gain"])
+        return st.fit_error(x)
+
+    best = None
+    for s in ([0.0, math.log(0.05), math.log(1.0)], [0.0, math.log(0.02), math.log(3.0)],
+              [math.log(0.7), math.log(0.05), math.log(1.0)]):
+        r = minimize(cost, np.array(s), method="Nelder-Mead",
+                     options={"maxfev": 50, "xatol": 0.01, "fatol": 1e-3})
+        if best is None or r.fun < best.fun:
+            best = r
+    return make(best.x)
+
+
+def fit_bearing_defect(st: _State, res: rs.Residual) -> dict | None:
+    lines = _nonsync(st, "envelope") or _nonsync(st, "nonsync")
+    lines = [f for f in lines if 0.2 * st.pinion_hz <= f <= 50 * st.pinion_hz]
+    if not lines:
+        return None
+    order = lines[0] / st.pinion_hz
+    best = None
+    for race in (0.0, 1.0):
+        d = _delta(st, "bearing_defect", f"{order:.4f}/{race}",
+                   {"order": order, "force_n": TRIAL["bearing_defect"], "race": race})
+        c = _fit_linear(st, [d], [(0.0, 100.0)], starts=[(1.0,)])
+        x = st.signal(st.raw + c[0] * d, st.effects)
+        e = st.fit_error(x)
+        if best is None or e < best[0]:
+            best = (e, {"order": order, "force_n": float(c[0] * TRIAL["bearing_defect"]),
+                        "race": race})
+    return best[1]
+
+
+def fit_speed_fluctuation(st: _State, res: rs.Residual) -> dict | None:
+    fm = st.pinion_hz * st.space.teeth_pinion
+    offs = []
+    for f in _nonsync(st, "nonsync"):
+        h = max(1, round(f / fm))
+        o = abs(f - h * fm)
+        if 0.05 * st.pinion_hz < o < 0.5 * fm:
+            offs.append(o)
+    if not offs:
+        return None
+    f_s = offs[0]
+
+    def make(v: np.ndarray) -> dict:
+        return {"depth": float(np.clip(abs(v[0]), 0.0, 0.2)), "freq_hz": f_s, "phase_rad": 0.0}
+
+    def cost(v: np.ndarray) -> float:
+        return st.fit_error(st.signal(st.raw, _with(st.effects, "speed_fluctuation", make(v))))
+
+    grid = np.geomspace(1e-5, 0.05, 14)
+    vals = [cost(np.array([g])) for g in grid]
+    i = int(np.argmin(vals))
+    r = minimize_scalar(lambda v: cost(np.array([v])),
+                        bounds=(grid[max(i - 1, 0)], grid[min(i + 1, 13)]), method="bounded",
+                        options={"maxiter": 15})
+    return make(np.array([r.x if r.fun < vals[i] else grid[i]]))
+
+
+def fit_tooth_friction(st: _State, res: rs.Residual) -> dict:
+    d = _delta(st, "tooth_friction", "mu", {"mu": TRIAL["tooth_friction"]})
+    c = _fit_linear(st, [d], [(0.0, 3.0)], starts=[(1.0,)])
+    return {"mu": float(c[0] * TRIAL["tooth_friction"])}
+
+
+def fit_wear_profile(st: _State, res: rs.Residual) -> dict:
+    d = _delta(st, "wear_profile", "h", {"max_depth_um": TRIAL["wear_profile"]})
+    c = _fit_linear(st, [d], [(0.0, 20.0)], starts=[(1.0,)])
+    return {"max_depth_um": float(c[0] * TRIAL["wear_profile"])}
+
+
+def fit_local_tooth_defect(st: _State, res: rs.Residual) -> dict:
+    k0, s0 = TRIAL["local_tooth_defect"]
+    d1 = _delta(st, "local_tooth_defect", "k", {"stiffness_loss": k0})
+    d2 = _delta(st, "local_tooth_defect", "s", {"spall_um": s0})
+    c = _fit_linear(st, [d1, d2], [(0.0, 4.5), (0.0, 20.0)],
+                    starts=[(0.5, 0.5), (2.0, 0.1), (0.1, 3.0)])
+    return {"stiffness_loss": float(min(c[0] * k0, 0.9)), "spall_um": float(c[1] * s0)}
+
+
+FITTERS: dict[str, Callable] = {
+    "eccentricity": fit_eccentricity, "transfer_path_resonance": fit_transfer_path,
+    "bearing_defect": fit_bearing_defect, "speed_fluctuation": fit_speed_fluctuation,
+    "tooth_friction": fit_tooth_friction, "wear_profile": fit_wear_profile,
+    "local_tooth_defect": fit_local_tooth_defect,
+}
+KERNEL_SIDE = {"eccentricity", "bearing_defect", "tooth_friction", "wear_profile",
+               "local_tooth_defect"}
+
+
+def _evidence(before: rs.Residual, after: rs.Residual) -> str:
+    db, da = before.centred(), after.centred()
+    gain = np.abs(db) - np.abs(da)
+    idx = np.argsort(-gain)[:EVIDENCE_FEATURES]
+    parts = [f"{before.space.names[i]}: {db[i]:+.1f} dB -> {da[i]:+.1f} dB" for i in idx
+             if gain[i] > 0]
+    return "residual lines explained: " + "; ".join(parts) if parts else "no single line"
+
+
+# ----------------------------------------------------------------------------- the loop
+def refine_operating_point(x: np.ndarray, fs_hz: float, rpm: float, teeth_pinion: int) -> float:
+    """Pinion speed (Hz) refined from the recording's mesh family around the declared speed."""
+    spec = amplitude_spectrum(np.asarray(x, float), fs_hz)
+    return refine_mesh_hz(spec, rpm / 60.0 * teeth_pinion) / teeth_pinion
+
+
+def calibrate(x: np.ndarray, fs_hz: float, *, gb, rpm: float, torque_nm: float,
+              wear_mm: float = 0.0, candidates: Sequence[str] = fx.EFFECT_NAMES,
+              progress: Callable[[float, str], None] | None = None,
+              refine_speed: bool = True) -> dict:
+    """Calibrate the model ``gb`` (with its ``effects``) against recording ``x``.
+
+    Parameters
+    ----------
+    x : ndarray, shape (n,)   recording, m/s^2 (any gain: the metric removes a common gain)
+    fs_hz : float   sampling rate, Hz
+    gb : simulator.params.Gearbox   the asset's current model (teeth must match the recording)
+    rpm, torque_nm, wear_mm : float   declared operating point and the model's wear depth
+    candidates : sequence of str   effect names to try (default all seven)
+    progress : callable(fraction 0..1, message), optional
+    refine_speed : bool   refine the speed from the recording's mesh lines
+
+    Returns
+    -------
+    dict   the ``calibrate --json`` object of ``shared/docs/interfaces.md`` plus ``residual_before``
+        / ``residual_after`` breakdowns, ``model`` (calibrated effects), ``operating_point``
+    """
+    x = np.asarray(x, dtype=float)
+    if x.ndim != 1 or x.size < 1024 or not np.all(np.isfinite(x)):
+        raise ValueError("`x` must be a finite 1-D signal of at least 1024 samples")
+    if not (math.isfinite(fs_hz) and fs_hz > 0):
+        raise ValueError(f"`fs_hz` must be a positive finite number, got {fs_hz!r}")
+    bad = [c for c in candidates if c not in fx.EFFECT_NAMES]
+    if bad:
+        raise ValueError(f"`candidates`: unknown effect(s) {bad}; expected {fx.EFFECT_NAMES}")
+    report = progress or (lambda f, m: None)
+    zp, zw = gb.gear_pair.teeth_pinion, gb.gear_pair.teeth_wheel
+    fp = refine_operating_point(x, fs_hz, rpm, zp) if refine_speed else rpm / 60.0
+    seconds = x.size / fs_hz
+    space = rs.design(x, fs_hz, pinion_hz=fp, teeth_pinion=zp, teeth_wheel=zw)
+    h = x.size // 2
+    st = _State(gb=gb.replace(effects={}), rpm=fp * 60.0, torque_nm=torque_nm, wear_mm=wear_mm,
+                fs=fs_hz, seconds=seconds, pinion_hz=fp, space=space,
+                meas_a=rs.features(x[:h], space), meas_b=rs.features(x[h:2 * h], space),
+                meas_full=rs.features(x, space),
+                effects=fx.check_effects(gb.effects))
+    report(0.02, "simulating the current model")
+    st.raw = st.raw_sim(st.effects)
+    model_x = st.signal(st.raw, st.effects)
+    res0 = st.residual(model_x)
+    _, err_b, err_full = st.errors(model_x)
+    before, before_full = res0, err_full
+    todo = [c for c in candidates if c not in st.effects]
+    scores: dict[str, dict] = {}
+    added: list[dict] = []
+    n_steps = max(1, len(todo) * min(MAX_ROUNDS, len(todo)))
+    step = 0
+    for _round in range(MAX_ROUNDS):
+        if not todo:
+            break
+        trials = []
+        for name in todo:
+            step += 1
+            report(0.05 + 0.9 * step / n_steps, f"fitting {name}")
+            params = _clip(name, FITTERS[name](st, res0))
+            if params is None:
+                scores[name] = {"name": name, "error_after": float(err_full), "accepted": False,
+                                "held_out_error": float(err_b), "parameters": {},
+                                "note": "no residual line this effect could explain"}
+                continue
+            eff = _with(st.effects, name, params)
+            raw = st.raw_sim(eff) if name in KERNEL_SIDE else st.raw
+            xs = st.signal(raw, eff)
+            ea, eb, ef = st.errors(xs)
+            trials.append((eb, name, params, raw, xs, ef))
+            scores[name] = {"name": name, "error_after": float(ef), "accepted": False,
+                            "held_out_error": float(eb), "fit_error": float(ea),
+                            "parameters": fx.check_effects({name: params})[name]}
+        if not trials:
+            break
+        trials.sort(key=lambda t: t[0])
+        eb, name, params, raw, xs, ef = trials[0]
+        if not (eb <= err_b * (1 - MIN_RELATIVE_GAIN) and err_b - eb >= MIN_ABSOLUTE_GAIN_DB):
+            break
+        res1 = st.residual(xs)
+        added.append({"name": name, "parameters": fx.check_effects({name: params})[name],
+                      "error_reduction": float((err_full - ef) / err_full) if err_full else 0.0,
+                      "held_out_error_before": float(err_b), "held_out_error_after": float(eb),
+                      "evidence": _evidence(res0, res1)})
+        scores[name]["accepted"] = True
+        st.effects = _with(st.effects, name, params)
+        if name in KERNEL_SIDE:
+            st.raw = raw
+            st.basis.clear()
+        res0, err_b, err_full = res1, eb, ef
+        todo.remove(name)
+        step = max(step, 0)
+    report(1.0, "done")
+    calibrated = gb.replace(effects=st.effects)
+    return {
+        "metric": rs.METRIC,
+        "error_before": float(before_full), "error_after": float(err_full),
+        "error_reduction": float((before_full - err_full) / before_full) if before_full else 0.0,
+        "effects_added": added,
+        "candidates": [scores.get(c, {"name": c, "error_after": float(err_full),
+                                      "accepted": c in st.effects, "parameters": {}})
+                       for c in candidates],
+        "residual_before": {"by_group": before.by_group(), "lines": before.breakdown(12)},
+        "residual_after": {"by_group": res0.by_group(), "lines": res0.breakdown(12)},
+        "operating_point": {"rpm": float(fp * 60.0), "declared_rpm": float(rpm),
+                            "torque_nm": float(torque_nm), "fs_hz": float(fs_hz),
+                            "mesh_hz": float(fp * zp), "wear_mm": float(wear_mm)},
+        "model": {"effects": {k: dict(v) for k, v in st.effects.items()},
+                  "model_hash": calibrated.model_hash()},
+        "simulations": st.sims,
+    }
+
+
+def calibrated_gearbox(gb, result: dict):
+    """The asset's calibrated model: ``gb`` with the effects of a :func:`calibrate` result."""
+    return gb.replace(effects=result["model"]["effects"])

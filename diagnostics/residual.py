@@ -1,0 +1,294 @@
+"""The residual between a recording and a model, in a feature space that separates causes.
+
+Features (all in dB, so a ratio of amplitudes is a difference):
+
+``mesh``      amplitude of mesh harmonics h = 1..3 (``mesh_h1``)
+``sideband``  sidebands h f_m +- k f_shaft, k = 1..3, of each shaft (``sb_h1_pinion-1``)
+``shaft``     shaft lines k f_p (k = 1..5), k f_w (k = 1..3) and mesh sub-harmonics (h - 1/2) f_m
+``nonsync``   the strongest lines of the *recording* that are no combination a f_p + b f_w
+``envelope``  envelope-spectrum lines (shaft orders, and the recording's strongest non-synchronous
+              envelope lines), relative to the RMS of the demodulated band
+``band``      energy in 16 logarithmic bands from half the wheel speed to 0.45 fs
+``tsa``       TSA (pinion) residual kurtosis and residual-to-TSA energy ratio (Lebold residual)
+
+A line's level is ``10 log10(A^2 + F^2)``, ``F`` the recording's local noise floor at that line,
+so a line the model lacks and the recording does not show either costs nothing, and a line the
+model lacks but the recording shows costs its height above the floor.
+
+The scalar error (:data:`METRIC`): the weighted RMS of the feature differences (recording minus
+model, dB) after removing the best common gain from the absolute-level groups (the sensor and
+transfer gain is not known), every group carrying the same total weight.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.fft as sfft
+
+from diagnostics.envelope import default_band
+from diagnostics.spectrum import amplitude_spectrum
+from diagnostics.tsa import AngleTrack, gear_signals, tsa
+
+GROUPS = ("mesh", "sideband", "shaft", "nonsync", "envelope", "band", "tsa")
+ABSOLUTE = ("mesh", "sideband", "shaft", "nonsync", "band")  # share the unknown common gain
+METRIC = ("weighted RMS (dB) of recording-minus-model differences over log-amplitude features: "
+          "mesh harmonics, sidebands +-1..3 of each shaft, shaft lines and mesh sub-harmonics, "
+          "the recording's non-synchronous lines, envelope-spectrum lines, 16 log band energies "
+          "and TSA residual statistics; line levels include the recording's local noise floor; "
+          "one common gain removed from the absolute levels; the 7 feature groups weigh equally")
+N_NONSYNC = 8
+N_ENV_NONSYNC = 4
+N_BANDS = 16
+LINE_PROMINENCE = 10.0  # a non-synchronous line must stand 10x (20 dB) above the local median
+
+
+@dataclass(frozen=True)
+class FeatureSpace:
+    """Which features to measure, fixed from the recording (so model and recording share them)."""
+
+    fs_hz: float
+    pinion_hz: float
+    wheel_hz: float
+    teeth_pinion: int
+    names: list[str]
+    groups: np.ndarray  # (n,) index into GROUPS
+    hz: np.ndarray  # (n,) line frequency, band centre, or NaN
+    floor: np.ndarray  # (n,) amplitude floor (lines) or energy floor (bands)
+    band_edges: np.ndarray
+    env_band: tuple[float, float]
+    n_samples: int
+
+    @property
+    def mesh_hz(self) -> float:
+        return self.pinion_hz * self.teeth_pinion
+
+
+@dataclass
+class Residual:
+    """Recording minus model: the scalar error and its breakdown."""
+
+    error: float
+    gain_db: float
+    diff_db: np.ndarray
+    space: FeatureSpace = field(repr=False)
+    measured_db: np.ndarray = field(repr=False, default=None)
+    model_db: np.ndarray = field(repr=False, default=None)
+
+    def by_group(self) -> dict[str, float]:
+        d = self.centred()
+        return {g: float(np.sqrt(np.mean(d[self.space.groups == i] ** 2)))
+                for i, g in enumerate(GROUPS) if np.any(self.space.groups == i)}
+
+    def centred(self) -> np.ndarray:
+        d = self.diff_db.copy()
+        absg = np.isin(self.space.groups, [GROUPS.index(g) for g in ABSOLUTE])
+        d[absg] -= self.gain_db
+        return d
+
+    def breakdown(self, top: int | None = None) -> list[dict]:
+        """Per feature: name, group, Hz, recording dB, model dB, difference (gain removed)."""
+        d = self.centred()
+        order = np.argsort(-np.abs(d))
+        rows = [{"feature": self.space.names[i], "group": GROUPS[self.space.groups[i]],
+                 "hz": None if not np.isfinite(self.space.hz[i]) else float(self.space.hz[i]),
+                 "recording_db": float(self.measured_db[i]), "model_db": float(self.model_db[i]),
+                 "difference_db": float(d[i])} for i in order]
+        return rows if top is None else rows[:top]
+
+
+def _line_amp(spec_amp: np.ndarray, df: float, hz: np.ndarray) -> np.ndarray:
+    k = np.rint(hz / df).astype(np.int64)
+    k = np.clip(k, 1, spec_amp.size - 2)
+    return np.maximum(np.maximum(spec_amp[k - 1], spec_amp[k]), spec_amp[k + 1])
+
+
+def _local_floor(a: np.ndarray, df: float, hz: np.ndarray, half_bins: int = 60) -> np.ndarray:
+    out = np.empty(hz.size)
+    for i, f in enumerate(hz):
+        k = int(round(f / df))
+        seg = a[max(k - half_bins, 1):k + half_bins + 1]
+        out[i] = np.median(seg) if seg.size else 0.0
+    return out
+
+
+def _synchronous(f: float, fp: float, fw: float, tol: float) -> bool:
+    for b in range(-3, 4):
+        r = (f - b * fw) / fp
+        if abs(r - round(r)) * fp < tol:
+            return True
+    return False
+
+
+def _nonsync_peaks(a: np.ndarray, df: float, fp: float, fw: float, lo: float, hi: float,
+                   count: int) -> list[float]:
+    k0, k1 = max(int(lo / df), 4), min(int(hi / df), a.size - 5)
+    if k1 <= k0:
+        return []
+    seg = a[k0:k1]
+    loc = (seg >= np.roll(seg, 1)) & (seg >= np.roll(seg, -1)) & (seg >= np.roll(seg, 2)) \
+        & (seg >= np.roll(seg, -2))
+    idx = np.nonzero(loc)[0] + k0
+    med = _local_floor(a, df, idx * df)
+    idx = idx[a[idx] > LINE_PROMINENCE * med]
+    idx = idx[np.argsort(-a[idx])]
+    tol = 3 * df
+    out: list[float] = []
+    for k in idx:
+        f = k * df
+        if not _synchronous(f, fp, fw, tol) and all(abs(f - g) > 4 * df for g in out):
+            out.append(f)
+        if len(out) >= count:
+            break
+    return out
+
+
+def _envelope(x: np.ndarray, fs: float, band: tuple[float, float]) -> tuple[np.ndarray, float]:
+    n = x.size
+    xf = sfft.rfft(x - x.mean())
+    f = np.arange(xf.size) * (fs / n)
+    xf[(f < band[0]) | (f > band[1])] = 0.0
+    full = np.zeros(n, dtype=complex)
+    full[:xf.size] = xf
+    full[1:xf.size] *= 2.0
+    env = np.abs(sfft.ifft(full))
+    return amplitude_spectrum(env, fs).amplitude, float(np.sqrt(np.mean(env**2)) + 1e-30)
+
+
+def design(x: np.ndarray, fs_hz: float, *, pinion_hz: float, teeth_pinion: int,
+           teeth_wheel: int) -> FeatureSpace:
+    """Choose the features from the recording ``x`` (shape (n,), m/s^2) at a known speed."""
+    x = np.asarray(x, dtype=float)
+    n = x.size
+    fp, fw = pinion_hz, pinion_hz * teeth_pinion / teeth_wheel
+    fm = fp * teeth_pinion
+    nyq = 0.45 * fs_hz
+    spec = amplitude_spectrum(x, fs_hz)
+    names: list[str] = []
+    groups: list[int] = []
+    hz: list[float] = []
+
+    def add(name: str, group: str, f: float) -> None:
+        if 0 < f < nyq:
+            names.append(name)
+            groups.append(GROUPS.index(group))
+            hz.append(f)
+
+    for h in (1, 2, 3):
+        add(f"mesh_h{h}", "mesh", h * fm)
+        for shaft, fs_ in (("pinion", fp), ("wheel", fw)):
+            for k in (1, 2, 3):
+                add(f"sb_h{h}_{shaft}-{k}", "sideband", h * fm - k * fs_)
+                add(f"sb_h{h}_{shaft}+{k}", "sideband", h * fm + k * fs_)
+        add(f"sub_h{h - 0.5:g}", "shaft", (h - 0.5) * fm)
+    for k in range(1, 6):
+        add(f"pinion_x{k}", "shaft", k * fp)
+    for k in range(1, 4):
+        add(f"wheel_x{k}", "shaft", k * fw)
+    for f in _nonsync_peaks(spec.amplitude, spec.df, fp, fw, 0.5 * fw, nyq, N_NONSYNC):
+        add(f"nonsync_{f:.1f}Hz", "nonsync", f)
+    line_hz = np.array(hz)
+    floor = list(_local_floor(spec.amplitude, spec.df, line_hz))
+    band = default_band(fs_hz, fm)
+    ea, _ = _envelope(x, fs_hz, band)
+    env_hz = [k * fp for k in (1, 2, 3)] + [fw]
+    env_names = ["env_pinion_x1", "env_pinion_x2", "env_pinion_x3", "env_wheel_x1"]
+    for f in _nonsync_peaks(ea, spec.df, fp, fw, 0.5 * fw, min(20 * fp, nyq), N_ENV_NONSYNC):
+        env_hz.append(f)
+        env_names.append(f"env_{f:.1f}Hz")
+    env_hz_a = np.array(env_hz)
+    _, erms = _envelope(x, fs_hz, band)
+    env_floor = _local_floor(ea, spec.df, env_hz_a)
+    for nm, f, fl in zip(env_names, env_hz_a, env_floor, strict=True):
+        names.append(nm)
+        groups.append(GROUPS.index("envelope"))
+        hz.append(f)
+        floor.append(fl / erms)
+    edges = np.geomspace(max(0.5 * fw, 2 * spec.df), nyq, N_BANDS + 1)
+    a2 = spec.amplitude**2
+    for i in range(N_BANDS):
+        sel = (spec.hz >= edges[i]) & (spec.hz < edges[i + 1])
+        names.append(f"band_{edges[i]:.0f}-{edges[i + 1]:.0f}Hz")
+        groups.append(GROUPS.index("band"))
+        hz.append(math.sqrt(edges[i] * edges[i + 1]))
+        floor.append(1e-4 * float(a2[sel].sum()) + 1e-30)
+    for nm in ("tsa_residual_kurtosis", "tsa_residual_energy"):
+        names.append(nm)
+        groups.append(GROUPS.index("tsa"))
+        hz.append(float("nan"))
+        floor.append(0.0)
+    return FeatureSpace(fs_hz=float(fs_hz), pinion_hz=float(fp), wheel_hz=float(fw),
+                        teeth_pinion=int(teeth_pinion), names=names,
+                        groups=np.array(groups), hz=np.array(hz), floor=np.array(floor),
+                        band_edges=edges, env_band=band, n_samples=n)
+
+
+def features(x: np.ndarray, space: FeatureSpace) -> np.ndarray:
+    """Feature values (dB) of signal ``x`` in ``space``; shape (len(space.names),)."""
+    x = np.asarray(x, dtype=float)
+    fs = space.fs_hz
+    spec = amplitude_spectrum(x, fs)
+    out = np.empty(len(space.names))
+    g = space.groups
+    # spectral lines (floor rescaled when x is shorter than the design record)
+    sel = np.isin(g, [GROUPS.index(n) for n in ("mesh", "sideband", "shaft", "nonsync")])
+    a = _line_amp(spec.amplitude, spec.df, space.hz[sel])
+    fl = space.floor[sel] * math.sqrt(space.n_samples / x.size)
+    out[sel] = 10 * np.log10(a**2 + fl**2 + 1e-300)
+    sel = g == GROUPS.index("envelope")
+    ea, erms = _envelope(x, fs, space.env_band)
+    a = _line_amp(ea, spec.df, space.hz[sel]) / erms
+    fl = space.floor[sel] * math.sqrt(space.n_samples / x.size)
+    out[sel] = 10 * np.log10(a**2 + fl**2 + 1e-300)
+    sel = np.nonzero(g == GROUPS.index("band"))[0]
+    a2 = spec.amplitude**2
+    idx = np.searchsorted(space.band_edges, spec.hz, side="right") - 1
+    valid = (spec.hz >= space.band_edges[0]) & (spec.hz < space.band_edges[-1])
+    energy = np.bincount(np.clip(idx[valid], 0, N_BANDS - 1), weights=a2[valid],
+                         minlength=N_BANDS)
+    out[sel] = 10 * np.log10(energy + space.floor[sel])
+    sel = np.nonzero(g == GROUPS.index("tsa"))[0]
+    t = np.arange(x.size) / fs
+    track = AngleTrack(t_s=t, rev=space.pinion_hz * t, pinion_hz=space.pinion_hz, tracked=False)
+    avg = tsa(x, fs, track)
+    res = gear_signals(avg, space.teeth_pinion)["residual"]
+    rc = res - res.mean()
+    m2 = float(np.mean(rc**2)) + 1e-30
+    kurt = float(np.mean(rc**4)) / m2**2
+    tot = float(np.mean((avg.signal - avg.signal.mean()) ** 2)) + 1e-30
+    out[sel[0]] = 10 * math.log10(max(kurt, 1e-6))
+    out[sel[1]] = 10 * math.log10(m2 / tot)
+    return out
+
+
+def weights(space: FeatureSpace) -> np.ndarray:
+    """Every present group carries total weight 1."""
+    w = np.zeros(len(space.names))
+    for i in range(len(GROUPS)):
+        sel = space.groups == i
+        if sel.any():
+            w[sel] = 1.0 / sel.sum()
+    return w
+
+
+def compare(measured_db: np.ndarray, model_db: np.ndarray, space: FeatureSpace) -> Residual:
+    """Residual of the model's features against the recording's (see :data:`METRIC`)."""
+    d = np.asarray(measured_db) - np.asarray(model_db)
+    w = weights(space)
+    absg = np.isin(space.groups, [GROUPS.index(g) for g in ABSOLUTE])
+    gain = float(np.sum(w[absg] * d[absg]) / np.sum(w[absg])) if absg.any() else 0.0
+    dc = d.copy()
+    dc[absg] -= gain
+    err = float(np.sqrt(np.sum(w * dc**2) / np.sum(w)))
+    return Residual(error=err, gain_db=gain, diff_db=d, space=space, measured_db=measured_db,
+                    model_db=model_db)
+
+
+def residual(recording: np.ndarray, model: np.ndarray, fs_hz: float, *, pinion_hz: float,
+             teeth_pinion: int, teeth_wheel: int) -> Residual:
+    """One-call residual: features designed on ``recording``, model compared in them."""
+    space = design(recording, fs_hz, pinion_hz=pinion_hz, teeth_pinion=teeth_pinion,
+                   teeth_wheel=teeth_wheel)
+    return compare(features(recording, space), features(model, space), space)
