@@ -33,8 +33,8 @@ from diagnostics.spectrum import amplitude_spectrum
 from diagnostics.tsa import refine_mesh_hz
 from simulator import effects as fx
 
-MIN_RELATIVE_GAIN = 0.10  # held-out error must fall by 10 % ...
-MIN_ABSOLUTE_GAIN_DB = 0.3  # ... and by 0.3 dB, to earn a place
+MIN_RELATIVE_GAIN = 0.20  # held-out error must fall by 20 % ...
+MIN_ABSOLUTE_GAIN_DB = 0.5  # ... and by 0.5 dB, to earn a place
 MAX_ROUNDS = 4
 
 TRIAL = {  # trial amplitudes of the surrogate's basis simulations
@@ -45,6 +45,7 @@ TRIAL = {  # trial amplitudes of the surrogate's basis simulations
     "local_tooth_defect": (0.2, 10.0),  # stiffness loss, spall um
 }
 EVIDENCE_FEATURES = 3
+RESONANCE_MIN_MESH = 0.3  # housing modes searched above 0.3 x mesh frequency (structural modes)
 
 
 @dataclass
@@ -144,7 +145,10 @@ def _fit_linear(st: _State, deltas: list[np.ndarray], bounds: list[tuple[float, 
 
 def _guess_resonance(st: _State, res: rs.Residual) -> float:
     d = res.centred()
-    sel = np.nonzero(st.space.groups == rs.GROUPS.index("band"))[0]
+    lo = RESONANCE_MIN_MESH * st.pinion_hz * st.space.teeth_pinion
+    sel = np.nonzero((st.space.groups == rs.GROUPS.index("band")) & (st.space.hz >= lo))[0]
+    if sel.size == 0:
+        return lo
     return float(st.space.hz[sel[int(np.argmax(d[sel]))]])
 
 
@@ -175,9 +179,10 @@ def fit_transfer_path(st: _State, res: rs.Residual) -> dict:
     base = st.signal(st.raw, st.effects)
 
     def make(v: np.ndarray) -> dict:
-        return {"freq_hz": float(np.clip(f0 * math.exp(np.clip(v[0], -5, 5)), 10.0, 0.49 * st.fs)),
-                "damping_ratio": float(np.clip(math.exp(np.clip(v[1], -8, 0)), 1e-3, 0.5)),
-                "gain": float(np.clip(math.exp(np.clip(v[2], -12, 4)), 0.0, 50.0))}
+        lo = RESONANCE_MIN_MESH * st.pinion_hz * st.space.teeth_pinion
+        return {"freq_hz": float(np.clip(f0 * math.exp(np.clip(v[0], -5, 5)), lo, 0.49 * st.fs)),
+                "damping_ratio": float(np.clip(math.exp(np.clip(v[1], -8, 0)), 1e-3, 0.2)),
+                "gain": float(np.clip(math.exp(np.clip(v[2], -12, 4)), 0.0, 5.0))}
 
     def cost(v: np.ndarray) -> float:
         p = make(v)
@@ -200,8 +205,12 @@ def fit_bearing_defect(st: _State, res: rs.Residual) -> dict | None:
     if not lines:
         return None
     order = lines[0] / st.pinion_hz
+    for f in sorted(lines):  # the fundamental: the lowest line with a harmonic among the others
+        if any(abs(g / f - round(g / f)) < 0.02 and round(g / f) >= 2 for g in lines):
+            order = f / st.pinion_hz
+            break
     best = None
-    for race in (0.0, 1.0):
+    for order, race in ((order, 0.0), (order / 2, 0.0), (order, 1.0)):
         d = _delta(st, "bearing_defect", f"{order:.4f}/{race}",
                    {"order": order, "force_n": TRIAL["bearing_defect"], "race": race})
         c = _fit_linear(st, [d], [(0.0, 100.0)], starts=[(1.0,)])

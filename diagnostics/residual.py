@@ -30,15 +30,16 @@ import scipy.fft as sfft
 
 from diagnostics.envelope import default_band
 from diagnostics.spectrum import amplitude_spectrum
-from diagnostics.tsa import AngleTrack, gear_signals, tsa
+from diagnostics.tsa import AngleTrack, cubic_at, gear_signals, tsa
 
 GROUPS = ("mesh", "sideband", "shaft", "nonsync", "envelope", "band", "tsa")
-ABSOLUTE = ("mesh", "sideband", "shaft", "nonsync", "band")  # share the unknown common gain
+ABSOLUTE = ("mesh", "sideband", "shaft", "nonsync", "envelope", "band")  # share the unknown common gain
 METRIC = ("weighted RMS (dB) of recording-minus-model differences over log-amplitude features: "
           "mesh harmonics, sidebands +-1..3 of each shaft, shaft lines and mesh sub-harmonics, "
           "the recording's non-synchronous lines, envelope-spectrum lines, 16 log band energies "
           "and TSA residual statistics; line levels include the recording's local noise floor; "
-          "one common gain removed from the absolute levels; the 7 feature groups weigh equally")
+          "one common gain (weighted median) removed from the absolute levels; the 7 feature groups weigh equally")
+NOISE_MAX3 = 1.94  # mean of the largest of 3 Rayleigh bins over their median: a line's noise level
 N_NONSYNC = 8
 N_ENV_NONSYNC = 4
 N_BANDS = 16
@@ -190,7 +191,7 @@ def design(x: np.ndarray, fs_hz: float, *, pinion_hz: float, teeth_pinion: int,
     for f in _nonsync_peaks(spec.amplitude, spec.df, fp, fw, 0.5 * fw, nyq, N_NONSYNC):
         add(f"nonsync_{f:.1f}Hz", "nonsync", f)
     line_hz = np.array(hz)
-    floor = list(_local_floor(spec.amplitude, spec.df, line_hz))
+    floor = list(NOISE_MAX3 * _local_floor(spec.amplitude, spec.df, line_hz))
     band = default_band(fs_hz, fm)
     ea, _ = _envelope(x, fs_hz, band)
     env_hz = [k * fp for k in (1, 2, 3)] + [fw]
@@ -199,8 +200,8 @@ def design(x: np.ndarray, fs_hz: float, *, pinion_hz: float, teeth_pinion: int,
         env_hz.append(f)
         env_names.append(f"env_{f:.1f}Hz")
     env_hz_a = np.array(env_hz)
-    _, erms = _envelope(x, fs_hz, band)
-    env_floor = _local_floor(ea, spec.df, env_hz_a)
+    erms = 1.0  # absolute envelope levels (they share the common gain)
+    env_floor = NOISE_MAX3 * _local_floor(ea, spec.df, env_hz_a)
     for nm, f, fl in zip(env_names, env_hz_a, env_floor, strict=True):
         names.append(nm)
         groups.append(GROUPS.index("envelope"))
@@ -213,12 +214,14 @@ def design(x: np.ndarray, fs_hz: float, *, pinion_hz: float, teeth_pinion: int,
         names.append(f"band_{edges[i]:.0f}-{edges[i + 1]:.0f}Hz")
         groups.append(GROUPS.index("band"))
         hz.append(math.sqrt(edges[i] * edges[i + 1]))
-        floor.append(1e-4 * float(a2[sel].sum()) + 1e-30)
+        floor.append(float(np.median(a2[sel])) / math.log(2.0) * int(sel.sum()) + 1e-30
+                     if sel.any() else 1e-30)  # chi^2_2 median = ln 2 x mean
+    noise_var = _tsa(x, fs_hz, fp, teeth_pinion)[2]
     for nm in ("tsa_residual_kurtosis", "tsa_residual_energy"):
         names.append(nm)
         groups.append(GROUPS.index("tsa"))
         hz.append(float("nan"))
-        floor.append(0.0)
+        floor.append(noise_var)
     return FeatureSpace(fs_hz=float(fs_hz), pinion_hz=float(fp), wheel_hz=float(fw),
                         teeth_pinion=int(teeth_pinion), names=names,
                         groups=np.array(groups), hz=np.array(hz), floor=np.array(floor),
@@ -238,8 +241,8 @@ def features(x: np.ndarray, space: FeatureSpace) -> np.ndarray:
     fl = space.floor[sel] * math.sqrt(space.n_samples / x.size)
     out[sel] = 10 * np.log10(a**2 + fl**2 + 1e-300)
     sel = g == GROUPS.index("envelope")
-    ea, erms = _envelope(x, fs, space.env_band)
-    a = _line_amp(ea, spec.df, space.hz[sel]) / erms
+    ea, _ = _envelope(x, fs, space.env_band)
+    a = _line_amp(ea, spec.df, space.hz[sel])
     fl = space.floor[sel] * math.sqrt(space.n_samples / x.size)
     out[sel] = 10 * np.log10(a**2 + fl**2 + 1e-300)
     sel = np.nonzero(g == GROUPS.index("band"))[0]
@@ -250,17 +253,29 @@ def features(x: np.ndarray, space: FeatureSpace) -> np.ndarray:
                          minlength=N_BANDS)
     out[sel] = 10 * np.log10(energy + space.floor[sel])
     sel = np.nonzero(g == GROUPS.index("tsa"))[0]
-    t = np.arange(x.size) / fs
-    track = AngleTrack(t_s=t, rev=space.pinion_hz * t, pinion_hz=space.pinion_hz, tracked=False)
-    avg = tsa(x, fs, track)
-    res = gear_signals(avg, space.teeth_pinion)["residual"]
-    rc = res - res.mean()
-    m2 = float(np.mean(rc**2)) + 1e-30
-    kurt = float(np.mean(rc**4)) / m2**2
-    tot = float(np.mean((avg.signal - avg.signal.mean()) ** 2)) + 1e-30
+    rc, tot, _ = _tsa(x, fs, space.pinion_hz, space.teeth_pinion)
+    s2 = space.floor[sel[0]] * space.n_samples / x.size  # recording's noise left in the average
+    m2 = float(np.mean(rc**2))
+    m4 = float(np.mean(rc**4))
+    kurt = (m4 + 6 * m2 * s2 + 3 * s2 * s2) / (m2 + s2) ** 2  # residual plus Gaussian floor
     out[sel[0]] = 10 * math.log10(max(kurt, 1e-6))
-    out[sel[1]] = 10 * math.log10(m2 / tot)
+    out[sel[1]] = 10 * math.log10((m2 + s2) / (tot + s2))
     return out
+
+
+def _tsa(x: np.ndarray, fs: float, fp: float, teeth: int) -> tuple[np.ndarray, float, float]:
+    """TSA (constant speed) residual (mean removed), TSA energy, and the noise variance left in
+    the average (variance about the average over revolutions / revolutions)."""
+    t = np.arange(x.size) / fs
+    track = AngleTrack(t_s=t, rev=fp * t, pinion_hz=fp, tracked=False)
+    avg = tsa(x, fs, track)
+    res = gear_signals(avg, teeth)["residual"]
+    npr = avg.signal.size
+    theta = np.arange(avg.revolutions * npr) / npr
+    y = cubic_at(x, theta / fp * fs).reshape(avg.revolutions, npr)
+    noise = float(np.mean((y - avg.signal) ** 2)) / max(avg.revolutions, 1)
+    tot = float(np.mean((avg.signal - avg.signal.mean()) ** 2))
+    return res - res.mean(), tot, noise
 
 
 def weights(space: FeatureSpace) -> np.ndarray:
@@ -273,12 +288,19 @@ def weights(space: FeatureSpace) -> np.ndarray:
     return w
 
 
+def _weighted_median(v: np.ndarray, w: np.ndarray) -> float:
+    """Weighted median: the common gain, robust to the few lines an effect moves."""
+    o = np.argsort(v)
+    c = np.cumsum(w[o])
+    return float(v[o][np.searchsorted(c, 0.5 * c[-1])])
+
+
 def compare(measured_db: np.ndarray, model_db: np.ndarray, space: FeatureSpace) -> Residual:
     """Residual of the model's features against the recording's (see :data:`METRIC`)."""
     d = np.asarray(measured_db) - np.asarray(model_db)
     w = weights(space)
     absg = np.isin(space.groups, [GROUPS.index(g) for g in ABSOLUTE])
-    gain = float(np.sum(w[absg] * d[absg]) / np.sum(w[absg])) if absg.any() else 0.0
+    gain = _weighted_median(d[absg], w[absg]) if absg.any() else 0.0
     dc = d.copy()
     dc[absg] -= gain
     err = float(np.sqrt(np.sum(w * dc**2) / np.sum(w)))
