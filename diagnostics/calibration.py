@@ -411,3 +411,22 @@ def calibrate(x: np.ndarray, fs_hz: float, *, gb, rpm: float, torque_nm: float,
 def calibrated_gearbox(gb, result: dict):
     """The asset's calibrated model: ``gb`` with the effects of a :func:`calibrate` result."""
     return gb.replace(effects=result["model"]["effects"])
+
+
+def calibrate_recording(recording, *, rpm: float | None = None, torque_nm: float | None = None,
+                        gearbox=None, progress: Callable[[float], None] | None = None,
+                        wear_mm: float = 0.0) -> dict:
+    """:func:`calibrate` on a :class:`diagnostics.io.Recording` (the service's adapter entry).
+
+    ``rpm`` / ``torque_nm`` default to the recording's sidecar, then to the gearbox's test bench.
+    """
+    from simulator.params import reference_gearbox
+
+    gb = gearbox if gearbox is not None else reference_gearbox()
+    meta = getattr(recording, "meta", {}) or {}
+    rpm = float(rpm if rpm is not None else meta.get("rpm", gb.operation.test_bench_speed_rpm))
+    torque = float(torque_nm if torque_nm is not None
+                   else meta.get("torque_nm", gb.operation.test_bench_torque_nm))
+    cb = None if progress is None else (lambda f, _msg: progress(f))
+    return calibrate(np.asarray(recording.signal, float), float(recording.fs_hz), gb=gb, rpm=rpm,
+                     torque_nm=torque, wear_mm=wear_mm, progress=cb)

@@ -274,7 +274,7 @@ def build_model(gb, *, rpm: float, torque_nm: float, wear_mm: float = 0.0, effec
         n_tr = dynamics.transient_periods(m)
         t_total = (n_tr + 2) / m.mesh_hz + seconds + RAW_MARGIN_S + 0.05
         ext, period = external_table(gb0, m, eff, geo, torque_nm, t_total)
-        m = replace(m, ext=ext, ext_period_s=period)
+        m = replace(m, ext=ext, ext_hz=1.0 / period)
     return m, eff
 
 

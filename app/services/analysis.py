@@ -142,7 +142,7 @@ def calibrate(recording: Any, *, rpm: float | None, torque_nm: float | None,
     exist in this build.
     """
     try:
-        fn = _attr("diagnostics.calibrate", "calibrate")
+        fn = _attr("diagnostics.calibration", "calibrate_recording")
     except AnalysisUnavailable as exc:
         raise CalibrationUnavailable(f"calibration not available yet: {exc}") from exc
     kwargs = {"rpm": rpm, "torque_nm": torque_nm, "gearbox": gearbox, "progress": progress}
