@@ -36,5 +36,8 @@ bench: $(STAMP)
 lint: $(STAMP)
 	$(BIN)/ruff check app simulator diagnostics tests bench
 
+validate: $(STAMP)
+	$(BIN)/python bench/validate.py
+
 clean:
 	rm -rf $(VENV) var build *.egg-info
