@@ -22,8 +22,7 @@ MEAS = SHARED / "data" / "measured"
 from diagnostics.calibration import calibrate  # noqa: E402
 from simulator import effects as fx  # noqa: E402
 from simulator.params import reference_gearbox  # noqa: E402
-from tests.diagnostics.calibration_cases import (FS, independent_case, random_effect,  # noqa: E402
-                                                 simulated_case)
+from tests.diagnostics.calibration_cases import FS, independent_case, random_effect, simulated_case  # noqa: E402
 
 N = int(os.environ.get("VALIDATE_CASES", "5"))
 SECONDS = 2.0
@@ -128,7 +127,7 @@ def measured() -> None:
             "(not stated).")
         out()
         t0 = time.time()
-        o = cal(x, 25600.0, gb, 2000.0, 300.0)
+        o = cal(x, 25600.0, gb, 2000.0, 1000.0)
         report("Gear0 chan1", o, f"({time.time() - t0:.0f} s)")
     else:
         out(f"Gear0 not found at {g0}: skipped.")
@@ -139,7 +138,7 @@ def measured() -> None:
     out("SpectraQuest, channel a1, first 2 s-equivalent. fs is not documented: assumed "
         "fs = 12 931 Hz so that the README's 32-tooth shaft line (0.00232 cycles/sample) is the "
         "nominal 30 Hz; pinion 32 teeth (README inference), wheel 80 teeth (unknown; assumed), "
-        "torque 0 / 50 / 90 % load taken as 50 / 300 / 550 N m on the reference geometry. "
+        "torque 0 / 50 / 90 % load taken as 800 / 1200 / 1600 N m on the reference geometry (the rig torque is unknown; these keep the model in period-1 mesh contact, as a loaded rig is). "
         "All frequencies below scale with the assumed fs (the method works in orders).")
     out()
     fs = 30.0 / 0.00232
@@ -147,7 +146,7 @@ def measured() -> None:
                                         "gear_pair.teeth_wheel": 80,
                                         "measurement.sampling_rate_hz": fs})
     gmf = {"0": 0.07439, "50": 0.07419, "90": 0.07405}
-    tq = {"0": 50.0, "50": 300.0, "90": 550.0}
+    tq = {"0": 800.0, "50": 1200.0, "90": 1600.0}
     for load in ("0", "50", "90"):
         h = np.loadtxt(sq / f"h30hz{load}.csv.gz", delimiter=",", skiprows=1)[:, 0]
         b = np.loadtxt(sq / f"b30hz{load}.csv.gz", delimiter=",", skiprows=1)[:, 0]

@@ -12,8 +12,7 @@ import pytest
 from diagnostics.calibration import calibrate
 from simulator import effects as fx
 from simulator.params import reference_gearbox
-from tests.diagnostics.calibration_cases import (FS, independent_case, random_effect,
-                                                 simulated_case)
+from tests.diagnostics.calibration_cases import FS, independent_case, random_effect, simulated_case
 
 GB = reference_gearbox()
 
