@@ -40,5 +40,8 @@ screenshots: $(STAMP) chromium
 lint: $(STAMP)
 	$(BIN)/ruff check app simulator diagnostics tests bench
 
+validate: $(STAMP)
+	$(BIN)/python bench/validate.py
+
 clean:
 	rm -rf $(VENV) var build *.egg-info
