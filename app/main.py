@@ -17,6 +17,7 @@ from app.api.routes import (
     assets,
     batch,
     calibrations,
+    dashboard,
     health,
     jobs,
     library,
@@ -29,7 +30,8 @@ from app.db.session import migrate
 from app.services.worker import InboxScheduler, JobRunner
 
 FRONTEND_DIR = Path(__file__).resolve().parent.parent / "frontend"
-ROUTERS = (health, recordings, assets, calibrations, simulations, jobs, library, batch, apikeys)
+ROUTERS = (health, recordings, assets, calibrations, simulations, jobs, library, batch, apikeys,
+           dashboard)
 log = logging.getLogger("gearwatch")
 
 
