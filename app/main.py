@@ -12,6 +12,7 @@ from fastapi.staticfiles import StaticFiles
 
 from app.api.errors import install_error_handlers
 from app.api.limits import BodySizeLimit
+from app.api.ratelimit import RateLimit
 from app.api.routes import (
     apikeys,
     assets,
@@ -61,6 +62,7 @@ def create_app(*, background: bool = True) -> FastAPI:
     for mod in ROUTERS:
         app.include_router(mod.router)
     app.add_middleware(BodySizeLimit)
+    app.add_middleware(RateLimit)
     app.add_middleware(SecurityHeaders)
     if FRONTEND_DIR.is_dir():
         app.mount("/", StaticFiles(directory=FRONTEND_DIR, html=True), name="frontend")

@@ -36,6 +36,11 @@ class Settings(BaseSettings):
     INBOX_DIR: Path | None = Field(default=None, description="batch inbox; unset = idle")
     BATCH_INTERVAL_S: float = Field(default=300.0, gt=0, description="seconds between scans")
     MAX_UPLOAD_MB: float = Field(default=50.0, gt=0, description="upload size limit, MB")
+    # per-caller token bucket (app/api/ratelimit.py); 0 = no limit
+    RATE_LIMIT_PER_S: float = Field(default=100.0, ge=0, description="sustained requests/s "
+                                    "per API key (or client address); 0 = off")
+    RATE_LIMIT_BURST: int = Field(default=200, ge=1, description="requests a caller may send "
+                                  "at once before the sustained rate applies")
     JOB_WORKERS: int = Field(default=1, ge=1, le=64,
                              description="local worker processes for simulation jobs")
     # condition classes of the wear matcher (issue 5): healthy < HEALTHY <= early_wear < EARLY
