@@ -15,6 +15,8 @@ from __future__ import annotations
 import gzip
 import io
 import json
+import struct
+import tokenize
 import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -25,6 +27,8 @@ import numpy as np
 from diagnostics._csvparse import ERR_CELL, OK, parse_table
 from diagnostics.validate import RecordingError, check_signal, msg_empty
 
+# what scipy.io.wavfile raises on truncated or inconsistent headers
+_WAV_FAULTS = (ValueError, EOFError, struct.error, ZeroDivisionError, OverflowError, IndexError)
 G_M_S2 = 9.80665  # standard gravity, m/s^2 per g (ISO 80000-3)
 DEFAULT_MAX_BYTES = 512 * 2**20  # decompressed-size limit, bytes (guards against gzip bombs)
 TIME_NAMES = ("time", "time_s", "t")
@@ -315,8 +319,10 @@ def _read_wav(raw: bytes, scale: float) -> tuple[np.ndarray, float]:
 
     try:
         fs, data = wavfile.read(io.BytesIO(raw))
-    except (ValueError, EOFError) as exc:
-        raise RecordingError(f"not a readable WAV file ({exc})") from None
+    except _WAV_FAULTS as exc:  # scipy lets truncated/odd headers escape as these
+        raise RecordingError(f"not a readable WAV file ({type(exc).__name__}: {exc})") from None
+    if not fs > 0:
+        raise RecordingError(f"WAV header gives sampling rate {fs} Hz: it must be positive")
     data = np.asarray(data)
     if data.ndim == 1:
         data = data[:, None]
@@ -329,7 +335,31 @@ def _read_wav(raw: bytes, scale: float) -> tuple[np.ndarray, float]:
     return data, float(fs)
 
 
+def _npy_check_header(raw: bytes) -> None:
+    """Refuse a .npy whose header is unparsable or promises more (or fewer) bytes than the
+    file holds, before numpy allocates the array it describes (a 40-byte file could ask for
+    petabytes)."""
+    from numpy.lib import format as npf
+
+    fh = io.BytesIO(raw)
+    try:
+        version = npf.read_magic(fh)
+        read = npf.read_array_header_1_0 if version == (1, 0) else npf.read_array_header_2_0
+        shape, _fortran, dtype = read(fh)
+    except (ValueError, SyntaxError, TypeError, EOFError, OverflowError,
+            tokenize.TokenError, UnicodeDecodeError) as exc:
+        raise RecordingError(f"not a readable .npy file (bad header: {exc})") from None
+    if dtype.hasobject:
+        raise RecordingError(f".npy array has dtype {dtype}: it must be numeric")
+    need = int(np.prod(shape, dtype=object)) * dtype.itemsize
+    have = len(raw) - fh.tell()
+    if need != have:
+        raise RecordingError(f"not a readable .npy file: its header promises {need} bytes of "
+                             f"data, the file holds {have}")
+
+
 def _read_npy(raw: bytes) -> np.ndarray:
+    _npy_check_header(raw)
     try:
         data = np.load(io.BytesIO(raw), allow_pickle=False)
     except (ValueError, OSError, EOFError) as exc:
