@@ -9,6 +9,8 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 Role = Literal["read", "ingest", "admin"]
 ASSET_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.:-]{0,99}$"
+# largest id/offset a database INTEGER holds (sqlite and PostgreSQL BIGINT): larger ones are 422
+DB_INT_MAX = 2**63 - 1
 
 
 class ErrorPublic(BaseModel):

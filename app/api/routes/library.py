@@ -11,7 +11,7 @@ from app.api.deps import AdminKey, ReadKey, SessionDep
 from app.api.routes.jobs import to_public
 from app.crud import jobs as jobs_crud
 from app.crud import library as lib_crud
-from app.schemas import ErrorPublic, JobPublic, LibraryPublic, SignaturePublic
+from app.schemas import DB_INT_MAX, ErrorPublic, JobPublic, LibraryPublic, SignaturePublic
 
 router = APIRouter(prefix="/api/v1/library", tags=["library"])
 
@@ -21,7 +21,7 @@ router = APIRouter(prefix="/api/v1/library", tags=["library"])
 def list_library(session: SessionDep, _key: ReadKey,
                  model_hash: Annotated[str | None, Query(max_length=64)] = None,
                  limit: Annotated[int, Query(ge=1, le=10000)] = 1000,
-                 offset: Annotated[int, Query(ge=0)] = 0) -> LibraryPublic:
+                 offset: Annotated[int, Query(ge=0, le=DB_INT_MAX)] = 0) -> LibraryPublic:
     total, hashes, rows = lib_crud.list_signatures(session=session, model_hash=model_hash,
                                                    limit=limit, offset=offset)
     return LibraryPublic(count=total, model_hashes=hashes, items=[

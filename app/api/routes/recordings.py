@@ -5,13 +5,14 @@ from __future__ import annotations
 import datetime as dt
 from typing import Annotated
 
-from fastapi import APIRouter, File, Form, HTTPException, Query, Response, UploadFile, status
+from fastapi import APIRouter, File, Form, HTTPException, Path, Query, Response, UploadFile, status
 
 from app.api.deps import IngestKey, ReadKey, SessionDep, SettingsDep
 from app.crud import recordings as rec_crud
 from app.db.models import Gearbox, Recording
 from app.schemas import (
     ASSET_PATTERN,
+    DB_INT_MAX,
     DiagnosisPublic,
     ErrorPublic,
     RecordingList,
@@ -25,6 +26,7 @@ from simulator.errors import InputError
 router = APIRouter(prefix="/api/v1/recordings", tags=["recordings"])
 CHUNK = 1 << 20
 ERRORS = {401: {"model": ErrorPublic}, 403: {"model": ErrorPublic}}
+RecordingId = Annotated[int, Path(ge=1, le=DB_INT_MAX)]
 
 
 def to_public(rec: Recording) -> RecordingPublic:
@@ -87,7 +89,7 @@ def upload_recording(
 def list_recordings(session: SessionDep, _key: ReadKey,
                     asset: Annotated[str | None, Query(pattern=ASSET_PATTERN)] = None,
                     limit: Annotated[int, Query(ge=1, le=1000)] = 100,
-                    offset: Annotated[int, Query(ge=0)] = 0) -> RecordingList:
+                    offset: Annotated[int, Query(ge=0, le=DB_INT_MAX)] = 0) -> RecordingList:
     """Recordings, newest first (optionally of one asset)."""
     rows = rec_crud.list_recordings(session=session, asset=asset, limit=limit, offset=offset)
     return RecordingList(items=[to_public(r) for r in rows])
@@ -102,14 +104,15 @@ def _get(session: SessionDep, recording_id: int) -> Recording:
 
 @router.get("/{recording_id}", response_model=RecordingPublic,
             responses={404: {"model": ErrorPublic}, **ERRORS})
-def get_recording(recording_id: int, session: SessionDep, _key: ReadKey) -> RecordingPublic:
+def get_recording(recording_id: RecordingId, session: SessionDep, _key: ReadKey) -> RecordingPublic:
     """One recording with its latest diagnosis."""
     return to_public(_get(session, recording_id))
 
 
 @router.get("/{recording_id}/spectrum", response_model=SpectrumPublic,
             responses={404: {"model": ErrorPublic}, 503: {"model": ErrorPublic}, **ERRORS})
-def get_spectrum(recording_id: int, session: SessionDep, settings: SettingsDep, _key: ReadKey,
+def get_spectrum(recording_id: RecordingId, session: SessionDep, settings: SettingsDep,
+                 _key: ReadKey,
                  max_points: Annotated[int, Query(ge=16, le=65536)] = 4096) -> SpectrumPublic:
     """Amplitude spectrum of the stored samples (computed by the diagnostics package)."""
     rec = _get(session, recording_id)
