@@ -8,6 +8,7 @@ from typing import Annotated
 from fastapi import APIRouter, File, Form, HTTPException, Path, Query, Response, UploadFile, status
 
 from app.api.deps import IngestKey, ReadKey, SessionDep, SettingsDep
+from app.api.uploads import check_upload_filename
 from app.crud import recordings as rec_crud
 from app.db.models import Gearbox, Recording
 from app.schemas import (
@@ -73,12 +74,13 @@ def upload_recording(
     The same file for the same asset returns the stored recording with 200 instead of 201.
     A file the reader refuses gives 422 with the reader's reason, and nothing is stored.
     """
+    filename = check_upload_filename(file.filename)
     data = _read_limited(file, settings.max_upload_bytes, settings.MAX_UPLOAD_MB)
     if recorded_at is not None and recorded_at.tzinfo is None:
         recorded_at = recorded_at.replace(tzinfo=dt.UTC)
     params = IngestParams(rpm=rpm, torque_nm=torque_nm, fs_hz=fs_hz, asset=asset or None,
                           units=units, channel=channel or None, recorded_at=recorded_at)
-    res = ingest_recording(session=session, data=data, filename=file.filename or "upload",
+    res = ingest_recording(session=session, data=data, filename=filename,
                            params=params, max_bytes=settings.max_upload_bytes)
     if not res.created:
         response.status_code = status.HTTP_200_OK

@@ -1,0 +1,34 @@
+"""Checks on the client-supplied name of an uploaded file (it is stored and shown back).
+
+The service never builds a path from it, but a name with folders, ``..`` or control characters
+is either a client bug or an attack on whoever later saves the file under that name, and a name
+longer than the ``recordings.filename`` column (255) would fail in the database (500 on
+PostgreSQL). Such names are refused with 422 before anything is read or stored.
+"""
+
+from __future__ import annotations
+
+from simulator.errors import InputError
+
+MAX_FILENAME_BYTES = 255  # recordings.filename is String(255)
+
+
+def check_upload_filename(name: str | None) -> str:
+    """The upload's file name, or ``"upload"`` when none was sent.
+
+    Raises
+    ------
+    InputError
+        When the name holds a path separator, ``..``, a control character, or is too long.
+    """
+    if not name:
+        return "upload"
+    shown = name[:60] + ("..." if len(name) > 60 else "")
+    if ("/" in name or "\\" in name or name.strip() in (".", "..")
+            or name.startswith("..") or any(ord(c) < 32 or ord(c) == 127 for c in name)):
+        raise InputError(f"`filename` must be a plain file name without folders, `..` or "
+                         f"control characters, got {shown!r}: send just the file's own name")
+    if len(name.encode("utf-8")) > MAX_FILENAME_BYTES:
+        raise InputError(f"`filename` is longer than {MAX_FILENAME_BYTES} bytes: "
+                         f"shorten it (got {shown!r})")
+    return name
