@@ -28,7 +28,8 @@ from diagnostics._csvparse import ERR_CELL, OK, parse_table
 from diagnostics.validate import RecordingError, check_signal, msg_empty
 
 # what scipy.io.wavfile raises on truncated or inconsistent headers
-_WAV_FAULTS = (ValueError, EOFError, struct.error, ZeroDivisionError, OverflowError, IndexError)
+_WAV_FAULTS = (ValueError, EOFError, struct.error, ZeroDivisionError, OverflowError, IndexError,
+               UnboundLocalError, KeyError)  # UnboundLocalError: a RIFF/WAVE file without `fmt `
 G_M_S2 = 9.80665  # standard gravity, m/s^2 per g (ISO 80000-3)
 DEFAULT_MAX_BYTES = 512 * 2**20  # decompressed-size limit, bytes (guards against gzip bombs)
 TIME_NAMES = ("time", "time_s", "t")
