@@ -34,11 +34,23 @@ def _finite(obj: Any) -> Any:
     return obj
 
 
+def _error_public(err: Any) -> Any:
+    """One field error as JSON; an echoed input that is not a short scalar is summarised (a
+    deeply nested or huge body would otherwise overflow the encoder's recursion: 500)."""
+    err = dict(err)
+    inp = err.get("input")
+    if isinstance(inp, dict | list | tuple):
+        err["input"] = f"({type(inp).__name__} of {len(inp)} item(s))"
+    elif isinstance(inp, str | bytes) and len(inp) > 200:
+        err["input"] = f"{inp[:200]!r}... ({len(inp)} characters)"
+    return _finite(jsonable_encoder(err))
+
+
 def install_error_handlers(app: FastAPI) -> None:
     @app.exception_handler(RequestValidationError)
     async def _invalid(_req: Request, exc: RequestValidationError) -> JSONResponse:
         # FastAPI's own handler echoes the input and fails (500) on a NaN/inf in it
-        return JSONResponse({"detail": _finite(jsonable_encoder(exc.errors()))},
+        return JSONResponse({"detail": [_error_public(e) for e in exc.errors()]},
                             status_code=422)
 
     @app.exception_handler(InputError)
