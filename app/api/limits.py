@@ -45,18 +45,25 @@ class BodySizeLimit:
                     return
         seen = 0
         started = False
+        too_large = False
 
         async def limited_receive() -> Any:
-            nonlocal seen
+            nonlocal seen, too_large
             msg = await receive()
             if msg["type"] == "http.request":
                 seen += len(msg.get("body", b""))
                 if seen > limit:
+                    too_large = True
                     raise _TooLarge
             return msg
 
         async def tracking_send(msg: dict[str, Any]) -> None:
             nonlocal started
+            if too_large:  # the body parser swallowed _TooLarge (FastAPI answers 400): say 413
+                if not started:
+                    started = True
+                    await _send_413(send, reason)
+                return
             if msg["type"] == "http.response.start":
                 started = True
             await send(msg)
