@@ -147,7 +147,10 @@ class DaskExecutor:
         index = {f.key: i for i, f in enumerate(futures)}
         out: list[Any] = [None] * len(items)
         _report(progress, 0, len(items), self.name)
-        for done, fut in enumerate(dask_as_completed(futures), start=1):
+        # the client is not the process default (set_as_default=False): give its loop, or
+        # as_completed looks for a default client and fails with "No clients found"
+        done_iter = dask_as_completed(futures, loop=self._client.loop)
+        for done, fut in enumerate(done_iter, start=1):
             out[index[fut.key]] = fut.result()
             _report(progress, done, len(items), self.name)
         return out
