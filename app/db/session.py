@@ -36,8 +36,21 @@ def _sqlite_pragmas(dbapi_conn, _record) -> None:  # noqa: ANN001 - DBAPI hook
 
 
 def _sqlite_begin(conn) -> None:  # noqa: ANN001
-    # BEGIN IMMEDIATE would serialise readers too; plain BEGIN with a busy timeout suffices.
-    conn.exec_driver_sql("BEGIN")
+    # Readers: plain BEGIN. A read-then-write transaction (ingest, batch ledger) must take the
+    # write lock at BEGIN (IMMEDIATE): upgrading a read snapshot that another writer has
+    # overtaken fails at once with "database is locked", without waiting the busy timeout.
+    immediate = conn.get_execution_options().get(WRITE_OPTION)
+    conn.exec_driver_sql("BEGIN IMMEDIATE" if immediate else "BEGIN")
+
+
+WRITE_OPTION = "gearwatch_write_transaction"
+
+
+def write_transaction(session: Session) -> None:
+    """Declare the session's (not yet begun) transaction a writer: on sqlite it begins with
+    ``BEGIN IMMEDIATE`` and so queues behind other writers (busy timeout) instead of failing;
+    elsewhere a no-op."""
+    session.connection(execution_options={WRITE_OPTION: True})
 
 
 def get_engine(url: str) -> Engine:

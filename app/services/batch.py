@@ -26,7 +26,7 @@ from sqlalchemy.exc import IntegrityError
 from app.core.config import Settings
 from app.crud import assets as assets_crud
 from app.db.models import BatchLedger, BatchRun, utcnow
-from app.db.session import session_scope
+from app.db.session import session_scope, write_transaction
 from app.services.ingest import Analysed, IngestParams, analyse, content_hash, ingest_recording
 from simulator.errors import InputError
 
@@ -166,6 +166,7 @@ def _store(*, url: str, path: Path, data: bytes, digest: str,
     """Commit the result of one file and its ledger row together."""
     try:
         with session_scope(url) as s:
+            write_transaction(s)
             if s.get(BatchLedger, digest) is not None:
                 return {"file": path.name, "status": "skipped"}
             if isinstance(outcome, InputError):

@@ -11,6 +11,7 @@ from app.api.deps import IngestKey, ReadKey, SessionDep, SettingsDep
 from app.api.uploads import check_upload_filename
 from app.crud import recordings as rec_crud
 from app.db.models import Gearbox, Recording
+from app.db.session import write_transaction
 from app.schemas import (
     ASSET_PATTERN,
     DB_INT_MAX,
@@ -80,6 +81,7 @@ def upload_recording(
         recorded_at = recorded_at.replace(tzinfo=dt.UTC)
     params = IngestParams(rpm=rpm, torque_nm=torque_nm, fs_hz=fs_hz, asset=asset or None,
                           units=units, channel=channel or None, recorded_at=recorded_at)
+    write_transaction(session)  # read-then-write: take the sqlite write lock up front
     res = ingest_recording(session=session, data=data, filename=filename,
                            params=params, max_bytes=settings.max_upload_bytes)
     if not res.created:
