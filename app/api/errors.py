@@ -11,6 +11,7 @@ from fastapi.encoders import jsonable_encoder
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from sqlalchemy.exc import OperationalError
+from sqlalchemy.exc import TimeoutError as PoolTimeout
 
 from app.services.analysis import AnalysisUnavailable, CalibrationUnavailable
 from simulator.errors import InputError
@@ -65,6 +66,13 @@ def install_error_handlers(app: FastAPI) -> None:
     async def _unavail(_req: Request, exc: AnalysisUnavailable) -> JSONResponse:
         return JSONResponse({"detail": f"analysis not available in this build: "
                                        f"{_first_line(exc)}"}, status_code=503)
+
+    @app.exception_handler(PoolTimeout)
+    async def _pool(_req: Request, exc: PoolTimeout) -> JSONResponse:
+        log.error("database connection pool exhausted: %s", _first_line(exc))
+        return JSONResponse({"detail": "the service is overloaded (no database connection "
+                                       "free); retry later (nothing was stored)"},
+                            status_code=503, headers={"Retry-After": "5"})
 
     @app.exception_handler(OperationalError)
     async def _db(_req: Request, exc: OperationalError) -> JSONResponse:

@@ -9,6 +9,7 @@ from fastapi import APIRouter, File, Form, HTTPException, Path, Query, Response,
 
 from app.api.deps import IngestKey, ReadKey, SessionDep, SettingsDep
 from app.api.uploads import check_upload_filename
+from app.crud import assets as assets_crud
 from app.crud import recordings as rec_crud
 from app.db.models import Gearbox, Recording
 from app.db.session import write_transaction
@@ -22,7 +23,7 @@ from app.schemas import (
     SpectrumPublic,
 )
 from app.services import analysis
-from app.services.ingest import IngestParams, ingest_recording
+from app.services.ingest import IngestParams, analyse, content_hash, ingest_recording
 from simulator.errors import InputError
 
 router = APIRouter(prefix="/api/v1/recordings", tags=["recordings"])
@@ -81,9 +82,22 @@ def upload_recording(
         recorded_at = recorded_at.replace(tzinfo=dt.UTC)
     params = IngestParams(rpm=rpm, torque_nm=torque_nm, fs_hz=fs_hz, asset=asset or None,
                           units=units, channel=channel or None, recorded_at=recorded_at)
+    digest = content_hash(data)
+    # short read: a stored copy, the asset's geometry; then no connection or lock is held
+    # while the file is analysed (seconds of CPU under load), and the write is short
+    existing = rec_crud.find_recording(session=session, content_hash=digest, asset=params.asset)
+    if existing is not None:
+        response.status_code = status.HTTP_200_OK
+        return to_public(existing)
+    gb = assets_crud.get_gearbox(session=session, asset=params.asset) if params.asset else None
+    geometry = dict(gb.geometry) if gb else None
+    session.rollback()
+    analysed = analyse(data, filename=filename, params=params, geometry=geometry,
+                       max_bytes=settings.max_upload_bytes)
     write_transaction(session)  # read-then-write: take the sqlite write lock up front
-    res = ingest_recording(session=session, data=data, filename=filename,
-                           params=params, max_bytes=settings.max_upload_bytes)
+    res = ingest_recording(session=session, data=data, filename=filename, params=params,
+                           max_bytes=settings.max_upload_bytes, digest=digest,
+                           analysed=analysed)
     if not res.created:
         response.status_code = status.HTTP_200_OK
     return to_public(res.recording)
