@@ -166,7 +166,10 @@ def main() -> int:
                            json={"role": "ingest", "name": f"load-{i}"}).json()["key"]
                 for i in range(args.clients)]
         load = Load(base, keys, args.seconds, args.max_requests)
-        asyncio.run(Load(base, keys[:2], 3.0, 40).run(2))  # warm-up (compile, caches)
+        warm = Load(base, keys[:2], 3.0, 40)
+        asyncio.run(warm.run(2))  # warm-up (compile, caches) and a few recordings to read
+        load.ids = list(warm.ids)
+        load.uploads = warm.uploads + 1
         proc = psutil.Process(server.pid)
         samples: list[tuple[float, float]] = []
         stop = threading.Event()
