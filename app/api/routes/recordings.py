@@ -98,6 +98,9 @@ def upload_recording(
     res = ingest_recording(session=session, data=data, filename=filename, params=params,
                            max_bytes=settings.max_upload_bytes, digest=digest,
                            analysed=analysed)
+    # commit here, in this worker thread: the dependency's commit runs in another threadpool
+    # thread, which under load may never come while every thread waits for this write lock
+    session.commit()
     if not res.created:
         response.status_code = status.HTTP_200_OK
     return to_public(res.recording)
