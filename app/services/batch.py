@@ -60,7 +60,8 @@ def sidecar_params(path: Path) -> IngestParams:
     for k in ("rpm", "torque_nm", "fs_hz"):
         if meta.get(k) is not None:
             v = meta[k]
-            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+            if (isinstance(v, bool) or not isinstance(v, int | float)
+                    or (isinstance(v, int) and abs(v) > 1e300) or not math.isfinite(v)):
                 raise InputError(f"sidecar `{side.name}`: `{k}` must be a number, got {v!r}")
             kw[k] = float(v)
     for k in ("asset", "units", "channel"):
