@@ -159,7 +159,8 @@ def main() -> int:
             except httpx.HTTPError:
                 pass
             if time.monotonic() > deadline or server.poll() is not None:
-                raise SystemExit(f"server did not start: {(tmp / 'server.log').read_text()[-2000:]}")
+                log = (tmp / "server.log").read_text()[-2000:]
+                raise SystemExit(f"server did not start: {log}")
             time.sleep(0.2)
         admin = {"X-API-Key": (tmp / "data" / "admin.key").read_text().strip()}
         keys = [httpx.post(f"{base}/api/v1/apikeys", headers=admin, timeout=10,

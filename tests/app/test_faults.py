@@ -40,7 +40,8 @@ def counts(db: Path) -> dict[str, int]:
         out = {t: c.execute(f"SELECT count(*) FROM {t}").fetchone()[0]  # noqa: S608
                for t in ("recordings", "recording_blobs", "diagnoses", "batch_ledger")}
         out["distinct_hashes"] = c.execute(
-            "SELECT count(DISTINCT content_hash || '/' || asset_code) FROM recordings").fetchone()[0]
+            "SELECT count(DISTINCT content_hash || '/' || asset_code) FROM recordings"
+        ).fetchone()[0]
     return out
 
 
@@ -90,12 +91,12 @@ def test_kill_9_api_during_uploads_loses_and_duplicates_nothing(env: dict[str, s
                 results[name] = exc
 
         threads = [
-            threading.Thread(target=post, args=("diagnosing",), kwargs=dict(
-                headers=h, data={"asset": "K9", "rpm": "4380"},
-                files={"file": ("inflight.csv", inflight)})),
-            threading.Thread(target=post, args=("streaming",), kwargs=dict(
-                headers={**h, "content-type": "multipart/form-data; boundary=b"},
-                content=slow_body())),
+            threading.Thread(target=post, args=("diagnosing",), kwargs={
+                "headers": h, "data": {"asset": "K9", "rpm": "4380"},
+                "files": {"file": ("inflight.csv", inflight)}}),
+            threading.Thread(target=post, args=("streaming",), kwargs={
+                "headers": {**h, "content-type": "multipart/form-data; boundary=b"},
+                "content": slow_body()}),
         ]
         for t in threads:
             t.start()

@@ -111,8 +111,8 @@ json_values = st.recursive(
     max_leaves=8)
 sidecars = st.one_of(
     json_values,
-    st.fixed_dictionaries({}, optional={k: json_values for k in (
-        "rpm", "torque_nm", "fs_hz", "asset", "units", "channel", "recorded_at")}))
+    st.fixed_dictionaries({}, optional=dict.fromkeys(
+        ("rpm", "torque_nm", "fs_hz", "asset", "units", "channel", "recorded_at"), json_values)))
 
 
 @SLOW
