@@ -13,8 +13,9 @@ from fastapi.staticfiles import StaticFiles
 
 from app.api.errors import install_error_handlers
 from app.api.limits import BodySizeLimit
+from app.api.ratelimit import RateLimit
+from app.api.routes import analysis as analysis_routes
 from app.api.routes import (
-    analysis as analysis_routes,
     apikeys,
     assets,
     batch,
@@ -67,6 +68,7 @@ def create_app(*, background: bool = True) -> FastAPI:
     for mod in ROUTERS:
         app.include_router(mod.router)
     app.add_middleware(BodySizeLimit)
+    app.add_middleware(RateLimit)
     app.add_middleware(SecurityHeaders)
     app.add_middleware(ServerTiming)
     if FRONTEND_DIR.is_dir():

@@ -3,10 +3,15 @@
 from __future__ import annotations
 
 import logging
+import math
+from typing import Any
 
 from fastapi import FastAPI, Request
+from fastapi.encoders import jsonable_encoder
+from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from sqlalchemy.exc import OperationalError
+from sqlalchemy.exc import TimeoutError as PoolTimeout
 
 from app.services.analysis import AnalysisUnavailable, CalibrationUnavailable
 from simulator.errors import InputError
@@ -19,7 +24,36 @@ def _first_line(exc: Exception) -> str:
     return text.splitlines()[0] if text else type(exc).__name__
 
 
+def _finite(obj: Any) -> Any:
+    """JSON-safe copy: NaN/inf (which a JSON body may carry, e.g. ``{"rpm": NaN}``) as text."""
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return str(obj)
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_finite(v) for v in obj]
+    return obj
+
+
+def _error_public(err: Any) -> Any:
+    """One field error as JSON; an echoed input that is not a short scalar is summarised (a
+    deeply nested or huge body would otherwise overflow the encoder's recursion: 500)."""
+    err = dict(err)
+    inp = err.get("input")
+    if isinstance(inp, dict | list | tuple):
+        err["input"] = f"({type(inp).__name__} of {len(inp)} item(s))"
+    elif isinstance(inp, str | bytes) and len(inp) > 200:
+        err["input"] = f"{inp[:200]!r}... ({len(inp)} characters)"
+    return _finite(jsonable_encoder(err))
+
+
 def install_error_handlers(app: FastAPI) -> None:
+    @app.exception_handler(RequestValidationError)
+    async def _invalid(_req: Request, exc: RequestValidationError) -> JSONResponse:
+        # FastAPI's own handler echoes the input and fails (500) on a NaN/inf in it
+        return JSONResponse({"detail": [_error_public(e) for e in exc.errors()]},
+                            status_code=422)
+
     @app.exception_handler(InputError)
     async def _input(_req: Request, exc: InputError) -> JSONResponse:
         return JSONResponse({"detail": _first_line(exc)}, status_code=422)
@@ -32,6 +66,13 @@ def install_error_handlers(app: FastAPI) -> None:
     async def _unavail(_req: Request, exc: AnalysisUnavailable) -> JSONResponse:
         return JSONResponse({"detail": f"analysis not available in this build: "
                                        f"{_first_line(exc)}"}, status_code=503)
+
+    @app.exception_handler(PoolTimeout)
+    async def _pool(_req: Request, exc: PoolTimeout) -> JSONResponse:
+        log.error("database connection pool exhausted: %s", _first_line(exc))
+        return JSONResponse({"detail": "the service is overloaded (no database connection "
+                                       "free); retry later (nothing was stored)"},
+                            status_code=503, headers={"Retry-After": "5"})
 
     @app.exception_handler(OperationalError)
     async def _db(_req: Request, exc: OperationalError) -> JSONResponse:

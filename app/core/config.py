@@ -39,6 +39,11 @@ class Settings(BaseSettings):
     BLOB_COMPRESSION: Literal["none", "zlib"] = Field(
         default="none", description="how uploaded files are stored (both lossless): none is "
         "fastest, zlib about 2.5x smaller on CSV for ~10 ms per MB")
+    # per-caller token bucket (app/api/ratelimit.py); 0 = no limit
+    RATE_LIMIT_PER_S: float = Field(default=100.0, ge=0, description="sustained requests/s "
+                                    "per API key (or client address); 0 = off")
+    RATE_LIMIT_BURST: int = Field(default=200, ge=1, description="requests a caller may send "
+                                  "at once before the sustained rate applies")
     JOB_WORKERS: int = Field(default=1, ge=1, le=64,
                              description="local worker processes for simulation jobs")
     # condition classes of the wear matcher (issue 5): healthy < HEALTHY <= early_wear < EARLY

@@ -5,13 +5,15 @@ from __future__ import annotations
 import datetime as dt
 from typing import Annotated
 
-from fastapi import APIRouter, File, Form, HTTPException, Query, Response, UploadFile, status
+from fastapi import APIRouter, File, Form, HTTPException, Path, Query, Response, UploadFile, status
 
 from app.api.deps import IngestKey, ReadKey, SessionDep, SettingsDep
+from app.api.uploads import check_upload_filename
 from app.crud import recordings as rec_crud
 from app.db.models import Gearbox, Recording
 from app.schemas import (
     ASSET_PATTERN,
+    DB_INT_MAX,
     DiagnosisPublic,
     ErrorPublic,
     RecordingList,
@@ -25,6 +27,7 @@ from simulator.errors import InputError
 router = APIRouter(prefix="/api/v1/recordings", tags=["recordings"])
 CHUNK = 1 << 20
 ERRORS = {401: {"model": ErrorPublic}, 403: {"model": ErrorPublic}}
+RecordingId = Annotated[int, Path(ge=1, le=DB_INT_MAX)]
 
 
 def to_public(rec: Recording) -> RecordingPublic:
@@ -71,14 +74,18 @@ def upload_recording(
     The same file for the same asset returns the stored recording with 200 instead of 201.
     A file the reader refuses gives 422 with the reader's reason, and nothing is stored.
     """
+    filename = check_upload_filename(file.filename)
     data = _read_limited(file, settings.max_upload_bytes, settings.MAX_UPLOAD_MB)
     if recorded_at is not None and recorded_at.tzinfo is None:
         recorded_at = recorded_at.replace(tzinfo=dt.UTC)
     params = IngestParams(rpm=rpm, torque_nm=torque_nm, fs_hz=fs_hz, asset=asset or None,
                           units=units, channel=channel or None, recorded_at=recorded_at)
-    res = ingest_recording(session=session, data=data, filename=file.filename or "upload",
-                           params=params, max_bytes=settings.max_upload_bytes,
+    res = ingest_recording(session=session, data=data, filename=filename, params=params,
+                           max_bytes=settings.max_upload_bytes,
                            compression=settings.BLOB_COMPRESSION)
+    # commit here, in this worker thread: a commit in the dependency's teardown runs in another
+    # threadpool thread, which under load may never come while every thread waits for the lock
+    session.commit()
     if not res.created:
         response.status_code = status.HTTP_200_OK
     return to_public(res.recording)
@@ -88,7 +95,7 @@ def upload_recording(
 def list_recordings(session: SessionDep, _key: ReadKey,
                     asset: Annotated[str | None, Query(pattern=ASSET_PATTERN)] = None,
                     limit: Annotated[int, Query(ge=1, le=1000)] = 100,
-                    offset: Annotated[int, Query(ge=0)] = 0) -> RecordingList:
+                    offset: Annotated[int, Query(ge=0, le=DB_INT_MAX)] = 0) -> RecordingList:
     """Recordings, newest first (optionally of one asset)."""
     rows = rec_crud.list_recordings(session=session, asset=asset, limit=limit, offset=offset)
     return RecordingList(items=[to_public(r) for r in rows])
@@ -103,14 +110,15 @@ def _get(session: SessionDep, recording_id: int) -> Recording:
 
 @router.get("/{recording_id}", response_model=RecordingPublic,
             responses={404: {"model": ErrorPublic}, **ERRORS})
-def get_recording(recording_id: int, session: SessionDep, _key: ReadKey) -> RecordingPublic:
+def get_recording(recording_id: RecordingId, session: SessionDep, _key: ReadKey) -> RecordingPublic:
     """One recording with its latest diagnosis."""
     return to_public(_get(session, recording_id))
 
 
 @router.get("/{recording_id}/spectrum", response_model=SpectrumPublic,
             responses={404: {"model": ErrorPublic}, 503: {"model": ErrorPublic}, **ERRORS})
-def get_spectrum(recording_id: int, session: SessionDep, settings: SettingsDep, _key: ReadKey,
+def get_spectrum(recording_id: RecordingId, session: SessionDep, settings: SettingsDep,
+                 _key: ReadKey,
                  max_points: Annotated[int, Query(ge=16, le=65536)] = 4096) -> SpectrumPublic:
     """Amplitude spectrum of the stored samples (computed by the diagnostics package)."""
     rec = _get(session, recording_id)
