@@ -234,7 +234,8 @@ def gearbox_from_dict(data: Mapping[str, Any], name: str = "custom") -> Gearbox:
         if sec in ("effects", "name"):
             continue
         if sec not in _SECTIONS:
-            raise ValueError(f"unknown gearbox section `{sec}`; expected one of {sorted(_SECTIONS)}")
+            raise ValueError(
+                f"unknown gearbox section `{sec}`; expected one of {sorted(_SECTIONS)}")
         cls = _SECTIONS[sec]
         known = {f.name for f in fields(cls)}
         unknown = set(values) - known

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import sys
 from pathlib import Path
+from typing import Annotated
 
 import typer
 
@@ -12,8 +13,8 @@ import typer
 def register(app: typer.Typer) -> None:
     @app.command()
     def calibrate(
-        file: Path = typer.Argument(..., help="recording (CSV, .csv.gz, WAV, .npy)"),
-        rpm: float = typer.Option(None, help="pinion speed, r/min (default: sidecar or test bench)"),
+        file: Annotated[Path, typer.Argument(help="recording (CSV, .csv.gz, WAV, .npy)")],
+        rpm: float = typer.Option(None, help="pinion speed, r/min (default: sidecar or bench)"),
         torque_nm: float = typer.Option(None, "--torque-nm", help="pinion torque, N m"),
         fs: float = typer.Option(None, help="sampling rate, Hz (when the file has no time column)"),
         asset: str = typer.Option(None, help="asset id (reported; the model is the reference)"),
