@@ -95,7 +95,8 @@ def _tsa_curve(avg) -> TsaCurve:
             responses={401: {"model": ErrorPublic}, 403: {"model": ErrorPublic},
                        404: {"model": ErrorPublic}, 409: {"model": ErrorPublic}})
 def get_analysis(recording_id: RecordingId, session: SessionDep, settings: SettingsDep,
-                 _key: ReadKey, fmax_hz: Annotated[float | None, Query(gt=0)] = None) -> AnalysisPublic:
+                 _key: ReadKey, fmax_hz: Annotated[float | None, Query(gt=0, le=1e6)] = None,
+                 ) -> AnalysisPublic:
     """Waveform, spectrogram, envelope spectrum, TSA and phase plane of a stored recording."""
     rec = _get(session, recording_id)
     diag = rec_crud.latest_diagnosis(rec)
