@@ -14,6 +14,7 @@ from sqlalchemy.exc import OperationalError
 from sqlalchemy.exc import TimeoutError as PoolTimeout
 
 from app.services.analysis import AnalysisUnavailable, CalibrationUnavailable
+from app.services.ingest import RecordingConflict
 from simulator.errors import InputError
 
 log = logging.getLogger("gearwatch.api")
@@ -57,6 +58,10 @@ def install_error_handlers(app: FastAPI) -> None:
     @app.exception_handler(InputError)
     async def _input(_req: Request, exc: InputError) -> JSONResponse:
         return JSONResponse({"detail": _first_line(exc)}, status_code=422)
+
+    @app.exception_handler(RecordingConflict)
+    async def _conflict(_req: Request, exc: RecordingConflict) -> JSONResponse:
+        return JSONResponse({"detail": _first_line(exc)}, status_code=409)
 
     @app.exception_handler(CalibrationUnavailable)
     async def _calib(_req: Request, exc: CalibrationUnavailable) -> JSONResponse:

@@ -16,6 +16,7 @@ import hashlib
 import json
 import logging
 import math
+import re
 import time
 from collections import deque
 from collections.abc import Iterator
@@ -31,6 +32,7 @@ from app.core.config import Settings
 from app.crud import assets as assets_crud
 from app.db.models import BatchLedger, BatchRun, utcnow
 from app.db.session import session_scope
+from app.schemas import ASSET_PATTERN
 from app.services import analysis
 from app.services.ingest import Analysed, IngestParams, analyse, content_hash, ingest_recording
 from simulator.errors import InputError
@@ -72,6 +74,15 @@ def sidecar_params(path: Path) -> IngestParams:
     for k in ("asset", "units", "channel"):
         if meta.get(k) is not None:
             kw[k] = str(meta[k])
+    # the same rules as the API's form fields
+    if "asset" in kw and not re.fullmatch(ASSET_PATTERN, kw["asset"]):
+        raise InputError(f"sidecar `{side.name}`: `asset` must match {ASSET_PATTERN}, got "
+                         f"{kw['asset'][:60]!r}")
+    if "units" in kw and kw["units"] not in ("m/s2", "g"):
+        raise InputError(f"sidecar `{side.name}`: `units` must be 'm/s2' or 'g', got "
+                         f"{kw['units'][:20]!r}")
+    if "channel" in kw and len(kw["channel"]) > 100:
+        raise InputError(f"sidecar `{side.name}`: `channel` is longer than 100 characters")
     if meta.get("recorded_at"):
         try:
             t = dt.datetime.fromisoformat(str(meta["recorded_at"]))

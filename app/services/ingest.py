@@ -46,6 +46,32 @@ class IngestParams:
             raise InputError(f"`units` must be one of {', '.join(UNITS)}, got {self.units!r}")
 
 
+class RecordingConflict(InputError):
+    """The same file is stored for this asset already, with other parameters (API: 409)."""
+
+
+def _same_or_conflict(existing: Recording, params: IngestParams) -> Recording:
+    """``existing`` if the request asks nothing that contradicts it, else RecordingConflict:
+    a re-sent file must not silently get the first upload's operating point or channel."""
+    differ = []
+    for name in ("rpm", "torque_nm"):
+        given, stored = getattr(params, name), getattr(existing, name)
+        if given is not None and (stored is None or abs(given - stored) > 1e-9 * abs(given)):
+            differ.append(f"{name} {stored!r} (sent {given!r})")
+    if params.units != existing.units:
+        differ.append(f"units {existing.units!r} (sent {params.units!r})")
+    if params.channel is not None and params.channel != existing.channel:
+        differ.append(f"channel {existing.channel!r} (sent {params.channel!r})")
+    fs_given = (existing.meta or {}).get("fs_hz_given")
+    if params.fs_hz is not None and fs_given != params.fs_hz:
+        differ.append(f"fs_hz {fs_given!r} (sent {params.fs_hz!r})")
+    if differ:
+        raise RecordingConflict(
+            f"this file is already stored as recording {existing.id} with " + ", ".join(differ)
+            + "; send it under another asset to analyse it with other parameters")
+    return existing
+
+
 @dataclass(frozen=True)
 class IngestResult:
     recording: Recording
@@ -98,7 +124,7 @@ def ingest_recording(*, session: Session, data: bytes, filename: str, params: In
     digest = digest or content_hash(data)
     existing = rec_crud.find_recording(session=session, content_hash=digest, asset=params.asset)
     if existing is not None:
-        return IngestResult(existing, False)
+        return IngestResult(_same_or_conflict(existing, params), False)
     if analysed is None:
         # analyse with no transaction open, so no lock is held during the slow part
         gb_row = assets_crud.get_gearbox(session=session, asset=params.asset) if params.asset \
@@ -111,7 +137,7 @@ def ingest_recording(*, session: Session, data: bytes, filename: str, params: In
         existing = rec_crud.find_recording(session=session, content_hash=digest,
                                            asset=params.asset)
         if existing is not None:  # stored by someone else meanwhile
-            return IngestResult(existing, False)
+            return IngestResult(_same_or_conflict(existing, params), False)
     gb_row = (assets_crud.ensure_gearbox(session=session, asset=params.asset)
               if params.asset else None)
     try:
@@ -129,7 +155,7 @@ def ingest_recording(*, session: Session, data: bytes, filename: str, params: In
                                            asset=params.asset)
         if existing is None:
             raise
-        return IngestResult(existing, False)
+        return IngestResult(_same_or_conflict(existing, params), False)
     return IngestResult(row, True)
 
 

@@ -35,6 +35,11 @@ def test_upload_then_same_file_returns_existing(client: TestClient, keys: dict) 
     assert body["content_hash"] == hashlib.sha256(data).hexdigest()
     r2 = _upload(client, keys["ingest"], data, name="again.csv", asset="T1-C1-GB1")
     assert r2.status_code == 200 and r2.json()["id"] == body["id"]
+    # the same file with another operating point is not silently given the first one's
+    r3 = _upload(client, keys["ingest"], data, rpm=5000, torque_nm=100, asset="T1-C1-GB1")
+    assert r3.status_code == 409
+    assert r3.json()["detail"].startswith(f"this file is already stored as recording {body['id']}")
+    assert "rpm 4380.0 (sent 5000.0)" in r3.json()["detail"]
     listed = client.get("/api/v1/recordings", headers={"X-API-Key": keys["read"]}).json()
     assert [x["id"] for x in listed["items"]] == [body["id"]]
     got = client.get(f"/api/v1/recordings/{body['id']}", headers={"X-API-Key": keys["read"]})

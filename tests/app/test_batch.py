@@ -76,6 +76,22 @@ def test_bad_sidecar_is_rejected_with_reason(settings: Settings, fake: None,
     assert "`rpm` must be a number" in rep["files"][0]["reason"]
 
 
+@pytest.mark.parametrize(("sidecar", "reason"), [
+    ('{"asset": "../../etc/passwd"}', "`asset` must match"),
+    ('{"asset": "=HYPERLINK(\\"x\\")"}', "`asset` must match"),
+    ('{"units": "furlongs"}', "`units` must be"),
+    ('{"channel": "%s"}' % ("c" * 101), "`channel` is longer"),
+])
+def test_sidecar_fields_follow_the_api_rules(settings: Settings, fake: None, tmp_path: Path,
+                                             sidecar: str, reason: str) -> None:
+    inbox = tmp_path / "inbox"
+    _write(inbox, 1)
+    (inbox / "rec000.csv.json").write_text(sidecar)
+    rep = run_batch(settings=settings, directory=inbox)
+    assert (rep["rejected"], rep["processed"]) == (1, 0)
+    assert reason in rep["files"][0]["reason"]
+
+
 def test_batch_cli_json(settings: Settings, tmp_path: Path) -> None:
     inbox = tmp_path / "inbox"
     _write(inbox, 3)

@@ -270,14 +270,15 @@ def test_caller_identity_never_keeps_the_clear_key() -> None:
 
 def test_rate_limit_per_key(client: TestClient, keys: dict[str, str],
                             monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setenv("GEARWATCH_RATE_LIMIT_PER_S", "0.5")
+    # one token per 100 s: no refill during the test, however slow the machine
+    monkeypatch.setenv("GEARWATCH_RATE_LIMIT_PER_S", "0.01")
     monkeypatch.setenv("GEARWATCH_RATE_LIMIT_BURST", "3")
     get_settings.cache_clear()
     a = {"X-API-Key": keys["read"]}
     codes = [client.get("/api/v1/assets", headers=a).status_code for _ in range(4)]
     assert codes == [200, 200, 200, 429]
     r = client.get("/api/v1/assets", headers=a)
-    assert r.status_code == 429 and r.headers["retry-after"] == "2"
+    assert r.status_code == 429 and 90 <= int(r.headers["retry-after"]) <= 100
     assert "GEARWATCH_RATE_LIMIT_PER_S" in r.json()["detail"]
     assert r.headers["x-frame-options"] == "DENY"  # security headers on refusals too
     assert client.get("/api/v1/assets", headers={"X-API-Key": keys["admin"]}).status_code == 200

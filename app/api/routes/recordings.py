@@ -57,6 +57,8 @@ def _read_limited(file: UploadFile, limit: int, mb: float) -> bytes:
 @router.post("", response_model=RecordingPublic, status_code=201,
              responses={200: {"model": RecordingPublic,
                               "description": "this file was already stored for this asset"},
+                        409: {"model": ErrorPublic, "description": "this file is stored "
+                              "for this asset already, with other parameters"},
                         413: {"model": ErrorPublic}, 422: {"model": ErrorPublic}, **ERRORS})
 def upload_recording(
     response: Response, session: SessionDep, settings: SettingsDep, _key: IngestKey,
