@@ -27,6 +27,9 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
+cluster_procs: list[subprocess.Popen] = []  # the running cluster's [scheduler, worker, worker]
+
+
 @pytest.fixture
 def cluster():
     dask = BIN / "dask" if (BIN / "dask").exists() else shutil.which("dask")
@@ -51,6 +54,7 @@ def cluster():
                 if time.time() > deadline:
                     pytest.fail("two dask workers did not register within 60 s")
                 time.sleep(0.2)
+        cluster_procs[:] = procs
         yield addr
     finally:
         for p in reversed(procs):
@@ -79,3 +83,41 @@ def test_dask_cluster_builds_the_same_library_as_the_local_pool(cluster):
     np.testing.assert_allclose(np.nan_to_num(a.samples), np.nan_to_num(b.samples), rtol=1e-12)
     assert (a.motion == b.motion).all()
     assert seen[-1] == 1.0 and seen == sorted(seen)
+
+
+def test_a_worker_killed_mid_build_changes_nothing(cluster):
+    """kill -9 of one of the two workers while the library is being built: its signature jobs
+    are re-run on the other one and the library equals the local pool's, job for job."""
+    import signal
+    import threading
+
+    gb = reference_gearbox()
+    grid = LibraryGrid((0.0, 0.2, 0.4), (60.0,), (100.0, 3000.0))
+    st = SignatureSettings(realisations=2)
+    seen: list[float] = []
+    out: dict[str, object] = {}
+
+    def build() -> None:
+        with DaskExecutor(cluster) as ex:
+            out["lib"] = build_library(gb, grid, settings=st, executor=ex,
+                                       progress=lambda f, m: seen.append(f))
+
+    t = threading.Thread(target=build)
+    t.start()
+    deadline = time.time() + 120
+    while (not seen or seen[-1] <= 0.0) and time.time() < deadline:
+        time.sleep(0.05)
+    assert seen and 0.0 < seen[-1] < 1.0, f"not mid-build when killing: {seen}"
+    victim = cluster_procs[1]
+    victim.send_signal(signal.SIGKILL)
+    victim.wait(timeout=10)
+    t.join(timeout=300)
+    assert not t.is_alive(), "the build did not finish after a worker was killed"
+    a = out["lib"]
+    with LocalExecutor(max_workers=2) as ex:
+        b = build_library(gb, grid, settings=st, executor=ex)
+    assert a.key == b.key
+    np.testing.assert_array_equal(np.isnan(a.samples), np.isnan(b.samples))
+    np.testing.assert_allclose(np.nan_to_num(a.samples), np.nan_to_num(b.samples), rtol=1e-12)
+    assert (a.motion == b.motion).all()
+    assert seen[-1] == 1.0
