@@ -15,10 +15,8 @@ from tests.frontend.conftest import PAGES, REPO, LiveServer, Watched, open_watch
 
 pytestmark = pytest.mark.browser
 XSS = "<img src=x onerror=alert(1)>"
-# Chromium logs every non-2xx response as a console error. 503 is the service's answer for an
-# analysis piece not in this build (app.services.analysis.AnalysisUnavailable): the page shows
-# the reason; any other failed request, and any other console error, fails the test.
-UNWIRED = "the server responded with a status of 503"
+# Chromium logs every non-2xx response as a console error: any failed request and any console
+# error fails the test (every analysis piece is in the build).
 RPM, FS, MESH = 4380.0, 25600.0, 4380.0 / 60 * 36  # seed Section 4 test bench: 2628 Hz mesh
 
 
@@ -38,7 +36,7 @@ def synthetic_csv(seconds: float = 1.0) -> bytes:
 @pytest.fixture(scope="module")
 def seeded(live_server: LiveServer) -> dict:
     """An asset whose train and car names are hostile markup, and a recording when ingest works."""
-    out: dict = {"recording_id": None, "ingest_error": None}
+    out: dict = {"recording_id": None}
     with live_server.client() as c:
         r = c.post("/api/v1/assets", json={"asset": "GB-1", "train": XSS,
                                            "car": "<script>alert(2)</script>"})
@@ -46,10 +44,8 @@ def seeded(live_server: LiveServer) -> dict:
         upload = {"file": (f"{XSS}.csv", synthetic_csv(), "text/csv")}
         r = c.post("/api/v1/recordings", files=upload,
                    data={"rpm": str(RPM), "torque_nm": "100", "asset": "GB-1"})
-        if r.status_code in (200, 201):
-            out["recording_id"] = r.json()["id"]
-        else:
-            out["ingest_error"] = f"{r.status_code}: {r.text[:300]}"
+        assert r.status_code == 201, r.text  # the hostile file name is a legal one
+        out["recording_id"] = r.json()["id"]
     return out
 
 
@@ -67,9 +63,9 @@ def settle(w: Watched) -> None:
 
 def assert_clean(w: Watched, where: str) -> None:
     assert not w.page_errors, f"{where}: uncaught script errors {w.page_errors}"
-    other = [m for m in w.console_errors if UNWIRED not in m]
-    assert not other, f"{where}: console errors {other}; failed requests {w.failed}"
-    assert all(f.startswith("503 ") for f in w.failed), f"{where}: failed requests {w.failed}"
+    assert not w.console_errors, f"{where}: console errors {w.console_errors}; failed " \
+        f"requests {w.failed}"
+    assert not w.failed, f"{where}: failed requests {w.failed}"
     assert not w.foreign_requests(), f"{where}: requests leaving 127.0.0.1: {w.foreign_requests()}"
     assert not w.dialogs, f"{where}: a dialog fired: {w.dialogs}"
     assert any(u.endswith("/static/vendor/plotly.min.js") for u in w.requests) or where.endswith(
@@ -106,12 +102,15 @@ def test_hostile_asset_names_render_as_text(browser, live_server, seeded) -> Non
         assert w.page.evaluate("document.querySelectorAll('img[src=\"x\"]').length") == 0
         assert not w.dialogs
         assert_clean(w, "fleet")
-        if seeded["recording_id"] is not None:  # the file name, stored from the upload
-            w.page.goto(f"{live_server.url}/recording.html?id={seeded['recording_id']}")
+        # the file name, stored from the upload, on every page that shows it
+        for page in ("recording.html", "context.html"):
+            w.page.goto(f"{live_server.url}/{page}?id={seeded['recording_id']}")
             settle(w)
-            assert w.page.locator("[data-testid=filename]").inner_text() == f"{XSS}.csv"
+            if page == "recording.html":
+                assert w.page.locator("[data-testid=filename]").inner_text() == f"{XSS}.csv"
             assert w.page.evaluate("document.querySelectorAll('img[src=\"x\"]').length") == 0
             assert not w.dialogs
+            assert_clean(w, page)
     finally:
         w.page.context.close()
 
@@ -141,9 +140,6 @@ def test_sign_in_with_a_key(browser, live_server) -> None:
 
 def test_upload_shows_diagnosis_and_spectrum_with_mesh_marker(browser, live_server, seeded,
                                                               tmp_path) -> None:
-    if seeded["ingest_error"] and "503" in seeded["ingest_error"][:4]:
-        pytest.skip(f"ingest needs the diagnostics pipeline, not in this build: "
-                    f"{seeded['ingest_error']}")
     csv = tmp_path / "bench_4380rpm.csv"
     csv.write_bytes(synthetic_csv(1.2))
     sidecar = tmp_path / "bench_4380rpm.csv.json"
@@ -153,7 +149,9 @@ def test_upload_shows_diagnosis_and_spectrum_with_mesh_marker(browser, live_serv
         w.page.goto(live_server.url + "/")
         settle(w)
         w.page.set_input_files("#file", [str(csv), str(sidecar)])
-        assert w.page.input_value("#f-rpm") == "4380"  # prefilled from the sidecar
+        # prefilled from the sidecar (read asynchronously by the page)
+        w.page.wait_for_function("document.querySelector('#f-rpm').value !== ''", timeout=10_000)
+        assert w.page.input_value("#f-rpm") == "4380"
         assert w.page.input_value("#f-asset") == "GB-1"
         w.page.click("#send")
         card = w.page.locator("[data-testid=diagnosis]")
