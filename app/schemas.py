@@ -92,6 +92,14 @@ class AssetPublic(BaseModel):
     last_condition: str | None = None
     last_wear_mm: float | None = None
     last_recorded_at: dt.datetime | None = None
+    calibrated_effects: dict[str, Any] = Field(
+        default_factory=dict, description="the calibrated model's extra effects (name -> "
+        "parameters), set by an accepted calibration; {} = the uncalibrated model")
+    calibration_id: int | None = Field(default=None,
+                                       description="the calibration that set them")
+    library: dict[str, Any] | None = Field(
+        default=None, description="the current model's reference library: key and status "
+        "(complete | building | absent); shown by GET /api/v1/assets/{asset}")
 
 
 class AssetList(BaseModel):
@@ -125,6 +133,28 @@ class CalibrationPublic(BaseModel):
     error_after: float
     effects_added: list[dict[str, Any]]
     candidates: list[dict[str, Any]]
+
+
+class CalibrationRecord(BaseModel):
+    """A stored calibration: its job's state until it has run, then its result."""
+
+    id: int
+    asset: str | None
+    status: Literal["queued", "running", "done", "failed"]
+    progress: float = Field(ge=0, le=1)
+    error: str | None
+    job_id: str | None
+    filename: str
+    content_hash: str = Field(description="sha256 of the uploaded recording, hex")
+    params: dict[str, Any] = Field(description="rpm, torque_nm, fs_hz, units given with it")
+    applied: bool = Field(description="its effects became the asset's calibrated model")
+    created_at: dt.datetime
+    finished_at: dt.datetime | None
+    result: CalibrationPublic | None = Field(description="the `calibrate --json` object")
+
+
+class CalibrationList(BaseModel):
+    items: list[CalibrationRecord]
 
 
 class SimulationCreate(BaseModel):

@@ -13,8 +13,37 @@ from app.db.models import Car, Diagnosis, Gearbox, Recording, Train
 from app.services.analysis import gearbox_for
 
 
-def _model_hash(geometry: Mapping[str, Any]) -> str:
-    return gearbox_for(geometry).model_hash()
+def _model_hash(geometry: Mapping[str, Any], effects: Mapping[str, Any] | None = None) -> str:
+    return gearbox_for(overrides(geometry, effects)).model_hash()
+
+
+def overrides(geometry: Mapping[str, Any] | None,
+              effects: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """The ``gearbox_for`` overrides of a model: dotted geometry keys, plus ``effects`` (the
+    calibrated extra effects) when there are any."""
+    out = dict(geometry or {})
+    if effects:
+        out["effects"] = {k: dict(v) for k, v in effects.items()}
+    return out
+
+
+def model_overrides(gb: Gearbox | None) -> dict[str, Any] | None:
+    """The overrides of an asset's current model (geometry and calibrated effects); None for
+    no asset (the reference gearbox)."""
+    if gb is None:
+        return None
+    return overrides(gb.geometry, gb.effects)
+
+
+def set_calibrated_model(*, session: Session, gb: Gearbox, effects: Mapping[str, Any],
+                         calibration_id: int | None) -> Gearbox:
+    """Make ``effects`` the asset's calibrated model ({} and None: back to the uncalibrated
+    model); the model hash follows."""
+    gb.effects = {k: dict(v) for k, v in effects.items()}
+    gb.calibration_id = calibration_id if gb.effects else None
+    gb.model_hash = _model_hash(gb.geometry, gb.effects)
+    session.flush()
+    return gb
 
 
 def _get_or_insert(session: Session, query: Any, make: Callable[[], Any]) -> tuple[Any, bool]:
@@ -57,6 +86,9 @@ def upsert_gearbox(*, session: Session, asset: str, train: str | None = None,
     ``ValueError`` naming it. Returns ``(gearbox, created)``.
     """
     geometry = dict(geometry or {})
+    if any("." not in k for k in geometry):
+        raise ValueError(f"geometry keys are dotted `section.field` names, got "
+                         f"{sorted(k for k in geometry if '.' not in k)}")
     mhash = _model_hash(geometry)  # validates the overrides
     car_row = _car(session=session, train=train, car=car or "-") if train else None
     gb, created = _get_or_insert(
@@ -68,7 +100,7 @@ def upsert_gearbox(*, session: Session, asset: str, train: str | None = None,
     if car_row is not None:
         gb.car_id = car_row.id
     if geometry:
-        gb.geometry, gb.model_hash = geometry, mhash
+        gb.geometry, gb.model_hash = geometry, _model_hash(geometry, gb.effects)
     session.flush()
     return gb, False
 
@@ -109,6 +141,8 @@ def list_assets(*, session: Session) -> list[dict[str, Any]]:
         t, cond, wear = latest.get(gb.id, (None, None, None))
         out.append({"asset": gb.code, "train": train, "car": car, "geometry": gb.geometry,
                     "model_hash": gb.model_hash, "created_at": gb.created_at,
+                    "calibrated_effects": dict(gb.effects or {}),
+                    "calibration_id": gb.calibration_id,
                     "n_recordings": counts.get(gb.id, 0), "last_condition": cond,
                     "last_wear_mm": wear, "last_recorded_at": t})
     return out

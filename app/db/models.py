@@ -11,6 +11,7 @@ from typing import Any
 
 from sqlalchemy import (
     JSON,
+    Boolean,
     DateTime,
     Float,
     ForeignKey,
@@ -58,7 +59,11 @@ class Gearbox(Base):
     car_id: Mapped[int | None] = mapped_column(ForeignKey("cars.id", ondelete="SET NULL"))
     # dotted overrides of simulator.params.Gearbox, e.g. {"gear_pair.teeth_pinion": 36}
     geometry: Mapped[dict[str, Any]] = mapped_column(default=dict)
-    model_hash: Mapped[str] = mapped_column(String(64))
+    model_hash: Mapped[str] = mapped_column(String(64))  # of geometry and calibrated effects
+    # the calibrated model (closed loop, issue 6): effect name -> parameters, and the
+    # calibration that set them; {} / None = the uncalibrated (paper) model
+    effects: Mapped[dict[str, Any]] = mapped_column(default=dict)
+    calibration_id: Mapped[int | None] = mapped_column(Integer)
     created_at: Mapped[dt.datetime] = mapped_column(default=utcnow)
     car: Mapped[Car | None] = relationship(back_populates="gearboxes")
 
@@ -117,11 +122,34 @@ class Diagnosis(Base):
 
 
 class Calibration(Base):
+    """One closed-loop calibration, run as a ``calibration`` job; its recording is the
+    :class:`CalibrationInput` with the same ``content_hash``."""
+
     __tablename__ = "calibrations"
     id: Mapped[int] = mapped_column(primary_key=True)
     gearbox_id: Mapped[int | None] = mapped_column(ForeignKey("gearboxes.id"), index=True)
     content_hash: Mapped[str] = mapped_column(String(64))
-    result: Mapped[dict[str, Any]] = mapped_column()  # the `calibrate --json` object
+    job_id: Mapped[str | None] = mapped_column(String(36), index=True)
+    filename: Mapped[str] = mapped_column(String(255), default="")
+    # operating point and reader options given with the file (rpm, torque_nm, fs_hz, units)
+    params: Mapped[dict[str, Any]] = mapped_column(default=dict)
+    # None until the job has run; then the `calibrate --json` object
+    result: Mapped[dict[str, Any] | None] = mapped_column(JSON(none_as_null=True),
+                                                          nullable=True)
+    applied: Mapped[bool] = mapped_column(Boolean, default=False)  # became the asset's model
+    created_at: Mapped[dt.datetime] = mapped_column(default=utcnow)
+    finished_at: Mapped[dt.datetime | None] = mapped_column()
+
+
+class CalibrationInput(Base):
+    """The recording a calibration runs on, byte for byte (zlib, lossless), by content hash:
+    a queued calibration survives a restart of the service."""
+
+    __tablename__ = "calibration_inputs"
+    content_hash: Mapped[str] = mapped_column(String(64), primary_key=True)
+    compression: Mapped[str] = mapped_column(String(10), default="zlib")  # none | zlib
+    size_bytes: Mapped[int] = mapped_column(Integer)
+    data: Mapped[bytes] = mapped_column(LargeBinary)
     created_at: Mapped[dt.datetime] = mapped_column(default=utcnow)
 
 

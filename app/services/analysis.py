@@ -40,7 +40,9 @@ def _attr(module: str, name: str) -> Any:
 
 def gearbox_for(geometry: Mapping[str, Any] | None) -> Any:
     """The :class:`simulator.params.Gearbox` of an asset: the reference gearbox with the asset's
-    dotted overrides (``{"gear_pair.teeth_pinion": 23}``); ``ValueError`` names a bad key."""
+    dotted overrides (``{"gear_pair.teeth_pinion": 23}``) and, under ``"effects"``, its
+    calibrated effects (see ``app.crud.assets.model_overrides``); ``ValueError`` names a bad
+    key."""
     from simulator.params import reference_gearbox
 
     gb = reference_gearbox()
@@ -85,6 +87,30 @@ def library_matcher(gearbox: Any | None) -> Any | None:
                                  if gearbox is None else gearbox)
     except ImportError:
         return None
+
+
+def diagnosis_model(gearbox: Any) -> tuple[Any, dict[str, Any] | None, list[str]]:
+    """The model a diagnosis of this gearbox uses: ``(gearbox, model_info, warnings)``.
+
+    An uncalibrated gearbox is used as it is (``model_info`` None). A calibrated one (with
+    ``effects``) is used once its reference library is complete; while it is absent or still
+    building, the uncalibrated gearbox (and its library) is used and a warning says so.
+    """
+    if not getattr(gearbox, "effects", None):
+        return gearbox, None, []
+    from app.core.config import get_settings
+    from app.services.library_store import library_state
+
+    state = library_state(settings=get_settings(), gearbox=gearbox)
+    info = {"calibrated": True, "effects": sorted(gearbox.effects),
+            "calibrated_model_hash": gearbox.model_hash(), "library": state}
+    if state["status"] == "complete":
+        return gearbox, info | {"used": "calibrated"}, []
+    base = gearbox.replace(effects={})
+    warn = (f"the calibrated model's reference library is {state['status']}: wear was matched "
+            "against the uncalibrated library (calibrated effects: "
+            f"{', '.join(sorted(gearbox.effects))})")
+    return base, info | {"used": "uncalibrated"}, [warn]
 
 
 def _features(signal: Any, fs_hz: float, *, rpm: float, gearbox: Any) -> Any:
@@ -132,6 +158,76 @@ def simulate_summary(*, geometry: Mapping[str, Any] | None, rpm: float, torque_n
             "peak_to_peak": float(f.peak_to_peak), "mesh_hz": float(res.mesh_hz),
             "motion": str(res.motion), "n_samples": int(len(res.accel_m_s2)),
             "features": f.features_block()}
+
+
+def _downsample(a: Any, n_max: int) -> list[float]:
+    import numpy as np
+
+    a = np.asarray(a, dtype=float)
+    step = max(1, int(np.ceil(a.size / max(1, n_max))))
+    return [float(v) for v in a[::step]]
+
+
+def response(*, geometry: Mapping[str, Any] | None, rpm: float, torque_nm: float,
+             wear_mm: float, seconds: float, fs_hz: float | None, max_points: int,
+             progress: ProgressFn | None = None) -> dict[str, Any]:
+    """The dynamic response at one operating point (seed Fig. 7, 8): the phase plane of the
+    normal mesh deflection (Eq. 1-3, with the gearbox's kernel-side calibrated effects), its
+    Poincaré section once per mesh period, the motion class with its evidence, and a summary
+    of the acceleration spectrum (mesh harmonics, sidebands, compact spectrum).
+
+    ``max_points`` bounds the phase-plane and spectrum lengths (decimated)."""
+    build_model = _attr("simulator.effects", "build_model")
+    run = _attr("simulator.dynamics", "run")
+    gb = gearbox_for(geometry)
+    fs = float(fs_hz or gb.measurement.sampling_rate_hz)
+    if progress is not None:
+        progress(0.05)
+    m, _eff = build_model(gb, rpm=rpm, torque_nm=torque_nm, wear_mm=wear_mm, seconds=seconds)
+    res = run(m, seconds=seconds, fs_hz=fs)
+    if progress is not None:
+        progress(0.8)
+    f = _features(res.accel_m_s2, fs, rpm=rpm, gearbox=gb)
+    spec = f.spectrum
+    comp = spec["compact"]
+    step = max(1, -(-len(comp["hz"]) // max_points))
+    return {
+        "rpm": float(rpm), "torque_nm": float(torque_nm), "wear_mm": float(wear_mm),
+        "seconds": float(seconds), "fs_hz": fs, "mesh_hz": float(res.mesh_hz),
+        "motion": str(res.motion), "motion_evidence": _clean(res.motion_evidence),
+        "transient_periods": int(res.transient_periods),
+        "phase": {"x": _downsample(res.mesh_deflection_m, max_points),
+                  "v": _downsample(res.mesh_velocity_m_s, max_points),
+                  "n_samples": int(len(res.mesh_deflection_m))},
+        "poincare": {"x": _downsample(res.poincare, max_points),
+                     "v": _downsample(res.poincare_velocity, max_points)},
+        "summary": {"rms": float(f.rms), "kurtosis": float(f.kurtosis),
+                    "peak_to_peak": float(f.peak_to_peak)},
+        "spectrum": {"freq_hz": list(comp["hz"])[::step],
+                     "amplitude": list(comp["amplitude"])[::step], "df_hz": spec["df_hz"],
+                     "harmonics": _clean(f.harmonics), "sidebands": _clean(f.sidebands)},
+        "effects": sorted(gb.effects),
+    }
+
+
+def bifurcation(*, geometry: Mapping[str, Any] | None, over: str, start: float, stop: float,
+                points: int, torque_nm: float, rpm: float | None, wear_mm: float,
+                periods: int, progress: ProgressFn | None = None) -> dict[str, Any]:
+    """A bifurcation sweep (seed Fig. 6) over pinion shaft frequency or wear depth:
+    per value the Poincaré samples of the mesh deflection and the motion class
+    (``simulator.sweeps.bifurcation``, the paper's model with the gearbox's geometry)."""
+    import numpy as np
+
+    sweep = _attr("simulator.sweeps", "bifurcation")
+    gb = gearbox_for(geometry)
+    cb = None if progress is None else (lambda done, total: progress(0.99 * done / total))
+    res = sweep(gb, over=over, values=np.linspace(start, stop, points), torque_nm=torque_nm,
+                rpm=rpm, wear_mm=wear_mm, periods=periods, progress=cb,
+                workers=min(2, points))
+    d = _clean(res.to_dict())
+    d.update({"torque_nm": float(torque_nm), "rpm": rpm, "wear_mm": float(wear_mm),
+              "periods": int(periods)})
+    return d
 
 
 def calibrate(recording: Any, *, rpm: float | None, torque_nm: float | None,

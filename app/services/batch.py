@@ -205,7 +205,7 @@ def _geometry(url: str, asset: str | None) -> dict[str, Any] | None:
         return None
     with session_scope(url, write=False) as s:
         gb = assets_crud.get_gearbox(session=s, asset=asset)
-        return dict(gb.geometry) if gb else None
+        return assets_crud.model_overrides(gb)  # geometry and calibrated effects
 
 
 def _store(*, url: str, item: _Item, outcome: Analysed | InputError, run_id: int,

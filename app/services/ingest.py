@@ -71,17 +71,26 @@ def analyse(data: bytes, *, filename: str, params: IngestParams,
             geometry: dict[str, Any] | None, max_bytes: int | None = None) -> Analysed:
     """Read and diagnose a file (no storage; safe to run in a worker process).
 
+    ``geometry`` holds the asset's model overrides (``app.crud.assets.model_overrides``:
+    dotted geometry keys and calibrated ``effects``).
+
     A bad file raises the reader's :class:`~simulator.errors.InputError`.
     """
-    gearbox = analysis.gearbox_for(geometry)
     rec = analysis.read_recording(data, filename=filename, fs_hz=params.fs_hz,
                                   channel=params.channel, units=params.units,
                                   max_bytes=max_bytes)
+    # a calibrated asset is diagnosed with its calibrated model once that library is built
+    gearbox, model_info, model_warnings = analysis.diagnosis_model(
+        analysis.gearbox_for(geometry))
     diag = analysis.diagnose(rec, rpm=params.rpm, torque_nm=params.torque_nm, gearbox=gearbox)
     diag.setdefault("model_version", analysis.model_version(gearbox))
+    if model_info is not None:
+        diag["model"] = model_info
+    if model_warnings:
+        diag["warnings"] = [*(diag.get("warnings") or []), *model_warnings]
+    warnings = [str(w) for w in (getattr(rec, "warnings", None) or [])] + model_warnings
     return Analysed(fs_hz=float(rec.fs_hz), n_samples=int(len(rec.signal)),
-                    channel=getattr(rec, "channel", None),
-                    warnings=[str(w) for w in (getattr(rec, "warnings", None) or [])],
+                    channel=getattr(rec, "channel", None), warnings=warnings,
                     diagnosis=_jsonable(diag))
 
 
@@ -103,7 +112,7 @@ def ingest_recording(*, session: Session, data: bytes, filename: str, params: In
         # analyse with no transaction open, so no lock is held during the slow part
         gb_row = assets_crud.get_gearbox(session=session, asset=params.asset) if params.asset \
             else None
-        geometry = dict(gb_row.geometry) if gb_row else None
+        geometry = assets_crud.model_overrides(gb_row)
         end_read(session)
         analysed = analyse(data, filename=filename, params=params, geometry=geometry,
                            max_bytes=max_bytes)

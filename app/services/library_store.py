@@ -203,6 +203,17 @@ def ensure_library(*, settings: Settings, gearbox: Gearbox, grid: LibraryGrid | 
     return lib, bool(new)
 
 
+def library_state(*, settings: Settings, gearbox: Gearbox,
+                  sig_settings: SignatureSettings | None = None) -> dict[str, Any]:
+    """``{"key", "status"}`` of the gearbox's default library: ``complete``, ``building`` (a
+    build started and has not finished, or failed) or ``absent``."""
+    key = library_key(gearbox, sig_settings or SignatureSettings())
+    with session_scope(settings.database_url, write=False) as s:
+        row = s.get(ReferenceLibrary, key)
+        status = row.status if row is not None else "absent"
+    return {"key": key, "status": status}
+
+
 def gearbox_of_asset(*, settings: Settings, asset: str | None) -> Gearbox:
     """The model of an asset: the reference gearbox with the asset's stored overrides
     (geometry, and calibrated ``effects`` once the closed loop has added some); without an
@@ -217,8 +228,8 @@ def gearbox_of_asset(*, settings: Settings, asset: str | None) -> Gearbox:
         if row is None:
             raise ValueError(f"`--asset` {asset!r} is not a known gearbox; register it by "
                              "uploading a recording with that asset id")
-        geometry = dict(row.geometry or {})
-    return gearbox_for(geometry)
+        model = assets_crud.model_overrides(row)
+    return gearbox_for(model)
 
 
 def thresholds_from(settings: Settings) -> ConditionThresholds:

@@ -44,8 +44,31 @@ def _library_build(params: dict[str, Any], progress: Callable[[float], None]) ->
     return build_job(params, progress)
 
 
+def _calibration(params: dict[str, Any], progress: Callable[[float], None]) -> dict[str, Any]:
+    from app.services.calibration import run_job
+
+    return run_job(params, progress)
+
+
+def _response(params: dict[str, Any], progress: Callable[[float], None]) -> dict[str, Any]:
+    return analysis.response(
+        geometry=params.get("geometry"), rpm=params["rpm"], torque_nm=params["torque_nm"],
+        wear_mm=params.get("wear_mm", 0.0), seconds=params["seconds"],
+        fs_hz=params.get("fs_hz"), max_points=params["max_points"], progress=progress)
+
+
+def _bifurcation(params: dict[str, Any], progress: Callable[[float], None]) -> dict[str, Any]:
+    return analysis.bifurcation(
+        geometry=params.get("geometry"), over=params["over"], start=params["start"],
+        stop=params["stop"], points=params["points"], torque_nm=params["torque_nm"],
+        rpm=params.get("rpm"), wear_mm=params.get("wear_mm", 0.0), periods=params["periods"],
+        progress=progress)
+
+
 # kind -> function(params, progress) -> result; other issues register more kinds here
-JOB_KINDS: dict[str, JobFn] = {"simulation": _simulation, "library_build": _library_build}
+JOB_KINDS: dict[str, JobFn] = {"simulation": _simulation, "library_build": _library_build,
+                               "calibration": _calibration, "response": _response,
+                               "bifurcation": _bifurcation}
 
 
 def execute_job(job_id: str, database_url: str) -> None:

@@ -85,12 +85,41 @@ def spectrum(recording: FakeRecording, *, rpm: float | None, gearbox: Any = None
     return {"freq_hz": f[:max_points].tolist(), "amplitude": amp[:max_points].tolist()}
 
 
+ECCENTRIC_RMS = 5.0  # the stand-in calibration "finds" eccentricity above this RMS
+
+
+def calibrate(recording: FakeRecording, *, rpm: float | None = None,
+              torque_nm: float | None = None, gearbox: Any = None,
+              progress: Any = None) -> dict[str, Any]:
+    """A stand-in closed loop: ``eccentricity`` (``pinion_um`` = RMS) is "added" when the RMS
+    exceeds :data:`ECCENTRIC_RMS` and the model lacks it; ``GEARWATCH_FAKE_CAL_FAIL`` makes it
+    raise. It reports progress like the real one and returns the interfaces.md keys."""
+    if os.environ.get("GEARWATCH_FAKE_CAL_FAIL"):
+        raise ValueError("`rpm`: the stand-in calibration was told to fail")
+    rms = float(np.sqrt(np.mean(recording.signal ** 2)))
+    current = {k: dict(v) for k, v in (getattr(gearbox, "effects", None) or {}).items()}
+    for f in (0.25, 0.5, 0.75):
+        if progress is not None:
+            progress(f)
+    added = []
+    if rms > ECCENTRIC_RMS and "eccentricity" not in current:
+        added = [{"name": "eccentricity", "parameters": {"pinion_um": round(rms, 6)},
+                  "error_reduction": 0.6, "evidence": "stand-in: RMS above the threshold"}]
+    effects = current | {e["name"]: e["parameters"] for e in added}
+    return {"metric": "stand-in error", "error_before": 1.0,
+            "error_after": 0.4 if added else 1.0, "effects_added": added,
+            "candidates": [{"name": "eccentricity", "error_after": 0.4 if added else 1.0,
+                            "accepted": bool(added)}],
+            "model": {"effects": effects}, "operating_point": {"rpm": rpm}}
+
+
 def install(monkeypatch: Any = None) -> None:
     """Route the service's analysis adapter to this stand-in."""
     from app.services import analysis
 
     for name, fn in (("read_recording", read_recording), ("diagnose", diagnose),
-                     ("spectrum", spectrum), ("model_version", lambda gearbox=None: MODEL_VERSION)):
+                     ("spectrum", spectrum), ("calibrate", calibrate),
+                     ("model_version", lambda gearbox=None: MODEL_VERSION)):
         if monkeypatch is not None:
             monkeypatch.setattr(analysis, name, fn)
         else:

@@ -114,11 +114,18 @@ def test_trend_with_hysteresis(client: TestClient, keys: dict) -> None:
                       headers={"X-API-Key": keys["read"]}).status_code == 404
 
 
-def test_calibration_not_available_yet_is_501(client: TestClient, keys: dict) -> None:
+def test_calibration_is_accepted_as_a_job(client: TestClient, keys: dict) -> None:
+    """202 at once with a queued ``calibration`` job (the loop runs in a worker: see
+    test_calibration_jobs.py); the record is readable before it has run."""
     r = client.post("/api/v1/calibrations", headers={"X-API-Key": keys["ingest"]},
-                    files={"file": ("c.csv", sine_csv(1.0), "text/csv")})
-    assert r.status_code == 501
-    assert r.json()["detail"].startswith("calibration not available yet")
+                    files={"file": ("c.csv", sine_csv(1.0, seconds=0.06), "text/csv")},
+                    data={"asset": "GB-C", "rpm": "4380"})
+    assert r.status_code == 202, r.text
+    job = r.json()
+    assert (job["kind"], job["status"], job["progress"]) == ("calibration", "queued", 0.0)
+    rec = client.get(r.headers["location"], headers={"X-API-Key": keys["read"]})
+    assert rec.status_code == 200 and rec.json()["job_id"] == job["id"]
+    assert rec.json()["status"] == "queued" and rec.json()["result"] is None
 
 
 def test_simulation_is_queued_as_a_job(client: TestClient, keys: dict) -> None:

@@ -21,7 +21,10 @@ REQUIRED = {
     ("POST", "/api/v1/assets"): "admin",
     ("GET", "/api/v1/assets/{asset}"): "read",
     ("GET", "/api/v1/assets/{asset}/trend"): "read",
+    ("DELETE", "/api/v1/assets/{asset}/calibration"): "admin",
     ("POST", "/api/v1/calibrations"): "ingest",
+    ("GET", "/api/v1/calibrations"): "read",
+    ("GET", "/api/v1/calibrations/{calibration_id}"): "read",
     ("POST", "/api/v1/simulations"): "ingest",
     ("GET", "/api/v1/jobs"): "read",
     ("GET", "/api/v1/jobs/{job_id}"): "read",
@@ -41,7 +44,7 @@ def _routes(client: TestClient) -> set[tuple[str, str]]:
 
 def _call(client: TestClient, method: str, path: str, key: str | None):
     url = (path.replace("{recording_id}", "1").replace("{asset}", "A1")
-           .replace("{job_id}", "j").replace("{prefix}", "p"))
+           .replace("{job_id}", "j").replace("{calibration_id}", "1").replace("{prefix}", "p"))
     headers = {"X-API-Key": key} if key else {}
     return client.request(method, url, headers=headers)
 

@@ -2,9 +2,9 @@
 
 Every operation of ``/openapi.json`` gets ``MAX_EXAMPLES`` generated requests (valid and
 invalid bodies, parameters and files) against the real app with the real readers. A 5xx fails
-the test, with one documented exception: ``POST /api/v1/calibrations`` answers 501 while the
-closed-loop calibration (issue 6) is not part of the build, which is the honest answer, not a
-crash. The responses are tallied in ``TALLY`` and printed at the end (``-s``).
+the test. Long work (calibrations, simulations, sweeps) is only queued as jobs: the app runs
+with ``background=False``, so no job runner picks them up. The responses are tallied in
+``TALLY`` and printed at the end (``-s``).
 """
 
 from __future__ import annotations
@@ -25,7 +25,6 @@ from app.core.config import get_settings
 from app.db.session import dispose_engines, migrate, session_scope
 
 MAX_EXAMPLES = 120  # per operation (18 operations): well under a minute on this machine
-NOT_IN_BUILD = {("POST", "/api/v1/calibrations"): 501}
 TALLY: collections.Counter = collections.Counter()
 ENV = ("GEARWATCH_DATA_DIR", "GEARWATCH_DATABASE_URL", "GEARWATCH_AUTH",
        "GEARWATCH_MAX_UPLOAD_MB", "GEARWATCH_RATE_LIMIT_PER_S", "GEARWATCH_INBOX_DIR")
@@ -82,7 +81,7 @@ def operations(admin_app: tuple[object, str]) -> dict[str, object]:
 @pytest.mark.parametrize("label", _labels())
 def test_no_server_error(label: str, operations: dict[str, object],
                          admin_app: tuple[object, str]) -> None:
-    """Positive and negative examples of one operation: no 5xx (but the documented 501)."""
+    """Positive and negative examples of one operation: no 5xx."""
     _, key = admin_app
     op = operations[label]
     strategies = [op.as_strategy(GenerationMode.POSITIVE)]
@@ -98,9 +97,7 @@ def test_no_server_error(label: str, operations: dict[str, object],
         resp = case.call(headers={"X-API-Key": key})
         key_ = (case.method.upper(), case.operation.path)
         TALLY[(*key_, resp.status_code)] += 1
-        if resp.status_code >= 500:
-            assert NOT_IN_BUILD.get(key_) == resp.status_code, (
-                f"{key_} -> {resp.status_code}: {resp.text[:300]}\n{case.as_curl_command()}")
-            assert "not available" in resp.json()["detail"]
+        assert resp.status_code < 500, (
+            f"{key_} -> {resp.status_code}: {resp.text[:300]}\n{case.as_curl_command()}")
 
     run()

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from fastapi import APIRouter, HTTPException, Path, Response
 
-from app.api.deps import AdminKey, ReadKey, SessionDep
+from app.api.deps import AdminKey, ReadKey, SessionDep, SettingsDep
 from app.crud import assets as assets_crud
 from app.crud import recordings as rec_crud
 from app.db.session import begin_write
@@ -17,7 +17,8 @@ from app.schemas import (
     TrendPoint,
     TrendPublic,
 )
-from app.services import trends
+from app.services import analysis, trends
+from app.services import calibration as cal_service
 
 router = APIRouter(prefix="/api/v1/assets", tags=["assets"])
 ERRORS = {401: {"model": ErrorPublic}, 403: {"model": ErrorPublic}}
@@ -56,11 +57,36 @@ def upsert_asset(body: AssetCreate, response: Response, session: SessionDep,
     return _one(session, body.asset)
 
 
+def _with_library(session: SessionDep, settings: SettingsDep, out: AssetPublic) -> AssetPublic:
+    from app.services.library_store import library_state
+
+    gb = assets_crud.get_gearbox(session=session, asset=out.asset)
+    gearbox = analysis.gearbox_for(assets_crud.model_overrides(gb))
+    out.library = library_state(settings=settings, gearbox=gearbox)
+    return out
+
+
 @router.get("/{asset}", response_model=AssetPublic,
             responses={404: {"model": ErrorPublic}, **ERRORS})
-def get_asset(session: SessionDep, _key: ReadKey,
+def get_asset(session: SessionDep, settings: SettingsDep, _key: ReadKey,
               asset: str = Path(pattern=ASSET_PATTERN)) -> AssetPublic:
-    return _one(session, asset)
+    """One gearbox with its calibrated model (effects, calibration id) and the status of its
+    model's reference library."""
+    return _with_library(session, settings, _one(session, asset))
+
+
+@router.delete("/{asset}/calibration", response_model=AssetPublic,
+               responses={404: {"model": ErrorPublic}, **ERRORS})
+def revert_calibration(session: SessionDep, settings: SettingsDep, _key: AdminKey,
+                       asset: str = Path(pattern=ASSET_PATTERN)) -> AssetPublic:
+    """Back to the uncalibrated model: later diagnoses use the paper's model and its library
+    (the calibrations stay stored)."""
+    begin_write(session)
+    try:
+        cal_service.revert(session=session, asset=asset)
+    except LookupError as exc:
+        raise HTTPException(404, str(exc)) from exc
+    return _with_library(session, settings, _one(session, asset))
 
 
 @router.get("/{asset}/trend", response_model=TrendPublic,

@@ -1,47 +1,103 @@
-"""``POST /api/v1/calibrations``: the closed loop on an uploaded recording (issue 6's code)."""
+"""Calibrations (issue 6's closed loop) as jobs: submit a recording, follow the job, read the
+stored result; list them per asset."""
 
 from __future__ import annotations
 
 from typing import Annotated
 
-from fastapi import APIRouter, File, Form, UploadFile
+from fastapi import APIRouter, File, Form, HTTPException, Path, Query, Response, UploadFile
 
-from app.api.deps import IngestKey, SessionDep, SettingsDep
+from app.api.deps import IngestKey, ReadKey, SessionDep, SettingsDep
+from app.api.routes.jobs import to_public as job_public
 from app.api.routes.recordings import _read_limited
+from app.api.uploads import check_upload_filename
 from app.crud import assets as assets_crud
+from app.crud import calibrations as cal_crud
 from app.db.models import Calibration
-from app.db.session import begin_write, end_read
-from app.schemas import ASSET_PATTERN, CalibrationPublic, ErrorPublic
-from app.services import analysis
-from app.services.ingest import content_hash
+from app.db.session import begin_write
+from app.schemas import (
+    ASSET_PATTERN,
+    DB_INT_MAX,
+    CalibrationList,
+    CalibrationPublic,
+    CalibrationRecord,
+    ErrorPublic,
+    JobPublic,
+)
+from app.services import calibration as cal_service
 
 router = APIRouter(prefix="/api/v1/calibrations", tags=["calibrations"])
+ERRORS = {401: {"model": ErrorPublic}, 403: {"model": ErrorPublic}}
 
 
-@router.post("", response_model=CalibrationPublic,
-             responses={401: {"model": ErrorPublic}, 403: {"model": ErrorPublic},
-                        422: {"model": ErrorPublic},
-                        501: {"model": ErrorPublic, "description": "calibration not available"}})
+def to_record(session: SessionDep, row: Calibration) -> CalibrationRecord:
+    status, error, progress = cal_crud.status_of(session, row)
+    return CalibrationRecord(
+        id=row.id, asset=cal_crud.gearbox_code(session, row), status=status,
+        progress=progress, error=error, job_id=row.job_id, filename=row.filename,
+        content_hash=row.content_hash, params=dict(row.params or {}), applied=row.applied,
+        created_at=row.created_at, finished_at=row.finished_at,
+        result=CalibrationPublic.model_validate(row.result) if row.result else None)
+
+
+@router.post("", response_model=JobPublic, status_code=202,
+             responses={200: {"model": JobPublic,
+                              "description": "the same calibration is already queued/running"},
+                        413: {"model": ErrorPublic}, 422: {"model": ErrorPublic}, **ERRORS})
 def calibrate(
-    session: SessionDep, settings: SettingsDep, _key: IngestKey,
+    response: Response, session: SessionDep, settings: SettingsDep, _key: IngestKey,
     file: Annotated[UploadFile, File(description="the recording to calibrate against")],
     rpm: Annotated[float | None, Form(gt=0, le=30000)] = None,
     torque_nm: Annotated[float | None, Form(ge=0, le=1e5)] = None,
     fs_hz: Annotated[float | None, Form(gt=0, le=1e6)] = None,
     asset: Annotated[str | None, Form(pattern=ASSET_PATTERN)] = None,
     units: Annotated[str, Form(pattern=r"^(m/s2|g)$")] = "m/s2",
-) -> CalibrationPublic:
-    """Residual, traced effects and error before/after (the ``calibrate --json`` object)."""
+) -> JobPublic:
+    """Queue the closed loop on a recording: 202 with its ``calibration`` job (progress 0..1 at
+    ``GET /api/v1/jobs/{id}``; ``params.calibration_id`` names the record). The job's result,
+    and ``GET /api/v1/calibrations/{id}``, hold the ``calibrate --json`` object. When effects
+    are accepted for an asset they become its calibrated model and its library is rebuilt.
+
+    A file the reader refuses (or too short / long for a calibration) is 422, nothing stored.
+    """
+    filename = check_upload_filename(file.filename)
     data = _read_limited(file, settings.max_upload_bytes, settings.MAX_UPLOAD_MB)
-    gb = assets_crud.get_gearbox(session=session, asset=asset) if asset else None
-    gearbox = analysis.gearbox_for(gb.geometry if gb else None)
-    end_read(session)  # no transaction open during the (long) analysis
-    rec = analysis.read_recording(data, filename=file.filename or "upload", fs_hz=fs_hz,
-                                  units=units, max_bytes=settings.max_upload_bytes)
-    result = analysis.calibrate(rec, rpm=rpm, torque_nm=torque_nm, gearbox=gearbox)
-    out = CalibrationPublic.model_validate(result)
     begin_write(session)
-    gb = assets_crud.ensure_gearbox(session=session, asset=asset) if asset else None
-    session.add(Calibration(gearbox_id=gb.id if gb else None, content_hash=content_hash(data),
-                            result=out.model_dump(mode="json")))
-    return out
+    sub = cal_service.submit(session=session, data=data, filename=filename, asset=asset,
+                             rpm=rpm, torque_nm=torque_nm, fs_hz=fs_hz, units=units,
+                             max_bytes=settings.max_upload_bytes)
+    if not sub.created:
+        response.status_code = 200
+    response.headers["Location"] = f"/api/v1/calibrations/{sub.calibration.id}"
+    return job_public(sub.job)
+
+
+@router.get("", response_model=CalibrationList, responses={404: {"model": ErrorPublic},
+                                                           **ERRORS})
+def list_calibrations(
+    session: SessionDep, _key: ReadKey,
+    asset: Annotated[str | None, Query(pattern=ASSET_PATTERN)] = None,
+    limit: Annotated[int, Query(ge=1, le=1000)] = 100,
+    offset: Annotated[int, Query(ge=0, le=DB_INT_MAX)] = 0,
+) -> CalibrationList:
+    """Calibrations, newest first; ``asset`` keeps those of one gearbox."""
+    gid = None
+    if asset is not None:
+        gb = assets_crud.get_gearbox(session=session, asset=asset)
+        if gb is None:
+            raise HTTPException(404, f"no asset `{asset}`; list them with GET /api/v1/assets")
+        gid = gb.id
+    rows = cal_crud.list_calibrations(session=session, gearbox_id=gid, limit=limit,
+                                      offset=offset)
+    return CalibrationList(items=[to_record(session, r) for r in rows])
+
+
+@router.get("/{calibration_id}", response_model=CalibrationRecord,
+            responses={404: {"model": ErrorPublic}, **ERRORS})
+def get_calibration(session: SessionDep, _key: ReadKey,
+                    calibration_id: Annotated[int, Path(ge=1, le=DB_INT_MAX)]
+                    ) -> CalibrationRecord:
+    row = cal_crud.get_calibration(session=session, calibration_id=calibration_id)
+    if row is None:
+        raise HTTPException(404, f"no calibration with id {calibration_id}")
+    return to_record(session, row)

@@ -21,6 +21,6 @@ def create_simulation(body: SimulationCreate, session: SessionDep, _key: IngestK
     begin_write(session)
     params = body.model_dump()
     gb = assets_crud.get_gearbox(session=session, asset=body.asset) if body.asset else None
-    params["geometry"] = dict(gb.geometry) if gb else {}
+    params["geometry"] = assets_crud.model_overrides(gb) or {}
     job = jobs_crud.create_job(session=session, kind="simulation", params=params)
     return to_public(job)

@@ -42,10 +42,16 @@ document.addEventListener("DOMContentLoaded", () => {
     progress.hidden = false; progress.set(0, "uploading");
     try {
       const { data } = await GW.upload("/calibrations", fd, (phase, frac) => {
-        progress.set(phase === "upload" ? frac : null, phase === "upload" ? `uploading ${Math.round(frac * 100)} %` : "calibrating…");
+        progress.set(phase === "upload" ? frac : null, phase === "upload" ? `uploading ${Math.round(frac * 100)} %` : "queued…");
       });
+      // 202: the calibration runs as a job; follow its progress, then show its result
+      const job = data && data.kind === "calibration" ? await GW.pollJob(data.id,
+        (p, j) => progress.set(p, `${j.status === "queued" ? "queued" : "calibrating"} ${Math.round(p * 100)} %`)) : { result: data };
       progress.set(1, "done");
-      await render(data);
+      const r = Shapes.jobResult(job);
+      if (r.applied) msg.append(GW.note("info", "The effects added are now the calibrated model of asset ",
+        h("strong", {}, String(form.elements.asset.value)), "; its reference library is being rebuilt."));
+      await render(r);
     } catch (err) { progress.hidden = true; GW.showError(msg, err); }
   });
 
