@@ -287,12 +287,14 @@ def compute_signature(job: SignatureJob) -> Signature:
     """Simulate one grid point ``settings.realisations`` times and compute its features.
 
     The pure job function of the library: the same result for the same job on any executor.
-    It calls ``simulator.dynamics.simulate`` (the seed's model, Eq. (1)-(24)) and
-    ``diagnostics.features.compute_features`` (the diagnostic features) and nothing else
-    physical.
+    It calls ``simulator.dynamics.simulate`` (the seed's model, Eq. (1)-(24)), or for a
+    calibrated gearbox (non-empty ``effects``) ``simulator.effects.simulate`` (the same model
+    with the calibrated effects), and ``diagnostics.features.compute_features`` (the
+    diagnostic features) and nothing else physical.
     """
     from diagnostics.features import compute_features
     from simulator.dynamics import simulate
+    from simulator.effects import simulate as simulate_effects
 
     t0 = time.perf_counter()
     gb = job.gearbox
@@ -307,8 +309,12 @@ def compute_signature(job: SignatureJob) -> Signature:
         seed = _realisation_seed(job, r)
         rng = np.random.default_rng(seed)
         gb_r = gb if r == 0 or st.perturbation == 0 else perturbed_gearbox(gb, rng, st.perturbation)
-        res = simulate(gb_r, rpm=job.rpm, torque_nm=job.torque_nm, wear_mm=job.wear_mm,
-                       seconds=seconds, fs_hz=fs, seed=seed)
+        if gb_r.effects:  # a calibrated model: the simulator's effects (issue 6) take part
+            res = simulate_effects(gb_r, rpm=job.rpm, torque_nm=job.torque_nm,
+                                   wear_mm=job.wear_mm, seconds=seconds, fs_hz=fs, seed=seed)
+        else:
+            res = simulate(gb_r, rpm=job.rpm, torque_nm=job.torque_nm, wear_mm=job.wear_mm,
+                           seconds=seconds, fs_hz=fs, seed=seed)
         x = add_sensor_noise(np.asarray(res.accel_m_s2, dtype=float), st.snr_db, rng)
         fset = compute_features(x, fs, pinion_hz=float(res.pinion_hz),
                                 teeth_pinion=gb.gear_pair.teeth_pinion,
@@ -319,7 +325,7 @@ def compute_signature(job: SignatureJob) -> Signature:
             samples.setdefault(name, []).append(values.get(name, float("nan")))
         if r == 0:
             first = _jsonable(fd)
-            motion = str(res.motion)
+            motion = str(getattr(res, "motion", "unknown"))
     return Signature(wear_mm=job.wear_mm, rpm=job.rpm, torque_nm=job.torque_nm, samples=samples,
                      features=first, motion=motion, elapsed_s=time.perf_counter() - t0,
                      index=job.index)
