@@ -212,3 +212,40 @@ def test_calibration_without_asset_applies_nothing(client: TestClient, keys: dic
     rec = client.get(f"/api/v1/calibrations/{cid}", headers={"X-API-Key": keys["read"]}).json()
     assert rec["result"]["effects_added"] and rec["applied"] is False
     assert _count(settings, Job) == 1  # no library build without an asset
+
+
+@pytest.mark.slow
+def test_real_calibration_job_finds_eccentricity_and_calibrates_the_asset(
+        settings: Settings, keys: dict) -> None:
+    """The real closed loop through the API: a recording of the reference gearbox with pinion
+    runout is calibrated as a job; eccentricity is accepted and becomes the asset's model."""
+    import io
+
+    import numpy as np
+
+    from app.main import create_app
+    from simulator import effects as fx
+    from simulator.params import reference_gearbox
+
+    run = fx.simulate(reference_gearbox(), rpm=4380.0, torque_nm=100.0, seconds=0.5,
+                      effects={"eccentricity": {"pinion_um": 15.0, "pinion_phase_rad": 0.4}})
+    x = run.accel_m_s2 + 0.02 * np.std(run.accel_m_s2) * np.random.default_rng(1).standard_normal(
+        run.accel_m_s2.size)
+    buf = io.StringIO()
+    np.savetxt(buf, np.column_stack([np.arange(x.size) / run.fs_hz, x]), fmt="%.7g",
+               delimiter=",", header="time_s,accel_m_s2", comments="")
+    with TestClient(create_app(background=False)) as client:
+        r = _calibrate(client, keys["ingest"], buf.getvalue().encode(), asset="REAL-1",
+                       rpm=4380, torque_nm=100)
+        assert r.status_code == 202, r.text
+        job_id = _run_next(settings, "calibration")
+        h = {"X-API-Key": keys["read"]}
+        job = client.get(f"/api/v1/jobs/{job_id}", headers=h).json()
+        assert job["status"] == "done", job["error"]
+        names = [e["name"] for e in job["result"]["effects_added"]]
+        assert names and names[0] == "eccentricity", job["result"]["candidates"]
+        assert job["result"]["error_after"] < job["result"]["error_before"]
+        asset = client.get("/api/v1/assets/REAL-1", headers=h).json()
+        assert "eccentricity" in asset["calibrated_effects"]
+        assert asset["calibrated_effects"]["eccentricity"]["pinion_um"] > 5.0
+        assert job["result"]["library_job_id"] is not None
