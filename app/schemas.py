@@ -5,7 +5,7 @@ from __future__ import annotations
 import datetime as dt
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 Role = Literal["read", "ingest", "admin"]
 ASSET_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.:-]{0,99}$"
@@ -164,6 +164,65 @@ class SimulationCreate(BaseModel):
     seconds: float = Field(default=1.0, gt=0, le=30)
     fs_hz: float | None = Field(default=None, gt=0, le=1e6)
     asset: str | None = Field(default=None, pattern=ASSET_PATTERN)
+
+
+MAX_RESPONSE_SAMPLES = 200_000  # seconds x fs_hz of one response job
+MAX_SWEEP_PERIODS = 200_000  # points x periods of one bifurcation job
+
+
+class ResponseCreate(BaseModel):
+    """The dynamic response at one operating point (``response`` job): phase plane, Poincaré
+    section, motion class and spectrum summary (seed Fig. 7, 8)."""
+
+    rpm: float = Field(gt=0, le=30000, description="pinion speed, r/min")
+    torque_nm: float = Field(ge=0, le=1e5)
+    wear_mm: float = Field(default=0.0, ge=0, le=2.0)
+    seconds: float = Field(default=0.2, gt=0, le=2.0, description="recorded after the transient")
+    fs_hz: float | None = Field(default=None, ge=1000, le=1e6,
+                                description="default: the gearbox's sampling rate")
+    max_points: int = Field(default=2000, ge=16, le=20000,
+                            description="phase plane and spectrum are decimated to this length")
+    asset: str | None = Field(default=None, pattern=ASSET_PATTERN)
+
+    @model_validator(mode="after")
+    def _bounded(self) -> ResponseCreate:
+        n = self.seconds * (self.fs_hz or 25600.0)
+        if n > MAX_RESPONSE_SAMPLES:
+            raise ValueError(f"`seconds` x `fs_hz` = {n:.0f} samples; at most "
+                             f"{MAX_RESPONSE_SAMPLES} per response")
+        return self
+
+
+class BifurcationCreate(BaseModel):
+    """A bifurcation sweep (``bifurcation`` job, seed Fig. 6): ``points`` values from ``start``
+    to ``stop`` of the pinion shaft frequency (Hz) or the wear depth (mm)."""
+
+    over: Literal["shaft_hz", "wear_mm"]
+    start: float = Field(ge=0, le=500)
+    stop: float = Field(ge=0, le=500)
+    points: int = Field(ge=2, le=400)
+    periods: int = Field(default=200, ge=8, le=2000,
+                         description="recorded mesh periods per value (Poincaré samples)")
+    torque_nm: float = Field(ge=0, le=1e5)
+    rpm: float | None = Field(default=None, gt=0, le=30000,
+                              description="pinion speed of a sweep over wear, r/min")
+    wear_mm: float = Field(default=0.0, ge=0, le=2.0,
+                           description="wear depth of a sweep over shaft frequency, mm")
+    asset: str | None = Field(default=None, pattern=ASSET_PATTERN)
+
+    @model_validator(mode="after")
+    def _consistent(self) -> BifurcationCreate:
+        if self.over == "shaft_hz" and min(self.start, self.stop) <= 0:
+            raise ValueError("`start` and `stop` (shaft frequencies, Hz) must be positive")
+        if self.over == "wear_mm":
+            if max(self.start, self.stop) > 2.0:
+                raise ValueError("`start` and `stop` (wear depths, mm) must lie in [0, 2]")
+            if self.rpm is None:
+                raise ValueError("`rpm` is required for a sweep over `wear_mm`")
+        if self.points * self.periods > MAX_SWEEP_PERIODS:
+            raise ValueError(f"`points` x `periods` = {self.points * self.periods}; at most "
+                             f"{MAX_SWEEP_PERIODS} per sweep")
+        return self
 
 
 class JobPublic(BaseModel):

@@ -187,10 +187,9 @@ def response(*, geometry: Mapping[str, Any] | None, rpm: float, torque_nm: float
     res = run(m, seconds=seconds, fs_hz=fs)
     if progress is not None:
         progress(0.8)
-    f = _features(res.accel_m_s2, fs, rpm=rpm, gearbox=gb)
-    spec = f.spectrum
-    comp = spec["compact"]
-    step = max(1, -(-len(comp["hz"]) // max_points))
+    summary, spec = _spectrum_summary(res.accel_m_s2, fs, pinion_hz=float(res.pinion_hz),
+                                      wheel_hz=float(res.wheel_hz), mesh_hz=float(res.mesh_hz),
+                                      max_points=max_points)
     return {
         "rpm": float(rpm), "torque_nm": float(torque_nm), "wear_mm": float(wear_mm),
         "seconds": float(seconds), "fs_hz": fs, "mesh_hz": float(res.mesh_hz),
@@ -201,13 +200,31 @@ def response(*, geometry: Mapping[str, Any] | None, rpm: float, torque_nm: float
                   "n_samples": int(len(res.mesh_deflection_m))},
         "poincare": {"x": _downsample(res.poincare, max_points),
                      "v": _downsample(res.poincare_velocity, max_points)},
-        "summary": {"rms": float(f.rms), "kurtosis": float(f.kurtosis),
-                    "peak_to_peak": float(f.peak_to_peak)},
-        "spectrum": {"freq_hz": list(comp["hz"])[::step],
-                     "amplitude": list(comp["amplitude"])[::step], "df_hz": spec["df_hz"],
-                     "harmonics": _clean(f.harmonics), "sidebands": _clean(f.sidebands)},
+        "summary": summary, "spectrum": spec,
         "effects": sorted(gb.effects),
     }
+
+
+def _spectrum_summary(x: Any, fs: float, *, pinion_hz: float, wheel_hz: float,
+                      mesh_hz: float, max_points: int) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Global statistics and the spectrum summary (compact spectrum up to 3.5x mesh, mesh
+    harmonics, shaft sidebands) of a short simulated record, by the diagnostics package (no
+    TSA: a response may be shorter than the TSA's 20 wheel revolutions)."""
+    stats = _attr("diagnostics.indicators", "global_stats")(x)
+    spec = _attr("diagnostics.spectrum", "amplitude_spectrum")(x, fs)
+    comp = _attr("diagnostics.spectrum", "compact")(spec, min(3.5 * mesh_hz, fs / 2),
+                                                    points=max_points)
+    harm = _attr("diagnostics.sidebands", "mesh_harmonics")(spec, mesh_hz, pinion_hz)
+    centers = {hh["harmonic"]: hh["hz"] for hh in harm if hh["is_peak"]}
+    sbs = _attr("diagnostics.sidebands", "find_sidebands")(
+        spec, mesh_hz, {"pinion": pinion_hz, "wheel": wheel_hz}, centers)
+    summary = {k: _clean(float(stats[k])) for k in ("rms", "kurtosis", "peak_to_peak",
+                                                    "crest_factor")
+               if k in stats}
+    return summary, {"freq_hz": _clean(list(comp["hz"])),
+                     "amplitude": _clean(list(comp["amplitude"])),
+                     "df_hz": float(spec.df), "harmonics": _clean(harm),
+                     "sidebands": _clean(sbs)}
 
 
 def bifurcation(*, geometry: Mapping[str, Any] | None, over: str, start: float, stop: float,

@@ -26,6 +26,8 @@ REQUIRED = {
     ("GET", "/api/v1/calibrations"): "read",
     ("GET", "/api/v1/calibrations/{calibration_id}"): "read",
     ("POST", "/api/v1/simulations"): "ingest",
+    ("POST", "/api/v1/simulations/responses"): "ingest",
+    ("POST", "/api/v1/simulations/bifurcations"): "ingest",
     ("GET", "/api/v1/jobs"): "read",
     ("GET", "/api/v1/jobs/{job_id}"): "read",
     ("GET", "/api/v1/library"): "read",

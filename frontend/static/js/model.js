@@ -69,9 +69,10 @@ document.addEventListener("DOMContentLoaded", () => {
 
   const values = (form, names) => Object.fromEntries(names.map((n) => [n, Number(form.elements[n].value)]));
 
-  async function runJob(body, bar, msg) {
+  // POST /api/v1/simulations/bifurcations | /responses queue a job; its result is drawn
+  async function runJob(path, body, bar, msg) {
     GW.clear(msg); bar.hidden = false; bar.set(0, "queued");
-    const created = await GW.api("/simulations", { method: "POST", body });
+    const created = await GW.api(path, { method: "POST", body });
     const jobId = Shapes.pick(created, "job_id", "id");
     const job = await GW.pollJob(jobId, (p, j) => bar.set(p, `${j.status || "running"} ${Math.round(p * 100)} %`));
     bar.set(1, "done");
@@ -82,14 +83,16 @@ document.addEventListener("DOMContentLoaded", () => {
     e.preventDefault();
     const over = bifForm.elements.over.value;
     const v = values(bifForm, ["start", "stop", "points", "wear_mm", "shaft_hz", "torque_nm"]);
-    const body = { kind: "bifurcation", over, start: v.start, stop: v.stop, points: Math.round(v.points), torque_nm: v.torque_nm };
+    const body = { over, start: v.start, stop: v.stop, points: Math.round(v.points), torque_nm: v.torque_nm };
     if (over === "shaft_hz") body.wear_mm = v.wear_mm; else body.rpm = v.shaft_hz * 60;
     try {
-      const r = await runJob(body, bifProgress, bifMsg);
+      const r = await runJob("/simulations/bifurcations", body, bifProgress, bifMsg);
       const pts = r.points || [];
-      if (!pts.length) { bifMsg.append(GW.note("warn", "The service returned no bifurcation points: its job runner does not know the `bifurcation` job kind in this build.")); return; }
+      if (!pts.length) { bifMsg.append(GW.note("warn", "The sweep returned no points.")); return; }
       const xs = []; const ys = [];
-      for (const p of pts) for (const y of (p.poincare || [])) { xs.push(p.value); ys.push(Array.isArray(y) ? y[0] : y); }
+      for (const p of pts) for (const y of (p.poincare_m || p.poincare || [])) { xs.push(p.value); ys.push(Array.isArray(y) ? y[0] : y); }
+      const classes = [...new Set(pts.map((p) => p.motion))].join(", ");
+      bifMsg.append(GW.note("info", `${pts.length} points, ${r.periods || "?"} mesh periods each; motion classes: `, h("strong", { id: "bif-classes" }, classes)));
       await Plots.lines(bifPlot, [{ x: xs, y: ys.map((y) => y * 1e6), mode: "markers", size: 2, color: "#102a43" }],
         { title: "bifurcation: Poincaré samples of the relative mesh displacement",
           xlabel: over === "shaft_hz" ? "pinion shaft frequency, Hz" : "wear depth, mm", ylabel: "x at each mesh period, µm" });
@@ -100,9 +103,9 @@ document.addEventListener("DOMContentLoaded", () => {
     e.preventDefault();
     const v = values(ptForm, ["shaft_hz", "wear_mm", "torque_nm"]);
     try {
-      const r = await runJob({ kind: "response", rpm: v.shaft_hz * 60, wear_mm: v.wear_mm, torque_nm: v.torque_nm }, ptProgress, ptMsg);
+      const r = await runJob("/simulations/responses", { rpm: v.shaft_hz * 60, wear_mm: v.wear_mm, torque_nm: v.torque_nm }, ptProgress, ptMsg);
       const ph = r.phase || {}; const pc = r.poincare || {};
-      if (!ph.x) ptMsg.append(GW.note("warn", "The service returned a summary without the trajectory: its `simulation` job does not return the phase plane in this build."));
+      if (!ph.x) ptMsg.append(GW.note("warn", "The response came back without the trajectory."));
       ptMsg.append(GW.note("info", "motion class: ", h("strong", { id: "pt-motion" }, r.motion || "–")));
       await Plots.lines(ptPlot, [
         { x: (ph.x || []).map((x) => x * 1e6), y: ph.v || [], name: "trajectory", color: "#90a4ae", width: 0.7 },
