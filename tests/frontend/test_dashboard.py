@@ -190,3 +190,32 @@ def test_layout_fits_and_screenshots(browser, live_server, seeded, width, height
             assert_clean(w, f"{path}@{width}")
         finally:
             w.page.context.close()
+
+
+def test_model_page_runs_bifurcation_and_response_jobs(browser, live_server) -> None:
+    """The model explorer queues a real ``bifurcation`` and a real ``response`` job, follows
+    their progress and draws the results (small sizes: a few seconds of simulation)."""
+    w = open_watched(browser, live_server)
+    try:
+        w.page.goto(live_server.url + "/model.html")
+        settle(w)
+        w.page.fill("#bif-form [name=points]", "3")
+        w.page.click("#bif-form button[type=submit]")
+        w.page.locator("#bif-classes").wait_for(timeout=90_000)
+        classes = set(w.page.locator("#bif-classes").inner_text().split(", "))
+        assert classes <= {"period-1", "period-2", "period-n", "quasi-periodic", "chaotic"}
+        n = w.page.evaluate("document.querySelector('#bifurcation').data[0].x.length")
+        assert n == 3 * 200  # 3 speeds x the default 200 Poincaré samples
+        w.page.fill("#pt-form [name=shaft_hz]", "45")
+        w.page.click("#pt-form button[type=submit]")
+        w.page.wait_for_function(
+            "() => { const m = document.querySelector('#pt-motion');"
+            " return m && m.textContent !== '–'; }", timeout=90_000)
+        motion = w.page.locator("#pt-motion").inner_text()
+        assert motion in ("period-1", "period-2", "period-n", "quasi-periodic", "chaotic")
+        traces = w.page.evaluate(
+            "document.querySelector('#phase').data.map((t) => t.x.length)")
+        assert traces[0] > 100 and traces[1] > 100  # trajectory and Poincaré points
+        assert_clean(w, "model jobs")
+    finally:
+        w.page.context.close()
