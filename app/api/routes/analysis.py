@@ -16,7 +16,7 @@ from fastapi import APIRouter, HTTPException, Query
 from pydantic import BaseModel
 
 from app.api.deps import ReadKey, SessionDep, SettingsDep
-from app.api.routes.recordings import _get
+from app.api.routes.recordings import RecordingId, _get
 from app.crud import recordings as rec_crud
 from app.db.models import Gearbox
 from app.schemas import ErrorPublic
@@ -94,7 +94,8 @@ def _tsa_curve(avg) -> TsaCurve:
 @router.get("/{recording_id}/analysis", response_model=AnalysisPublic,
             responses={401: {"model": ErrorPublic}, 403: {"model": ErrorPublic},
                        404: {"model": ErrorPublic}, 409: {"model": ErrorPublic}})
-def get_analysis(recording_id: int, session: SessionDep, settings: SettingsDep, _key: ReadKey,
+def get_analysis(recording_id: RecordingId, session: SessionDep, settings: SettingsDep,
+                 _key: ReadKey,
                  fmax_hz: Annotated[float | None, Query(gt=0)] = None) -> AnalysisPublic:
     """Waveform, spectrogram, envelope spectrum, TSA and phase plane of a stored recording."""
     rec = _get(session, recording_id)
