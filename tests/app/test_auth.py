@@ -21,8 +21,13 @@ REQUIRED = {
     ("POST", "/api/v1/assets"): "admin",
     ("GET", "/api/v1/assets/{asset}"): "read",
     ("GET", "/api/v1/assets/{asset}/trend"): "read",
+    ("DELETE", "/api/v1/assets/{asset}/calibration"): "admin",
     ("POST", "/api/v1/calibrations"): "ingest",
+    ("GET", "/api/v1/calibrations"): "read",
+    ("GET", "/api/v1/calibrations/{calibration_id}"): "read",
     ("POST", "/api/v1/simulations"): "ingest",
+    ("POST", "/api/v1/simulations/responses"): "ingest",
+    ("POST", "/api/v1/simulations/bifurcations"): "ingest",
     ("GET", "/api/v1/jobs"): "read",
     ("GET", "/api/v1/jobs/{job_id}"): "read",
     ("GET", "/api/v1/library"): "read",
@@ -41,7 +46,7 @@ def _routes(client: TestClient) -> set[tuple[str, str]]:
 
 def _call(client: TestClient, method: str, path: str, key: str | None):
     url = (path.replace("{recording_id}", "1").replace("{asset}", "A1")
-           .replace("{job_id}", "j").replace("{prefix}", "p"))
+           .replace("{job_id}", "j").replace("{calibration_id}", "1").replace("{prefix}", "p"))
     headers = {"X-API-Key": key} if key else {}
     return client.request(method, url, headers=headers)
 
