@@ -44,6 +44,9 @@ class Settings(BaseSettings):
                                     "per API key (or client address); 0 = off")
     RATE_LIMIT_BURST: int = Field(default=200, ge=1, description="requests a caller may send "
                                   "at once before the sustained rate applies")
+    CALIBRATION_WAIT_S: float = Field(default=120.0, gt=0, le=3600, description="how long "
+                                      "POST /api/v1/calibrations waits for the result before "
+                                      "answering 202 with the job")
     JOB_WORKERS: int = Field(default=1, ge=1, le=64,
                              description="local worker processes for simulation jobs")
     # condition classes of the wear matcher (issue 5): healthy < HEALTHY <= early_wear < EARLY

@@ -52,6 +52,16 @@ def claim_next_job(*, session: Session, owner: str, kinds: list[str] | None = No
     return None
 
 
+def claim_job(*, session: Session, job_id: str, owner: str) -> bool:
+    """Move the queued job ``job_id`` to running for ``owner``; False if someone else has it."""
+    now = utcnow()
+    res = session.execute(
+        update(Job).where(Job.id == job_id, Job.status == "queued")
+        .values(status="running", lease_owner=owner, heartbeat_at=now, updated_at=now,
+                attempts=Job.attempts + 1))
+    return res.rowcount == 1
+
+
 def set_progress(*, session: Session, job_id: str, progress: float) -> None:
     p = min(max(float(progress), 0.0), 1.0)
     now = utcnow()

@@ -11,6 +11,8 @@ say so (:func:`app.services.analysis.diagnosis_model`).
 
 from __future__ import annotations
 
+import os
+import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -74,6 +76,28 @@ def submit(*, session: Session, data: bytes, filename: str, asset: str | None,
     cal.job_id = job.id
     session.flush()
     return Submitted(cal, job, True)
+
+
+def run_or_wait(*, settings: Any, job_id: str, timeout_s: float) -> Job:
+    """Run the queued job ``job_id`` in this thread (the synchronous ``POST``), or, when a
+    worker has claimed it already, wait for it up to ``timeout_s``; the job row as it ends."""
+    from app.services import worker
+
+    url = settings.database_url
+    with session_scope(url) as s:
+        claimed = jobs_crud.claim_job(session=s, job_id=job_id, owner=f"request:{os.getpid()}")
+    if claimed:
+        worker.execute_job(job_id, url)
+    deadline = time.monotonic() + timeout_s
+    while True:
+        with session_scope(url, write=False) as s:
+            job = jobs_crud.get_job(session=s, job_id=job_id)
+            if job is None:
+                raise ValueError(f"job {job_id} vanished")
+            if job.status in ("done", "failed") or time.monotonic() >= deadline:
+                s.expunge(job)
+                return job
+        time.sleep(0.25)
 
 
 def merged_effects(current: Mapping[str, Any], result: Mapping[str, Any]) -> dict[str, Any]:

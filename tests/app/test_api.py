@@ -120,9 +120,10 @@ def test_trend_with_hysteresis(client: TestClient, keys: dict) -> None:
 
 
 def test_calibration_is_accepted_as_a_job(client: TestClient, keys: dict) -> None:
-    """202 at once with a queued ``calibration`` job (the loop runs in a worker: see
-    test_calibration_jobs.py); the record is readable before it has run."""
-    r = client.post("/api/v1/calibrations", headers={"X-API-Key": keys["ingest"]},
+    """With ``Prefer: respond-async``: 202 at once with a queued ``calibration`` job (the loop
+    runs in a worker: see test_calibration_jobs.py); the record is readable before it has run."""
+    r = client.post("/api/v1/calibrations",
+                    headers={"X-API-Key": keys["ingest"], "Prefer": "respond-async"},
                     files={"file": ("c.csv", sine_csv(1.0, seconds=0.06), "text/csv")},
                     data={"asset": "GB-C", "rpm": "4380"})
     assert r.status_code == 202, r.text

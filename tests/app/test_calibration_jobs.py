@@ -22,8 +22,10 @@ QUIET = sine_csv(1.0, seconds=0.06)  # RMS 0.71: the stand-in adds no effect
 ECCENTRIC = sine_csv(3 * ECCENTRIC_RMS, seconds=0.06)  # RMS 10.6: "eccentricity"
 
 
-def _calibrate(client: TestClient, key: str, data: bytes, **form: object):
-    return client.post("/api/v1/calibrations", headers={"X-API-Key": key},
+def _calibrate(client: TestClient, key: str, data: bytes, *, wait: bool = False,
+               **form: object):
+    headers = {"X-API-Key": key} if wait else {"X-API-Key": key, "Prefer": "respond-async"}
+    return client.post("/api/v1/calibrations", headers=headers,
                        files={"file": ("cal.csv", data, "text/csv")},
                        data={k: str(v) for k, v in form.items()})
 
@@ -89,6 +91,33 @@ def test_calibration_is_queued_run_as_a_job_and_stored(client: TestClient, keys:
     assert (asset["calibrated_effects"], asset["calibration_id"]) == ({}, None)
     with session_scope(settings.database_url, write=False) as s:
         assert s.query(Job).filter(Job.kind == "library_build").count() == 0
+
+
+def test_without_prefer_the_request_answers_the_calibrate_object(
+        client: TestClient, keys: dict, settings: Settings,
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """interfaces.md: ``POST /api/v1/calibrations`` -> the ``calibrate --json`` object."""
+    r = _calibrate(client, keys["ingest"], ECCENTRIC, wait=True, asset="GB-5", rpm=4380)
+    assert r.status_code == 200, r.text
+    out = r.json()
+    assert {"metric", "error_before", "error_after", "effects_added", "candidates"} <= set(out)
+    assert [e["name"] for e in out["effects_added"]] == ["eccentricity"]
+    cid = int(r.headers["location"].rsplit("/", 1)[1])
+    h = {"X-API-Key": keys["read"]}
+    rec = client.get(f"/api/v1/calibrations/{cid}", headers=h).json()
+    assert rec["status"] == "done" and rec["applied"] is True
+    assert rec["result"]["error_after"] == out["error_after"]
+    job = client.get(f"/api/v1/jobs/{rec['job_id']}", headers=h).json()
+    assert (job["status"], job["progress"]) == ("done", 1.0)
+    # it was applied like a queued one: the asset's model, and its library rebuild queued
+    asset = client.get("/api/v1/assets/GB-5", headers=h).json()
+    assert asset["calibrated_effects"] == {"eccentricity": out["effects_added"][0]["parameters"]}
+    with session_scope(settings.database_url, write=False) as s:
+        assert s.query(Job).filter(Job.kind == "library_build").count() == 1
+    # a calibration that fails on an accepted file: 422 with its reason, recorded as failed
+    monkeypatch.setenv("GEARWATCH_FAKE_CAL_FAIL", "1")
+    r = _calibrate(client, keys["ingest"], QUIET, wait=True, asset="GB-5")
+    assert r.status_code == 422 and "told to fail" in r.json()["detail"]
 
 
 def test_bad_file_is_422_and_nothing_stored(client: TestClient, keys: dict,

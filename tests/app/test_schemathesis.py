@@ -94,7 +94,9 @@ def test_no_server_error(label: str, operations: dict[str, object],
     @settings(max_examples=MAX_EXAMPLES, deadline=None, database=None,
               suppress_health_check=list(HealthCheck))
     def run(case) -> None:  # noqa: ANN001
-        resp = case.call(headers={"X-API-Key": key})
+        # Prefer: calibrations are queued, not run (a real one takes 30 s); the synchronous
+        # path is tested in test_calibration_jobs
+        resp = case.call(headers={"X-API-Key": key, "Prefer": "respond-async"})
         key_ = (case.method.upper(), case.operation.path)
         TALLY[(*key_, resp.status_code)] += 1
         assert resp.status_code < 500, (

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from typing import Annotated
 
-from fastapi import APIRouter, File, Form, HTTPException, Path, Query, Response, UploadFile
+from fastapi import APIRouter, File, Form, Header, HTTPException, Path, Query, Response, UploadFile
 
 from app.api.deps import IngestKey, ReadKey, SessionDep, SettingsDep
 from app.api.routes.jobs import to_public as job_public
@@ -25,6 +25,7 @@ from app.schemas import (
     JobPublic,
 )
 from app.services import calibration as cal_service
+from simulator.errors import InputError
 
 router = APIRouter(prefix="/api/v1/calibrations", tags=["calibrations"])
 ERRORS = {401: {"model": ErrorPublic}, 403: {"model": ErrorPublic}}
@@ -40,9 +41,11 @@ def to_record(session: SessionDep, row: Calibration) -> CalibrationRecord:
         result=CalibrationPublic.model_validate(row.result) if row.result else None)
 
 
-@router.post("", response_model=JobPublic, status_code=202,
-             responses={200: {"model": JobPublic,
-                              "description": "the same calibration is already queued/running"},
+@router.post("", response_model=CalibrationPublic | JobPublic, status_code=200,
+             responses={200: {"model": CalibrationPublic,
+                              "description": "the `calibrate --json` object (interfaces.md)"},
+                        202: {"model": JobPublic, "description": "queued (with `Prefer: "
+                              "respond-async`, or when it outlasts the wait): follow the job"},
                         413: {"model": ErrorPublic}, 422: {"model": ErrorPublic}, **ERRORS})
 def calibrate(
     response: Response, session: SessionDep, settings: SettingsDep, _key: IngestKey,
@@ -52,13 +55,21 @@ def calibrate(
     fs_hz: Annotated[float | None, Form(gt=0, le=1e6)] = None,
     asset: Annotated[str | None, Form(pattern=ASSET_PATTERN)] = None,
     units: Annotated[str, Form(pattern=r"^(m/s2|g)$")] = "m/s2",
-) -> JobPublic:
-    """Queue the closed loop on a recording: 202 with its ``calibration`` job (progress 0..1 at
-    ``GET /api/v1/jobs/{id}``; ``params.calibration_id`` names the record). The job's result,
-    and ``GET /api/v1/calibrations/{id}``, hold the ``calibrate --json`` object. When effects
-    are accepted for an asset they become its calibrated model and its library is rebuilt.
+    prefer: Annotated[str | None, Header(description="`respond-async`: answer 202 with the job "
+                                         "at once (RFC 7240)")] = None,
+) -> CalibrationPublic | JobPublic:
+    """The closed loop on a recording: residual, traced effects, error before and after.
 
-    A file the reader refuses (or too short / long for a calibration) is 422, nothing stored.
+    By default the request waits for the result and answers 200 with the ``calibrate --json``
+    object of interfaces.md. With ``Prefer: respond-async`` (the dashboard), or when the
+    calibration outlasts ``GEARWATCH_CALIBRATION_WAIT_S``, it answers 202 with the
+    ``calibration`` job (progress 0..1 at ``GET /api/v1/jobs/{id}``; ``params.calibration_id``
+    and the ``Location`` header name the record, ``GET /api/v1/calibrations/{id}``). Either
+    way the recording and the result are stored, and effects accepted for an asset become its
+    calibrated model (its library is rebuilt).
+
+    A file the reader refuses (or too short / long for a calibration) is 422, nothing stored;
+    a calibration that fails on an accepted file is 422 with its reason.
     """
     filename = check_upload_filename(file.filename)
     data = _read_limited(file, settings.max_upload_bytes, settings.MAX_UPLOAD_MB)
@@ -66,10 +77,19 @@ def calibrate(
     sub = cal_service.submit(session=session, data=data, filename=filename, asset=asset,
                              rpm=rpm, torque_nm=torque_nm, fs_hz=fs_hz, units=units,
                              max_bytes=settings.max_upload_bytes)
-    if not sub.created:
-        response.status_code = 200
+    session.commit()  # the job is durable before any work starts
     response.headers["Location"] = f"/api/v1/calibrations/{sub.calibration.id}"
-    return job_public(sub.job)
+    if prefer is not None and "respond-async" in prefer.lower():
+        response.status_code = 202 if sub.created else 200
+        return job_public(sub.job)
+    job = cal_service.run_or_wait(settings=settings, job_id=sub.job.id,
+                                  timeout_s=settings.CALIBRATION_WAIT_S)
+    if job.status == "done" and job.result:
+        return CalibrationPublic.model_validate(job.result)
+    if job.status == "failed":
+        raise InputError(f"the calibration failed: {job.error or 'no reason given'}")
+    response.status_code = 202  # still running elsewhere: follow the job
+    return job_public(job)
 
 
 @router.get("", response_model=CalibrationList, responses={404: {"model": ErrorPublic},

@@ -43,7 +43,7 @@ document.addEventListener("DOMContentLoaded", () => {
     try {
       const { data } = await GW.upload("/calibrations", fd, (phase, frac) => {
         progress.set(phase === "upload" ? frac : null, phase === "upload" ? `uploading ${Math.round(frac * 100)} %` : "queued…");
-      });
+      }, { Prefer: "respond-async" });
       // 202: the calibration runs as a job; follow its progress, then show its result
       const job = data && data.kind === "calibration" ? await GW.pollJob(data.id,
         (p, j) => progress.set(p, `${j.status === "queued" ? "queued" : "calibrating"} ${Math.round(p * 100)} %`)) : { result: data };

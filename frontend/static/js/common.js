@@ -93,11 +93,12 @@ const GW = (() => {
   }
 
   /** Multipart upload with progress (XMLHttpRequest: fetch has no upload progress). */
-  function upload(path, form, onProgress) {
+  function upload(path, form, onProgress, headers = {}) {
     return new Promise((resolve, reject) => {
       const xhr = new XMLHttpRequest();
       xhr.open("POST", API + path);
       xhr.setRequestHeader("Accept", "application/json");
+      for (const [k, v] of Object.entries(headers)) xhr.setRequestHeader(k, v);
       const key = getKey();
       if (key) xhr.setRequestHeader("X-API-Key", key);
       xhr.upload.onprogress = (e) => { if (e.lengthComputable) onProgress("upload", e.loaded / e.total); };
