@@ -32,7 +32,7 @@ services:
       postgres:
         condition: service_healthy
       dask-scheduler:
-        condition: service_started
+        condition: service_healthy
     healthcheck:
       test: ["CMD", "curl", "-fsS", "http://127.0.0.1:8000/healthz"]
       interval: 30s
@@ -54,7 +54,10 @@ services:
       postgres:
         condition: service_healthy
       dask-scheduler:
-        condition: service_started
+        condition: service_healthy
+    # no HTTP port: the image's /healthz check (port 8000) does not apply
+    healthcheck:
+      disable: true
 
   dask-scheduler:
     <<: *gearwatch
@@ -62,13 +65,25 @@ services:
     ports:
       - "8786:8786"
       - "8787:8787"
+    healthcheck:
+      test: ["CMD", "curl", "-fsS", "http://127.0.0.1:8787/health"]
+      interval: 10s
+      timeout: 5s
+      retries: 6
 
   dask-worker:
     <<: *gearwatch
-    command: ["dask", "worker", "tcp://dask-scheduler:8786", "--nthreads", "1", "--nworkers", "1"]
+    # one single-threaded worker per container; more with `docker compose up --scale dask-worker=N`
+    command: ["dask", "worker", "tcp://dask-scheduler:8786", "--nthreads", "1", "--nworkers", "1",
+              "--dashboard-address", ":8788"]
     depends_on:
       dask-scheduler:
-        condition: service_started
+        condition: service_healthy
+    healthcheck:
+      test: ["CMD", "curl", "-fsS", "http://127.0.0.1:8788/health"]
+      interval: 30s
+      timeout: 5s
+      retries: 3
 
   postgres:
     image: postgres:16

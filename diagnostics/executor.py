@@ -140,9 +140,23 @@ class DaskExecutor:
 
     def map(self, fn: Callable[[T], R], items: Sequence[T], *,
             progress: ProgressCallback | None = None) -> list[R]:
+        # pure=False: every job is submitted even if two are equal (they carry their own seeds).
+        # Inside a Dask task (a service job run on the cluster that builds a library) this
+        # thread gives up its worker slot while it waits, so the sub-jobs can run on the same
+        # worker; otherwise a cluster with one single-threaded worker would deadlock.
+        seceded = _secede_if_in_task()
+        try:
+            return self._map(fn, items, progress)
+        finally:
+            if seceded:
+                from distributed import rejoin
+
+                rejoin()
+
+    def _map(self, fn: Callable[[T], R], items: Sequence[T],
+             progress: ProgressCallback | None) -> list[R]:
         from distributed import as_completed as dask_as_completed
 
-        # pure=False: every job is submitted even if two are equal (they carry their own seeds).
         with self._client.as_current():
             futures = [self._client.submit(fn, item, pure=False) for item in items]
             index = {f.key: i for i, f in enumerate(futures)}
@@ -161,6 +175,23 @@ class DaskExecutor:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def _secede_if_in_task() -> bool:
+    """Leave the worker's thread pool when called from inside a running Dask task."""
+    try:
+        from distributed import get_worker, secede
+    except ImportError:
+        return False
+    try:
+        get_worker()
+    except ValueError:  # not in a Dask worker
+        return False
+    try:
+        secede()
+    except (KeyError, ValueError, AttributeError):  # a worker thread, but not a task's
+        return False
+    return True
 
 
 def make_executor(scheduler: str | None = None, *,

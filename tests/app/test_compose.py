@@ -115,3 +115,26 @@ def test_dask_commands_accept_their_flags(name):
         sched = SERVICES["dask-scheduler"]["command"]
         assert argv[2].endswith(":" + sched[sched.index("--port") + 1])
         assert _env(SERVICES["api"])["GEARWATCH_DASK_SCHEDULER"] == argv[2]
+
+
+@pytest.mark.parametrize("name", sorted(n for n in EXPECTED if n != "postgres"))
+def test_healthchecks_probe_a_port_the_service_listens_on(name):
+    """Every service runs the image, whose HEALTHCHECK probes the API's port: a service that
+    is not the API must disable it or probe one of its own ports, else it is never healthy."""
+    svc = SERVICES[name]
+    for dep, cond in svc.get("depends_on", {}).items():
+        if cond.get("condition") == "service_healthy":
+            dhc = SERVICES[dep].get("healthcheck", {})
+            assert dhc and not dhc.get("disable"), f"{name} waits for {dep} to be healthy"
+    hc = svc.get("healthcheck")
+    assert hc is not None, f"{name}: inherits the image's /healthz check on the API port"
+    if hc.get("disable"):
+        assert name not in {"api", "dask-scheduler"}, f"{name}: others wait for it to be healthy"
+        return
+    probe = " ".join(hc["test"])
+    m = re.search(r"http://127\.0\.0\.1:(\d+)(/\S*)", probe)
+    assert m, f"{name}: healthcheck {probe!r} probes no local HTTP port"
+    argv = svc["command"]
+    listens = {argv[i + 1].rsplit(":", 1)[-1] for i, tok in enumerate(argv[:-1])
+               if tok in ("--port", "--dashboard-address")}
+    assert m.group(1) in listens, f"{name}: probes port {m.group(1)}, listens on {listens}"

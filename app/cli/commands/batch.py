@@ -25,11 +25,16 @@ def register(app: typer.Typer) -> None:
         from app.core.config import get_settings
         from app.db.session import migrate
         from app.services.batch import run_batch
+        from app.services.worker import SETTLE_S
 
         settings = get_settings()
         migrate(settings.database_url)
+        # watching an inbox: a file modified in the last SETTLE_S may still be being copied in,
+        # so it waits for the next scan (one-shot runs take every file as it is)
+        min_age_s = SETTLE_S if watch else 0.0
         while True:
-            report = run_batch(settings=settings, directory=directory, workers=workers)
+            report = run_batch(settings=settings, directory=directory, workers=workers,
+                               min_age_s=min_age_s)
             if as_json:
                 typer.echo(json.dumps(report))
             else:
