@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import fcntl
+import os
 import threading
 from collections.abc import Iterator
 from pathlib import Path
@@ -82,6 +83,19 @@ def get_engine(url: str) -> Engine:
                 eng = create_engine(url, pool_pre_ping=True, pool_size=10, max_overflow=10)
             _engines[url] = eng
         return eng
+
+
+def _forget_pools_after_fork() -> None:
+    """In a forked child, drop the inherited connection pools without closing them: their
+    sockets belong to the parent (a PostgreSQL connection used by two processes corrupts both
+    sessions: "server closed the connection unexpectedly"); the child opens its own."""
+    global _lock
+    _lock = threading.Lock()  # another thread may have held it at fork time
+    for eng in _engines.values():
+        eng.dispose(close=False)
+
+
+os.register_at_fork(after_in_child=_forget_pools_after_fork)
 
 
 def session_factory(url: str) -> sessionmaker[Session]:
