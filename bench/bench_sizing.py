@@ -110,8 +110,13 @@ def main() -> int:
         from app.core.config import get_settings
         from app.db.session import migrate
         from app.services import library_store as store
-        from diagnostics.library import LibraryGrid, SignatureSettings, default_grid
-        from diagnostics.library import compute_signature, signature_jobs
+        from diagnostics.library import (
+            LibraryGrid,
+            SignatureSettings,
+            compute_signature,
+            default_grid,
+            signature_jobs,
+        )
         from simulator.params import reference_gearbox
 
         get_settings.cache_clear()
