@@ -10,7 +10,8 @@ Measured in one run, every timed part pinned to one CPU (``os.sched_setaffinity`
 3. ``gearwatch batch --workers 1``'s loop (``run_batch``) over ``--n`` new files: recordings/s;
 4. ``gearwatch serve --workers 1`` pinned to one core, fed by 4 concurrent HTTP clients on the
    other core: recordings/s through the API;
-5. the bytes one recording takes (file, zlib-compressed blob, and the database's growth);
+5. the bytes one recording takes (file, zlib-compressed blob, and the database's growth, with
+   ``GEARWATCH_BLOB_COMPRESSION`` none and zlib: PostgreSQL compresses large values itself);
 
 then the arithmetic for ``--trains`` x ``--gearboxes`` x ``--per-day`` recordings a day.
 The recording is bench_api.py's 2 s / 25.6 kHz CSV. The machine is shared: the load average is
@@ -177,6 +178,22 @@ def main() -> int:
         print(f"batch      : {a.n} recordings in {batch_s:.1f} s = {batch_rate:.1f} recordings/s"
               f" on 1 core ({batch_rate * inproc:.2f}x the in-process baseline)")
 
+        # the same with zlib blobs (GEARWATCH_BLOB_COMPRESSION=zlib), a quarter as many files
+        nz = max(a.n // 4, 1)
+        inbox_z = tmp / "inbox-zlib"
+        inbox_z.mkdir()
+        for i in range(nz):
+            (inbox_z / f"z{i:05d}.csv").write_bytes(variant(base, 400000 + i))
+            (inbox_z / f"z{i:05d}.csv.json").write_text(side)
+        zset = settings.model_copy(update={"BLOB_COMPRESSION": "zlib"})
+        t1 = time.perf_counter()
+        rep = run_batch(settings=zset, directory=inbox_z, workers=1)
+        zbatch_s = time.perf_counter() - t1
+        size2 = db_bytes(url)
+        assert rep["processed"] == nz, rep
+        print(f"batch zlib : {nz} recordings in {zbatch_s:.1f} s = {nz / zbatch_s:.1f} "
+              f"recordings/s on 1 core (GEARWATCH_BLOB_COMPRESSION=zlib)")
+
         # 4. API, one uvicorn worker pinned to one core; clients on the other
         port = free_port()
         srv = subprocess.Popen(["taskset", "-c", str(cpu), sys.executable, "-m", "app.cli",
@@ -226,9 +243,10 @@ def main() -> int:
         # 5. storage
         z = len(zlib.compress(base, 1))
         per_rec_db = (size1 - size0) / a.n
+        per_rec_z = (size2 - size1) / nz
         print(f"storage    : file {len(base) / 1e6:.2f} MB, zlib blob {z / 1e6:.2f} MB; database "
-              f"growth {per_rec_db / 1e6:.2f} MB per recording (GEARWATCH_BLOB_COMPRESSION="
-              f"{settings.BLOB_COMPRESSION})")
+              f"growth per recording {per_rec_db / 1e6:.2f} MB (BLOB_COMPRESSION=none), "
+              f"{per_rec_z / 1e6:.2f} MB (zlib)")
 
         # fleet arithmetic
         per_day = a.trains * a.gearboxes * a.per_day
@@ -244,8 +262,8 @@ def main() -> int:
               f"{need / rate:.3f} cores busy")
         print(f"             storage: {per_day:.0f} x {per_rec_db / 1e6:.2f} MB = "
               f"{per_day * per_rec_db / 1e9:.1f} GB/day = {365 * per_day * per_rec_db / 1e12:.2f}"
-              f" TB/year (zlib blobs: about {per_day * (per_rec_db - len(base) + z) / 1e9:.1f} "
-              f"GB/day)")
+              f" TB/year (zlib: {per_day * per_rec_z / 1e9:.1f} GB/day = "
+              f"{365 * per_day * per_rec_z / 1e12:.2f} TB/year)")
         lib_core_s = DEFAULT_POINTS * per_pt
         print(f"             library: {lib_core_s:.0f} core-s per distinct gearbox model; "
               f"{per_day / a.per_day:.0f} individually calibrated models = "
