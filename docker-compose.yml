@@ -62,9 +62,11 @@ services:
   dask-scheduler:
     <<: *gearwatch
     command: ["dask", "scheduler", "--host", "0.0.0.0", "--port", "8786", "--dashboard-address", ":8787"]
+    # The Dask protocol has no authentication (a client can run any code on the workers):
+    # published on the host's loopback only; remote workers need TLS or a private network.
     ports:
-      - "8786:8786"
-      - "8787:8787"
+      - "127.0.0.1:8786:8786"
+      - "127.0.0.1:8787:8787"
     healthcheck:
       test: ["CMD", "curl", "-fsS", "http://127.0.0.1:8787/health"]
       interval: 10s

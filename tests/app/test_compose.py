@@ -138,3 +138,10 @@ def test_healthchecks_probe_a_port_the_service_listens_on(name):
     listens = {argv[i + 1].rsplit(":", 1)[-1] for i, tok in enumerate(argv[:-1])
                if tok in ("--port", "--dashboard-address")}
     assert m.group(1) in listens, f"{name}: probes port {m.group(1)}, listens on {listens}"
+
+
+def test_dask_ports_are_not_published_beyond_loopback():
+    """The Dask protocol is unauthenticated (a client runs arbitrary code on the workers)."""
+    for name in ("dask-scheduler", "dask-worker"):
+        for p in SERVICES[name].get("ports", []):
+            assert str(p).startswith("127.0.0.1:"), f"{name} publishes {p} on every interface"
