@@ -1,4 +1,4 @@
-"""``python -m app.cli``: the gearwatch command line."""
+"""``python -m app.cli`` is the ``gearwatch`` console script (as is ``python -m app``)."""
 
 from app.cli import main
 
