@@ -217,3 +217,38 @@ def test_model_page_runs_bifurcation_and_response_jobs(browser, live_server) -> 
         assert_clean(w, "model jobs")
     finally:
         w.page.context.close()
+
+
+def test_context_page_interpolates_the_library_to_the_operating_point(browser, live_server,
+                                                                      seeded) -> None:
+    """The library curves are those of the recording's own operating point (4380 r/min,
+    100 N m), interpolated between grid levels as the matcher does, not the nearest level."""
+    import math
+
+    from app.crud import library as lib_crud
+    from app.db.session import dispose_engines, session_scope
+    from app.services.analysis import gearbox_for
+    from diagnostics.library import library_key
+
+    def rms(w: float, rpm: float, t: float) -> float:  # linear in speed and in log torque
+        return 1.0 + w + rpm / 3000.0 + 0.5 * math.log(t / 100.0)
+
+    sigs = [{"wear_mm": w, "rpm": r, "torque_nm": t, "features": {
+        "rms": rms(w, r, t), "kurtosis": 3.0, "peak_to_peak": 5.0, "sideband_index": 0.1},
+        "spread": {"rms": 0.05}} for w in (0.0, 0.2, 0.4) for r in (3000.0, 6000.0)
+        for t in (100.0, 1000.0)]
+    url = live_server.env["GEARWATCH_DATABASE_URL"]
+    with session_scope(url) as s:  # signatures only: no complete library, diagnoses unchanged
+        lib_crud.replace_signatures(session=s, model_hash=library_key(gearbox_for(None)),
+                                    signatures=sigs)
+    dispose_engines()
+    w = open_watched(browser, live_server)
+    try:
+        w.page.goto(f"{live_server.url}/context.html?id={seeded['recording_id']}")
+        settle(w)
+        assert "interpolated to 4380 r/min, 100 N m" in w.page.locator("#op-point").inner_text()
+        y = w.page.evaluate("document.getElementById('ctx-rms').data[1].y")
+        assert y == pytest.approx([rms(x, RPM, 100.0) for x in (0.0, 0.2, 0.4)], rel=1e-9)
+        assert_clean(w, "context.html")
+    finally:
+        w.page.context.close()

@@ -4,26 +4,58 @@ from __future__ import annotations
 
 from typing import Annotated
 
-from fastapi import APIRouter, Query
+from fastapi import APIRouter, HTTPException, Query
 from pydantic import BaseModel, Field
 
-from app.api.deps import AdminKey, ReadKey, SessionDep
+from app.api.deps import AdminKey, ReadKey, SessionDep, SettingsDep
 from app.api.routes.jobs import to_public
+from app.crud import assets as assets_crud
 from app.crud import jobs as jobs_crud
 from app.crud import library as lib_crud
-from app.schemas import DB_INT_MAX, ErrorPublic, JobPublic, LibraryPublic, SignaturePublic
+from app.schemas import (
+    ASSET_PATTERN,
+    DB_INT_MAX,
+    ErrorPublic,
+    JobPublic,
+    LibraryPublic,
+    SignaturePublic,
+)
+from app.services import analysis
 
 router = APIRouter(prefix="/api/v1/library", tags=["library"])
 
 
 @router.get("", response_model=LibraryPublic,
-            responses={401: {"model": ErrorPublic}, 403: {"model": ErrorPublic}})
-def list_library(session: SessionDep, _key: ReadKey,
+            responses={401: {"model": ErrorPublic}, 403: {"model": ErrorPublic},
+                       404: {"model": ErrorPublic}})
+def list_library(session: SessionDep, settings: SettingsDep, _key: ReadKey,
                  model_hash: Annotated[str | None, Query(max_length=64)] = None,
+                 asset: Annotated[str | None, Query(pattern=ASSET_PATTERN, description=(
+                     "the library this asset's diagnoses match against now (its calibrated "
+                     "model's once complete, else its uncalibrated one)"))] = None,
+                 reference: Annotated[bool, Query(description=(
+                     "the reference gearbox's library (diagnoses without an asset)"))] = False,
                  limit: Annotated[int, Query(ge=1, le=10000)] = 1000,
                  offset: Annotated[int, Query(ge=0, le=DB_INT_MAX)] = 0) -> LibraryPublic:
+    """Reference signatures: all of them, or one library's (``model_hash``, ``asset`` or
+    ``reference``; at most one of the three)."""
+    if sum((model_hash is not None, asset is not None, reference)) > 1:
+        raise HTTPException(422, "give at most one of `model_hash`, `asset` and `reference`")
+    if asset is not None or reference:
+        from app.services.library_store import library_state
+
+        gearbox = analysis.gearbox_for(None)
+        if asset is not None:
+            gb = assets_crud.get_gearbox(session=session, asset=asset)
+            if gb is None:
+                raise HTTPException(404, f"no asset `{asset}`; list them with GET /api/v1/assets")
+            gearbox = analysis.gearbox_for(assets_crud.model_overrides(gb))
+        gearbox, _info, _warn = analysis.diagnosis_model(gearbox)
+        model_hash = library_state(settings=settings, gearbox=gearbox)["key"]
     total, hashes, rows = lib_crud.list_signatures(session=session, model_hash=model_hash,
                                                    limit=limit, offset=offset)
+    if model_hash is not None:
+        hashes = [model_hash] if total else []
     return LibraryPublic(count=total, model_hashes=hashes, items=[
         SignaturePublic(id=r.id, model_hash=r.model_hash, wear_mm=r.wear_mm, rpm=r.rpm,
                         torque_nm=r.torque_nm, features=r.features, spread=r.spread)

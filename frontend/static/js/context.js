@@ -19,24 +19,56 @@ document.addEventListener("DOMContentLoaded", async () => {
     head.append(GW.note("info", "No recording chosen: showing the library alone. Open this page from a recording to place it on the curves."));
   }
   let lib;
-  try { lib = Shapes.library(await GW.api("/library")); } catch (err) { GW.showError(head, err); return; }
+  // the library this recording's diagnosis matches against: its asset's, or the reference one
+  const which = rec && rec.asset ? `asset=${encodeURIComponent(rec.asset)}` : "reference=true";
+  try { lib = Shapes.library(await GW.api(`/library?${which}&limit=10000`)); } catch (err) { GW.showError(head, err); return; }
   if (!lib.signatures.length) { head.append(GW.note("warn", "The reference library is empty: build it with `gearwatch library build`.")); return; }
 
-  // Nearest library grid point in (speed, torque), each axis scaled by its grid span.
+  // The library interpolated to the recording's operating point as the matcher does it
+  // (diagnostics/matching.py): linear in shaft speed and in log torque between the bracketing
+  // grid levels, clamped at the grid's edges (and then said so).
   const rpms = [...new Set(lib.signatures.map((s) => s.rpm))].sort((a, b) => a - b);
   const torques = [...new Set(lib.signatures.map((s) => s.torque))].sort((a, b) => a - b);
-  const span = (v) => Math.max(1e-9, v[v.length - 1] - v[0]);
+  const wears = [...new Set(lib.signatures.map((s) => s.wear))].sort((a, b) => a - b);
   const wantR = rec && rec.rpm ? Number(rec.rpm) : rpms[Math.floor(rpms.length / 2)];
   const wantT = rec && rec.torque_nm ? Number(rec.torque_nm) : torques[0];
-  let best = null;
-  for (const r of rpms) for (const t of torques) {
-    const dist = ((r - wantR) / span(rpms)) ** 2 + ((t - wantT) / span(torques)) ** 2;
-    if (!best || dist < best.dist) best = { r, t, dist };
+  const bracket = (levels, x, f = (v) => v) => {
+    if (levels.length === 1) return { pairs: [[levels[0], 1]], clamped: x !== levels[0] };
+    const clamped = x < levels[0] || x > levels[levels.length - 1];
+    const xc = Math.min(Math.max(x, levels[0]), levels[levels.length - 1]);
+    let i = 0;
+    while (i < levels.length - 2 && xc > levels[i + 1]) i++;
+    const a = f(levels[i]), b = f(levels[i + 1]);
+    const u = b > a ? (f(xc) - a) / (b - a) : 0;
+    return { pairs: [[levels[i], 1 - u], [levels[i + 1], u]], clamped };
+  };
+  const br = bracket(rpms, wantR), bt = bracket(torques, wantT, Math.log);
+  const key = (s) => `${s.wear}|${s.rpm}|${s.torque}`;
+  const byKey = new Map(lib.signatures.map((s) => [key(s), s]));
+  const curve = [];
+  for (const w of wears) {
+    const feat = {}, spread = {};
+    let ok = true;
+    for (const [k] of FEATURES) {
+      let y = 0, sd = 0;
+      for (const [r, wr] of br.pairs) for (const [t, wt] of bt.pairs) {
+        if (wr * wt === 0) continue;
+        const sig = byKey.get(`${w}|${r}|${t}`);
+        const v = sig ? Number(sig.features[k]) : NaN;
+        if (!Number.isFinite(v)) { ok = false; continue; }
+        y += wr * wt * v; sd += wr * wt * Number(sig.spread[k] || 0);
+      }
+      feat[k] = y; spread[k] = sd;
+    }
+    if (ok) curve.push({ wear: w, features: feat, spread });
   }
-  const curve = lib.signatures.filter((s) => s.rpm === best.r && s.torque === best.t).sort((a, b) => a.wear - b.wear);
+  const clamped = br.clamped || bt.clamped;
   head.append(h("p", { class: "muted", id: "op-point" },
-    `library curves at the nearest grid point ${GW.fmt(best.r, 5)} r/min, ${GW.fmt(best.t, 4)} N m`,
-    rec ? ` (recording: ${GW.fmt(wantR, 5)} r/min, ${GW.fmt(wantT, 4)} N m)` : "",
+    `library curves interpolated to ${GW.fmt(wantR, 5)} r/min, ${GW.fmt(wantT, 4)} N m ` +
+    "(linear in speed and log torque, as the matcher)",
+    clamped ? ` · outside the library's grid (${GW.fmt(rpms[0], 5)}–${GW.fmt(rpms[rpms.length - 1], 5)} r/min, ` +
+      `${GW.fmt(torques[0], 4)}–${GW.fmt(torques[torques.length - 1], 4)} N m): held at its nearest edge` : "",
+    rec ? "" : " (no recording: the grid's middle speed and lowest torque)",
     lib.hash ? ` · model ${String(lib.hash).slice(0, 12)}` : ""));
   if (rec) head.append(Cards.diagnosis(rec.diagnosis, rec.warnings));
 
