@@ -36,19 +36,22 @@ changes when the baseline's variance is used, is then left out of the likelihood
 
 from __future__ import annotations
 
+import hashlib
 import math
 import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from dataclasses import replace as dataclass_replace
 from typing import Any
 
 import numpy as np
 from scipy.interpolate import PchipInterpolator
 
-from diagnostics.library import AMPLITUDE_FEATURES, Library, scalar_features
+from diagnostics.library import AMPLITUDE_FEATURES, Library, LibraryGrid, scalar_features
 from simulator.errors import ExtrapolationWarning
 
 CONDITIONS: tuple[str, ...] = ("healthy", "early_wear", "worn", "severe")
+_CALIBRATION_CACHE: dict[tuple, dict[str, Any]] = {}
 
 
 @dataclass(frozen=True)
@@ -97,6 +100,16 @@ class MatchSettings:
         Resolution of the posterior's wear grid, mm.
     max_classes : int
         An interval spanning more condition classes than this gives condition ``unknown``.
+    trend_degree : int
+        Degree of the polynomial in wear fitted to each feature at each (speed, torque) node.
+    spread_prior : float
+        Pseudo-samples of the pooled (over wear) residual variance in each node's spread.
+    calibrate : bool
+        Calibrate the likelihood temperature on the library's own held-out realisations
+        (:meth:`LibraryMatcher.calibration`); False: temperature 1.
+    calibration_levels : tuple of float
+        Temperatures tried, increasing; the first whose held-out coverage reaches
+        ``interval_level`` is taken (the last if none does).
     """
 
     interval_level: float = 0.95
@@ -104,6 +117,11 @@ class MatchSettings:
     correlation_shrinkage: float = 0.3
     wear_step_mm: float = 0.0025
     max_classes: int = 2
+    trend_degree: int = 3
+    spread_prior: float = 6.0
+    calibrate: bool = True
+    calibration_levels: tuple[float, ...] = (1.0, 1.25, 1.5, 1.75, 2.0, 2.5, 3.0, 4.0, 5.0,
+                                             6.0, 8.0)
 
     def __post_init__(self) -> None:
         if not 0.5 <= self.interval_level < 1:
@@ -117,6 +135,15 @@ class MatchSettings:
             raise ValueError(f"`wear_step_mm` must be positive, got {self.wear_step_mm!r}")
         if self.max_classes not in (1, 2, 3, 4):
             raise ValueError(f"`max_classes` must be 1..4, got {self.max_classes!r}")
+        if not isinstance(self.trend_degree, int) or not 0 <= self.trend_degree <= 5:
+            raise ValueError(f"`trend_degree` must be an integer in [0, 5], got "
+                             f"{self.trend_degree!r}")
+        if not self.spread_prior >= 0:
+            raise ValueError(f"`spread_prior` must be >= 0, got {self.spread_prior!r}")
+        lv = tuple(self.calibration_levels)
+        if not lv or any(not (math.isfinite(t) and t >= 1) for t in lv) \
+                or any(b <= a for a, b in zip(lv, lv[1:], strict=False)):
+            raise ValueError(f"`calibration_levels` must be increasing numbers >= 1, got {lv!r}")
 
 
 @dataclass(frozen=True)
@@ -194,6 +221,48 @@ def _interp_axis(levels: np.ndarray, values: np.ndarray, x: float, axis: int
     return np.asarray(cub), lin
 
 
+def _trend_and_spread(tv: np.ndarray, wear: np.ndarray, st: MatchSettings
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Smooth wear trend and spread of every feature at every (speed, torque) node.
+
+    ``tv``: matching-scale samples, shape (n_wear, n_speed, n_torque, realisations, n_feat).
+    The mean is a least-squares polynomial in wear of degree ``st.trend_degree`` through all
+    realisations of all wear levels (not the few-realisation node means: in a chaotic
+    response those scatter from level to level and would make the likelihood spiky where the
+    features carry no wear information). The spread of a node is its own residual variance
+    about the trend shrunk towards the residual variance pooled over the wear levels (weight
+    ``st.spread_prior`` pseudo-samples), inflated for one new draw against an estimated trend
+    (``1 + p / n``). Returns mean and spread, shape (n_wear, n_speed, n_torque, n_feat), and
+    the standardised residuals (for the pooled correlation), the shape of ``tv``.
+    """
+    nw, ns, nt, nr, nf = tv.shape
+    deg = max(0, min(st.trend_degree, nw - 2))
+    basis = np.vander(wear, deg + 1) if nw > 1 else np.ones((1, 1))
+    mu = np.empty((nw, ns, nt, nf))
+    sd = np.empty((nw, ns, nt, nf))
+    resid = np.full(tv.shape, np.nan)
+    for j in range(ns):
+        for k in range(nt):
+            for f in range(nf):
+                y = tv[:, j, k, :, f]  # (nw, nr)
+                ok = np.isfinite(y)
+                rows = np.repeat(basis, nr, axis=0)[ok.ravel()]
+                coef, *_ = np.linalg.lstsq(rows, y.ravel()[ok.ravel()], rcond=None)
+                trend = basis @ coef
+                r = y - trend[:, None]
+                n = int(ok.sum())
+                dof = max(n - (deg + 1), 1)
+                pooled = float(np.nansum(r**2)) / dof
+                n_i = ok.sum(axis=1)
+                local = np.nansum(r**2, axis=1)
+                var = (local + st.spread_prior * pooled) / (n_i + st.spread_prior)
+                mu[:, j, k, f] = trend
+                sd[:, j, k, f] = np.sqrt(var * (1 + (deg + 1) / max(n, 1)))
+                resid[:, j, k, :, f] = r
+    z = resid / np.where(sd > 0, sd, np.inf)[..., None, :]
+    return mu, sd, z
+
+
 class LibraryMatcher:
     """Wear estimation against one :class:`~diagnostics.library.Library`.
 
@@ -222,6 +291,8 @@ class LibraryMatcher:
         lo, hi = float(self._wear[0]), float(self._wear[-1])
         n_fine = max(2, int(round((hi - lo) / self.settings.wear_step_mm)) + 1)
         self._fine = np.linspace(lo, hi, n_fine)
+        self._calibration: dict[str, Any] | None = None
+        self._factors: dict[tuple, tuple] = {}
         self._prepare(features)
 
     # ---- library statistics (once per matcher) -------------------------------------------
@@ -248,22 +319,7 @@ class LibraryMatcher:
         self._is_log = np.array(logs)
         tv = s[..., keep].copy()
         tv[..., self._is_log] = np.log(tv[..., self._is_log])
-        nr = np.isfinite(tv).sum(axis=3)
-        self._mu = np.nanmean(tv, axis=3)  # (nw, ns, nt, nf)
-        sd = np.nanstd(tv, axis=3, ddof=1)
-        # few realisations: inflate as the predictive spread of one new draw, sqrt(1 + 1/n)
-        self._sd = sd * np.sqrt(1 + 1 / nr)
-        # roughness along wear: what a smooth (quadratic) trend in wear does not explain at a
-        # given speed and torque is scatter (a chaotic response jumps between realisations and
-        # wear levels alike), not wear information - it is added to the spread
-        nw = self._mu.shape[0]
-        if nw >= 5:
-            basis = np.vander(self._wear, 3)
-            flat = self._mu.reshape(nw, -1)
-            coef, *_ = np.linalg.lstsq(basis, flat, rcond=None)
-            rough = np.sqrt(np.sum((flat - basis @ coef) ** 2, axis=0) / (nw - 3))
-            self._sd = np.hypot(self._sd, rough.reshape(self._mu.shape[1:])[None])
-        z = (tv - self._mu[..., None, :]) / np.where(sd > 0, sd, np.inf)[..., None, :]
+        self._mu, self._sd, z = _trend_and_spread(tv, self._wear, self.settings)
         z = z.reshape(-1, len(keep))
         z = z[np.all(np.isfinite(z), axis=1)]
         corr = np.corrcoef(z, rowvar=False) if len(z) > len(keep) else np.eye(len(keep))
@@ -316,11 +372,12 @@ class LibraryMatcher:
 
     # ---- likelihood ------------------------------------------------------------------------
 
-    def _loglik(self, x: np.ndarray, use: np.ndarray, mu: np.ndarray, sd: np.ndarray,
-                err: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Chi-square and half log-determinant on the fine wear grid for one operating point,
-        from the arrays per library wear level (shape (n_wear, n_feat)); PCHIP in wear, its
-        distance from the linear interpolant added to the interpolation error."""
+    def _factor(self, use: np.ndarray, mu: np.ndarray, sd: np.ndarray, err: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Mean on the fine wear grid, Cholesky factor of the covariance and half
+        log-determinant for one operating point, from the arrays per library wear level
+        (shape (n_wear, n_feat)); PCHIP in wear, its distance from the linear interpolant
+        added to the interpolation error."""
         wf = self._fine
         if len(self._wear) > 1:
             m = PchipInterpolator(self._wear, mu, axis=0)(wf)
@@ -331,27 +388,19 @@ class LibraryMatcher:
             e = np.hypot(e, m - m_lin)
         else:
             m, s, e = (np.repeat(a[:1], len(wf), axis=0) for a in (mu, sd, err))
-        r = (x[None, :] - m)[:, use]
-        s, e = s[:, use], e[:, use]
+        m, s, e = m[:, use], s[:, use], e[:, use]
         corr = self._corr[np.ix_(use, use)]
         cov = corr[None] * s[:, :, None] * s[:, None, :]
         idx = np.arange(len(corr))
         cov[:, idx, idx] += e**2 + self.settings.model_floor ** 2
         c = np.linalg.cholesky(cov)
-        y = np.linalg.solve(c, r[..., None])[..., 0]
-        return np.sum(y * y, axis=1), np.log(np.diagonal(c, axis1=1, axis2=2)).sum(1)
+        return m, c, np.log(np.diagonal(c, axis1=1, axis2=2)).sum(1)
 
-    def __call__(self, features: Mapping[str, Any], operating_point: Any = None,
-                 **kwargs: Any) -> dict[str, Any]:
-        """Match one recording; see the class docstring. Extra keyword arguments ``rpm``,
-        ``pinion_hz``, ``torque_nm`` may stand in for ``operating_point``."""
-        if operating_point is None:
-            operating_point = kwargs
-        op = OperatingPoint.parse(operating_point)
-        x, use = self._observed(features)
-        if use.sum() == 0:
-            raise ValueError("`features` contains none of the library's matching features "
-                             f"{list(self.feature_names)}")
+    def _evidence(self, x: np.ndarray, use: np.ndarray, op: OperatingPoint
+                  ) -> tuple[list[tuple[np.ndarray, np.ndarray]], float, bool]:
+        """Chi-square and half log-determinant on the fine wear grid (one pair per torque
+        sub-step when the torque is unknown), the best reduced chi-square, and whether the
+        operating point lies outside the library."""
         extrapolated = False
         if op.torque_nm is None:
             # unknown torque: average the likelihood over log torque (flat prior), on three
@@ -366,14 +415,35 @@ class LibraryMatcher:
             chi2, hld, extrapolated = self._loglik_at(x, use, op.shaft_hz,
                                                       math.log(op.torque_nm))
             parts = [(chi2, hld)]
-        # scale factor (the Particle Data Group's convention): when even the best wear depth
-        # leaves a reduced chi-square above 1, the errors were understated - inflate them by
-        # it, so a recording the library does not explain gets a wide interval
         dof = max(int(use.sum()) - 1, 1)
         red_chi2 = min(float(c.min()) for c, _ in parts) / dof
-        scale2 = max(1.0, red_chi2)
+        return parts, red_chi2, extrapolated
+
+    @staticmethod
+    def _log_posterior(parts: list[tuple[np.ndarray, np.ndarray]], red_chi2: float,
+                       temperature: float) -> np.ndarray:
+        """Log-likelihood on the fine wear grid: the covariance scaled by the PDG scale
+        factor (when even the best wear depth leaves a reduced chi-square above 1 the errors
+        were understated: inflate them by it, so a recording the library does not explain
+        gets a wide interval) and by the calibrated temperature squared."""
+        scale2 = max(1.0, red_chi2) * temperature**2
         lls_arr = np.array([-0.5 * c / scale2 - h for c, h in parts])
-        ll = np.logaddexp.reduce(lls_arr, axis=0) - math.log(len(parts))
+        return np.logaddexp.reduce(lls_arr, axis=0) - math.log(len(parts))
+
+    def __call__(self, features: Mapping[str, Any], operating_point: Any = None,
+                 **kwargs: Any) -> dict[str, Any]:
+        """Match one recording; see the class docstring. Extra keyword arguments ``rpm``,
+        ``pinion_hz``, ``torque_nm`` may stand in for ``operating_point``."""
+        if operating_point is None:
+            operating_point = kwargs
+        op = OperatingPoint.parse(operating_point)
+        x, use = self._observed(features)
+        if use.sum() == 0:
+            raise ValueError("`features` contains none of the library's matching features "
+                             f"{list(self.feature_names)}")
+        parts, red_chi2, extrapolated = self._evidence(x, use, op)
+        temperature = self.calibration()["temperature"]
+        ll = self._log_posterior(parts, red_chi2, temperature)
         if extrapolated:
             g = self.library.grid
             warnings.warn(
@@ -383,15 +453,117 @@ class LibraryMatcher:
                 stacklevel=2)
         result = self._summarise(ll, op, use, extrapolated)
         result["fit_reduced_chi2"] = round(red_chi2, 3)
+        result["temperature"] = temperature
         return result
+
+    # ---- calibration on held-out realisations ------------------------------------------
+
+    def calibration(self) -> dict[str, Any]:
+        """Likelihood temperature calibrated on the library's own realisations, held out.
+
+        Two held-out sets, neither touching any test recording: (a) every realisation of an
+        interior wear level, matched against the library without that level (the wear
+        interpolation and the realisation scatter); (b) every realisation at an interior
+        speed, matched against the library without that speed (the speed interpolation, over
+        twice the library's spacing: conservative). The temperature T scales the likelihood's
+        covariance by T^2; the smallest of ``settings.calibration_levels`` whose
+        ``interval_level`` HPD interval covers the held-out truth at least at that rate is
+        taken. Computed once per library content and matcher settings (module cache).
+        """
+        if self._calibration is not None:
+            return self._calibration
+        st = self.settings
+        if not st.calibrate:
+            self._calibration = {"temperature": 1.0, "held_out": 0, "coverage": {}}
+            return self._calibration
+        ck = (self.library.key, hashlib.sha256(np.ascontiguousarray(
+            self.library.samples).tobytes()).hexdigest(), repr(st), self.feature_names)
+        hit = _CALIBRATION_CACHE.get(ck)
+        if hit is None:
+            hit = self._calibrate()
+            _CALIBRATION_CACHE[ck] = hit
+            while len(_CALIBRATION_CACHE) > 32:
+                _CALIBRATION_CACHE.pop(next(iter(_CALIBRATION_CACHE)))
+        self._calibration = hit
+        return hit
+
+    def _held_out(self) -> list[tuple[LibraryMatcher, float, float, float, np.ndarray]]:
+        """(reduced matcher, true wear, speed, torque, raw feature vector) of every held-out
+        realisation."""
+        lib, g = self.library, self.library.grid
+        nw, ns, _ = g.shape
+        sub = dataclass_replace(self.settings, calibrate=False)
+        out = []
+        for axis, n in ((0, nw), (1, ns)):
+            for i in range(1, n - 1):
+                keep = np.arange(n) != i
+                red = _sub_library(lib, axis, keep)
+                m = LibraryMatcher(red, thresholds=self.thresholds, settings=sub,
+                                   features=self.feature_names)
+                sl = np.take(lib.samples, i, axis=axis)  # drops that axis
+                for idx in np.ndindex(*sl.shape[:-1]):
+                    if axis == 0:
+                        w, j, k = g.wear_mm[i], idx[0], idx[1]
+                    else:
+                        w, j, k = g.wear_mm[idx[0]], i, idx[1]
+                    out.append((m, float(w), float(g.shaft_hz[j]), float(g.torque_nm[k]),
+                                sl[idx]))
+        return out
+
+    def _calibrate(self) -> dict[str, Any]:
+        st = self.settings
+        names = self.library.feature_names
+        lv = np.asarray(st.calibration_levels, dtype=float)
+        hits = np.zeros(lv.size)
+        n = 0
+        for m, w, hz, tq, vec in self._held_out():
+            feats = {nm: float(v) for nm, v in zip(names, vec, strict=True) if np.isfinite(v)}
+            x, use = m._observed(feats)
+            if use.sum() == 0:
+                continue
+            parts, red, _ = m._evidence(x, use, OperatingPoint(hz, tq))
+            for t_i, temp in enumerate(lv):
+                lo, hi = m._hpd(m._log_posterior(parts, red, float(temp)))
+                hits[t_i] += lo - 1e-9 <= w <= hi + 1e-9
+            n += 1
+        cover = hits / max(n, 1)
+        ok = np.nonzero(cover >= st.interval_level)[0]
+        temp = float(lv[ok[0]] if ok.size else lv[-1])
+        return {"temperature": temp, "held_out": n,
+                "coverage": {f"{t:g}": round(float(c), 4) for t, c in zip(lv, cover,
+                                                                         strict=True)}}
+
+    def _hpd(self, ll: np.ndarray) -> tuple[float, float]:
+        """Hull of the highest-posterior-density region of ``interval_level`` mass, mm."""
+        wf = self._fine
+        p = np.exp(ll - ll.max())
+        p /= p.sum()
+        order = np.argsort(p)[::-1]
+        n_in = int(np.searchsorted(np.cumsum(p[order]), self.settings.interval_level) + 1)
+        region = np.sort(order[:n_in])
+        step = wf[1] - wf[0] if wf.size > 1 else 0.0
+        lo = max(float(wf[region[0]] - step / 2), float(wf[0]))
+        hi = min(float(wf[region[-1]] + step / 2), float(wf[-1]))
+        return lo, hi
 
     def _loglik_at(self, x: np.ndarray, use: np.ndarray, shaft_hz: float,
                    log_torque: float) -> tuple[np.ndarray, np.ndarray, bool]:
-        mu, sd, err, out = self._at(shaft_hz, log_torque)
-        if self.baseline is not None:
-            mu, sd, err = self._relative(mu, sd, err)
-        chi2, half_logdet = self._loglik(x, use, mu, sd, err)
-        return chi2, half_logdet, out
+        """Chi-square and half log-determinant on the fine wear grid at one operating point
+        (the factorisation is cached per operating point and feature set)."""
+        key = (round(shaft_hz, 9), round(log_torque, 9), use.tobytes())
+        hit = self._factors.get(key)
+        if hit is None:
+            mu, sd, err, out = self._at(shaft_hz, log_torque)
+            if self.baseline is not None:
+                mu, sd, err = self._relative(mu, sd, err)
+            hit = (*self._factor(use, mu, sd, err), out)
+            self._factors[key] = hit
+            if len(self._factors) > 256:
+                self._factors.pop(next(iter(self._factors)))
+        m, c, half_logdet, out = hit
+        r = x[None, use] - m
+        y = np.linalg.solve(c, r[..., None])[..., 0]
+        return np.sum(y * y, axis=1), half_logdet, out
 
     def _relative(self, mu: np.ndarray, sd: np.ndarray, err: np.ndarray
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -417,12 +589,8 @@ class LibraryMatcher:
         p = np.exp(ll - ll.max())
         p /= p.sum()
         i_map = int(np.argmax(p))
-        order = np.argsort(p)[::-1]
-        n_in = int(np.searchsorted(np.cumsum(p[order]), st.interval_level) + 1)
-        region = np.sort(order[:n_in])
         step = wf[1] - wf[0]
-        lo = max(float(wf[region[0]] - step / 2), float(wf[0]))
-        hi = min(float(wf[region[-1]] + step / 2), float(wf[-1]))
+        lo, hi = self._hpd(ll)
         wear = float(wf[i_map])
         edges = th.edges(float(wf[0]), float(wf[-1]) + 1e-12)
         probs = {}
@@ -440,7 +608,7 @@ class LibraryMatcher:
             "wear_mm": round(wear, 4),
             "wear_interval_mm": [round(lo, 4), round(hi, 4)],
             "condition": condition,
-            "condition_probabilities": {k: round(v, 4) for k, v in probs.items()},
+            "condition_probabilities": _round_summing_to_one(probs),
             "interval_level": st.interval_level,
             "motion_library": str(self.library.motion[i_w, j_s, k_t]),
             "features_used": [n for n, u in zip(self.feature_names, use, strict=True) if u],
@@ -450,6 +618,25 @@ class LibraryMatcher:
             "posterior": {"wear_mm": [round(float(w), 5) for w in wf[::4]],
                           "density": [float(v) for v in (p / step)[::4]]},
         }
+
+
+def _round_summing_to_one(probs: Mapping[str, float], digits: int = 4) -> dict[str, float]:
+    """Probabilities rounded to ``digits``, the rounding residual put on the largest."""
+    out = {k: round(v, digits) for k, v in probs.items()}
+    top = max(out, key=lambda k: out[k])
+    out[top] = round(out[top] + 1.0 - sum(out.values()), digits + 6)
+    return out
+
+
+def _sub_library(lib: Library, axis: int, keep: np.ndarray) -> Library:
+    """The library without some wear (axis 0) or speed (axis 1) levels."""
+    g = lib.grid
+    levels = [list(g.wear_mm), list(g.shaft_hz), list(g.torque_nm)]
+    levels[axis] = [v for v, k in zip(levels[axis], keep, strict=True) if k]
+    grid = LibraryGrid(tuple(levels[0]), tuple(levels[1]), tuple(levels[2]))
+    return Library(key=f"{lib.key}|held-out", grid=grid, feature_names=lib.feature_names,
+                   samples=np.compress(keep, lib.samples, axis=axis),
+                   motion=np.compress(keep, lib.motion, axis=axis), features=[], meta={})
 
 
 def condition_of(wear_mm: float, thresholds: ConditionThresholds | None = None) -> str:

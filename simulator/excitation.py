@@ -125,7 +125,9 @@ def build(gb, *, wear_mm: float = 0.0, rpm: float, torque_nm: float,
     """The model numbers of gearbox ``gb`` at a wear depth and an operating point.
 
     Stiffness ``k_m(t)`` (potential-energy method, worn by ``wear_mm``, Eq. 11-14, 20-21), static
-    transmission error (Eq. 15), normal half-clearance widened by the wear (Eq. 22-24), mesh
+    transmission error (Eq. 15), normal half-clearance widened by the wear (Eq. 22-24); with
+    ``gb.wear.shape = "archard"`` the wear is the Archard profile of
+    :func:`simulator.wear.worn_mesh` (load-dependent TE and clearance), mesh
     damping (Eq. 19) from the mean stiffness, masses and inertias, all from issue 2's modules.
     The tooth normal is taken at the base helix angle beta_b (``helix_angle_rad`` of the
     result); k, e and c_m are converted from the transverse line of action to the normal.
@@ -141,10 +143,12 @@ def build(gb, *, wear_mm: float = 0.0, rpm: float, torque_nm: float,
     del backlash  # the kernel applies the dead zone; imported to fail early if absent
     geo = geometry.GearGeometry.from_gearbox(gb)
     bp = bodies.body_properties(gb)
-    ms = stiffness.mesh_stiffness(gb, wear_mm=wear_mm, points=points)
+    worn = wear.worn_mesh(gb, wear_mm, torque_nm, points)  # uniform or Archard ([wear] shape)
+    ms = stiffness.mesh_stiffness(gb, wear_mm=worn.stiffness_wear_mm, points=points)
     phase = np.asarray(ms.phase, dtype=float)
     k = np.asarray(ms.stiffness_n_m, dtype=float)
     e = np.asarray(transmission_error.static_te_m(gb, phase), dtype=float)
+    e = e + np.interp(phase, np.arange(points) / points, worn.te_m, period=1.0)
     n = phase.size
     if not np.allclose(phase, np.arange(n) / n, atol=1e-9):
         # resample onto the uniform grid the spline table expects
@@ -174,7 +178,7 @@ def build(gb, *, wear_mm: float = 0.0, rpm: float, torque_nm: float,
         k_pz_n_m=sup.bearing_stiffness_axial_n_m, k_gz_n_m=sup.bearing_stiffness_axial_n_m,
         bearing_damping_ratio=sup.bearing_damping_ratio,
         mesh_damping_n_s_m=c_m, helix_angle_rad=beta_b,
-        half_clearance_m=float(wear.half_clearance_m(gb, wear_mm)),
+        half_clearance_m=float(worn.half_clearance_m),
         torque_pinion_nm=float(torque_nm),
         teeth_pinion=gb.gear_pair.teeth_pinion, teeth_wheel=gb.gear_pair.teeth_wheel,
         pinion_hz=rpm / 60.0, housing_mass_kg=gb.measurement.housing_modal_mass_kg,

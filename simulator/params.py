@@ -131,6 +131,26 @@ class Mesh:
                "static_te_harmonic_2_phase_rad", "must be finite")
 
 
+WEAR_SHAPES = ("uniform", "archard")
+
+
+@dataclass(frozen=True)
+class Wear:
+    """How a wear depth h (mm) is distributed over the flank (not in the paper's Table 1).
+
+    ``shape = "uniform"`` (default): the seed's uniform wear (Section 2.6, Eq. 20-24).
+    ``shape = "archard"``: Archard sliding wear, zero at the pitch point and growing linearly
+    with the distance from it along the path of contact; h is the maximum profile depth (at
+    the end of the path farthest from the pitch point). See :mod:`simulator.wear`.
+    """
+
+    shape: str = "uniform"
+
+    def __post_init__(self) -> None:
+        _check(self.shape in WEAR_SHAPES, "wear.shape",
+               f"must be one of {WEAR_SHAPES}, got {self.shape!r}")
+
+
 @dataclass(frozen=True)
 class Operation:
     """Service envelope of the gearbox."""
@@ -164,6 +184,7 @@ _SECTIONS: dict[str, type] = {
     "bodies": Bodies,
     "supports": Supports,
     "mesh": Mesh,
+    "wear": Wear,
     "operation": Operation,
     "measurement": Measurement,
 }
@@ -171,7 +192,7 @@ _SECTIONS: dict[str, type] = {
 
 @dataclass(frozen=True)
 class Gearbox:
-    """A complete gearbox: the six TOML sections plus calibrated extra effects.
+    """A complete gearbox: the TOML sections (``[wear]`` optional) plus calibrated effects.
 
     ``effects`` maps a model-effect name (see the closed-loop calibration) to its parameters;
     it is empty for the paper's model.
@@ -181,6 +202,7 @@ class Gearbox:
     bodies: Bodies = field(default_factory=Bodies)
     supports: Supports = field(default_factory=Supports)
     mesh: Mesh = field(default_factory=Mesh)
+    wear: Wear = field(default_factory=Wear)
     operation: Operation = field(default_factory=Operation)
     measurement: Measurement = field(default_factory=Measurement)
     effects: Mapping[str, Mapping[str, float]] = field(default_factory=dict)
@@ -234,7 +256,8 @@ def gearbox_from_dict(data: Mapping[str, Any], name: str = "custom") -> Gearbox:
         if sec in ("effects", "name"):
             continue
         if sec not in _SECTIONS:
-            raise ValueError(f"unknown gearbox section `{sec}`; expected one of {sorted(_SECTIONS)}")
+            raise ValueError(f"unknown gearbox section `{sec}`; expected one of "
+                             f"{sorted(_SECTIONS)}")
         cls = _SECTIONS[sec]
         known = {f.name for f in fields(cls)}
         unknown = set(values) - known
