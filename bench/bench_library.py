@@ -9,6 +9,7 @@ Prints, against baselines measured in the same run:
 
 from __future__ import annotations
 
+import argparse
 import os
 import sys
 import tempfile
@@ -27,14 +28,21 @@ from diagnostics.library import (  # noqa: E402
     build_library,
     default_grid,
 )
-from simulator.params import reference_gearbox  # noqa: E402
+from simulator.params import WEAR_SHAPES, reference_gearbox  # noqa: E402
 
 BUILD_TARGET_S = 60.0
 LOAD_TARGET_S = 0.2
 
 
 def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--shape", choices=WEAR_SHAPES, default=None,
+                    help="wear shape (default: the reference gearbox's)")
+    args = ap.parse_args()
     gb = reference_gearbox()
+    if args.shape:
+        gb = gb.replace(**{"wear.shape": args.shape})
+    load_before = os.getloadavg()
     grid = default_grid(gb)  # 9 x 5 x 3
     n = grid.shape[0] * grid.shape[1] * grid.shape[2]
     # warm the compiled kernels once in this process (the workers load numba's on-disk cache)
@@ -74,7 +82,11 @@ def main() -> None:
     load_s = min(loads)
     cpus = os.cpu_count()
     print(f"library {grid.shape[0]} wear x {grid.shape[1]} speeds x {grid.shape[2]} torques "
-          f"= {n} signatures, {lib.samples.shape[3]} realisations each, {cpus} CPUs")
+          f"= {n} signatures, {lib.samples.shape[3]} realisations each, {cpus} CPUs, "
+          f"wear shape {gb.wear.shape}")
+    print(f"load average (1, 5, 15 min) before the build {load_before[0]:.2f} "
+          f"{load_before[1]:.2f} {load_before[2]:.2f}, after {os.getloadavg()[0]:.2f} "
+          "(shared machine: the build competes with other sessions)")
     print(f"build (local pool): {build_s:6.1f} s   serial estimate {serial_est:6.1f} s "
           f"({per_point:.2f} s/point)   speed-up x{serial_est / build_s:.2f}   "
           f"target <= {BUILD_TARGET_S:.0f} s: {'PASS' if build_s <= BUILD_TARGET_S else 'FAIL'}")

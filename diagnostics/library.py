@@ -23,7 +23,7 @@ import hashlib
 import math
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
@@ -292,7 +292,7 @@ def compute_signature(job: SignatureJob) -> Signature:
     physical.
     """
     from diagnostics.features import compute_features
-    from simulator.dynamics import simulate
+    from simulator import dynamics, excitation
 
     t0 = time.perf_counter()
     gb = job.gearbox
@@ -307,19 +307,24 @@ def compute_signature(job: SignatureJob) -> Signature:
         seed = _realisation_seed(job, r)
         rng = np.random.default_rng(seed)
         gb_r = gb if r == 0 or st.perturbation == 0 else perturbed_gearbox(gb, rng, st.perturbation)
-        res = simulate(gb_r, rpm=job.rpm, torque_nm=job.torque_nm, wear_mm=job.wear_mm,
-                       seconds=seconds, fs_hz=fs, seed=seed)
+        # simulator.dynamics.simulate, with the motion classified (Lyapunov exponent, 0-1
+        # test) only for realisation 0, the one whose class the signature keeps
+        m = excitation.build(gb_r, wear_mm=job.wear_mm, rpm=job.rpm, torque_nm=job.torque_nm)
+        res = dynamics.run(m, seconds=seconds, fs_hz=fs, seed=seed, classify=r == 0)
         x = add_sensor_noise(np.asarray(res.accel_m_s2, dtype=float), st.snr_db, rng)
         fset = compute_features(x, fs, pinion_hz=float(res.pinion_hz),
                                 teeth_pinion=gb.gear_pair.teeth_pinion,
                                 teeth_wheel=gb.gear_pair.teeth_wheel, refine_speed=False)
-        fd = fset.to_dict()
-        values = scalar_features(fd)
+        if r == 0:
+            # the full set (spectra, sidebands: plots) of realisation 0; one JSON pass over a
+            # shallow dict (FeatureSet.to_dict's deep copy costs more than the features)
+            first = _jsonable({f.name: getattr(fset, f.name) for f in fields(fset)})
+            values = scalar_features(first)
+            motion = str(res.motion)
+        else:
+            values = scalar_features(fset)
         for name in MATCH_FEATURES:
             samples.setdefault(name, []).append(values.get(name, float("nan")))
-        if r == 0:
-            first = _jsonable(fd)
-            motion = str(res.motion)
     return Signature(wear_mm=job.wear_mm, rpm=job.rpm, torque_nm=job.torque_nm, samples=samples,
                      features=first, motion=motion, elapsed_s=time.perf_counter() - t0,
                      index=job.index)

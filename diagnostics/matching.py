@@ -102,6 +102,8 @@ class MatchSettings:
         An interval spanning more condition classes than this gives condition ``unknown``.
     trend_degree : int
         Degree of the polynomial in wear fitted to each feature at each (speed, torque) node.
+    cell_range_weight : float
+        Weight of the cell-range term of the interpolation error (``LibraryMatcher._at``).
     spread_prior : float
         Pseudo-samples of the pooled (over wear) residual variance in each node's spread.
     calibrate : bool
@@ -118,6 +120,7 @@ class MatchSettings:
     wear_step_mm: float = 0.0025
     max_classes: int = 2
     trend_degree: int = 3
+    cell_range_weight: float = 0.5
     spread_prior: float = 6.0
     calibrate: bool = True
     calibration_levels: tuple[float, ...] = (1.0, 1.25, 1.5, 1.75, 2.0, 2.5, 3.0, 4.0, 5.0,
@@ -138,6 +141,8 @@ class MatchSettings:
         if not isinstance(self.trend_degree, int) or not 0 <= self.trend_degree <= 5:
             raise ValueError(f"`trend_degree` must be an integer in [0, 5], got "
                              f"{self.trend_degree!r}")
+        if not (math.isfinite(self.cell_range_weight) and self.cell_range_weight >= 0):
+            raise ValueError(f"`cell_range_weight` must be >= 0, got {self.cell_range_weight!r}")
         if not self.spread_prior >= 0:
             raise ValueError(f"`spread_prior` must be >= 0, got {self.spread_prior!r}")
         lv = tuple(self.calibration_levels)
@@ -263,6 +268,20 @@ def _trend_and_spread(tv: np.ndarray, wear: np.ndarray, st: MatchSettings
     return mu, sd, z
 
 
+def _cell_range(levels: np.ndarray, values: np.ndarray, x: float, axis: int, weight: float
+                ) -> np.ndarray:
+    """Cell-range interpolation error along ``axis`` at ``x`` (see ``LibraryMatcher._at``);
+    drops that axis."""
+    if len(levels) == 1 or weight == 0:
+        return np.zeros_like(np.take(values, 0, axis=axis))
+    j, t, _ = _cell(levels, x)
+    d = np.take(values, j + 1, axis=axis) - np.take(values, j, axis=axis)
+    # the RMS over the wear levels (axis 0): the same at every wear depth, so that the
+    # log-determinant does not pull the estimate towards the levels where it happens to be small
+    d = np.broadcast_to(np.sqrt(np.mean(d**2, axis=0, keepdims=True)), d.shape)
+    return weight * 4 * t * (1 - t) * d / math.sqrt(12.0)
+
+
 class LibraryMatcher:
     """Wear estimation against one :class:`~diagnostics.library.Library`.
 
@@ -335,16 +354,24 @@ class LibraryMatcher:
         """Mean, spread and interpolation error per library wear level at an operating point,
         each shape (n_wear, n_feat).
 
-        The mean is interpolated by PCHIP along speed, then along log torque; the error of that
-        interpolation is taken as its distance from the linear interpolant (a conservative
-        estimate: for a smooth response the cubic's error is a fraction of it, and it vanishes
-        at the nodes). The spread is interpolated linearly.
+        The mean is interpolated by PCHIP along speed, then along log torque. The error of
+        that interpolation has two parts per axis: the distance of the cubic from the linear
+        interpolant (what a smooth response would err by), and - since the response of the
+        gear model bifurcates (period-1, period-n, chaos) within a grid cell - the cell-range
+        term ``w 4 t (1 - t) |f_{j+1} - f_j| / sqrt(12)``: the standard deviation of a value
+        anywhere between the cell's two nodes, vanishing at the nodes (RMS over the wear
+        levels, ``w`` =
+        ``settings.cell_range_weight``). The spread is interpolated linearly.
         """
         out = (_cell(self._speed, shaft_hz)[2] or _cell(self._logtq, log_torque)[2])
         cub_s, lin_s = _interp_axis(self._speed, self._mu, shaft_hz, axis=1)
         mu, lin_t = _interp_axis(self._logtq, cub_s, log_torque, axis=1)
         err_s = np.abs(_interp_axis(self._logtq, cub_s - lin_s, log_torque, axis=1)[1])
-        err = np.hypot(err_s, np.abs(mu - lin_t))
+        w = self.settings.cell_range_weight
+        range_s = _interp_axis(self._logtq, _cell_range(self._speed, self._mu, shaft_hz, 1, w),
+                               log_torque, axis=1)[1]
+        range_t = _cell_range(self._logtq, cub_s, log_torque, 1, w)
+        err = np.sqrt(err_s**2 + (mu - lin_t) ** 2 + range_s**2 + range_t**2)
         sd = _interp_axis(self._logtq, _interp_axis(self._speed, self._sd, shaft_hz, 1)[1],
                           log_torque, 1)[1]
         return mu, sd, err, out
@@ -425,9 +452,12 @@ class LibraryMatcher:
         """Log-likelihood on the fine wear grid: the covariance scaled by the PDG scale
         factor (when even the best wear depth leaves a reduced chi-square above 1 the errors
         were understated: inflate them by it, so a recording the library does not explain
-        gets a wide interval) and by the calibrated temperature squared."""
-        scale2 = max(1.0, red_chi2) * temperature**2
-        lls_arr = np.array([-0.5 * c / scale2 - h for c, h in parts])
+        gets a wide interval), the whole log-likelihood divided by the calibrated temperature
+        squared (a power likelihood: chi-square and log-determinant tempered alike, so
+        neither the fit nor the wear levels where the library is surer dominate)."""
+        scale2 = max(1.0, red_chi2)
+        t2 = temperature**2
+        lls_arr = np.array([(-0.5 * c / scale2 - h) / t2 for c, h in parts])
         return np.logaddexp.reduce(lls_arr, axis=0) - math.log(len(parts))
 
     def __call__(self, features: Mapping[str, Any], operating_point: Any = None,
@@ -465,8 +495,8 @@ class LibraryMatcher:
         interior wear level, matched against the library without that level (the wear
         interpolation and the realisation scatter); (b) every realisation at an interior
         speed, matched against the library without that speed (the speed interpolation, over
-        twice the library's spacing: conservative). The temperature T scales the likelihood's
-        covariance by T^2; the smallest of ``settings.calibration_levels`` whose
+        twice the library's spacing: conservative). The log-likelihood is divided by T^2
+        (:meth:`_log_posterior`); the smallest of ``settings.calibration_levels`` whose
         ``interval_level`` HPD interval covers the held-out truth at least at that rate is
         taken. Computed once per library content and matcher settings (module cache).
         """

@@ -325,7 +325,8 @@ def mesh_stiffness(gb: Gearbox, wear_mm: float = 0.0, points: int = 256,
                    stagger: bool = True) -> StiffnessCurve:
     """Mesh stiffness k_m over one mesh period of the gearbox's pair (Eq. 11-14, 20-21).
 
-    Cached per ``(gb.model_hash(), wear_mm, points, stagger)``; the returned arrays are
+    Cached per ``(mesh_model(gb), wear_mm, points, stagger)`` (the curve depends on nothing
+    else, so gearboxes differing in damping, supports or TE share it); the returned arrays are
     read-only. With ``gear_pair.helix_angle_deg = 0`` the pair is a spur pair.
 
     Parameters
@@ -338,10 +339,11 @@ def mesh_stiffness(gb: Gearbox, wear_mm: float = 0.0, points: int = 256,
     """
     wear_mm = _check_wear(wear_mm)
     points = _check_points(points)
-    key = (gb.model_hash(), wear_mm, points, bool(stagger))
+    model = mesh_model(gb)
+    key = (model, wear_mm, points, bool(stagger))
     curve = _CURVES.get(key)
     if curve is None:
-        curve = stiffness_curve(mesh_model(gb), wear_mm, points, stagger)
+        curve = stiffness_curve(model, wear_mm, points, stagger)
         _CURVES[key] = curve
         while len(_CURVES) > _CACHE_SIZE:
             _CURVES.popitem(last=False)

@@ -207,3 +207,39 @@ def test_single_torque_level_library_works():
     res = LibraryMatcher(lib)(syn.draw(0.17, 50.0, 200.0, rng),
                               {"pinion_hz": 50.0, "torque_nm": 200.0})
     assert abs(res["wear_mm"] - 0.17) < 0.06
+
+
+def test_temperature_is_calibrated_on_held_out_realisations(lib, matcher):
+    cal = matcher.calibration()
+    # every realisation of the 7 interior wear levels and of the 3 interior speeds
+    nw, ns, nt = lib.grid.shape
+    nr = lib.samples.shape[3]
+    assert cal["held_out"] == (nw - 2) * ns * nt * nr + (ns - 2) * nw * nt * nr
+    t = cal["temperature"]
+    assert t >= 1.0 and cal["coverage"][f"{t:g}"] >= matcher.settings.interval_level
+    # coverage cannot fall as the temperature rises (wider posteriors)
+    cov = list(cal["coverage"].values())
+    assert all(b >= a - 1e-9 for a, b in zip(cov, cov[1:], strict=False))
+    res = matcher(syn.draw(0.2, 55.0, 300.0, np.random.default_rng(1)),
+                  {"pinion_hz": 55.0, "torque_nm": 300.0})
+    assert res["temperature"] == t
+    off = LibraryMatcher(lib, settings=MatchSettings(calibrate=False))
+    assert off.calibration()["temperature"] == 1.0
+
+
+def test_features_that_ignore_wear_give_a_wide_interval_and_unknown():
+    # a library whose features are pure scatter, independent of wear (as uniform wear is in
+    # a chaotic response): the node means scatter from level to level by chance, which must
+    # not be read as wear information
+    lib = syn.make_library()
+    rng = np.random.default_rng(17)
+    lib.samples[:] = np.exp(rng.normal(1.0, 0.05, size=lib.samples.shape))
+    m = LibraryMatcher(lib)
+    widths, conds = [], []
+    for _ in range(3):
+        obs = dict(zip(syn.NAMES, np.exp(rng.normal(1.0, 0.05, size=4)).tolist(), strict=True))
+        res = m(obs, {"pinion_hz": 55.0, "torque_nm": 300.0})
+        widths.append(np.diff(res["wear_interval_mm"])[0])
+        conds.append(res["condition"])
+    assert min(widths) > 0.3
+    assert set(conds) == {"unknown"}
