@@ -50,9 +50,10 @@ def main() -> None:
     # serial baseline: a sample of 6 points spread over the grid
     sample = LibraryGrid((grid.wear_mm[0], grid.wear_mm[-1]), (grid.shaft_hz[0],
                          grid.shaft_hz[2], grid.shaft_hz[-1]), (grid.torque_nm[1],))
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     build_library(gb, sample, settings=SignatureSettings(), executor=SerialExecutor())
     per_point = (time.perf_counter() - t0) / 6
+    cpu_per_point = (time.process_time() - c0) / 6
     serial_est = per_point * n
     with tempfile.TemporaryDirectory() as tmp:
         url = f"sqlite:///{Path(tmp) / 'bench.db'}"
@@ -88,7 +89,8 @@ def main() -> None:
           f"{load_before[1]:.2f} {load_before[2]:.2f}, after {os.getloadavg()[0]:.2f} "
           "(shared machine: the build competes with other sessions)")
     print(f"build (local pool): {build_s:6.1f} s   serial estimate {serial_est:6.1f} s "
-          f"({per_point:.2f} s/point)   speed-up x{serial_est / build_s:.2f}   "
+          f"({per_point:.2f} s/point wall, {cpu_per_point:.2f} s/point CPU)   "
+          f"speed-up x{serial_est / build_s:.2f}   "
           f"target <= {BUILD_TARGET_S:.0f} s: {'PASS' if build_s <= BUILD_TARGET_S else 'FAIL'}")
     print(f"cached load: {1000 * load_s:6.1f} ms (best of 5)   all row columns "
           f"{1000 * full_rows_s:6.1f} ms   ratio x{full_rows_s / load_s:.1f}   "

@@ -139,7 +139,10 @@ class SignatureSettings:
         ``rms(signal) / 10**(snr_db/20)``.
     realisations : int
         Realisations per grid point (noise draw, initial-condition seed, parameter perturbation);
-        their spread is the signature's spread.
+        their spread is the signature's spread. Two by default: the matcher pools the spread
+        over the wear levels of a node (``diagnostics.matching._trend_and_spread``: 2 x 9
+        samples about a cubic trend), so a third realisation buys little precision for a
+        third more build time.
     perturbation : float
         Relative half-range of the uniform parameter perturbations of realisations 1..n-1
         (realisation 0 is the nominal gearbox).
@@ -151,7 +154,7 @@ class SignatureSettings:
     wheel_revolutions: float = 22.0
     fs_hz: float | None = None
     snr_db: float = 20.0
-    realisations: int = 3
+    realisations: int = 2
     perturbation: float = 0.05
     seed: int = 20240501
 
@@ -334,7 +337,8 @@ def _jsonable(obj: Any) -> Any:
     if isinstance(obj, Mapping):
         return {str(k): _jsonable(v) for k, v in obj.items()}
     if isinstance(obj, list | tuple):
-        return [_jsonable(v) for v in obj]
+        # fast path for the long float lists of spectra and phase planes
+        return [v if type(v) is float and math.isfinite(v) else _jsonable(v) for v in obj]
     if isinstance(obj, np.ndarray):
         return _jsonable(obj.tolist())
     if isinstance(obj, np.generic):
