@@ -7,7 +7,11 @@ matches them. Reports coverage of the interval, point accuracy at light load, gr
 errors, and the interval width against load and speed.
 
 Usage: python bench/study_matching.py [--cases-per-wear N] [--shapes uniform archard]
-       [--out docs/matching.md]
+       [--local] [--out docs/matching.md]
+
+``--local`` also matches every case against signatures simulated at its own operating point
+(the library's wear levels, no speed/torque interpolation): what the physics allows when the
+grid's interpolation is taken out.
 """
 
 from __future__ import annotations
@@ -25,7 +29,12 @@ sys.path.insert(0, str(ROOT))
 
 from diagnostics.executor import LocalExecutor  # noqa: E402
 from diagnostics.features import compute_features  # noqa: E402
-from diagnostics.library import add_sensor_noise, build_library, default_grid  # noqa: E402
+from diagnostics.library import (  # noqa: E402
+    LibraryGrid,
+    add_sensor_noise,
+    build_library,
+    default_grid,
+)
 from diagnostics.matching import LibraryMatcher  # noqa: E402
 from simulator.dynamics import simulate  # noqa: E402
 from simulator.params import WEAR_SHAPES, reference_gearbox  # noqa: E402
@@ -51,7 +60,7 @@ def run_case(gb, w, hz, tq, seed):  # noqa: ANN001, ANN201
     return compute_features(x, res.fs_hz, pinion_hz=hz, teeth_pinion=36, teeth_wheel=90)
 
 
-def study(gb, n_per_wear: int) -> tuple[list[str], dict]:  # noqa: ANN001
+def study(gb, n_per_wear: int, local: bool = False) -> tuple[list[str], dict]:  # noqa: ANN001
     """Build the library of ``gb``, match the test cases; markdown lines and the bars."""
     load0 = os.getloadavg()[0]
     t0 = time.perf_counter()
@@ -63,13 +72,27 @@ def study(gb, n_per_wear: int) -> tuple[list[str], dict]:  # noqa: ANN001
     cal = m.calibration()
     cal_s = time.perf_counter() - t0
     rng = np.random.default_rng(2024)
-    rows = []
+    rows, local_rows = [], []
+    t_local = 0.0
     for n, (w, hz, tq) in enumerate(cases(n_per_wear, rng)):
         fs = run_case(gb, w, hz, tq, seed=1000 + n)
-        r = m(fs, {"pinion_hz": fs.refined_pinion_hz, "torque_nm": tq})
+        op = {"pinion_hz": fs.refined_pinion_hz, "torque_nm": tq}
+        r = m(fs, op)
         lo, hi = r["wear_interval_mm"]
         rows.append((w, hz, tq, r["wear_mm"], lo, hi, r["condition"], r["motion_library"],
                      fs.motion, r["fit_reduced_chi2"]))
+        if local:
+            # signatures at the recording's own operating point: the library's wear levels,
+            # one speed (the refined one) and one torque, same settings; no interpolation
+            t0 = time.perf_counter()
+            grid = LibraryGrid(lib.grid.wear_mm, (round(fs.refined_pinion_hz, 4),),
+                               (round(tq, 3),))
+            with LocalExecutor() as ex:
+                loc = build_library(gb, grid, executor=ex)
+            rl = LibraryMatcher(loc)(fs, op)
+            t_local += time.perf_counter() - t0
+            local_rows.append((w, hz, tq, rl["wear_mm"], *rl["wear_interval_mm"],
+                               rl["condition"]))
     a = np.array([r[:6] for r in rows], dtype=float)
     cover = np.mean((a[:, 4] <= a[:, 0]) & (a[:, 0] <= a[:, 5]))
     light = a[:, 2] <= 500
@@ -122,7 +145,39 @@ def study(gb, n_per_wear: int) -> tuple[list[str], dict]:  # noqa: ANN001
         lines.append(f"| {r[0]:.2f} | {r[1]:.1f} | {r[2]:.0f} | {r[3]:.3f} | "
                      f"[{r[4]:.3f}, {r[5]:.3f}] | {r[6]} | {r[7]} / {r[8]} | {r[9]:.2f} |")
     bars = {"coverage": cover, "light_close": close, "gross": gross, "build_s": build_s}
+    if local_rows:
+        b = _bars(local_rows)
+        bars["local"] = b
+        lines[lines.index("### Interval width against load and speed"):
+              lines.index("### Interval width against load and speed")] = [
+            "Signatures simulated at each recording's own operating point instead (the "
+            "library's 9 wear levels x the refined speed x the torque, same settings, matched "
+            f"by the same matcher; {t_local / len(local_rows):.1f} s wall per recording):",
+            "",
+            f"- interval covers the truth: {100 * b['coverage']:.0f} %",
+            f"- light load, point estimate within +-0.05 mm: {100 * b['light_close']:.0f} % "
+            f"of {b['n_light']}",
+            f"- healthy called severe or severe called healthy: {b['gross']}",
+            f"- mean interval width: light load {b['width_light']:.3f} mm, above 500 N m "
+            f"{b['width_heavy']:.3f} mm",
+            "", "| wear mm | speed Hz | torque N m | estimate mm | interval mm | condition |",
+            "|---:|---:|---:|---:|---|---|",
+            *[f"| {r[0]:.2f} | {r[1]:.1f} | {r[2]:.0f} | {r[3]:.3f} | [{r[4]:.3f}, "
+              f"{r[5]:.3f}] | {r[6]} |" for r in local_rows], ""]
     return lines, bars
+
+
+def _bars(rows: list[tuple]) -> dict:
+    a = np.array([r[:6] for r in rows], dtype=float)
+    light = a[:, 2] <= 500
+    width = a[:, 5] - a[:, 4]
+    return {"coverage": float(np.mean((a[:, 4] <= a[:, 0]) & (a[:, 0] <= a[:, 5]))),
+            "light_close": float(np.mean(np.abs(a[light, 3] - a[light, 0]) <= 0.05)),
+            "n_light": int(light.sum()),
+            "gross": sum(1 for r in rows if (r[0] < 0.1 and r[6] == "severe")
+                         or (r[0] >= 0.3 and r[6] == "healthy")),
+            "width_light": float(width[light].mean()),
+            "width_heavy": float(width[~light].mean())}
 
 
 def main() -> None:
@@ -130,6 +185,9 @@ def main() -> None:
     ap.add_argument("--cases-per-wear", type=int, default=6)
     ap.add_argument("--shapes", nargs="+", choices=WEAR_SHAPES, default=list(WEAR_SHAPES))
     ap.add_argument("--out", default=str(ROOT / "docs" / "matching.md"))
+    ap.add_argument("--local", action="store_true",
+                    help="also match against signatures simulated at each case's own "
+                         "operating point")
     args = ap.parse_args()
     ref = reference_gearbox()
     lines = [
@@ -147,11 +205,17 @@ def main() -> None:
     ]
     summary = []
     for shape in args.shapes:
-        part, bars = study(ref.replace(**{"wear.shape": shape}), args.cases_per_wear)
+        part, bars = study(ref.replace(**{"wear.shape": shape}), args.cases_per_wear,
+                           args.local)
         lines += part + [""]
-        summary.append(f"{shape}: coverage {100 * bars['coverage']:.0f} %, light-load "
-                       f"+-0.05 mm {100 * bars['light_close']:.0f} %, healthy<->severe "
-                       f"{bars['gross']}, build {bars['build_s']:.0f} s")
+        summary.append(f"{shape}, grid library: coverage {100 * bars['coverage']:.0f} %, "
+                       f"light-load +-0.05 mm {100 * bars['light_close']:.0f} %, "
+                       f"healthy<->severe {bars['gross']}, build {bars['build_s']:.0f} s")
+        if "local" in bars:
+            b = bars["local"]
+            summary.append(f"{shape}, signatures at the recording's operating point: coverage "
+                           f"{100 * b['coverage']:.0f} %, light-load +-0.05 mm "
+                           f"{100 * b['light_close']:.0f} %, healthy<->severe {b['gross']}")
     lines[4:4] = ["Summary (targets: coverage >= 90 %, light load >= 90 %, healthy<->severe 0):",
                   "", *[f"- {s}" for s in summary], ""]
     Path(args.out).write_text("\n".join(lines) + "\n")

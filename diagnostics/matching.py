@@ -5,28 +5,30 @@ The method
 1. Every matching feature is put on a scale where its scatter is roughly Gaussian: the log of a
    feature that is positive everywhere in the library (RMS, peak-to-peak, kurtosis, FM4, ...),
    the value itself otherwise.
-2. Per grid point the library gives the mean ``mu`` and spread ``s`` of each feature over the
-   signature's realisations (noise, initial conditions, small parameter perturbations), the
-   spread widened by the roughness of ``mu`` along wear (residual of a quadratic trend); the
-   correlation of the features' scatter is pooled over the whole library (it is the same noise
-   process everywhere) and shrunk towards the identity so the few realisations per point do not
-   make it singular. Correlated features are therefore not counted as independent evidence.
-3. ``mu`` and ``s`` are interpolated bilinearly in (shaft speed, log torque) to the recording's
-   operating point, for each library wear level, then linearly in wear onto a fine wear grid.
-   The interpolation error is estimated from the library's own curvature (second divided
-   differences along each axis: a linear interpolant between nodes ``h`` apart errs by
-   ``t (1 - t) h^2 |f''| / 2``) and added to the variance, as is a model floor.
+2. Per (speed, torque) node of the library the mean of each feature is a smooth trend in wear
+   (a cubic through all realisations of all wear levels, :func:`_trend_and_spread`) and its
+   spread the node's residual variance about it, shrunk towards the residual variance pooled
+   over the wear levels. Few-sample node means would not do: in a chaotic response they
+   scatter from level to level and make the likelihood spiky where the features carry no wear
+   information (the uniform wear of the seed barely changes the features:
+   docs/wear-observability.md). The correlation of the residuals is pooled over the whole
+   library and shrunk towards the identity.
+3. Mean and spread are interpolated in (shaft speed, log torque) to the recording's operating
+   point, for each wear level (PCHIP), then in wear onto a fine grid. The interpolation error
+   (distance of the cubic from the linear interpolant, plus a cell-range term because the
+   response bifurcates inside a grid cell) is added to the variance, as is a model floor.
 4. Log-likelihood ``-1/2 r^T S^-1 r - 1/2 log det S`` of the residual ``r = x - mu(h)`` for every
    wear depth ``h``; when the best fit's reduced chi-square exceeds 1 the covariance is scaled
-   up by it (the PDG scale factor), so a recording the library cannot explain gets a wide
-   interval; a flat prior over the library's wear range gives the posterior. The point
-   estimate is the maximum (maximum likelihood); the interval is the highest-posterior-density
-   region of ``interval_level`` mass (its hull if the posterior has several modes).
+   up by it (the PDG scale factor), and the log-likelihood is divided by ``T^2``, a temperature
+   calibrated on the library's own held-out realisations (:meth:`LibraryMatcher.calibration`),
+   never on test recordings. A flat prior over the library's wear range gives the posterior;
+   the point estimate is its maximum, the interval the hull of the highest-posterior-density
+   region of ``interval_level`` mass.
 5. Condition class of the estimate (:class:`ConditionThresholds`); when the interval spans more
-   than ``max_classes`` classes the evidence does not decide and the condition is ``unknown``.
-   Where uniform wear barely changes the features (high torque: the mesh never separates and
-   only the stiffness loss of Eq. (20)-(21) acts) the likelihood is flat, the interval wide and
-   the condition ``unknown`` - by construction, not by a rule on torque.
+   than ``max_classes`` classes the evidence does not decide and the condition is ``unknown``
+   (so healthy is never called severe nor the reverse unless the interval excludes the truth).
+   Where wear barely changes the features the likelihood is flat, the interval wide and the
+   condition ``unknown`` - by construction, not by a rule on torque.
 
 Per-asset baseline: with a healthy recording of the asset (:class:`Baseline`), the amplitude
 features (which carry the unknown transfer-path gain) are matched as differences of logs against

@@ -3,6 +3,7 @@ local pool (the job function is pure; every realisation carries its own seed).""
 
 from __future__ import annotations
 
+import os
 import shutil
 import socket
 import subprocess
@@ -19,6 +20,11 @@ from simulator.params import reference_gearbox
 
 pytestmark = pytest.mark.dask
 BIN = Path(sys.executable).parent
+ROOT = Path(__file__).resolve().parents[2]
+# scheduler and workers must import the code under test (this checkout), not whatever the venv's
+# editable install points at (another worktree)
+WORKER_ENV = {**os.environ, "PYTHONPATH": os.pathsep.join(
+    p for p in (str(ROOT), os.environ.get("PYTHONPATH", "")) if p)}
 
 
 def _free_port() -> int:
@@ -35,13 +41,13 @@ def cluster():
     port = _free_port()
     addr = f"tcp://127.0.0.1:{port}"
     procs = [subprocess.Popen([str(dask), "scheduler", "--host", "127.0.0.1", "--port",
-                               str(port), "--no-dashboard"], stdout=subprocess.DEVNULL,
-                              stderr=subprocess.DEVNULL)]
+                               str(port), "--no-dashboard"], env=WORKER_ENV, cwd=ROOT,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
     try:
         for _ in range(2):
             procs.append(subprocess.Popen(
                 [str(dask), "worker", addr, "--nthreads", "1", "--nworkers", "1",
-                 "--no-dashboard", "--host", "127.0.0.1"],
+                 "--no-dashboard", "--host", "127.0.0.1"], env=WORKER_ENV, cwd=ROOT,
                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
         from distributed import Client
 
