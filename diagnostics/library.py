@@ -23,7 +23,7 @@ import hashlib
 import math
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
@@ -139,7 +139,10 @@ class SignatureSettings:
         ``rms(signal) / 10**(snr_db/20)``.
     realisations : int
         Realisations per grid point (noise draw, initial-condition seed, parameter perturbation);
-        their spread is the signature's spread.
+        their spread is the signature's spread. Two by default: the matcher pools the spread
+        over the wear levels of a node (``diagnostics.matching._trend_and_spread``: 2 x 9
+        samples about a cubic trend), so a third realisation buys little precision for a
+        third more build time.
     perturbation : float
         Relative half-range of the uniform parameter perturbations of realisations 1..n-1
         (realisation 0 is the nominal gearbox).
@@ -151,7 +154,7 @@ class SignatureSettings:
     wheel_revolutions: float = 22.0
     fs_hz: float | None = None
     snr_db: float = 20.0
-    realisations: int = 3
+    realisations: int = 2
     perturbation: float = 0.05
     seed: int = 20240501
 
@@ -293,7 +296,7 @@ def compute_signature(job: SignatureJob) -> Signature:
     diagnostic features) and nothing else physical.
     """
     from diagnostics.features import compute_features
-    from simulator.dynamics import simulate
+    from simulator import dynamics, excitation
     from simulator.effects import simulate as simulate_effects
 
     t0 = time.perf_counter()
@@ -313,19 +316,24 @@ def compute_signature(job: SignatureJob) -> Signature:
             res = simulate_effects(gb_r, rpm=job.rpm, torque_nm=job.torque_nm,
                                    wear_mm=job.wear_mm, seconds=seconds, fs_hz=fs, seed=seed)
         else:
-            res = simulate(gb_r, rpm=job.rpm, torque_nm=job.torque_nm, wear_mm=job.wear_mm,
-                           seconds=seconds, fs_hz=fs, seed=seed)
+            # simulator.dynamics.simulate, with the motion classified (Lyapunov exponent, 0-1
+            # test) only for realisation 0, the one whose class the signature keeps
+            m = excitation.build(gb_r, wear_mm=job.wear_mm, rpm=job.rpm, torque_nm=job.torque_nm)
+            res = dynamics.run(m, seconds=seconds, fs_hz=fs, seed=seed, classify=r == 0)
         x = add_sensor_noise(np.asarray(res.accel_m_s2, dtype=float), st.snr_db, rng)
         fset = compute_features(x, fs, pinion_hz=float(res.pinion_hz),
                                 teeth_pinion=gb.gear_pair.teeth_pinion,
                                 teeth_wheel=gb.gear_pair.teeth_wheel, refine_speed=False)
-        fd = fset.to_dict()
-        values = scalar_features(fd)
+        if r == 0:
+            # the full set (spectra, sidebands: plots) of realisation 0; one JSON pass over a
+            # shallow dict (FeatureSet.to_dict's deep copy costs more than the features)
+            first = _jsonable({f.name: getattr(fset, f.name) for f in fields(fset)})
+            values = scalar_features(first)
+            motion = str(getattr(res, "motion", "unknown"))
+        else:
+            values = scalar_features(fset)
         for name in MATCH_FEATURES:
             samples.setdefault(name, []).append(values.get(name, float("nan")))
-        if r == 0:
-            first = _jsonable(fd)
-            motion = str(getattr(res, "motion", "unknown"))
     return Signature(wear_mm=job.wear_mm, rpm=job.rpm, torque_nm=job.torque_nm, samples=samples,
                      features=first, motion=motion, elapsed_s=time.perf_counter() - t0,
                      index=job.index)
@@ -335,7 +343,8 @@ def _jsonable(obj: Any) -> Any:
     if isinstance(obj, Mapping):
         return {str(k): _jsonable(v) for k, v in obj.items()}
     if isinstance(obj, list | tuple):
-        return [_jsonable(v) for v in obj]
+        # fast path for the long float lists of spectra and phase planes
+        return [v if type(v) is float and math.isfinite(v) else _jsonable(v) for v in obj]
     if isinstance(obj, np.ndarray):
         return _jsonable(obj.tolist())
     if isinstance(obj, np.generic):
