@@ -210,16 +210,31 @@ def fit_bearing_defect(st: _State, res: rs.Residual) -> dict | None:
             order = f / st.pinion_hz
             break
     best = None
-    for order, race in ((order, 0.0), (order / 2, 0.0), (order, 1.0)):
-        d = _delta(st, "bearing_defect", f"{order:.4f}/{race}",
-                   {"order": order, "force_n": TRIAL["bearing_defect"], "race": race})
+    for o, race in ((order, 0.0), (order / 2, 0.0), (order, 1.0)):
+        d = _delta(st, "bearing_defect", f"{o:.4f}/{race}",
+                   {"order": o, "force_n": TRIAL["bearing_defect"], "race": race})
         c = _fit_linear(st, [d], [(0.0, 100.0)], starts=[(1.0,)])
         x = st.signal(st.raw + c[0] * d, st.effects)
         e = st.fit_error(x)
         if best is None or e < best[0]:
-            best = (e, {"order": order, "force_n": float(c[0] * TRIAL["bearing_defect"]),
+            best = (e, {"order": o, "force_n": float(c[0] * TRIAL["bearing_defect"]),
                         "race": race})
     return best[1]
+
+
+def _fundamental(offs: list[float], tol: float, most: int = 6) -> float:
+    """The rate whose integer multiples (<= ``most``) explain most of the offsets ``offs``.
+
+    Under a strong speed fluctuation the largest sideband is ``f_m +- k f_s`` with ``k`` up to
+    ``beta + 1``, so the strongest offset alone is not the rate. Ties go to the larger rate.
+    """
+    cands = sorted({o / k for o in offs[:4] for k in range(1, 4) if o / k > tol})
+    best, score = offs[0], -1
+    for c in cands:
+        n = sum(1 for o in offs if round(o / c) <= most and abs(o - round(o / c) * c) < tol)
+        if n > score or (n == score and c > best):
+            best, score = c, n
+    return best
 
 
 def fit_speed_fluctuation(st: _State, res: rs.Residual) -> dict | None:
@@ -232,21 +247,40 @@ def fit_speed_fluctuation(st: _State, res: rs.Residual) -> dict | None:
             offs.append(o)
     if not offs:
         return None
-    f_s = offs[0]
+    df = st.fs / st.space.n_samples
+    f_s = _fundamental(offs, 2.5 * df)
+
+    phase = [0.0]
 
     def make(v: np.ndarray) -> dict:
-        return {"depth": float(np.clip(abs(v[0]), 0.0, 0.2)), "freq_hz": f_s, "phase_rad": 0.0}
+        return {"depth": float(np.clip(abs(v[0]), 0.0, 0.2)), "freq_hz": f_s,
+                "phase_rad": phase[0]}
 
     def cost(v: np.ndarray) -> float:
         return st.fit_error(st.signal(st.raw, _with(st.effects, "speed_fluctuation", make(v))))
 
-    grid = np.geomspace(1e-5, 0.05, 14)
-    vals = [cost(np.array([g])) for g in grid]
-    i = int(np.argmin(vals))
-    r = minimize_scalar(lambda v: cost(np.array([v])),
-                        bounds=(grid[max(i - 1, 0)], grid[min(i + 1, 13)]), method="bounded",
-                        options={"maxiter": 15})
-    return make(np.array([r.x if r.fun < vals[i] else grid[i]]))
+    def depth() -> tuple[float, float]:
+        grid = np.geomspace(1e-5, 0.05, 14)
+        vals = [cost(np.array([g])) for g in grid]
+        i = int(np.argmin(vals))
+        r = minimize_scalar(lambda v: cost(np.array([v])),
+                            bounds=(grid[max(i - 1, 0)], grid[min(i + 1, 13)]),
+                            method="bounded", options={"maxiter": 15})
+        return (r.x, r.fun) if r.fun < vals[i] else (grid[i], vals[i])
+
+    d, e = depth()
+    # the phase matters where an FM sideband falls on a shaft sideband (interference)
+    trial = []
+    for ph in np.linspace(-math.pi, math.pi, 8, endpoint=False):
+        phase[0] = float(ph)
+        trial.append((cost(np.array([d])), float(ph)))
+    e_ph, ph = min(trial)
+    if e_ph < e - 1e-3:
+        phase[0] = ph
+        d, e = depth()
+    else:
+        phase[0] = 0.0
+    return make(np.array([d]))
 
 
 def fit_tooth_friction(st: _State, res: rs.Residual) -> dict:
@@ -291,9 +325,33 @@ def _evidence(before: rs.Residual, after: rs.Residual) -> str:
 
 # ----------------------------------------------------------------------------- the loop
 def refine_operating_point(x: np.ndarray, fs_hz: float, rpm: float, teeth_pinion: int) -> float:
-    """Pinion speed (Hz) refined from the recording's mesh family around the declared speed."""
-    spec = amplitude_spectrum(np.asarray(x, float), fs_hz)
-    return refine_mesh_hz(spec, rpm / 60.0 * teeth_pinion) / teeth_pinion
+    """Pinion speed (Hz) refined from the recording's mesh family around the declared speed.
+
+    The harmonic sum of :func:`diagnostics.tsa.refine_mesh_hz` finds the strongest mesh-family
+    line; under a speed fluctuation of modulation index ``beta = eps f_m / f_s > 1.2`` that is
+    a sideband ``f_m +- k f_s``, not the carrier. The carrier is the mean instantaneous
+    frequency of the band around it: the slope of the unwrapped phase of the analytic signal
+    of ``f_0 +- 0.6 f_p`` (periodic phase modulation and amplitude modulation by either shaft
+    average out of the slope), kept when it lies within ``0.3 f_p`` of ``f_0``.
+    """
+    x = np.asarray(x, float)
+    spec = amplitude_spectrum(x, fs_hz)
+    f0 = refine_mesh_hz(spec, rpm / 60.0 * teeth_pinion)
+    half = 0.6 * f0 / teeth_pinion
+    xf = np.fft.rfft(x - x.mean())
+    f = np.fft.rfftfreq(x.size, 1.0 / fs_hz)
+    xf[(f < f0 - half) | (f > f0 + half)] = 0.0
+    full = np.zeros(x.size, dtype=complex)
+    full[:xf.size] = 2.0 * xf
+    z = np.fft.ifft(full)
+    n_edge = int(round(2.0 / half * fs_hz))  # the band filter's ring-in at both ends
+    if x.size > 4 * n_edge:
+        z = z[n_edge:-n_edge]
+    t = np.arange(z.size) / fs_hz
+    phase = np.unwrap(np.angle(z))
+    fc = float(np.polyfit(t, phase, 1)[0] / (2 * np.pi))
+    f_mesh = fc if abs(fc - f0) < 0.5 * half else f0
+    return f_mesh / teeth_pinion
 
 
 def calibrate(x: np.ndarray, fs_hz: float, *, gb, rpm: float, torque_nm: float,

@@ -33,12 +33,14 @@ from diagnostics.spectrum import amplitude_spectrum
 from diagnostics.tsa import AngleTrack, cubic_at, gear_signals, tsa
 
 GROUPS = ("mesh", "sideband", "shaft", "nonsync", "envelope", "band", "tsa")
-ABSOLUTE = ("mesh", "sideband", "shaft", "nonsync", "envelope", "band")  # share the unknown common gain
+# the absolute-level groups share the unknown common (sensor and transfer) gain
+ABSOLUTE = ("mesh", "sideband", "shaft", "nonsync", "envelope", "band")
 METRIC = ("weighted RMS (dB) of recording-minus-model differences over log-amplitude features: "
           "mesh harmonics, sidebands +-1..3 of each shaft, shaft lines and mesh sub-harmonics, "
           "the recording's non-synchronous lines, envelope-spectrum lines, 16 log band energies "
           "and TSA residual statistics; line levels include the recording's local noise floor; "
-          "one common gain (weighted median) removed from the absolute levels; the 7 feature groups weigh equally")
+          "one common gain (weighted median) removed from the absolute levels; the 7 feature "
+          "groups weigh equally")
 NOISE_MAX3 = 1.94  # mean of the largest of 3 Rayleigh bins over their median: a line's noise level
 N_NONSYNC = 8
 N_ENV_NONSYNC = 4
@@ -115,16 +117,29 @@ def _local_floor(a: np.ndarray, df: float, hz: np.ndarray, half_bins: int = 60) 
     return out
 
 
-def _synchronous(f: float, fp: float, fw: float, tol: float) -> bool:
-    for b in range(-3, 4):
-        r = (f - b * fw) / fp
-        if abs(r - round(r)) * fp < tol:
-            return True
-    return False
+def _synchronous(f: float, fp: float, fw: float, tol: float, fm: float | None = None) -> bool:
+    """Whether ``f`` is a line the gear pair's own periodicities make.
+
+    Those are low shaft harmonics ``k f_p`` (k <= 10), ``k f_w`` (k <= 5), their first
+    intermodulation ``f_p +- f_w``, and the mesh family with the sidebands of one shaft
+    ``h f_m + k f_p``, ``h f_m + k f_w`` (|k| <= 3) or both (``h f_m +- f_p +- f_w``).
+    Every combination ``a f_p + b f_w`` is *not* used: for a ratio of 2.5 that is a grid of
+    0.2 pinion orders, which hid a third of all bearing-defect orders and speed-fluctuation
+    rates from the non-synchronous features.
+    """
+    combos = [k * fp for k in range(1, 11)] + [k * fw for k in range(1, 6)] + [fp + fw, fp - fw]
+    if any(abs(f - c) < tol for c in combos):
+        return True
+    if fm is None or fm <= 0:
+        return False
+    offs = [k * fp for k in range(-3, 4)] + [k * fw for k in range(-3, 4) if k] \
+        + [a * fp + b * fw for a in (-1, 1) for b in (-1, 1)]
+    h0 = max(1, int(round(f / fm)))
+    return any(abs(f - h * fm - o) < tol for h in (h0 - 1, h0, h0 + 1) if h >= 1 for o in offs)
 
 
 def _nonsync_peaks(a: np.ndarray, df: float, fp: float, fw: float, lo: float, hi: float,
-                   count: int) -> list[float]:
+                   count: int, fm: float | None = None) -> list[float]:
     k0, k1 = max(int(lo / df), 4), min(int(hi / df), a.size - 5)
     if k1 <= k0:
         return []
@@ -139,7 +154,7 @@ def _nonsync_peaks(a: np.ndarray, df: float, fp: float, fw: float, lo: float, hi
     out: list[float] = []
     for k in idx:
         f = k * df
-        if not _synchronous(f, fp, fw, tol) and all(abs(f - g) > 4 * df for g in out):
+        if not _synchronous(f, fp, fw, tol, fm) and all(abs(f - g) > 4 * df for g in out):
             out.append(f)
         if len(out) >= count:
             break
@@ -188,7 +203,7 @@ def design(x: np.ndarray, fs_hz: float, *, pinion_hz: float, teeth_pinion: int,
         add(f"pinion_x{k}", "shaft", k * fp)
     for k in range(1, 4):
         add(f"wheel_x{k}", "shaft", k * fw)
-    for f in _nonsync_peaks(spec.amplitude, spec.df, fp, fw, 0.5 * fw, nyq, N_NONSYNC):
+    for f in _nonsync_peaks(spec.amplitude, spec.df, fp, fw, 0.5 * fw, nyq, N_NONSYNC, fm):
         add(f"nonsync_{f:.1f}Hz", "nonsync", f)
     line_hz = np.array(hz)
     floor = list(NOISE_MAX3 * _local_floor(spec.amplitude, spec.df, line_hz))
@@ -196,7 +211,8 @@ def design(x: np.ndarray, fs_hz: float, *, pinion_hz: float, teeth_pinion: int,
     ea, _ = _envelope(x, fs_hz, band)
     env_hz = [k * fp for k in (1, 2, 3)] + [fw]
     env_names = ["env_pinion_x1", "env_pinion_x2", "env_pinion_x3", "env_wheel_x1"]
-    for f in _nonsync_peaks(ea, spec.df, fp, fw, 0.5 * fw, min(20 * fp, nyq), N_ENV_NONSYNC):
+    for f in _nonsync_peaks(ea, spec.df, fp, fw, 0.5 * fw, min(20 * fp, nyq), N_ENV_NONSYNC,
+                            fm):
         env_hz.append(f)
         env_names.append(f"env_{f:.1f}Hz")
     env_hz_a = np.array(env_hz)

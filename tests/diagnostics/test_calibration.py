@@ -80,3 +80,41 @@ def test_independent_signal_model_impacts_traced_to_bearing():
 def test_bad_candidate_name_is_refused():
     with pytest.raises(ValueError, match="`candidates`"):
         calibrate(np.zeros(4096), FS, gb=GB, rpm=3000, torque_nm=1000, candidates=("magic",))
+
+
+def test_carrier_not_a_sideband_under_strong_speed_fluctuation():
+    """FM with modulation index 1.6: the first sidebands exceed the carrier (J1 > J0), and the
+    refined mesh must still be the carrier (the mean instantaneous frequency)."""
+    from diagnostics.calibration import refine_operating_point
+
+    t = np.arange(int(2 * FS)) / FS
+    fp, z, fs_mod, beta = 50.0, 36, 10.0, 1.6
+    fm = fp * z
+    x = np.zeros_like(t)
+    for h, a in ((1, 1.0), (2, 0.3)):
+        x += a * np.cos(2 * np.pi * h * fm * t + h * beta * np.sin(2 * np.pi * fs_mod * t))
+    x += np.random.default_rng(0).normal(scale=0.05 * x.std(), size=x.size)
+    spec = np.abs(np.fft.rfft(x * np.hanning(x.size)))
+    df = FS / x.size
+    assert spec[int(round((fm - fs_mod) / df))] > spec[int(round(fm / df))]  # J1 > J0
+    assert refine_operating_point(x, FS, fp * 60 * 1.002, z) * z == pytest.approx(fm, abs=0.05)
+
+
+def test_bearing_order_between_shaft_harmonics_is_non_synchronous():
+    """4.4 x f_p = 4 f_p + f_w for a 36/90 pair: a bearing line, not a gear line."""
+    from diagnostics.residual import _synchronous
+
+    fp = 50.0
+    fw, fm = fp * 36 / 90, fp * 36
+    assert not _synchronous(4.4 * fp, fp, fw, 1.5, fm)
+    assert not _synchronous(fm - 10.4, fp, fw, 1.5, fm)  # a 10.4 Hz speed-fluctuation sideband
+    assert _synchronous(4 * fp, fp, fw, 1.5, fm)
+    assert _synchronous(2 * fm - 3 * fw, fp, fw, 1.5, fm)
+    assert _synchronous(fm + fp + fw, fp, fw, 1.5, fm)
+
+
+def test_fundamental_rate_from_sideband_offsets():
+    from diagnostics.calibration import _fundamental
+
+    # strongest offsets of an FM pattern with index ~3: 2 f_s, 3 f_s, f_s, 4 f_s
+    assert _fundamental([8.2, 12.3, 4.1, 16.4], 0.5) == pytest.approx(4.1, abs=0.05)
