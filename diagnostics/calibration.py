@@ -15,8 +15,14 @@ tries every candidate effect of :mod:`simulator.effects`:
    the recording, which the fit never saw.
 
 Greedy, best first: the candidate with the lowest held-out error is accepted when it lowers the
-held-out error by at least :data:`MIN_RELATIVE_GAIN` and :data:`MIN_ABSOLUTE_GAIN_DB`; it joins
-the model, and the remaining candidates are tried again on top of it.
+held-out error by at least :data:`MIN_RELATIVE_GAIN` and :data:`MIN_ABSOLUTE_GAIN_DB`, or when
+it explains a local signature on the held-out half (:func:`accepts`: two or more features that
+were >= 3 dB off come >= 3 dB closer and the held-out error still falls); it joins the model,
+and the remaining candidates are tried again on top of it.
+
+Kernel-side amplitudes whose response is not linear (a wear profile that opens the contact)
+are verified by a full simulation and, when the surrogate was wrong, searched by full
+simulations (:func:`_direct_1d`).
 """
 
 from __future__ import annotations
@@ -34,7 +40,10 @@ from diagnostics.tsa import refine_mesh_hz
 from simulator import effects as fx
 
 MIN_RELATIVE_GAIN = 0.20  # held-out error must fall by 20 % ...
-MIN_ABSOLUTE_GAIN_DB = 0.5  # ... and by 0.5 dB, to earn a place
+MIN_ABSOLUTE_GAIN_DB = 0.5  # ... and by 0.5 dB, to earn a place; or (a local signature):
+LINE_GAIN_DB = 3.0  # held-out features >= 3 dB off brought >= 3 dB closer to the recording,
+MIN_LINES = 2  # at least two of them, at least 3x as many as it pushes >= 3 dB away,
+MIN_LOCAL_GAIN_DB = 0.1  # and the held-out error still falls
 MAX_ROUNDS = 4
 
 TRIAL = {  # trial amplitudes of the surrogate's basis simulations
@@ -45,6 +54,7 @@ TRIAL = {  # trial amplitudes of the surrogate's basis simulations
     "local_tooth_defect": (0.2, 10.0),  # stiffness loss, spall um
 }
 EVIDENCE_FEATURES = 3
+SURROGATE_SLACK_DB = 0.3  # a verified fit this much worse than the surrogate's: non-linear
 RESONANCE_MIN_MESH = 0.3  # housing modes searched above 0.3 x mesh frequency (structural modes)
 
 
@@ -67,26 +77,33 @@ class _State:
     raw: np.ndarray | None = None  # pre-sensor run of the current model
     basis: dict = field(default_factory=dict)  # (name, key) -> Delta raw signal
     sims: int = 0
+    cache: dict = field(default_factory=dict)  # effects key -> raw run (verification reuse)
 
     def raw_sim(self, effects: dict) -> np.ndarray:
-        self.sims += 1
-        raw, _ = fx.simulate_raw(self.gb, rpm=self.rpm, torque_nm=self.torque_nm,
-                                 wear_mm=self.wear_mm, seconds=self.seconds, fs_hz=self.fs,
-                                 effects=effects)
-        return raw
+        key = repr(sorted((k, sorted(v.items())) for k, v in effects.items()))
+        if key not in self.cache:
+            self.sims += 1
+            raw, _ = fx.simulate_raw(self.gb, rpm=self.rpm, torque_nm=self.torque_nm,
+                                     wear_mm=self.wear_mm, seconds=self.seconds, fs_hz=self.fs,
+                                     effects=effects)
+            if len(self.cache) > 24:
+                self.cache.pop(next(iter(self.cache)))
+            self.cache[key] = raw
+        return self.cache[key]
 
     def signal(self, raw: np.ndarray, effects: dict) -> np.ndarray:
         return fx.sensor_chain(raw, self.fs, self.pinion_hz, effects, self.seconds)
 
-    def errors(self, x: np.ndarray) -> tuple[float, float, float]:
-        """(fit-half, held-out-half, full-record) errors of model signal ``x``."""
+    def errors(self, x: np.ndarray) -> tuple[float, float, float, rs.Residual]:
+        """(fit-half, held-out-half, full-record) errors of model signal ``x``, and its
+        held-out residual."""
         h = x.size // 2
         fa = rs.features(x[:h], self.space)
         fb = rs.features(x[h:2 * h], self.space)
         ff = rs.features(x, self.space)
-        return (rs.compare(self.meas_a, fa, self.space).error,
-                rs.compare(self.meas_b, fb, self.space).error,
-                rs.compare(self.meas_full, ff, self.space).error)
+        rb = rs.compare(self.meas_b, fb, self.space)
+        return (rs.compare(self.meas_a, fa, self.space).error, rb.error,
+                rs.compare(self.meas_full, ff, self.space).error, rb)
 
     def fit_error(self, x: np.ndarray) -> float:
         h = x.size // 2
@@ -289,10 +306,44 @@ def fit_tooth_friction(st: _State, res: rs.Residual) -> dict:
     return {"mu": float(c[0] * TRIAL["tooth_friction"])}
 
 
+def _direct_1d(st: _State, name: str, pname: str, v_lin: float, grid: Sequence[float]) -> float:
+    """Refine one kernel-side amplitude by full simulations when the linear surrogate fails.
+
+    The surrogate ``raw + c Delta`` is exact only while the response is linear in the effect;
+    a wear profile at light load opens the contact (the dead zone of Eq. 1-3) and the response
+    turns non-linear. The surrogate's answer is verified by a full simulation; when that is
+    worse than the surrogate predicted by more than :data:`SURROGATE_SLACK_DB`, ``grid`` and
+    a bounded refinement of full simulations replace it.
+    """
+
+    def full(v: float) -> float:
+        eff = _with(st.effects, name, _clip(name, {pname: v}))
+        return st.fit_error(st.signal(st.raw_sim(eff), eff))
+
+    d = _delta(st, name, pname, {pname: TRIAL[name]})
+    predicted = st.fit_error(st.signal(st.raw + v_lin / TRIAL[name] * d, st.effects))
+    e_lin = full(v_lin)
+    if e_lin <= predicted + SURROGATE_SLACK_DB:
+        return v_lin
+    vals = [(e_lin, v_lin)] + [(full(g), g) for g in grid]
+    e_best, v_best = min(vals)
+    grid = sorted(grid)
+    i = grid.index(v_best) if v_best in grid else None
+    if i is not None:
+        lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, len(grid) - 1)]
+        r = minimize_scalar(full, bounds=(lo, hi), method="bounded",
+                            options={"maxiter": 5, "xatol": 0.05 * v_best})
+        if r.fun < e_best:
+            v_best = float(r.x)
+    return float(v_best)
+
+
 def fit_wear_profile(st: _State, res: rs.Residual) -> dict:
-    d = _delta(st, "wear_profile", "h", {"max_depth_um": TRIAL["wear_profile"]})
+    d = _delta(st, "wear_profile", "max_depth_um", {"max_depth_um": TRIAL["wear_profile"]})
     c = _fit_linear(st, [d], [(0.0, 20.0)], starts=[(1.0,)])
-    return {"max_depth_um": float(c[0] * TRIAL["wear_profile"])}
+    h = float(c[0] * TRIAL["wear_profile"])
+    return {"max_depth_um": _direct_1d(st, "wear_profile", "max_depth_um", h,
+                                       (5.0, 12.0, 25.0, 50.0, 100.0))}
 
 
 def fit_local_tooth_defect(st: _State, res: rs.Residual) -> dict:
@@ -324,6 +375,28 @@ def _evidence(before: rs.Residual, after: rs.Residual) -> str:
 
 
 # ----------------------------------------------------------------------------- the loop
+def accepts(err_b: float, eb: float, res_b: rs.Residual, res_b_new: rs.Residual) -> str | None:
+    """Why a candidate earns its place on the held-out half, or None.
+
+    Either the held-out error falls by :data:`MIN_RELATIVE_GAIN` and
+    :data:`MIN_ABSOLUTE_GAIN_DB`, or the candidate explains a local signature on the held-out
+    half: :data:`MIN_LINES` features that were >= :data:`LINE_GAIN_DB` off come >= that much
+    closer, three times as many as it pushes away, and the held-out error falls by
+    :data:`MIN_LOCAL_GAIN_DB`. The second path matters for a second effect: the first one has
+    taken the bulk of the error and the next (a pair of sidebands +10 dB among 36) hardly
+    moves a group-weighted RMS although it is plain on data it was not fitted on.
+    """
+    gain = err_b - eb
+    if eb <= err_b * (1 - MIN_RELATIVE_GAIN) and gain >= MIN_ABSOLUTE_GAIN_DB:
+        return "held-out error"
+    db, da = np.abs(res_b.centred()), np.abs(res_b_new.centred())
+    better = int(np.sum((db >= LINE_GAIN_DB) & (db - da >= LINE_GAIN_DB)))
+    worse = int(np.sum(da - db >= LINE_GAIN_DB))
+    if gain >= MIN_LOCAL_GAIN_DB and better >= MIN_LINES and better >= 3 * worse:
+        return f"held-out lines ({better} features >= {LINE_GAIN_DB:g} dB closer, {worse} away)"
+    return None
+
+
 def refine_operating_point(x: np.ndarray, fs_hz: float, rpm: float, teeth_pinion: int) -> float:
     """Pinion speed (Hz) refined from the recording's mesh family around the declared speed.
 
@@ -398,7 +471,7 @@ def calibrate(x: np.ndarray, fs_hz: float, *, gb, rpm: float, torque_nm: float,
     st.raw = st.raw_sim(st.effects)
     model_x = st.signal(st.raw, st.effects)
     res0 = st.residual(model_x)
-    _, err_b, err_full = st.errors(model_x)
+    _, err_b, err_full, res_b = st.errors(model_x)
     before, before_full = res0, err_full
     todo = [c for c in candidates if c not in st.effects]
     scores: dict[str, dict] = {}
@@ -421,29 +494,40 @@ def calibrate(x: np.ndarray, fs_hz: float, *, gb, rpm: float, torque_nm: float,
             eff = _with(st.effects, name, params)
             raw = st.raw_sim(eff) if name in KERNEL_SIDE else st.raw
             xs = st.signal(raw, eff)
-            ea, eb, ef = st.errors(xs)
-            trials.append((eb, name, params, raw, xs, ef))
+            ea, eb, ef, rb = st.errors(xs)
+            trials.append((eb, name, params, raw, xs, ef, rb))
             scores[name] = {"name": name, "error_after": float(ef), "accepted": False,
                             "held_out_error": float(eb), "fit_error": float(ea),
                             "parameters": fx.check_effects({name: params})[name]}
         if not trials:
             break
         trials.sort(key=lambda t: t[0])
-        eb, name, params, raw, xs, ef = trials[0]
-        if not (eb <= err_b * (1 - MIN_RELATIVE_GAIN) and err_b - eb >= MIN_ABSOLUTE_GAIN_DB):
+        why, chosen = None, None
+        for t in trials:  # best held-out error first
+            why = accepts(err_b, t[0], res_b, t[6])
+            if why:
+                chosen = t
+                break
+        if chosen is None:
             break
+        eb, name, params, raw, xs, ef, rb = chosen
+        names, params = (name,), {name: params}
         res1 = st.residual(xs)
-        added.append({"name": name, "parameters": fx.check_effects({name: params})[name],
-                      "error_reduction": float((err_full - ef) / err_full) if err_full else 0.0,
-                      "held_out_error_before": float(err_b), "held_out_error_after": float(eb),
-                      "evidence": _evidence(res0, res1)})
-        scores[name]["accepted"] = True
-        st.effects = _with(st.effects, name, params)
-        if name in KERNEL_SIDE:
+        for name in names:
+            added.append({"name": name,
+                          "parameters": fx.check_effects({name: params[name]})[name],
+                          "error_reduction": float((err_full - ef) / err_full) if err_full else 0.0,
+                          "held_out_error_before": float(err_b),
+                          "held_out_error_after": float(eb),
+                          "accepted_by": why, "evidence": _evidence(res0, res1)})
+            scores[name]["accepted"] = True
+            scores[name]["parameters"] = fx.check_effects({name: params[name]})[name]
+            st.effects = _with(st.effects, name, params[name])
+            todo.remove(name)
+        if raw is not st.raw:
             st.raw = raw
             st.basis.clear()
-        res0, err_b, err_full = res1, eb, ef
-        todo.remove(name)
+        res0, err_b, err_full, res_b = res1, eb, ef, rb
         step = max(step, 0)
     report(1.0, "done")
     calibrated = gb.replace(effects=st.effects)
