@@ -62,3 +62,24 @@ def test_unknown_effect_and_out_of_range_parameters_are_refused():
         fx.check_effects({"gremlins": {}})
     with pytest.raises(ValueError, match="tooth_friction.mu"):
         fx.check_effects({"tooth_friction": {"mu": 2.0}})
+
+
+def test_friction_is_nearly_invisible_on_the_line_of_action_channel():
+    """The finding behind tooth_friction's 0 % in docs/validation.md: the friction force lies off
+    the line of action; only its moments (~0.4 % of the torque at 1x mesh for mu = 0.1 on the
+    helical pair) reach the measured line-of-action channel, where they move the mesh lines by
+    well under the ~1 dB split-half scatter of a recording."""
+    from simulator.geometry import GearGeometry
+
+    geo = GearGeometry.from_gearbox(GB)
+    u = np.arange(512) / 512
+    mp, _ = fx.friction_moments(geo, 1000.0, 0.1, u)
+    h1 = np.abs(np.fft.rfft(mp - mp.mean()))[1] / 512 * 2
+    assert 1.0 < h1 < 10.0  # N m per 1000 N m: present, but a fraction of a percent
+    r0 = fx.simulate(GB, rpm=3000, torque_nm=1200, seconds=0.5, effects={})
+    r1 = fx.simulate(GB, rpm=3000, torque_nm=1200, seconds=0.5,
+                     effects={"tooth_friction": {"mu": 0.1}})
+    assert not np.allclose(r0.accel_m_s2, r1.accel_m_s2)  # the effect does act
+    for h in (1, 2, 3):
+        f = h * r0.mesh_hz
+        assert abs(20 * np.log10(_line(r1.accel_m_s2, f) / _line(r0.accel_m_s2, f))) < 0.3
