@@ -430,7 +430,7 @@ def refine_operating_point(x: np.ndarray, fs_hz: float, rpm: float, teeth_pinion
 def calibrate(x: np.ndarray, fs_hz: float, *, gb, rpm: float, torque_nm: float,
               wear_mm: float = 0.0, candidates: Sequence[str] = fx.EFFECT_NAMES,
               progress: Callable[[float, str], None] | None = None,
-              refine_speed: bool = True) -> dict:
+              refine_speed: bool = True, baseline: np.ndarray | None = None) -> dict:
     """Calibrate the model ``gb`` (with its ``effects``) against recording ``x``.
 
     Parameters
@@ -442,6 +442,12 @@ def calibrate(x: np.ndarray, fs_hz: float, *, gb, rpm: float, torque_nm: float,
     candidates : sequence of str   effect names to try (default all seven)
     progress : callable(fraction 0..1, message), optional
     refine_speed : bool   refine the speed from the recording's mesh lines
+    baseline : ndarray, shape (>= n,), optional   a recording of the same asset in the state the
+        model ``gb`` was calibrated on (same fs, operating point). The loop then explains the
+        *change* from the baseline: its targets are the model's own features plus the
+        recording-minus-baseline feature differences, so the part of the asset the catalogue
+        cannot represent (rig geometry, an unknown transfer function), which is common to both
+        recordings, is carried by the baseline instead of swamping the residual
 
     Returns
     -------
@@ -470,6 +476,15 @@ def calibrate(x: np.ndarray, fs_hz: float, *, gb, rpm: float, torque_nm: float,
     report(0.02, "simulating the current model")
     st.raw = st.raw_sim(st.effects)
     model_x = st.signal(st.raw, st.effects)
+    if baseline is not None:
+        b = np.asarray(baseline, dtype=float)
+        if b.ndim != 1 or b.size < x.size or not np.all(np.isfinite(b)):
+            raise ValueError("`baseline` must be a finite 1-D signal at least as long as `x`")
+        b = b[:x.size]
+        for attr, sl in (("meas_a", slice(0, h)), ("meas_b", slice(h, 2 * h)),
+                         ("meas_full", slice(0, x.size))):
+            change = getattr(st, attr) - rs.features(b[sl], space)
+            setattr(st, attr, rs.features(model_x[sl], space) + change)
     res0 = st.residual(model_x)
     _, err_b, err_full, res_b = st.errors(model_x)
     before, before_full = res0, err_full
@@ -541,6 +556,7 @@ def calibrate(x: np.ndarray, fs_hz: float, *, gb, rpm: float, torque_nm: float,
                        for c in candidates],
         "residual_before": {"by_group": before.by_group(), "lines": before.breakdown(12)},
         "residual_after": {"by_group": res0.by_group(), "lines": res0.breakdown(12)},
+        "baseline": baseline is not None,
         "operating_point": {"rpm": float(fp * 60.0), "declared_rpm": float(rpm),
                             "torque_nm": float(torque_nm), "fs_hz": float(fs_hz),
                             "mesh_hz": float(fp * zp), "wear_mm": float(wear_mm)},
@@ -557,10 +573,11 @@ def calibrated_gearbox(gb, result: dict):
 
 def calibrate_recording(recording, *, rpm: float | None = None, torque_nm: float | None = None,
                         gearbox=None, progress: Callable[[float], None] | None = None,
-                        wear_mm: float = 0.0) -> dict:
+                        wear_mm: float = 0.0, baseline=None) -> dict:
     """:func:`calibrate` on a :class:`diagnostics.io.Recording` (the service's adapter entry).
 
     ``rpm`` / ``torque_nm`` default to the recording's sidecar, then to the gearbox's test bench.
+    ``baseline`` (a Recording or an array at the same fs, optional): see :func:`calibrate`.
     """
     from simulator.params import reference_gearbox
 
@@ -570,5 +587,10 @@ def calibrate_recording(recording, *, rpm: float | None = None, torque_nm: float
     torque = float(torque_nm if torque_nm is not None
                    else meta.get("torque_nm", gb.operation.test_bench_torque_nm))
     cb = None if progress is None else (lambda f, _msg: progress(f))
+    if baseline is not None and hasattr(baseline, "signal"):
+        if float(baseline.fs_hz) != float(recording.fs_hz):
+            raise ValueError("`baseline` must have the recording's sampling rate")
+        baseline = baseline.signal
     return calibrate(np.asarray(recording.signal, float), float(recording.fs_hz), gb=gb, rpm=rpm,
-                     torque_nm=torque, wear_mm=wear_mm, progress=cb)
+                     torque_nm=torque, wear_mm=wear_mm, progress=cb,
+                     baseline=None if baseline is None else np.asarray(baseline, float))

@@ -49,8 +49,10 @@ def test_eccentricity_parameters_recovered():
     assert p["wheel_um"] < 5.0
 
 
-@pytest.mark.xfail(strict=True, reason="known failure: pure AM of the mesh family is fitted "
-                   "better by local_tooth_defect than by eccentricity (see docs/validation.md)")
+@pytest.mark.xfail(strict=True, reason="known failure: 5-15 % AM of the mesh family at f_p with no "
+                   "1x line is not eccentricity in this model: runout makes a 1x line ~14 dB above "
+                   "its own sidebands (10 % AM would need ~300 um and a 1x line at -12 dB re mesh "
+                   "that the signal lacks); local_tooth_defect fits it less badly")
 def test_independent_signal_model_am_traced_to_eccentricity():
     x, rpm, tq = independent_case("am", np.random.default_rng(21))
     out = _run(x, rpm, tq)
@@ -68,13 +70,25 @@ def test_independent_signal_model_am_is_traced_to_a_shaft_effect():
     assert out["error_after"] < 0.7 * out["error_before"]
 
 
-@pytest.mark.xfail(strict=True, reason="known failure: impacts ringing a 6-8 kHz resonance need "
-                   "bearing_defect and transfer_path_resonance at once; greedy one-at-a-time "
-                   "finds neither (see docs/validation.md)")
+@pytest.mark.xfail(strict=True, reason="known failure: impacts ringing a 6-8 kHz resonance; "
+                   "bearing_defect finds the right order but the model's bearing-force path to "
+                   "the sensor carries no 7 kHz content (fits ~100 N, no gain), and a housing mode "
+                   "has only mesh harmonics there to ring, alone or fitted as a pair")
 def test_independent_signal_model_impacts_traced_to_bearing():
     x, rpm, tq = independent_case("impacts", np.random.default_rng(22))
     out = _run(x, rpm, tq)
     assert "bearing_defect" in [e["name"] for e in out["effects_added"]]
+
+
+def test_baseline_equal_to_the_recording_leaves_nothing_to_explain():
+    x, rpm, tq = simulated_case({"eccentricity": {"pinion_um": 20.0}}, np.random.default_rng(7))
+    out = calibrate(x, FS, gb=GB, rpm=rpm, torque_nm=tq, baseline=x,
+                    candidates=("eccentricity", "transfer_path_resonance"))
+    assert out["baseline"] is True
+    assert out["error_before"] < 0.05 and out["effects_added"] == []
+    with pytest.raises(ValueError, match="`baseline`"):
+        calibrate(x, FS, gb=GB, rpm=rpm, torque_nm=tq, baseline=x[:100],
+                  candidates=("eccentricity",))
 
 
 def test_bad_candidate_name_is_refused():
@@ -118,3 +132,76 @@ def test_fundamental_rate_from_sideband_offsets():
 
     # strongest offsets of an FM pattern with index ~3: 2 f_s, 3 f_s, f_s, 4 f_s
     assert _fundamental([8.2, 12.3, 4.1, 16.4], 0.5) == pytest.approx(4.1, abs=0.05)
+
+
+def _space_and_residuals(diffs_before: dict, diffs_after: dict):
+    """A real feature space (from a synthetic tone) and two residuals with chosen differences
+    on top of a control-level misfit (RMS 1.4 dB)."""
+    from diagnostics import residual as rs
+
+    t = np.arange(int(FS)) / FS
+    x = np.cos(2 * np.pi * 1800 * t) + 0.01 * np.random.default_rng(1).normal(size=t.size)
+    sp = rs.design(x, FS, pinion_hz=50.0, teeth_pinion=36, teeth_wheel=90)
+    meas = rs.features(x, sp)
+
+    background = 2.0 * np.sin(1.7 * np.arange(meas.size))  # a control-level misfit, median 0
+
+    def res(diffs):
+        model = meas - background
+        for name, d in diffs.items():
+            model[sp.names.index(name)] = meas[sp.names.index(name)] - d
+        return rs.compare(meas, model, sp)
+
+    return res(diffs_before), res(diffs_after)
+
+
+def test_accepts_a_local_held_out_signature_but_not_diffuse_gains():
+    from diagnostics.calibration import accepts
+
+    before = {"sb_h1_pinion-1": 6.5, "sb_h1_pinion+1": 4.4, "pinion_x1": 4.2}
+    after = {"sb_h1_pinion-1": 1.7, "sb_h1_pinion+1": 0.1, "pinion_x1": 0.9}
+    rb0, rb1 = _space_and_residuals(before, after)
+    assert rb1.error < rb0.error - 0.1
+    why = accepts(rb0.error, rb1.error, rb0, rb1)
+    assert why and why.startswith("held-out lines (3 features")
+    # the same error gain spread thinly over many features is not a signature
+    from diagnostics import residual as rs
+
+    names = [n for n in rb0.space.names if n.startswith("sb_")][:30]
+    rb2, rb3 = _space_and_residuals(dict.fromkeys(names, 2.0), dict.fromkeys(names, 1.0))
+    assert rb3.error < rb2.error - 0.1
+    assert accepts(rb2.error, rb3.error, rb2, rb3) is None
+    # and a signature bought by breaking other lines is refused
+    rb4, rb5 = _space_and_residuals(before, dict(after, **{"mesh_h2": 4.0, "mesh_h3": 4.0,
+                                                           "pinion_x2": 4.0}))
+    assert accepts(rb4.error, rb5.error, rb4, rb5) is None
+    assert rs.GROUPS  # the residual module is the one the calibration uses
+
+
+# ----------------------------------------------------------------------------- full families
+FAMILY_CASES = 10  # the seeds of bench/validate.py, so the test and docs/validation.md agree
+
+
+def _family_rates(row: tuple) -> tuple[float, float]:
+    """(named rate, error-halved rate) over FAMILY_CASES random cases of ``row``."""
+    named = halved = 0
+    for i in range(FAMILY_CASES):
+        rng = np.random.default_rng(1000 * len(row) + 97 * i + sum(map(len, row)))
+        x, rpm, tq = simulated_case({n: random_effect(n, rng) for n in row}, rng)
+        out = _run(x, rpm, tq)
+        got = [e["name"] for e in out["effects_added"]]
+        named += all(n in got for n in row) if row else not got
+        halved += out["error_after"] <= 0.5 * out["error_before"]
+    return named / FAMILY_CASES, halved / FAMILY_CASES
+
+
+@pytest.mark.slow
+def test_family_speed_fluctuation_meets_the_bar():
+    named, halved = _family_rates(("speed_fluctuation",))
+    assert named >= 0.9 and halved >= 0.9
+
+
+@pytest.mark.slow
+def test_family_control_adds_nothing():
+    named, _ = _family_rates(())
+    assert named >= 0.9
