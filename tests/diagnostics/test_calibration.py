@@ -205,3 +205,19 @@ def test_family_speed_fluctuation_meets_the_bar():
 def test_family_control_adds_nothing():
     named, _ = _family_rates(())
     assert named >= 0.9
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="known failure, 7/10 in docs/validation.md: where "
+                   "eccentricity is missed an inner-race bearing fit has taken its 1x line")
+def test_family_eccentricity_plus_bearing_both_found():
+    named, _ = _family_rates(("eccentricity", "bearing_defect"))
+    assert named >= 0.8
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="known failure, 8/10 in docs/validation.md: one light-load "
+                   "case is non-periodic (taken by bearing_defect), one changes nothing measurable")
+def test_family_wear_profile_meets_the_bar():
+    named, halved = _family_rates(("wear_profile",))
+    assert named >= 0.9 and halved >= 0.9
