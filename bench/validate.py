@@ -185,7 +185,7 @@ SHORT = {"eccentricity": "ecc", "transfer_path_resonance": "tpr", "bearing_defec
 
 
 def study() -> None:
-    out("## 1. Undeclared effects (simulated by GearWatch, 5 % sensor noise)")
+    out("## 3. Undeclared effects (simulated by GearWatch, 5 % sensor noise)")
     out()
     out(f"{N} random cases per row: speed 2400-3600 r/min, torque 800-2000 N m, parameters drawn "
         "from plausible ranges (tests/diagnostics/calibration_cases.py). Named = the effect is "
@@ -233,7 +233,7 @@ def study() -> None:
     svg_bars(FIG / "errors.svg", "Median error before / after calibration", "error (dB)", labels,
              [("before", med_b), ("after", med_a)])
     fig("errors", "median error before and after per family")
-    out("`tooth_friction` is not identifiable from this channel: see section 4.")
+    out("`tooth_friction` is not identifiable from this channel: see section 2.")
     out()
     out("### Independent signal model (no GearWatch simulator in the data)")
     out()
@@ -262,7 +262,7 @@ def friction_visibility() -> None:
     """How much of the friction signature the line-of-action channel can see at all."""
     from simulator import geometry
 
-    out("## 4. Tooth friction: what the measured channel can see")
+    out("## 2. Tooth friction: what the measured channel can see")
     out()
     gb = reference_gearbox()
     out("Sliding friction reversing at the pitch point acts *perpendicular* to the line of "
@@ -312,7 +312,7 @@ def friction_visibility() -> None:
     fig("friction", "mesh-line change against friction coefficient")
     out("Against that, the recording's own split-half scatter of a line level is of order "
         "1 dB and the unknown sensor gain removes any common change: a friction coefficient "
-        "is not identifiable from the line-of-action channel (0 of the cases in section 1, "
+        "is not identifiable from the line-of-action channel (0 of the cases in section 3, "
         "where error before is the control's). Identifying it needs a sensor with a component "
         "off the line of action (the off-line force above is ~70 N at 1x, ~25 N at 2x mesh "
         "per 1000 N m on the helical pair) and an off-line bearing coordinate in the model, "
@@ -339,7 +339,7 @@ def fmt(p: dict) -> str:
 
 
 def measured() -> None:
-    out("## 2. Measured data")
+    out("## 4. Measured data")
     out()
     g0 = MEAS / "gear0-penway" / "gear0_2000rpm_first4s.csv.gz"
     if g0.exists():
@@ -419,7 +419,7 @@ def measured() -> None:
 
 
 def test_bench() -> None:
-    out("## 3. The seed paper's test bench: 4380 r/min, 100 N m, reference gearbox")
+    out("## 1. The seed paper's test bench: 4380 r/min, 100 N m, reference gearbox")
     out()
     gb = reference_gearbox()
     r0 = fx.simulate(gb, rpm=4380, torque_nm=100, seconds=2.0, effects={})
@@ -482,7 +482,7 @@ def findings() -> None:
     out("## 5. Why the remaining failures fail (from the residual breakdowns)")
     out()
     for s in (
-        "- `tooth_friction`: not identifiable from this channel (section 4): the recording's "
+        "- `tooth_friction`: not identifiable from this channel (section 2): the recording's "
         "error before equals the control's, so there is nothing for any candidate to explain.",
         "- `wear_profile`: where a case fails, either the profile at light load makes the "
         "response non-periodic (strong non-synchronous lines that `bearing_defect` fits), or at "
@@ -502,10 +502,10 @@ def findings() -> None:
         "model's bearing-force path to the sensor carries no 7 kHz content; a housing mode has "
         "only mesh harmonics there to ring (a joint bearing + housing-mode fit was tried and "
         "fitted to zero).",
-        "- SpectraQuest: the reference geometry at an assumed torque is not that rig (section 2, "
+        "- SpectraQuest: the reference geometry at an assumed torque is not that rig (section 4, "
         "error before 14-17 dB, mesh lines 35-44 dB off); against the healthy-calibrated model "
         "the broken-tooth residual is that mismatch. With the healthy recording as baseline "
-        "the loop explains the change instead (table in section 2)."):
+        "the loop explains the change instead (table in section 4)."):
         out(s)
     out()
 
