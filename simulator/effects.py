@@ -194,8 +194,10 @@ def friction_moments(geo, torque_nm: float, mu: float, u: np.ndarray) -> tuple[n
     return mp, mg
 
 
-def external_table(gb, m, effects, geo, torque_nm: float, t_total_s: float) -> tuple[np.ndarray, float]:
-    """The ``ext`` table (rows uniform in time over ``t_total_s``) of friction and bearing forces."""
+def external_table(gb, m, effects, geo, torque_nm: float, t_total_s: float
+                   ) -> tuple[np.ndarray, float]:
+    """The ``ext`` table (rows uniform in time over ``t_total_s``) of friction and bearing
+    forces."""
     fs = max(gb.measurement.sampling_rate_hz, 16 * m.mesh_hz)
     n = int(math.ceil(t_total_s * 2 * fs))
     t = np.arange(n) * (t_total_s / n)
@@ -299,7 +301,8 @@ def simulate_raw(gb, *, rpm: float, torque_nm: float, wear_mm: float = 0.0, seco
     return np.asarray(r.accel_m_s2, dtype=float), m
 
 
-def sensor_chain(raw: np.ndarray, fs_hz: float, pinion_hz: float, effects, seconds: float) -> np.ndarray:
+def sensor_chain(raw: np.ndarray, fs_hz: float, pinion_hz: float, effects, seconds: float
+                 ) -> np.ndarray:
     """Apply the angle (speed fluctuation) and transfer-path effects to a raw run; shape (n,)."""
     eff = check_effects(effects)
     n = int(round(seconds * fs_hz))
