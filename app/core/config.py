@@ -47,6 +47,9 @@ class Settings(BaseSettings):
     CALIBRATION_WAIT_S: float = Field(default=120.0, gt=0, le=3600, description="how long "
                                       "POST /api/v1/calibrations waits for the result before "
                                       "answering 202 with the job")
+    ANALYSIS_CONCURRENCY: int = Field(default=1, ge=1, le=64, description="uploads analysed "
+                                      "at once per server process (CPU-bound; more threads "
+                                      "only contend for the GIL); others wait their turn")
     JOB_WORKERS: int = Field(default=1, ge=1, le=64,
                              description="local worker processes for simulation jobs")
     # condition classes of the wear matcher (issue 5): healthy < HEALTHY <= early_wear < EARLY
