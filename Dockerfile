@@ -1,11 +1,14 @@
 # GearWatch service image: slim Python base, the package installed, a non-root user.
 FROM python:3.11-slim
 
+# MALLOC_ARENA_MAX: 2 glibc malloc arenas instead of 8 per core cut the server's heap growth
+# under 50 clients from +20 to +7 MB/min (docs/reliability.md)
 ENV PYTHONDONTWRITEBYTECODE=1 \
     PYTHONUNBUFFERED=1 \
     PIP_NO_CACHE_DIR=1 \
     GEARWATCH_DATA_DIR=/data \
-    NUMBA_CACHE_DIR=/tmp/numba-cache
+    NUMBA_CACHE_DIR=/tmp/numba-cache \
+    MALLOC_ARENA_MAX=2
 
 RUN apt-get update \
     && apt-get install -y --no-install-recommends curl \

@@ -16,7 +16,7 @@ $(STAMP): pyproject.toml | $(BIN)/python
 
 run: $(STAMP)
 	@$(BIN)/gearwatch library build || echo "reference library not built: diagnoses report condition unknown" >&2
-	$(BIN)/gearwatch serve --host 127.0.0.1 --port 8000
+	MALLOC_ARENA_MAX=2 $(BIN)/gearwatch serve --host 127.0.0.1 --port 8000
 
 # Debian's chromium for the Playwright browser tests (never a browser download).
 chromium:
