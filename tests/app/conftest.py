@@ -135,3 +135,15 @@ def keys(settings: Settings) -> dict[str, str]:
         for role in apikeys.ROLES:
             _, out[role] = apikeys.create_api_key(session=s, role=role)
     return out
+
+
+@pytest.fixture
+def progress_seen(monkeypatch: pytest.MonkeyPatch) -> list[float]:
+    """Every progress value a job stores (``app.crud.jobs.set_progress``), in order."""
+    from app.crud import jobs as jobs_crud
+
+    seen: list[float] = []
+    real = jobs_crud.set_progress
+    monkeypatch.setattr(jobs_crud, "set_progress",
+                        lambda **kw: (seen.append(kw["progress"]), real(**kw)))
+    return seen

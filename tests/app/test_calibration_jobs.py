@@ -47,11 +47,8 @@ def _count(settings: Settings, model) -> int:  # noqa: ANN001
 
 def test_calibration_is_queued_run_as_a_job_and_stored(client: TestClient, keys: dict,
                                                        settings: Settings,
-                                                       monkeypatch: pytest.MonkeyPatch) -> None:
-    seen: list[float] = []
-    real = jobs_crud.set_progress
-    monkeypatch.setattr(jobs_crud, "set_progress",
-                        lambda **kw: (seen.append(kw["progress"]), real(**kw)))
+                                                       progress_seen: list[float]) -> None:
+    seen = progress_seen
     r = _calibrate(client, keys["ingest"], QUIET, asset="GB-7", rpm=4380, torque_nm=100)
     assert r.status_code == 202, r.text
     job = r.json()

@@ -56,11 +56,8 @@ def test_response_job_returns_phase_plane_poincare_spectrum_and_motion(
 
 def test_bifurcation_job_sweeps_with_progress(client: TestClient, keys: dict,
                                               settings: Settings,
-                                              monkeypatch: pytest.MonkeyPatch) -> None:
-    seen: list[float] = []
-    real = jobs_crud.set_progress
-    monkeypatch.setattr(jobs_crud, "set_progress",
-                        lambda **kw: (seen.append(kw["progress"]), real(**kw)))
+                                              progress_seen: list[float]) -> None:
+    seen = progress_seen
     r = client.post("/api/v1/simulations/bifurcations", headers={"X-API-Key": keys["ingest"]},
                     json={"over": "shaft_hz", "start": 40, "stop": 80, "points": 3,
                           "periods": 20, "torque_nm": 100, "wear_mm": 0.0})
