@@ -238,11 +238,19 @@ class Gearbox:
         return d
 
     def model_hash(self, code_version: str = "") -> str:
-        """Stable hash of every parameter and effect (and a code version), for caches."""
-        d = self.to_dict()
-        d.pop("name")
-        payload = json.dumps([d, code_version], sort_keys=True, default=str)
-        return hashlib.sha256(payload.encode()).hexdigest()[:16]
+        """Stable hash of every parameter and effect (and a code version), for caches.
+
+        Memoised on the (frozen) instance: every diagnosis asks for it; the key includes the
+        effects' repr, the one field a caller could mutate in place."""
+        memo = self.__dict__.setdefault("_model_hash_memo", {})  # not a field: eq/repr ignore it
+        key = (code_version, repr(sorted(self.effects.items())))
+        hit = memo.get(key)
+        if hit is None:
+            d = self.to_dict()
+            d.pop("name")
+            payload = json.dumps([d, code_version], sort_keys=True, default=str)
+            hit = memo[key] = hashlib.sha256(payload.encode()).hexdigest()[:16]
+        return hit
 
 
 def gearbox_from_dict(data: Mapping[str, Any], name: str = "custom") -> Gearbox:

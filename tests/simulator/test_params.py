@@ -65,3 +65,16 @@ def test_round_trip_and_unknown_keys():
     assert gearbox_from_dict(gb.to_dict()).model_hash() == gb.model_hash()
     with pytest.raises(ValueError, match="unknown key"):
         gearbox_from_dict({"gear_pair": {"teeth": 3}})
+
+
+def test_model_hash_is_memoised_but_follows_every_change() -> None:
+    gb = reference_gearbox()
+    h = gb.model_hash()
+    assert gb.model_hash() == h and gb.model_hash("v2") != h
+    assert gb.replace(**{"mesh.half_backlash_um": 41.0}).model_hash() != h
+    calibrated = gb.replace(effects={"eccentricity": {"pinion_um": 5.0}})
+    hc = calibrated.model_hash()
+    assert hc != h
+    calibrated.effects["eccentricity"]["pinion_um"] = 6.0  # mutated in place: not stale
+    assert calibrated.model_hash() != hc
+    assert gb == reference_gearbox()  # the memo is not part of equality
