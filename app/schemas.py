@@ -97,6 +97,9 @@ class AssetPublic(BaseModel):
         "parameters), set by an accepted calibration; {} = the uncalibrated model")
     calibration_id: int | None = Field(default=None,
                                        description="the calibration that set them")
+    baseline_recording_id: int | None = Field(
+        default=None, description="the recording marked healthy: wear is matched on features "
+        "relative to it (PUT /api/v1/assets/{asset}/baseline)")
     library: dict[str, Any] | None = Field(
         default=None, description="the current model's reference library: key and status "
         "(complete | building | absent); shown by GET /api/v1/assets/{asset}")
@@ -283,3 +286,9 @@ class ApiKeyPublic(BaseModel):
     name: str
     created_at: dt.datetime
     key: str | None = Field(default=None, description="the clear key, shown once at creation")
+
+
+class BaselineSet(BaseModel):
+    """The recording of this asset to use as its healthy baseline."""
+
+    recording_id: int = Field(ge=1, le=DB_INT_MAX)

@@ -38,6 +38,7 @@ changes when the baseline's variance is used, is then left out of the likelihood
 
 from __future__ import annotations
 
+import copy
 import hashlib
 import math
 import warnings
@@ -377,6 +378,17 @@ class LibraryMatcher:
         sd = _interp_axis(self._logtq, _interp_axis(self._speed, self._sd, shaft_hz, 1)[1],
                           log_torque, 1)[1]
         return mu, sd, err, out
+
+    def with_baseline(self, baseline: Baseline | None) -> LibraryMatcher:
+        """This matcher relative to ``baseline`` (a healthy recording of the asset), sharing the
+        library, its preparation and its temperature calibration; the per-operating-point
+        factor cache is its own (the baseline changes the factors)."""
+        if baseline is not None and not isinstance(baseline, Baseline):
+            raise ValueError(f"`baseline` must be a Baseline, got {type(baseline).__name__}")
+        m = copy.copy(self)
+        m.baseline = baseline
+        m._factors = {}
+        return m
 
     def _observed(self, features: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray]:
         vals = scalar_features(features)

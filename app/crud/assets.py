@@ -35,6 +35,43 @@ def model_overrides(gb: Gearbox | None) -> dict[str, Any] | None:
     return overrides(gb.geometry, gb.effects)
 
 
+def baseline_of(*, session: Session, gb: Gearbox | None) -> dict[str, Any] | None:
+    """The asset's healthy baseline for matching: ``{"recording_id", "features", "rpm",
+    "torque_nm"}`` from the marked recording's latest diagnosis; None when none is marked."""
+    if gb is None or gb.baseline_recording_id is None:
+        return None
+    from app.crud import recordings as rec_crud
+
+    rec = rec_crud.get_recording(session=session, recording_id=gb.baseline_recording_id)
+    diag = rec_crud.latest_diagnosis(rec) if rec is not None else None
+    if diag is None:
+        return None
+    res = dict(diag.result or {})
+    return {"recording_id": rec.id, "features": dict(res.get("features") or {}),
+            "rpm": res.get("rpm") or rec.rpm, "torque_nm": res.get("torque_nm") or rec.torque_nm}
+
+
+def set_baseline(*, session: Session, gb: Gearbox, recording_id: int | None) -> Gearbox:
+    """Mark ``recording_id`` (one of this asset's recordings, diagnosed with a known speed) as
+    the healthy baseline, or clear it with None; ``ValueError`` says why a recording cannot be
+    the baseline."""
+    if recording_id is not None:
+        from app.crud import recordings as rec_crud
+
+        rec = rec_crud.get_recording(session=session, recording_id=recording_id)
+        if rec is None or rec.gearbox_id != gb.id:
+            raise ValueError(f"recording {recording_id} is not a recording of asset "
+                             f"`{gb.code}`")
+        diag = rec_crud.latest_diagnosis(rec)
+        res = dict(diag.result or {}) if diag else {}
+        if not res.get("features") or not (res.get("rpm") or rec.rpm):
+            raise ValueError(f"recording {recording_id} has no diagnosis with features and a "
+                             "shaft speed to compare with; upload it with `rpm`")
+    gb.baseline_recording_id = recording_id
+    session.flush()
+    return gb
+
+
 def set_calibrated_model(*, session: Session, gb: Gearbox, effects: Mapping[str, Any],
                          calibration_id: int | None) -> Gearbox:
     """Make ``effects`` the asset's calibrated model ({} and None: back to the uncalibrated
@@ -143,6 +180,7 @@ def list_assets(*, session: Session) -> list[dict[str, Any]]:
                     "model_hash": gb.model_hash, "created_at": gb.created_at,
                     "calibrated_effects": dict(gb.effects or {}),
                     "calibration_id": gb.calibration_id,
+                    "baseline_recording_id": gb.baseline_recording_id,
                     "n_recordings": counts.get(gb.id, 0), "last_condition": cond,
                     "last_wear_mm": wear, "last_recorded_at": t})
     return out

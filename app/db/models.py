@@ -64,6 +64,8 @@ class Gearbox(Base):
     # calibration that set them; {} / None = the uncalibrated (paper) model
     effects: Mapped[dict[str, Any]] = mapped_column(default=dict)
     calibration_id: Mapped[int | None] = mapped_column(Integer)
+    # the recording marked healthy (issue 5): diagnoses match features relative to it
+    baseline_recording_id: Mapped[int | None] = mapped_column(Integer)
     created_at: Mapped[dt.datetime] = mapped_column(default=utcnow)
     car: Mapped[Car | None] = relationship(back_populates="gearboxes")
 

@@ -63,17 +63,33 @@ def read_recording(data: bytes, *, filename: str, fs_hz: float | None = None,
 
 
 def diagnose(recording: Any, *, rpm: float | None, torque_nm: float | None,
-             gearbox: Any | None = None) -> dict[str, Any]:
-    """The ``diagnose --json`` object of a parsed recording (keys of interfaces.md)."""
+             gearbox: Any | None = None,
+             baseline: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """The ``diagnose --json`` object of a parsed recording (keys of interfaces.md).
+
+    ``baseline`` — the asset's healthy recording, ``{"recording_id", "features", "rpm",
+    "torque_nm"}`` (its stored diagnosis): wear is then matched on features relative to it
+    (``diagnostics.matching.Baseline``) and the result says so under ``baseline``."""
     fn = _attr("diagnostics.diagnose", "diagnose")
     kwargs: dict[str, Any] = {"rpm": rpm, "torque_nm": torque_nm}
     if gearbox is not None:
         kwargs.update(gearbox=gearbox, teeth_pinion=gearbox.gear_pair.teeth_pinion,
                       teeth_wheel=gearbox.gear_pair.teeth_wheel)
     matcher = library_matcher(gearbox)
+    used = None
+    if matcher is not None and baseline is not None and baseline.get("rpm"):
+        from diagnostics.matching import Baseline
+
+        b = Baseline.from_features(baseline.get("features") or {},
+                                   {"rpm": baseline["rpm"], "torque_nm": baseline.get("torque_nm")})
+        matcher, used = matcher.with_baseline(b), int(baseline["recording_id"])
     if matcher is not None:
         kwargs["matcher"] = matcher
-    return dict(fn(recording, **_accepted(fn, kwargs)))
+    out = dict(fn(recording, **_accepted(fn, kwargs)))
+    if baseline is not None:
+        out["baseline"] = {"recording_id": int(baseline["recording_id"]),
+                           "used": used is not None}
+    return out
 
 
 def library_matcher(gearbox: Any | None) -> Any | None:

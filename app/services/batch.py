@@ -128,11 +128,13 @@ def _prepare(path: Path, max_bytes: int) -> _Item:
     return _Item(path, data, digest, key, params)
 
 
-def _analyse_job(data: bytes, filename: str, params: IngestParams, geometry: dict[str, Any] | None,
+def _analyse_job(data: bytes, filename: str, params: IngestParams,
+                 model: tuple[dict[str, Any] | None, dict[str, Any] | None],
                  max_bytes: int) -> Analysed | InputError:
+    geometry, baseline = model
     try:
         return analyse(data, filename=filename, params=params, geometry=geometry,
-                       max_bytes=max_bytes)
+                       max_bytes=max_bytes, baseline=baseline)
     except InputError as exc:
         return exc
 
@@ -193,7 +195,7 @@ def run_batch(*, settings: Settings, directory: Path, workers: int = 1,
             done.add(item.key)  # the same content twice in one run counts once
             fut: Any = None
             if not isinstance(item.params, InputError):
-                args = (item.data, p.name, item.params, _geometry(url, item.params.asset),
+                args = (item.data, p.name, item.params, _model(url, item.params.asset),
                         max_bytes)
                 fut = pool.submit(_analyse_job, *args) if pool else args
             window.append((item, fut))
@@ -211,12 +213,13 @@ def run_batch(*, settings: Settings, directory: Path, workers: int = 1,
     return report
 
 
-def _geometry(url: str, asset: str | None) -> dict[str, Any] | None:
+def _model(url: str, asset: str | None) -> tuple[dict[str, Any] | None, dict[str, Any] | None]:
+    """The asset's model overrides (geometry and calibrated effects) and healthy baseline."""
     if not asset:
-        return None
+        return None, None
     with session_scope(url, write=False) as s:
         gb = assets_crud.get_gearbox(session=s, asset=asset)
-        return assets_crud.model_overrides(gb)  # geometry and calibrated effects
+        return assets_crud.model_overrides(gb), assets_crud.baseline_of(session=s, gb=gb)
 
 
 def _store(*, url: str, item: _Item, outcome: Analysed | InputError, run_id: int,

@@ -114,7 +114,8 @@ def analysis_slot() -> threading.BoundedSemaphore:
 
 
 def analyse(data: bytes, *, filename: str, params: IngestParams,
-            geometry: dict[str, Any] | None, max_bytes: int | None = None) -> Analysed:
+            geometry: dict[str, Any] | None, max_bytes: int | None = None,
+            baseline: dict[str, Any] | None = None) -> Analysed:
     """Read and diagnose a file (no storage; safe to run in a worker process).
 
     ``geometry`` holds the asset's model overrides (``app.crud.assets.model_overrides``:
@@ -128,7 +129,9 @@ def analyse(data: bytes, *, filename: str, params: IngestParams,
     # a calibrated asset is diagnosed with its calibrated model once that library is built
     gearbox, model_info, model_warnings = analysis.diagnosis_model(
         analysis.gearbox_for(geometry))
-    diag = analysis.diagnose(rec, rpm=params.rpm, torque_nm=params.torque_nm, gearbox=gearbox)
+    kw = {"baseline": baseline} if baseline is not None else {}  # the asset's healthy recording
+    diag = analysis.diagnose(rec, rpm=params.rpm, torque_nm=params.torque_nm, gearbox=gearbox,
+                             **kw)
     diag.setdefault("model_version", analysis.model_version(gearbox))
     if model_info is not None:
         diag["model"] = model_info
@@ -159,10 +162,11 @@ def ingest_recording(*, session: Session, data: bytes, filename: str, params: In
         gb_row = assets_crud.get_gearbox(session=session, asset=params.asset) if params.asset \
             else None
         geometry = assets_crud.model_overrides(gb_row)
+        baseline = assets_crud.baseline_of(session=session, gb=gb_row)
         end_read(session)
         with analysis_slot():
             analysed = analyse(data, filename=filename, params=params, geometry=geometry,
-                               max_bytes=max_bytes)
+                               max_bytes=max_bytes, baseline=baseline)
         begin_write(session)
         existing = rec_crud.find_recording(session=session, content_hash=digest,
                                            asset=params.asset)

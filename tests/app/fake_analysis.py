@@ -62,19 +62,24 @@ def read_recording(data: bytes, *, filename: str, fs_hz: float | None = None,
 
 def diagnose(recording: FakeRecording, *, rpm: float | None = None,
              torque_nm: float | None = None, gearbox: Any = None,
-             teeth_pinion: int | None = None, teeth_wheel: int | None = None) -> dict[str, Any]:
+             teeth_pinion: int | None = None, teeth_wheel: int | None = None,
+             baseline: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Stand-in: wear = RMS / 100 (relative to the baseline's RMS when one is given)."""
     delay = float(os.environ.get("GEARWATCH_FAKE_DIAG_DELAY_S", "0"))
     if delay:
         time.sleep(delay)
     rms = float(np.sqrt(np.mean(recording.signal ** 2)))
-    wear = round(rms / 100.0, 6)
+    base_rms = float(baseline["features"]["rms"]) if baseline else 0.0
+    wear = round(max(rms - base_rms, 0.0) / 100.0, 6)
     cond = ("healthy" if wear < 0.1 else "early_wear" if wear < 0.2 else
             "worn" if wear < 0.3 else "severe")
     return {"wear_mm": wear, "wear_interval_mm": [wear - 0.02, wear + 0.02], "condition": cond,
             "motion": "period-1", "mesh_hz": 2628.0,
             "features": {"rms": rms, "kurtosis": 1.5, "peak_to_peak": float(np.ptp(
                 recording.signal)), "crest_factor": 1.414, "sidebands": []},
-            "model_version": MODEL_VERSION}
+            "model_version": MODEL_VERSION,
+            **({"baseline": {"recording_id": baseline["recording_id"], "used": True}}
+               if baseline else {})}
 
 
 def spectrum(recording: FakeRecording, *, rpm: float | None, gearbox: Any = None,

@@ -167,3 +167,35 @@ def test_admin_creates_and_revokes_keys(client: TestClient, keys: dict) -> None:
     d = client.delete(f"/api/v1/apikeys/{new['prefix']}", headers={"X-API-Key": keys["admin"]})
     assert d.status_code == 200 and d.json()["key"] is None
     assert client.get("/api/v1/assets", headers={"X-API-Key": new["key"]}).status_code == 401
+
+
+def test_healthy_baseline_makes_later_diagnoses_relative(client: TestClient, keys: dict,
+                                                         settings) -> None:
+    """A recording marked healthy: the asset's later diagnoses match relative to it (here the
+    stand-in's wear is RMS/100 above the baseline's); clearing it restores absolute matching."""
+    h_in, h_ad = {"X-API-Key": keys["ingest"]}, {"X-API-Key": keys["admin"]}
+    healthy = _upload(client, keys["ingest"], sine_csv(10.0), asset="GB-B", rpm=4380)
+    assert healthy.status_code == 201
+    hid = healthy.json()["id"]
+    other = _upload(client, keys["ingest"], sine_csv(5.0), asset="GB-O", rpm=4380).json()["id"]
+    r = client.put("/api/v1/assets/GB-B/baseline", headers=h_ad, json={"recording_id": other})
+    assert r.status_code == 422 and "not a recording of asset `GB-B`" in r.json()["detail"]
+    assert client.put("/api/v1/assets/GB-B/baseline", headers=h_in,
+                      json={"recording_id": hid}).status_code == 403
+    assert client.put("/api/v1/assets/NOPE/baseline", headers=h_ad,
+                      json={"recording_id": hid}).status_code == 404
+    r = client.put("/api/v1/assets/GB-B/baseline", headers=h_ad, json={"recording_id": hid})
+    assert r.status_code == 200 and r.json()["baseline_recording_id"] == hid
+    worn = _upload(client, keys["ingest"], sine_csv(30.0), asset="GB-B", rpm=4380).json()
+    rms_h = healthy.json()["diagnosis"]["features"]["rms"]
+    rms_w = worn["diagnosis"]["features"]["rms"]
+    assert worn["diagnosis"]["baseline"] == {"recording_id": hid, "used": True}
+    assert abs(worn["diagnosis"]["wear_mm"] - (rms_w - rms_h) / 100) < 1e-6
+    # other assets are not affected
+    plain = _upload(client, keys["ingest"], sine_csv(30.0), asset="GB-O", rpm=4380).json()
+    assert "baseline" not in plain["diagnosis"]
+    r = client.delete("/api/v1/assets/GB-B/baseline", headers=h_ad)
+    assert r.status_code == 200 and r.json()["baseline_recording_id"] is None
+    again = _upload(client, keys["ingest"], sine_csv(31.0), asset="GB-B", rpm=4380).json()
+    assert "baseline" not in again["diagnosis"]
+    assert abs(again["diagnosis"]["wear_mm"] - again["diagnosis"]["features"]["rms"] / 100) < 1e-6

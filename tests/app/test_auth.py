@@ -22,6 +22,8 @@ REQUIRED = {
     ("GET", "/api/v1/assets/{asset}"): "read",
     ("GET", "/api/v1/assets/{asset}/trend"): "read",
     ("DELETE", "/api/v1/assets/{asset}/calibration"): "admin",
+    ("PUT", "/api/v1/assets/{asset}/baseline"): "admin",
+    ("DELETE", "/api/v1/assets/{asset}/baseline"): "admin",
     ("POST", "/api/v1/calibrations"): "ingest",
     ("GET", "/api/v1/calibrations"): "read",
     ("GET", "/api/v1/calibrations/{calibration_id}"): "read",

@@ -204,3 +204,24 @@ def test_sidecar_added_later_oversized_and_young_files(settings: Settings, fake:
     (inbox / "fresh.csv").write_bytes(sine_csv(1.0))
     r3 = run_batch(settings=settings, directory=inbox, min_age_s=60)
     assert r3["pending"] == 3 and r3["processed"] == 0  # everything here is younger than 60 s
+
+
+def test_batch_diagnoses_use_the_assets_healthy_baseline(settings: Settings, fake: None,
+                                                         tmp_path: Path) -> None:
+    from app.crud import assets as assets_crud
+
+    inbox = tmp_path / "inbox"
+    _write(inbox, 1)  # rec000 -> GB0
+    assert run_batch(settings=settings, directory=inbox)["processed"] == 1
+    with session_scope(settings.database_url) as s:
+        first = s.scalars(select(Recording)).one()
+        gb = assets_crud.get_gearbox(session=s, asset="GB0")
+        assets_crud.set_baseline(session=s, gb=gb, recording_id=first.id)
+        first_id = first.id
+    _write(inbox, 3, start=3)  # rec003 -> GB0, rec004 -> GB1, rec005 -> GB2
+    rep = run_batch(settings=settings, directory=inbox)
+    assert rep["processed"] == 3
+    with session_scope(settings.database_url) as s:
+        diags = {r.filename: r.diagnoses[-1].result for r in s.scalars(select(Recording))}
+    assert diags["rec003.csv"]["baseline"] == {"recording_id": first_id, "used": True}
+    assert "baseline" not in diags["rec004.csv"] and "baseline" not in diags["rec000.csv"]

@@ -101,3 +101,35 @@ def test_real_uvicorn_with_the_real_analysis(tmp_path: Path) -> None:
         assert again.returncode == 0 and "(already stored)" in again.stdout
     finally:
         stop_server(proc)
+
+
+def test_the_real_diagnosis_matches_relative_to_the_baseline(monkeypatch: pytest.MonkeyPatch
+                                                             ) -> None:
+    """``analysis.diagnose(..., baseline=)`` (what ingest passes for an asset with a recording
+    marked healthy) reaches the wear matcher as a ``Baseline`` at the healthy recording's
+    operating point, from a matcher derived per call: the shared one is left as it was."""
+    import warnings
+
+    from app.services import analysis
+    from diagnostics.matching import LibraryMatcher
+    from tests.diagnostics import synthetic_library as syn
+
+    shared = LibraryMatcher(syn.make_library())
+    seen: list[object] = []
+    real_call = LibraryMatcher.__call__
+    monkeypatch.setattr(LibraryMatcher, "__call__", lambda self, f, op=None, **kw: (
+        seen.append(self.baseline), real_call(self, f, op, **kw))[1])
+    monkeypatch.setattr(analysis, "library_matcher", lambda gearbox: shared)
+    rec = analysis.read_recording(mesh_csv(1.0), filename="m.csv")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # 73 Hz lies outside the synthetic grid's speeds
+        healthy = analysis.diagnose(rec, rpm=4380, torque_nm=100)
+        later = analysis.diagnose(rec, rpm=4380, torque_nm=100, baseline={
+            "recording_id": 7, "features": healthy["features"], "rpm": healthy["rpm"],
+            "torque_nm": 100.0})
+    assert "baseline" not in healthy
+    assert later["baseline"] == {"recording_id": 7, "used": True}
+    assert seen[0] is None and seen[1] is not None
+    assert seen[1].operating_point.shaft_hz == pytest.approx(healthy["rpm"] / 60)
+    assert seen[1].features["rms"] == pytest.approx(healthy["features"]["rms"])
+    assert shared.baseline is None

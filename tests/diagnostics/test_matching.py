@@ -164,6 +164,29 @@ def test_baseline_cancels_an_unknown_transfer_path_gain(lib):
     assert np.median(errs_plain) > 2 * np.median(errs_rel)
 
 
+def test_with_baseline_equals_a_baseline_matcher_and_leaves_the_original_alone(lib):
+    """The service keeps one matcher per library and derives each asset's baseline matcher
+    from it: same answers as a matcher built with the baseline, and the shared one (its
+    factor cache warm before and after) still answers without the baseline."""
+    rng = np.random.default_rng(21)
+    base = Baseline.from_features(syn.draw(0.0, 52.0, 180.0, rng, gain=3.0),
+                                  {"pinion_hz": 52.0, "torque_nm": 180.0})
+    shared = LibraryMatcher(lib, features=("rms", "peak_to_peak"))
+    built = LibraryMatcher(lib, features=("rms", "peak_to_peak"), baseline=base)
+    obs, op = syn.draw(0.2, 47.0, 150.0, rng, gain=3.0), {"pinion_hz": 47.0, "torque_nm": 150.0}
+    before = shared(obs, op)
+    derived = shared.with_baseline(base)
+    r = derived(obs, op)
+    assert r["relative_to_baseline"] is True
+    assert r["wear_mm"] == pytest.approx(built(obs, op)["wear_mm"])
+    assert r["wear_interval_mm"] == pytest.approx(built(obs, op)["wear_interval_mm"])
+    after = shared(obs, op)
+    assert after["relative_to_baseline"] is False
+    assert after["wear_mm"] == before["wear_mm"] and after["wear_mm"] != r["wear_mm"]
+    with pytest.raises(ValueError, match="`baseline` must be a Baseline"):
+        shared.with_baseline({"rms": 1.0})
+
+
 def test_outside_the_grid_warns_and_says_so(matcher):
     rng = np.random.default_rng(2)
     with pytest.warns(ExtrapolationWarning, match="outside the library"):

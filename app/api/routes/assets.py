@@ -13,6 +13,7 @@ from app.schemas import (
     AssetCreate,
     AssetList,
     AssetPublic,
+    BaselineSet,
     ErrorPublic,
     TrendPoint,
     TrendPublic,
@@ -86,6 +87,37 @@ def revert_calibration(session: SessionDep, settings: SettingsDep, _key: AdminKe
         cal_service.revert(session=session, asset=asset)
     except LookupError as exc:
         raise HTTPException(404, str(exc)) from exc
+    return _with_library(session, settings, _one(session, asset))
+
+
+@router.put("/{asset}/baseline", response_model=AssetPublic,
+            responses={404: {"model": ErrorPublic}, 422: {"model": ErrorPublic}, **ERRORS})
+def set_baseline(body: BaselineSet, session: SessionDep, settings: SettingsDep, _key: AdminKey,
+                 asset: str = Path(pattern=ASSET_PATTERN)) -> AssetPublic:
+    """Mark one of the asset's recordings as its healthy baseline: later diagnoses match wear on
+    features relative to it (issue 5; NA4 then drops out of the match). Stored diagnoses are
+    not changed."""
+    begin_write(session)
+    gb = assets_crud.get_gearbox(session=session, asset=asset)
+    if gb is None:
+        raise HTTPException(404, f"no asset `{asset}`; list them with GET /api/v1/assets")
+    try:
+        assets_crud.set_baseline(session=session, gb=gb, recording_id=body.recording_id)
+    except ValueError as exc:
+        raise HTTPException(422, str(exc)) from exc
+    return _with_library(session, settings, _one(session, asset))
+
+
+@router.delete("/{asset}/baseline", response_model=AssetPublic,
+               responses={404: {"model": ErrorPublic}, **ERRORS})
+def clear_baseline(session: SessionDep, settings: SettingsDep, _key: AdminKey,
+                   asset: str = Path(pattern=ASSET_PATTERN)) -> AssetPublic:
+    """Forget the asset's healthy baseline: later diagnoses match absolute features again."""
+    begin_write(session)
+    gb = assets_crud.get_gearbox(session=session, asset=asset)
+    if gb is None:
+        raise HTTPException(404, f"no asset `{asset}`; list them with GET /api/v1/assets")
+    assets_crud.set_baseline(session=session, gb=gb, recording_id=None)
     return _with_library(session, settings, _one(session, asset))
 
 
