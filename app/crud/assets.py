@@ -9,6 +9,7 @@ from sqlalchemy import func, select
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
+from app.crud import recordings as rec_crud
 from app.db.models import Car, Diagnosis, Gearbox, Recording, Train
 from app.services.analysis import gearbox_for
 
@@ -40,8 +41,6 @@ def baseline_of(*, session: Session, gb: Gearbox | None) -> dict[str, Any] | Non
     "torque_nm"}`` from the marked recording's latest diagnosis; None when none is marked."""
     if gb is None or gb.baseline_recording_id is None:
         return None
-    from app.crud import recordings as rec_crud
-
     rec = rec_crud.get_recording(session=session, recording_id=gb.baseline_recording_id)
     diag = rec_crud.latest_diagnosis(rec) if rec is not None else None
     if diag is None:
@@ -56,8 +55,6 @@ def set_baseline(*, session: Session, gb: Gearbox, recording_id: int | None) -> 
     the healthy baseline, or clear it with None; ``ValueError`` says why a recording cannot be
     the baseline."""
     if recording_id is not None:
-        from app.crud import recordings as rec_crud
-
         rec = rec_crud.get_recording(session=session, recording_id=recording_id)
         if rec is None or rec.gearbox_id != gb.id:
             raise ValueError(f"recording {recording_id} is not a recording of asset "

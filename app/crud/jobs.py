@@ -41,13 +41,9 @@ def claim_next_job(*, session: Session, owner: str, kinds: list[str] | None = No
     if kinds:
         q = q.where(Job.kind.in_(kinds))
     for job_id in session.scalars(q).all():
-        now = utcnow()
-        res = session.execute(
-            update(Job).where(Job.id == job_id, Job.status == "queued")
-            .values(status="running", lease_owner=owner, heartbeat_at=now, updated_at=now,
-                    attempts=Job.attempts + 1))
+        claimed = claim_job(session=session, job_id=job_id, owner=owner)
         session.commit()
-        if res.rowcount == 1:
+        if claimed:
             return session.get(Job, job_id, populate_existing=True)
     return None
 

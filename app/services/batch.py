@@ -16,7 +16,6 @@ import hashlib
 import json
 import logging
 import math
-import re
 import time
 from collections import deque
 from collections.abc import Iterator
@@ -32,7 +31,6 @@ from app.core.config import Settings
 from app.crud import assets as assets_crud
 from app.db.models import BatchLedger, BatchRun, utcnow
 from app.db.session import session_scope
-from app.schemas import ASSET_PATTERN
 from app.services import analysis
 from app.services.ingest import Analysed, IngestParams, analyse, content_hash, ingest_recording
 from simulator.errors import InputError
@@ -74,15 +72,6 @@ def sidecar_params(path: Path) -> IngestParams:
     for k in ("asset", "units", "channel"):
         if meta.get(k) is not None:
             kw[k] = str(meta[k])
-    # the same rules as the API's form fields
-    if "asset" in kw and not re.fullmatch(ASSET_PATTERN, kw["asset"]):
-        raise InputError(f"sidecar `{side.name}`: `asset` must match {ASSET_PATTERN}, got "
-                         f"{kw['asset'][:60]!r}")
-    if "units" in kw and kw["units"] not in ("m/s2", "g"):
-        raise InputError(f"sidecar `{side.name}`: `units` must be 'm/s2' or 'g', got "
-                         f"{kw['units'][:20]!r}")
-    if "channel" in kw and len(kw["channel"]) > 100:
-        raise InputError(f"sidecar `{side.name}`: `channel` is longer than 100 characters")
     if meta.get("recorded_at"):
         try:
             t = dt.datetime.fromisoformat(str(meta["recorded_at"]))
@@ -90,7 +79,10 @@ def sidecar_params(path: Path) -> IngestParams:
             raise InputError(f"sidecar `{side.name}`: `recorded_at` is not ISO 8601") from exc
         kw["recorded_at"] = t if t.tzinfo else t.replace(tzinfo=dt.UTC)
     extra = {k: v for k, v in meta.items() if k not in SIDECAR_KEYS}
-    return IngestParams(**kw, meta=extra)
+    try:  # the same rules as the API's form fields
+        return IngestParams(**kw, meta=extra)
+    except InputError as exc:
+        raise InputError(f"sidecar `{side.name}`: {exc}") from exc
 
 
 @dataclass

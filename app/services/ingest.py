@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import datetime as dt
 import hashlib
+import re
 import threading
 from dataclasses import dataclass, field
 from typing import Any
@@ -18,6 +19,7 @@ from app.crud import assets as assets_crud
 from app.crud import recordings as rec_crud
 from app.db.models import Recording
 from app.db.session import begin_write, end_read
+from app.schemas import ASSET_PATTERN
 from app.services import analysis
 from simulator.errors import InputError
 
@@ -45,6 +47,10 @@ class IngestParams:
                 raise InputError(f"`{name}` must lie in [{lo:g}, {hi:g}], got {v!r}")
         if self.units not in UNITS:
             raise InputError(f"`units` must be one of {', '.join(UNITS)}, got {self.units!r}")
+        if self.asset is not None and not re.fullmatch(ASSET_PATTERN, self.asset):
+            raise InputError(f"`asset` must match {ASSET_PATTERN}, got {self.asset[:60]!r}")
+        if self.channel is not None and len(self.channel) > 100:
+            raise InputError("`channel` is longer than 100 characters")
 
 
 class RecordingConflict(InputError):

@@ -7,6 +7,7 @@ from fastapi import APIRouter, HTTPException, Path, Response
 from app.api.deps import AdminKey, ReadKey, SessionDep, SettingsDep
 from app.crud import assets as assets_crud
 from app.crud import recordings as rec_crud
+from app.db.models import Gearbox
 from app.db.session import begin_write
 from app.schemas import (
     ASSET_PATTERN,
@@ -32,6 +33,13 @@ def _one(session: SessionDep, asset: str) -> AssetPublic:
         if a["asset"] == asset:
             return AssetPublic(**a)
     raise HTTPException(404, f"no asset `{asset}`; list them with GET /api/v1/assets")
+
+
+def _gearbox(session: SessionDep, asset: str) -> Gearbox:
+    gb = assets_crud.get_gearbox(session=session, asset=asset)
+    if gb is None:
+        raise HTTPException(404, f"no asset `{asset}`; list them with GET /api/v1/assets")
+    return gb
 
 
 @router.get("", response_model=AssetList, responses=ERRORS)
@@ -98,9 +106,7 @@ def set_baseline(body: BaselineSet, session: SessionDep, settings: SettingsDep, 
     features relative to it (issue 5; NA4 then drops out of the match). Stored diagnoses are
     not changed."""
     begin_write(session)
-    gb = assets_crud.get_gearbox(session=session, asset=asset)
-    if gb is None:
-        raise HTTPException(404, f"no asset `{asset}`; list them with GET /api/v1/assets")
+    gb = _gearbox(session, asset)
     try:
         assets_crud.set_baseline(session=session, gb=gb, recording_id=body.recording_id)
     except ValueError as exc:
@@ -114,9 +120,7 @@ def clear_baseline(session: SessionDep, settings: SettingsDep, _key: AdminKey,
                    asset: str = Path(pattern=ASSET_PATTERN)) -> AssetPublic:
     """Forget the asset's healthy baseline: later diagnoses match absolute features again."""
     begin_write(session)
-    gb = assets_crud.get_gearbox(session=session, asset=asset)
-    if gb is None:
-        raise HTTPException(404, f"no asset `{asset}`; list them with GET /api/v1/assets")
+    gb = _gearbox(session, asset)
     assets_crud.set_baseline(session=session, gb=gb, recording_id=None)
     return _with_library(session, settings, _one(session, asset))
 
