@@ -2,10 +2,11 @@
 
 CSV: optional header, optional time column (``time``, ``time_s``, ``t``), ``,`` ``;`` or tab
 separated (``;`` files may use a decimal comma), one or more acceleration channels. The body is
-parsed by a compiled one-pass kernel (:mod:`diagnostics._csvparse`), well over ten times faster
-than ``numpy.loadtxt`` (``bench/bench_io.py``). The sampling rate comes from the time column
-(jitter tolerated; gaps and non-increasing time refused) or from ``fs_hz`` or the sidecar
-``FILE.json`` (``{"rpm":..,"torque_nm":..,"fs_hz":..,"asset":..}``).
+parsed by compiled kernels (:mod:`diagnostics._csvparse`): eight bytes per step, two threads for
+large bodies. ``bench/bench_io.py`` prints the speed against ``numpy.loadtxt`` (a few times
+faster on the 2-core machine; the issue's 10x is not reached). The sampling rate comes from the
+time column (jitter tolerated; gaps and non-increasing time refused) or from ``fs_hz`` or the
+sidecar ``FILE.json`` (``{"rpm":..,"torque_nm":..,"fs_hz":..,"asset":..}``).
 
 Every refusal is a :class:`diagnostics.validate.RecordingError` with a one-line reason.
 """
@@ -16,15 +17,17 @@ import gzip
 import io
 import json
 import struct
+import threading
 import tokenize
 import zlib
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from diagnostics._csvparse import ERR_CELL, OK, parse_table
+from diagnostics._csvparse import ERR_CELL, OK, PAD, parse_table, parse_table_fast
 from diagnostics.validate import RecordingError, check_signal, msg_empty
 
 # what scipy.io.wavfile raises on truncated or inconsistent headers
@@ -38,6 +41,8 @@ UNITS = {"m/s2": 1.0, "m/s^2": 1.0, "m_s2": 1.0, "g": G_M_S2}
 GAP_FACTOR = 1.5
 # Relative step-to-step scatter of the time column tolerated as jitter.
 JITTER_REL = 0.25
+# Bodies at least this long are parsed in two halves on two threads.
+SPLIT_BYTES = 256 * 1024
 
 
 @dataclass
@@ -199,12 +204,13 @@ def _read_csv(raw: bytes, warnings: list[str]) -> tuple[np.ndarray, list[str] | 
         delim = ","
     cells = [c.strip().strip('"').strip("'") for c in first.split(delim)]
     header = not all(_is_number(c) for c in cells)
-    body = (b"" if nl < 0 else raw[nl + 1:]) if header else raw
+    # raw is stripped, so the body (a suffix of it, not copied) is blank only when empty
+    body = (memoryview(b"") if nl < 0 else memoryview(raw)[nl + 1:]) if header else memoryview(raw)
     line0 = 2 if header else 1  # file line number of the first body row
     ncols = len(cells)
-    if delim == ";" and b"," in body[:4096]:
-        body = body.replace(b",", b".")  # decimal comma
-    if not body.strip():
+    if delim == ";" and b"," in bytes(body[:4096]):
+        body = memoryview(bytes(body).replace(b",", b"."))  # decimal comma
+    if not body:
         raise RecordingError(msg_empty())
     data = _parse_body(body, delim, ncols, cells if header else None, line0)
     rows = data.shape[0]
@@ -244,18 +250,55 @@ def _parse_chunk(buf: np.ndarray, delim: str, ncols: int) -> tuple[np.ndarray, t
     return out[:res[1]], res
 
 
-def _parse_body(body: bytes, delim: str, ncols: int, names: list[str] | None,
-                line0: int) -> np.ndarray:
-    """Parse the table body with the compiled kernel; a fault becomes a one-line refusal.
+def _parse_fast(buf: np.ndarray, start: int, stop: int, delim: str,
+                ncols: int) -> np.ndarray | None:
+    out = np.empty(((stop - start) // (2 * ncols) + 1, ncols))
+    status, rows = parse_table_fast(buf, start, stop, ord(delim), ncols, out)
+    return out[:rows] if status == OK else None
 
-    (Splitting the body over two threads was measured no faster on the shared 2-core machine,
-    so the parse is serial.)
+
+def _parse_body(body: bytes | memoryview, delim: str, ncols: int, names: list[str] | None,
+                line0: int) -> np.ndarray:
+    """Parse the table body with the compiled kernels; a fault becomes a one-line refusal.
+
+    The eight-bytes-at-a-time kernel takes the common case; a body larger than
+    ``SPLIT_BYTES`` is cut at a line end near its middle and the two halves are parsed at
+    the same time on two threads (the kernel releases the GIL). Anything the fast kernel
+    does not take (long mantissas, large exponents, spaces, faults) is parsed again by the
+    general kernel, which also words the refusal.
     """
-    buf = np.frombuffer(body, dtype=np.uint8)
-    data, (status, _rows, bad_row, bad_col, off) = _parse_chunk(buf, delim, ncols)
+    n = len(body)
+    padded = b"".join((body, bytes(PAD)))  # the one copy of the body
+    buf = np.frombuffer(padded, dtype=np.uint8)
+    mid = padded.find(b"\n", n // 2, n) + 1 if n >= SPLIT_BYTES else 0
+    if 0 < mid < n:
+        other = _splitter().submit(_parse_fast, buf, mid, n, delim, ncols)
+        first = _parse_fast(buf, 0, mid, delim, ncols)
+        second = other.result()
+        if first is not None and second is not None:
+            return np.concatenate((first, second))
+    else:
+        data = _parse_fast(buf, 0, n, delim, ncols)
+        if data is not None:
+            return data
+    data, (status, _rows, bad_row, bad_col, off) = _parse_chunk(buf[:n], delim, ncols)
     if status != OK:
-        _raise_parse_error(body, status, bad_row, bad_col, off, delim, ncols, names, line0)
+        _raise_parse_error(padded[:n], status, bad_row, bad_col, off, delim, ncols, names,
+                           line0)
     return data
+
+
+_SPLITTER: ThreadPoolExecutor | None = None
+_SPLITTER_LOCK = threading.Lock()
+
+
+def _splitter() -> ThreadPoolExecutor:
+    """The one extra thread that parses the second half of large bodies (made on first use)."""
+    global _SPLITTER
+    with _SPLITTER_LOCK:
+        if _SPLITTER is None:
+            _SPLITTER = ThreadPoolExecutor(max_workers=1, thread_name_prefix="csv-half")
+        return _SPLITTER
 
 
 def _raise_parse_error(body: bytes, status: int, row: int, col: int, off: int, delim: str,
@@ -285,6 +328,9 @@ def _fs_from_time(t: np.ndarray, name: str, line0: int) -> float:
     if t.size < 2:
         raise RecordingError(msg_empty())
     d = np.diff(t)
+    lo, hi = float(d.min()), float(d.max())
+    if lo > 0 and hi <= GAP_FACTOR * lo:  # no step can exceed GAP_FACTOR x the median
+        return float((t.size - 1) / (t[-1] - t[0]))
     bad = np.flatnonzero(d <= 0)
     if bad.size:
         i = int(bad[0]) + 1

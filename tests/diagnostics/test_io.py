@@ -18,7 +18,7 @@ SIG2 = RNG.standard_normal(2000)
 
 
 def _ulp_equal(a, b):
-    """Equal within a few ulp: 16-19 significant digits (or exponents beyond +-22) leave the
+    """Equal within a few ulp: 16-18 significant digits (or exponents beyond +-22) leave the
     correctly rounded fast path (``diagnostics._csvparse`` docstring)."""
     assert_array_max_ulp(a, b, maxulp=4)
 
@@ -196,3 +196,44 @@ def test_reader_locates_any_bad_cell(n, k, junk):
     with pytest.raises(RecordingError) as e:
         read_recording(raw, filename="r.csv")
     assert str(e.value).startswith(f"line {k + 2}, column `a`: cell `{junk}` is not a number")
+
+
+def _general(body: bytes, ncols: int) -> np.ndarray:
+    from diagnostics._csvparse import parse_table
+    out = np.empty((len(body) // 2 + 1, ncols))
+    status, rows, *_ = parse_table(np.frombuffer(body, dtype=np.uint8), ord(","), ncols, out)
+    assert status == 0
+    return out[:rows]
+
+
+@pytest.mark.parametrize("fmt", ["{:.8f},{:.6g}", "{!r},{!r}", "{:+.3e},{:.12f}", "{:.1f},{:g}"])
+@pytest.mark.parametrize("eol", ["\n", "\r\n"])
+def test_fast_kernel_and_its_two_halves_give_the_general_kernels_doubles(fmt, eol):
+    """The eight-bytes-at-a-time kernel (and the body split over two threads, above
+    SPLIT_BYTES) must give bit for bit what the general kernel gives."""
+    from diagnostics.io import SPLIT_BYTES, _parse_body
+    rng = np.random.default_rng(3)
+    n = 30000  # about 0.6-1.2 MB: above SPLIT_BYTES, so the two-thread path runs
+    a, b = rng.standard_normal(n) * 10.0 ** rng.integers(-6, 6, n), rng.standard_normal(n)
+    body = (eol.join(fmt.format(x, y) for x, y in zip(a.tolist(), b.tolist(), strict=True))
+            + eol).encode()
+    assert len(body) > SPLIT_BYTES
+    assert_array_equal(_parse_body(body, ",", 2, None, 1), _general(body, 2))
+    from diagnostics._csvparse import OK, PAD, parse_table_fast
+    out = np.empty((n, 2))
+    status, rows = parse_table_fast(np.frombuffer(body + bytes(PAD), dtype=np.uint8), 0,
+                                    len(body), ord(","), 2, out)
+    assert (status, rows) == (OK, n)  # the fast path took it all (no silent fallback)
+    small = body[:body.index(b"\n", 4000) + 1]  # one thread
+    assert_array_equal(_parse_body(small, ",", 2, None, 1), _general(small, 2))
+
+
+def test_fast_kernel_hands_unusual_cells_to_the_general_kernel():
+    """Blank lines, spaces, 20-digit mantissas and large exponents leave the fast path; the
+    result is still the general kernel's, and a bad cell is still located exactly."""
+    from diagnostics.io import _parse_body
+    body = b"1.5,2\n\n 3.25 , -4e-30\n12345678901234567890123,1e300\n-.5,+7.\n"
+    assert_array_equal(_parse_body(body, ",", 2, None, 1), _general(body, 2))
+    big = b"0.1,0.2\n" * 40000 + b"0.1,x\n"
+    with pytest.raises(RecordingError, match="line 40001, column 2: cell `x` is not a number"):
+        _parse_body(big, ",", 2, None, 1)
