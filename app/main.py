@@ -31,7 +31,7 @@ from app.api.routes import (
 from app.api.security import SecurityHeaders
 from app.api.timing import ServerTiming
 from app.core.config import get_settings
-from app.db.session import migrate
+from app.db.session import Checkpointer, migrate
 from app.services import analysis as analysis_service
 from app.services.worker import InboxScheduler, JobRunner
 
@@ -48,6 +48,8 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
     if not settings.auth_enabled:
         log.warning("authentication is OFF (GEARWATCH_AUTH=off): local single-user run only")
     runner, inbox = JobRunner(settings), InboxScheduler(settings)
+    checkpointer = Checkpointer(settings.database_url)
+    checkpointer.start()
     if app.state.background:
         await asyncio.to_thread(analysis_service.warm_up)
         runner.start()
@@ -57,6 +59,7 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
     finally:
         inbox.stop()
         runner.stop()
+        checkpointer.stop()
 
 
 def create_app(*, background: bool = True) -> FastAPI:

@@ -21,7 +21,8 @@ def default_band(fs_hz: float, mesh_hz: float) -> tuple[float, float]:
     return lo, hi
 
 
-def envelope_spectrum(x: np.ndarray, fs_hz: float, band_hz: tuple[float, float]) -> Spectrum:
+def envelope_spectrum(x: np.ndarray, fs_hz: float, band_hz: tuple[float, float],
+                      xf: np.ndarray | None = None) -> Spectrum:
     """Amplitude spectrum of the envelope of ``x`` band-passed to ``band_hz``.
 
     Parameters
@@ -31,6 +32,8 @@ def envelope_spectrum(x: np.ndarray, fs_hz: float, band_hz: tuple[float, float])
     fs_hz : float
     band_hz : (float, float)
         Pass band, Hz, 0 < lo < hi < fs/2.
+    xf : ndarray, optional
+        ``rfft(x - x.mean())`` when the caller has it already (it is not modified).
 
     Returns
     -------
@@ -41,11 +44,11 @@ def envelope_spectrum(x: np.ndarray, fs_hz: float, band_hz: tuple[float, float])
     if not 0 < lo < hi <= fs_hz / 2:
         raise ValueError(f"`band_hz` must satisfy 0 < lo < hi <= fs/2, got {band_hz!r}")
     n = x.size
-    xf = sfft.rfft(x - x.mean())
+    if xf is None:
+        xf = sfft.rfft(x - x.mean())
     f = np.arange(xf.size) * (fs_hz / n)
-    xf[(f < lo) | (f > hi)] = 0.0
     full = np.zeros(n, dtype=complex)
-    full[:xf.size] = xf
+    full[:xf.size] = np.where((f < lo) | (f > hi), 0.0, xf)
     full[1:xf.size] *= 2.0  # analytic signal
     env = np.abs(sfft.ifft(full))
     return amplitude_spectrum(env, fs_hz)

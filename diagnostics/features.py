@@ -11,6 +11,7 @@ from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
+import scipy.fft as sfft
 
 from diagnostics import envelope as env
 from diagnostics import indicators as ind
@@ -148,12 +149,13 @@ def compute_features(signal: np.ndarray, fs_hz: float, *, pinion_hz: float, teet
     check_operating_point(x.size, fs_hz, pinion_hz, teeth_pinion, teeth_wheel)
     warnings: list[str] = []
     spec = amplitude_spectrum(x, fs_hz)
+    xf = sfft.rfft(x - x.mean())  # the unwindowed DFT, shared by four of the steps below
     if refine_speed:
         mesh0 = ts.refine_mesh_hz(spec, pinion_hz * teeth_pinion)
         if abs(mesh0 / (pinion_hz * teeth_pinion) - 1) > 0.9 * ts.SEARCH_FRACTION:
             warnings.append(f"mesh line found at the edge of the +-{ts.SEARCH_FRACTION:.0%}"
                             " search window: the declared speed may be further off; check it")
-        track = ts.track_angle(x, fs_hz, mesh0, teeth_pinion)
+        track = ts.track_angle(x, fs_hz, mesh0, teeth_pinion, xf=xf)
         if not track.tracked:
             warnings.append("mesh line too weak or unsteady for phase tracking: constant speed"
                             " from the spectrum assumed")
@@ -170,7 +172,7 @@ def compute_features(signal: np.ndarray, fs_hz: float, *, pinion_hz: float, teet
     shafts = {"pinion": pin} | ({"wheel": wheel} if wheel else {})
 
     g = ind.global_stats(x)
-    vel = ind.velocity_rms_mm_s(x, fs_hz)
+    vel = ind.velocity_rms_mm_s(x, fs_hz, xf=xf)
     if vel is None:
         warnings.append("sampling rate does not cover 10-1000 Hz: no velocity RMS / ISO zone")
     harm = mesh_harmonics(spec, mesh, pin)
@@ -201,7 +203,7 @@ def compute_features(signal: np.ndarray, fs_hz: float, *, pinion_hz: float, teet
     nan = float("nan")
 
     band = env.default_band(fs_hz, mesh) if envelope_band_hz is None else tuple(envelope_band_hz)
-    es = env.envelope_spectrum(x, fs_hz, band)
+    es = env.envelope_spectrum(x, fs_hz, band, xf=xf)
     env_lines = []
     for name, f in shafts.items():
         for k in (1, 2, 3):
@@ -209,7 +211,7 @@ def compute_features(signal: np.ndarray, fs_hz: float, *, pinion_hz: float, teet
             env_lines.append({"shaft": name, "order": k, "hz": fk, "amplitude": ak,
                               "is_peak": ok})
 
-    pv, pa, velsig = ph.poincare(x, fs_hz, track, teeth_pinion)
+    pv, pa, velsig = ph.poincare(x, fs_hz, track, teeth_pinion, xf=xf)
     motion, period = ph.motion_class(pv, pa, float(x.std()), float(velsig.std()),
                                      periods=tuple(z for z in (teeth_pinion, teeth_wheel) if z))
     nyq = fs_hz / 2

@@ -39,14 +39,16 @@ def global_stats(x: np.ndarray) -> dict[str, float]:
 
 
 def band_rms(x: np.ndarray, fs_hz: float, lo_hz: float, hi_hz: float,
-             integrate: bool = False) -> float:
+             integrate: bool = False, xf: np.ndarray | None = None) -> float:
     """RMS of ``x`` restricted to [lo_hz, hi_hz] by Parseval over the (unwindowed) DFT.
 
     With ``integrate`` each line is divided by 2 pi f (acceleration -> velocity, m/s^2 -> m/s).
     Over the whole band (0, fs/2) without integration it equals ``std(x)`` exactly.
+    ``xf``: ``rfft(x - x.mean())`` when the caller has it already.
     """
     n = x.size
-    xf = sfft.rfft(x - x.mean())
+    if xf is None:
+        xf = sfft.rfft(x - x.mean())
     f = np.arange(xf.size) * (fs_hz / n)
     p = np.abs(xf) ** 2
     p[1:] *= 2.0
@@ -59,11 +61,12 @@ def band_rms(x: np.ndarray, fs_hz: float, lo_hz: float, hi_hz: float,
     return float(np.sqrt(p[sel].sum()) / n)
 
 
-def velocity_rms_mm_s(x: np.ndarray, fs_hz: float) -> float | None:
+def velocity_rms_mm_s(x: np.ndarray, fs_hz: float, xf: np.ndarray | None = None
+                      ) -> float | None:
     """Velocity RMS over 10-1000 Hz, mm/s (ISO 20816 band); None if fs does not cover it."""
     if fs_hz <= 2 * VELOCITY_BAND_HZ[1]:
         return None
-    return 1e3 * band_rms(x, fs_hz, *VELOCITY_BAND_HZ, integrate=True)
+    return 1e3 * band_rms(x, fs_hz, *VELOCITY_BAND_HZ, integrate=True, xf=xf)
 
 
 def iso_zone(v_mm_s: float | None) -> str | None:

@@ -602,8 +602,11 @@ class LibraryMatcher:
                 mu, sd, err = self._relative(mu, sd, err)
             hit = (*self._factor(use, mu, sd, err), out)
             self._factors[key] = hit
-            if len(self._factors) > 256:
-                self._factors.pop(next(iter(self._factors)))
+            while len(self._factors) > 256:  # shared by request threads: tolerate races
+                try:
+                    self._factors.pop(next(iter(self._factors)), None)
+                except (RuntimeError, StopIteration):
+                    break
         m, c, half_logdet, out = hit
         r = x[None, use] - m
         y = np.linalg.solve(c, r[..., None])[..., 0]

@@ -26,10 +26,13 @@ SECTORS = 16
 MOTIONS = ("period-1", "period-2", "period-n", "quasi-periodic", "chaotic")
 
 
-def integrate_velocity(x: np.ndarray, fs_hz: float, hp_hz: float) -> np.ndarray:
-    """Velocity (m/s) from acceleration by division by i 2 pi f, lines below ``hp_hz`` dropped."""
+def integrate_velocity(x: np.ndarray, fs_hz: float, hp_hz: float,
+                       xf: np.ndarray | None = None) -> np.ndarray:
+    """Velocity (m/s) from acceleration by division by i 2 pi f, lines below ``hp_hz`` dropped
+    (``xf``: ``rfft(x - x.mean())`` when the caller has it already)."""
     n = x.size
-    xf = sfft.rfft(x - x.mean())
+    if xf is None:
+        xf = sfft.rfft(x - x.mean())
     f = np.arange(xf.size) * (fs_hz / n)
     with np.errstate(divide="ignore", invalid="ignore"):
         vf = np.where(f >= hp_hz, xf / (2j * np.pi * np.where(f > 0, f, 1.0)), 0.0)
@@ -37,7 +40,8 @@ def integrate_velocity(x: np.ndarray, fs_hz: float, hp_hz: float) -> np.ndarray:
 
 
 def poincare(x: np.ndarray, fs_hz: float, track: AngleTrack, teeth_pinion: int,
-             max_points: int = 4000) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+             max_points: int = 4000, xf: np.ndarray | None = None
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Velocity and acceleration at every whole mesh cycle.
 
     Returns
@@ -47,7 +51,7 @@ def poincare(x: np.ndarray, fs_hz: float, track: AngleTrack, teeth_pinion: int,
     vel : ndarray, shape (n,)
         The integrated velocity, m/s.
     """
-    vel = integrate_velocity(x, fs_hz, 0.5 * track.pinion_hz)
+    vel = integrate_velocity(x, fs_hz, 0.5 * track.pinion_hz, xf)
     mesh = track.rev * teeth_pinion
     k = np.arange(np.ceil(mesh[0]), np.floor(mesh[-1]) + 1)[:max_points]
     pos = np.interp(k, mesh, track.t_s) * fs_hz

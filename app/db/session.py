@@ -20,6 +20,13 @@ from sqlalchemy.orm import Session, sessionmaker
 
 MIGRATIONS_DIR = Path(__file__).resolve().parent / "migrations"
 SQLITE_BUSY_TIMEOUT_MS = 30_000  # writers queue for up to 30 s instead of failing at once
+# A request's commit checkpoints the WAL (copies it into the database file and fsyncs) once
+# the WAL passes this many pages. The service checkpoints in the background instead
+# (:class:`Checkpointer`); the threshold stays as the safety net of processes without one
+# (CLI batch) and of a stalled checkpointer. 1 MB uploads made SQLite's default (1000 pages)
+# checkpoint inside every fourth upload request: 11 ms mean, 50 ms worst commit, against 3 ms.
+SQLITE_AUTOCHECKPOINT_PAGES = 16_000  # 64 MB at 4 KiB pages
+CHECKPOINT_INTERVAL_S = 2.0
 _PG_MIGRATION_LOCK = 7_031_977  # arbitrary application-wide pg_advisory_lock key
 
 _engines: dict[str, Engine] = {}
@@ -33,7 +40,53 @@ def _sqlite_pragmas(dbapi_conn, _record) -> None:  # noqa: ANN001 - DBAPI hook
     cur.execute("PRAGMA synchronous=NORMAL")  # durable at each checkpoint; safe in WAL
     cur.execute("PRAGMA foreign_keys=ON")
     cur.execute(f"PRAGMA busy_timeout={SQLITE_BUSY_TIMEOUT_MS}")
+    cur.execute(f"PRAGMA wal_autocheckpoint={SQLITE_AUTOCHECKPOINT_PAGES}")
     cur.close()
+
+
+class Checkpointer:
+    """Background WAL checkpoints of one sqlite database (no-op for other backends).
+
+    Every ``interval_s`` a PASSIVE checkpoint (never blocks readers or the writer; it copies
+    what it can) runs on its own connection, so the fsync of the database file happens
+    outside request latency. Several processes may each run one: sqlite lets one checkpoint
+    at a time and the others return at once.
+    """
+
+    def __init__(self, url: str, interval_s: float = CHECKPOINT_INTERVAL_S) -> None:
+        self.url, self.interval_s = url, interval_s
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+
+    def start(self) -> None:
+        if make_url(self.url).get_backend_name() != "sqlite" or self._thread is not None:
+            return
+        self._thread = threading.Thread(target=self._run, name="sqlite-checkpoint",
+                                        daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        import logging
+
+        log = logging.getLogger("gearwatch.db")
+        while not self._stop.wait(self.interval_s):
+            try:
+                raw = get_engine(self.url).raw_connection()  # autocommit: no BEGIN first
+                try:
+                    cur = raw.cursor()
+                    cur.execute("PRAGMA wal_checkpoint(PASSIVE)")
+                    cur.close()
+                finally:
+                    raw.close()
+            except Exception as exc:  # a failed checkpoint is retried; the WAL keeps the data
+                log.warning("sqlite checkpoint failed (retried in %.0f s): %s",
+                            self.interval_s, exc)
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=10)
+            self._thread = None
 
 
 # Execution option marking a transaction that will write. On sqlite it starts with BEGIN

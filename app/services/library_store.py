@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import logging
 import threading
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict
 from typing import Any
 
@@ -121,6 +121,7 @@ def clear_cache() -> None:
     """Forget the in-process library cache (tests, benchmarks)."""
     with _cache_lock:
         _cache.clear()
+        _matchers.clear()
 
 
 def library_status(*, session: Session, key: str) -> dict[str, Any] | None:
@@ -239,58 +240,55 @@ def thresholds_from(settings: Settings) -> ConditionThresholds:
                                worn_below=settings.WEAR_WORN_BELOW_MM)
 
 
+_matchers: dict[tuple[str, str], tuple[Library, ConditionThresholds, LibraryMatcher]] = {}
+
+
 def matcher_for(*, settings: Settings, gearbox: Gearbox,
                 baseline: Baseline | None = None,
-                sig_settings: SignatureSettings | None = None
-                ) -> Callable[..., dict[str, Any]] | None:
+                sig_settings: SignatureSettings | None = None) -> LibraryMatcher | None:
     """The wear matcher of the gearbox's stored library, or None when it is not built
-    (``gearwatch library build``; the service builds the default one at start-up)."""
+    (``gearwatch library build``; the service builds the default one at start-up).
+
+    The matcher is made once per loaded library and thresholds (its preparation, a
+    least-squares wear trend per feature and node, is the costly part) and shared: a
+    ``baseline`` gets a copy (:meth:`LibraryMatcher.with_baseline`)."""
     key = library_key(gearbox, sig_settings or SignatureSettings())
-    with session_scope(settings.database_url) as s:
+    with session_scope(settings.database_url, write=False) as s:  # no write lock to read
         lib = load_library(session=s, key=key)
     if lib is None:
         return None
-    return LibraryMatcher(lib, thresholds=thresholds_from(settings), baseline=baseline)
+    th = thresholds_from(settings)
+    ck = (str(settings.database_url), key)
+    with _cache_lock:
+        hit = _matchers.get(ck)
+    if hit is not None and hit[0] is lib and hit[1] == th:
+        m = hit[2]
+    else:
+        m = LibraryMatcher(lib, thresholds=th)
+        with _cache_lock:
+            _matchers[ck] = (lib, th, m)
+    return m.with_baseline(baseline) if baseline is not None else m
 
 
-def build_job(params: Mapping[str, Any], progress: Callable[[float], None]) -> dict[str, Any]:
-    """The service's ``library_build`` job: ``params`` may hold ``asset``, ``wear_mm``,
-    ``rpm``, ``torque_nm`` (lists) and ``force``; returns the library summary."""
-    from app.core.config import get_settings
+class MatcherHook:
+    """The ``matcher=`` hook of ``diagnostics.diagnose.diagnose`` around a LibraryMatcher.
 
-    settings = get_settings()
-    gearbox = gearbox_of_asset(settings=settings, asset=params.get("asset"))
-    base = default_grid(gearbox)
-    rpm = params.get("rpm")
-    grid = LibraryGrid(wear_mm=tuple(params.get("wear_mm") or base.wear_mm),
-                       shaft_hz=tuple(r / 60.0 for r in rpm) if rpm else base.shaft_hz,
-                       torque_nm=tuple(params.get("torque_nm") or base.torque_nm))
-    lib, built = ensure_library(settings=settings, gearbox=gearbox, grid=grid,
-                                asset_code=params.get("asset") or "",
-                                force=bool(params.get("force")),
-                                progress=lambda f, _m: progress(0.99 * f),
-                                max_workers=settings.LIBRARY_WORKERS)
-    return lib.summary() | {"built": built}
-
-
-def diagnosis_matcher(*, settings: Settings, gearbox: Gearbox,
-                      baseline: Baseline | None = None
-                      ) -> Callable[[Any, Mapping[str, Any]], dict[str, Any]] | None:
-    """The ``matcher=`` hook of ``diagnostics.diagnose.diagnose`` for this gearbox, or None
-    when its library is not built.
-
-    The hook returns the matcher's whole answer: ``wear_mm``, ``wear_interval_mm``,
-    ``condition`` and, under ``match``, the evidence (class probabilities, reduced chi-square,
-    library key, features used). A recording the matcher cannot use (no matching feature)
-    gives condition ``unknown`` with the reason in ``match.error`` rather than a failure.
+    It returns the matcher's whole answer: ``wear_mm``, ``wear_interval_mm``, ``condition``
+    and, under ``match``, the evidence (class probabilities, reduced chi-square, library key,
+    features used). A recording the matcher cannot use (no matching feature) gives condition
+    ``unknown`` with the reason in ``match.error`` rather than a failure.
     """
-    m = matcher_for(settings=settings, gearbox=gearbox, baseline=baseline)
-    if m is None:
-        return None
 
-    def hook(features: Any, operating_point: Mapping[str, Any]) -> dict[str, Any]:
+    def __init__(self, matcher: LibraryMatcher) -> None:
+        self.matcher = matcher
+
+    def with_baseline(self, baseline: Baseline | None) -> MatcherHook:
+        """The same hook matching relative to an asset's healthy ``baseline``."""
+        return MatcherHook(self.matcher.with_baseline(baseline))
+
+    def __call__(self, features: Any, operating_point: Mapping[str, Any]) -> dict[str, Any]:
         try:
-            res = m(features, operating_point)
+            res = self.matcher(features, operating_point)
         except ValueError as exc:
             return {"wear_mm": None, "wear_interval_mm": None, "condition": "unknown",
                     "match": {"error": str(exc)}}
@@ -299,4 +297,10 @@ def diagnosis_matcher(*, settings: Settings, gearbox: Gearbox,
         return {"wear_mm": res["wear_mm"], "wear_interval_mm": res["wear_interval_mm"],
                 "condition": res["condition"], "match": evidence}
 
-    return hook
+
+def diagnosis_matcher(*, settings: Settings, gearbox: Gearbox,
+                      baseline: Baseline | None = None) -> MatcherHook | None:
+    """The ``matcher=`` hook (:class:`MatcherHook`) for this gearbox, or None when its
+    library is not built."""
+    m = matcher_for(settings=settings, gearbox=gearbox, baseline=baseline)
+    return None if m is None else MatcherHook(m)
