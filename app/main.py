@@ -31,6 +31,7 @@ from app.api.routes import (
 from app.api.security import SecurityHeaders
 from app.api.timing import ServerTiming
 from app.core.config import get_settings
+from app.core.memory import tune_malloc
 from app.db.session import Checkpointer, migrate
 from app.services import analysis as analysis_service
 from app.services.worker import InboxScheduler, JobRunner
@@ -44,6 +45,7 @@ log = logging.getLogger("gearwatch")
 @contextlib.asynccontextmanager
 async def lifespan(app: FastAPI) -> AsyncIterator[None]:
     settings = get_settings()
+    tune_malloc()  # before the request threads exist (app.core.memory)
     migrate(settings.database_url, lock_dir=Path(settings.DATA_DIR))
     if not settings.auth_enabled:
         log.warning("authentication is OFF (GEARWATCH_AUTH=off): local single-user run only")

@@ -7,8 +7,11 @@ from __future__ import annotations
 
 import datetime as dt
 import hashlib
+import itertools
+import os
 import re
 import threading
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -100,23 +103,48 @@ class Analysed:
     diagnosis: dict[str, Any]
 
 
-_slots: threading.BoundedSemaphore | None = None
-_slots_lock = threading.Lock()
+_pool: ThreadPoolExecutor | None = None
+_pool_lock = threading.Lock()
+_analyses = itertools.count(1)
+TRIM_EVERY = 16  # analyses between two malloc_trim calls (app.core.memory)
 
 
-def analysis_slot() -> threading.BoundedSemaphore:
-    """The per-process gate of concurrent analyses (``GEARWATCH_ANALYSIS_CONCURRENCY``).
+def analysis_pool() -> ThreadPoolExecutor:
+    """The per-process analysis threads (``GEARWATCH_ANALYSIS_CONCURRENCY`` of them).
 
     The analysis is CPU-bound numpy work: run by many request threads at once in one process
     it only trades the GIL back and forth (measured: 8 clients on 2 workers got 31 uploads/s,
-    p99 415 ms). Requests beyond the gate wait without spinning; reads are not gated."""
-    global _slots
-    with _slots_lock:
-        if _slots is None:
+    p99 415 ms), and run by whichever request thread comes, every one of them grows a malloc
+    arena of its own (memory not flat under load, see :mod:`app.core.memory`). So requests
+    hand the analysis to these fixed threads and wait; reads are not gated."""
+    global _pool
+    with _pool_lock:
+        if _pool is None:
             from app.core.config import get_settings
+            from app.core.memory import tune_malloc
 
-            _slots = threading.BoundedSemaphore(get_settings().ANALYSIS_CONCURRENCY)
-        return _slots
+            tune_malloc()
+            _pool = ThreadPoolExecutor(max_workers=get_settings().ANALYSIS_CONCURRENCY,
+                                       thread_name_prefix="analysis")
+        return _pool
+
+
+def _forget_pool_after_fork() -> None:
+    global _pool, _pool_lock
+    _pool, _pool_lock = None, threading.Lock()  # the parent's threads do not exist here
+
+
+os.register_at_fork(after_in_child=_forget_pool_after_fork)
+
+
+def _analyse_and_trim(*args: Any, **kwargs: Any) -> Analysed:
+    try:
+        return analyse(*args, **kwargs)
+    finally:
+        if next(_analyses) % TRIM_EVERY == 0:
+            from app.core.memory import trim
+
+            trim()
 
 
 def analyse(data: bytes, *, filename: str, params: IngestParams,
@@ -170,9 +198,9 @@ def ingest_recording(*, session: Session, data: bytes, filename: str, params: In
         geometry = assets_crud.model_overrides(gb_row)
         baseline = assets_crud.baseline_of(session=session, gb=gb_row)
         end_read(session)
-        with analysis_slot():
-            analysed = analyse(data, filename=filename, params=params, geometry=geometry,
-                               max_bytes=max_bytes, baseline=baseline)
+        analysed = analysis_pool().submit(
+            _analyse_and_trim, data, filename=filename, params=params, geometry=geometry,
+            max_bytes=max_bytes, baseline=baseline).result()
         begin_write(session)
         existing = rec_crud.find_recording(session=session, content_hash=digest,
                                            asset=params.asset)

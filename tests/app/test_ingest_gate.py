@@ -1,9 +1,11 @@
-"""Uploads are analysed at most ``GEARWATCH_ANALYSIS_CONCURRENCY`` at a time per process."""
+"""Uploads are analysed at most ``GEARWATCH_ANALYSIS_CONCURRENCY`` at a time per process,
+always on the same analysis threads."""
 
 from __future__ import annotations
 
 import threading
 import time
+from concurrent.futures import ThreadPoolExecutor
 
 import pytest
 
@@ -18,12 +20,13 @@ def test_concurrent_uploads_pass_the_analysis_gate_in_turn(settings: Settings, f
                                                            monkeypatch: pytest.MonkeyPatch,
                                                            limit: int) -> None:
     monkeypatch.setattr(settings, "ANALYSIS_CONCURRENCY", limit, raising=False)
-    monkeypatch.setattr(ingest, "_slots", threading.BoundedSemaphore(limit))
+    monkeypatch.setattr(ingest, "_pool", ThreadPoolExecutor(max_workers=limit))
     real = ingest.analyse
-    running, peak, lock = [0], [0], threading.Lock()
+    running, peak, lock, names = [0], [0], threading.Lock(), set()
 
     def slow_analyse(*a, **k):  # noqa: ANN002, ANN003
         with lock:
+            names.add(threading.current_thread().name)
             running[0] += 1
             peak[0] = max(peak[0], running[0])
         time.sleep(0.05)
@@ -51,3 +54,4 @@ def test_concurrent_uploads_pass_the_analysis_gate_in_turn(settings: Settings, f
         t.join(timeout=60)
     assert not errors, errors
     assert peak[0] == limit
+    assert len(names) == limit  # six uploads, but only the pool's threads ran analyses

@@ -13,9 +13,13 @@ from simulator.params import reference_gearbox
 def test_signature_of_a_calibrated_gearbox_includes_its_effects() -> None:
     gb = reference_gearbox()
     st = SignatureSettings(realisations=2, perturbation=0.0)
-    plain = compute_signature(SignatureJob(gb, 0.0, 4380.0, 100.0, st))
+    # a period-1 operating point: at 4380 r/min / 100 N m the response is chaotic, its
+    # broadband content fills the sideband bins and the ratio (2.6 on one machine, > 3 on
+    # another) depends on the last bits of the integration
+    plain = compute_signature(SignatureJob(gb, 0.0, 3000.0, 1000.0, st))
+    assert plain.motion == "period-1"
     ecc = compute_signature(SignatureJob(
-        gb.replace(effects={"eccentricity": {"pinion_um": 20.0}}), 0.0, 4380.0, 100.0, st))
+        gb.replace(effects={"eccentricity": {"pinion_um": 20.0}}), 0.0, 3000.0, 1000.0, st))
     # pinion runout modulates the mesh once per pinion revolution: sidebands at mesh +- f_p
     assert np.mean(ecc.samples["sideband_index"]) > 3 * np.mean(plain.samples["sideband_index"])
     # the mesh tone itself is the same model
