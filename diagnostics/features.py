@@ -11,6 +11,7 @@ from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
+import scipy.fft as sfft
 
 from diagnostics import envelope as env
 from diagnostics import indicators as ind
@@ -148,12 +149,13 @@ def compute_features(signal: np.ndarray, fs_hz: float, *, pinion_hz: float, teet
     check_operating_point(x.size, fs_hz, pinion_hz, teeth_pinion, teeth_wheel)
     warnings: list[str] = []
     spec = amplitude_spectrum(x, fs_hz)
+    xf = sfft.rfft(x - x.mean())  # shared by the angle track and the Poincaré section
     if refine_speed:
         mesh0 = ts.refine_mesh_hz(spec, pinion_hz * teeth_pinion)
         if abs(mesh0 / (pinion_hz * teeth_pinion) - 1) > 0.9 * ts.SEARCH_FRACTION:
             warnings.append(f"mesh line found at the edge of the +-{ts.SEARCH_FRACTION:.0%}"
                             " search window: the declared speed may be further off; check it")
-        track = ts.track_angle(x, fs_hz, mesh0, teeth_pinion)
+        track = ts.track_angle(x, fs_hz, mesh0, teeth_pinion, xf=xf)
         if not track.tracked:
             warnings.append("mesh line too weak or unsteady for phase tracking: constant speed"
                             " from the spectrum assumed")
@@ -209,9 +211,11 @@ def compute_features(signal: np.ndarray, fs_hz: float, *, pinion_hz: float, teet
             env_lines.append({"shaft": name, "order": k, "hz": fk, "amplitude": ak,
                               "is_peak": ok})
 
-    pv, pa, velsig = ph.poincare(x, fs_hz, track, teeth_pinion)
-    motion, period = ph.motion_class(pv, pa, float(x.std()), float(velsig.std()),
-                                     periods=tuple(z for z in (teeth_pinion, teeth_wheel) if z))
+    sec = ph.section(x, fs_hz, track, teeth_pinion, spec=spec, xf=xf)
+    pv, pa, velsig = sec.v, sec.a, sec.velocity
+    motion, period = ph.motion_class(pv, pa, sec.a_std, sec.v_std,
+                                     periods=tuple(z for z in (teeth_pinion, teeth_wheel) if z),
+                                     noise_var=sec.noise_var)
     nyq = fs_hz / 2
     half = ZOOM_HALF_WIDTH_ORDERS * pin
     spectrum = {"compact": compact(spec, min(nyq, 3.5 * mesh)), "df_hz": spec.df,

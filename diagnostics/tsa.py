@@ -78,8 +78,12 @@ class AngleTrack:
     tracked: bool
 
 
-def track_angle(x: np.ndarray, fs_hz: float, mesh_hz: float, teeth_pinion: int) -> AngleTrack:
-    """Pinion angle from the phase of the mesh line (tacho-less), see the module docstring."""
+def track_angle(x: np.ndarray, fs_hz: float, mesh_hz: float, teeth_pinion: int, *,
+                xf: np.ndarray | None = None) -> AngleTrack:
+    """Pinion angle from the phase of the mesh line (tacho-less), see the module docstring.
+
+    ``xf``, optional, is ``scipy.fft.rfft(x - x.mean())`` when the caller already has it.
+    """
     n = x.size
     dur = n / fs_hz
     pin = mesh_hz / teeth_pinion
@@ -89,7 +93,8 @@ def track_angle(x: np.ndarray, fs_hz: float, mesh_hz: float, teeth_pinion: int) 
     ramp = _constant_speed(n, fs_hz, pin)
     if k1 - k0 < 4 or k1 >= n // 2:
         return ramp
-    xf = sfft.rfft(x - x.mean())
+    if xf is None:
+        xf = sfft.rfft(x - x.mean())
     band = xf[k0:k1 + 1]
     m = 1 << int(np.ceil(np.log2(8 * band.size)))
     z = sfft.ifft(band, n=m)
