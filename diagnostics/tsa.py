@@ -78,11 +78,12 @@ class AngleTrack:
     tracked: bool
 
 
-def track_angle(x: np.ndarray, fs_hz: float, mesh_hz: float, teeth_pinion: int,
+def track_angle(x: np.ndarray, fs_hz: float, mesh_hz: float, teeth_pinion: int, *,
                 xf: np.ndarray | None = None) -> AngleTrack:
     """Pinion angle from the phase of the mesh line (tacho-less), see the module docstring.
 
-    ``xf``: ``rfft(x - x.mean())`` when the caller has it already (it is not modified)."""
+    ``xf``, optional, is ``scipy.fft.rfft(x - x.mean())`` when the caller already has it.
+    """
     n = x.size
     dur = n / fs_hz
     pin = mesh_hz / teeth_pinion
