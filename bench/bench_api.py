@@ -120,7 +120,7 @@ def main() -> int:
     from app.services.ingest import IngestParams, analyse
 
     params, gb = IngestParams(rpm=RPM, torque_nm=TORQUE), None
-    analyse(base, filename="w.csv", params=params, geometry=gb)  # warm up (numba)
+    warm = analyse(base, filename="w.csv", params=params, geometry=gb)  # warm up (numba)
     tin = []
     for i in range(20):
         t0 = time.perf_counter()
@@ -128,12 +128,23 @@ def main() -> int:
         tin.append(time.perf_counter() - t0)
     inproc = statistics.median(tin)
     del gearbox_for
-    print(f"baseline  in-process read+diagnose p50 {inproc * 1e3:.1f} ms")
+    print(f"baseline  in-process read+diagnose p50 {inproc * 1e3:.1f} ms (condition "
+          f"{warm.diagnosis.get('condition')!r}: 'unknown' means no library in the default"
+          " database, so no wear match)")
 
     tmp = Path(tempfile.mkdtemp(prefix="gw-bench-"))
     env = {**os.environ, "GEARWATCH_DATA_DIR": str(tmp / "data"),
            "GEARWATCH_DATABASE_URL": a.database_url,
            "GEARWATCH_AUTH": "on"}
+    # the real diagnosis matches wear against the reference library: build it first (as
+    # `make run` does), so the server measures that path and not "condition unknown"
+    t0 = time.perf_counter()
+    lb = subprocess.run([str(REPO / ".venv/bin/gearwatch"), "library", "build"], env=env,
+                        cwd=REPO, capture_output=True, text=True)
+    if lb.returncode != 0:
+        print("library build failed:", lb.stderr[-1000:])
+        return 1
+    print(f"library   : built for the bench database in {time.perf_counter() - t0:.1f} s")
     port = free_port()
     srv = start(env, port, a.workers)
     ok = True
@@ -149,7 +160,11 @@ def main() -> int:
             hz = statistics.median(th)
             print(f"baseline  GET /healthz p50 {hz * 1e3:.2f} ms")
             for i in range(4):  # warm every worker
-                post(c, key, variant(base, 100000 + i), i)
+                _, _, text = post(c, key, variant(base, 100000 + i), i)
+            cond = c.get("/api/v1/recordings", headers={"X-API-Key": key},
+                         params={"limit": 1}).json()["items"][0]["diagnosis"]["condition"]
+            print(f"server    : diagnoses say condition {cond!r} (wear matched: "
+                  f"{cond != 'unknown'})")
             lat, errs = [], 0
             for i in range(a.n_single):
                 dt_, code, _ = post(c, key, variant(base, i), i)

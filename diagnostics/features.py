@@ -24,6 +24,7 @@ from diagnostics.validate import check_operating_point, check_signal, speed_warn
 FEATURE_KEYS = ("rms", "kurtosis", "peak_to_peak", "crest_factor", "sideband_index",
                 "sideband_level_factor", "fm0", "fm4", "na4", "m6a", "m8a", "er", "nb4",
                 "velocity_rms_mm_s")
+ENVELOPE_ORDERS = 35.0  # the envelope spectrum is shown up to 35 pinion orders
 ZOOM_HALF_WIDTH_ORDERS = 4.5  # zoom spectra span mesh -+ 4.5 pinion orders (seed paper Fig. 14)
 
 
@@ -203,7 +204,8 @@ def compute_features(signal: np.ndarray, fs_hz: float, *, pinion_hz: float, teet
     nan = float("nan")
 
     band = env.default_band(fs_hz, mesh) if envelope_band_hz is None else tuple(envelope_band_hz)
-    es = env.envelope_spectrum(x, fs_hz, band, xf=xf)
+    env_f_max = min(fs_hz / 2, ENVELOPE_ORDERS * pin)  # what env_lines and the compact read
+    es = env.envelope_spectrum(x, fs_hz, band, xf=xf, f_max_hz=env_f_max)
     env_lines = []
     for name, f in shafts.items():
         for k in (1, 2, 3):
@@ -233,7 +235,7 @@ def compute_features(signal: np.ndarray, fs_hz: float, *, pinion_hz: float, teet
         speed_tracked=track.tracked, motion=motion, motion_period=period, harmonics=harm,
         sidebands=sbs, tsa=tsas,
         envelope={"band_hz": list(band), "lines": env_lines,
-                  "compact": compact(es, min(nyq, 10 * pin * 3.5), 600)},
+                  "compact": compact(es, env_f_max, 600)},
         poincare={"velocity_m_s": pv[:1000].tolist(), "accel_m_s2": pa[:1000].tolist(),
                   "phase_plane": _phase_plane(velsig, x, fs_hz, mesh)},
         spectrum=spectrum, warnings=warnings)

@@ -143,6 +143,50 @@ def _cubic_kernel(x, pos, out):  # pragma: no cover - compiled
                   + x[i1] * (-1.5 * u3 + 2.0 * u2 + 0.5 * u) + x[i2] * (0.5 * u3 - 0.5 * u2))
 
 
+@njit(cache=True, nogil=True)
+def _tsa_kernel(x, fs_hz, rev, t_s, r0, npr, revs, out):  # pragma: no cover - compiled
+    """Mean over ``revs`` revolutions of ``x`` resampled at ``npr`` equal angle steps.
+
+    The angle -> time map is ``numpy.interp(theta, rev, t_s)`` term for term (``rev``
+    increasing, ``theta`` within it), walked with a moving index instead of a search; the
+    resampling is the Keys cubic of ``_cubic_kernel``; the mean adds revolution after
+    revolution like ``mean(axis=0)`` of the (revs, npr) array.
+    """
+    n = x.size
+    m = rev.size
+    acc = np.zeros(npr)
+    j = 0
+    sj = -1
+    slope = 0.0
+    for r in range(revs):
+        for k in range(npr):
+            th = r0 + (r * npr + k) / npr
+            while j < m - 2 and rev[j + 1] <= th:
+                j += 1
+            if th >= rev[m - 1]:
+                t = t_s[m - 1]
+            else:
+                if sj != j:
+                    slope = (t_s[j + 1] - t_s[j]) / (rev[j + 1] - rev[j])
+                    sj = j
+                t = slope * (th - rev[j]) + t_s[j]
+                if th == rev[j + 1]:
+                    t = t_s[j + 1]
+            p = t * fs_hz
+            i = int(np.floor(p))
+            u = p - i
+            i0 = min(max(i, 0), n - 1)
+            im1 = min(max(i - 1, 0), n - 1)
+            i1 = min(max(i + 1, 0), n - 1)
+            i2 = min(max(i + 2, 0), n - 1)
+            u2 = u * u
+            u3 = u2 * u
+            acc[k] += (x[im1] * (-0.5 * u3 + u2 - 0.5 * u) + x[i0] * (1.5 * u3 - 2.5 * u2 + 1.0)
+                       + x[i1] * (-1.5 * u3 + 2.0 * u2 + 0.5 * u) + x[i2] * (0.5 * u3 - 0.5 * u2))
+    for k in range(npr):
+        out[k] = acc[k] / revs
+
+
 def cubic_at(x: np.ndarray, pos: np.ndarray) -> np.ndarray:
     """Keys (a = -1/2) cubic interpolation of ``x`` at fractional sample positions ``pos``
     (edge samples repeated beyond the ends); exact at integer positions."""
@@ -190,9 +234,10 @@ def tsa(x: np.ndarray, fs_hz: float, track: AngleTrack, ratio: float = 1.0) -> T
     revs = int(np.floor(shaft_rev[-1] - r0))
     if revs < 1:
         raise ValueError("`x` spans less than one revolution of the shaft")
-    theta = r0 + np.arange(revs * npr) / npr
-    t = np.interp(theta, shaft_rev, track.t_s)
-    y = cubic_at(x, t * fs_hz).reshape(revs, npr).mean(axis=0)
+    y = np.empty(npr)
+    _tsa_kernel(np.ascontiguousarray(x, dtype=np.float64), float(fs_hz),
+                np.ascontiguousarray(shaft_rev, dtype=np.float64),
+                np.ascontiguousarray(track.t_s, dtype=np.float64), r0, npr, revs, y)
     amp = np.abs(sfft.rfft(y)) * (2.0 / npr)
     amp[0] *= 0.5
     amp[-1] *= 0.5

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import logging
 import threading
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict
 from typing import Any
 
@@ -268,6 +268,26 @@ def matcher_for(*, settings: Settings, gearbox: Gearbox,
         with _cache_lock:
             _matchers[ck] = (lib, th, m)
     return m.with_baseline(baseline) if baseline is not None else m
+
+
+def build_job(params: Mapping[str, Any], progress: Callable[[float], None]) -> dict[str, Any]:
+    """The service's ``library_build`` job: ``params`` may hold ``asset``, ``wear_mm``,
+    ``rpm``, ``torque_nm`` (lists) and ``force``; returns the library summary."""
+    from app.core.config import get_settings
+
+    settings = get_settings()
+    gearbox = gearbox_of_asset(settings=settings, asset=params.get("asset"))
+    base = default_grid(gearbox)
+    rpm = params.get("rpm")
+    grid = LibraryGrid(wear_mm=tuple(params.get("wear_mm") or base.wear_mm),
+                       shaft_hz=tuple(r / 60.0 for r in rpm) if rpm else base.shaft_hz,
+                       torque_nm=tuple(params.get("torque_nm") or base.torque_nm))
+    lib, built = ensure_library(settings=settings, gearbox=gearbox, grid=grid,
+                                asset_code=params.get("asset") or "",
+                                force=bool(params.get("force")),
+                                progress=lambda f, _m: progress(0.99 * f),
+                                max_workers=settings.LIBRARY_WORKERS)
+    return lib.summary() | {"built": built}
 
 
 class MatcherHook:

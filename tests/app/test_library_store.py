@@ -127,7 +127,7 @@ def test_library_build_job_through_the_api(client, keys, settings, monkeypatch, 
         job = jobs_crud.claim_next_job(session=s, owner="test", kinds=["library_build"])
     execute_job(job.id, settings.database_url)  # in this process: the stand-in job applies
     g = client.get(f"/api/v1/jobs/{job.id}", headers={"X-API-Key": keys["read"]}).json()
-    assert g["status"] == "done", g
+    assert g["status"] == "done", (g.get("error"), g)
     assert g["progress"] == 1.0 and g["result"]["points"] == 8 and g["result"]["built"]
     assert len(fake_job) == 8
     lib = client.get("/api/v1/library", headers={"X-API-Key": keys["read"]}).json()
