@@ -128,9 +128,9 @@ def main() -> int:
         tin.append(time.perf_counter() - t0)
     inproc = statistics.median(tin)
     del gearbox_for
-    print(f"baseline  in-process read+diagnose p50 {inproc * 1e3:.1f} ms (condition "
-          f"{warm.diagnosis.get('condition')!r}: 'unknown' means no library in the default"
-          " database, so no wear match)")
+    print(f"baseline  in-process read+diagnose p50 {inproc * 1e3:.1f} ms (wear matched: "
+          f"{warm.diagnosis.get('wear_mm') is not None}; not matched means the default database"
+          " has no library for this code version)")
 
     tmp = Path(tempfile.mkdtemp(prefix="gw-bench-"))
     env = {**os.environ, "GEARWATCH_DATA_DIR": str(tmp / "data"),
@@ -160,11 +160,11 @@ def main() -> int:
             hz = statistics.median(th)
             print(f"baseline  GET /healthz p50 {hz * 1e3:.2f} ms")
             for i in range(4):  # warm every worker
-                _, _, text = post(c, key, variant(base, 100000 + i), i)
-            cond = c.get("/api/v1/recordings", headers={"X-API-Key": key},
-                         params={"limit": 1}).json()["items"][0]["diagnosis"]["condition"]
-            print(f"server    : diagnoses say condition {cond!r} (wear matched: "
-                  f"{cond != 'unknown'})")
+                post(c, key, variant(base, 100000 + i), i)
+            dg = c.get("/api/v1/recordings", headers={"X-API-Key": key},
+                       params={"limit": 1}).json()["items"][0]["diagnosis"]
+            print(f"server    : wear matched against the library: {dg['wear_mm'] is not None}"
+                  f" (wear_mm {dg['wear_mm']}, condition {dg['condition']!r})")
             lat, errs = [], 0
             for i in range(a.n_single):
                 dt_, code, _ = post(c, key, variant(base, i), i)

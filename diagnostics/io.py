@@ -16,6 +16,7 @@ from __future__ import annotations
 import gzip
 import io
 import json
+import os
 import struct
 import threading
 import tokenize
@@ -290,6 +291,16 @@ def _parse_body(body: bytes | memoryview, delim: str, ncols: int, names: list[st
 
 _SPLITTER: ThreadPoolExecutor | None = None
 _SPLITTER_LOCK = threading.Lock()
+
+
+def _forget_splitter_after_fork() -> None:
+    # a forked child (the batch runner's pool) has the parent's executor object but not its
+    # thread: work submitted to it would wait forever
+    global _SPLITTER, _SPLITTER_LOCK
+    _SPLITTER, _SPLITTER_LOCK = None, threading.Lock()
+
+
+os.register_at_fork(after_in_child=_forget_splitter_after_fork)
 
 
 def _splitter() -> ThreadPoolExecutor:

@@ -237,3 +237,24 @@ def test_fast_kernel_hands_unusual_cells_to_the_general_kernel():
     big = b"0.1,0.2\n" * 40000 + b"0.1,x\n"
     with pytest.raises(RecordingError, match="line 40001, column 2: cell `x` is not a number"):
         _parse_body(big, ",", 2, None, 1)
+
+
+def test_a_forked_child_parses_large_bodies_too():
+    """The batch runner forks analysis workers after the parent may have parsed a large body
+    (and so made the second-half thread): the child must make its own, not wait forever on
+    the parent's executor, whose thread it does not have."""
+    import multiprocessing as mp
+
+    from diagnostics.io import SPLIT_BYTES
+    body = b"0.5,1.25\n" * (SPLIT_BYTES // 9 + 1000)
+    raw = b"time_s,acc\n" + b"".join(b"%.6f,%.3f\n" % (i / FS, (i % 7) - 3.0)
+                                     for i in range(len(body) // 9))
+    assert len(raw) > SPLIT_BYTES
+    read_recording(raw, filename="big.csv")  # the parent makes its splitter thread
+    with mp.get_context("fork").Pool(1) as pool:
+        res = pool.apply_async(_rows_in_child, (raw,))
+        assert res.get(timeout=60) == len(body) // 9
+
+
+def _rows_in_child(raw: bytes) -> int:
+    return read_recording(raw, filename="big.csv").signal.size
