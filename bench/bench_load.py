@@ -211,6 +211,8 @@ def main() -> int:
               f"p99 {np.percentile(v, 99):7.1f} ms  max {v.max():7.1f} ms")
     print(f"server RSS: start {rss[0]:.1f} MB, end {rss[-1]:.1f} MB, max {rss.max():.1f} MB, "
           f"slope over the second half {slope:+.1f} MB/min")
+    marks = [float(rss[int(np.argmin(np.abs(ts - m)))]) for m in np.arange(0, elapsed, 15.0)]
+    print("server RSS every 15 s (MB): " + " ".join(f"{m:.0f}" for m in marks))
     print(f"throughput last 10 s / first 10 s: {last:.1f}/{first:.1f} req/s = "
           f"{last / first if first else float('nan'):.2f}x")
     print(json.dumps({"clients": args.clients, "seconds": round(elapsed, 1),
