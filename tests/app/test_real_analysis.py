@@ -133,3 +133,26 @@ def test_the_real_diagnosis_matches_relative_to_the_baseline(monkeypatch: pytest
     assert seen[1].operating_point.shaft_hz == pytest.approx(healthy["rpm"] / 60)
     assert seen[1].features["rms"] == pytest.approx(healthy["features"]["rms"])
     assert shared.baseline is None
+
+
+def test_the_services_matcher_hook_takes_a_baseline(monkeypatch: pytest.MonkeyPatch) -> None:
+    """What ``library_matcher`` really returns (a ``MatcherHook``, not a bare matcher) must
+    take the asset's baseline too: it once raised AttributeError for every asset with one."""
+    import warnings
+
+    from app.services import analysis
+    from app.services.library_store import MatcherHook
+    from diagnostics.matching import LibraryMatcher
+    from tests.diagnostics import synthetic_library as syn
+
+    hook = MatcherHook(LibraryMatcher(syn.make_library()))
+    monkeypatch.setattr(analysis, "library_matcher", lambda gearbox: hook)
+    rec = analysis.read_recording(mesh_csv(1.0), filename="m.csv")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        healthy = analysis.diagnose(rec, rpm=4380, torque_nm=100)
+        later = analysis.diagnose(rec, rpm=4380, torque_nm=100, baseline={
+            "recording_id": 3, "features": healthy["features"], "rpm": healthy["rpm"],
+            "torque_nm": 100.0})
+    assert later["baseline"] == {"recording_id": 3, "used": True}
+    assert later["wear_mm"] is not None and hook.matcher.baseline is None
