@@ -25,6 +25,23 @@ _P10_LO = -325
 _POW10_ALL = np.array([float(f"1e{k}") for k in range(_P10_LO, 309)])  # correctly rounded
 
 
+@njit(inline="always")
+def _value(m, exp10, pow10, pall):  # pragma: no cover - compiled
+    """``m`` x 10^``exp10`` (``m`` >= 0 a whole number): the Clinger fast path within
+    |exp10| <= 22, one or two roundings beyond; shared by both kernels."""
+    if m == 0.0:
+        return 0.0
+    if exp10 >= 0:
+        if exp10 <= 22:
+            return m * pow10[exp10]
+        return m * pall[exp10 - _P10_LO] if exp10 <= 308 else np.inf
+    if exp10 >= -22:
+        return m / pow10[-exp10]
+    if exp10 >= _P10_LO + 22:
+        return m / pow10[22] * pall[exp10 + 22 - _P10_LO]
+    return 0.0
+
+
 @njit(cache=True, nogil=True)
 def parse_table(buf, delim, ncols, out):  # pragma: no cover - compiled
     """Parse ``buf`` (uint8 array) into ``out`` (float64, shape (rows, ncols)).
@@ -99,18 +116,7 @@ def parse_table(buf, delim, ncols, out):  # pragma: no cover - compiled
                 exp10 += -e if eneg else e
             while pos < n and buf[pos] == 32:
                 pos += 1
-            v = float(mant)
-            if mant == 0:
-                v = 0.0
-            elif exp10 >= 0:
-                v = v * pow10[exp10] if exp10 <= 22 else (
-                    v * pall[exp10 - _P10_LO] if exp10 <= 308 else np.inf)
-            elif exp10 >= -22:
-                v = v / pow10[-exp10]
-            elif exp10 >= _P10_LO + 22:
-                v = v / pow10[22] * pall[exp10 + 22 - _P10_LO]
-            else:
-                v = 0.0
+            v = _value(float(mant), exp10, pow10, pall)
             if col < ncols:
                 out[row, col] = -v if neg else v
             col += 1
@@ -248,19 +254,7 @@ def parse_table_fast(buf, start, stop, delim, ncols, out):  # pragma: no cover -
             c = buf[pos]
         if row >= maxrows:
             return FALLBACK, row
-        # the arithmetic of parse_table, term for term, so both give the same double
-        x = float(np.int64(mant))
-        if mant == 0:
-            x = 0.0
-        elif exp10 >= 0:
-            x = x * pow10[exp10] if exp10 <= 22 else (
-                x * pall[exp10 - _P10_LO] if exp10 <= 308 else np.inf)
-        elif exp10 >= -22:
-            x = x / pow10[-exp10]
-        elif exp10 >= _P10_LO + 22:
-            x = x / pow10[22] * pall[exp10 + 22 - _P10_LO]
-        else:
-            x = 0.0
+        x = _value(float(np.int64(mant)), exp10, pow10, pall)  # parse_table's arithmetic
         out[row, col] = -x if neg else x
         col += 1
         if c == delim and col < ncols:

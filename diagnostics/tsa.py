@@ -126,21 +126,26 @@ def samples_per_rev(fs_hz: float, shaft_hz: float) -> int:
     return 1 << int(np.ceil(np.log2(max(fs_hz / shaft_hz, 8.0))))
 
 
+@njit(inline="always")
+def _keys(x, p):  # pragma: no cover - compiled
+    """Keys (a = -1/2) cubic of ``x`` at fractional position ``p`` (edges repeated)."""
+    n = x.size
+    i = int(np.floor(p))
+    u = p - i
+    i0 = min(max(i, 0), n - 1)
+    im1 = min(max(i - 1, 0), n - 1)
+    i1 = min(max(i + 1, 0), n - 1)
+    i2 = min(max(i + 2, 0), n - 1)
+    u2 = u * u
+    u3 = u2 * u
+    return (x[im1] * (-0.5 * u3 + u2 - 0.5 * u) + x[i0] * (1.5 * u3 - 2.5 * u2 + 1.0)
+            + x[i1] * (-1.5 * u3 + 2.0 * u2 + 0.5 * u) + x[i2] * (0.5 * u3 - 0.5 * u2))
+
+
 @njit(cache=True, nogil=True)
 def _cubic_kernel(x, pos, out):  # pragma: no cover - compiled
-    n = x.size
     for j in range(pos.size):
-        p = pos[j]
-        i = int(np.floor(p))
-        u = p - i
-        i0 = min(max(i, 0), n - 1)
-        im1 = min(max(i - 1, 0), n - 1)
-        i1 = min(max(i + 1, 0), n - 1)
-        i2 = min(max(i + 2, 0), n - 1)
-        u2 = u * u
-        u3 = u2 * u
-        out[j] = (x[im1] * (-0.5 * u3 + u2 - 0.5 * u) + x[i0] * (1.5 * u3 - 2.5 * u2 + 1.0)
-                  + x[i1] * (-1.5 * u3 + 2.0 * u2 + 0.5 * u) + x[i2] * (0.5 * u3 - 0.5 * u2))
+        out[j] = _keys(x, pos[j])
 
 
 @njit(cache=True, nogil=True)
@@ -149,10 +154,9 @@ def _tsa_kernel(x, fs_hz, rev, t_s, r0, npr, revs, out):  # pragma: no cover - c
 
     The angle -> time map is ``numpy.interp(theta, rev, t_s)`` term for term (``rev``
     increasing, ``theta`` within it), walked with a moving index instead of a search; the
-    resampling is the Keys cubic of ``_cubic_kernel``; the mean adds revolution after
+    resampling is the Keys cubic ``_keys``; the mean adds revolution after
     revolution like ``mean(axis=0)`` of the (revs, npr) array.
     """
-    n = x.size
     m = rev.size
     acc = np.zeros(npr)
     j = 0
@@ -172,17 +176,7 @@ def _tsa_kernel(x, fs_hz, rev, t_s, r0, npr, revs, out):  # pragma: no cover - c
                 t = slope * (th - rev[j]) + t_s[j]
                 if th == rev[j + 1]:
                     t = t_s[j + 1]
-            p = t * fs_hz
-            i = int(np.floor(p))
-            u = p - i
-            i0 = min(max(i, 0), n - 1)
-            im1 = min(max(i - 1, 0), n - 1)
-            i1 = min(max(i + 1, 0), n - 1)
-            i2 = min(max(i + 2, 0), n - 1)
-            u2 = u * u
-            u3 = u2 * u
-            acc[k] += (x[im1] * (-0.5 * u3 + u2 - 0.5 * u) + x[i0] * (1.5 * u3 - 2.5 * u2 + 1.0)
-                       + x[i1] * (-1.5 * u3 + 2.0 * u2 + 0.5 * u) + x[i2] * (0.5 * u3 - 0.5 * u2))
+            acc[k] += _keys(x, t * fs_hz)
     for k in range(npr):
         out[k] = acc[k] / revs
 
