@@ -5,9 +5,13 @@ request threads held the gate, the RSS grew by about 20 MB/min while traced Pyth
 stayed flat: every thread that ever ran an analysis got its own malloc arena, and numpy's
 ~0.4 MB arrays, once glibc had raised its dynamic mmap threshold past them, were carved from
 all of those arenas and fragmented them. The service therefore (a) runs analyses on a fixed
-set of threads (:func:`app.services.ingest.analysis_pool`), (b) caps the arenas and fixes the
-mmap threshold here, so large arrays are mapped and unmapped whole, and (c) trims free heap
-pages back to the OS now and then (:func:`trim`).
+set of threads (:func:`app.services.ingest.analysis_pool`), (b) caps the arenas at 2 here, and
+(c) trims free heap pages back to the OS now and then (:func:`trim`).
+
+The mmap threshold is left dynamic on purpose: fixing it at 256 KiB (every large numpy
+temporary mapped and unmapped whole, with fresh zeroed pages each time) made one analysis
+about 50 % slower on this project's VM (p50 47 -> 70 ms, measured in-process back to back);
+the arena cap alone cost nothing measurable.
 
 On other C libraries every function here is a no-op.
 """
@@ -21,10 +25,8 @@ import threading
 
 log = logging.getLogger("gearwatch.memory")
 
-M_MMAP_THRESHOLD = -3  # mallopt parameter numbers (glibc malloc.h)
-M_ARENA_MAX = -8
+M_ARENA_MAX = -8  # mallopt parameter number (glibc malloc.h)
 ARENA_MAX = 2
-MMAP_THRESHOLD_BYTES = 256 * 1024  # arrays above this are mmapped (not kept in an arena)
 
 _libc: ctypes.CDLL | None = None
 _tuned = False
@@ -46,7 +48,7 @@ def _glibc() -> ctypes.CDLL | None:
 
 
 def tune_malloc() -> bool:
-    """Cap the malloc arenas and fix the mmap threshold (once per process); True if applied."""
+    """Cap the malloc arenas (once per process); True if applied."""
     global _tuned
     with _lock:
         if _tuned:
@@ -54,10 +56,9 @@ def tune_malloc() -> bool:
         lib = _glibc()
         if lib is None:
             return False
-        ok = bool(lib.mallopt(M_ARENA_MAX, ARENA_MAX)) & bool(
-            lib.mallopt(M_MMAP_THRESHOLD, MMAP_THRESHOLD_BYTES))
+        ok = bool(lib.mallopt(M_ARENA_MAX, ARENA_MAX))
         if not ok:
-            log.warning("mallopt refused the arena / mmap settings; memory may grow under load")
+            log.warning("mallopt refused the arena cap; memory may grow under load")
         _tuned = ok
         return ok
 
