@@ -235,6 +235,15 @@ def study() -> None:
     fig("errors", "median error before and after per family")
     out("`tooth_friction` is not identifiable from this channel: see section 2.")
     out()
+    out("Two effects at once (`eccentricity` + `bearing_defect`): the bearing fit chooses "
+        "among its variants (outer race, half order, inner race) on the recording's features "
+        "plus the non-synchronous lines each variant predicts (diagnostics/residual.py "
+        "`with_predicted_lines`, diagnostics/calibration.py `_choose_variant`). On the "
+        "recording's lines alone an inner-race fit (pulses modulated once per revolution, "
+        "which makes a 1x force line) won by taking the eccentricity's 1x line, and what was "
+        "left of the eccentricity fell under the held-out bar (7/10); its sidebands k f_d +- "
+        "f_p, which an outer-race recording lacks, now count against it.")
+    out()
     out("### Independent signal model (no GearWatch simulator in the data)")
     out()
     out("| kind | cases | effects added (first case) | traced as expected "
@@ -490,10 +499,6 @@ def findings() -> None:
         "(error before at control level). The linear surrogate's failure where the profile opens "
         "the contact is handled by full-simulation search (diagnostics/calibration.py "
         "`_direct_1d`).",
-        "- two effects (`eccentricity` + `bearing_defect`): `bearing_defect` is always first; "
-        "where `eccentricity` is then missed, an inner-race fit (pulses modulated once per "
-        "revolution) has taken the 1x line, and what is left of the eccentricity is under the "
-        "held-out bar.",
         "- independent AM (5-15 % at f_p, no 1x line): runout in this model makes a 1x line ~14 "
         "dB above its own sidebands; 10 % AM would need ~300 um and a 1x line at -12 dB re mesh "
         "that the signal lacks, so `local_tooth_defect` (another once-per-revolution effect) "

@@ -10,7 +10,10 @@ tries every candidate effect of :mod:`simulator.effects`:
 2. *fit* its amplitude parameters on the first half of the recording, through a linear surrogate
    ``model + sum_i c_i Delta_i`` where ``Delta_i`` are full simulations at trial amplitudes minus
    the current model (the response to a small added excitation is linear about the steady
-   motion; quadrature pairs carry the phases); angle and sensor-side effects are exact there;
+   motion; quadrature pairs carry the phases); angle and sensor-side effects are exact there.
+   Where the fitter chooses among variants of the effect (a bearing defect's outer race, half
+   order, inner race) it compares them on the fit half with the lines each variant predicts
+   added to the features (:func:`_choose_variant`);
 3. *verify* with a full simulation at the fitted parameters and *score* on the second half of
    the recording, which the fit never saw.
 
@@ -78,6 +81,9 @@ class _State:
     basis: dict = field(default_factory=dict)  # (name, key) -> Delta raw signal
     sims: int = 0
     cache: dict = field(default_factory=dict)  # effects key -> raw run (verification reuse)
+    rec: np.ndarray | None = None  # the recording, shape (n,)
+    base: np.ndarray | None = None  # the baseline recording (first n samples), or None
+    model0: np.ndarray | None = None  # the starting model's signal (baseline targets)
 
     def raw_sim(self, effects: dict) -> np.ndarray:
         key = repr(sorted((k, sorted(v.items())) for k, v in effects.items()))
@@ -111,6 +117,16 @@ class _State:
 
     def residual(self, x: np.ndarray) -> rs.Residual:
         return rs.compare(self.meas_full, rs.features(x, self.space), self.space)
+
+    def fit_target(self, space: rs.FeatureSpace) -> np.ndarray:
+        """The fit half's target features in another ``space`` (as ``meas_a`` is in
+        ``self.space``: the recording's, or with a baseline the starting model's plus the
+        recording-minus-baseline change)."""
+        h = self.rec.size // 2
+        t = rs.features(self.rec[:h], space)
+        if self.base is not None:
+            t = t - rs.features(self.base[:h], space) + rs.features(self.model0[:h], space)
+        return t
 
 
 # ----------------------------------------------------------------------------- candidates
@@ -226,17 +242,43 @@ def fit_bearing_defect(st: _State, res: rs.Residual) -> dict | None:
         if any(abs(g / f - round(g / f)) < 0.02 and round(g / f) >= 2 for g in lines):
             order = f / st.pinion_hz
             break
-    best = None
+    fits = []
     for o, race in ((order, 0.0), (order / 2, 0.0), (order, 1.0)):
         d = _delta(st, "bearing_defect", f"{o:.4f}/{race}",
                    {"order": o, "force_n": TRIAL["bearing_defect"], "race": race})
         c = _fit_linear(st, [d], [(0.0, 100.0)], starts=[(1.0,)])
-        x = st.signal(st.raw + c[0] * d, st.effects)
-        e = st.fit_error(x)
-        if best is None or e < best[0]:
-            best = (e, {"order": o, "force_n": float(c[0] * TRIAL["bearing_defect"]),
-                        "race": race})
-    return best[1]
+        fits.append(({"order": o, "force_n": float(c[0] * TRIAL["bearing_defect"]),
+                      "race": race}, st.signal(st.raw + c[0] * d, st.effects)))
+    return _choose_variant(st, fits)
+
+
+def _choose_variant(st: _State, fits: list[tuple[dict, np.ndarray]]) -> dict:
+    """The parameters of the variant with the lowest fit-half error in the recording's
+    features plus the non-synchronous lines the variants predict
+    (:func:`diagnostics.residual.with_predicted_lines`).
+
+    Variants of one effect may predict lines of their own. An inner-race defect's load-zone
+    modulation ``(1 + cos 2 pi f_p t) / 2`` of its pulse train makes a 1x force line and
+    sidebands ``k f_d +- f_p``; in the recording's features only the 1x line counts, so where
+    a pinion eccentricity made that line the inner race fits better than the outer race and
+    leaves too little of the eccentricity for it to clear the held-out bar. The sidebands,
+    absent from an outer-race recording, tell the two apart.
+
+    Parameters
+    ----------
+    st : _State   the loop's state (fit-half targets, recording, baseline)
+    fits : list of (dict, ndarray, shape (n,))   each variant's fitted parameters and its
+        model signal (surrogate) at them
+
+    Returns
+    -------
+    dict   the chosen variant's parameters
+    """
+    h = st.rec.size // 2
+    space = rs.with_predicted_lines(st.space, st.rec, [x for _, x in fits])
+    target = st.fit_target(space)
+    errs = [rs.compare(target, rs.features(x[:h], space), space).error for _, x in fits]
+    return fits[int(np.argmin(errs))][0]
 
 
 def _fundamental(offs: list[float], tol: float, most: int = 6) -> float:
@@ -472,7 +514,7 @@ def calibrate(x: np.ndarray, fs_hz: float, *, gb, rpm: float, torque_nm: float,
                 fs=fs_hz, seconds=seconds, pinion_hz=fp, space=space,
                 meas_a=rs.features(x[:h], space), meas_b=rs.features(x[h:2 * h], space),
                 meas_full=rs.features(x, space),
-                effects=fx.check_effects(gb.effects))
+                effects=fx.check_effects(gb.effects), rec=x)
     report(0.02, "simulating the current model")
     st.raw = st.raw_sim(st.effects)
     model_x = st.signal(st.raw, st.effects)
@@ -481,6 +523,7 @@ def calibrate(x: np.ndarray, fs_hz: float, *, gb, rpm: float, torque_nm: float,
         if b.ndim != 1 or b.size < x.size or not np.all(np.isfinite(b)):
             raise ValueError("`baseline` must be a finite 1-D signal at least as long as `x`")
         b = b[:x.size]
+        st.base, st.model0 = b, model_x
         for attr, sl in (("meas_a", slice(0, h)), ("meas_b", slice(h, 2 * h)),
                          ("meas_full", slice(0, x.size))):
             change = getattr(st, attr) - rs.features(b[sl], space)

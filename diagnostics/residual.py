@@ -109,10 +109,16 @@ def _line_amp(spec_amp: np.ndarray, df: float, hz: np.ndarray) -> np.ndarray:
 
 
 def _local_floor(a: np.ndarray, df: float, hz: np.ndarray, half_bins: int = 60) -> np.ndarray:
-    out = np.empty(hz.size)
-    for i, f in enumerate(hz):
-        k = int(round(f / df))
-        seg = a[max(k - half_bins, 1):k + half_bins + 1]
+    """Median of ``a`` over +-``half_bins`` bins (from bin 1 up) around each line ``hz``."""
+    hz = np.asarray(hz, dtype=float)
+    k = np.rint(hz / df).astype(np.int64)
+    out = np.zeros(hz.size)
+    inner = (k - half_bins >= 1) & (k + half_bins + 1 <= a.size)
+    if inner.any():  # whole windows: one vectorised median over a strided view
+        win = np.lib.stride_tricks.sliding_window_view(a, 2 * half_bins + 1)
+        out[inner] = np.median(win[k[inner] - half_bins], axis=1)
+    for i in np.nonzero(~inner)[0]:  # windows cut by the ends of the spectrum
+        seg = a[max(k[i] - half_bins, 1):k[i] + half_bins + 1]
         out[i] = np.median(seg) if seg.size else 0.0
     return out
 
@@ -242,6 +248,59 @@ def design(x: np.ndarray, fs_hz: float, *, pinion_hz: float, teeth_pinion: int,
                         teeth_pinion=int(teeth_pinion), names=names,
                         groups=np.array(groups), hz=np.array(hz), floor=np.array(floor),
                         band_edges=edges, env_band=band, n_samples=n)
+
+
+def with_predicted_lines(space: FeatureSpace, recording: np.ndarray,
+                         models: list[np.ndarray]) -> FeatureSpace:
+    """``space`` plus the non-synchronous lines the *models* predict and it lacks.
+
+    :func:`design` takes its non-synchronous spectrum and envelope lines from the recording
+    alone, so a model is not charged for a line it predicts where the recording shows only its
+    noise floor (an inner-race defect's sidebands ``k f_d +- f_p`` against an outer-race
+    recording). Comparing explanations in this space charges it: every model's strongest
+    non-synchronous lines (:data:`N_NONSYNC` in the spectrum, :data:`N_ENV_NONSYNC` in the
+    envelope, chosen as :func:`design` chooses them) join the space, with the *recording's*
+    local noise floor as their floor, so a predicted line the recording lacks costs its height
+    above that floor.
+
+    Parameters
+    ----------
+    space : FeatureSpace   designed on ``recording``
+    recording : ndarray, shape (space.n_samples,)   the recording, m/s^2
+    models : list of ndarray, shape (space.n_samples,)   model signals, m/s^2
+
+    Returns
+    -------
+    FeatureSpace   the same features first (same order), the added lines after them
+    """
+    x = np.asarray(recording, dtype=float)
+    fs, fp, fw, fm = space.fs_hz, space.pinion_hz, space.wheel_hz, space.mesh_hz
+    nyq = 0.45 * fs
+    spec = amplitude_spectrum(x, fs)
+    env, _ = _envelope(x, fs, space.env_band)
+    df = spec.df
+    names, groups, hz = list(space.names), list(space.groups), list(space.hz)
+    floor = list(space.floor)
+    for grp, lo, hi, count, prefix in (
+            ("nonsync", 0.5 * fw, nyq, N_NONSYNC, "nonsync"),
+            ("envelope", 0.5 * fw, min(20 * fp, nyq), N_ENV_NONSYNC, "env")):
+        g = GROUPS.index(grp)
+        ref = spec.amplitude if grp == "nonsync" else env
+        for m in models:
+            m = np.asarray(m, dtype=float)
+            a = amplitude_spectrum(m, fs).amplitude if grp == "nonsync" else \
+                _envelope(m, fs, space.env_band)[0]
+            for f in _nonsync_peaks(a, df, fp, fw, lo, hi, count, fm):
+                taken = [h for h, gi in zip(hz, groups, strict=True) if gi == g]
+                if all(abs(f - h) > 4 * df for h in taken):
+                    names.append(f"{prefix}_{f:.1f}Hz")
+                    groups.append(g)
+                    hz.append(f)
+                    floor.append(float(NOISE_MAX3 * _local_floor(ref, df, np.array([f]))[0]))
+    return FeatureSpace(fs_hz=space.fs_hz, pinion_hz=space.pinion_hz, wheel_hz=space.wheel_hz,
+                        teeth_pinion=space.teeth_pinion, names=names, groups=np.array(groups),
+                        hz=np.array(hz), floor=np.array(floor), band_edges=space.band_edges,
+                        env_band=space.env_band, n_samples=space.n_samples)
 
 
 def features(x: np.ndarray, space: FeatureSpace) -> np.ndarray:

@@ -91,6 +91,26 @@ def test_baseline_equal_to_the_recording_leaves_nothing_to_explain():
                   candidates=("eccentricity",))
 
 
+def test_bearing_variant_leaves_the_runout_1x_line_to_eccentricity():
+    """Outer-race defect plus pinion runout. The inner-race variant (pulses modulated once per
+    revolution) makes a 1x force line of its own and so fits the recording's lines better than
+    the outer race; it also predicts sidebands ``k f_d +- f_p`` that the recording lacks, and
+    judged with those the outer race is chosen, leaving the 1x line to eccentricity."""
+    rpm, tq = 2620.0, 1460.0
+    eff = {"eccentricity": {"pinion_um": 16.0, "pinion_phase_rad": -1.46},
+           "bearing_defect": {"order": 4.17, "force_n": 780.0, "race": 0.0}}
+    r = fx.simulate(GB, rpm=rpm, torque_nm=tq, seconds=2.0, fs_hz=FS, effects=eff)
+    x = r.accel_m_s2 + np.random.default_rng(8).normal(scale=0.05 * r.accel_m_s2.std(),
+                                                       size=r.accel_m_s2.size)
+    out = _run(x, rpm, tq, candidates=("bearing_defect", "eccentricity"))
+    names = [e["name"] for e in out["effects_added"]]
+    assert names == ["bearing_defect", "eccentricity"], out["candidates"]
+    bearing = out["effects_added"][0]["parameters"]
+    assert bearing["race"] == 0.0
+    assert bearing["order"] == pytest.approx(4.17, abs=0.02)
+    assert out["effects_added"][1]["parameters"]["pinion_um"] == pytest.approx(16.0, rel=0.4)
+
+
 def test_bad_candidate_name_is_refused():
     with pytest.raises(ValueError, match="`candidates`"):
         calibrate(np.zeros(4096), FS, gb=GB, rpm=3000, torque_nm=1000, candidates=("magic",))
@@ -208,11 +228,9 @@ def test_family_control_adds_nothing():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="known failure, 7/10 in docs/validation.md: where "
-                   "eccentricity is missed an inner-race bearing fit has taken its 1x line")
 def test_family_eccentricity_plus_bearing_both_found():
-    named, _ = _family_rates(("eccentricity", "bearing_defect"))
-    assert named >= 0.8
+    named, halved = _family_rates(("eccentricity", "bearing_defect"))
+    assert named >= 0.8 and halved >= 0.9
 
 
 @pytest.mark.slow
