@@ -115,6 +115,21 @@ def main() -> int:
     print(f"load average (1, 5, 15 min) at start: {la[0]:.1f} {la[1]:.1f} {la[2]:.1f} "
           f"on {os.cpu_count()} CPUs (other work on the machine inflates every figure)")
     print(f"recording: {SECONDS:g} s at {FS_HZ:g} Hz, {len(base) / 1e6:.2f} MB CSV")
+    tmp = Path(tempfile.mkdtemp(prefix="gw-bench-"))
+    env = {**os.environ, "GEARWATCH_DATA_DIR": str(tmp / "data"),
+           "GEARWATCH_DATABASE_URL": a.database_url,
+           "GEARWATCH_AUTH": "on"}
+    # the real diagnosis matches wear against the reference library: build it first (as
+    # `make run` does), so the server measures that path and not "condition unknown"
+    t0 = time.perf_counter()
+    lb = subprocess.run([str(REPO / ".venv/bin/gearwatch"), "library", "build"], env=env,
+                        cwd=REPO, capture_output=True, text=True)
+    if lb.returncode != 0:
+        print("library build failed:", lb.stderr[-1000:])
+        return 1
+    print(f"library   : built for the bench database in {time.perf_counter() - t0:.1f} s")
+    # the in-process baseline reads the same (bench) database and library as the server
+    os.environ.update({k: env[k] for k in ("GEARWATCH_DATA_DIR", "GEARWATCH_DATABASE_URL")})
     # baseline 1: the analysis alone, in process
     from app.services.analysis import gearbox_for
     from app.services.ingest import IngestParams, analyse
@@ -129,22 +144,8 @@ def main() -> int:
     inproc = statistics.median(tin)
     del gearbox_for
     print(f"baseline  in-process read+diagnose p50 {inproc * 1e3:.1f} ms (wear matched: "
-          f"{warm.diagnosis.get('wear_mm') is not None}; not matched means the default database"
-          " has no library for this code version)")
+          f"{warm.diagnosis.get('wear_mm') is not None})")
 
-    tmp = Path(tempfile.mkdtemp(prefix="gw-bench-"))
-    env = {**os.environ, "GEARWATCH_DATA_DIR": str(tmp / "data"),
-           "GEARWATCH_DATABASE_URL": a.database_url,
-           "GEARWATCH_AUTH": "on"}
-    # the real diagnosis matches wear against the reference library: build it first (as
-    # `make run` does), so the server measures that path and not "condition unknown"
-    t0 = time.perf_counter()
-    lb = subprocess.run([str(REPO / ".venv/bin/gearwatch"), "library", "build"], env=env,
-                        cwd=REPO, capture_output=True, text=True)
-    if lb.returncode != 0:
-        print("library build failed:", lb.stderr[-1000:])
-        return 1
-    print(f"library   : built for the bench database in {time.perf_counter() - t0:.1f} s")
     port = free_port()
     srv = start(env, port, a.workers)
     ok = True
