@@ -124,6 +124,8 @@ class TrendPublic(BaseModel):
     asset: str
     alarm: Literal["normal", "warning", "alarm"]
     thresholds_mm: dict[str, float]
+    n_recordings: int = Field(description="recordings in the asset's history; `points` holds "
+                              "the newest `limit` of them")
     points: list[TrendPoint]
 
 

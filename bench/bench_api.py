@@ -87,11 +87,27 @@ def start(env: dict[str, str], port: int, workers: int) -> subprocess.Popen:
 SERVER_MS: list[float] = []
 
 
+BOUNDARY = "gearwatch-bench-3f9a1c"
+
+
+def multipart(fields: dict[str, str], filename: str, data: bytes) -> bytes:
+    """The multipart/form-data body of one upload, encoded with one join: httpx's own
+    encoder costs the load generator ~1-2 ms of the 2 shared cores per 1 MB request."""
+    head = b"".join(
+        f'--{BOUNDARY}\r\nContent-Disposition: form-data; name="{k}"\r\n\r\n{v}\r\n'.encode()
+        for k, v in fields.items())
+    part = (f'--{BOUNDARY}\r\nContent-Disposition: form-data; name="file"; '
+            f'filename="{filename}"\r\nContent-Type: text/csv\r\n\r\n').encode()
+    return b"".join((head, part, data, f"\r\n--{BOUNDARY}--\r\n".encode()))
+
+
 def post(c: httpx.Client, key: str, data: bytes, i: int) -> tuple[float, int, str]:
     t0 = time.perf_counter()
-    r = c.post("/api/v1/recordings", headers={"X-API-Key": key},
-               data={"rpm": str(RPM), "torque_nm": str(TORQUE), "asset": f"BENCH-{i % 8}"},
-               files={"file": (f"b{i}.csv", data, "text/csv")})
+    body = multipart({"rpm": str(RPM), "torque_nm": str(TORQUE), "asset": f"BENCH-{i % 8}"},
+                     f"b{i}.csv", data)
+    r = c.post("/api/v1/recordings", content=body,
+               headers={"X-API-Key": key,
+                        "Content-Type": f"multipart/form-data; boundary={BOUNDARY}"})
     dt_ = time.perf_counter() - t0
     st = r.headers.get("server-timing", "")
     if st.startswith("app;dur="):

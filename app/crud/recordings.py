@@ -6,7 +6,7 @@ import datetime as dt
 import zlib
 from typing import Any
 
-from sqlalchemy import select
+from sqlalchemy import func, select
 from sqlalchemy.orm import Session, selectinload
 
 from app.db.models import Diagnosis, Recording, RecordingBlob
@@ -78,13 +78,45 @@ def latest_diagnosis(rec: Recording) -> Diagnosis | None:
     return rec.diagnoses[-1] if rec.diagnoses else None
 
 
-def trend_rows(*, session: Session, asset: str) -> list[tuple[Recording, Diagnosis]]:
-    """(recording, latest diagnosis) of an asset, oldest first."""
+def _latest_diagnoses(asset: str):  # noqa: ANN202 - a SQLAlchemy subquery
+    """The newest diagnosis id of each of the asset's recordings."""
+    return (select(func.max(Diagnosis.id).label("id"))
+            .join(Recording, Diagnosis.recording_id == Recording.id)
+            .where(Recording.asset_code == asset)
+            .group_by(Diagnosis.recording_id).subquery())
+
+
+def wear_history(*, session: Session, asset: str) -> list[float | None]:
+    """Wear estimate of every recording of an asset (latest diagnosis), oldest first: one
+    float per recording, for the alarm hysteresis over the whole history."""
+    last = _latest_diagnoses(asset)
+    return list(session.scalars(
+        select(Diagnosis.wear_mm).join(last, last.c.id == Diagnosis.id)
+        .join(Recording, Diagnosis.recording_id == Recording.id)
+        .order_by(Recording.recorded_at, Recording.id)))
+
+
+def trend_rows(*, session: Session, asset: str, features: tuple[str, ...],
+               limit: int) -> list[dict[str, Any]]:
+    """The newest ``limit`` recordings of an asset with their latest diagnosis, oldest first.
+
+    Only the trend's columns are read (the wear interval and ``features`` values are taken out
+    of the stored diagnosis by the database), so a trend costs the same memory however long
+    the asset's history is: loading whole rows made the server's memory and latency grow with
+    every stored recording under load (``bench/bench_load.py``, docs/reliability.md).
+    """
+    last = _latest_diagnoses(asset)
+    cols = [Recording.id, Recording.recorded_at, Diagnosis.wear_mm, Diagnosis.condition,
+            Diagnosis.motion, Diagnosis.result["wear_interval_mm"]]
+    cols += [Diagnosis.result[("features", k)].as_float() for k in features]
     rows = session.execute(
-        select(Recording, Diagnosis).join(Diagnosis, Diagnosis.recording_id == Recording.id)
-        .where(Recording.asset_code == asset)
-        .order_by(Recording.recorded_at, Recording.id, Diagnosis.id)).all()
-    latest: dict[int, tuple[Recording, Diagnosis]] = {}
-    for rec, diag in rows:
-        latest[rec.id] = (rec, diag)
-    return list(latest.values())
+        select(*cols).join(last, last.c.id == Diagnosis.id)
+        .join(Recording, Diagnosis.recording_id == Recording.id)
+        .order_by(Recording.recorded_at.desc(), Recording.id.desc()).limit(limit)).all()
+    out = []
+    for r in reversed(rows):
+        rid, t, wear, cond, motion, interval, *vals = r
+        out.append({"recording_id": rid, "recorded_at": t, "wear_mm": wear, "condition": cond,
+                    "motion": motion, "wear_interval_mm": interval,
+                    "features": dict(zip(features, vals, strict=True))})
+    return out

@@ -15,6 +15,7 @@ from sqlalchemy import (
     DateTime,
     Float,
     ForeignKey,
+    Index,
     Integer,
     LargeBinary,
     String,
@@ -75,7 +76,8 @@ class Recording(Base):
 
     __tablename__ = "recordings"
     __table_args__ = (UniqueConstraint("content_hash", "asset_code",
-                                       name="uq_recording_hash_asset"),)
+                                       name="uq_recording_hash_asset"),
+                      Index("ix_recordings_asset_time", "asset_code", "recorded_at"))
     id: Mapped[int] = mapped_column(primary_key=True)
     content_hash: Mapped[str] = mapped_column(String(64), index=True)  # sha256 of the file
     asset_code: Mapped[str] = mapped_column(String(100), default="")  # "" = no asset

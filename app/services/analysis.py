@@ -94,15 +94,13 @@ def diagnose(recording: Any, *, rpm: float | None, torque_nm: float | None,
 
 def library_matcher(gearbox: Any | None) -> Any | None:
     """The wear matcher of the gearbox's reference library (issue 5), or None when the
-    library is not built yet (the diagnosis then says condition ``unknown``)."""
+    library is not built yet (the diagnosis then says condition ``unknown``). A broken
+    installation raises (an ImportError is not taken for "no library")."""
     from app.core.config import get_settings
     from app.services.library_store import diagnosis_matcher
 
-    try:
-        return diagnosis_matcher(settings=get_settings(), gearbox=gearbox_for(None)
-                                 if gearbox is None else gearbox)
-    except ImportError:
-        return None
+    return diagnosis_matcher(settings=get_settings(), gearbox=gearbox_for(None)
+                             if gearbox is None else gearbox)
 
 
 def diagnosis_model(gearbox: Any) -> tuple[Any, dict[str, Any] | None, list[str]]:

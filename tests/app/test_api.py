@@ -28,6 +28,8 @@ def test_upload_then_same_file_returns_existing(client: TestClient, keys: dict) 
     data = sine_csv(amplitude_for_wear(0.25))
     r1 = _upload(client, keys["ingest"], data, rpm=4380, torque_nm=100, asset="T1-C1-GB1")
     assert r1.status_code == 201, r1.text
+    # each stored upload ends its connection, so the next one goes to a free server process
+    assert r1.headers["connection"] == "close"
     body = r1.json()
     assert DIAG_KEYS <= set(body["diagnosis"])
     assert body["diagnosis"]["condition"] == "worn"
@@ -115,6 +117,12 @@ def test_trend_with_hysteresis(client: TestClient, keys: dict) -> None:
         "normal", "warning", "warning", "normal", "alarm", "alarm", "warning"]
     assert t["alarm"] == "warning"
     assert "rms" in t["points"][0]["features"]
+    # a window of the newest points keeps the alarms worked out over the whole history
+    w = client.get("/api/v1/assets/GB9/trend", params={"limit": 3},
+                   headers={"X-API-Key": keys["read"]}).json()
+    assert w["n_recordings"] == 7 and w["alarm"] == "warning"
+    assert [p["alarm"] for p in w["points"]] == ["alarm", "alarm", "warning"]
+    assert [round(p["wear_mm"], 3) for p in w["points"]] == wears[-3:]
     assert client.get("/api/v1/assets/NOPE/trend",
                       headers={"X-API-Key": keys["read"]}).status_code == 404
 

@@ -132,3 +132,31 @@ def test_concurrent_uploads_of_one_file_store_one_recording(db_url: str, fake: N
         ids = list(pool.map(one, range(8)))
     assert len(set(ids)) == 1
     assert _count(db_url, Recording) == 1
+
+
+def test_trend_reads_the_newest_window_and_the_latest_diagnosis(db_url: str, fake: None) -> None:
+    wears = [0.05, 0.21, 0.18, 0.31, 0.26]
+    for i, w in enumerate(wears):
+        with session_scope(db_url) as s:
+            ingest_recording(session=s, data=sine_csv(amplitude_for_wear(w)), filename="a.csv",
+                             params=IngestParams(asset="TR-1", recorded_at=dt.datetime(
+                                 2026, 1, 5 - i, tzinfo=dt.UTC)))  # stored newest first
+    with session_scope(db_url) as s:  # a re-diagnosis of the oldest: the trend shows it
+        oldest = max(s.scalars(select(Recording)), key=lambda r: -r.recorded_at.timestamp())
+        s.add(Diagnosis(recording_id=oldest.id, model_version="v2", wear_mm=0.07,
+                        condition="healthy", result={"wear_interval_mm": [0.0, 0.1],
+                                                     "features": {"rms": 2.5, "fm4": None}}))
+    with session_scope(db_url, write=False) as s:
+        history = rec_crud.wear_history(session=s, asset="TR-1")
+        rows = rec_crud.trend_rows(session=s, asset="TR-1", features=("rms", "fm4", "gone"),
+                                   limit=3)
+        everything = rec_crud.trend_rows(session=s, asset="TR-1", features=("rms",), limit=99)
+    # oldest first: recorded 1 Jan (re-diagnosed 0.07) ... 5 Jan (0.05)
+    assert [round(w, 3) for w in history] == [0.07, 0.31, 0.18, 0.21, 0.05]
+    assert [round(r["wear_mm"], 3) for r in rows] == [0.18, 0.21, 0.05]
+    assert [r["recorded_at"].day for r in rows] == [3, 4, 5]
+    assert set(rows[0]["features"]) == {"rms", "fm4", "gone"}
+    assert rows[0]["features"]["gone"] is None
+    assert isinstance(rows[0]["features"]["rms"], float)
+    first = everything[0]
+    assert first["features"] == {"rms": 2.5} and first["wear_interval_mm"] == [0.0, 0.1]

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from fastapi import APIRouter, HTTPException, Path, Response
+from fastapi import APIRouter, HTTPException, Path, Query, Response
 
 from app.api.deps import AdminKey, ReadKey, SessionDep, SettingsDep
 from app.crud import assets as assets_crud
@@ -24,6 +24,8 @@ from app.services import calibration as cal_service
 
 router = APIRouter(prefix="/api/v1/assets", tags=["assets"])
 ERRORS = {401: {"model": ErrorPublic}, 403: {"model": ErrorPublic}}
+TREND_DEFAULT_POINTS = 2000  # newest points of a trend unless ?limit= says otherwise
+TREND_MAX_POINTS = 20000
 TREND_FEATURES = ("rms", "kurtosis", "peak_to_peak", "crest_factor", "sideband_index",
                   "sideband_level_factor", "fm4", "na4")
 
@@ -128,20 +130,21 @@ def clear_baseline(session: SessionDep, settings: SettingsDep, _key: AdminKey,
 @router.get("/{asset}/trend", response_model=TrendPublic,
             responses={404: {"model": ErrorPublic}, **ERRORS})
 def get_trend(session: SessionDep, _key: ReadKey,
-              asset: str = Path(pattern=ASSET_PATTERN)) -> TrendPublic:
-    """Wear estimate and features over time, oldest first, with the alarm level (hysteresis:
-    see ``thresholds_mm``) after each recording and now."""
+              asset: str = Path(pattern=ASSET_PATTERN),
+              limit: int = Query(TREND_DEFAULT_POINTS, ge=1, le=TREND_MAX_POINTS,
+                                 description="newest points returned")) -> TrendPublic:
+    """Wear estimate and features over time, oldest first: the newest ``limit`` recordings,
+    with the alarm level (hysteresis: see ``thresholds_mm``) after each recording and now,
+    worked out over the asset's whole history (``n_recordings``)."""
     if assets_crud.get_gearbox(session=session, asset=asset) is None:
         raise HTTPException(404, f"no asset `{asset}`; list them with GET /api/v1/assets")
-    rows = rec_crud.trend_rows(session=session, asset=asset)
-    levels = trends.alarm_levels([d.wear_mm for _, d in rows])
-    points = []
-    for (rec, diag), level in zip(rows, levels, strict=True):
-        feats = diag.result.get("features", {}) or {}
-        points.append(TrendPoint(
-            recording_id=rec.id, recorded_at=rec.recorded_at, wear_mm=diag.wear_mm,
-            wear_interval_mm=diag.result.get("wear_interval_mm"), condition=diag.condition,
-            motion=diag.motion, alarm=level,
-            features={k: feats.get(k) for k in TREND_FEATURES if k in feats}))
+    levels = trends.alarm_levels(rec_crud.wear_history(session=session, asset=asset))
+    rows = rec_crud.trend_rows(session=session, asset=asset, features=TREND_FEATURES,
+                               limit=limit)
+    # the newest rows are the tail of the history (a recording stored meanwhile is not in
+    # ``levels``; then the window ends one point early rather than misaligned)
+    tail = levels[len(levels) - len(rows):] if len(rows) <= len(levels) else []
+    points = [TrendPoint(**row, alarm=level) for row, level in zip(rows, tail, strict=False)]
     return TrendPublic(asset=asset, alarm=levels[-1] if levels else "normal",
-                       thresholds_mm=trends.THRESHOLDS, points=points)
+                       thresholds_mm=trends.THRESHOLDS, n_recordings=len(levels),
+                       points=points)
