@@ -50,10 +50,6 @@ class Settings(BaseSettings):
     ANALYSIS_CONCURRENCY: int = Field(default=1, ge=1, le=64, description="uploads analysed "
                                       "at once per server process (CPU-bound; more threads "
                                       "only contend for the GIL); others wait their turn")
-    UPLOAD_CLOSE_CONNECTION: bool = Field(
-        default=True, description="answer each upload with `Connection: close`, so the "
-        "client's next upload is accepted by whichever server process is free (a kept-alive "
-        "connection stays with one process however busy it is)")
     JOB_WORKERS: int = Field(default=1, ge=1, le=64,
                              description="local worker processes for simulation jobs")
     # condition classes of the wear matcher (issue 5): healthy < HEALTHY <= early_wear < EARLY

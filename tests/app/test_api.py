@@ -28,8 +28,6 @@ def test_upload_then_same_file_returns_existing(client: TestClient, keys: dict) 
     data = sine_csv(amplitude_for_wear(0.25))
     r1 = _upload(client, keys["ingest"], data, rpm=4380, torque_nm=100, asset="T1-C1-GB1")
     assert r1.status_code == 201, r1.text
-    # each stored upload ends its connection, so the next one goes to a free server process
-    assert r1.headers["connection"] == "close"
     body = r1.json()
     assert DIAG_KEYS <= set(body["diagnosis"])
     assert body["diagnosis"]["condition"] == "worn"

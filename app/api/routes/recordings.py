@@ -88,8 +88,6 @@ def upload_recording(
     # commit here, in this worker thread: a commit in the dependency's teardown runs in another
     # threadpool thread, which under load may never come while every thread waits for the lock
     session.commit()
-    if settings.UPLOAD_CLOSE_CONNECTION:
-        response.headers["Connection"] = "close"
     if not res.created:
         response.status_code = status.HTTP_200_OK
     return to_public(res.recording)
