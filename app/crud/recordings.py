@@ -86,14 +86,15 @@ def _latest_diagnoses(asset: str):  # noqa: ANN202 - a SQLAlchemy subquery
             .group_by(Diagnosis.recording_id).subquery())
 
 
-def wear_history(*, session: Session, asset: str) -> list[float | None]:
-    """Wear estimate of every recording of an asset (latest diagnosis), oldest first: one
-    float per recording, for the alarm hysteresis over the whole history."""
+def wear_history(*, session: Session, asset: str) -> list[tuple[int, float | None]]:
+    """``(recording id, wear estimate of its latest diagnosis)`` of every recording of an
+    asset, oldest first: two numbers per recording, for the alarm hysteresis over the whole
+    history."""
     last = _latest_diagnoses(asset)
-    return list(session.scalars(
-        select(Diagnosis.wear_mm).join(last, last.c.id == Diagnosis.id)
+    return [(int(i), w) for i, w in session.execute(
+        select(Recording.id, Diagnosis.wear_mm).join(last, last.c.id == Diagnosis.id)
         .join(Recording, Diagnosis.recording_id == Recording.id)
-        .order_by(Recording.recorded_at, Recording.id)))
+        .order_by(Recording.recorded_at, Recording.id))]
 
 
 def trend_rows(*, session: Session, asset: str, features: tuple[str, ...],

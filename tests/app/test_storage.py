@@ -152,7 +152,8 @@ def test_trend_reads_the_newest_window_and_the_latest_diagnosis(db_url: str, fak
                                    limit=3)
         everything = rec_crud.trend_rows(session=s, asset="TR-1", features=("rms",), limit=99)
     # oldest first: recorded 1 Jan (re-diagnosed 0.07) ... 5 Jan (0.05)
-    assert [round(w, 3) for w in history] == [0.07, 0.31, 0.18, 0.21, 0.05]
+    assert [round(w, 3) for _, w in history] == [0.07, 0.31, 0.18, 0.21, 0.05]
+    assert [i for i, _ in history][-3:] == [r["recording_id"] for r in rows]
     assert [round(r["wear_mm"], 3) for r in rows] == [0.18, 0.21, 0.05]
     assert [r["recorded_at"].day for r in rows] == [3, 4, 5]
     assert set(rows[0]["features"]) == {"rms", "fm4", "gone"}

@@ -138,13 +138,14 @@ def get_trend(session: SessionDep, _key: ReadKey,
     worked out over the asset's whole history (``n_recordings``)."""
     if assets_crud.get_gearbox(session=session, asset=asset) is None:
         raise HTTPException(404, f"no asset `{asset}`; list them with GET /api/v1/assets")
-    levels = trends.alarm_levels(rec_crud.wear_history(session=session, asset=asset))
+    history = rec_crud.wear_history(session=session, asset=asset)
+    levels = trends.alarm_levels([w for _, w in history])
+    alarm_of = {rid: level for (rid, _), level in zip(history, levels, strict=True)}
     rows = rec_crud.trend_rows(session=session, asset=asset, features=TREND_FEATURES,
                                limit=limit)
-    # the newest rows are the tail of the history (a recording stored meanwhile is not in
-    # ``levels``; then the window ends one point early rather than misaligned)
-    tail = levels[len(levels) - len(rows):] if len(rows) <= len(levels) else []
-    points = [TrendPoint(**row, alarm=level) for row, level in zip(rows, tail, strict=False)]
+    # matched by id: a recording stored between the two reads is left for the next request
+    points = [TrendPoint(**row, alarm=alarm_of[row["recording_id"]]) for row in rows
+              if row["recording_id"] in alarm_of]
     return TrendPublic(asset=asset, alarm=levels[-1] if levels else "normal",
                        thresholds_mm=trends.THRESHOLDS, n_recordings=len(levels),
                        points=points)
