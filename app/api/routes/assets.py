@@ -24,7 +24,7 @@ from app.services import calibration as cal_service
 
 router = APIRouter(prefix="/api/v1/assets", tags=["assets"])
 ERRORS = {401: {"model": ErrorPublic}, 403: {"model": ErrorPublic}}
-TREND_DEFAULT_POINTS = 2000  # newest points of a trend unless ?limit= says otherwise
+TREND_DEFAULT_POINTS = 500  # newest points of a trend unless ?limit= says otherwise
 TREND_MAX_POINTS = 20000
 TREND_FEATURES = ("rms", "kurtosis", "peak_to_peak", "crest_factor", "sideband_index",
                   "sideband_level_factor", "fm4", "na4")
