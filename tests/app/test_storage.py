@@ -69,7 +69,8 @@ def test_api_keys_are_stored_hashed_and_verified(db_url: str) -> None:
         assert clear not in (stored.key_hash, stored.prefix)
         assert stored.key_hash == hashlib.sha256(clear.encode()).hexdigest()
         assert apikeys.verify_api_key(session=s, presented=clear).role == "ingest"
-        assert apikeys.verify_api_key(session=s, presented=clear[:-1] + "X") is None
+        wrong = clear[:-1] + ("Y" if clear.endswith("X") else "X")  # one character off
+        assert apikeys.verify_api_key(session=s, presented=wrong) is None
         assert apikeys.verify_api_key(session=s, presented="nonsense") is None
         assert apikeys.revoke_api_key(session=s, prefix=row.prefix)
     with session_scope(db_url) as s:
