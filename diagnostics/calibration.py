@@ -73,9 +73,9 @@ class _State:
     seconds: float
     pinion_hz: float
     space: rs.FeatureSpace
-    meas_a: np.ndarray
-    meas_b: np.ndarray
-    meas_full: np.ndarray
+    meas_a: np.ndarray | None = None  # target features: fit half (``target``)
+    meas_b: np.ndarray | None = None  # held-out half
+    meas_full: np.ndarray | None = None  # whole recording
     effects: dict = field(default_factory=dict)
     raw: np.ndarray | None = None  # pre-sensor run of the current model
     basis: dict = field(default_factory=dict)  # (name, key) -> Delta raw signal
@@ -118,14 +118,12 @@ class _State:
     def residual(self, x: np.ndarray) -> rs.Residual:
         return rs.compare(self.meas_full, rs.features(x, self.space), self.space)
 
-    def fit_target(self, space: rs.FeatureSpace) -> np.ndarray:
-        """The fit half's target features in another ``space`` (as ``meas_a`` is in
-        ``self.space``: the recording's, or with a baseline the starting model's plus the
-        recording-minus-baseline change)."""
-        h = self.rec.size // 2
-        t = rs.features(self.rec[:h], space)
+    def target(self, space: rs.FeatureSpace, sl: slice) -> np.ndarray:
+        """Target features of the recording's samples ``sl`` in ``space``: the recording's,
+        or with a baseline the starting model's plus the recording-minus-baseline change."""
+        t = rs.features(self.rec[sl], space)
         if self.base is not None:
-            t = t - rs.features(self.base[:h], space) + rs.features(self.model0[:h], space)
+            t = t - rs.features(self.base[sl], space) + rs.features(self.model0[sl], space)
         return t
 
 
@@ -276,7 +274,7 @@ def _choose_variant(st: _State, fits: list[tuple[dict, np.ndarray]]) -> dict:
     """
     h = st.rec.size // 2
     space = rs.with_predicted_lines(st.space, st.rec, [x for _, x in fits])
-    target = st.fit_target(space)
+    target = st.target(space, slice(0, h))
     errs = [rs.compare(target, rs.features(x[:h], space), space).error for _, x in fits]
     return fits[int(np.argmin(errs))][0]
 
@@ -512,8 +510,6 @@ def calibrate(x: np.ndarray, fs_hz: float, *, gb, rpm: float, torque_nm: float,
     h = x.size // 2
     st = _State(gb=gb.replace(effects={}), rpm=fp * 60.0, torque_nm=torque_nm, wear_mm=wear_mm,
                 fs=fs_hz, seconds=seconds, pinion_hz=fp, space=space,
-                meas_a=rs.features(x[:h], space), meas_b=rs.features(x[h:2 * h], space),
-                meas_full=rs.features(x, space),
                 effects=fx.check_effects(gb.effects), rec=x)
     report(0.02, "simulating the current model")
     st.raw = st.raw_sim(st.effects)
@@ -522,12 +518,9 @@ def calibrate(x: np.ndarray, fs_hz: float, *, gb, rpm: float, torque_nm: float,
         b = np.asarray(baseline, dtype=float)
         if b.ndim != 1 or b.size < x.size or not np.all(np.isfinite(b)):
             raise ValueError("`baseline` must be a finite 1-D signal at least as long as `x`")
-        b = b[:x.size]
-        st.base, st.model0 = b, model_x
-        for attr, sl in (("meas_a", slice(0, h)), ("meas_b", slice(h, 2 * h)),
-                         ("meas_full", slice(0, x.size))):
-            change = getattr(st, attr) - rs.features(b[sl], space)
-            setattr(st, attr, rs.features(model_x[sl], space) + change)
+        st.base, st.model0 = b[:x.size], model_x
+    st.meas_a, st.meas_b, st.meas_full = (
+        st.target(space, sl) for sl in (slice(0, h), slice(h, 2 * h), slice(0, x.size)))
     res0 = st.residual(model_x)
     _, err_b, err_full, res_b = st.errors(model_x)
     before, before_full = res0, err_full

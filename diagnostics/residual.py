@@ -23,7 +23,7 @@ transfer gain is not known), every group carrying the same total weight.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import scipy.fft as sfft
@@ -297,10 +297,8 @@ def with_predicted_lines(space: FeatureSpace, recording: np.ndarray,
                     groups.append(g)
                     hz.append(f)
                     floor.append(float(NOISE_MAX3 * _local_floor(ref, df, np.array([f]))[0]))
-    return FeatureSpace(fs_hz=space.fs_hz, pinion_hz=space.pinion_hz, wheel_hz=space.wheel_hz,
-                        teeth_pinion=space.teeth_pinion, names=names, groups=np.array(groups),
-                        hz=np.array(hz), floor=np.array(floor), band_edges=space.band_edges,
-                        env_band=space.env_band, n_samples=space.n_samples)
+    return replace(space, names=names, groups=np.array(groups), hz=np.array(hz),
+                   floor=np.array(floor))
 
 
 def features(x: np.ndarray, space: FeatureSpace) -> np.ndarray:

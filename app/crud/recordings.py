@@ -91,7 +91,7 @@ def wear_history(*, session: Session, asset: str) -> list[tuple[int, float | Non
     asset, oldest first: two numbers per recording, for the alarm hysteresis over the whole
     history."""
     last = _latest_diagnoses(asset)
-    return [(int(i), w) for i, w in session.execute(
+    return [tuple(r) for r in session.execute(
         select(Recording.id, Diagnosis.wear_mm).join(last, last.c.id == Diagnosis.id)
         .join(Recording, Diagnosis.recording_id == Recording.id)
         .order_by(Recording.recorded_at, Recording.id))]
