@@ -195,18 +195,19 @@ def _is_number(tok: str) -> bool:
 def _read_csv(raw: bytes, warnings: list[str]) -> tuple[np.ndarray, list[str] | None, float | None]:
     if raw.startswith(b"\xef\xbb\xbf"):
         raw = raw[3:]
-    raw = raw.strip()
-    if not raw:
+    lo, hi = _stripped(raw)  # offsets, not a copy of the file
+    if lo == hi:
         raise RecordingError(msg_empty())
-    nl = raw.find(b"\n")
-    first = (raw if nl < 0 else raw[:nl]).rstrip(b"\r").decode("utf-8", "replace")
+    nl = raw.find(b"\n", lo, hi)
+    first = raw[lo:hi if nl < 0 else nl].rstrip(b"\r").decode("utf-8", "replace")
     delim = max((",", ";", "\t"), key=first.count)
     if first.count(delim) == 0:
         delim = ","
     cells = [c.strip().strip('"').strip("'") for c in first.split(delim)]
     header = not all(_is_number(c) for c in cells)
-    # raw is stripped, so the body (a suffix of it, not copied) is blank only when empty
-    body = (memoryview(b"") if nl < 0 else memoryview(raw)[nl + 1:]) if header else memoryview(raw)
+    # the body (a view of raw, stripped) is blank only when empty
+    text = memoryview(raw)[lo:hi]
+    body = (text[:0] if nl < 0 else text[nl + 1 - lo:]) if header else text
     line0 = 2 if header else 1  # file line number of the first body row
     ncols = len(cells)
     if delim == ";" and b"," in bytes(body[:4096]):
@@ -243,6 +244,19 @@ def _read_csv(raw: bytes, warnings: list[str]) -> tuple[np.ndarray, list[str] | 
     return data, names, fs_t
 
 
+_SPACE = frozenset(b" \t\n\r\x0b\x0c")  # what bytes.strip() removes
+
+
+def _stripped(raw: bytes) -> tuple[int, int]:
+    """``raw[lo:hi]`` is ``raw.strip()``, found without copying ``raw``."""
+    lo, hi = 0, len(raw)
+    while lo < hi and raw[lo] in _SPACE:
+        lo += 1
+    while hi > lo and raw[hi - 1] in _SPACE:
+        hi -= 1
+    return lo, hi
+
+
 def _parse_chunk(buf: np.ndarray, delim: str, ncols: int) -> tuple[np.ndarray, tuple]:
     # a row takes at least 2 * ncols bytes ("d,d\n"); np.empty maps pages lazily, so the
     # over-allocation costs nothing until written
@@ -262,31 +276,51 @@ def _parse_body(body: bytes | memoryview, delim: str, ncols: int, names: list[st
                 line0: int) -> np.ndarray:
     """Parse the table body with the compiled kernels; a fault becomes a one-line refusal.
 
-    The eight-bytes-at-a-time kernel takes the common case; a body larger than
-    ``SPLIT_BYTES`` is cut at a line end near its middle and the two halves are parsed at
-    the same time on two threads (the kernel releases the GIL). Anything the fast kernel
-    does not take (long mantissas, large exponents, spaces, faults) is parsed again by the
-    general kernel, which also words the refusal.
+    The eight-bytes-at-a-time kernel takes the common case, reading the body in place: it
+    loads eight bytes at a time, so it stops at the last line that starts ``PAD`` bytes
+    before the end, and only that short tail is copied into a zero-padded buffer. A body
+    larger than ``SPLIT_BYTES`` is cut at a line end near its middle and the two halves are
+    parsed at the same time on two threads (the kernel releases the GIL). Anything the fast
+    kernel does not take (long mantissas, large exponents, spaces, faults) is parsed again by
+    the general kernel, which also words the refusal.
     """
-    n = len(body)
-    padded = b"".join((body, bytes(PAD)))  # the one copy of the body
-    buf = np.frombuffer(padded, dtype=np.uint8)
-    mid = padded.find(b"\n", n // 2, n) + 1 if n >= SPLIT_BYTES else 0
-    if 0 < mid < n:
-        other = _splitter().submit(_parse_fast, buf, mid, n, delim, ncols)
-        first = _parse_fast(buf, 0, mid, delim, ncols)
-        second = other.result()
-        if first is not None and second is not None:
-            return np.concatenate((first, second))
+    view = memoryview(body).cast("B")
+    n = len(view)
+    buf = np.frombuffer(view, dtype=np.uint8)
+    safe = _line_start_before(view, n - PAD)  # [0, safe) needs no padding
+    tail = np.frombuffer(b"".join((view[safe:], bytes(PAD))), dtype=np.uint8)
+    mid = _line_start_before(view, safe // 2) if safe >= SPLIT_BYTES else 0
+    if 0 < mid < safe:
+        other = _splitter().submit(_parse_fast, buf, mid, safe, delim, ncols)
+        parts = [_parse_fast(buf, 0, mid, delim, ncols)]
+        parts.append(_parse_fast(tail, 0, n - safe, delim, ncols))
+        parts.insert(1, other.result())
     else:
-        data = _parse_fast(buf, 0, n, delim, ncols)
-        if data is not None:
-            return data
-    data, (status, _rows, bad_row, bad_col, off) = _parse_chunk(buf[:n], delim, ncols)
+        parts = [_parse_fast(buf, 0, safe, delim, ncols), _parse_fast(tail, 0, n - safe,
+                                                                       delim, ncols)]
+    if all(p is not None for p in parts):
+        return np.concatenate(parts)
+    padded = b"".join((view, bytes(PAD)))
+    whole = np.frombuffer(padded, dtype=np.uint8)
+    data, (status, _rows, bad_row, bad_col, off) = _parse_chunk(whole[:n], delim, ncols)
     if status != OK:
         _raise_parse_error(padded[:n], status, bad_row, bad_col, off, delim, ncols, names,
                            line0)
     return data
+
+
+def _line_start_before(view: memoryview, pos: int) -> int:
+    """Start of the line that holds byte ``pos`` (0 if no line ends before it); the search
+    copies only a window of the body, widened as needed."""
+    hi = min(pos, len(view))
+    width = 4096
+    while hi > 0:
+        lo = max(0, hi - width)
+        i = bytes(view[lo:hi]).rfind(b"\n")
+        if i >= 0:
+            return lo + i + 1
+        hi, width = lo, width * 4
+    return 0
 
 
 _SPLITTER: ThreadPoolExecutor | None = None

@@ -228,6 +228,30 @@ def test_fast_kernel_and_its_two_halves_give_the_general_kernels_doubles(fmt, eo
     assert_array_equal(_parse_body(small, ",", 2, None, 1), _general(small, 2))
 
 
+@pytest.mark.parametrize("body", [
+    b"1.5,2",  # shorter than the padding: all of it is the copied tail
+    b"1.5,2\n",
+    b"0.125,-3.5\n" * 3 + b"7,8",  # the unpadded part ends a few bytes before the end
+    b"1,2\r" * 50,  # old Mac line ends: no \n to cut at, so the tail is the whole body
+    b"1" * 17 + b".5,2\n" + b"3,4\n",  # a line longer than the kernel's 8-byte steps
+    b"0.5," + b"1" * 9000 + b"\n1,2\n",  # a line longer than the 4096-byte search window
+])
+def test_in_place_parse_and_copied_tail_give_the_general_kernels_doubles(body):
+    """The fast kernel reads the body in place up to the last line starting PAD bytes before
+    the end and only copies that tail: every cut must give the general kernel's rows."""
+    from diagnostics.io import _parse_body
+    assert_array_equal(_parse_body(body, ",", 2, None, 1), _general(body, 2))
+    assert_array_equal(_parse_body(memoryview(b"xx" + body)[2:], ",", 2, None, 1),
+                       _general(body, 2))  # a view into a larger buffer, as _read_csv passes
+
+
+def test_whitespace_around_the_table_is_ignored_without_a_copy_of_the_file():
+    rec = read_recording(b"\xef\xbb\xbf \n\ttime_s,a\n" + b"".join(
+        b"%.6f,%d\n" % (i / FS, (i % 5) - 2) for i in range(6000)) + b" \r\n\n\x0c",
+        filename="r.csv")
+    assert rec.signal.size == 6000 and rec.fs_hz == pytest.approx(FS)
+
+
 def test_fast_kernel_hands_unusual_cells_to_the_general_kernel():
     """Blank lines, spaces, 20-digit mantissas and large exponents leave the fast path; the
     result is still the general kernel's, and a bad cell is still located exactly."""
