@@ -50,6 +50,9 @@ class Settings(BaseSettings):
     ANALYSIS_CONCURRENCY: int = Field(default=1, ge=1, le=64, description="uploads analysed "
                                       "at once per server process (CPU-bound; more threads "
                                       "only contend for the GIL); others wait their turn")
+    WORKERS: int = Field(default=1, ge=1, le=64, description="server processes (`gearwatch "
+                         "serve --workers`); with more than one, a busy process closes an "
+                         "uploading client's connection so its next upload may reach another")
     JOB_WORKERS: int = Field(default=1, ge=1, le=64,
                              description="local worker processes for simulation jobs")
     # condition classes of the wear matcher (issue 5): healthy < HEALTHY <= early_wear < EARLY

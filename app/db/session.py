@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import fcntl
+import functools
 import os
 import threading
 from collections.abc import Iterator
@@ -18,6 +19,9 @@ from sqlalchemy import Engine, create_engine, event, text
 from sqlalchemy.engine import make_url
 from sqlalchemy.orm import Session, sessionmaker
 
+from app.db import writegate
+from app.db.writegate import WriteGate
+
 MIGRATIONS_DIR = Path(__file__).resolve().parent / "migrations"
 SQLITE_BUSY_TIMEOUT_MS = 30_000  # writers queue for up to 30 s instead of failing at once
 # A request's commit checkpoints the WAL (copies it into the database file and fsyncs) once
@@ -26,10 +30,13 @@ SQLITE_BUSY_TIMEOUT_MS = 30_000  # writers queue for up to 30 s instead of faili
 # (CLI batch) and of a stalled checkpointer. 1 MB uploads made SQLite's default (1000 pages)
 # checkpoint inside every fourth upload request: 11 ms mean, 50 ms worst commit, against 3 ms.
 SQLITE_AUTOCHECKPOINT_PAGES = 16_000  # 64 MB at 4 KiB pages
-CHECKPOINT_INTERVAL_S = 2.0
+# every 2 s let the WAL pass the 64 MB above under 8 clients' 1 MB uploads, so commits
+# checkpointed again (commit p99 100-180 ms); every 0.5 s: 22-39 ms (docs/reliability.md)
+CHECKPOINT_INTERVAL_S = 0.5
 _PG_MIGRATION_LOCK = 7_031_977  # arbitrary application-wide pg_advisory_lock key
 
 _engines: dict[str, Engine] = {}
+_gates: dict[str, WriteGate] = {}
 _factories: dict[str, sessionmaker[Session]] = {}
 _lock = threading.Lock()
 
@@ -96,9 +103,19 @@ class Checkpointer:
 WRITE = {"gearwatch_write": True}
 
 
-def _sqlite_begin(conn) -> None:  # noqa: ANN001
-    write = conn.get_execution_options().get("gearwatch_write", False)
-    conn.exec_driver_sql("BEGIN IMMEDIATE" if write else "BEGIN")
+def _sqlite_begin(gate: WriteGate | None, conn) -> None:  # noqa: ANN001
+    if not conn.get_execution_options().get("gearwatch_write", False):
+        conn.exec_driver_sql("BEGIN")
+        return
+    raw = conn.connection.dbapi_connection
+    if gate is not None:
+        gate.acquire(raw)  # the writers' queue: see app.db.writegate
+    try:
+        conn.exec_driver_sql("BEGIN IMMEDIATE")
+    except BaseException:
+        if gate is not None:
+            gate.release(raw)
+        raise
 
 
 def end_read(session: Session) -> None:
@@ -131,11 +148,22 @@ def get_engine(url: str) -> Engine:
                 # let SQLAlchemy, not pysqlite, issue BEGIN so transactions are real
                 event.listen(eng, "connect",
                              lambda c, _r: setattr(c, "isolation_level", None))
-                event.listen(eng, "begin", _sqlite_begin)
+                gate = None
+                if u.database and u.database != ":memory:" and "mode=memory" not in url:
+                    gate = WriteGate(f"{u.database}.write-gate", SQLITE_BUSY_TIMEOUT_MS / 1000)
+                    writegate.install(eng, gate)
+                    _gates[url] = gate
+                event.listen(eng, "begin", functools.partial(_sqlite_begin, gate))
             else:
                 eng = create_engine(url, pool_pre_ping=True, pool_size=10, max_overflow=10)
             _engines[url] = eng
         return eng
+
+
+def write_gate(url: str) -> WriteGate | None:
+    """The writers' gate of a sqlite file's engine (None for other databases)."""
+    get_engine(url)
+    return _gates.get(url)
 
 
 def _forget_pools_after_fork() -> None:
@@ -185,6 +213,7 @@ def dispose_engines() -> None:
             eng.dispose()
         _engines.clear()
         _factories.clear()
+        _gates.clear()
 
 
 def migrate(url: str, *, lock_dir: Path | None = None) -> None:

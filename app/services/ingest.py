@@ -106,6 +106,7 @@ class Analysed:
 _pool: ThreadPoolExecutor | None = None
 _pool_lock = threading.Lock()
 _analyses = itertools.count(1)
+_backlog = 0  # see analysis_backlog
 TRIM_EVERY = 16  # analyses between two malloc_trim calls (app.core.memory)
 
 
@@ -129,9 +130,15 @@ def analysis_pool() -> ThreadPoolExecutor:
         return _pool
 
 
+def analysis_backlog() -> int:
+    """Uploads of this process waiting for their analysis or in it."""
+    return _backlog
+
+
 def _forget_pool_after_fork() -> None:
-    global _pool, _pool_lock
+    global _pool, _pool_lock, _backlog
     _pool, _pool_lock = None, threading.Lock()  # the parent's threads do not exist here
+    _backlog = 0
 
 
 os.register_at_fork(after_in_child=_forget_pool_after_fork)
@@ -198,9 +205,16 @@ def ingest_recording(*, session: Session, data: bytes, filename: str, params: In
         geometry = assets_crud.model_overrides(gb_row)
         baseline = assets_crud.baseline_of(session=session, gb=gb_row)
         end_read(session)
-        analysed = analysis_pool().submit(
-            _analyse_and_trim, data, filename=filename, params=params, geometry=geometry,
-            max_bytes=max_bytes, baseline=baseline).result()
+        global _backlog
+        with _pool_lock:
+            _backlog += 1
+        try:
+            analysed = analysis_pool().submit(
+                _analyse_and_trim, data, filename=filename, params=params, geometry=geometry,
+                max_bytes=max_bytes, baseline=baseline).result()
+        finally:
+            with _pool_lock:
+                _backlog -= 1
         begin_write(session)
         existing = rec_crud.find_recording(session=session, content_hash=digest,
                                            asset=params.asset)

@@ -21,11 +21,12 @@ from app.schemas import (
     SpectrumPublic,
 )
 from app.services import analysis
-from app.services.ingest import IngestParams, ingest_recording
+from app.services.ingest import IngestParams, analysis_backlog, ingest_recording
 from simulator.errors import InputError
 
 router = APIRouter(prefix="/api/v1/recordings", tags=["recordings"])
 CHUNK = 1 << 20
+BUSY_BACKLOG = 2  # other uploads of this process waiting for analysis: ask to reconnect
 ERRORS = {401: {"model": ErrorPublic}, 403: {"model": ErrorPublic}}
 RecordingId = Annotated[int, Path(ge=1, le=DB_INT_MAX)]
 
@@ -88,6 +89,11 @@ def upload_recording(
     # commit here, in this worker thread: a commit in the dependency's teardown runs in another
     # threadpool thread, which under load may never come while every thread waits for the lock
     session.commit()
+    if settings.WORKERS > 1 and analysis_backlog() >= BUSY_BACKLOG:
+        # a keep-alive connection ties its client to the process that accepted it: 8 clients
+        # on 2 processes split 7/1 or 6/2 in some runs (per-client mean 220 against 48 ms);
+        # a busy process lets the client reconnect, to whichever process accepts first
+        response.headers["Connection"] = "close"
     if not res.created:
         response.status_code = status.HTTP_200_OK
     return to_public(res.recording)

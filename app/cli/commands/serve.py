@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 import typer
 
 
@@ -10,7 +12,8 @@ def register(app: typer.Typer) -> None:
     def serve(
         host: str = typer.Option("127.0.0.1", help="interface to listen on"),
         port: int = typer.Option(8000, help="TCP port"),
-        workers: int = typer.Option(1, help="uvicorn worker processes"),
+        workers: int | None = typer.Option(None, help="uvicorn worker processes "
+                                           "[default: GEARWATCH_WORKERS or 1]"),
     ) -> None:
         """Serve the REST API and the browser dashboard (first start: creates an admin key)."""
         import uvicorn
@@ -19,6 +22,9 @@ def register(app: typer.Typer) -> None:
         from app.services.bootstrap import init_service, sign_in_message
 
         settings = get_settings()
+        if workers is None:
+            workers = settings.WORKERS
+        os.environ["GEARWATCH_WORKERS"] = str(workers)  # the worker processes read it
         url = f"http://{host}:{port}/"
         typer.echo(sign_in_message(settings, init_service(settings), url), err=True)
         typer.echo(f"GearWatch on {url}", err=True)
