@@ -13,6 +13,7 @@ from fastapi.responses import JSONResponse
 from sqlalchemy.exc import OperationalError
 from sqlalchemy.exc import TimeoutError as PoolTimeout
 
+from app.crud.blobfiles import BlobStoreUnavailable
 from app.services.analysis import AnalysisUnavailable, CalibrationUnavailable
 from app.services.ingest import RecordingConflict
 from simulator.errors import InputError
@@ -78,6 +79,12 @@ def install_error_handlers(app: FastAPI) -> None:
         return JSONResponse({"detail": "the service is overloaded (no database connection "
                                        "free); retry later (nothing was stored)"},
                             status_code=503, headers={"Retry-After": "5"})
+
+    @app.exception_handler(BlobStoreUnavailable)
+    async def _blobs(_req: Request, exc: BlobStoreUnavailable) -> JSONResponse:
+        log.error("upload store: %s", exc.strerror)
+        return JSONResponse({"detail": "the storage is full or not writable; retry later "
+                                       "(nothing was stored)"}, status_code=503)
 
     @app.exception_handler(OperationalError)
     async def _db(_req: Request, exc: OperationalError) -> JSONResponse:

@@ -39,6 +39,10 @@ class Settings(BaseSettings):
     BLOB_COMPRESSION: Literal["none", "zlib"] = Field(
         default="none", description="how uploaded files are stored (both lossless): none is "
         "fastest, zlib about 2.5x smaller on CSV for ~10 ms per MB")
+    BLOB_STORE: Literal["auto", "database", "files"] = Field(
+        default="auto", description="where uploaded files are kept: files under "
+        "DATA_DIR/blobs (fast on sqlite), or in the database (one place to back up, and what "
+        "several hosts on one PostgreSQL need); auto = files on sqlite, database otherwise")
     # per-caller token bucket (app/api/ratelimit.py); 0 = no limit
     RATE_LIMIT_PER_S: float = Field(default=100.0, ge=0, description="sustained requests/s "
                                     "per API key (or client address); 0 = off")
@@ -86,6 +90,18 @@ class Settings(BaseSettings):
         if self.DATABASE_URL:
             return self.DATABASE_URL
         return f"sqlite:///{(Path(self.DATA_DIR) / 'gearwatch.db').resolve()}"
+
+    @property
+    def blob_root(self) -> Path:
+        """Where file-stored uploads are (app.crud.blobfiles)."""
+        return Path(self.DATA_DIR) / "blobs"
+
+    @property
+    def blob_dir(self) -> Path | None:
+        """Where new uploads are written, or None to keep them in the database."""
+        files = self.BLOB_STORE == "files" or (
+            self.BLOB_STORE == "auto" and self.database_url.startswith("sqlite"))
+        return self.blob_root if files else None
 
     @property
     def auth_enabled(self) -> bool:

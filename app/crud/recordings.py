@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import datetime as dt
 import zlib
+from pathlib import Path
 from typing import Any
 
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session, selectinload
 
+from app.crud import blobfiles
 from app.db.models import Diagnosis, Recording, RecordingBlob
 
 # zlib level 1: ~3x on CSV text for a few ms; the bytes come back identical (lossless).
@@ -40,16 +42,23 @@ def create_recording(*, session: Session, content_hash: str, data: bytes, asset:
                      channel: str | None, units: str, rpm: float | None,
                      torque_nm: float | None, recorded_at: dt.datetime | None,
                      source: str, warnings: list[str], meta: dict[str, Any],
-                     diagnosis: dict[str, Any], compression: str = "none") -> Recording:
+                     diagnosis: dict[str, Any], compression: str = "none",
+                     blob_file: str | None = None) -> Recording:
     """Insert a recording, its raw bytes (as sent, or zlib: lossless either way) and its
-    diagnosis (flush, no commit: the caller's transaction makes the three one unit)."""
+    diagnosis (flush, no commit: the caller's transaction makes the three one unit).
+
+    ``blob_file`` names the file :func:`app.crud.blobfiles.put` stored the bytes in
+    (compressed as ``compression`` says); then the row holds the name, not the bytes.
+    """
     rec = Recording(content_hash=content_hash, asset_code=asset or "", gearbox_id=gearbox_id,
                     filename=filename[:255], size_bytes=len(data), fs_hz=float(fs_hz),
                     n_samples=int(n_samples), channel=channel, units=units, rpm=rpm,
                     torque_nm=torque_nm, source=source, warnings=list(warnings), meta=meta)
     if recorded_at is not None:
         rec.recorded_at = recorded_at
-    if compression == "zlib":
+    if blob_file is not None:
+        rec.blob = RecordingBlob(compression=compression, data=None, file_name=blob_file)
+    elif compression == "zlib":
         rec.blob = RecordingBlob(compression="zlib", data=zlib.compress(data, BLOB_ZLIB_LEVEL))
     elif compression == "none":
         rec.blob = RecordingBlob(compression="none", data=data)
@@ -66,11 +75,14 @@ def create_recording(*, session: Session, content_hash: str, data: bytes, asset:
     return rec
 
 
-def recording_bytes(*, session: Session, recording_id: int) -> bytes:
-    """The uploaded file, byte for byte."""
+def recording_bytes(*, session: Session, recording_id: int, blob_root: Path) -> bytes:
+    """The uploaded file, byte for byte (``blob_root``: where file-stored uploads are)."""
     blob = session.get(RecordingBlob, recording_id)
     if blob is None:
         raise LookupError(f"recording {recording_id} has no stored samples")
+    if blob.file_name is not None:
+        return blobfiles.get(blob_root, blob.file_name)
+    assert blob.data is not None
     return zlib.decompress(blob.data) if blob.compression == "zlib" else bytes(blob.data)
 
 

@@ -101,13 +101,15 @@ class Recording(Base):
 
 
 class RecordingBlob(Base):
-    """The uploaded file itself, byte for byte (lossless), optionally zlib-compressed."""
+    """The uploaded file itself, byte for byte (lossless), optionally zlib-compressed: in
+    ``data``, or in the file ``file_name`` under ``DATA_DIR/blobs`` (app.crud.blobfiles)."""
 
     __tablename__ = "recording_blobs"
     recording_id: Mapped[int] = mapped_column(
         ForeignKey("recordings.id", ondelete="CASCADE"), primary_key=True)
     compression: Mapped[str] = mapped_column(String(10), default="none")  # none | zlib
-    data: Mapped[bytes] = mapped_column(LargeBinary)
+    data: Mapped[bytes | None] = mapped_column(LargeBinary, nullable=True)
+    file_name: Mapped[str | None] = mapped_column(String(80), nullable=True)
 
 
 class Diagnosis(Base):

@@ -166,7 +166,7 @@ def run_batch(*, settings: Settings, directory: Path, workers: int = 1,
         else:
             outcome = fut.result()
         entry = _store(url=url, item=item, outcome=outcome, run_id=run_id, max_bytes=max_bytes,
-                       compression=settings.BLOB_COMPRESSION)
+                       compression=settings.BLOB_COMPRESSION, blob_dir=settings.blob_dir)
         report[entry["status"]] += 1
         report["files"].append(entry)
 
@@ -215,7 +215,7 @@ def _model(url: str, asset: str | None) -> tuple[dict[str, Any] | None, dict[str
 
 
 def _store(*, url: str, item: _Item, outcome: Analysed | InputError, run_id: int,
-           max_bytes: int, compression: str) -> dict[str, Any]:
+           max_bytes: int, compression: str, blob_dir: Path | None) -> dict[str, Any]:
     """Commit the result of one file and its ledger row together."""
     name = item.path.name
     try:
@@ -232,7 +232,7 @@ def _store(*, url: str, item: _Item, outcome: Analysed | InputError, run_id: int
             res = ingest_recording(session=s, data=item.data, filename=name,
                                    params=item.params, max_bytes=max_bytes, source="batch",
                                    digest=item.digest, analysed=outcome,
-                                   compression=compression)
+                                   compression=compression, blob_dir=blob_dir)
             s.add(BatchLedger(content_hash=item.key, filename=name, status="done",
                               recording_id=res.recording.id, run_id=run_id))
             s.flush()

@@ -13,12 +13,14 @@ import re
 import threading
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from app.crud import assets as assets_crud
+from app.crud import blobfiles
 from app.crud import recordings as rec_crud
 from app.db.models import Recording
 from app.db.session import begin_write, end_read
@@ -187,12 +189,14 @@ def analyse(data: bytes, *, filename: str, params: IngestParams,
 def ingest_recording(*, session: Session, data: bytes, filename: str, params: IngestParams,
                      max_bytes: int | None = None, source: str = "api",
                      digest: str | None = None, analysed: Analysed | None = None,
-                     compression: str = "none") -> IngestResult:
+                     compression: str = "none", blob_dir: Path | None = None) -> IngestResult:
     """Store a recording and its diagnosis, or return the stored one (idempotent).
 
     Nothing is committed here: the caller commits, and any error (a bad file raises the
     reader's :class:`~simulator.errors.InputError`) leaves the database untouched.
     ``analysed`` lets the batch runner pass an analysis done in a worker process.
+    ``blob_dir`` (``Settings.blob_dir``): keep the bytes in a file there, written before the
+    write transaction begins (:mod:`app.crud.blobfiles`), instead of in the database.
     """
     digest = digest or content_hash(data)
     existing = rec_crud.find_recording(session=session, content_hash=digest, asset=params.asset)
@@ -215,11 +219,14 @@ def ingest_recording(*, session: Session, data: bytes, filename: str, params: In
         finally:
             with _pool_lock:
                 _backlog -= 1
+        blob_file = _put_file(blob_dir, digest, data, compression)  # outside the write lock
         begin_write(session)
         existing = rec_crud.find_recording(session=session, content_hash=digest,
                                            asset=params.asset)
         if existing is not None:  # stored by someone else meanwhile
             return IngestResult(_same_or_conflict(existing, params), False)
+    else:
+        blob_file = _put_file(blob_dir, digest, data, compression)
     gb_row = (assets_crud.ensure_gearbox(session=session, asset=params.asset)
               if params.asset else None)
     try:
@@ -231,7 +238,7 @@ def ingest_recording(*, session: Session, data: bytes, filename: str, params: In
                 units=params.units, rpm=params.rpm, torque_nm=params.torque_nm,
                 recorded_at=params.recorded_at, source=source, warnings=analysed.warnings,
                 meta=_jsonable(_meta(params)), diagnosis=analysed.diagnosis,
-                compression=compression)
+                compression=compression, blob_file=blob_file)
     except IntegrityError:  # a concurrent upload of the same file won the race
         existing = rec_crud.find_recording(session=session, content_hash=digest,
                                            asset=params.asset)
@@ -239,6 +246,13 @@ def ingest_recording(*, session: Session, data: bytes, filename: str, params: In
             raise
         return IngestResult(_same_or_conflict(existing, params), False)
     return IngestResult(row, True)
+
+
+def _put_file(blob_dir: Path | None, digest: str, data: bytes, compression: str) -> str | None:
+    if blob_dir is None:
+        return None
+    return blobfiles.put(blob_dir, digest, data, compression=compression,
+                         zlib_level=rec_crud.BLOB_ZLIB_LEVEL)
 
 
 def _meta(params: IngestParams) -> dict[str, Any]:

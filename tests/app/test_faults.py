@@ -324,7 +324,10 @@ def test_read_only_database_is_503_and_stores_nothing(client: TestClient, keys: 
 
 
 def test_full_disk_is_503_and_stores_nothing(client: TestClient, keys: dict[str, str],
-                                             settings: Settings, pragma: list[str]) -> None:
+                                             settings: Settings, pragma: list[str],
+                                             monkeypatch: pytest.MonkeyPatch) -> None:
+    """The database is full (uploads kept in it, GEARWATCH_BLOB_STORE=database)."""
+    monkeypatch.setattr(settings, "BLOB_STORE", "database")
     assert _upload(client, keys["ingest"], 0.0).status_code == 201
     db = Path(settings.database_url.removeprefix("sqlite:///"))
     with sqlite3.connect(db) as c:
@@ -341,3 +344,31 @@ def test_full_disk_is_503_and_stores_nothing(client: TestClient, keys: dict[str,
         assert c.execute("SELECT count(*) FROM recording_blobs").fetchone()[0] == 1
     assert _upload(client, keys["ingest"], 1.0).status_code == 201  # space again: works
     assert integrity(db) == "ok"
+
+
+def test_full_upload_store_is_503_and_stores_nothing(client: TestClient, keys: dict[str, str],
+                                                     settings: Settings,
+                                                     monkeypatch: pytest.MonkeyPatch) -> None:
+    """The disk of DATA_DIR/blobs is full (the sqlite default keeps uploads there)."""
+    import errno
+    import os
+
+    from app.crud import blobfiles
+
+    assert settings.blob_dir is not None
+    assert _upload(client, keys["ingest"], 0.0).status_code == 201
+    real_write = os.write
+
+    def full(fd: int, data: bytes) -> int:
+        real_write(fd, bytes(data)[:100])  # a partial file, then the disk is full
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    monkeypatch.setattr(blobfiles.os, "write", full)
+    r = _upload(client, keys["ingest"], 1.0)
+    assert r.status_code == 503 and "nothing was stored" in r.json()["detail"], r.text
+    monkeypatch.setattr(blobfiles.os, "write", real_write)
+    assert _n_recordings(settings) == 1
+    files = [p for p in settings.blob_root.rglob("*") if p.is_file()]
+    assert len(files) == 1 and not files[0].name.endswith(".tmp")  # no partial file left
+    assert _upload(client, keys["ingest"], 1.0).status_code == 201  # space again: works
+    assert _n_recordings(settings) == 2

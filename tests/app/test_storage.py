@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import datetime as dt
 import hashlib
+from pathlib import Path
 
 import pytest
 from sqlalchemy import func, select, text
@@ -28,33 +29,64 @@ def test_sqlite_runs_in_wal_mode(sqlite_url: str) -> None:
         assert c.execute(text("PRAGMA journal_mode")).scalar() == "wal"
 
 
-def test_ingest_is_idempotent_and_lossless(db_url: str, fake: None) -> None:
+@pytest.mark.parametrize(("in_files", "compression"), [(False, "none"), (False, "zlib"),
+                                                      (True, "none"), (True, "zlib")])
+def test_ingest_is_idempotent_and_lossless(db_url: str, fake: None, tmp_path: Path,
+                                           in_files: bool, compression: str) -> None:
     data = sine_csv(amplitude_for_wear(0.12))
     params = IngestParams(rpm=4380, torque_nm=100, asset="T1-C1-GB1")
+    root = tmp_path / "blobs"
+    kw = {"compression": compression, "blob_dir": root if in_files else None}
     with session_scope(db_url) as s:
-        first = ingest_recording(session=s, data=data, filename="a.csv", params=params)
+        first = ingest_recording(session=s, data=data, filename="a.csv", params=params, **kw)
         rid = first.recording.id
     with session_scope(db_url) as s:
-        again = ingest_recording(session=s, data=data, filename="renamed.csv", params=params)
+        again = ingest_recording(session=s, data=data, filename="renamed.csv", params=params,
+                                 **kw)
         assert (again.created, again.recording.id) == (False, rid)
         # the stored file comes back byte for byte, and its hash is the sha256 of the file
-        assert rec_crud.recording_bytes(session=s, recording_id=rid) == data
+        assert rec_crud.recording_bytes(session=s, recording_id=rid, blob_root=root) == data
         assert again.recording.content_hash == hashlib.sha256(data).hexdigest()
-    # the same file for another asset is another recording
+        blob = s.get(RecordingBlob, rid)
+        assert (blob.data is None, blob.compression) == (in_files, compression)
+    # the same file for another asset is another recording (and, in files, the same file)
     with session_scope(db_url) as s:
         other = ingest_recording(session=s, data=data, filename="a.csv",
-                                 params=IngestParams(asset="T1-C1-GB2"))
+                                 params=IngestParams(asset="T1-C1-GB2"), **kw)
         assert other.created and other.recording.id != rid
     assert _count(db_url, Recording) == 2
     assert _count(db_url, Diagnosis) == 2
+    stored = sorted(p for p in root.rglob("*") if p.is_file()) if in_files else []
+    assert len(stored) == in_files  # one file for both recordings; no temporary left
+    if in_files:
+        assert stored[0].name.startswith(hashlib.sha256(data).hexdigest())
+        if compression == "none":
+            assert stored[0].read_bytes() == data
 
 
-def test_failed_ingest_stores_nothing(db_url: str, fake: None) -> None:
+def test_a_damaged_or_missing_blob_file_is_an_error_not_wrong_data(tmp_path: Path) -> None:
+    from app.crud import blobfiles
+
+    data = b"time_s,a\n0,1\n"
+    digest = hashlib.sha256(data).hexdigest()
+    name = blobfiles.put(tmp_path, digest, data)
+    assert blobfiles.get(tmp_path, name) == data
+    assert blobfiles.put(tmp_path, digest, data) == name  # the same content: the same file
+    (tmp_path / name).write_bytes(data.replace(b"1", b"2"))
+    with pytest.raises(blobfiles.BlobFileError, match="is damaged"):
+        blobfiles.get(tmp_path, name)
+    (tmp_path / name).unlink()
+    with pytest.raises(blobfiles.BlobFileError, match="is missing"):
+        blobfiles.get(tmp_path, name)
+
+
+def test_failed_ingest_stores_nothing(db_url: str, fake: None, tmp_path: Path) -> None:
     with pytest.raises(InputError, match="non-numeric"):
         with session_scope(db_url) as s:
             bad = b"time_s,accel\n" + b"".join(b"%d,1.0\n" % i for i in range(200)) + b"x,y\n"
             ingest_recording(session=s, data=bad, filename="bad.csv",
-                             params=IngestParams(asset="NEW-ASSET"))
+                             params=IngestParams(asset="NEW-ASSET"), blob_dir=tmp_path / "b")
+    assert not (tmp_path / "b").exists()  # the file is written only after the analysis
     assert _count(db_url, Recording) == 0
     assert _count(db_url, RecordingBlob) == 0
     with session_scope(db_url) as s:  # not even the asset it would have auto-registered

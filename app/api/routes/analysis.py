@@ -107,7 +107,8 @@ def get_analysis(recording_id: RecordingId, session: SessionDep, settings: Setti
     gb_row = session.get(Gearbox, rec.gearbox_id) if rec.gearbox_id else None
     gb = svc.gearbox_for(gb_row.geometry if gb_row else None)
     z1, z2 = gb.gear_pair.teeth_pinion, gb.gear_pair.teeth_wheel
-    parsed = svc.read_recording(rec_crud.recording_bytes(session=session, recording_id=rec.id),
+    parsed = svc.read_recording(rec_crud.recording_bytes(session=session, recording_id=rec.id,
+                                                         blob_root=settings.blob_root),
                                 filename=rec.filename, fs_hz=(rec.meta or {}).get("fs_hz_given"),
                                 channel=rec.channel, units=rec.units,
                                 max_bytes=settings.max_upload_bytes)

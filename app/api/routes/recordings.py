@@ -85,7 +85,7 @@ def upload_recording(
                           units=units, channel=channel or None, recorded_at=recorded_at)
     res = ingest_recording(session=session, data=data, filename=filename, params=params,
                            max_bytes=settings.max_upload_bytes,
-                           compression=settings.BLOB_COMPRESSION)
+                           compression=settings.BLOB_COMPRESSION, blob_dir=settings.blob_dir)
     # commit here, in this worker thread: a commit in the dependency's teardown runs in another
     # threadpool thread, which under load may never come while every thread waits for the lock
     session.commit()
@@ -130,7 +130,8 @@ def get_spectrum(recording_id: RecordingId, session: SessionDep, settings: Setti
                  max_points: Annotated[int, Query(ge=16, le=65536)] = 4096) -> SpectrumPublic:
     """Amplitude spectrum of the stored samples (computed by the diagnostics package)."""
     rec = _get(session, recording_id)
-    data = rec_crud.recording_bytes(session=session, recording_id=rec.id)
+    data = rec_crud.recording_bytes(session=session, recording_id=rec.id,
+                                    blob_root=settings.blob_root)
     gb = session.get(Gearbox, rec.gearbox_id) if rec.gearbox_id else None
     gearbox = analysis.gearbox_for(gb.geometry if gb else None)
     parsed = analysis.read_recording(data, filename=rec.filename,

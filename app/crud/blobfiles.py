@@ -1,0 +1,94 @@
+"""Uploaded files kept as content-addressed files under ``DATA_DIR/blobs`` (sqlite default).
+
+On sqlite, a 1 MB upload written into the database went through the WAL and again into the
+database file at each checkpoint, and the checkpoint's fsync of those megabytes stalled the
+next commit: with 8 upload clients on 2 workers, 44-52 uploads/s at a p99 of 280-330 ms,
+against 61-62/s and 206-253 ms with the same rows minus the bytes (docs/reliability.md). So
+the bytes go to a file of their own, written and fsynced *before* the write transaction (no
+lock held meanwhile), and the row only names it.
+
+- A file is named by the SHA-256 of the upload (``ab/abcdef...``, ``.z`` when zlib-compressed),
+  so the same content is written once; it appears under its name only complete (written to a
+  temporary name, fsynced, renamed, directory fsynced), so an existing name is a whole file.
+- A file is written before its row. If the transaction then fails (a database error, a
+  crash), the file stays without a row: it is never served, and the next upload of the same
+  content uses it. The application deletes no recordings, so no file loses its row.
+- Reading checks the content against its name: a damaged file is an error, not wrong data.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import threading
+import zlib
+from pathlib import Path
+
+ZLIB_SUFFIX = ".z"
+
+
+class BlobFileError(LookupError):
+    """A stored file is missing or does not hold the content its name says."""
+
+
+class BlobStoreUnavailable(OSError):
+    """The upload could not be written (disk full, read-only, no permission): API 503."""
+
+
+def put(root: Path, digest: str, data: bytes, *, compression: str = "none",
+        zlib_level: int = 6) -> str:
+    """Store ``data`` (whose SHA-256 hex is ``digest``) under ``root``; return its name."""
+    if compression not in ("none", "zlib"):
+        raise ValueError(f"`compression` must be none or zlib, got {compression!r}")
+    name = f"{digest[:2]}/{digest}" + (ZLIB_SUFFIX if compression == "zlib" else "")
+    path = root / name
+    if path.exists():
+        return name
+    payload = zlib.compress(data, zlib_level) if compression == "zlib" else data
+    tmp = path.with_name(f".{digest}.{os.getpid()}.{threading.get_ident()}.tmp")
+    try:
+        if not path.parent.is_dir():
+            path.parent.mkdir(parents=True, exist_ok=True)
+            _fsync_dir(path.parent.parent)
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC | os.O_CLOEXEC, 0o640)
+        try:
+            view = memoryview(payload)
+            while view:
+                view = view[os.write(fd, view):]
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+        os.replace(tmp, path)
+        _fsync_dir(path.parent)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise BlobStoreUnavailable(exc.errno, f"cannot store the upload under {root}: "
+                                   f"{exc.strerror or exc}") from exc
+    return name
+
+
+def get(root: Path, name: str) -> bytes:
+    """The upload stored as ``name``, byte for byte (decompressed, checked against its hash)."""
+    path = root / name
+    try:
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        raise BlobFileError(f"the stored file `{path}` is missing: restore DATA_DIR/blobs "
+                            "from a backup") from None
+    digest = Path(name).name.removesuffix(ZLIB_SUFFIX)
+    try:
+        data = zlib.decompress(raw) if name.endswith(ZLIB_SUFFIX) else raw
+    except zlib.error:
+        data = b""
+    if hashlib.sha256(data).hexdigest() != digest:
+        raise BlobFileError(f"the stored file `{path}` is damaged (its content does not match "
+                            "its hash): restore it from a backup")
+    return data
+
+
+def _fsync_dir(path: Path) -> None:
+    fd = os.open(path, os.O_RDONLY | os.O_DIRECTORY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
