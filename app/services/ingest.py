@@ -146,6 +146,19 @@ def _forget_pool_after_fork() -> None:
 os.register_at_fork(after_in_child=_forget_pool_after_fork)
 
 
+def _analyse_in_pool(*args: Any, **kwargs: Any) -> Analysed:
+    """:func:`analyse` on the process's analysis threads, counted in :func:`analysis_backlog`
+    while it waits and runs."""
+    global _backlog
+    with _pool_lock:
+        _backlog += 1
+    try:
+        return analysis_pool().submit(_analyse_and_trim, *args, **kwargs).result()
+    finally:
+        with _pool_lock:
+            _backlog -= 1
+
+
 def _analyse_and_trim(*args: Any, **kwargs: Any) -> Analysed:
     try:
         return analyse(*args, **kwargs)
@@ -209,16 +222,8 @@ def ingest_recording(*, session: Session, data: bytes, filename: str, params: In
         geometry = assets_crud.model_overrides(gb_row)
         baseline = assets_crud.baseline_of(session=session, gb=gb_row)
         end_read(session)
-        global _backlog
-        with _pool_lock:
-            _backlog += 1
-        try:
-            analysed = analysis_pool().submit(
-                _analyse_and_trim, data, filename=filename, params=params, geometry=geometry,
-                max_bytes=max_bytes, baseline=baseline).result()
-        finally:
-            with _pool_lock:
-                _backlog -= 1
+        analysed = _analyse_in_pool(data, filename=filename, params=params, geometry=geometry,
+                                    max_bytes=max_bytes, baseline=baseline)
         blob_file = _put_file(blob_dir, digest, data, compression)  # outside the write lock
         begin_write(session)
         existing = rec_crud.find_recording(session=session, content_hash=digest,
