@@ -118,10 +118,28 @@ def _sqlite_begin(gate: WriteGate | None, conn) -> None:  # noqa: ANN001
         raise
 
 
+_FLUSHED = "gearwatch_flushed"  # session.info key: the open transaction has written rows
+
+
+@event.listens_for(Session, "after_flush")
+def _mark_flushed(session: Session, _ctx) -> None:  # noqa: ANN001 - SQLAlchemy hook
+    session.info[_FLUSHED] = True
+
+
+@event.listens_for(Session, "after_transaction_end")
+def _clear_flushed(session: Session, transaction) -> None:  # noqa: ANN001 - SQLAlchemy hook
+    if transaction.parent is None:  # the outermost one (a savepoint's end keeps the rows)
+        session.info.pop(_FLUSHED, None)
+
+
 def end_read(session: Session) -> None:
-    """End ``session``'s read-only transaction (releases its sqlite snapshot)."""
-    if session.new or session.dirty or session.deleted:
-        raise RuntimeError("end_read() with pending changes; commit or roll back first")
+    """End ``session``'s read-only transaction (releases its sqlite snapshot).
+
+    A transaction that has written (pending or already flushed rows) is an error, not a
+    rollback: ending it here would silently undo those writes.
+    """
+    if session.new or session.dirty or session.deleted or session.info.get(_FLUSHED):
+        raise RuntimeError("end_read() with uncommitted changes; commit or roll back first")
     if session.in_transaction():
         session.rollback()
 

@@ -64,6 +64,39 @@ def test_ingest_is_idempotent_and_lossless(db_url: str, fake: None, tmp_path: Pa
             assert stored[0].read_bytes() == data
 
 
+def test_uploads_kept_in_the_database_stay_readable_once_new_ones_go_to_files(
+        db_url: str, fake: None, tmp_path: Path) -> None:
+    """An installation upgraded past migration 0006 has old uploads in recording_blobs.data
+    and new ones in files: both read back byte for byte."""
+    root = tmp_path / "blobs"
+    old, new = sine_csv(1.0), sine_csv(2.0)
+    with session_scope(db_url) as s:
+        a = ingest_recording(session=s, data=old, filename="old.csv", params=IngestParams(),
+                             compression="zlib").recording.id
+    with session_scope(db_url) as s:
+        b = ingest_recording(session=s, data=new, filename="new.csv", params=IngestParams(),
+                             blob_dir=root).recording.id
+    with session_scope(db_url) as s:
+        assert rec_crud.recording_bytes(session=s, recording_id=a, blob_root=root) == old
+        assert rec_crud.recording_bytes(session=s, recording_id=b, blob_root=root) == new
+        assert s.get(RecordingBlob, a).file_name is None
+        assert s.get(RecordingBlob, b).data is None
+
+
+def test_a_second_ingest_before_the_first_is_committed_is_refused_not_lost(
+        db_url: str, fake: None) -> None:
+    """The analysis runs outside any transaction, so an ingest ends the session's read
+    transaction first; with the previous ingest's rows flushed but not committed, that
+    would have rolled them back silently (found 2026-12-16). It is an error instead."""
+    with session_scope(db_url) as s:
+        ingest_recording(session=s, data=sine_csv(1.0), filename="a.csv", params=IngestParams())
+        with pytest.raises(RuntimeError, match="uncommitted changes"):
+            ingest_recording(session=s, data=sine_csv(2.0), filename="b.csv",
+                             params=IngestParams())
+        s.commit()
+    assert _count(db_url, Recording) == 1
+
+
 def test_a_damaged_or_missing_blob_file_is_an_error_not_wrong_data(tmp_path: Path) -> None:
     from app.crud import blobfiles
 
