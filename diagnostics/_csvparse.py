@@ -268,3 +268,15 @@ def parse_table_fast(buf, start, stop, delim, ncols, out):  # pragma: no cover -
     if col != 0:
         return FALLBACK, row
     return OK, row
+
+
+@njit(cache=True, nogil=True)
+def step_range(t):  # pragma: no cover - compiled
+    """Smallest and largest of ``t[i+1] - t[i]`` in one pass (no array of differences)."""
+    lo = np.inf
+    hi = -np.inf
+    for i in range(t.size - 1):
+        d = t[i + 1] - t[i]
+        lo = min(lo, d)
+        hi = max(hi, d)
+    return lo, hi

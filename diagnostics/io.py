@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from diagnostics._csvparse import ERR_CELL, OK, PAD, parse_table, parse_table_fast
+from diagnostics._csvparse import ERR_CELL, OK, PAD, parse_table, parse_table_fast, step_range
 from diagnostics.validate import RecordingError, check_signal, msg_empty
 
 # what scipy.io.wavfile raises on truncated or inconsistent headers
@@ -146,7 +146,9 @@ def read_recording(source: str | Path | bytes, *, filename: str | None = None,
         names = [f"ch{i}" for i in range(data.shape[1])]
     fs = _choose_fs(fs_hz, fs_t, warnings)
     col = _choose_channel(channel, names)
-    x = np.ascontiguousarray(data[:, col], dtype=np.float64) * UNITS[units]
+    x = np.ascontiguousarray(data[:, col], dtype=np.float64)
+    if UNITS[units] != 1.0:
+        x = x * UNITS[units]
     check_signal(x, channel=names[col])
     return Recording(signal=x, fs_hz=fs, channel=names[col], meta=meta, warnings=warnings,
                      channels=list(names), filename=name)
@@ -372,10 +374,10 @@ def _raise_parse_error(body: bytes, status: int, row: int, col: int, off: int, d
 def _fs_from_time(t: np.ndarray, name: str, line0: int) -> float:
     if t.size < 2:
         raise RecordingError(msg_empty())
-    d = np.diff(t)
-    lo, hi = float(d.min()), float(d.max())
+    lo, hi = step_range(t)
     if lo > 0 and hi <= GAP_FACTOR * lo:  # no step can exceed GAP_FACTOR x the median
         return float((t.size - 1) / (t[-1] - t[0]))
+    d = np.diff(t)
     bad = np.flatnonzero(d <= 0)
     if bad.size:
         i = int(bad[0]) + 1
