@@ -231,6 +231,8 @@ def dispose_engines() -> None:
             eng.dispose()
         _engines.clear()
         _factories.clear()
+        for gate in _gates.values():
+            gate.close()
         _gates.clear()
 
 

@@ -21,6 +21,7 @@ import os
 import sqlite3
 import threading
 import time
+import weakref
 from typing import Any
 
 from sqlalchemy.exc import OperationalError
@@ -36,7 +37,14 @@ class WriteGate:
         self._lock = threading.Lock()
         self._fd: int | None = None
         self._owner: Any = None  # the DBAPI connection of the transaction holding the gate
-        os.register_at_fork(after_in_child=self._forget)
+        ref = weakref.ref(self)  # the fork hook must not keep a disposed engine's gate alive
+        os.register_at_fork(after_in_child=lambda: (g := ref()) is not None and g._forget())
+
+    def close(self) -> None:
+        """Close the lock file (engine disposed); a gate still held keeps it until released."""
+        if self._fd is not None and self._owner is None:
+            os.close(self._fd)
+            self._fd = None
 
     def _forget(self) -> None:
         # a forked child shares the parent's open file (and so its flock): it opens its own
