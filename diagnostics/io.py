@@ -292,21 +292,18 @@ def _parse_body(body: bytes | memoryview, delim: str, ncols: int, names: list[st
     safe = _line_start_before(view, n - PAD)  # [0, safe) needs no padding
     tail = np.frombuffer(b"".join((view[safe:], bytes(PAD))), dtype=np.uint8)
     mid = _line_start_before(view, safe // 2) if safe >= SPLIT_BYTES else 0
-    if 0 < mid < safe:
-        other = _splitter().submit(_parse_fast, buf, mid, safe, delim, ncols)
-        parts = [_parse_fast(buf, 0, mid, delim, ncols)]
-        parts.append(_parse_fast(tail, 0, n - safe, delim, ncols))
-        parts.insert(1, other.result())
-    else:
-        parts = [_parse_fast(buf, 0, safe, delim, ncols), _parse_fast(tail, 0, n - safe,
-                                                                       delim, ncols)]
+    split = 0 < mid < safe
+    other = _splitter().submit(_parse_fast, buf, mid, safe, delim, ncols) if split else None
+    parts = [_parse_fast(buf, 0, mid if split else safe, delim, ncols)]
+    last = _parse_fast(tail, 0, n - safe, delim, ncols)
+    if other is not None:
+        parts.append(other.result())
+    parts.append(last)
     if all(p is not None for p in parts):
         return np.concatenate(parts)
-    padded = b"".join((view, bytes(PAD)))
-    whole = np.frombuffer(padded, dtype=np.uint8)
-    data, (status, _rows, bad_row, bad_col, off) = _parse_chunk(whole[:n], delim, ncols)
+    data, (status, _rows, bad_row, bad_col, off) = _parse_chunk(buf, delim, ncols)
     if status != OK:
-        _raise_parse_error(padded[:n], status, bad_row, bad_col, off, delim, ncols, names,
+        _raise_parse_error(bytes(view), status, bad_row, bad_col, off, delim, ncols, names,
                            line0)
     return data
 

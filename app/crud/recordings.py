@@ -75,6 +75,13 @@ def create_recording(*, session: Session, content_hash: str, data: bytes, asset:
     return rec
 
 
+def store_blob_file(*, blob_dir: Path, digest: str, data: bytes, compression: str) -> str:
+    """Write an upload to the file store under ``blob_dir`` (before the write transaction);
+    the name to give :func:`create_recording` as ``blob_file``."""
+    return blobfiles.put(blob_dir, digest, data, compression=compression,
+                         zlib_level=BLOB_ZLIB_LEVEL)
+
+
 def recording_bytes(*, session: Session, recording_id: int, blob_root: Path) -> bytes:
     """The uploaded file, byte for byte (``blob_root``: where file-stored uploads are)."""
     blob = session.get(RecordingBlob, recording_id)

@@ -20,7 +20,6 @@ from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from app.crud import assets as assets_crud
-from app.crud import blobfiles
 from app.crud import recordings as rec_crud
 from app.db.models import Recording
 from app.db.session import begin_write, end_read
@@ -256,8 +255,8 @@ def ingest_recording(*, session: Session, data: bytes, filename: str, params: In
 def _put_file(blob_dir: Path | None, digest: str, data: bytes, compression: str) -> str | None:
     if blob_dir is None:
         return None
-    return blobfiles.put(blob_dir, digest, data, compression=compression,
-                         zlib_level=rec_crud.BLOB_ZLIB_LEVEL)
+    return rec_crud.store_blob_file(blob_dir=blob_dir, digest=digest, data=data,
+                                    compression=compression)
 
 
 def _meta(params: IngestParams) -> dict[str, Any]:
