@@ -136,17 +136,22 @@ def parse_table(buf, delim, ncols, out):  # pragma: no cover - compiled
     return OK, row, -1, -1, -1
 
 
-# --- fast path: eight bytes at a time ------------------------------------------------------
-# The common case (plain decimals of at most 18 digits, exponents of at most three digits,
-# one delimiter between cells, no spaces) is parsed eight bytes per step: an unaligned 64-bit
-# load, a mask of the leading ASCII digits and the SWAR conversion of up to eight digits with
-# three multiplies (Lemire, "Number parsing at a gigabyte per second", Softw. Pract. Exper. 51
-# (2021)). The value is formed with the arithmetic of ``parse_table``, term for term, so both
-# kernels give the same doubles; anything else makes the fast kernel give up (``FALLBACK``)
-# and the caller re-parses with ``parse_table``, which also words the error reports.
+# --- fast path: cells found by byte masks, parsed independently -----------------------------
+# The common case (plain decimals of at most 18 digits, one delimiter between cells, no spaces)
+# takes two steps that do not wait on each other. A 64-byte mask of the delimiter and line-end
+# bytes gives every cell's bounds without parsing it; each cell is then checked and converted
+# on its own (a 32-byte mask of its non-digit and '.' bytes, and the SWAR conversion of eight
+# digits with three multiplies: Lemire, "Number parsing at a gigabyte per second", Softw. Pract.
+# Exper. 51 (2021)), so the CPU overlaps consecutive cells instead of waiting for each cell's
+# end before starting the next. The masks are generic LLVM vector compares (one vector
+# compare and move-mask per 16 or 32 bytes where the CPU has them). A cell with an exponent is
+# parsed by the scalar `_bounded_cell`. The value is formed with the arithmetic of
+# ``parse_table``, term for term, so both kernels give the same doubles; anything else makes
+# the fast kernel give up (``FALLBACK``) and the caller re-parses with ``parse_table``, which
+# also words the error reports.
 FALLBACK = 3
-PAD = 16  # bytes of zeros the fast kernel needs after the body
-_IP10 = np.array([10 ** k for k in range(9)], dtype=np.uint64)
+PAD = 64  # bytes the fast kernel may read after the body (zeros in the copied tail)
+_IP10 = np.array([10 ** k for k in range(19)], dtype=np.uint64)  # exact up to 10^18
 # a mantissa at or above _LIM[k] would pass 10^MAX_DIGITS after k more digits
 _LIM = np.array([10 ** (MAX_DIGITS - k) for k in range(9)], dtype=np.uint64)
 
@@ -160,6 +165,53 @@ def _load_u64(typingctx, arr, idx):  # pragma: no cover - compiled
         ary = context.make_array(signature.args[0])(context, builder, args[0])
         ptr = builder.gep(ary.data, [args[1]])
         return builder.load(builder.bitcast(ptr, ir.IntType(64).as_pointer()), align=1)
+
+    return sig, codegen
+
+
+def _vector_load(context, builder, signature, args, n):
+    ary = context.make_array(signature.args[0])(context, builder, args[0])
+    ptr = builder.gep(ary.data, [args[1]])
+    vty = ir.VectorType(ir.IntType(8), n)
+    return builder.load(builder.bitcast(ptr, vty.as_pointer()), align=1)
+
+
+@intrinsic
+def _bounds_mask(typingctx, arr, idx, delim):  # pragma: no cover - compiled
+    """Bit i set where ``arr[idx + i]`` (i < 64) is the delimiter, ``\\n`` or ``\\r``."""
+    sig = types.uint64(arr, idx, delim)
+
+    def codegen(context, builder, signature, args):
+        v = _vector_load(context, builder, signature, args, 64)
+        vty = ir.VectorType(ir.IntType(8), 64)
+        d = builder.insert_element(ir.Constant(vty, ir.Undefined),
+                                   builder.trunc(args[2], ir.IntType(8)),
+                                   ir.Constant(ir.IntType(32), 0))
+        d = builder.shuffle_vector(d, ir.Constant(vty, ir.Undefined),
+                                   ir.Constant(ir.VectorType(ir.IntType(32), 64), [0] * 64))
+        m = builder.or_(builder.or_(builder.icmp_unsigned("==", v, d),
+                                    builder.icmp_unsigned("==", v, ir.Constant(vty, [10] * 64))),
+                        builder.icmp_unsigned("==", v, ir.Constant(vty, [13] * 64)))
+        return builder.bitcast(m, ir.IntType(64))
+
+    return sig, codegen
+
+
+@intrinsic
+def _cell_mask(typingctx, arr, idx):  # pragma: no cover - compiled
+    """Of ``arr[idx:idx + 32]``: bits 0-31 mark the bytes that are not digits, 32-63 the '.'."""
+    sig = types.uint64(arr, idx)
+
+    def codegen(context, builder, signature, args):
+        v = _vector_load(context, builder, signature, args, 32)
+        vty = ir.VectorType(ir.IntType(8), 32)
+        i64 = ir.IntType(64)
+        other = builder.icmp_unsigned(">", builder.sub(v, ir.Constant(vty, [48] * 32)),
+                                      ir.Constant(vty, [9] * 32))
+        dot = builder.icmp_unsigned("==", v, ir.Constant(vty, [46] * 32))
+        lo = builder.zext(builder.bitcast(other, ir.IntType(32)), i64)
+        hi = builder.zext(builder.bitcast(dot, ir.IntType(32)), i64)
+        return builder.or_(lo, builder.shl(hi, ir.Constant(i64, 32)))
 
     return sig, codegen
 
@@ -185,86 +237,136 @@ def _digits_value(v, k):  # pragma: no cover - compiled
     return ((d & np.uint64(0x0000FFFF0000FFFF)) * np.uint64(42949672960001)) >> np.uint64(32)
 
 
+@njit(inline="always")
+def _run_value(buf, a, n):  # pragma: no cover - compiled
+    """Value of the ``n`` (0-18) digit bytes at ``buf[a:]``."""
+    if n <= 8:
+        return _digits_value(_load_u64(buf, a), n)
+    if n <= 16:
+        return (_digits_value(_load_u64(buf, a), 8) * _IP10[n - 8]
+                + _digits_value(_load_u64(buf, a + 8), n - 8))
+    return ((_digits_value(_load_u64(buf, a), 8) * _IP10[8]
+             + _digits_value(_load_u64(buf, a + 8), 8)) * _IP10[n - 16]
+            + _digits_value(_load_u64(buf, a + 16), n - 16))
+
+
+@njit(nogil=True)
+def _digit_run(buf, pos, mant):  # pragma: no cover - compiled
+    """Read the digits at ``pos`` into ``mant``: (ok, mant, digits, new pos); not ok beyond
+    MAX_DIGITS significant digits."""
+    nd = 0
+    while True:
+        v = _load_u64(buf, pos)
+        k = _n_digits(v)
+        if mant >= _LIM[k]:
+            return False, mant, nd, pos
+        mant = mant * _IP10[k] + _digits_value(v, k)
+        nd += k
+        pos += k
+        if k < 8:
+            return True, mant, nd, pos
+
+
+@njit(nogil=True)
+def _bounded_cell(buf, s, e):  # pragma: no cover - compiled
+    """Scalar parse of the cell ``buf[s:e]`` (exponents, long cells): (ok, neg, mantissa,
+    exp10); not ok for anything ``parse_table`` would treat differently."""
+    c = buf[s]
+    neg = c == 45
+    pos = s + 1 if (c == 45 or c == 43) else s
+    ok, mant, nd, pos = _digit_run(buf, pos, np.uint64(0))
+    exp10 = 0
+    if ok and pos < e and buf[pos] == 46:
+        ok, mant, nf, pos = _digit_run(buf, pos + 1, mant)
+        nd += nf
+        exp10 = -nf
+    if not ok or nd == 0 or pos > e:
+        return False, neg, mant, 0
+    if pos < e:
+        if buf[pos] != 101 and buf[pos] != 69:
+            return False, neg, mant, 0
+        pos += 1
+        eneg = buf[pos] == 45
+        if pos < e and (buf[pos] == 45 or buf[pos] == 43):
+            pos += 1
+        ee = 0
+        ed = 0
+        while pos < e and 48 <= buf[pos] <= 57 and ed < 4:
+            ee = ee * 10 + (buf[pos] - 48)
+            pos += 1
+            ed += 1
+        if ed == 0 or ed > 3 or pos != e:
+            return False, neg, mant, 0
+        exp10 += -ee if eneg else ee
+    return True, neg, mant, exp10
+
+
 @njit(cache=True, nogil=True)
 def parse_table_fast(buf, start, stop, delim, ncols, out):  # pragma: no cover - compiled
     """Parse rows of ``buf[start:stop]`` into ``out`` (float64, shape (rows, ncols)).
 
-    ``buf`` must hold ``PAD`` zero bytes after the body; ``start`` must be the start of a
-    line and ``stop`` the end of one. Returns ``(status, rows)``: ``OK`` or ``FALLBACK``.
+    ``buf`` must hold ``PAD`` readable bytes after ``stop`` (zeros if ``stop`` is the end of
+    the last line and that line has no line end); ``start`` must be the start of a line and
+    ``stop`` the end of one. Returns ``(status, rows)``: ``OK`` or ``FALLBACK``.
     """
     pow10 = _POW10
     pall = _POW10_ALL
-    ip10 = _IP10
-    lim = _LIM
     maxrows = out.shape[0]
-    pos = start
+    one = np.uint64(1)
     row = 0
     col = 0
-    while pos < stop:
-        c = buf[pos]
-        if col == 0 and (c == 10 or c == 13):
-            pos += 1  # blank line or the \n of \r\n
-            continue
-        neg = c == 45
-        if c == 45 or c == 43:
-            pos += 1
-        mant = np.uint64(0)
-        nd = 0
-        while True:
-            v = _load_u64(buf, pos)
-            k = _n_digits(v)
-            if mant >= lim[k]:  # more than MAX_DIGITS significant digits
-                return FALLBACK, row
-            mant = mant * ip10[k] + _digits_value(v, k)
-            nd += k
-            pos += k
-            if k < 8:
-                break
-        exp10 = 0
-        if buf[pos] == 46:
-            pos += 1
-            while True:
-                v = _load_u64(buf, pos)
-                k = _n_digits(v)
-                if mant >= lim[k]:
+    s = start  # first byte of the current cell
+    b = start  # first byte of the current 64-byte block
+    while b < stop or s < stop:
+        if b < stop:
+            m = _bounds_mask(buf, b, delim)
+            if stop - b < 64:
+                m &= (one << np.uint64(stop - b)) - one
+        else:  # the last line has no line end: its end is `stop`
+            m = one
+            b = stop
+        while m != 0:
+            e = b + np.int64(trailing_zeros(m))
+            m &= m - one
+            t = buf[e] if e < stop else 10
+            n = e - s
+            if n == 0 and col == 0 and t != delim:
+                s = e + 1  # a blank line, or the \n of \r\n
+                continue
+            cm = _cell_mask(buf, s)
+            lm = (one << np.uint64(min(n, 63))) - one
+            dots = (cm >> np.uint64(32)) & lm
+            c = buf[s]
+            sg = 1 if (c == 45 or c == 43) else 0
+            neg = c == 45
+            stray = cm & lm & ~dots & ~np.uint64(sg)  # bytes neither digit, '.' nor sign
+            dp = np.int64(trailing_zeros(dots | (one << np.uint64(min(n, 63)))))
+            nfrac = n - dp - 1 if dots != 0 else 0
+            nint = dp - sg
+            if (stray == 0 and (dots & (dots - one)) == 0 and n <= 32
+                    and 0 < nint + nfrac <= MAX_DIGITS):
+                ip = np.uint64(buf[s + sg] - 48) if nint == 1 else _run_value(buf, s + sg, nint)
+                mant = ip * _IP10[nfrac] + _run_value(buf, s + dp + 1, nfrac)
+                x = float(np.int64(mant)) / pow10[nfrac]  # _value(mant, -nfrac), m = 0 too
+            else:
+                ok, neg, mant, exp10 = _bounded_cell(buf, s, e)
+                if not ok:
                     return FALLBACK, row
-                mant = mant * ip10[k] + _digits_value(v, k)
-                nd += k
-                pos += k
-                exp10 -= k
-                if k < 8:
-                    break
-        if nd == 0 or mant >= _LIM[0]:
-            return FALLBACK, row
-        c = buf[pos]
-        if c == 101 or c == 69:
-            pos += 1
-            eneg = buf[pos] == 45
-            if buf[pos] == 45 or buf[pos] == 43:
-                pos += 1
-            e = 0
-            ed = 0
-            while 48 <= buf[pos] <= 57 and ed < 4:
-                e = e * 10 + (buf[pos] - 48)
-                pos += 1
-                ed += 1
-            if ed == 0 or ed > 3:
+                x = _value(float(np.int64(mant)), exp10, pow10, pall)
+            if row >= maxrows:
                 return FALLBACK, row
-            exp10 += -e if eneg else e
-            c = buf[pos]
-        if row >= maxrows:
-            return FALLBACK, row
-        x = _value(float(np.int64(mant)), exp10, pow10, pall)  # parse_table's arithmetic
-        out[row, col] = -x if neg else x
-        col += 1
-        if c == delim and col < ncols:
-            pos += 1
-        elif (c == 10 or c == 13 or pos >= stop) and col == ncols:
-            col = 0
-            row += 1
-            pos += 1
-        else:
-            return FALLBACK, row
+            out[row, col] = -x if neg else x
+            col += 1
+            if t == delim:
+                if col >= ncols:
+                    return FALLBACK, row
+            else:
+                if col != ncols:
+                    return FALLBACK, row
+                col = 0
+                row += 1
+            s = e + 1
+        b += 64
     if col != 0:
         return FALLBACK, row
     return OK, row

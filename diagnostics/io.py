@@ -2,9 +2,10 @@
 
 CSV: optional header, optional time column (``time``, ``time_s``, ``t``), ``,`` ``;`` or tab
 separated (``;`` files may use a decimal comma), one or more acceleration channels. The body is
-parsed by compiled kernels (:mod:`diagnostics._csvparse`): eight bytes per step, two threads for
-large bodies. ``bench/bench_io.py`` prints the speed against ``numpy.loadtxt`` (a few times
-faster on the 2-core machine; the issue's 10x is not reached). The sampling rate comes from the
+parsed by compiled kernels (:mod:`diagnostics._csvparse`): cell bounds from byte masks, cells
+converted independently, two threads for large bodies. ``bench/bench_io.py`` prints the speed
+against ``numpy.loadtxt`` (4-13x on the 2-core machines seen, depending on the machine and the
+number format; the issue's 10x is not reached on every machine). The sampling rate comes from the
 time column (jitter tolerated; gaps and non-increasing time refused) or from ``fs_hz`` or the
 sidecar ``FILE.json`` (``{"rpm":..,"torque_nm":..,"fs_hz":..,"asset":..}``).
 
@@ -278,9 +279,8 @@ def _parse_body(body: bytes | memoryview, delim: str, ncols: int, names: list[st
                 line0: int) -> np.ndarray:
     """Parse the table body with the compiled kernels; a fault becomes a one-line refusal.
 
-    The eight-bytes-at-a-time kernel takes the common case, reading the body in place: it
-    loads eight bytes at a time, so it stops at the last line that starts ``PAD`` bytes
-    before the end, and only that short tail is copied into a zero-padded buffer. A body
+    The fast kernel takes the common case, reading the body in place: it loads up to 64
+    bytes at a time, so it stops at the last line that starts ``PAD`` bytes before the end, and only that short tail is copied into a zero-padded buffer. A body
     larger than ``SPLIT_BYTES`` is cut at a line end near its middle and the two halves are
     parsed at the same time on two threads (the kernel releases the GIL). Anything the fast
     kernel does not take (long mantissas, large exponents, spaces, faults) is parsed again by
