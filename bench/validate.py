@@ -247,12 +247,13 @@ def study() -> None:
     out("### Independent signal model (no GearWatch simulator in the data)")
     out()
     out("| kind | cases | effects added (first case) | traced as expected "
-        "| error before -> after |")
-    out("|---|---|---|---|---|")
-    kinds = (("am", ("eccentricity",)), ("impacts", ("bearing_defect",)), ("none", ()))
+        "| error falls >= 50 % | error before -> after |")
+    out("|---|---|---|---|---|---|")
+    kinds = (("am", ("eccentricity",)), ("impacts", ("bearing_defect",)),
+             ("resonance", ("transfer_path_resonance",)), ("none", ()))
     results = pmap(_independent_task, [(kind, i) for kind, _ in kinds for i in range(N)])
     for kind, want in kinds:
-        ok = 0
+        ok = halved = 0
         first = None
         eb, ea = [], []
         for (k, _i), (got, e_b, e_a, _sec) in results:
@@ -260,10 +261,11 @@ def study() -> None:
                 continue
             first = got if first is None else first
             ok += all(w in got for w in want) if want else not got
+            halved += e_a <= 0.5 * e_b
             eb.append(e_b)
             ea.append(e_a)
         out(f"| {kind} | {N} | {first} | {ok}/{N} {list(want) or 'nothing'} | "
-            f"{np.median(eb):.2f} -> {np.median(ea):.2f} |")
+            f"{halved if want else '-'}/{N} | {np.median(eb):.2f} -> {np.median(ea):.2f} |")
     out()
 
 
@@ -493,12 +495,16 @@ def findings() -> None:
     for s in (
         "- `tooth_friction`: not identifiable from this channel (section 2): the recording's "
         "error before equals the control's, so there is nothing for any candidate to explain.",
-        "- `wear_profile`: where a case fails, either the profile at light load makes the "
-        "response non-periodic (strong non-synchronous lines that `bearing_defect` fits), or at "
-        "high torque the profile changes the recording by less than the control's scatter "
-        "(error before at control level). The linear surrogate's failure where the profile opens "
-        "the contact is handled by full-simulation search (diagnostics/calibration.py "
-        "`_direct_1d`).",
+        "- `wear_profile`: at light load the Archard profile opens the contact and the "
+        "response turns non-periodic: the error against the depth is a narrow well (16.2 dB "
+        "before; 13.6 dB at 35 um, 2.4 dB at 37.0, 1.2 dB at 37.5, 3.8 dB at 38.0, 15.1 dB at "
+        "40 um in case 2 of the family), which neither the linear surrogate nor a coarse grid "
+        "finds, and `bearing_defect` took its non-synchronous lines. When no candidate of a round "
+        "comes below 3 dB, the wear fit now scans 2-80 um in 1 um steps with simulations of the "
+        "fit half, verifies the three best over the whole recording and refines the best "
+        "(diagnostics/calibration.py `_direct_1d`, `SCANNED`). The case left is at high torque, "
+        "where the profile changes the recording by less than the control's scatter (error "
+        "before at control level).",
         "- independent AM (5-15 % at f_p, no 1x line): runout in this model makes a 1x line ~14 "
         "dB above its own sidebands; 10 % AM would need ~300 um and a 1x line at -12 dB re mesh "
         "that the signal lacks, so `local_tooth_defect` (another once-per-revolution effect) "
@@ -507,10 +513,21 @@ def findings() -> None:
         "model's bearing-force path to the sensor carries no 7 kHz content; a housing mode has "
         "only mesh harmonics there to ring (a joint bearing + housing-mode fit was tried and "
         "fitted to zero).",
+        "- independent resonance (a sensor-mount mode written as a causal IIR filter): named "
+        "in most cases, but where the mode lies away from the three mesh harmonics the signal "
+        "carries, the error before is 1.6-2.3 dB against the control's 1.4 dB, and halving it "
+        "would take the error below the noise floor of the feature space.",
         "- SpectraQuest: the reference geometry at an assumed torque is not that rig (section 4, "
         "error before 14-17 dB, mesh lines 35-44 dB off); against the healthy-calibrated model "
         "the broken-tooth residual is that mismatch. With the healthy recording as baseline "
-        "the loop explains the change instead (table in section 4)."):
+        "the loop explains the change instead (table in section 4). What the change is: "
+        "measured with Welch spectra in cycles/sample, channel a1, the broken-tooth files carry "
+        "lines absent from the healthy ones, 29-44 dB above them at non-integer orders of the "
+        "32-tooth shaft (21.25, 33.21, 37.11, 44.40 at 0 % load), while the 32-tooth shaft's "
+        "sidebands around the mesh line, relative to it, change by -7 to +8 dB with no common "
+        "sign over the four channels and three loads. A broken tooth on the 32-tooth gear "
+        "would raise those sidebands; the lines that rise belong to another shaft or stage the "
+        "data do not document, so `local_tooth_defect` of this single-stage model cannot lead."):
         out(s)
     out()
 

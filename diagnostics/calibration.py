@@ -58,6 +58,9 @@ TRIAL = {  # trial amplitudes of the surrogate's basis simulations
 }
 EVIDENCE_FEATURES = 3
 SURROGATE_SLACK_DB = 0.3  # a verified fit this much worse than the surrogate's: non-linear
+SCAN_MIN_DB = 3.0  # a fit error above this that the surrogate barely reduces is scanned
+SCAN_VERIFY = 3  # best scanned values verified by whole-recording simulations
+WEAR_SCAN_UM = tuple(float(v) for v in range(2, 81))  # Archard depths scanned, um (1 um wells)
 RESONANCE_MIN_MESH = 0.3  # housing modes searched above 0.3 x mesh frequency (structural modes)
 
 
@@ -84,13 +87,16 @@ class _State:
     rec: np.ndarray | None = None  # the recording, shape (n,)
     base: np.ndarray | None = None  # the baseline recording (first n samples), or None
     model0: np.ndarray | None = None  # the starting model's signal (baseline targets)
+    scan: bool = False  # `_direct_1d` may scan its grid (no other candidate fits well)
 
-    def raw_sim(self, effects: dict) -> np.ndarray:
-        key = repr(sorted((k, sorted(v.items())) for k, v in effects.items()))
+    def raw_sim(self, effects: dict, seconds: float | None = None) -> np.ndarray:
+        """Raw run of the model with ``effects`` over the recording (or ``seconds``)."""
+        seconds = self.seconds if seconds is None else seconds
+        key = repr((seconds, sorted((k, sorted(v.items())) for k, v in effects.items())))
         if key not in self.cache:
             self.sims += 1
             raw, _ = fx.simulate_raw(self.gb, rpm=self.rpm, torque_nm=self.torque_nm,
-                                     wear_mm=self.wear_mm, seconds=self.seconds, fs_hz=self.fs,
+                                     wear_mm=self.wear_mm, seconds=seconds, fs_hz=self.fs,
                                      effects=effects)
             if len(self.cache) > 24:
                 self.cache.pop(next(iter(self.cache)))
@@ -346,30 +352,52 @@ def fit_tooth_friction(st: _State, res: rs.Residual) -> dict:
     return {"mu": float(c[0] * TRIAL["tooth_friction"])}
 
 
-def _direct_1d(st: _State, name: str, pname: str, v_lin: float, grid: Sequence[float]) -> float:
+def _direct_1d(st: _State, name: str, pname: str, v_lin: float, grid: Sequence[float],
+               scan: Sequence[float] = ()) -> float:
     """Refine one kernel-side amplitude by full simulations when the linear surrogate fails.
 
     The surrogate ``raw + c Delta`` is exact only while the response is linear in the effect;
     a wear profile at light load opens the contact (the dead zone of Eq. 1-3) and the response
-    turns non-linear. The surrogate's answer is verified by a full simulation; when that is
-    worse than the surrogate predicted by more than :data:`SURROGATE_SLACK_DB`, ``grid`` and
-    a bounded refinement of full simulations replace it.
+    turns non-linear, even non-periodic, with an error landscape of narrow wells (about 1 um
+    wide for the Archard profile at 840 N m, docs/validation.md). The surrogate's answer is
+    verified by a full simulation:
+
+    - when it is worse than the surrogate predicted by more than :data:`SURROGATE_SLACK_DB`,
+      the values of ``grid`` are simulated and the best is refined between its neighbours;
+    - when the loop allows it (``st.scan``: no candidate of the round came below
+      :data:`SCAN_MIN_DB`) and the surrogate failed, or removed less than
+      :data:`MIN_RELATIVE_GAIN` of a fit error above :data:`SCAN_MIN_DB`, every value of the
+      finer ``scan`` is scored instead, by a simulation of the fit half only; the
+      :data:`SCAN_VERIFY` best are verified over the whole recording and the best refined.
     """
 
     def full(v: float) -> float:
         eff = _with(st.effects, name, _clip(name, {pname: v}))
         return st.fit_error(st.signal(st.raw_sim(eff), eff))
 
+    def half(v: float) -> float:
+        eff = _with(st.effects, name, _clip(name, {pname: v}))
+        sec = st.seconds / 2.0
+        x = fx.sensor_chain(st.raw_sim(eff, sec), st.fs, st.pinion_hz, eff, sec)
+        return rs.compare(st.meas_a, rs.features(x, st.space), st.space).error
+
     d = _delta(st, name, pname, {pname: TRIAL[name]})
     predicted = st.fit_error(st.signal(st.raw + v_lin / TRIAL[name] * d, st.effects))
     e_lin = full(v_lin)
-    if e_lin <= predicted + SURROGATE_SLACK_DB:
+    failed = e_lin > predicted + SURROGATE_SLACK_DB
+    e0 = st.fit_error(st.signal(st.raw, st.effects))
+    weak = e0 > SCAN_MIN_DB and e_lin > (1.0 - MIN_RELATIVE_GAIN) * e0
+    if st.scan and scan and (failed or weak):
+        grid = sorted(scan)
+        tried = [g for _, g in sorted((half(g), g) for g in grid)[:SCAN_VERIFY]]
+    elif failed:
+        grid = sorted(grid)
+        tried = grid
+    else:
         return v_lin
-    vals = [(e_lin, v_lin)] + [(full(g), g) for g in grid]
-    e_best, v_best = min(vals)
-    grid = sorted(grid)
-    i = grid.index(v_best) if v_best in grid else None
-    if i is not None:
+    e_best, v_best = min([(e_lin, v_lin)] + [(full(g), g) for g in tried])
+    if v_best in grid:
+        i = grid.index(v_best)
         lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, len(grid) - 1)]
         r = minimize_scalar(full, bounds=(lo, hi), method="bounded",
                             options={"maxiter": 5, "xatol": 0.05 * v_best})
@@ -383,7 +411,7 @@ def fit_wear_profile(st: _State, res: rs.Residual) -> dict:
     c = _fit_linear(st, [d], [(0.0, 20.0)], starts=[(1.0,)])
     h = float(c[0] * TRIAL["wear_profile"])
     return {"max_depth_um": _direct_1d(st, "wear_profile", "max_depth_um", h,
-                                       (5.0, 12.0, 25.0, 50.0, 100.0))}
+                                       (5.0, 12.0, 25.0, 50.0, 100.0), WEAR_SCAN_UM)}
 
 
 def fit_local_tooth_defect(st: _State, res: rs.Residual) -> dict:
@@ -401,6 +429,7 @@ FITTERS: dict[str, Callable] = {
     "tooth_friction": fit_tooth_friction, "wear_profile": fit_wear_profile,
     "local_tooth_defect": fit_local_tooth_defect,
 }
+SCANNED = ("wear_profile",)  # candidates whose fit may scan by full simulations (_direct_1d)
 KERNEL_SIDE = {"eccentricity", "bearing_defect", "tooth_friction", "wear_profile",
                "local_tooth_defect"}
 
@@ -465,6 +494,27 @@ def refine_operating_point(x: np.ndarray, fs_hz: float, rpm: float, teeth_pinion
     fc = float(np.polyfit(t, phase, 1)[0] / (2 * np.pi))
     f_mesh = fc if abs(fc - f0) < 0.5 * half else f0
     return f_mesh / teeth_pinion
+
+
+def _trial(st: _State, name: str, res0: rs.Residual, scores: dict, err_full: float,
+           err_b: float) -> tuple | None:
+    """Fit candidate ``name`` and score it: ``(held-out error, name, params, raw, signal,
+    full error, held-out residual)``, or None when no residual line is its to explain; its
+    entry of ``scores`` is written either way."""
+    params = _clip(name, FITTERS[name](st, res0))
+    if params is None:
+        scores[name] = {"name": name, "error_after": float(err_full), "accepted": False,
+                        "held_out_error": float(err_b), "parameters": {},
+                        "note": "no residual line this effect could explain"}
+        return None
+    eff = _with(st.effects, name, params)
+    raw = st.raw_sim(eff) if name in KERNEL_SIDE else st.raw
+    xs = st.signal(raw, eff)
+    ea, eb, ef, rb = st.errors(xs)
+    scores[name] = {"name": name, "error_after": float(ef), "accepted": False,
+                    "held_out_error": float(eb), "fit_error": float(ea),
+                    "parameters": fx.check_effects({name: params})[name]}
+    return eb, name, params, raw, xs, ef, rb
 
 
 def calibrate(x: np.ndarray, fs_hz: float, *, gb, rpm: float, torque_nm: float,
@@ -536,20 +586,21 @@ def calibrate(x: np.ndarray, fs_hz: float, *, gb, rpm: float, torque_nm: float,
         for name in todo:
             step += 1
             report(0.05 + 0.9 * step / n_steps, f"fitting {name}")
-            params = _clip(name, FITTERS[name](st, res0))
-            if params is None:
-                scores[name] = {"name": name, "error_after": float(err_full), "accepted": False,
-                                "held_out_error": float(err_b), "parameters": {},
-                                "note": "no residual line this effect could explain"}
-                continue
-            eff = _with(st.effects, name, params)
-            raw = st.raw_sim(eff) if name in KERNEL_SIDE else st.raw
-            xs = st.signal(raw, eff)
-            ea, eb, ef, rb = st.errors(xs)
-            trials.append((eb, name, params, raw, xs, ef, rb))
-            scores[name] = {"name": name, "error_after": float(ef), "accepted": False,
-                            "held_out_error": float(eb), "fit_error": float(ea),
-                            "parameters": fx.check_effects({name: params})[name]}
+            trial = _trial(st, name, res0, scores, err_full, err_b)
+            if trial is not None:
+                trials.append(trial)
+        best = min((t[0] for t in trials), default=np.inf)
+        if best > SCAN_MIN_DB and any(n in todo for n in SCANNED):
+            # no candidate fits well: let the non-linear ones scan their amplitude by full
+            # simulations (costly, so only then)
+            st.scan = True
+            report(0.05 + 0.9 * step / n_steps, "scanning non-linear candidates")
+            for name in [n for n in SCANNED if n in todo]:
+                trials = [t for t in trials if t[1] != name]
+                trial = _trial(st, name, res0, scores, err_full, err_b)
+                if trial is not None:
+                    trials.append(trial)
+            st.scan = False
         if not trials:
             break
         trials.sort(key=lambda t: t[0])

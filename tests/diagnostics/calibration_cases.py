@@ -54,7 +54,10 @@ def independent_case(kind: str, rng: np.random.Generator, seconds: float = 2.0):
     The mesh family uses the levels of a *simulated* mesh spectrum only as three numbers (so the
     control residual is small); everything the effect adds is written here:
     ``am``: x = sum A_h (1 + m cos(2 pi f_p t + phi)) cos(2 pi h f_m t + phi_h);
-    ``impacts``: exponentially decaying 6-8 kHz bursts at 3-6 x f_p added to the mesh family.
+    ``impacts``: exponentially decaying 6-8 kHz bursts at 3-6 x f_p added to the mesh family;
+    ``resonance``: the mesh family read through a resonant sensor mount (``resonant_mount``: a
+    causal IIR filter of the textbook transmissibility, mode at 2.5-7 kHz, zeta 1-5 %, mix
+    0.8-2), not GearWatch's frequency-domain housing mode.
     """
     rpm = float(rng.uniform(2600, 3400))
     torque = 1200.0
@@ -79,5 +82,20 @@ def independent_case(kind: str, rng: np.random.Generator, seconds: float = 2.0):
         tau = 0.4e-3
         ph = np.mod(t * f_d, 1.0) / f_d
         x += 0.8 * amps[0] * np.exp(-ph / tau) * np.sin(2 * np.pi * f_r * ph)
+    if kind == "resonance":
+        x = resonant_mount(x, FS, rng.uniform(2500, 7000), rng.uniform(0.01, 0.05),
+                           rng.uniform(0.8, 2.0))
     x += rng.normal(scale=0.05 * x.std(), size=x.size)
     return x, rpm, torque
+
+
+def resonant_mount(x: np.ndarray, fs: float, fn: float, zeta: float, mix: float) -> np.ndarray:
+    """``x`` (the housing's acceleration) read through a sensor mount that is itself a mass on a
+    spring: the textbook absolute transmissibility ``T(s) = (2 zeta wn s + wn^2) / (s^2 +
+    2 zeta wn s + wn^2)``, made digital by the bilinear transform (prewarped at ``fn``) and run
+    as a causal filter; ``mix`` weights the mount's relative motion: ``x + mix (T x - x)``."""
+    from scipy.signal import bilinear, lfilter
+
+    wn = 2 * fs * np.tan(np.pi * fn / fs)  # prewarped so the digital mode lies at fn
+    b, a = bilinear([2 * zeta * wn, wn**2], [1.0, 2 * zeta * wn, wn**2], fs=fs)
+    return x + mix * (lfilter(b, a, x) - x)

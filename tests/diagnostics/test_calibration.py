@@ -80,6 +80,41 @@ def test_independent_signal_model_impacts_traced_to_bearing():
     assert "bearing_defect" in [e["name"] for e in out["effects_added"]]
 
 
+def test_independent_signal_model_resonance_traced_to_housing_mode():
+    """A sensor-mount mode written as a causal IIR filter (not GearWatch's housing mode)."""
+    x, rpm, tq = independent_case("resonance", np.random.default_rng(501))
+    out = _run(x, rpm, tq)
+    assert [e["name"] for e in out["effects_added"]] == ["transfer_path_resonance"]
+    assert out["error_after"] <= 0.5 * out["error_before"]
+
+
+def _wear_family_case(i: int):
+    rng = np.random.default_rng(1000 + 97 * i + len("wear_profile"))  # as _family_rates
+    return simulated_case({"wear_profile": random_effect("wear_profile", rng)}, rng)
+
+
+def test_non_periodic_wear_profile_found_by_the_scan_not_taken_by_a_bearing():
+    """Case 2 of the wear family (840 N m, 37.5 um): the contact opens and the response is
+    non-periodic, so the error against depth is a well about 1 um wide that the surrogate and
+    the coarse grid miss; a bearing defect then took the non-synchronous lines (16.2 -> 3.6 dB).
+    No candidate comes below SCAN_MIN_DB, so the wear fit scans, and finds the depth."""
+    x, rpm, tq = _wear_family_case(1)
+    out = _run(x, rpm, tq, candidates=("bearing_defect", "wear_profile"))
+    assert [e["name"] for e in out["effects_added"]] == ["wear_profile"], out["candidates"]
+    assert out["effects_added"][0]["parameters"]["max_depth_um"] == pytest.approx(37.5, abs=0.5)
+    assert out["error_after"] < 0.2 * out["error_before"]
+
+
+def test_no_scan_when_a_candidate_already_fits():
+    """The scan (some 80 half-length simulations) runs only when no candidate of the round
+    comes below SCAN_MIN_DB: a bearing-defect recording costs what it did before it."""
+    rng = np.random.default_rng(1000 + len("bearing_defect"))
+    x, rpm, tq = simulated_case({"bearing_defect": random_effect("bearing_defect", rng)}, rng)
+    out = _run(x, rpm, tq, candidates=("bearing_defect", "wear_profile"))
+    assert [e["name"] for e in out["effects_added"]] == ["bearing_defect"]
+    assert out["simulations"] < 40
+
+
 def test_baseline_equal_to_the_recording_leaves_nothing_to_explain():
     x, rpm, tq = simulated_case({"eccentricity": {"pinion_um": 20.0}}, np.random.default_rng(7))
     out = calibrate(x, FS, gb=GB, rpm=rpm, torque_nm=tq, baseline=x,
@@ -234,8 +269,6 @@ def test_family_eccentricity_plus_bearing_both_found():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="known failure, 8/10 in docs/validation.md: one light-load "
-                   "case is non-periodic (taken by bearing_defect), one changes nothing measurable")
 def test_family_wear_profile_meets_the_bar():
     named, halved = _family_rates(("wear_profile",))
     assert named >= 0.9 and halved >= 0.9
