@@ -32,6 +32,20 @@ def main() -> None:
           f"{len(marks)} progress reports; target <= 30 s: {'met' if t_cal <= 30 else 'NOT met'}")
     print(f"effects added: {[e['name'] for e in out['effects_added']]}, "
           f"error {out['error_before']:.2f} -> {out['error_after']:.2f} dB")
+    # the costliest path: no candidate fits below SCAN_MIN_DB in the first round, so the
+    # wear-profile fit scans its depth (a light-load Archard profile, non-periodic response)
+    r = fx.simulate(gb, rpm=2665, torque_nm=836, seconds=2.0,
+                    effects={"wear_profile": {"max_depth_um": 37.5}})
+    x = r.accel_m_s2 + np.random.default_rng(1).normal(scale=0.05 * r.accel_m_s2.std(),
+                                                       size=r.accel_m_s2.size)
+    t0 = time.perf_counter()
+    out = calibrate(x, r.fs_hz, gb=gb, rpm=2668, torque_nm=836)
+    t_scan = time.perf_counter() - t0
+    print(f"calibration with the wear scan (light-load Archard wear): {t_scan:.2f} s "
+          f"= {t_scan / t_sim:.0f} x the baseline, {out['simulations']} simulations; "
+          f"target <= 30 s: {'met' if t_scan <= 30 else 'NOT met'}; effects added: "
+          f"{[e['name'] for e in out['effects_added']]}, "
+          f"error {out['error_before']:.2f} -> {out['error_after']:.2f} dB")
 
 
 if __name__ == "__main__":

@@ -500,9 +500,10 @@ def findings() -> None:
         "before; 13.6 dB at 35 um, 2.4 dB at 37.0, 1.2 dB at 37.5, 3.8 dB at 38.0, 15.1 dB at "
         "40 um in case 2 of the family), which neither the linear surrogate nor a coarse grid "
         "finds, and `bearing_defect` took its non-synchronous lines. When no candidate of a round "
-        "comes below 3 dB, the wear fit now scans 2-80 um in 1 um steps with simulations of the "
-        "fit half, verifies the three best over the whole recording and refines the best "
-        "(diagnostics/calibration.py `_direct_1d`, `SCANNED`). The case left is at high torque, "
+        "comes below 3 dB (once per calibration), the wear fit now scans 2-80 um in 2 um steps "
+        "with simulations of the fit half, verifies the three best over the whole recording "
+        "and refines the best between its neighbours (diagnostics/calibration.py `_direct_1d`, "
+        "`SCANNED`); that found 37.53 um. The case left is at high torque, "
         "where the profile changes the recording by less than the control's scatter (error "
         "before at control level).",
         "- independent AM (5-15 % at f_p, no 1x line): runout in this model makes a 1x line ~14 "

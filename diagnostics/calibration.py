@@ -60,7 +60,8 @@ EVIDENCE_FEATURES = 3
 SURROGATE_SLACK_DB = 0.3  # a verified fit this much worse than the surrogate's: non-linear
 SCAN_MIN_DB = 3.0  # a fit error above this that the surrogate barely reduces is scanned
 SCAN_VERIFY = 3  # best scanned values verified by whole-recording simulations
-WEAR_SCAN_UM = tuple(float(v) for v in range(2, 81))  # Archard depths scanned, um (1 um wells)
+WEAR_SCAN_UM = tuple(float(v) for v in range(2, 81, 2))  # Archard depths scanned, um (wells
+# about 1.5 um wide below 5 dB: a grid point in or next to the well, refined between neighbours)
 RESONANCE_MIN_MESH = 0.3  # housing modes searched above 0.3 x mesh frequency (structural modes)
 
 
@@ -88,6 +89,7 @@ class _State:
     base: np.ndarray | None = None  # the baseline recording (first n samples), or None
     model0: np.ndarray | None = None  # the starting model's signal (baseline targets)
     scan: bool = False  # `_direct_1d` may scan its grid (no other candidate fits well)
+    scanned: bool = False  # the scan has run (at most once per calibration: it is costly)
 
     def raw_sim(self, effects: dict, seconds: float | None = None) -> np.ndarray:
         """Raw run of the model with ``effects`` over the recording (or ``seconds``)."""
@@ -359,7 +361,7 @@ def _direct_1d(st: _State, name: str, pname: str, v_lin: float, grid: Sequence[f
     The surrogate ``raw + c Delta`` is exact only while the response is linear in the effect;
     a wear profile at light load opens the contact (the dead zone of Eq. 1-3) and the response
     turns non-linear, even non-periodic, with an error landscape of narrow wells (about 1 um
-    wide for the Archard profile at 840 N m, docs/validation.md). The surrogate's answer is
+    wide for the Archard profile at 836 N m, docs/validation.md). The surrogate's answer is
     verified by a full simulation:
 
     - when it is worse than the surrogate predicted by more than :data:`SURROGATE_SLACK_DB`,
@@ -368,7 +370,8 @@ def _direct_1d(st: _State, name: str, pname: str, v_lin: float, grid: Sequence[f
       :data:`SCAN_MIN_DB`) and the surrogate failed, or removed less than
       :data:`MIN_RELATIVE_GAIN` of a fit error above :data:`SCAN_MIN_DB`, every value of the
       finer ``scan`` is scored instead, by a simulation of the fit half only; the
-      :data:`SCAN_VERIFY` best are verified over the whole recording and the best refined.
+      :data:`SCAN_VERIFY` best are verified over the whole recording and the best refined
+      between its neighbours. The loop allows this once per calibration.
     """
 
     def full(v: float) -> float:
@@ -390,17 +393,19 @@ def _direct_1d(st: _State, name: str, pname: str, v_lin: float, grid: Sequence[f
     if st.scan and scan and (failed or weak):
         grid = sorted(scan)
         tried = [g for _, g in sorted((half(g), g) for g in grid)[:SCAN_VERIFY]]
+        iters, tol = 8, 0.02  # a narrow well: refine to 2 % of the bracket
     elif failed:
         grid = sorted(grid)
         tried = grid
+        iters, tol = 5, None
     else:
         return v_lin
     e_best, v_best = min([(e_lin, v_lin)] + [(full(g), g) for g in tried])
     if v_best in grid:
         i = grid.index(v_best)
         lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, len(grid) - 1)]
-        r = minimize_scalar(full, bounds=(lo, hi), method="bounded",
-                            options={"maxiter": 5, "xatol": 0.05 * v_best})
+        r = minimize_scalar(full, bounds=(lo, hi), method="bounded", options={
+            "maxiter": iters, "xatol": 0.05 * v_best if tol is None else tol * (hi - lo)})
         if r.fun < e_best:
             v_best = float(r.x)
     return float(v_best)
@@ -590,10 +595,10 @@ def calibrate(x: np.ndarray, fs_hz: float, *, gb, rpm: float, torque_nm: float,
             if trial is not None:
                 trials.append(trial)
         best = min((t[0] for t in trials), default=np.inf)
-        if best > SCAN_MIN_DB and any(n in todo for n in SCANNED):
+        if best > SCAN_MIN_DB and not st.scanned and any(n in todo for n in SCANNED):
             # no candidate fits well: let the non-linear ones scan their amplitude by full
-            # simulations (costly, so only then)
-            st.scan = True
+            # simulations (costly, so only then, and once per calibration)
+            st.scan = st.scanned = True
             report(0.05 + 0.9 * step / n_steps, "scanning non-linear candidates")
             for name in [n for n in SCANNED if n in todo]:
                 trials = [t for t in trials if t[1] != name]

@@ -280,10 +280,11 @@ def _parse_body(body: bytes | memoryview, delim: str, ncols: int, names: list[st
     """Parse the table body with the compiled kernels; a fault becomes a one-line refusal.
 
     The fast kernel takes the common case, reading the body in place: it loads up to 64
-    bytes at a time, so it stops at the last line that starts ``PAD`` bytes before the end, and only that short tail is copied into a zero-padded buffer. A body
-    larger than ``SPLIT_BYTES`` is cut at a line end near its middle and the two halves are
-    parsed at the same time on two threads (the kernel releases the GIL). Anything the fast
-    kernel does not take (long mantissas, large exponents, spaces, faults) is parsed again by
+    bytes at a time, so it stops at the last line that starts ``PAD`` bytes before the end,
+    and only that short tail is copied into a zero-padded buffer. A body larger than
+    ``SPLIT_BYTES`` is cut at a line end near its middle and the two halves are parsed at the
+    same time on two threads (the kernel releases the GIL). Anything the fast kernel does not
+    take (long mantissas, large exponents, spaces, faults) is parsed again by
     the general kernel, which also words the refusal.
     """
     view = memoryview(body).cast("B")

@@ -94,8 +94,8 @@ def _wear_family_case(i: int):
 
 
 def test_non_periodic_wear_profile_found_by_the_scan_not_taken_by_a_bearing():
-    """Case 2 of the wear family (840 N m, 37.5 um): the contact opens and the response is
-    non-periodic, so the error against depth is a well about 1 um wide that the surrogate and
+    """Case 2 of the wear family (836 N m, 37.5 um): the contact opens and the response is
+    non-periodic, so the error against depth is a well about 1.5 um wide that the surrogate and
     the coarse grid miss; a bearing defect then took the non-synchronous lines (16.2 -> 3.6 dB).
     No candidate comes below SCAN_MIN_DB, so the wear fit scans, and finds the depth."""
     x, rpm, tq = _wear_family_case(1)
@@ -106,7 +106,7 @@ def test_non_periodic_wear_profile_found_by_the_scan_not_taken_by_a_bearing():
 
 
 def test_no_scan_when_a_candidate_already_fits():
-    """The scan (some 80 half-length simulations) runs only when no candidate of the round
+    """The scan (some 40 half-length simulations) runs only when no candidate of the round
     comes below SCAN_MIN_DB: a bearing-defect recording costs what it did before it."""
     rng = np.random.default_rng(1000 + len("bearing_defect"))
     x, rpm, tq = simulated_case({"bearing_defect": random_effect("bearing_defect", rng)}, rng)
