@@ -112,7 +112,7 @@ def test_no_scan_when_a_candidate_already_fits():
     x, rpm, tq = simulated_case({"bearing_defect": random_effect("bearing_defect", rng)}, rng)
     out = _run(x, rpm, tq, candidates=("bearing_defect", "wear_profile"))
     assert [e["name"] for e in out["effects_added"]] == ["bearing_defect"]
-    assert out["simulations"] < 40
+    assert out["simulations"] < 25  # 9 here; 53 with the gate removed
 
 
 def test_baseline_equal_to_the_recording_leaves_nothing_to_explain():
