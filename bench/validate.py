@@ -23,7 +23,7 @@ MEAS = SHARED / "data" / "measured"
 from diagnostics.calibration import calibrate  # noqa: E402
 from simulator import effects as fx  # noqa: E402
 from simulator.params import reference_gearbox  # noqa: E402
-from tests.diagnostics.calibration_cases import FS, independent_case, random_effect, simulated_case  # noqa: E402
+from tests.diagnostics.calibration_cases import FS, family_case, independent_case  # noqa: E402
 
 N = int(os.environ.get("VALIDATE_CASES", "10"))
 SECONDS = 2.0
@@ -154,9 +154,7 @@ JOBS = int(os.environ.get("VALIDATE_JOBS", "1"))
 
 
 def _simulated_task(row: tuple, i: int) -> tuple:
-    rng = np.random.default_rng(1000 * len(row) + 97 * i + sum(map(len, row)))
-    eff = {n: random_effect(n, rng) for n in row}
-    x, rpm, tq = simulated_case(eff, rng, SECONDS)
+    x, rpm, tq = family_case(row, i, SECONDS)
     o = cal(x, FS, reference_gearbox(), rpm * 1.001, tq)
     return [e["name"] for e in o["effects_added"]], o["error_before"], o["error_after"], \
         o["seconds"]

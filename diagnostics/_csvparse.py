@@ -334,13 +334,14 @@ def parse_table_fast(buf, start, stop, delim, ncols, out):  # pragma: no cover -
                 s = e + 1  # a blank line, or the \n of \r\n
                 continue
             cm = _cell_mask(buf, s)
-            lm = (one << np.uint64(min(n, 63))) - one
+            end_bit = one << np.uint64(min(n, 63))
+            lm = end_bit - one  # the cell's bytes
             dots = (cm >> np.uint64(32)) & lm
             c = buf[s]
             sg = 1 if (c == 45 or c == 43) else 0
             neg = c == 45
             stray = cm & lm & ~dots & ~np.uint64(sg)  # bytes neither digit, '.' nor sign
-            dp = np.int64(trailing_zeros(dots | (one << np.uint64(min(n, 63)))))
+            dp = np.int64(trailing_zeros(dots | end_bit))  # the '.', or n if none
             nfrac = n - dp - 1 if dots != 0 else 0
             nint = dp - sg
             if (stray == 0 and (dots & (dots - one)) == 0 and n <= 32

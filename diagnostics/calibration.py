@@ -88,8 +88,6 @@ class _State:
     rec: np.ndarray | None = None  # the recording, shape (n,)
     base: np.ndarray | None = None  # the baseline recording (first n samples), or None
     model0: np.ndarray | None = None  # the starting model's signal (baseline targets)
-    scan: bool = False  # `_direct_1d` may scan its grid (no other candidate fits well)
-    scanned: bool = False  # the scan has run (at most once per calibration: it is costly)
 
     def raw_sim(self, effects: dict, seconds: float | None = None) -> np.ndarray:
         """Raw run of the model with ``effects`` over the recording (or ``seconds``)."""
@@ -105,8 +103,10 @@ class _State:
             self.cache[key] = raw
         return self.cache[key]
 
-    def signal(self, raw: np.ndarray, effects: dict) -> np.ndarray:
-        return fx.sensor_chain(raw, self.fs, self.pinion_hz, effects, self.seconds)
+    def signal(self, raw: np.ndarray, effects: dict, seconds: float | None = None
+               ) -> np.ndarray:
+        return fx.sensor_chain(raw, self.fs, self.pinion_hz, effects,
+                               self.seconds if seconds is None else seconds)
 
     def errors(self, x: np.ndarray) -> tuple[float, float, float, rs.Residual]:
         """(fit-half, held-out-half, full-record) errors of model signal ``x``, and its
@@ -120,8 +120,12 @@ class _State:
                 rs.compare(self.meas_full, ff, self.space).error, rb)
 
     def fit_error(self, x: np.ndarray) -> float:
-        h = x.size // 2
-        return rs.compare(self.meas_a, rs.features(x[:h], self.space), self.space).error
+        """Error of model signal ``x`` (the whole record) on the fit half."""
+        return self.half_error(x[:x.size // 2])
+
+    def half_error(self, x_half: np.ndarray) -> float:
+        """Error of a model signal of the fit half's length against the fit half."""
+        return rs.compare(self.meas_a, rs.features(x_half, self.space), self.space).error
 
     def residual(self, x: np.ndarray) -> rs.Residual:
         return rs.compare(self.meas_full, rs.features(x, self.space), self.space)
@@ -360,13 +364,13 @@ def _direct_1d(st: _State, name: str, pname: str, v_lin: float, grid: Sequence[f
 
     The surrogate ``raw + c Delta`` is exact only while the response is linear in the effect;
     a wear profile at light load opens the contact (the dead zone of Eq. 1-3) and the response
-    turns non-linear, even non-periodic, with an error landscape of narrow wells (about 1 um
-    wide for the Archard profile at 836 N m, docs/validation.md). The surrogate's answer is
-    verified by a full simulation:
+    turns non-linear, even non-periodic, with an error landscape of narrow wells (about
+    1.5 um wide below 5 dB for the Archard profile at 836 N m, docs/validation.md). The
+    surrogate's answer is verified by a full simulation:
 
     - when it is worse than the surrogate predicted by more than :data:`SURROGATE_SLACK_DB`,
       the values of ``grid`` are simulated and the best is refined between its neighbours;
-    - when the loop allows it (``st.scan``: no candidate of the round came below
+    - when the loop passes a ``scan`` (no candidate of the round came below
       :data:`SCAN_MIN_DB`) and the surrogate failed, or removed less than
       :data:`MIN_RELATIVE_GAIN` of a fit error above :data:`SCAN_MIN_DB`, every value of the
       finer ``scan`` is scored instead, by a simulation of the fit half only; the
@@ -374,25 +378,26 @@ def _direct_1d(st: _State, name: str, pname: str, v_lin: float, grid: Sequence[f
       between its neighbours. The loop allows this once per calibration.
     """
 
-    def full(v: float) -> float:
+    def full(v: float, half: bool = False) -> float:
+        """Fit-half error with ``name`` at ``v``: a whole-record simulation, or (``half``)
+        one of the fit half only."""
         eff = _with(st.effects, name, _clip(name, {pname: v}))
-        return st.fit_error(st.signal(st.raw_sim(eff), eff))
-
-    def half(v: float) -> float:
-        eff = _with(st.effects, name, _clip(name, {pname: v}))
+        if not half:
+            return st.fit_error(st.signal(st.raw_sim(eff), eff))
         sec = st.seconds / 2.0
-        x = fx.sensor_chain(st.raw_sim(eff, sec), st.fs, st.pinion_hz, eff, sec)
-        return rs.compare(st.meas_a, rs.features(x, st.space), st.space).error
+        return st.half_error(st.signal(st.raw_sim(eff, sec), eff, sec))
+
+    def weak() -> bool:  # the surrogate removed too little of a large fit error
+        e0 = st.fit_error(st.signal(st.raw, st.effects))
+        return e0 > SCAN_MIN_DB and e_lin > (1.0 - MIN_RELATIVE_GAIN) * e0
 
     d = _delta(st, name, pname, {pname: TRIAL[name]})
     predicted = st.fit_error(st.signal(st.raw + v_lin / TRIAL[name] * d, st.effects))
     e_lin = full(v_lin)
     failed = e_lin > predicted + SURROGATE_SLACK_DB
-    e0 = st.fit_error(st.signal(st.raw, st.effects))
-    weak = e0 > SCAN_MIN_DB and e_lin > (1.0 - MIN_RELATIVE_GAIN) * e0
-    if st.scan and scan and (failed or weak):
+    if scan and (failed or weak()):
         grid = sorted(scan)
-        tried = [g for _, g in sorted((half(g), g) for g in grid)[:SCAN_VERIFY]]
+        tried = [g for _, g in sorted((full(g, half=True), g) for g in grid)[:SCAN_VERIFY]]
         iters, tol = 8, 0.02  # a narrow well: refine to 2 % of the bracket
     elif failed:
         grid = sorted(grid)
@@ -411,12 +416,15 @@ def _direct_1d(st: _State, name: str, pname: str, v_lin: float, grid: Sequence[f
     return float(v_best)
 
 
-def fit_wear_profile(st: _State, res: rs.Residual) -> dict:
+def fit_wear_profile(st: _State, res: rs.Residual, scan: bool = False) -> dict:
+    """Archard depth: surrogate fit, verified and (non-linear) searched by `_direct_1d`;
+    ``scan``: the loop allows the costly scan of :data:`WEAR_SCAN_UM`."""
     d = _delta(st, "wear_profile", "max_depth_um", {"max_depth_um": TRIAL["wear_profile"]})
     c = _fit_linear(st, [d], [(0.0, 20.0)], starts=[(1.0,)])
     h = float(c[0] * TRIAL["wear_profile"])
     return {"max_depth_um": _direct_1d(st, "wear_profile", "max_depth_um", h,
-                                       (5.0, 12.0, 25.0, 50.0, 100.0), WEAR_SCAN_UM)}
+                                       (5.0, 12.0, 25.0, 50.0, 100.0),
+                                       WEAR_SCAN_UM if scan else ())}
 
 
 def fit_local_tooth_defect(st: _State, res: rs.Residual) -> dict:
@@ -434,7 +442,7 @@ FITTERS: dict[str, Callable] = {
     "tooth_friction": fit_tooth_friction, "wear_profile": fit_wear_profile,
     "local_tooth_defect": fit_local_tooth_defect,
 }
-SCANNED = ("wear_profile",)  # candidates whose fit may scan by full simulations (_direct_1d)
+SCANNED = ("wear_profile",)  # fitters taking ``scan=True`` (a costly search, `_direct_1d`)
 KERNEL_SIDE = {"eccentricity", "bearing_defect", "tooth_friction", "wear_profile",
                "local_tooth_defect"}
 
@@ -502,11 +510,11 @@ def refine_operating_point(x: np.ndarray, fs_hz: float, rpm: float, teeth_pinion
 
 
 def _trial(st: _State, name: str, res0: rs.Residual, scores: dict, err_full: float,
-           err_b: float) -> tuple | None:
-    """Fit candidate ``name`` and score it: ``(held-out error, name, params, raw, signal,
-    full error, held-out residual)``, or None when no residual line is its to explain; its
-    entry of ``scores`` is written either way."""
-    params = _clip(name, FITTERS[name](st, res0))
+           err_b: float, **fit_kw) -> tuple | None:
+    """Fit candidate ``name`` (``fit_kw`` to its fitter) and score it: ``(held-out error,
+    name, params, raw, signal, full error, held-out residual)``, or None when no residual line
+    is its to explain; its entry of ``scores`` is written either way."""
+    params = _clip(name, FITTERS[name](st, res0, **fit_kw))
     if params is None:
         scores[name] = {"name": name, "error_after": float(err_full), "accepted": False,
                         "held_out_error": float(err_b), "parameters": {},
@@ -584,6 +592,7 @@ def calibrate(x: np.ndarray, fs_hz: float, *, gb, rpm: float, torque_nm: float,
     added: list[dict] = []
     n_steps = max(1, len(todo) * min(MAX_ROUNDS, len(todo)))
     step = 0
+    scanned = False
     for _round in range(MAX_ROUNDS):
         if not todo:
             break
@@ -595,17 +604,16 @@ def calibrate(x: np.ndarray, fs_hz: float, *, gb, rpm: float, torque_nm: float,
             if trial is not None:
                 trials.append(trial)
         best = min((t[0] for t in trials), default=np.inf)
-        if best > SCAN_MIN_DB and not st.scanned and any(n in todo for n in SCANNED):
+        if best > SCAN_MIN_DB and not scanned and any(n in todo for n in SCANNED):
             # no candidate fits well: let the non-linear ones scan their amplitude by full
             # simulations (costly, so only then, and once per calibration)
-            st.scan = st.scanned = True
+            scanned = True
             report(0.05 + 0.9 * step / n_steps, "scanning non-linear candidates")
             for name in [n for n in SCANNED if n in todo]:
                 trials = [t for t in trials if t[1] != name]
-                trial = _trial(st, name, res0, scores, err_full, err_b)
+                trial = _trial(st, name, res0, scores, err_full, err_b, scan=True)
                 if trial is not None:
                     trials.append(trial)
-            st.scan = False
         if not trials:
             break
         trials.sort(key=lambda t: t[0])

@@ -284,8 +284,8 @@ def _parse_body(body: bytes | memoryview, delim: str, ncols: int, names: list[st
     and only that short tail is copied into a zero-padded buffer. A body larger than
     ``SPLIT_BYTES`` is cut at a line end near its middle and the two halves are parsed at the
     same time on two threads (the kernel releases the GIL). Anything the fast kernel does not
-    take (long mantissas, large exponents, spaces, faults) is parsed again by
-    the general kernel, which also words the refusal.
+    take (long mantissas, large exponents, spaces, faults) is parsed again by the general
+    kernel, which also words the refusal.
     """
     view = memoryview(body).cast("B")
     n = len(view)

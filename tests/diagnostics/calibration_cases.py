@@ -48,6 +48,13 @@ def simulated_case(effects: dict, rng: np.random.Generator, seconds: float = 2.0
     return x, rpm, torque
 
 
+def family_case(row: tuple, i: int, seconds: float = 2.0):
+    """Case ``i`` of the family with the effects ``row`` on: the seeds shared by the family
+    tests and bench/validate.py, so both report the same cases."""
+    rng = np.random.default_rng(1000 * len(row) + 97 * i + sum(map(len, row)))
+    return simulated_case({n: random_effect(n, rng) for n in row}, rng, seconds)
+
+
 def independent_case(kind: str, rng: np.random.Generator, seconds: float = 2.0):
     """(x, rpm, torque) from the independent signal model.
 

@@ -12,7 +12,13 @@ import pytest
 from diagnostics.calibration import calibrate
 from simulator import effects as fx
 from simulator.params import reference_gearbox
-from tests.diagnostics.calibration_cases import FS, independent_case, random_effect, simulated_case
+from tests.diagnostics.calibration_cases import (
+    FS,
+    family_case,
+    independent_case,
+    random_effect,
+    simulated_case,
+)
 
 GB = reference_gearbox()
 
@@ -88,17 +94,12 @@ def test_independent_signal_model_resonance_traced_to_housing_mode():
     assert out["error_after"] <= 0.5 * out["error_before"]
 
 
-def _wear_family_case(i: int):
-    rng = np.random.default_rng(1000 + 97 * i + len("wear_profile"))  # as _family_rates
-    return simulated_case({"wear_profile": random_effect("wear_profile", rng)}, rng)
-
-
 def test_non_periodic_wear_profile_found_by_the_scan_not_taken_by_a_bearing():
     """Case 2 of the wear family (836 N m, 37.5 um): the contact opens and the response is
     non-periodic, so the error against depth is a well about 1.5 um wide that the surrogate and
     the coarse grid miss; a bearing defect then took the non-synchronous lines (16.2 -> 3.6 dB).
     No candidate comes below SCAN_MIN_DB, so the wear fit scans, and finds the depth."""
-    x, rpm, tq = _wear_family_case(1)
+    x, rpm, tq = family_case(("wear_profile",), 1)
     out = _run(x, rpm, tq, candidates=("bearing_defect", "wear_profile"))
     assert [e["name"] for e in out["effects_added"]] == ["wear_profile"], out["candidates"]
     assert out["effects_added"][0]["parameters"]["max_depth_um"] == pytest.approx(37.5, abs=0.5)
@@ -108,8 +109,7 @@ def test_non_periodic_wear_profile_found_by_the_scan_not_taken_by_a_bearing():
 def test_no_scan_when_a_candidate_already_fits():
     """The scan (some 40 half-length simulations) runs only when no candidate of the round
     comes below SCAN_MIN_DB: a bearing-defect recording costs what it did before it."""
-    rng = np.random.default_rng(1000 + len("bearing_defect"))
-    x, rpm, tq = simulated_case({"bearing_defect": random_effect("bearing_defect", rng)}, rng)
+    x, rpm, tq = family_case(("bearing_defect",), 0)
     out = _run(x, rpm, tq, candidates=("bearing_defect", "wear_profile"))
     assert [e["name"] for e in out["effects_added"]] == ["bearing_defect"]
     assert out["simulations"] < 25  # 9 here; 53 with the gate removed
@@ -241,8 +241,7 @@ def _family_rates(row: tuple) -> tuple[float, float]:
     """(named rate, error-halved rate) over FAMILY_CASES random cases of ``row``."""
     named = halved = 0
     for i in range(FAMILY_CASES):
-        rng = np.random.default_rng(1000 * len(row) + 97 * i + sum(map(len, row)))
-        x, rpm, tq = simulated_case({n: random_effect(n, rng) for n in row}, rng)
+        x, rpm, tq = family_case(row, i)
         out = _run(x, rpm, tq)
         got = [e["name"] for e in out["effects_added"]]
         named += all(n in got for n in row) if row else not got
