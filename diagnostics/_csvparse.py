@@ -136,24 +136,30 @@ def parse_table(buf, delim, ncols, out):  # pragma: no cover - compiled
     return OK, row, -1, -1, -1
 
 
-# --- fast path: cells found by byte masks, parsed independently -----------------------------
-# The common case (plain decimals of at most 18 digits, one delimiter between cells, no spaces)
-# takes two steps that do not wait on each other. A 64-byte mask of the delimiter and line-end
-# bytes gives every cell's bounds without parsing it; each cell is then checked and converted
-# on its own (a 32-byte mask of its non-digit and '.' bytes, and the SWAR conversion of eight
-# digits with three multiplies: Lemire, "Number parsing at a gigabyte per second", Softw. Pract.
-# Exper. 51 (2021)), so the CPU overlaps consecutive cells instead of waiting for each cell's
-# end before starting the next. The masks are generic LLVM vector compares (one vector
-# compare and move-mask per 16 or 32 bytes where the CPU has them). A cell with an exponent is
-# parsed by the scalar `_bounded_cell`. The value is formed with the arithmetic of
-# ``parse_table``, term for term, so both kernels give the same doubles; anything else makes
-# the fast kernel give up (``FALLBACK``) and the caller re-parses with ``parse_table``, which
-# also words the error reports.
+# --- fast path: cells found by byte masks, then converted independently ----------------------
+# The common case (plain decimals of at most 18 digits, one delimiter between cells, no spaces,
+# one kind of line end) takes two passes. `index_cells` finds every cell's end from 64-byte
+# masks of the delimiter and line-end bytes, eight positions per block without a branch on the
+# data (the simdjson "stage 1" layout: Langdale & Lemire, "Parsing gigabytes of JSON per
+# second", VLDB J. 28 (2019)); it also refuses empty cells and mixed line ends. `convert_cells`
+# then converts each cell on its own: a 32-byte mask of its non-digit and '.' bytes checks it
+# and places the point, the fraction digits are read from the eight-byte words that end at the
+# cell's end (so the loads wait only for the cell's end, not for the point) and converted with
+# three multiplies per word (Lemire, "Number parsing at a gigabyte per second", Softw. Pract.
+# Exper. 51 (2021)). No cell waits for its neighbour, so the CPU overlaps them. The masks are
+# generic LLVM vector compares. A cell with an exponent, or long, is parsed by the scalar
+# `_bounded_cell`. The value is formed with the arithmetic of ``parse_table``, term for term,
+# so both kernels give the same doubles; anything else makes the fast kernels give up
+# (``FALLBACK``) and the caller re-parses with ``parse_table``, which also words the errors.
+# Output is column-major, so each channel comes out contiguous.
 FALLBACK = 3
-PAD = 64  # bytes the fast kernel may read after the body (zeros in the copied tail)
+PAD = 64  # bytes the fast kernels may read after the body (zeros in the copied tail)
 _IP10 = np.array([10 ** k for k in range(19)], dtype=np.uint64)  # exact up to 10^18
 # a mantissa at or above _LIM[k] would pass 10^MAX_DIGITS after k more digits
 _LIM = np.array([10 ** (MAX_DIGITS - k) for k in range(9)], dtype=np.uint64)
+# _TOP[k]: the k most significant bytes of a little-endian word (the last k bytes read)
+_TOP = np.array([0] + [2**64 - 2 ** (8 * (8 - k)) for k in range(1, 9)], dtype=np.uint64)
+_BACK = 24  # bytes `convert_cells` reads before a cell's end (three words)
 
 
 @intrinsic
@@ -169,6 +175,29 @@ def _load_u64(typingctx, arr, idx):  # pragma: no cover - compiled
     return sig, codegen
 
 
+@intrinsic
+def _at(typingctx, arr, idx):  # pragma: no cover - compiled
+    """``arr[idx]`` for an index known to be in range (no negative-index wraparound)."""
+    sig = arr.dtype(arr, idx)
+
+    def codegen(context, builder, signature, args):
+        ary = context.make_array(signature.args[0])(context, builder, args[0])
+        return builder.load(builder.gep(ary.data, [args[1]]))
+
+    return sig, codegen
+
+
+@intrinsic
+def _popcount(typingctx, x):  # pragma: no cover - compiled
+    """Number of set bits of the uint64 ``x``."""
+    sig = types.int64(x)
+
+    def codegen(context, builder, signature, args):
+        return builder.ctpop(args[0])
+
+    return sig, codegen
+
+
 def _vector_load(context, builder, signature, args, n):
     ary = context.make_array(signature.args[0])(context, builder, args[0])
     ptr = builder.gep(ary.data, [args[1]])
@@ -177,9 +206,9 @@ def _vector_load(context, builder, signature, args, n):
 
 
 @intrinsic
-def _bounds_mask(typingctx, arr, idx, delim):  # pragma: no cover - compiled
-    """Bit i set where ``arr[idx + i]`` (i < 64) is the delimiter, ``\\n`` or ``\\r``."""
-    sig = types.uint64(arr, idx, delim)
+def _eq_mask(typingctx, arr, idx, byte):  # pragma: no cover - compiled
+    """Bit i set where ``arr[idx + i]`` (i < 64) equals ``byte``."""
+    sig = types.uint64(arr, idx, byte)
 
     def codegen(context, builder, signature, args):
         v = _vector_load(context, builder, signature, args, 64)
@@ -189,10 +218,7 @@ def _bounds_mask(typingctx, arr, idx, delim):  # pragma: no cover - compiled
                                    ir.Constant(ir.IntType(32), 0))
         d = builder.shuffle_vector(d, ir.Constant(vty, ir.Undefined),
                                    ir.Constant(ir.VectorType(ir.IntType(32), 64), [0] * 64))
-        m = builder.or_(builder.or_(builder.icmp_unsigned("==", v, d),
-                                    builder.icmp_unsigned("==", v, ir.Constant(vty, [10] * 64))),
-                        builder.icmp_unsigned("==", v, ir.Constant(vty, [13] * 64)))
-        return builder.bitcast(m, ir.IntType(64))
+        return builder.bitcast(builder.icmp_unsigned("==", v, d), ir.IntType(64))
 
     return sig, codegen
 
@@ -301,85 +327,225 @@ def _bounded_cell(buf, s, e):  # pragma: no cover - compiled
     return True, neg, mant, exp10
 
 
-@njit(cache=True, nogil=True)
-def parse_table_fast(buf, start, stop, delim, ncols, out):  # pragma: no cover - compiled
-    """Parse rows of ``buf[start:stop]`` into ``out`` (float64, shape (rows, ncols)).
+@njit(inline="always")
+def _top_value(w):  # pragma: no cover - compiled
+    """Value of the digit bytes of ``w`` (its low bytes zeroed are leading zeros): the low
+    nibble of an ASCII digit is its value, combined pairwise with three multiplies."""
+    w = ((w & np.uint64(0x0F0F0F0F0F0F0F0F)) * np.uint64(2561)) >> np.uint64(8)
+    w = ((w & np.uint64(0x00FF00FF00FF00FF)) * np.uint64(6553601)) >> np.uint64(16)
+    return ((w & np.uint64(0x0000FFFF0000FFFF)) * np.uint64(42949672960001)) >> np.uint64(32)
 
-    ``buf`` must hold ``PAD`` readable bytes after ``stop`` (zeros if ``stop`` is the end of
-    the last line and that line has no line end); ``start`` must be the start of a line and
-    ``stop`` the end of one. Returns ``(status, rows)``: ``OK`` or ``FALLBACK``.
+
+@njit(cache=True, nogil=True)
+def index_cells(buf, start, stop, delim, crlf, idx):  # pragma: no cover - compiled
+    """End offsets of the cells of ``buf[start:stop]`` into ``idx``; returns their number.
+
+    A cell ends at the delimiter or at the line end (``\n``, or the ``\r`` of ``\r\n`` when
+    ``crlf``); a last line without a line end ends at ``stop``. ``start`` must be a line
+    start, ``buf`` must hold ``PAD`` readable bytes after ``stop`` and ``idx`` room for
+    ``(stop - start) // 2 + PAD`` entries. Returns -1 (give up) on an empty cell (a blank
+    line, two delimiters in a row, a delimiter at a line end) or a line end of the other kind.
+    """
+    one = np.uint64(1)
+    full = ~np.uint64(0)
+    p = 0
+    carry = one  # the byte before `start` ended a line
+    cr_carry = np.uint64(0)
+    b = start
+    while b < stop:
+        keep = full if stop - b >= 64 else (one << np.uint64(stop - b)) - one
+        m_cr = _eq_mask(buf, b, 13) & keep
+        m_lf = _eq_mask(buf, b, 10) & keep
+        if crlf:
+            if m_lf != ((m_cr << one) | cr_carry) & keep:
+                return -1
+            cr_carry = m_cr >> np.uint64(63)
+            m = (_eq_mask(buf, b, delim) & keep) | m_cr
+            adj = m | m_lf  # a cell starts after its \n
+        else:
+            if m_cr != 0:
+                return -1
+            m = (_eq_mask(buf, b, delim) & keep) | m_lf
+            adj = m
+        if m & ((adj << one) | carry) != 0:
+            return -1
+        carry = adj >> np.uint64(63)
+        cnt = _popcount(m)
+        for j in range(8):
+            idx[p + j] = b + np.int64(trailing_zeros(m))
+            m &= m - one
+        for j in range(8, cnt):
+            idx[p + j] = b + np.int64(trailing_zeros(m))
+            m &= m - one
+        p += cnt
+        b += 64
+    if stop > start:
+        last = buf[stop - 1]
+        if last == delim:
+            return -1
+        if last != 10 and not (crlf and last == 13):
+            idx[p] = stop
+            p += 1
+    return p
+
+
+@njit(cache=True, nogil=True)
+def convert_cells(buf, s, crlf, delim, ncols, idx, c0, c1, out, rows, row0):  # pragma: no cover
+    """Convert cells ``c0:c1`` (ends in ``idx``, from `index_cells`) into ``out``.
+
+    ``s`` is the first byte of cell ``c0``, which must start a row. ``out`` is column-major
+    (column j of row r at ``j * rows + r``, float64) and cell ``c0`` goes to row ``row0``.
+    ``buf`` must hold ``PAD`` readable bytes after the last cell. Returns ``(status, cell)``:
+    ``OK``, or ``FALLBACK`` and the cell that made it give up.
     """
     pow10 = _POW10
     pall = _POW10_ALL
-    maxrows = out.shape[0]
     one = np.uint64(1)
-    row = 0
     col = 0
-    s = start  # first byte of the current cell
-    b = start  # first byte of the current 64-byte block
-    while b < stop or s < stop:
-        if b < stop:
-            m = _bounds_mask(buf, b, delim)
-            if stop - b < 64:
-                m &= (one << np.uint64(stop - b)) - one
-        else:  # the last line has no line end: its end is `stop`
-            m = one
-            b = stop
-        while m != 0:
-            e = b + np.int64(trailing_zeros(m))
-            m &= m - one
-            t = buf[e] if e < stop else 10
-            n = e - s
-            if n == 0 and col == 0 and t != delim:
-                s = e + 1  # a blank line, or the \n of \r\n
-                continue
-            cm = _cell_mask(buf, s)
-            end_bit = one << np.uint64(min(n, 63))
-            lm = end_bit - one  # the cell's bytes
-            dots = (cm >> np.uint64(32)) & lm
-            c = buf[s]
-            sg = 1 if (c == 45 or c == 43) else 0
-            neg = c == 45
-            stray = cm & lm & ~dots & ~np.uint64(sg)  # bytes neither digit, '.' nor sign
-            dp = np.int64(trailing_zeros(dots | end_bit))  # the '.', or n if none
-            nfrac = n - dp - 1 if dots != 0 else 0
-            nint = dp - sg
-            if (stray == 0 and (dots & (dots - one)) == 0 and n <= 32
-                    and 0 < nint + nfrac <= MAX_DIGITS):
-                ip = np.uint64(buf[s + sg] - 48) if nint == 1 else _run_value(buf, s + sg, nint)
-                mant = ip * _IP10[nfrac] + _run_value(buf, s + dp + 1, nfrac)
-                x = float(np.int64(mant)) / pow10[nfrac]  # _value(mant, -nfrac), m = 0 too
+    row = row0
+    k = row0
+    for i in range(c0, c1):
+        e = np.int64(_at(idx, i))
+        n = e - s
+        t = _at(buf, e)
+        cm = _cell_mask(buf, s)
+        end_bit = one << np.uint64(n & 63)
+        lm = end_bit - one  # the cell's bytes
+        dots = (cm >> np.uint64(32)) & lm
+        c = _at(buf, s)
+        sg = np.int64(c == 45) | np.int64(c == 43)
+        stray = (cm & lm) ^ dots ^ np.uint64(sg)  # bytes neither digit, '.' nor leading sign
+        dp = np.int64(trailing_zeros(dots | end_bit))  # the '.', or n if none
+        nfrac = n - dp - 1 if dots != 0 else 0
+        nint = dp - sg
+        neg = c == 45
+        if (stray == 0 and (dots & (dots - one)) == 0 and n <= 32 and e >= _BACK
+                and np.uint64(nint + nfrac - 1) < np.uint64(MAX_DIGITS)):
+            if nint == 1:
+                ip = np.uint64(_at(buf, s + sg) - 48)
+            elif nint == 0:
+                ip = np.uint64(0)
             else:
-                ok, neg, mant, exp10 = _bounded_cell(buf, s, e)
-                if not ok:
-                    return FALLBACK, row
-                x = _value(float(np.int64(mant)), exp10, pow10, pall)
-            if row >= maxrows:
-                return FALLBACK, row
-            out[row, col] = -x if neg else x
-            col += 1
+                ip = _run_value(buf, s + sg, nint)
+            if nfrac <= 8:
+                fp = _top_value(_load_u64(buf, e - 8) & _at(_TOP, nfrac))
+            elif nfrac <= 16:
+                fp = (_top_value(_load_u64(buf, e - 16) & _at(_TOP, nfrac - 8)) * _IP10[8]
+                      + _top_value(_load_u64(buf, e - 8)))
+            else:
+                fp = ((_top_value(_load_u64(buf, e - 24) & _at(_TOP, nfrac - 16)) * _IP10[8]
+                       + _top_value(_load_u64(buf, e - 16))) * _IP10[8]
+                      + _top_value(_load_u64(buf, e - 8)))
+            mant = ip * _at(_IP10, nfrac) + fp
+            x = float(np.int64(mant)) / _at(pow10, nfrac)  # _value(mant, -nfrac), m = 0 too
+        else:
+            ok, neg, mant, exp10 = _bounded_cell(buf, s, e)
+            if not ok:
+                return FALLBACK, i
+            x = _value(float(np.int64(mant)), exp10, pow10, pall)
+        out[k] = -x if neg else x
+        col += 1
+        if col == ncols:
             if t == delim:
-                if col >= ncols:
-                    return FALLBACK, row
-            else:
-                if col != ncols:
-                    return FALLBACK, row
-                col = 0
-                row += 1
+                return FALLBACK, i
+            col = 0
+            row += 1
+            k = row
+            s = e + 1 + crlf
+        else:
+            if t != delim:
+                return FALLBACK, i
+            k += rows
             s = e + 1
-        b += 64
-    if col != 0:
-        return FALLBACK, row
-    return OK, row
+    return OK, c1
+
+
+# --- two threads on one body: rows handed out in chunks -------------------------------------
+# After `index_cells`, the rows are cut into chunks that the calling thread and a helper thread
+# take in turn from a shared counter (``ctl[NEXT]``, an atomic add), so neither waits on the
+# other: a helper that wakes late just takes fewer chunks. The threads wait for each other in
+# compiled code (`wait_at_least`), not by the OS: on the VMs seen, waking a sleeping thread
+# costs 0.05-0.3 ms, as much as the work shared.
+NEXT, DONE, FAILED, READY = 0, 1, 2, 3  # slots of the control array `ctl` (int64)
+
+
+@intrinsic
+def _atomic_add(typingctx, arr, i, v):  # pragma: no cover - compiled
+    """``arr[i] += v`` as one atomic step (int64 array); returns the old value."""
+    sig = types.int64(arr, i, v)
+
+    def codegen(context, builder, signature, args):
+        ary = context.make_array(signature.args[0])(context, builder, args[0])
+        return builder.atomic_rmw("add", builder.gep(ary.data, [args[1]]), args[2], "seq_cst")
+
+    return sig, codegen
+
+
+@intrinsic
+def _atomic_load(typingctx, arr, i):  # pragma: no cover - compiled
+    """``arr[i]`` read with acquire ordering (int64 array), never hoisted out of a loop."""
+    sig = types.int64(arr, i)
+
+    def codegen(context, builder, signature, args):
+        ary = context.make_array(signature.args[0])(context, builder, args[0])
+        return builder.load_atomic(builder.gep(ary.data, [args[1]]), "acquire", 8)
+
+    return sig, codegen
+
+
+@njit(cache=True, nogil=True)
+def wait_at_least(ctl, slot, value, spins):  # pragma: no cover - compiled
+    """Spin until ``ctl[slot] >= value`` or ``spins`` reads have passed; returns the last read."""
+    v = _atomic_load(ctl, slot)
+    while v < value and spins > 0:
+        spins -= 1
+        v = _atomic_load(ctl, slot)
+    return v
+
+
+@njit(cache=True, nogil=True)
+def convert_shared(buf, crlf, delim, ncols, idx, out, rows, chunk_rows, ctl):  # pragma: no cover
+    """Take chunks of ``chunk_rows`` rows of the cells in ``idx`` off ``ctl[NEXT]`` and convert
+    them (`convert_cells`) until none is left; counts each finished chunk in ``ctl[DONE]`` and
+    a failed one in ``ctl[FAILED]``. Several threads may run it on the same arguments."""
+    per = chunk_rows * ncols
+    while True:
+        c0 = _atomic_add(ctl, NEXT, 1) * per
+        if c0 >= idx.size:
+            return
+        c1 = min(c0 + per, idx.size)
+        s = 0 if c0 == 0 else np.int64(idx[c0 - 1]) + 1 + crlf
+        if _atomic_load(ctl, FAILED) == 0:
+            status, _ = convert_cells(buf, s, crlf, delim, ncols, idx, c0, c1, out, rows,
+                                      c0 // ncols)
+            if status != OK:
+                _atomic_add(ctl, FAILED, 1)
+        _atomic_add(ctl, DONE, 1)
 
 
 @njit(cache=True, nogil=True)
 def step_range(t):  # pragma: no cover - compiled
-    """Smallest and largest of ``t[i+1] - t[i]`` in one pass (no array of differences)."""
-    lo = np.inf
-    hi = -np.inf
-    for i in range(t.size - 1):
-        d = t[i + 1] - t[i]
-        lo = min(lo, d)
-        hi = max(hi, d)
-    return lo, hi
+    """Smallest and largest of ``t[i+1] - t[i]`` in one pass (no array of differences); four
+    running pairs, so consecutive comparisons do not wait on each other."""
+    lo0 = lo1 = lo2 = lo3 = np.inf
+    hi0 = hi1 = hi2 = hi3 = -np.inf
+    n = t.size - 1
+    m = n - n % 4
+    for i in range(0, m, 4):
+        d0 = t[i + 1] - t[i]
+        d1 = t[i + 2] - t[i + 1]
+        d2 = t[i + 3] - t[i + 2]
+        d3 = t[i + 4] - t[i + 3]
+        lo0 = d0 if d0 < lo0 else lo0
+        lo1 = d1 if d1 < lo1 else lo1
+        lo2 = d2 if d2 < lo2 else lo2
+        lo3 = d3 if d3 < lo3 else lo3
+        hi0 = d0 if d0 > hi0 else hi0
+        hi1 = d1 if d1 > hi1 else hi1
+        hi2 = d2 if d2 > hi2 else hi2
+        hi3 = d3 if d3 > hi3 else hi3
+    for i in range(m, n):
+        d0 = t[i + 1] - t[i]
+        lo0 = d0 if d0 < lo0 else lo0
+        hi0 = d0 if d0 > hi0 else hi0
+    return min(min(lo0, lo1), min(lo2, lo3)), max(max(hi0, hi1), max(hi2, hi3))

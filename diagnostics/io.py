@@ -20,16 +20,30 @@ import json
 import os
 import struct
 import threading
+import time
 import tokenize
 import zlib
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from diagnostics._csvparse import ERR_CELL, OK, PAD, parse_table, parse_table_fast, step_range
+from diagnostics._csvparse import (
+    DONE,
+    ERR_CELL,
+    FAILED,
+    OK,
+    PAD,
+    READY,
+    convert_cells,
+    convert_shared,
+    index_cells,
+    parse_table,
+    step_range,
+    wait_at_least,
+)
 from diagnostics.validate import RecordingError, check_signal, msg_empty
 
 # what scipy.io.wavfile raises on truncated or inconsistent headers
@@ -43,8 +57,12 @@ UNITS = {"m/s2": 1.0, "m/s^2": 1.0, "m_s2": 1.0, "g": G_M_S2}
 GAP_FACTOR = 1.5
 # Relative step-to-step scatter of the time column tolerated as jitter.
 JITTER_REL = 0.25
-# Bodies at least this long are parsed in two halves on two threads.
+# Bodies at least this long are parsed on two threads (a helper takes chunks of rows).
 SPLIT_BYTES = 256 * 1024
+# Rows per chunk handed between the two threads (about 40 kB of text, 20-40 us of work).
+CHUNK_ROWS = 2048
+# Compiled reads a thread spins for (about 1-3 ms) before it waits on the OS instead.
+SPIN_READS = 2_000_000
 
 
 @dataclass
@@ -112,37 +130,44 @@ def read_recording(source: str | Path | bytes, *, filename: str | None = None,
         raise ValueError(f"`fs_hz` must be a positive finite number, got {fs_hz!r}")
     limit = DEFAULT_MAX_BYTES if max_bytes is None else int(max_bytes)
     meta: dict[str, Any] = {}
-    if isinstance(source, bytes | bytearray | memoryview):
-        raw = bytes(source)
-        name = filename or "upload.csv"
-    else:
-        path = Path(source)
-        name = filename or path.name
-        if not path.is_file():
-            raise RecordingError(f"recording `{path}` not found: check the path")
-        meta = _read_sidecar(path)
-        if path.stat().st_size > limit:
+    job = None  # the CSV helper thread, woken before a large file is read
+    try:
+        if isinstance(source, bytes | bytearray | memoryview):
+            raw = bytes(source)
+            name = filename or "upload.csv"
+        else:
+            path = Path(source)
+            name = filename or path.name
+            if not path.is_file():
+                raise RecordingError(f"recording `{path}` not found: check the path")
+            meta = _read_sidecar(path)
+            size = path.stat().st_size
+            if size > limit:
+                raise RecordingError(
+                    f"recording `{name}` is {size} bytes, above the {limit}-byte limit")
+            if size >= SPLIT_BYTES and not name.lower().endswith((".gz", ".wav", ".npy")):
+                job = _wake_helper()
+            raw = path.read_bytes()
+        lname = name.lower()
+        if lname.endswith(".gz"):
+            raw = _gunzip(raw, limit, name)
+            lname = lname[:-3]
+        if len(raw) > limit:
             raise RecordingError(
-                f"recording `{name}` is {path.stat().st_size} bytes, above the {limit}-byte limit")
-        raw = path.read_bytes()
-    lname = name.lower()
-    if lname.endswith(".gz"):
-        raw = _gunzip(raw, limit, name)
-        lname = lname[:-3]
-    if len(raw) > limit:
-        raise RecordingError(
-            f"recording `{name}` is {len(raw)} bytes, above the {limit}-byte limit")
-    if fs_hz is None and meta.get("fs_hz") is not None:
-        fs_hz = float(meta["fs_hz"])
-    warnings: list[str] = []
-    if lname.endswith(".wav"):
-        scale = wav_scale if wav_scale is not None else float(meta.get("wav_scale", 1.0))
-        data, fs_wav = _read_wav(raw, scale)
-        names, fs_t = None, fs_wav
-    elif lname.endswith(".npy"):
-        data, names, fs_t = _read_npy(raw), None, None
-    else:
-        data, names, fs_t = _read_csv(raw, warnings)
+                f"recording `{name}` is {len(raw)} bytes, above the {limit}-byte limit")
+        if fs_hz is None and meta.get("fs_hz") is not None:
+            fs_hz = float(meta["fs_hz"])
+        warnings: list[str] = []
+        if lname.endswith(".wav"):
+            scale = wav_scale if wav_scale is not None else float(meta.get("wav_scale", 1.0))
+            data, fs_wav = _read_wav(raw, scale)
+            names, fs_t = None, fs_wav
+        elif lname.endswith(".npy"):
+            data, names, fs_t = _read_npy(raw), None, None
+        else:
+            data, names, fs_t = _read_csv(raw, warnings, job)
+    finally:
+        _release(job)
     if names is None:
         names = [f"ch{i}" for i in range(data.shape[1])]
     fs = _choose_fs(fs_hz, fs_t, warnings)
@@ -195,7 +220,8 @@ def _is_number(tok: str) -> bool:
     return True
 
 
-def _read_csv(raw: bytes, warnings: list[str]) -> tuple[np.ndarray, list[str] | None, float | None]:
+def _read_csv(raw: bytes, warnings: list[str], job: _Job | None = None,
+              ) -> tuple[np.ndarray, list[str] | None, float | None]:
     if raw.startswith(b"\xef\xbb\xbf"):
         raw = raw[3:]
     lo, hi = _stripped(raw)  # offsets, not a copy of the file
@@ -217,7 +243,7 @@ def _read_csv(raw: bytes, warnings: list[str]) -> tuple[np.ndarray, list[str] | 
         body = memoryview(bytes(body).replace(b",", b"."))  # decimal comma
     if not body:
         raise RecordingError(msg_empty())
-    data = _parse_body(body, delim, ncols, cells if header else None, line0)
+    data = _parse_body(body, delim, ncols, cells if header else None, line0, job)
     rows = data.shape[0]
     names = list(cells) if header else None
     tcol = None
@@ -239,7 +265,9 @@ def _read_csv(raw: bytes, warnings: list[str]) -> tuple[np.ndarray, list[str] | 
         keep = [i for i in range(ncols) if i != tcol]
         if not keep:
             raise RecordingError("the file holds only a time column: add an acceleration column")
-        data = data[:, keep]
+        # a slice keeps the channels views (no copy) when the time column is first or last
+        data = data[:, keep[0]:keep[-1] + 1] if keep[-1] - keep[0] == len(keep) - 1 else \
+            data[:, keep]
         if names is not None:
             names = [names[i] for i in keep]
     if data.shape[0] == 0:
@@ -268,40 +296,92 @@ def _parse_chunk(buf: np.ndarray, delim: str, ncols: int) -> tuple[np.ndarray, t
     return out[:res[1]], res
 
 
-def _parse_fast(buf: np.ndarray, start: int, stop: int, delim: str,
-                ncols: int) -> np.ndarray | None:
-    out = np.empty(((stop - start) // (2 * ncols) + 1, ncols))
-    status, rows = parse_table_fast(buf, start, stop, ord(delim), ncols, out)
-    return out[:rows] if status == OK else None
+def _index(buf: np.ndarray, stop: int, delim: str, crlf: int) -> np.ndarray | None:
+    """Cell ends of ``buf[:stop]`` (`index_cells`), or None when the fast path gives up."""
+    idx = np.empty(stop // 2 + PAD, dtype=np.int32 if stop < 2**31 - PAD else np.int64)
+    count = index_cells(buf, 0, stop, ord(delim), crlf, idx)
+    return idx[:count] if count >= 0 else None
+
+
+class _Job:
+    """The helper thread's share of one body: ``args`` of `convert_shared`, filled in by the
+    calling thread once the cells are indexed, then ``ctl[READY]`` = 1 (go) or 2 (nothing)."""
+
+    __slots__ = ("ctl", "args", "future")
+
+    def __init__(self) -> None:
+        self.ctl = np.zeros(4, dtype=np.int64)
+        self.args: tuple | None = None
+        self.future: Future | None = None
+
+
+def _wake_helper() -> _Job:
+    """Hand a job to the helper thread now, so that it is awake by the time there is work."""
+    job = _Job()
+    job.future = _splitter().submit(_help, job)
+    return job
+
+
+def _release(job: _Job | None) -> None:
+    """Let the helper go if its job was never started (``READY`` still 0)."""
+    if job is not None and job.ctl[READY] == 0:
+        job.ctl[READY] = 2
+
+
+def _help(job: _Job) -> None:
+    """The helper thread: wait (spinning first) for the go, then take chunks of rows."""
+    while wait_at_least(job.ctl, READY, 1, SPIN_READS) < 1:
+        time.sleep(1e-4)  # the calling thread is slow (descheduled): wait on the OS instead
+    if job.ctl[READY] == 1 and job.args is not None:
+        convert_shared(*job.args, job.ctl)
 
 
 def _parse_body(body: bytes | memoryview, delim: str, ncols: int, names: list[str] | None,
-                line0: int) -> np.ndarray:
+                line0: int, job: _Job | None = None) -> np.ndarray:
     """Parse the table body with the compiled kernels; a fault becomes a one-line refusal.
 
-    The fast kernel takes the common case, reading the body in place: it loads up to 64
-    bytes at a time, so it stops at the last line that starts ``PAD`` bytes before the end,
-    and only that short tail is copied into a zero-padded buffer. A body larger than
-    ``SPLIT_BYTES`` is cut at a line end near its middle and the two halves are parsed at the
-    same time on two threads (the kernel releases the GIL). Anything the fast kernel does not
-    take (long mantissas, large exponents, spaces, faults) is parsed again by the general
-    kernel, which also words the refusal.
+    The fast kernels take the common case, reading the body in place: they load up to 64
+    bytes at a time, so they stop at the last line that starts ``PAD`` bytes before the end,
+    and only that short tail is copied into a zero-padded buffer. `index_cells` finds the
+    cells' ends, then `convert_shared` converts them, a chunk of ``CHUNK_ROWS`` rows at a
+    time, into one column-major array (each channel contiguous). A body of at least
+    ``SPLIT_BYTES`` has a helper thread (``job``, woken by the caller before it read the
+    file, or here) take chunks too once it is up (the kernels release the GIL). Anything the
+    fast kernels do not take (long mantissas, large exponents, spaces, blank lines, faults)
+    is parsed again by the general kernel, which also words the refusal.
     """
     view = memoryview(body).cast("B")
     n = len(view)
     buf = np.frombuffer(view, dtype=np.uint8)
-    safe = _line_start_before(view, n - PAD)  # [0, safe) needs no padding
-    tail = np.frombuffer(b"".join((view[safe:], bytes(PAD))), dtype=np.uint8)
-    mid = _line_start_before(view, safe // 2) if safe >= SPLIT_BYTES else 0
-    split = 0 < mid < safe
-    other = _splitter().submit(_parse_fast, buf, mid, safe, delim, ncols) if split else None
-    parts = [_parse_fast(buf, 0, mid if split else safe, delim, ncols)]
-    last = _parse_fast(tail, 0, n - safe, delim, ncols)
-    if other is not None:
-        parts.append(other.result())
-    parts.append(last)
-    if all(p is not None for p in parts):
-        return np.concatenate(parts)
+    if job is None and n >= SPLIT_BYTES:
+        job = _wake_helper()
+    try:
+        safe = _line_start_before(view, n - PAD)  # [0, safe) needs no padding
+        tail = np.frombuffer(b"".join((view[safe:], bytes(PAD))), dtype=np.uint8)
+        nl = bytes(view[:4096]).find(b"\n")
+        crlf = int(nl > 0 and view[nl - 1] == 13)
+        head, rest = _index(buf, safe, delim, crlf), _index(tail, n - safe, delim, crlf)
+        if (head is not None and rest is not None
+                and head.size % ncols == 0 and rest.size % ncols == 0):
+            rows_head = head.size // ncols
+            rows = rows_head + rest.size // ncols
+            out = np.empty(ncols * rows)
+            args = (buf, crlf, ord(delim), ncols, head, out, rows, CHUNK_ROWS)
+            ctl = job.ctl if job is not None else np.zeros(4, dtype=np.int64)
+            if job is not None:
+                job.args = args
+                ctl[READY] = 1
+            convert_shared(*args, ctl)
+            tail_ok = convert_cells(tail, 0, crlf, ord(delim), ncols, rest, 0, rest.size, out,
+                                    rows, rows_head)[0] == OK
+            chunks = -(-rows_head // CHUNK_ROWS)
+            if (job is not None and job.future is not None
+                    and wait_at_least(ctl, DONE, chunks, SPIN_READS) < chunks):
+                job.future.result()  # the helper is mid-chunk and slow: wait on the OS
+            if tail_ok and ctl[FAILED] == 0:
+                return out.reshape(ncols, rows).T
+    finally:
+        _release(job)
     data, (status, _rows, bad_row, bad_col, off) = _parse_chunk(buf, delim, ncols)
     if status != OK:
         _raise_parse_error(bytes(view), status, bad_row, bad_col, off, delim, ncols, names,

@@ -50,15 +50,15 @@ def check_signal(x: np.ndarray, *, channel: str = "signal") -> None:
     """
     if x.size == 0:
         raise RecordingError(msg_empty())
-    finite = np.isfinite(x)
-    if not finite.all():
+    lo, hi = float(x.min()), float(x.max())  # NaN propagates: both finite iff all are
+    if not (np.isfinite(lo) and np.isfinite(hi)):
+        finite = np.isfinite(x)
         i = int(np.flatnonzero(~finite)[0])
         kind = "NaN" if np.isnan(x[i]) else "infinite"
         n_bad = int((~finite).sum())
         raise RecordingError(
             f"channel `{channel}` holds {n_bad} non-finite value(s) (first: {kind} at sample {i}):"
             " remove or repair them before analysis")
-    lo, hi = float(x.min()), float(x.max())
     if hi == lo:
         raise RecordingError(
             f"channel `{channel}` is constant ({lo:g}): the sensor is disconnected or the wrong"

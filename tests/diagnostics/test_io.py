@@ -219,11 +219,16 @@ def test_fast_kernel_and_its_two_halves_give_the_general_kernels_doubles(fmt, eo
             + eol).encode()
     assert len(body) > SPLIT_BYTES
     assert_array_equal(_parse_body(body, ",", 2, None, 1), _general(body, 2))
-    from diagnostics._csvparse import OK, PAD, parse_table_fast
-    out = np.empty((n, 2))
-    status, rows = parse_table_fast(np.frombuffer(body + bytes(PAD), dtype=np.uint8), 0,
-                                    len(body), ord(","), 2, out)
-    assert (status, rows) == (OK, n)  # the fast path took it all (no silent fallback)
+    from diagnostics._csvparse import OK, PAD, convert_cells, index_cells
+    buf = np.frombuffer(body + bytes(PAD), dtype=np.uint8)
+    idx = np.empty(len(body) // 2 + PAD, dtype=np.int32)
+    cells = index_cells(buf, 0, len(body), ord(","), int(eol == "\r\n"), idx)
+    assert cells == 2 * n
+    out = np.empty(2 * n)
+    status, done = convert_cells(buf, 0, int(eol == "\r\n"), ord(","), 2, idx, 0, cells, out,
+                                 n, 0)
+    assert (status, done) == (OK, 2 * n)  # the fast path took it all (no silent fallback)
+    assert_array_equal(out.reshape(2, n).T, _general(body, 2))
     small = body[:body.index(b"\n", 4000) + 1]  # one thread
     assert_array_equal(_parse_body(small, ",", 2, None, 1), _general(small, 2))
 
@@ -282,3 +287,76 @@ def test_a_forked_child_parses_large_bodies_too():
 
 def _rows_in_child(raw: bytes) -> int:
     return read_recording(raw, filename="big.csv").signal.size
+
+
+def _general_or_error(body: bytes, ncols: int):
+    """What the general kernel alone makes of ``body``: its rows, or its one-line refusal."""
+    from diagnostics.io import _parse_chunk, _raise_parse_error
+    data, (status, _rows, bad_row, bad_col, off) = _parse_chunk(
+        np.frombuffer(body, dtype=np.uint8), ",", ncols)
+    if status == 0:
+        return data
+    try:
+        _raise_parse_error(body, status, bad_row, bad_col, off, ",", ncols, None, 1)
+    except RecordingError as exc:
+        return str(exc)
+    raise AssertionError("the general kernel failed without a refusal")
+
+
+_TOKENS = ["0.5", "-12.25", "+3", "7.", "-.5", "1e-05", "123456789.123456789", "9" * 20, "x",
+           "", " 1", "1.2.3", "-", "0.000100438"]
+
+
+@given(cells=st.lists(st.sampled_from(_TOKENS), min_size=2, max_size=120),
+       ends=st.lists(st.sampled_from([",", ",", "\n", "\r\n", "\n\n"]), min_size=120,
+                     max_size=120))
+def test_fast_kernels_agree_with_the_general_kernel_on_any_mix(cells, ends):
+    """Random tokens and separators (empty cells, blank lines, mixed line ends, exponents,
+    long mantissas, junk) across the 64-byte blocks: the fast path gives the general
+    kernel's doubles or hands over, so the result or refusal is always the general one."""
+    from diagnostics.io import _parse_body
+    body = "".join(c + e for c, e in zip(cells, ends, strict=False)).encode()
+    ncols = max(1, body.split(b"\n")[0].count(b",") + 1)
+    expect = _general_or_error(body, ncols)
+    if isinstance(expect, str):
+        with pytest.raises(RecordingError) as e:
+            _parse_body(body, ",", ncols, None, 1)
+        assert str(e.value) == expect
+    else:
+        assert_array_equal(_parse_body(body, ",", ncols, None, 1), expect)
+
+
+def test_rows_are_shared_in_chunks_and_a_failed_chunk_is_counted():
+    """`convert_shared` hands out chunks of rows off one counter: two callers on the same
+    arguments cover every row once; a bad cell marks FAILED, and every chunk is still
+    counted DONE, so a waiting thread is never left hanging."""
+    from diagnostics._csvparse import DONE, FAILED, NEXT, PAD, convert_shared, index_cells
+    rows = 5000
+    body = b"".join(b"%.8f,%.6g\n" % (i / FS, np.sin(i)) for i in range(rows))
+    buf = np.frombuffer(body + bytes(PAD), dtype=np.uint8)
+    idx = np.empty(len(body) // 2 + PAD, dtype=np.int32)
+    idx = idx[:index_cells(buf, 0, len(body), ord(","), 0, idx)]
+    out = np.full(2 * rows, np.nan)
+    ctl = np.zeros(4, dtype=np.int64)
+    ctl[NEXT] = 1  # another thread already took chunk 0
+    convert_shared(buf, 0, ord(","), 2, idx, out, rows, 1024, ctl)
+    assert ctl[DONE] == 4 and ctl[FAILED] == 0 and ctl[NEXT] == 6
+    table = out.reshape(2, rows).T
+    assert np.isnan(table[:1024]).all()  # chunk 0 left to its taker, nothing else
+    assert_array_equal(table[1024:], _general(body, 2)[1024:])
+    bad = bytearray(body)
+    bad[len(body) // 2 + bad[len(body) // 2:].index(b",") + 1] = ord("x")
+    buf = np.frombuffer(bytes(bad) + bytes(PAD), dtype=np.uint8)
+    ctl = np.zeros(4, dtype=np.int64)
+    convert_shared(buf, 0, ord(","), 2, idx, out, rows, 1024, ctl)
+    assert ctl[FAILED] == 1 and ctl[DONE] == 5
+
+
+def test_a_helper_that_never_comes_leaves_the_whole_body_to_the_caller(monkeypatch):
+    """If the helper thread is busy elsewhere (its job never starts), the calling thread takes
+    every chunk itself and returns without waiting for it."""
+    from diagnostics import io as dio
+    monkeypatch.setattr(dio, "_wake_helper", lambda: dio._Job())  # a job nobody runs
+    body = b"".join(b"%.8f,%.6g\n" % (i / FS, np.cos(i)) for i in range(40000))
+    assert len(body) > dio.SPLIT_BYTES
+    assert_array_equal(dio._parse_body(body, ",", 2, None, 1), _general(body, 2))
