@@ -1,15 +1,19 @@
-"""Compiled one-pass parser of a delimited numeric table (the hot loop of the CSV reader).
+"""Compiled parsers of a delimited numeric table (the hot loops of the CSV reader).
 
-The kernel reads raw bytes once, checks that every row has the same number of cells and
-converts each cell with the Clinger fast path: a mantissa below 2^53 (up to 15 significant
-digits) with |exponent| <= 22 gives the correctly rounded double; 16-18 digits or larger
-exponents round two or three times and land within a few ulp (relative error < 1e-15); digits
-beyond the 18th are dropped. It stops at the first fault and reports where it is; the Python
-caller turns that into a one-line message. Cells may carry spaces around them; ``\\r`` before a
-newline is ignored.
+The general kernel (`parse_table`) reads raw bytes once, checks that every row has the same
+number of cells and converts each cell with the Clinger fast path: a mantissa below 2^53 (up
+to 15 significant digits) with |exponent| <= 22 gives the correctly rounded double; 16-18
+digits or larger exponents round two or three times and land within a few ulp (relative error
+< 1e-15); digits beyond the 18th are dropped. It stops at the first fault and reports where it
+is; the Python caller turns that into a one-line message. Cells may carry spaces around them;
+``\\r`` before a newline is ignored. The fast kernels below it (`index_cells`, `convert_cells`,
+`convert_shared`) take the common case with the same arithmetic, so the same doubles, and hand
+anything else back to it.
 """
 
 from __future__ import annotations
+
+import platform
 
 import numpy as np
 from llvmlite import ir
@@ -493,12 +497,49 @@ def _atomic_load(typingctx, arr, i):  # pragma: no cover - compiled
     return sig, codegen
 
 
+_X86 = platform.machine().lower() in ("x86_64", "amd64", "i386", "i686")
+
+
+@intrinsic
+def _spin_pause(typingctx):  # pragma: no cover - compiled
+    """A spin-wait hint (x86 ``pause``: the core's other hardware thread gets its cycles)."""
+    sig = types.void()
+
+    def codegen(context, builder, signature, args):
+        if _X86:
+            name = "llvm.x86.sse2.pause"
+            fn = builder.module.globals.get(name) or ir.Function(
+                builder.module, ir.FunctionType(ir.VoidType(), []), name=name)
+            builder.call(fn, [])
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+@intrinsic
+def _cycles(typingctx):  # pragma: no cover - compiled
+    """The CPU's cycle counter (``llvm.readcyclecounter``: the TSC on x86; 0 where none)."""
+    sig = types.uint64()
+
+    def codegen(context, builder, signature, args):
+        name = "llvm.readcyclecounter"
+        fn = builder.module.globals.get(name) or ir.Function(
+            builder.module, ir.FunctionType(ir.IntType(64), []), name=name)
+        return builder.call(fn, [])
+
+    return sig, codegen
+
+
 @njit(cache=True, nogil=True)
-def wait_at_least(ctl, slot, value, spins):  # pragma: no cover - compiled
-    """Spin until ``ctl[slot] >= value`` or ``spins`` reads have passed; returns the last read."""
+def wait_at_least(ctl, slot, value, cycles):  # pragma: no cover - compiled
+    """Spin until ``ctl[slot] >= value`` or about ``cycles`` CPU cycles have passed (at most
+    ``cycles // 16`` reads where the CPU has no cycle counter); returns the last read."""
+    t0 = _cycles()
+    reads = cycles // 16
     v = _atomic_load(ctl, slot)
-    while v < value and spins > 0:
-        spins -= 1
+    while v < value and reads > 0 and _cycles() - t0 < np.uint64(cycles):
+        _spin_pause()
+        reads -= 1
         v = _atomic_load(ctl, slot)
     return v
 

@@ -2,10 +2,11 @@
 
 CSV: optional header, optional time column (``time``, ``time_s``, ``t``), ``,`` ``;`` or tab
 separated (``;`` files may use a decimal comma), one or more acceleration channels. The body is
-parsed by compiled kernels (:mod:`diagnostics._csvparse`): cell bounds from byte masks, cells
-converted independently, two threads for large bodies. ``bench/bench_io.py`` prints the speed
-against ``numpy.loadtxt`` (4-13x on the 2-core machines seen, depending on the machine and the
-number format; the issue's 10x is not reached on every machine). The sampling rate comes from the
+parsed by compiled kernels (:mod:`diagnostics._csvparse`): cell ends from byte masks, cells
+converted independently into column-major channels, rows shared with a helper thread for large
+bodies. ``bench/bench_io.py`` prints the speed against ``numpy.loadtxt`` (on the 2-core machines
+seen: 4-6x for 8-9 digit cells and 8-13x for 17-digit cells; the issue's 10x is not reached for
+the short cells). The sampling rate comes from the
 time column (jitter tolerated; gaps and non-increasing time refused) or from ``fs_hz`` or the
 sidecar ``FILE.json`` (``{"rpm":..,"torque_nm":..,"fs_hz":..,"asset":..}``).
 
@@ -61,8 +62,8 @@ JITTER_REL = 0.25
 SPLIT_BYTES = 256 * 1024
 # Rows per chunk handed between the two threads (about 40 kB of text, 20-40 us of work).
 CHUNK_ROWS = 2048
-# Compiled reads a thread spins for (about 1-3 ms) before it waits on the OS instead.
-SPIN_READS = 2_000_000
+# CPU cycles (about 2 ms) a thread spins for before it waits on the OS instead.
+SPIN_CYCLES = 6_000_000
 
 
 @dataclass
@@ -330,7 +331,7 @@ def _release(job: _Job | None) -> None:
 
 def _help(job: _Job) -> None:
     """The helper thread: wait (spinning first) for the go, then take chunks of rows."""
-    while wait_at_least(job.ctl, READY, 1, SPIN_READS) < 1:
+    while wait_at_least(job.ctl, READY, 1, SPIN_CYCLES) < 1:
         time.sleep(1e-4)  # the calling thread is slow (descheduled): wait on the OS instead
     if job.ctl[READY] == 1 and job.args is not None:
         convert_shared(*job.args, job.ctl)
@@ -376,7 +377,7 @@ def _parse_body(body: bytes | memoryview, delim: str, ncols: int, names: list[st
                                     rows, rows_head)[0] == OK
             chunks = -(-rows_head // CHUNK_ROWS)
             if (job is not None and job.future is not None
-                    and wait_at_least(ctl, DONE, chunks, SPIN_READS) < chunks):
+                    and wait_at_least(ctl, DONE, chunks, SPIN_CYCLES) < chunks):
                 job.future.result()  # the helper is mid-chunk and slow: wait on the OS
             if tail_ok and ctl[FAILED] == 0:
                 return out.reshape(ncols, rows).T
