@@ -1,7 +1,9 @@
 """CSV reader speed: ``read_recording`` vs ``numpy.loadtxt`` on the same 2 s / 25.6 kHz file.
 
 Target (issue 4): >= 10x faster than numpy.loadtxt. Prints the best-of-N times and the ratio,
-both measured in this run on this machine, in alternating rounds.
+both measured in this run on this machine, in alternating rounds, for three layouts: time and
+one channel with short (8-9 digit) cells, the same with 17-digit cells, and six channels under
+a header without a time column (the measured Gear0 recording's layout).
 """
 
 from __future__ import annotations
@@ -35,6 +37,19 @@ def best_pair(ours, base, rounds: int = 8, per_round: int = 4) -> tuple[float, f
     return min(t_ours), min(t_base)
 
 
+def report(label: str, p: Path, kwargs: dict, col: int) -> None:
+    """Time ``read_recording`` against ``numpy.loadtxt`` on ``p``; check they agree."""
+    read_recording(p, **kwargs)  # compile / warm caches
+    ours, base = best_pair(lambda: read_recording(p, **kwargs),
+                           lambda: np.loadtxt(p, delimiter=",", skiprows=1))
+    r = read_recording(p, **kwargs)
+    ref = np.loadtxt(p, delimiter=",", skiprows=1)
+    assert np.allclose(r.signal, ref[:, col], rtol=1e-15, atol=0)
+    print(f"{label:34s} {p.stat().st_size / 1e6:5.2f} MB  read_recording"
+          f" {ours * 1e3:6.2f} ms  numpy.loadtxt {base * 1e3:6.2f} ms"
+          f"  ratio {base / ours:5.1f}x (target >= 10x)")
+
+
 def main() -> None:
     rng = np.random.default_rng(0)
     t = np.arange(N) / FS
@@ -49,17 +64,16 @@ def main() -> None:
         for label, body in cases.items():
             p = Path(d) / "rec.csv"
             p.write_text("time_s,accel_m_s2\n" + body + "\n")
-            read_recording(p)  # compile / warm caches
-            ours, base = best_pair(lambda p=p: read_recording(p),
-                                   lambda p=p: np.loadtxt(p, delimiter=",", skiprows=1))
-            r = read_recording(p)
-            ref = np.loadtxt(p, delimiter=",", skiprows=1)
-            assert np.allclose(r.signal, ref[:, 1], rtol=1e-15, atol=0)
-            print(f"{label:34s} {p.stat().st_size / 1e6:5.2f} MB  read_recording"
-                  f" {ours * 1e3:6.2f} ms  numpy.loadtxt {base * 1e3:6.2f} ms"
-                  f"  ratio {base / ours:5.1f}x (target >= 10x)")
+            report(label, p, {}, 1)
+        # the layout of the measured Gear0 recording: six channels under a header, no time
+        # column (fs given), %.6g cells; channel 1 is analysed, the other five only checked
+        chans = [rng.standard_normal(N) * 10.0 ** rng.uniform(-1, 1.3) for _ in range(6)]
+        p = Path(d) / "six.csv"
+        p.write_text("chan1,chan13,chan14,chan15,chan20,chan28\n" + "\n".join(
+            ",".join(f"{c[i]:.6g}" for c in chans) for i in range(N)) + "\n")
+        report("6 channels, no time (Gear0 layout)", p, {"fs_hz": FS}, 0)
         gz = Path(d) / "rec.csv.gz"
-        gz.write_bytes(gzip.compress(p.read_bytes()))
+        gz.write_bytes(gzip.compress((Path(d) / "rec.csv").read_bytes()))
         ours, base = best_pair(lambda: read_recording(gz),
                                lambda: np.loadtxt(gz, delimiter=",", skiprows=1))
         print(f"{'same, .csv.gz':34s} {gz.stat().st_size / 1e6:5.2f} MB  read_recording"

@@ -394,24 +394,26 @@ def index_cells(buf, start, stop, delim, crlf, idx):  # pragma: no cover - compi
 
 
 @njit(cache=True, nogil=True)
-def convert_cells(buf, s, crlf, delim, ncols, idx, c0, c1, out, rows, row0):  # pragma: no cover
+def convert_cells(buf, s, crlf, delim, ncols, idx, c0, c1, out, rows, row0,  # pragma: no cover
+                  off):
     """Convert cells ``c0:c1`` (ends in ``idx``, from `index_cells`) into ``out``.
 
-    ``s`` is the first byte of cell ``c0``, which must start a row. ``out`` is column-major
-    (column j of row r at ``j * rows + r``, float64) and cell ``c0`` goes to row ``row0``.
-    ``buf`` must hold ``PAD`` readable bytes after the last cell. Returns ``(status, cell)``:
-    ``OK``, or ``FALLBACK`` and the cell that made it give up.
+    ``s`` is the first byte of cell ``c0``, which must start a row; cell ``c0`` is row
+    ``row0``. Column j of row r goes to ``out[off[j] + r]`` (``off[j]`` = slot x ``rows``: a
+    column-major array of the kept columns), or nowhere when ``off[j]`` < 0: such a cell is
+    only checked, not converted. ``buf`` must hold ``PAD`` readable bytes after the last cell.
+    Returns ``(status, cell)``: ``OK``, or ``FALLBACK`` and the cell that made it give up.
     """
     pow10 = _POW10
     pall = _POW10_ALL
     one = np.uint64(1)
     col = 0
     row = row0
-    k = row0
     for i in range(c0, c1):
         e = np.int64(_at(idx, i))
         n = e - s
         t = _at(buf, e)
+        k = _at(off, col)
         cm = _cell_mask(buf, s)
         end_bit = one << np.uint64(n & 63)
         lm = end_bit - one  # the cell's bytes
@@ -425,41 +427,42 @@ def convert_cells(buf, s, crlf, delim, ncols, idx, c0, c1, out, rows, row0):  # 
         neg = c == 45
         if (stray == 0 and (dots & (dots - one)) == 0 and n <= 32 and e >= _BACK
                 and np.uint64(nint + nfrac - 1) < np.uint64(MAX_DIGITS)):
-            if nint == 1:
-                ip = np.uint64(_at(buf, s + sg) - 48)
-            elif nint == 0:
-                ip = np.uint64(0)
-            else:
-                ip = _run_value(buf, s + sg, nint)
-            if nfrac <= 8:
-                fp = _top_value(_load_u64(buf, e - 8) & _at(_TOP, nfrac))
-            elif nfrac <= 16:
-                fp = (_top_value(_load_u64(buf, e - 16) & _at(_TOP, nfrac - 8)) * _IP10[8]
-                      + _top_value(_load_u64(buf, e - 8)))
-            else:
-                fp = ((_top_value(_load_u64(buf, e - 24) & _at(_TOP, nfrac - 16)) * _IP10[8]
-                       + _top_value(_load_u64(buf, e - 16))) * _IP10[8]
-                      + _top_value(_load_u64(buf, e - 8)))
-            mant = ip * _at(_IP10, nfrac) + fp
-            x = float(np.int64(mant)) / _at(pow10, nfrac)  # _value(mant, -nfrac), m = 0 too
+            if k >= 0:
+                if nint == 1:
+                    ip = np.uint64(_at(buf, s + sg) - 48)
+                elif nint == 0:
+                    ip = np.uint64(0)
+                else:
+                    ip = _run_value(buf, s + sg, nint)
+                if nfrac <= 8:
+                    fp = _top_value(_load_u64(buf, e - 8) & _at(_TOP, nfrac))
+                elif nfrac <= 16:
+                    fp = (_top_value(_load_u64(buf, e - 16) & _at(_TOP, nfrac - 8)) * _IP10[8]
+                          + _top_value(_load_u64(buf, e - 8)))
+                else:
+                    fp = ((_top_value(_load_u64(buf, e - 24) & _at(_TOP, nfrac - 16))
+                           * _IP10[8] + _top_value(_load_u64(buf, e - 16))) * _IP10[8]
+                          + _top_value(_load_u64(buf, e - 8)))
+                mant = ip * _at(_IP10, nfrac) + fp
+                x = float(np.int64(mant)) / _at(pow10, nfrac)  # _value(mant, -nfrac), m = 0 too
+                out[k + row] = -x if neg else x
         else:
             ok, neg, mant, exp10 = _bounded_cell(buf, s, e)
             if not ok:
                 return FALLBACK, i
-            x = _value(float(np.int64(mant)), exp10, pow10, pall)
-        out[k] = -x if neg else x
+            if k >= 0:
+                x = _value(float(np.int64(mant)), exp10, pow10, pall)
+                out[k + row] = -x if neg else x
         col += 1
         if col == ncols:
             if t == delim:
                 return FALLBACK, i
             col = 0
             row += 1
-            k = row
             s = e + 1 + crlf
         else:
             if t != delim:
                 return FALLBACK, i
-            k += rows
             s = e + 1
     return OK, c1
 
@@ -545,10 +548,12 @@ def wait_at_least(ctl, slot, value, cycles):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def convert_shared(buf, crlf, delim, ncols, idx, out, rows, chunk_rows, ctl):  # pragma: no cover
+def convert_shared(buf, crlf, delim, ncols, idx, out, rows, off, chunk_rows,  # pragma: no cover
+                   ctl):
     """Take chunks of ``chunk_rows`` rows of the cells in ``idx`` off ``ctl[NEXT]`` and convert
-    them (`convert_cells`) until none is left; counts each finished chunk in ``ctl[DONE]`` and
-    a failed one in ``ctl[FAILED]``. Several threads may run it on the same arguments."""
+    them (`convert_cells`, same ``out``/``rows``/``off``) until none is left; counts each
+    finished chunk in ``ctl[DONE]`` and a failed one in ``ctl[FAILED]``. Several threads may
+    run it on the same arguments."""
     per = chunk_rows * ncols
     while True:
         c0 = _atomic_add(ctl, NEXT, 1) * per
@@ -558,7 +563,7 @@ def convert_shared(buf, crlf, delim, ncols, idx, out, rows, chunk_rows, ctl):  #
         s = 0 if c0 == 0 else np.int64(idx[c0 - 1]) + 1 + crlf
         if _atomic_load(ctl, FAILED) == 0:
             status, _ = convert_cells(buf, s, crlf, delim, ncols, idx, c0, c1, out, rows,
-                                      c0 // ncols)
+                                      c0 // ncols, off)
             if status != OK:
                 _atomic_add(ctl, FAILED, 1)
         _atomic_add(ctl, DONE, 1)

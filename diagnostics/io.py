@@ -159,21 +159,21 @@ def read_recording(source: str | Path | bytes, *, filename: str | None = None,
         if fs_hz is None and meta.get("fs_hz") is not None:
             fs_hz = float(meta["fs_hz"])
         warnings: list[str] = []
-        if lname.endswith(".wav"):
-            scale = wav_scale if wav_scale is not None else float(meta.get("wav_scale", 1.0))
-            data, fs_wav = _read_wav(raw, scale)
-            names, fs_t = None, fs_wav
-        elif lname.endswith(".npy"):
-            data, names, fs_t = _read_npy(raw), None, None
+        if lname.endswith(".wav") or lname.endswith(".npy"):
+            if lname.endswith(".wav"):
+                scale = wav_scale if wav_scale is not None else float(meta.get("wav_scale", 1.0))
+                data, fs_t = _read_wav(raw, scale)
+            else:
+                data, fs_t = _read_npy(raw), None
+            names = [f"ch{i}" for i in range(data.shape[1])]
+            col = _choose_channel(channel, names)
+            x = data[:, col]
         else:
-            data, names, fs_t = _read_csv(raw, warnings, job)
+            x, names, col, fs_t = _read_csv(raw, warnings, job, channel)
     finally:
         _release(job)
-    if names is None:
-        names = [f"ch{i}" for i in range(data.shape[1])]
     fs = _choose_fs(fs_hz, fs_t, warnings)
-    col = _choose_channel(channel, names)
-    x = np.ascontiguousarray(data[:, col], dtype=np.float64)
+    x = np.ascontiguousarray(x, dtype=np.float64)
     if UNITS[units] != 1.0:
         x = x * UNITS[units]
     check_signal(x, channel=names[col])
@@ -222,7 +222,11 @@ def _is_number(tok: str) -> bool:
 
 
 def _read_csv(raw: bytes, warnings: list[str], job: _Job | None = None,
-              ) -> tuple[np.ndarray, list[str] | None, float | None]:
+              channel: str | int | None = None,
+              ) -> tuple[np.ndarray, list[str], int, float | None]:
+    """The chosen channel of a CSV file: ``(samples, channel names, its index, fs from the
+    time column or None)``. With a header the time column and the channel are known before
+    the body is parsed, so the other channels' cells are only checked, not converted."""
     if raw.startswith(b"\xef\xbb\xbf"):
         raw = raw[3:]
     lo, hi = _stripped(raw)  # offsets, not a copy of the file
@@ -244,36 +248,38 @@ def _read_csv(raw: bytes, warnings: list[str], job: _Job | None = None,
         body = memoryview(bytes(body).replace(b",", b"."))  # decimal comma
     if not body:
         raise RecordingError(msg_empty())
-    data = _parse_body(body, delim, ncols, cells if header else None, line0, job)
-    rows = data.shape[0]
-    names = list(cells) if header else None
-    tcol = None
     if header:
         low = [c.lower() for c in cells]
-        for tn in TIME_NAMES:
-            if tn in low:
-                tcol = low.index(tn)
-                break
-    elif ncols >= 2 and rows >= 3:
-        d = np.diff(data[:, 0])
-        med = float(np.median(d))
-        if med > 0 and (d > 0).all() and np.abs(d - med).max() <= JITTER_REL * med:
-            tcol = 0
-            warnings.append("no header: column 1 taken as time in s (it increases uniformly)")
-    fs_t = None
-    if tcol is not None:
-        fs_t = _fs_from_time(data[:, tcol], names[tcol] if names else "column 1", line0)
-        keep = [i for i in range(ncols) if i != tcol]
-        if not keep:
+        tcol = next((low.index(tn) for tn in TIME_NAMES if tn in low), None)
+        chans = [i for i in range(ncols) if i != tcol]
+        if not chans:
             raise RecordingError("the file holds only a time column: add an acceleration column")
-        # a slice keeps the channels views (no copy) when the time column is first or last
-        data = data[:, keep[0]:keep[-1] + 1] if keep[-1] - keep[0] == len(keep) - 1 else \
-            data[:, keep]
-        if names is not None:
-            names = [names[i] for i in keep]
-    if data.shape[0] == 0:
+        names = [cells[i] for i in chans]
+        chosen = _choose_channel(channel, names)
+        keep = sorted({chans[chosen]} | ({tcol} if tcol is not None else set()))
+        data = _parse_body(body, delim, ncols, cells, line0, job, keep)
+        x = data[:, keep.index(chans[chosen])]
+        t = data[:, keep.index(tcol)] if tcol is not None else None
+        tname = cells[tcol] if tcol is not None else ""
+    else:
+        data = _parse_body(body, delim, ncols, None, line0, job)
+        t, tname = None, "column 1"
+        if ncols >= 2 and data.shape[0] >= 3:
+            d = np.diff(data[:, 0])
+            med = float(np.median(d))
+            if med > 0 and (d > 0).all() and np.abs(d - med).max() <= JITTER_REL * med:
+                t = data[:, 0]
+                warnings.append("no header: column 1 taken as time in s (it increases uniformly)")
+        chans = list(range(1 if t is not None else 0, ncols))
+        if not chans:
+            raise RecordingError("the file holds only a time column: add an acceleration column")
+        names = [f"ch{i}" for i in range(len(chans))]
+        chosen = _choose_channel(channel, names)
+        x = data[:, chans[chosen]]
+    fs_t = _fs_from_time(t, tname, line0) if t is not None else None
+    if x.size == 0:
         raise RecordingError(msg_empty())
-    return data, names, fs_t
+    return x, names, chosen, fs_t
 
 
 _SPACE = frozenset(b" \t\n\r\x0b\x0c")  # what bytes.strip() removes
@@ -338,7 +344,8 @@ def _help(job: _Job) -> None:
 
 
 def _parse_body(body: bytes | memoryview, delim: str, ncols: int, names: list[str] | None,
-                line0: int, job: _Job | None = None) -> np.ndarray:
+                line0: int, job: _Job | None = None, keep: list[int] | None = None,
+                ) -> np.ndarray:
     """Parse the table body with the compiled kernels; a fault becomes a one-line refusal.
 
     The fast kernels take the common case, reading the body in place: they load up to 64
@@ -349,8 +356,10 @@ def _parse_body(body: bytes | memoryview, delim: str, ncols: int, names: list[st
     ``SPLIT_BYTES`` has a helper thread (``job``, woken by the caller before it read the
     file, or here) take chunks too once it is up (the kernels release the GIL). Anything the
     fast kernels do not take (long mantissas, large exponents, spaces, blank lines, faults)
-    is parsed again by the general kernel, which also words the refusal.
+    is parsed again by the general kernel, which also words the refusal. Returns the columns
+    ``keep`` (all by default), shape (rows, len(keep)); the others are only checked.
     """
+    keep = list(range(ncols)) if keep is None else keep
     view = memoryview(body).cast("B")
     n = len(view)
     buf = np.frombuffer(view, dtype=np.uint8)
@@ -366,28 +375,30 @@ def _parse_body(body: bytes | memoryview, delim: str, ncols: int, names: list[st
                 and head.size % ncols == 0 and rest.size % ncols == 0):
             rows_head = head.size // ncols
             rows = rows_head + rest.size // ncols
-            out = np.empty(ncols * rows)
-            args = (buf, crlf, ord(delim), ncols, head, out, rows, CHUNK_ROWS)
+            out = np.empty(len(keep) * rows)
+            at = np.full(ncols, -1, dtype=np.int64)  # where each kept column starts in `out`
+            at[keep] = np.arange(len(keep)) * rows
+            args = (buf, crlf, ord(delim), ncols, head, out, rows, at, CHUNK_ROWS)
             ctl = job.ctl if job is not None else np.zeros(4, dtype=np.int64)
             if job is not None:
                 job.args = args
                 ctl[READY] = 1
             convert_shared(*args, ctl)
             tail_ok = convert_cells(tail, 0, crlf, ord(delim), ncols, rest, 0, rest.size, out,
-                                    rows, rows_head)[0] == OK
+                                    rows, rows_head, at)[0] == OK
             chunks = -(-rows_head // CHUNK_ROWS)
             if (job is not None and job.future is not None
                     and wait_at_least(ctl, DONE, chunks, SPIN_CYCLES) < chunks):
                 job.future.result()  # the helper is mid-chunk and slow: wait on the OS
             if tail_ok and ctl[FAILED] == 0:
-                return out.reshape(ncols, rows).T
+                return out.reshape(len(keep), rows).T
     finally:
         _release(job)
     data, (status, _rows, bad_row, bad_col, off) = _parse_chunk(buf, delim, ncols)
     if status != OK:
         _raise_parse_error(bytes(view), status, bad_row, bad_col, off, delim, ncols, names,
                            line0)
-    return data
+    return data if len(keep) == ncols else data[:, keep]
 
 
 def _line_start_before(view: memoryview, pos: int) -> int:

@@ -226,7 +226,7 @@ def test_fast_kernel_and_its_two_halves_give_the_general_kernels_doubles(fmt, eo
     assert cells == 2 * n
     out = np.empty(2 * n)
     status, done = convert_cells(buf, 0, int(eol == "\r\n"), ord(","), 2, idx, 0, cells, out,
-                                 n, 0)
+                                 n, 0, np.array([0, n]))
     assert (status, done) == (OK, 2 * n)  # the fast path took it all (no silent fallback)
     assert_array_equal(out.reshape(2, n).T, _general(body, 2))
     small = body[:body.index(b"\n", 4000) + 1]  # one thread
@@ -339,7 +339,7 @@ def test_rows_are_shared_in_chunks_and_a_failed_chunk_is_counted():
     out = np.full(2 * rows, np.nan)
     ctl = np.zeros(4, dtype=np.int64)
     ctl[NEXT] = 1  # another thread already took chunk 0
-    convert_shared(buf, 0, ord(","), 2, idx, out, rows, 1024, ctl)
+    convert_shared(buf, 0, ord(","), 2, idx, out, rows, np.array([0, rows]), 1024, ctl)
     assert ctl[DONE] == 4 and ctl[FAILED] == 0 and ctl[NEXT] == 6
     table = out.reshape(2, rows).T
     assert np.isnan(table[:1024]).all()  # chunk 0 left to its taker, nothing else
@@ -348,7 +348,7 @@ def test_rows_are_shared_in_chunks_and_a_failed_chunk_is_counted():
     bad[len(body) // 2 + bad[len(body) // 2:].index(b",") + 1] = ord("x")
     buf = np.frombuffer(bytes(bad) + bytes(PAD), dtype=np.uint8)
     ctl = np.zeros(4, dtype=np.int64)
-    convert_shared(buf, 0, ord(","), 2, idx, out, rows, 1024, ctl)
+    convert_shared(buf, 0, ord(","), 2, idx, out, rows, np.array([0, rows]), 1024, ctl)
     assert ctl[FAILED] == 1 and ctl[DONE] == 5
 
 
@@ -360,3 +360,25 @@ def test_a_helper_that_never_comes_leaves_the_whole_body_to_the_caller(monkeypat
     body = b"".join(b"%.8f,%.6g\n" % (i / FS, np.cos(i)) for i in range(40000))
     assert len(body) > dio.SPLIT_BYTES
     assert_array_equal(dio._parse_body(body, ",", 2, None, 1), _general(body, 2))
+
+
+def test_only_the_time_column_and_the_chosen_channel_are_converted_but_all_are_checked():
+    """With a header, the time column and the chosen channel are known before the body is
+    parsed: the kept columns come out as the general kernel's, and a bad cell in a channel
+    that is not analysed still refuses the file at its exact line and column."""
+    from diagnostics.io import _parse_body
+    rows = 3000
+    cols = [RNG.standard_normal(rows) for _ in range(4)]
+    raw = _csv(cols=tuple(cols))
+    body = raw[raw.index(b"\n") + 1:]
+    assert_array_equal(_parse_body(body, ",", 5, None, 2, keep=[0, 3]),
+                       _general(body, 5)[:, [0, 3]])
+    rec = read_recording(raw, filename="r.csv", channel="acc2")
+    assert_array_equal(rec.signal, _general(body, 5)[:, 3])
+    assert rec.channels == ["acc0", "acc1", "acc2", "acc3"] and rec.fs_hz == pytest.approx(FS)
+    lines = raw.split(b"\n")
+    cells = lines[1500].split(b",")
+    cells[4] = b"1.2.3"
+    lines[1500] = b",".join(cells)
+    with pytest.raises(RecordingError, match="line 1501, column `acc3`: cell `1.2.3` is not a"):
+        read_recording(b"\n".join(lines), filename="r.csv", channel="acc0")
