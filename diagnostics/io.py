@@ -3,10 +3,12 @@
 CSV: optional header, optional time column (``time``, ``time_s``, ``t``), ``,`` ``;`` or tab
 separated (``;`` files may use a decimal comma), one or more acceleration channels. The body is
 parsed by compiled kernels (:mod:`diagnostics._csvparse`): cell ends from byte masks, cells
-converted independently into column-major channels, rows shared with a helper thread for large
-bodies. ``bench/bench_io.py`` prints the speed against ``numpy.loadtxt`` (on the 2-core machines
-seen: 4-6x for 8-9 digit cells and 8-13x for 17-digit cells; the issue's 10x is not reached for
-the short cells). The sampling rate comes from the
+converted independently into column-major channels (with a header, only the time column and the
+chosen channel; the other cells are checked), rows shared with a helper thread for large bodies.
+``bench/bench_io.py`` prints the speed against ``numpy.loadtxt`` (on the 2-core machines seen:
+4-6x for time plus one channel of 8-9 digit cells, 8-13x for 17-digit cells, 11-12x for the
+six-channel layout of the measured Gear0 file; the issue's 10x is not reached for the first).
+The sampling rate comes from the
 time column (jitter tolerated; gaps and non-increasing time refused) or from ``fs_hz`` or the
 sidecar ``FILE.json`` (``{"rpm":..,"torque_nm":..,"fs_hz":..,"asset":..}``).
 
