@@ -49,6 +49,12 @@ from diagnostics._csvparse import (
 )
 from diagnostics.validate import RecordingError, check_signal, msg_empty
 
+try:  # ISA-L's inflate: the same API as zlib/gzip, about 3x faster
+    from isal import igzip as _GZIP
+    from isal import isal_zlib as _ZLIB
+except ImportError:  # pragma: no cover - isal is a dependency; zlib is the fallback
+    _GZIP, _ZLIB = gzip, zlib
+
 # what scipy.io.wavfile raises on truncated or inconsistent headers
 _WAV_FAULTS = (ValueError, EOFError, struct.error, ZeroDivisionError, OverflowError, IndexError,
                UnboundLocalError, KeyError)  # UnboundLocalError: a RIFF/WAVE file without `fmt `
@@ -197,18 +203,25 @@ def _read_sidecar(path: Path) -> dict[str, Any]:
 
 
 def _gunzip(raw: bytes, limit: int, name: str) -> bytes:
-    """Decompress with a hard limit on the output size (gzip-bomb guard)."""
-    d = zlib.decompressobj(16 + zlib.MAX_WBITS)
+    """Decompress with a hard limit on the output size (gzip-bomb guard). Uses ISA-L
+    (``isal``, about 3x zlib's speed on the measured recordings) where it is installed."""
+    d = _ZLIB.decompressobj(16 + _ZLIB.MAX_WBITS)
     try:
         out = d.decompress(raw, limit + 1)
-    except zlib.error as exc:
+    except _ZLIB.error as exc:
         raise RecordingError(f"`{name}` is not a valid gzip file ({exc})") from None
     if len(out) > limit or d.unconsumed_tail:
         raise RecordingError(
             f"`{name}` decompresses to more than the {limit}-byte limit: refused")
+    if not d.eof:
+        raise RecordingError(
+            f"`{name}` is truncated: its gzip stream ends early; send the whole file")
     if d.unused_data:  # a multi-member gzip file: fall back to the stream reader, still limited
-        with gzip.GzipFile(fileobj=io.BytesIO(raw)) as fh:
-            out = fh.read(limit + 1)
+        try:
+            with _GZIP.GzipFile(fileobj=io.BytesIO(raw)) as fh:
+                out = fh.read(limit + 1)
+        except (OSError, EOFError, _ZLIB.error) as exc:
+            raise RecordingError(f"`{name}` is not a valid gzip file ({exc})") from None
         if len(out) > limit:
             raise RecordingError(
                 f"`{name}` decompresses to more than the {limit}-byte limit: refused")

@@ -100,6 +100,25 @@ def test_sidecar_gives_fs(tmp_path):
     assert read_recording(p).fs_hz == 5000.0
 
 
+def test_multi_member_and_broken_gzip():
+    """Two gzip members (``cat a.gz b.gz``) read as one file; a corrupt one is refused with
+    its reason and a truncated one (which inflates without an error) as truncated, whichever
+    inflater (ISA-L or zlib) is installed."""
+    raw = _csv()
+    cut = raw.index(b"\n", len(raw) // 2) + 1
+    both = gzip.compress(raw[:cut]) + gzip.compress(raw[cut:])
+    rec = read_recording(both, filename="r.csv.gz")
+    assert_array_equal(rec.signal, read_recording(raw, filename="r.csv").signal)
+    bad = bytearray(gzip.compress(raw))
+    bad[len(bad) // 2: len(bad) // 2 + 16] = b"\xff" * 16
+    with pytest.raises(RecordingError, match=r"^`r\.csv\.gz` is not a valid gzip file \("):
+        read_recording(bytes(bad), filename="r.csv.gz")
+    with pytest.raises(RecordingError) as e:
+        read_recording(gzip.compress(raw)[:-100], filename="r.csv.gz")  # an upload cut short
+    assert str(e.value) == ("`r.csv.gz` is truncated: its gzip stream ends early; send the"
+                            " whole file")
+
+
 def test_gzip_bomb_is_refused():
     bomb = gzip.compress(b"0\n" * 5_000_000)  # 10 MB of zeros compresses to ~10 kB
     with pytest.raises(RecordingError) as e:
