@@ -1,9 +1,10 @@
 """CSV reader speed: ``read_recording`` vs ``numpy.loadtxt`` on the same 2 s / 25.6 kHz file.
 
 Target (issue 4): >= 10x faster than numpy.loadtxt. Prints the best-of-N times and the ratio,
-both measured in this run on this machine, in alternating rounds, for three layouts: time and
-one channel with short (8-9 digit) cells, the same with 17-digit cells, and six channels under
-a header without a time column (the measured Gear0 recording's layout).
+both measured in this run on this machine, in alternating rounds, for four layouts: time and
+one channel with short (8-9 digit) cells, the same with 17-digit cells, six channels under a
+header without a time column (the measured Gear0 recording's layout), and time plus six
+channels. With a header only the time column and the analysed channel are converted.
 """
 
 from __future__ import annotations
@@ -72,6 +73,10 @@ def main() -> None:
         p.write_text("chan1,chan13,chan14,chan15,chan20,chan28\n" + "\n".join(
             ",".join(f"{c[i]:.6g}" for c in chans) for i in range(N)) + "\n")
         report("6 channels, no time (Gear0 layout)", p, {"fs_hz": FS}, 0)
+        p = Path(d) / "seven.csv"
+        p.write_text("time_s,a1,a2,a3,a4,a5,a6\n" + "\n".join(
+            f"{t[i]:.8f}," + ",".join(f"{c[i]:.6g}" for c in chans) for i in range(N)) + "\n")
+        report("time + 6 channels", p, {}, 1)
         gz = Path(d) / "rec.csv.gz"
         gz.write_bytes(gzip.compress((Path(d) / "rec.csv").read_bytes()))
         ours, base = best_pair(lambda: read_recording(gz),
