@@ -401,3 +401,18 @@ def test_only_the_time_column_and_the_chosen_channel_are_converted_but_all_are_c
     lines[1500] = b",".join(cells)
     with pytest.raises(RecordingError, match="line 1501, column `acc3`: cell `1.2.3` is not a"):
         read_recording(b"\n".join(lines), filename="r.csv", channel="acc0")
+
+
+def test_concurrent_callers_share_the_one_helper_thread():
+    """Several threads (the API's worker pool) parsing large bodies at once each get their own
+    rows back: jobs queue on the one helper, and no caller waits for another's."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from diagnostics.io import SPLIT_BYTES, _parse_body
+    bodies = [b"".join(b"%.8f,%.6g\n" % (i / FS, np.sin(i * (k + 1))) for i in range(30000))
+              for k in range(4)]
+    assert min(map(len, bodies)) > SPLIT_BYTES
+    with ThreadPoolExecutor(4) as pool:
+        got = list(pool.map(lambda b: _parse_body(b, ",", 2, None, 1), bodies * 3))
+    for body, data in zip(bodies * 3, got, strict=True):
+        assert_array_equal(data, _general(body, 2))
