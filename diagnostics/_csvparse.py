@@ -344,33 +344,39 @@ def _top_value(w):  # pragma: no cover - compiled
 def index_cells(buf, start, stop, delim, crlf, idx):  # pragma: no cover - compiled
     """End offsets of the cells of ``buf[start:stop]`` into ``idx``; returns their number.
 
-    A cell ends at the delimiter or at the line end (``\n``, or the ``\r`` of ``\r\n`` when
-    ``crlf``); a last line without a line end ends at ``stop``. ``start`` must be a line
-    start, ``buf`` must hold ``PAD`` readable bytes after ``stop`` and ``idx`` room for
-    ``(stop - start) // 2 + PAD`` entries. Returns -1 (give up) on an empty cell (a blank
-    line, two delimiters in a row, a delimiter at a line end) or a line end of the other kind.
+    A cell ends at the delimiter or at the line end (``\\n``, or the ``\\r`` of ``\\r\\n`` when
+    ``crlf``); a last line without a line end ends at ``stop``; blank lines end nothing
+    (`convert_cells` steps over them). ``start`` must be a line start, ``buf`` must hold
+    ``PAD`` readable bytes after ``stop`` and ``idx`` room for ``(stop - start) // 2 + PAD``
+    entries. Returns -1 (give up) on an empty cell (two delimiters in a row, a delimiter at a
+    line's start or end) or a line end of the other kind.
     """
     one = np.uint64(1)
     full = ~np.uint64(0)
     p = 0
-    carry = one  # the byte before `start` ended a line
+    carry = one  # the byte before `start` ended a line (or a cell)
+    lf_carry = one  # ... and was a \n
     cr_carry = np.uint64(0)
     b = start
     while b < stop:
         keep = full if stop - b >= 64 else (one << np.uint64(stop - b)) - one
         m_cr = _eq_mask(buf, b, 13) & keep
         m_lf = _eq_mask(buf, b, 10) & keep
+        after_lf = (m_lf << one) | lf_carry
+        lf_carry = m_lf >> np.uint64(63)
         if crlf:
             if m_lf != ((m_cr << one) | cr_carry) & keep:
                 return -1
             cr_carry = m_cr >> np.uint64(63)
-            m = (_eq_mask(buf, b, delim) & keep) | m_cr
-            adj = m | m_lf  # a cell starts after its \n
+            blank = m_cr & after_lf  # the \r of a blank line
+            m = (_eq_mask(buf, b, delim) & keep) | (m_cr & ~blank)
+            adj = m | m_lf | blank  # a cell starts after a \n
         else:
             if m_cr != 0:
                 return -1
-            m = (_eq_mask(buf, b, delim) & keep) | m_lf
-            adj = m
+            blank = m_lf & after_lf  # the \n of a blank line
+            m = (_eq_mask(buf, b, delim) & keep) | (m_lf & ~blank)
+            adj = m | blank
         if m & ((adj << one) | carry) != 0:
             return -1
         carry = adj >> np.uint64(63)
@@ -398,8 +404,8 @@ def convert_cells(buf, s, crlf, delim, ncols, idx, c0, c1, out, rows, row0,  # p
                   off):
     """Convert cells ``c0:c1`` (ends in ``idx``, from `index_cells`) into ``out``.
 
-    ``s`` is the first byte of cell ``c0``, which must start a row; cell ``c0`` is row
-    ``row0``. Column j of row r goes to ``out[off[j] + r]`` (``off[j]`` = slot x ``rows``: a
+    ``s`` is the first byte of cell ``c0``, which must start a row (blank lines before it and
+    between rows are stepped over); cell ``c0`` is row ``row0``. Column j of row r goes to ``out[off[j] + r]`` (``off[j]`` = slot x ``rows``: a
     column-major array of the kept columns), or nowhere when ``off[j]`` < 0: such a cell is
     only checked, not converted. ``buf`` must hold ``PAD`` readable bytes after the last cell.
     Returns ``(status, cell)``: ``OK``, or ``FALLBACK`` and the cell that made it give up.
@@ -407,6 +413,9 @@ def convert_cells(buf, s, crlf, delim, ncols, idx, c0, c1, out, rows, row0,  # p
     pow10 = _POW10
     pall = _POW10_ALL
     one = np.uint64(1)
+    blank = 13 if crlf else 10  # the first byte of a blank line
+    while _at(buf, s) == blank:
+        s += 1 + crlf
     col = 0
     row = row0
     for i in range(c0, c1):
@@ -460,6 +469,8 @@ def convert_cells(buf, s, crlf, delim, ncols, idx, c0, c1, out, rows, row0,  # p
             col = 0
             row += 1
             s = e + 1 + crlf
+            while _at(buf, s) == blank:
+                s += 1 + crlf
         else:
             if t != delim:
                 return FALLBACK, i

@@ -416,3 +416,29 @@ def test_concurrent_callers_share_the_one_helper_thread():
         got = list(pool.map(lambda b: _parse_body(b, ",", 2, None, 1), bodies * 3))
     for body, data in zip(bodies * 3, got, strict=True):
         assert_array_equal(data, _general(body, 2))
+
+
+@pytest.mark.parametrize("eol", ["\n", "\r\n"])
+def test_blank_lines_stay_on_the_fast_path(eol):
+    """Blank lines (single and in runs, across 64-byte blocks and at the cut before the
+    copied tail) are stepped over by the fast kernels, which give the general kernel's rows
+    without handing over."""
+    from diagnostics._csvparse import OK, PAD, convert_cells, index_cells
+    from diagnostics.io import _parse_body
+    rows = [f"{i / FS:.8f},{np.sin(i):.6g}" for i in range(3000)]
+    text = ""
+    for i, r in enumerate(rows):
+        text += r + eol * (1 + (i % 7 == 3) + 2 * (i % 29 == 5))
+    body = (text + eol * 3 + rows[0] + eol).encode()  # a run of blank lines near the end
+    expect = _general(body, 2)
+    assert expect.shape == (3001, 2)
+    assert_array_equal(_parse_body(body, ",", 2, None, 1), expect)
+    crlf = int(eol == "\r\n")
+    buf = np.frombuffer(body + bytes(PAD), dtype=np.uint8)
+    idx = np.empty(len(body) // 2 + PAD, dtype=np.int32)
+    cells = index_cells(buf, 0, len(body), ord(","), crlf, idx)
+    assert cells == 2 * 3001
+    out = np.empty(2 * 3001)
+    assert convert_cells(buf, 0, crlf, ord(","), 2, idx, 0, cells, out, 3001, 0,
+                         np.array([0, 3001]))[0] == OK
+    assert_array_equal(out.reshape(2, 3001).T, expect)
