@@ -299,8 +299,15 @@ def _digit_run(buf, pos, mant):  # pragma: no cover - compiled
 
 @njit(nogil=True)
 def _bounded_cell(buf, s, e):  # pragma: no cover - compiled
-    """Scalar parse of the cell ``buf[s:e]`` (exponents, long cells): (ok, neg, mantissa,
-    exp10); not ok for anything ``parse_table`` would treat differently."""
+    """Scalar parse of the cell ``buf[s:e]`` (exponents, long cells, spaces around the
+    number): (ok, neg, mantissa, exp10); not ok for anything ``parse_table`` would treat
+    differently."""
+    while s < e and buf[s] == 32:
+        s += 1
+    while e > s and buf[e - 1] == 32:
+        e -= 1
+    if s == e:
+        return False, False, np.uint64(0), 0
     c = buf[s]
     neg = c == 45
     pos = s + 1 if (c == 45 or c == 43) else s
@@ -405,9 +412,10 @@ def convert_cells(buf, s, crlf, delim, ncols, idx, c0, c1, out, rows, row0,  # p
     """Convert cells ``c0:c1`` (ends in ``idx``, from `index_cells`) into ``out``.
 
     ``s`` is the first byte of cell ``c0``, which must start a row (blank lines before it and
-    between rows are stepped over); cell ``c0`` is row ``row0``. Column j of row r goes to ``out[off[j] + r]`` (``off[j]`` = slot x ``rows``: a
-    column-major array of the kept columns), or nowhere when ``off[j]`` < 0: such a cell is
-    only checked, not converted. ``buf`` must hold ``PAD`` readable bytes after the last cell.
+    between rows are stepped over); cell ``c0`` is row ``row0``. Column j of row r goes to
+    ``out[off[j] + r]`` (``off[j]`` = slot x ``rows``: a column-major array of the kept
+    columns), or nowhere when ``off[j]`` < 0: such a cell is only checked, not converted.
+    ``buf`` must hold ``PAD`` readable bytes after the last cell.
     Returns ``(status, cell)``: ``OK``, or ``FALLBACK`` and the cell that made it give up.
     """
     pow10 = _POW10

@@ -323,7 +323,7 @@ def _general_or_error(body: bytes, ncols: int):
 
 
 _TOKENS = ["0.5", "-12.25", "+3", "7.", "-.5", "1e-05", "123456789.123456789", "9" * 20, "x",
-           "", " 1", "1.2.3", "-", "0.000100438"]
+           "", " 1", "2.5  ", " -1e-3 ", " ", "1 2", "1.2.3", "-", "0.000100438"]
 
 
 @given(cells=st.lists(st.sampled_from(_TOKENS), min_size=2, max_size=120),
@@ -442,3 +442,17 @@ def test_blank_lines_stay_on_the_fast_path(eol):
     assert convert_cells(buf, 0, crlf, ord(","), 2, idx, 0, cells, out, 3001, 0,
                          np.array([0, 3001]))[0] == OK
     assert_array_equal(out.reshape(2, 3001).T, expect)
+
+
+def test_spaces_around_numbers_stay_on_the_fast_path():
+    """``1.5, 2.5`` (a space after the delimiter, as some exports write): those cells take the
+    scalar path cell by cell, the body does not go back to the general kernel."""
+    from diagnostics._csvparse import OK, PAD, convert_cells, index_cells
+    body = b"".join(b"%.8f, %.6g \n" % (i / FS, np.cos(i)) for i in range(2000))
+    buf = np.frombuffer(body + bytes(PAD), dtype=np.uint8)
+    idx = np.empty(len(body) // 2 + PAD, dtype=np.int32)
+    cells = index_cells(buf, 0, len(body), ord(","), 0, idx)
+    out = np.empty(cells)
+    assert convert_cells(buf, 0, 0, ord(","), 2, idx, 0, cells, out, 2000, 0,
+                         np.array([0, 2000]))[0] == OK
+    assert_array_equal(out.reshape(2, 2000).T, _general(body, 2))
