@@ -370,7 +370,7 @@ def _parse_body(body: bytes | memoryview, delim: str, ncols: int, names: list[st
     time, into one column-major array (each channel contiguous). A body of at least
     ``SPLIT_BYTES`` has a helper thread (``job``, woken by the caller before it read the
     file, or here) take chunks too once it is up (the kernels release the GIL). Anything the
-    fast kernels do not take (long mantissas, large exponents, spaces, blank lines, faults)
+    fast kernels do not take (over 18 digits, |exponent| > 999, mixed line ends, faults)
     is parsed again by the general kernel, which also words the refusal. Returns the columns
     ``keep`` (all by default), shape (rows, len(keep)); the others are only checked.
     """
