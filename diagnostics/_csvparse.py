@@ -166,14 +166,25 @@ _TOP = np.array([0] + [2**64 - 2 ** (8 * (8 - k)) for k in range(1, 9)], dtype=n
 _BACK = 24  # bytes `convert_cells` reads before a cell's end (three words)
 
 
+def _element_ptr(context, builder, signature, args):
+    """Pointer to element ``args[1]`` of the array ``args[0]`` (codegen of the intrinsics)."""
+    ary = context.make_array(signature.args[0])(context, builder, args[0])
+    return builder.gep(ary.data, [args[1]])
+
+
+def _llvm_function(builder, name, ret):
+    """The LLVM intrinsic ``name`` (no arguments, returning ``ret``), declared once a module."""
+    return builder.module.globals.get(name) or ir.Function(
+        builder.module, ir.FunctionType(ret, []), name=name)
+
+
 @intrinsic
 def _load_u64(typingctx, arr, idx):  # pragma: no cover - compiled
     """Unaligned little-endian 64-bit load of ``arr[idx:idx + 8]`` (a uint8 array)."""
     sig = types.uint64(arr, idx)
 
     def codegen(context, builder, signature, args):
-        ary = context.make_array(signature.args[0])(context, builder, args[0])
-        ptr = builder.gep(ary.data, [args[1]])
+        ptr = _element_ptr(context, builder, signature, args)
         return builder.load(builder.bitcast(ptr, ir.IntType(64).as_pointer()), align=1)
 
     return sig, codegen
@@ -185,8 +196,7 @@ def _at(typingctx, arr, idx):  # pragma: no cover - compiled
     sig = arr.dtype(arr, idx)
 
     def codegen(context, builder, signature, args):
-        ary = context.make_array(signature.args[0])(context, builder, args[0])
-        return builder.load(builder.gep(ary.data, [args[1]]))
+        return builder.load(_element_ptr(context, builder, signature, args))
 
     return sig, codegen
 
@@ -203,10 +213,9 @@ def _popcount(typingctx, x):  # pragma: no cover - compiled
 
 
 def _vector_load(context, builder, signature, args, n):
-    ary = context.make_array(signature.args[0])(context, builder, args[0])
-    ptr = builder.gep(ary.data, [args[1]])
     vty = ir.VectorType(ir.IntType(8), n)
-    return builder.load(builder.bitcast(ptr, vty.as_pointer()), align=1)
+    return builder.load(builder.bitcast(_element_ptr(context, builder, signature, args),
+                                        vty.as_pointer()), align=1)
 
 
 @intrinsic
@@ -258,13 +267,20 @@ def _n_digits(v):  # pragma: no cover - compiled
 
 
 @njit(inline="always")
+def _top_value(w):  # pragma: no cover - compiled
+    """Value of the digit bytes of ``w`` (its low bytes zeroed are leading zeros): the low
+    nibble of an ASCII digit is its value, combined pairwise with three multiplies."""
+    w = ((w & np.uint64(0x0F0F0F0F0F0F0F0F)) * np.uint64(2561)) >> np.uint64(8)
+    w = ((w & np.uint64(0x00FF00FF00FF00FF)) * np.uint64(6553601)) >> np.uint64(16)
+    return ((w & np.uint64(0x0000FFFF0000FFFF)) * np.uint64(42949672960001)) >> np.uint64(32)
+
+
+@njit(inline="always")
 def _digits_value(v, k):  # pragma: no cover - compiled
-    """Value of the first ``k`` (0-8) digit bytes of ``v`` (SWAR, three multiplies)."""
+    """Value of the first ``k`` (0-8) digit bytes of ``v``: moved to the top of the word (two
+    shifts, as one shift by 64 is undefined) and read by `_top_value`."""
     sh = np.uint64(8 * (8 - k))
-    d = (v - np.uint64(0x3030303030303030)) << (sh >> np.uint64(1)) << (sh - (sh >> np.uint64(1)))
-    d = ((d & np.uint64(0x0F0F0F0F0F0F0F0F)) * np.uint64(2561)) >> np.uint64(8)
-    d = ((d & np.uint64(0x00FF00FF00FF00FF)) * np.uint64(6553601)) >> np.uint64(16)
-    return ((d & np.uint64(0x0000FFFF0000FFFF)) * np.uint64(42949672960001)) >> np.uint64(32)
+    return _top_value(v << (sh >> np.uint64(1)) << (sh - (sh >> np.uint64(1))))
 
 
 @njit(inline="always")
@@ -336,15 +352,6 @@ def _bounded_cell(buf, s, e):  # pragma: no cover - compiled
             return False, neg, mant, 0
         exp10 += -ee if eneg else ee
     return True, neg, mant, exp10
-
-
-@njit(inline="always")
-def _top_value(w):  # pragma: no cover - compiled
-    """Value of the digit bytes of ``w`` (its low bytes zeroed are leading zeros): the low
-    nibble of an ASCII digit is its value, combined pairwise with three multiplies."""
-    w = ((w & np.uint64(0x0F0F0F0F0F0F0F0F)) * np.uint64(2561)) >> np.uint64(8)
-    w = ((w & np.uint64(0x00FF00FF00FF00FF)) * np.uint64(6553601)) >> np.uint64(16)
-    return ((w & np.uint64(0x0000FFFF0000FFFF)) * np.uint64(42949672960001)) >> np.uint64(32)
 
 
 @njit(cache=True, nogil=True)
@@ -501,8 +508,8 @@ def _atomic_add(typingctx, arr, i, v):  # pragma: no cover - compiled
     sig = types.int64(arr, i, v)
 
     def codegen(context, builder, signature, args):
-        ary = context.make_array(signature.args[0])(context, builder, args[0])
-        return builder.atomic_rmw("add", builder.gep(ary.data, [args[1]]), args[2], "seq_cst")
+        return builder.atomic_rmw("add", _element_ptr(context, builder, signature, args),
+                                  args[2], "seq_cst")
 
     return sig, codegen
 
@@ -513,8 +520,8 @@ def _atomic_load(typingctx, arr, i):  # pragma: no cover - compiled
     sig = types.int64(arr, i)
 
     def codegen(context, builder, signature, args):
-        ary = context.make_array(signature.args[0])(context, builder, args[0])
-        return builder.load_atomic(builder.gep(ary.data, [args[1]]), "acquire", 8)
+        return builder.load_atomic(_element_ptr(context, builder, signature, args), "acquire",
+                                   8)
 
     return sig, codegen
 
@@ -529,10 +536,7 @@ def _spin_pause(typingctx):  # pragma: no cover - compiled
 
     def codegen(context, builder, signature, args):
         if _X86:
-            name = "llvm.x86.sse2.pause"
-            fn = builder.module.globals.get(name) or ir.Function(
-                builder.module, ir.FunctionType(ir.VoidType(), []), name=name)
-            builder.call(fn, [])
+            builder.call(_llvm_function(builder, "llvm.x86.sse2.pause", ir.VoidType()), [])
         return context.get_dummy_value()
 
     return sig, codegen
@@ -544,10 +548,7 @@ def _cycles(typingctx):  # pragma: no cover - compiled
     sig = types.uint64()
 
     def codegen(context, builder, signature, args):
-        name = "llvm.readcyclecounter"
-        fn = builder.module.globals.get(name) or ir.Function(
-            builder.module, ir.FunctionType(ir.IntType(64), []), name=name)
-        return builder.call(fn, [])
+        return builder.call(_llvm_function(builder, "llvm.readcyclecounter", ir.IntType(64)), [])
 
     return sig, codegen
 
