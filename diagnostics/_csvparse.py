@@ -21,6 +21,8 @@ from numba import njit, types
 from numba.cpython.unsafe.numbers import trailing_zeros
 from numba.extending import intrinsic
 
+from diagnostics.validate import bits_float, float_bits
+
 OK, ERR_CELL, ERR_COLUMNS = 0, 1, 2
 MAX_DIGITS = 18  # significant digits kept (10^18 < 2^63: the mantissa cannot overflow)
 
@@ -591,27 +593,14 @@ def convert_shared(buf, crlf, delim, ncols, idx, out, rows, off, chunk_rows,  # 
 
 @njit(cache=True, nogil=True)
 def step_range(t):  # pragma: no cover - compiled
-    """Smallest and largest of ``t[i+1] - t[i]`` in one pass (no array of differences); four
-    running pairs, so consecutive comparisons do not wait on each other."""
-    lo0 = lo1 = lo2 = lo3 = np.inf
-    hi0 = hi1 = hi2 = hi3 = -np.inf
-    n = t.size - 1
-    m = n - n % 4
-    for i in range(0, m, 4):
-        d0 = t[i + 1] - t[i]
-        d1 = t[i + 2] - t[i + 1]
-        d2 = t[i + 3] - t[i + 2]
-        d3 = t[i + 4] - t[i + 3]
-        lo0 = d0 if d0 < lo0 else lo0
-        lo1 = d1 if d1 < lo1 else lo1
-        lo2 = d2 if d2 < lo2 else lo2
-        lo3 = d3 if d3 < lo3 else lo3
-        hi0 = d0 if d0 > hi0 else hi0
-        hi1 = d1 if d1 > hi1 else hi1
-        hi2 = d2 if d2 > hi2 else hi2
-        hi3 = d3 if d3 > hi3 else hi3
-    for i in range(m, n):
-        d0 = t[i + 1] - t[i]
-        lo0 = d0 if d0 < lo0 else lo0
-        hi0 = d0 if d0 > hi0 else hi0
-    return min(min(lo0, lo1), min(lo2, lo3)), max(max(hi0, hi1), max(hi2, hi3))
+    """Smallest and largest of ``t[i+1] - t[i]``, exact when every step is >= +0 (the case the
+    caller accepts); otherwise the smallest returned is <= 0 or NaN, so the caller's exact path
+    runs. The steps are compared as bit patterns (integers), a reduction the compiler
+    vectorises, where a float min/max with NaN semantics stays one element at a time."""
+    lo = np.int64(2**63 - 1)
+    hi = np.int64(-(2**63))
+    for i in range(t.size - 1):
+        b = float_bits(t[i + 1] - t[i])
+        lo = min(lo, b)
+        hi = max(hi, b)
+    return bits_float(lo), bits_float(hi)

@@ -21,6 +21,7 @@ import gzip
 import io
 import json
 import os
+import stat
 import struct
 import threading
 import time
@@ -147,16 +148,17 @@ def read_recording(source: str | Path | bytes, *, filename: str | None = None,
         else:
             path = Path(source)
             name = filename or path.name
-            if not path.is_file():
-                raise RecordingError(f"recording `{path}` not found: check the path")
-            meta = _read_sidecar(path)
-            size = path.stat().st_size
-            if size > limit:
-                raise RecordingError(
-                    f"recording `{name}` is {size} bytes, above the {limit}-byte limit")
-            if size >= SPLIT_BYTES and not name.lower().endswith((".gz", ".wav", ".npy")):
-                job = _wake_helper()
-            raw = path.read_bytes()
+            fd, size = _open_file(path)
+            try:
+                meta = _read_sidecar(path)
+                if size > limit:
+                    raise RecordingError(
+                        f"recording `{name}` is {size} bytes, above the {limit}-byte limit")
+                if size >= SPLIT_BYTES and not name.lower().endswith((".gz", ".wav", ".npy")):
+                    job = _wake_helper()
+                raw = _read_all(fd, size, limit)
+            finally:
+                os.close(fd)
         lname = name.lower()
         if lname.endswith(".gz"):
             raw = _gunzip(raw, limit, name)
@@ -189,9 +191,38 @@ def read_recording(source: str | Path | bytes, *, filename: str | None = None,
                      channels=list(names), filename=name)
 
 
+def _open_file(path: Path) -> tuple[int, int]:
+    """An open descriptor of the regular file ``path`` and its size (one ``open`` and one
+    ``fstat``: the reader's per-file system calls are few, as they are on the hot path)."""
+    try:
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_CLOEXEC", 0))
+    except (FileNotFoundError, NotADirectoryError, IsADirectoryError):
+        raise RecordingError(f"recording `{path}` not found: check the path") from None
+    st = os.fstat(fd)
+    if not stat.S_ISREG(st.st_mode):
+        os.close(fd)
+        raise RecordingError(f"recording `{path}` not found: check the path")
+    return fd, st.st_size
+
+
+def _read_all(fd: int, size: int, limit: int) -> bytes:
+    """The file behind ``fd``: one ``read`` of ``size`` (from fstat) + 1 bytes in the common
+    case; a file that changed since is read to its end, or to just past ``limit`` bytes."""
+    parts = [os.read(fd, size + 1)]
+    if len(parts[0]) != size:  # grew, or a short read: read on
+        got = len(parts[0])
+        while got <= limit and (block := os.read(fd, 1 << 20)):
+            parts.append(block)
+            got += len(block)
+    return parts[0] if len(parts) == 1 else b"".join(parts)
+
+
 def _read_sidecar(path: Path) -> dict[str, Any]:
-    for cand in (path.with_name(path.name + ".json"), path.with_suffix(".json")):
-        if cand.is_file() and cand != path:
+    base = os.fspath(path)
+    stem = os.path.splitext(base)[0]
+    for cand_s in (base + ".json", stem + ".json"):
+        if cand_s != base and os.path.isfile(cand_s):
+            cand = Path(cand_s)
             try:
                 meta = json.loads(cand.read_text())
             except (json.JSONDecodeError, UnicodeDecodeError) as exc:

@@ -9,6 +9,9 @@ simulated signal goes through exactly the same refusals as a measured one.
 from __future__ import annotations
 
 import numpy as np
+from llvmlite import ir
+from numba import njit, types
+from numba.extending import intrinsic
 
 from simulator.errors import InputError
 
@@ -50,7 +53,8 @@ def check_signal(x: np.ndarray, *, channel: str = "signal") -> None:
     """
     if x.size == 0:
         raise RecordingError(msg_empty())
-    lo, hi = float(x.min()), float(x.max())  # NaN propagates: both finite iff all are
+    x = np.ascontiguousarray(x, dtype=np.float64)
+    lo, hi, n_lo, n_hi = signal_extremes(x)  # a NaN makes lo or hi NaN: both finite iff all are
     if not (np.isfinite(lo) and np.isfinite(hi)):
         finite = np.isfinite(x)
         i = int(np.flatnonzero(~finite)[0])
@@ -63,12 +67,62 @@ def check_signal(x: np.ndarray, *, channel: str = "signal") -> None:
         raise RecordingError(
             f"channel `{channel}` is constant ({lo:g}): the sensor is disconnected or the wrong"
             " column was chosen")
-    for ext in (hi, lo):
-        runs = _runs_at(x, ext)
+    for ext, n_ext in ((hi, n_hi), (lo, n_lo)):
+        # fewer samples at the extreme than CLIP_MIN_RUNS runs of CLIP_RUN need: no run count
+        runs = _runs_at(x, ext) if n_ext >= CLIP_RUN * CLIP_MIN_RUNS else 0
         if runs >= CLIP_MIN_RUNS:
             raise RecordingError(
                 f"channel `{channel}` is clipped: {runs} flat runs of >= {CLIP_RUN} samples at"
                 f" {ext:g}; lower the gain or use a sensor with a larger range")
+
+
+@intrinsic
+def float_bits(typingctx, x):  # pragma: no cover - compiled
+    """The IEEE-754 bit pattern of the float64 ``x`` as an int64 (a bit cast, no conversion):
+    for x >= +0 the patterns are ordered as the values are."""
+    sig = types.int64(x)
+
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], ir.IntType(64))
+
+    return sig, codegen
+
+
+@intrinsic
+def bits_float(typingctx, b):  # pragma: no cover - compiled
+    """The float64 whose bit pattern is the int64 ``b`` (the inverse of `float_bits`)."""
+    sig = types.float64(b)
+
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], ir.DoubleType())
+
+    return sig, codegen
+
+
+@njit(cache=True, nogil=True)
+def signal_extremes(x):  # pragma: no cover - compiled
+    """``(min, max, samples equal to min, samples equal to max)`` of ``x`` in two passes.
+
+    The extremes are found on an order-preserving integer image of the IEEE-754 bit patterns
+    (negative values have their magnitude bits flipped), a reduction the compiler vectorises;
+    a NaN maps beyond +-inf, so any NaN makes the min or the max NaN.
+    """
+    flip = np.int64(2**63 - 1)
+    lo = np.int64(2**63 - 1)
+    hi = np.int64(-(2**63))
+    for i in range(x.size):
+        b = float_bits(x[i])
+        k = b ^ ((b >> np.int64(63)) & flip)
+        lo = min(lo, k)
+        hi = max(hi, k)
+    vlo = bits_float(lo ^ ((lo >> np.int64(63)) & flip))
+    vhi = bits_float(hi ^ ((hi >> np.int64(63)) & flip))
+    n_lo = 0
+    n_hi = 0
+    for i in range(x.size):
+        n_lo += x[i] == vlo
+        n_hi += x[i] == vhi
+    return vlo, vhi, n_lo, n_hi
 
 
 def _runs_at(x: np.ndarray, value: float) -> int:

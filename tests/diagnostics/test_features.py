@@ -6,7 +6,7 @@ from numpy.testing import assert_allclose
 
 from diagnostics.features import FEATURE_KEYS, compute_features
 from diagnostics.phase import motion_class
-from diagnostics.validate import RecordingError
+from diagnostics.validate import RecordingError, check_signal, signal_extremes
 from tests.diagnostics._signals import FS, PINION_HZ, Z1, Z2, gear_signal
 
 X = gear_signal(seconds=2.5, noise=0.1, impulse=0.3)
@@ -171,3 +171,31 @@ def test_feature_keys_are_all_numbers():
     d = _f(X).to_dict()
     for k in FEATURE_KEYS:
         assert isinstance(d[k], float), k
+
+
+@given(st.lists(st.floats(allow_nan=False, width=64), min_size=1, max_size=64))
+def test_signal_extremes_match_numpy(vals):
+    # the integer image of the bit patterns orders every float as numpy does (-0.0 below +0.0
+    # is the one difference, and == counts both zeros alike)
+    x = np.array(vals)
+    lo, hi, n_lo, n_hi = signal_extremes(x)
+    assert lo == x.min() and hi == x.max()
+    assert (n_lo, n_hi) == ((x == x.min()).sum(), (x == x.max()).sum())
+
+
+@pytest.mark.parametrize("bad", [np.nan, -np.nan])
+def test_signal_extremes_a_nan_is_never_hidden(bad):
+    lo, hi, _, _ = signal_extremes(np.array([1.0, bad, -2.0]))
+    assert np.isnan(lo) or np.isnan(hi)
+
+
+def test_clipping_needs_two_runs_at_the_extreme():
+    # 3 + 2 samples at the peak (one run of 3): not clipped; 3 + 3 (two runs): clipped
+    x = np.sin(np.arange(60000) * 0.01)
+    one = x.copy()
+    one[[100, 101, 102, 5000, 9000]] = 1.5
+    check_signal(one)
+    two = one.copy()
+    two[[5001, 5002]] = 1.5
+    with pytest.raises(RecordingError, match="2 flat runs of >= 3 samples at 1.5"):
+        check_signal(two)

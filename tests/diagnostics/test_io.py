@@ -456,3 +456,55 @@ def test_spaces_around_numbers_stay_on_the_fast_path():
     assert convert_cells(buf, 0, 0, ord(","), 2, idx, 0, cells, out, 2000, 0,
                          np.array([0, 2000]))[0] == OK
     assert_array_equal(out.reshape(2, 2000).T, _general(body, 2))
+
+
+@pytest.mark.parametrize(("t", "accepted"), [
+    (np.arange(1000) / FS, True),
+    (np.array([0.0, 1.0, 0.5, 2.0]), False),  # a negative step
+    (np.array([0.0, 1.0, 1.0, 2.0]), False),  # a zero step
+    (np.array([0.0, 1.0, np.inf, 3.0]), False),
+    (np.array([0.0, 1.0, np.inf, np.inf, 4.0]), False),  # inf - inf is NaN
+])
+def test_step_range_is_exact_or_sends_to_the_exact_path(t, accepted):
+    from diagnostics._csvparse import step_range
+
+    lo, hi = step_range(t)
+    assert bool(lo > 0) == accepted
+    if accepted:
+        d = np.diff(t)
+        assert (lo, hi) == (d.min(), d.max())
+
+
+def test_a_directory_is_not_a_recording(tmp_path):
+    with pytest.raises(RecordingError) as e:
+        read_recording(tmp_path)
+    assert str(e.value) == f"recording `{tmp_path}` not found: check the path"
+
+
+@pytest.mark.parametrize("sidecar", ["rec.csv.gz.json", "rec.csv.json"])
+def test_sidecar_of_a_gz_recording_by_either_name(tmp_path, sidecar):
+    p = tmp_path / "rec.csv.gz"
+    p.write_bytes(gzip.compress(_csv(time_name=None)))
+    (tmp_path / sidecar).write_text(json.dumps({"fs_hz": 12800.0, "rpm": 1500}))
+    rec = read_recording(p)
+    assert rec.fs_hz == 12800.0 and rec.meta["rpm"] == 1500
+
+
+def test_a_file_that_grows_while_read_is_read_to_its_end(tmp_path, monkeypatch):
+    from diagnostics import io as dio
+
+    p = tmp_path / "rec.csv"
+    p.write_bytes(_csv())
+    real_open = dio._open_file
+
+    def open_then_grow(path):
+        fd, size = real_open(path)
+        with open(path, "ab") as fh:  # rows appended after the size was taken
+            fh.write(b"".join(f"{i / FS!r},1.5,-2.5\n".encode()
+                              for i in range(SIG.size, SIG.size + 9000)))
+        return fd, size
+
+    monkeypatch.setattr(dio, "_open_file", open_then_grow)
+    rec = read_recording(p)
+    assert rec.signal.size == SIG.size + 9000
+    assert_array_equal(rec.signal[SIG.size:], 1.5)
