@@ -244,7 +244,12 @@ def test_calibration_without_asset_applies_nothing(client: TestClient, keys: dic
 def test_real_calibration_job_finds_eccentricity_and_calibrates_the_asset(
         settings: Settings, keys: dict) -> None:
     """The real closed loop through the API: a recording of the reference gearbox with pinion
-    runout is calibrated as a job; eccentricity is accepted and becomes the asset's model."""
+    runout is calibrated as a job; eccentricity is accepted and becomes the asset's model.
+
+    The operating point is in the service range and period-1 (3000 r/min, 1500 N m), as in
+    tests/diagnostics/test_calibration.py. At the light-load test-bench point (4380 r/min,
+    100 N m) the motion is chaotic and the fitted runout is not a measurement of the true one
+    (4.3 um for 15 um, with a second effect added)."""
     import io
 
     import numpy as np
@@ -253,7 +258,7 @@ def test_real_calibration_job_finds_eccentricity_and_calibrates_the_asset(
     from simulator import effects as fx
     from simulator.params import reference_gearbox
 
-    run = fx.simulate(reference_gearbox(), rpm=4380.0, torque_nm=100.0, seconds=0.5,
+    run = fx.simulate(reference_gearbox(), rpm=3000.0, torque_nm=1500.0, seconds=1.2,
                       effects={"eccentricity": {"pinion_um": 15.0, "pinion_phase_rad": 0.4}})
     x = run.accel_m_s2 + 0.02 * np.std(run.accel_m_s2) * np.random.default_rng(1).standard_normal(
         run.accel_m_s2.size)
@@ -262,16 +267,17 @@ def test_real_calibration_job_finds_eccentricity_and_calibrates_the_asset(
                delimiter=",", header="time_s,accel_m_s2", comments="")
     with TestClient(create_app(background=False)) as client:
         r = _calibrate(client, keys["ingest"], buf.getvalue().encode(), asset="REAL-1",
-                       rpm=4380, torque_nm=100)
+                       rpm=3000, torque_nm=1500)
         assert r.status_code == 202, r.text
         job_id = _run_next(settings, "calibration")
         h = {"X-API-Key": keys["read"]}
         job = client.get(f"/api/v1/jobs/{job_id}", headers=h).json()
         assert job["status"] == "done", job["error"]
         names = [e["name"] for e in job["result"]["effects_added"]]
-        assert names and names[0] == "eccentricity", job["result"]["candidates"]
+        assert names == ["eccentricity"], job["result"]["candidates"]
         assert job["result"]["error_after"] < job["result"]["error_before"]
         asset = client.get("/api/v1/assets/REAL-1", headers=h).json()
         assert "eccentricity" in asset["calibrated_effects"]
-        assert asset["calibrated_effects"]["eccentricity"]["pinion_um"] > 5.0
+        assert asset["calibrated_effects"]["eccentricity"]["pinion_um"] == pytest.approx(
+            15.0, rel=0.3)
         assert job["result"]["library_job_id"] is not None
