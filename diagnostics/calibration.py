@@ -378,7 +378,7 @@ def _direct_1d(st: _State, name: str, pname: str, v_lin: float, grid: Sequence[f
       between its neighbours. The loop allows this once per calibration.
     """
 
-    def full(v: float, half: bool = False) -> float:
+    def error_at(v: float, half: bool = False) -> float:
         """Fit-half error with ``name`` at ``v``: a whole-record simulation, or (``half``)
         one of the fit half only."""
         eff = _with(st.effects, name, _clip(name, {pname: v}))
@@ -393,11 +393,11 @@ def _direct_1d(st: _State, name: str, pname: str, v_lin: float, grid: Sequence[f
 
     d = _delta(st, name, pname, {pname: TRIAL[name]})
     predicted = st.fit_error(st.signal(st.raw + v_lin / TRIAL[name] * d, st.effects))
-    e_lin = full(v_lin)
+    e_lin = error_at(v_lin)
     failed = e_lin > predicted + SURROGATE_SLACK_DB
     if scan and (failed or weak()):
         grid = sorted(scan)
-        tried = [g for _, g in sorted((full(g, half=True), g) for g in grid)[:SCAN_VERIFY]]
+        tried = [g for _, g in sorted((error_at(g, half=True), g) for g in grid)[:SCAN_VERIFY]]
         iters, tol = 8, 0.02  # a narrow well: refine to 2 % of the bracket
     elif failed:
         grid = sorted(grid)
@@ -405,11 +405,11 @@ def _direct_1d(st: _State, name: str, pname: str, v_lin: float, grid: Sequence[f
         iters, tol = 5, None
     else:
         return v_lin
-    e_best, v_best = min([(e_lin, v_lin)] + [(full(g), g) for g in tried])
+    e_best, v_best = min([(e_lin, v_lin)] + [(error_at(g), g) for g in tried])
     if v_best in grid:
         i = grid.index(v_best)
         lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, len(grid) - 1)]
-        r = minimize_scalar(full, bounds=(lo, hi), method="bounded", options={
+        r = minimize_scalar(error_at, bounds=(lo, hi), method="bounded", options={
             "maxiter": iters, "xatol": 0.05 * v_best if tol is None else tol * (hi - lo)})
         if r.fun < e_best:
             v_best = float(r.x)

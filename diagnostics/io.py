@@ -298,9 +298,7 @@ def _read_csv(raw: bytes, warnings: list[str], job: _Job | None = None,
     if header:
         low = [c.lower() for c in cells]
         tcol = next((low.index(tn) for tn in TIME_NAMES if tn in low), None)
-        chans = [i for i in range(ncols) if i != tcol]
-        if not chans:
-            raise RecordingError("the file holds only a time column: add an acceleration column")
+        chans = _acceleration_columns(ncols, tcol)
         names = [cells[i] for i in chans]
         chosen = _choose_channel(channel, names)
         keep = sorted({chans[chosen]} | ({tcol} if tcol is not None else set()))
@@ -317,9 +315,7 @@ def _read_csv(raw: bytes, warnings: list[str], job: _Job | None = None,
             if med > 0 and (d > 0).all() and np.abs(d - med).max() <= JITTER_REL * med:
                 t = data[:, 0]
                 warnings.append("no header: column 1 taken as time in s (it increases uniformly)")
-        chans = list(range(1 if t is not None else 0, ncols))
-        if not chans:
-            raise RecordingError("the file holds only a time column: add an acceleration column")
+        chans = _acceleration_columns(ncols, 0 if t is not None else None)
         names = [f"ch{i}" for i in range(len(chans))]
         chosen = _choose_channel(channel, names)
         x = data[:, chans[chosen]]
@@ -327,6 +323,14 @@ def _read_csv(raw: bytes, warnings: list[str], job: _Job | None = None,
     if x.size == 0:
         raise RecordingError(msg_empty())
     return x, names, chosen, fs_t
+
+
+def _acceleration_columns(ncols: int, tcol: int | None) -> list[int]:
+    """The columns other than the time column ``tcol``; refused when there are none."""
+    chans = [i for i in range(ncols) if i != tcol]
+    if not chans:
+        raise RecordingError("the file holds only a time column: add an acceleration column")
+    return chans
 
 
 _SPACE = frozenset(b" \t\n\r\x0b\x0c")  # what bytes.strip() removes

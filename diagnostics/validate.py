@@ -99,6 +99,13 @@ def bits_float(typingctx, b):  # pragma: no cover - compiled
     return sig, codegen
 
 
+@njit(inline="always")
+def _ordered(b):  # pragma: no cover - compiled
+    """A bit pattern (int64) to an integer ordered as the floats are, and back (an involution):
+    a negative float's magnitude bits are flipped."""
+    return b ^ ((b >> np.int64(63)) & np.int64(2**63 - 1))
+
+
 @njit(cache=True, nogil=True)
 def signal_extremes(x):  # pragma: no cover - compiled
     """``(min, max, samples equal to min, samples equal to max)`` of ``x`` in two passes.
@@ -107,16 +114,14 @@ def signal_extremes(x):  # pragma: no cover - compiled
     (negative values have their magnitude bits flipped), a reduction the compiler vectorises;
     a NaN maps beyond +-inf, so any NaN makes the min or the max NaN.
     """
-    flip = np.int64(2**63 - 1)
     lo = np.int64(2**63 - 1)
     hi = np.int64(-(2**63))
     for i in range(x.size):
-        b = float_bits(x[i])
-        k = b ^ ((b >> np.int64(63)) & flip)
+        k = _ordered(float_bits(x[i]))
         lo = min(lo, k)
         hi = max(hi, k)
-    vlo = bits_float(lo ^ ((lo >> np.int64(63)) & flip))
-    vhi = bits_float(hi ^ ((hi >> np.int64(63)) & flip))
+    vlo = bits_float(_ordered(lo))
+    vhi = bits_float(_ordered(hi))
     n_lo = 0
     n_hi = 0
     for i in range(x.size):

@@ -225,6 +225,20 @@ def _general(body: bytes, ncols: int) -> np.ndarray:
     return out[:rows]
 
 
+def _fast_kernels(body: bytes, crlf: int, ncols: int = 2) -> tuple[int, int, int, np.ndarray]:
+    """`index_cells` then `convert_cells` over the whole (zero-padded) body, all columns
+    kept: ``(cells indexed, status, cells done, data of shape (rows, ncols))``."""
+    from diagnostics._csvparse import PAD, convert_cells, index_cells
+    buf = np.frombuffer(body + bytes(PAD), dtype=np.uint8)
+    idx = np.empty(len(body) // 2 + PAD, dtype=np.int32)
+    cells = index_cells(buf, 0, len(body), ord(","), crlf, idx)
+    rows = cells // ncols
+    out = np.empty(cells)
+    status, done = convert_cells(buf, 0, crlf, ord(","), ncols, idx, 0, cells, out, rows, 0,
+                                 np.arange(ncols) * rows)
+    return cells, status, done, out.reshape(ncols, rows).T
+
+
 @pytest.mark.parametrize("fmt", ["{:.8f},{:.6g}", "{!r},{!r}", "{:+.3e},{:.12f}", "{:.1f},{:g}"])
 @pytest.mark.parametrize("eol", ["\n", "\r\n"])
 def test_fast_kernel_and_its_two_halves_give_the_general_kernels_doubles(fmt, eol):
@@ -238,16 +252,11 @@ def test_fast_kernel_and_its_two_halves_give_the_general_kernels_doubles(fmt, eo
             + eol).encode()
     assert len(body) > SPLIT_BYTES
     assert_array_equal(_parse_body(body, ",", 2, None, 1), _general(body, 2))
-    from diagnostics._csvparse import OK, PAD, convert_cells, index_cells
-    buf = np.frombuffer(body + bytes(PAD), dtype=np.uint8)
-    idx = np.empty(len(body) // 2 + PAD, dtype=np.int32)
-    cells = index_cells(buf, 0, len(body), ord(","), int(eol == "\r\n"), idx)
+    from diagnostics._csvparse import OK
+    cells, status, done, data = _fast_kernels(body, int(eol == "\r\n"))
     assert cells == 2 * n
-    out = np.empty(2 * n)
-    status, done = convert_cells(buf, 0, int(eol == "\r\n"), ord(","), 2, idx, 0, cells, out,
-                                 n, 0, np.array([0, n]))
     assert (status, done) == (OK, 2 * n)  # the fast path took it all (no silent fallback)
-    assert_array_equal(out.reshape(2, n).T, _general(body, 2))
+    assert_array_equal(data, _general(body, 2))
     small = body[:body.index(b"\n", 4000) + 1]  # one thread
     assert_array_equal(_parse_body(small, ",", 2, None, 1), _general(small, 2))
 
@@ -423,7 +432,7 @@ def test_blank_lines_stay_on_the_fast_path(eol):
     """Blank lines (single and in runs, across 64-byte blocks and at the cut before the
     copied tail) are stepped over by the fast kernels, which give the general kernel's rows
     without handing over."""
-    from diagnostics._csvparse import OK, PAD, convert_cells, index_cells
+    from diagnostics._csvparse import OK
     from diagnostics.io import _parse_body
     rows = [f"{i / FS:.8f},{np.sin(i):.6g}" for i in range(3000)]
     text = ""
@@ -433,29 +442,20 @@ def test_blank_lines_stay_on_the_fast_path(eol):
     expect = _general(body, 2)
     assert expect.shape == (3001, 2)
     assert_array_equal(_parse_body(body, ",", 2, None, 1), expect)
-    crlf = int(eol == "\r\n")
-    buf = np.frombuffer(body + bytes(PAD), dtype=np.uint8)
-    idx = np.empty(len(body) // 2 + PAD, dtype=np.int32)
-    cells = index_cells(buf, 0, len(body), ord(","), crlf, idx)
+    cells, status, _, data = _fast_kernels(body, int(eol == "\r\n"))
     assert cells == 2 * 3001
-    out = np.empty(2 * 3001)
-    assert convert_cells(buf, 0, crlf, ord(","), 2, idx, 0, cells, out, 3001, 0,
-                         np.array([0, 3001]))[0] == OK
-    assert_array_equal(out.reshape(2, 3001).T, expect)
+    assert status == OK
+    assert_array_equal(data, expect)
 
 
 def test_spaces_around_numbers_stay_on_the_fast_path():
     """``1.5, 2.5`` (a space after the delimiter, as some exports write): those cells take the
     scalar path cell by cell, the body does not go back to the general kernel."""
-    from diagnostics._csvparse import OK, PAD, convert_cells, index_cells
+    from diagnostics._csvparse import OK
     body = b"".join(b"%.8f, %.6g \n" % (i / FS, np.cos(i)) for i in range(2000))
-    buf = np.frombuffer(body + bytes(PAD), dtype=np.uint8)
-    idx = np.empty(len(body) // 2 + PAD, dtype=np.int32)
-    cells = index_cells(buf, 0, len(body), ord(","), 0, idx)
-    out = np.empty(cells)
-    assert convert_cells(buf, 0, 0, ord(","), 2, idx, 0, cells, out, 2000, 0,
-                         np.array([0, 2000]))[0] == OK
-    assert_array_equal(out.reshape(2, 2000).T, _general(body, 2))
+    _, status, _, data = _fast_kernels(body, 0)
+    assert status == OK
+    assert_array_equal(data, _general(body, 2))
 
 
 @pytest.mark.parametrize(("t", "accepted"), [
@@ -508,3 +508,9 @@ def test_a_file_that_grows_while_read_is_read_to_its_end(tmp_path, monkeypatch):
     rec = read_recording(p)
     assert rec.signal.size == SIG.size + 9000
     assert_array_equal(rec.signal[SIG.size:], 1.5)
+
+
+def test_a_time_column_alone_is_refused():
+    with pytest.raises(RecordingError) as e:
+        read_recording(b"time_s\n0.0\n0.5\n1.0\n", filename="r.csv")
+    assert str(e.value) == "the file holds only a time column: add an acceleration column"
