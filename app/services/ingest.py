@@ -188,6 +188,8 @@ def analyse(data: bytes, *, filename: str, params: IngestParams,
     diag = analysis.diagnose(rec, rpm=params.rpm, torque_nm=params.torque_nm, gearbox=gearbox,
                              **kw)
     diag.setdefault("model_version", analysis.model_version(gearbox))
+    if params.asset:  # the form field, not only a sidecar's, names the asset diagnosed
+        diag["asset"] = params.asset
     if model_info is not None:
         diag["model"] = model_info
     if model_warnings:

@@ -50,6 +50,7 @@ def test_upload_diagnosed_by_the_real_package(real_client: TestClient, keys: dic
     assert r.status_code == 201, r.text
     d = r.json()["diagnosis"]
     assert abs(d["mesh_hz"] - 2628.0) < 3.0
+    assert d["asset"] == "R1"  # the stored diagnosis names the asset it was uploaded for
     assert {"rms", "kurtosis", "peak_to_peak", "sideband_index", "fm4"} <= set(d["features"])
     s = real_client.get(f"/api/v1/recordings/{r.json()['id']}/spectrum", headers=h).json()
     f, a = np.array(s["freq_hz"]), np.array(s["amplitude"])

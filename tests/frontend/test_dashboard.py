@@ -33,6 +33,12 @@ def synthetic_csv(seconds: float = 1.0) -> bytes:
     return buf.getvalue().encode()
 
 
+def headerless_csv(seconds: float = 1.0) -> bytes:
+    """`synthetic_csv` without its header line: the reader warns that column 1 is taken as
+    time, and that warning is both the recording's and its diagnosis's."""
+    return synthetic_csv(seconds).split(b"\n", 1)[1]
+
+
 @pytest.fixture(scope="module")
 def seeded(live_server: LiveServer) -> dict:
     """An asset whose train and car names are hostile markup, and a recording when ingest works."""
@@ -166,6 +172,31 @@ def test_upload_shows_diagnosis_and_spectrum_with_mesh_marker(browser, live_serv
         assert mesh == pytest.approx(MESH, abs=2.0)
         assert "1× mesh" in w.page.locator("#spectrum").inner_text()
         assert_clean(w, "upload")
+    finally:
+        w.page.context.close()
+
+
+def test_each_warning_is_shown_once_on_upload_and_recording_pages(browser, live_server,
+                                                                  tmp_path) -> None:
+    csv = tmp_path / "headerless.csv"
+    csv.write_bytes(headerless_csv(1.0))
+    w = open_watched(browser, live_server)
+    try:
+        w.page.goto(live_server.url + "/")
+        settle(w)
+        w.page.set_input_files("#file", [str(csv)])
+        w.page.fill("#f-rpm", str(int(RPM)))
+        w.page.click("#send")
+        items = w.page.locator("[data-testid=warnings] li")
+        items.first.wait_for(timeout=60_000)
+        shown = items.all_inner_texts()
+        assert any(x.startswith("no header: column 1 taken as time") for x in shown), shown
+        assert len(shown) == len(set(shown)), shown
+        w.page.click("#open-recording")
+        items = w.page.locator("[data-testid=warnings] li")
+        items.first.wait_for(timeout=30_000)
+        assert sorted(items.all_inner_texts()) == sorted(shown)
+        assert_clean(w, "warnings")
     finally:
         w.page.context.close()
 
