@@ -5,10 +5,12 @@ separated (``;`` files may use a decimal comma), one or more acceleration channe
 parsed by compiled kernels (:mod:`diagnostics._csvparse`): cell ends from byte masks, cells
 converted independently into column-major channels (with a header, only the time column and the
 chosen channel; the other cells are checked), rows shared with a helper thread for large bodies.
-``bench/bench_io.py`` prints the speed against ``numpy.loadtxt`` (on the 2-core Intel VMs
-seen: 6-7x for time plus one channel of 8-9 digit cells, 12-13x for 17-digit cells, 11-12x for
-the six-channel layout of the measured Gear0 file; the issue's 10x is not reached for the
-first). A path is read with one ``open``, one ``fstat`` and, in the common case, one ``read``.
+``bench/bench_io.py`` prints the speed against ``numpy.loadtxt``. The ratio depends on the
+CPU: on the 2-core AMD EPYC (Zen 3) VM of 2026-12-17 it was 14-24x for time plus one channel of
+8-9 digit cells, 18-27x for 17-digit cells and 29-35x for the six-channel Gear0 layout; on the
+2-core Intel Sapphire Rapids VMs before it 6-7x, 12-13x and 11-12x (loadtxt took 20 ms on the
+first, 5.2 ms on the second, for the typical file; this reader 0.85-1.4 and 0.76-0.88 ms).
+A path is read with one ``open``, one ``fstat`` and, in the common case, one ``read``.
 The sampling rate comes from the
 time column (jitter tolerated; gaps and non-increasing time refused) or from ``fs_hz`` or the
 sidecar ``FILE.json`` (``{"rpm":..,"torque_nm":..,"fs_hz":..,"asset":..}``).
