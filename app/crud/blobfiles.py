@@ -7,6 +7,9 @@ against 61-62/s and 206-253 ms with the same rows minus the bytes (docs/reliabil
 the bytes go to a file of their own, written and fsynced *before* the write transaction (no
 lock held meanwhile), and the row only names it.
 
+- A file is written during the upload's analysis, under a temporary name (`stage`), and
+  takes its own name only when the analysis accepted the file (`finish`); a refused file's
+  temporary is removed (`discard`), so a refusal stores nothing.
 - A file is named by the SHA-256 of the upload (``ab/abcdef...``, ``.z`` when zlib-compressed),
   so the same content is written once; it appears under its name only complete (written to a
   temporary name, fsynced, renamed, directory fsynced), so an existing name is a whole file.
@@ -22,6 +25,7 @@ import hashlib
 import os
 import threading
 import zlib
+from dataclasses import dataclass
 from pathlib import Path
 
 ZLIB_SUFFIX = ".z"
@@ -35,15 +39,33 @@ class BlobStoreUnavailable(OSError):
     """The upload could not be written (disk full, read-only, no permission): API 503."""
 
 
+@dataclass(frozen=True)
+class Staged:
+    """An upload written and fsynced under a temporary name (:func:`stage`), not yet under its
+    own: ``tmp`` is None when a file of that content already exists."""
+
+    root: Path
+    name: str
+    tmp: Path | None
+
+
 def put(root: Path, digest: str, data: bytes, *, compression: str = "none",
         zlib_level: int = 6) -> str:
     """Store ``data`` (whose SHA-256 hex is ``digest``) under ``root``; return its name."""
+    return finish(stage(root, digest, data, compression=compression, zlib_level=zlib_level))
+
+
+def stage(root: Path, digest: str, data: bytes, *, compression: str = "none",
+          zlib_level: int = 6) -> Staged:
+    """The slow half of :func:`put`: write ``data`` to a temporary name beside its own and
+    fsync it, so that the caller can do it while other work runs (the upload's analysis).
+    :func:`finish` then gives it its name; :func:`discard` removes it."""
     if compression not in ("none", "zlib"):
         raise ValueError(f"`compression` must be none or zlib, got {compression!r}")
     name = f"{digest[:2]}/{digest}" + (ZLIB_SUFFIX if compression == "zlib" else "")
     path = root / name
     if path.exists():
-        return name
+        return Staged(root, name, None)
     payload = zlib.compress(data, zlib_level) if compression == "zlib" else data
     tmp = path.with_name(f".{digest}.{os.getpid()}.{threading.get_ident()}.tmp")
     try:
@@ -58,13 +80,34 @@ def put(root: Path, digest: str, data: bytes, *, compression: str = "none",
             os.fsync(fd)
         finally:
             os.close(fd)
-        os.replace(tmp, path)
-        _fsync_dir(path.parent)
     except OSError as exc:
         tmp.unlink(missing_ok=True)
-        raise BlobStoreUnavailable(exc.errno, f"cannot store the upload under {root}: "
-                                   f"{exc.strerror or exc}") from exc
-    return name
+        raise _unavailable(root, exc) from exc
+    return Staged(root, name, tmp)
+
+
+def finish(staged: Staged) -> str:
+    """Give a staged file its name (an atomic rename, then the directory fsynced); its name."""
+    if staged.tmp is not None:
+        path = staged.root / staged.name
+        try:
+            os.replace(staged.tmp, path)
+            _fsync_dir(path.parent)
+        except OSError as exc:
+            staged.tmp.unlink(missing_ok=True)
+            raise _unavailable(staged.root, exc) from exc
+    return staged.name
+
+
+def discard(staged: Staged) -> None:
+    """Remove a staged file that will not be stored (its upload was refused)."""
+    if staged.tmp is not None:
+        staged.tmp.unlink(missing_ok=True)
+
+
+def _unavailable(root: Path, exc: OSError) -> BlobStoreUnavailable:
+    return BlobStoreUnavailable(exc.errno, f"cannot store the upload under {root}: "
+                                f"{exc.strerror or exc}")
 
 
 def get(root: Path, name: str) -> bytes:

@@ -78,8 +78,16 @@ def create_recording(*, session: Session, content_hash: str, data: bytes, asset:
 def store_blob_file(*, blob_dir: Path, digest: str, data: bytes, compression: str) -> str:
     """Write an upload to the file store under ``blob_dir`` (before the write transaction);
     the name to give :func:`create_recording` as ``blob_file``."""
-    return blobfiles.put(blob_dir, digest, data, compression=compression,
-                         zlib_level=BLOB_ZLIB_LEVEL)
+    return blobfiles.finish(stage_blob_file(blob_dir=blob_dir, digest=digest, data=data,
+                                            compression=compression))
+
+
+def stage_blob_file(*, blob_dir: Path, digest: str, data: bytes,
+                    compression: str) -> blobfiles.Staged:
+    """:func:`store_blob_file` in two steps: the bytes written and fsynced under a temporary
+    name now (``blobfiles.finish`` names them, ``blobfiles.discard`` removes them)."""
+    return blobfiles.stage(blob_dir, digest, data, compression=compression,
+                           zlib_level=BLOB_ZLIB_LEVEL)
 
 
 def recording_bytes(*, session: Session, recording_id: int, blob_root: Path) -> bytes:

@@ -6,11 +6,13 @@ Used by ``POST /api/v1/recordings`` and by the batch runner, so both store the s
 from __future__ import annotations
 
 import datetime as dt
+import functools
 import hashlib
 import itertools
 import os
 import re
 import threading
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,6 +22,7 @@ from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from app.crud import assets as assets_crud
+from app.crud import blobfiles
 from app.crud import recordings as rec_crud
 from app.db.models import Recording
 from app.db.session import begin_write, end_read
@@ -145,14 +148,33 @@ def _forget_pool_after_fork() -> None:
 os.register_at_fork(after_in_child=_forget_pool_after_fork)
 
 
-def _analyse_in_pool(*args: Any, **kwargs: Any) -> Analysed:
+def _analyse_in_pool(data: bytes, *, stage: Callable[[], blobfiles.Staged] | None,
+                     **kwargs: Any) -> tuple[Analysed, blobfiles.Staged | None]:
     """:func:`analyse` on the process's analysis threads, counted in :func:`analysis_backlog`
-    while it waits and runs."""
+    while it waits and runs; meanwhile this thread runs ``stage`` (the upload's bytes written
+    and fsynced under a temporary name: 2-3 ms of a 1 MB upload's latency on the VMs seen,
+    now spent during the analysis). A refused file's staged bytes are removed again; a file
+    that could not be staged is refused only once the analysis has accepted it (a bad file
+    is told as bad first)."""
     global _backlog
     with _pool_lock:
         _backlog += 1
     try:
-        return analysis_pool().submit(_analyse_and_trim, *args, **kwargs).result()
+        job = analysis_pool().submit(_analyse_and_trim, data, **kwargs)
+        staged, failed = None, None
+        try:
+            staged = stage() if stage is not None else None
+        except blobfiles.BlobStoreUnavailable as exc:
+            failed = exc
+        try:
+            analysed = job.result()
+        except BaseException:
+            if staged is not None:
+                blobfiles.discard(staged)
+            raise
+        if failed is not None:
+            raise failed
+        return analysed, staged
     finally:
         with _pool_lock:
             _backlog -= 1
@@ -223,9 +245,13 @@ def ingest_recording(*, session: Session, data: bytes, filename: str, params: In
         geometry = assets_crud.model_overrides(gb_row)
         baseline = assets_crud.baseline_of(session=session, gb=gb_row)
         end_read(session)
-        analysed = _analyse_in_pool(data, filename=filename, params=params, geometry=geometry,
-                                    max_bytes=max_bytes, baseline=baseline)
-        blob_file = _put_file(blob_dir, digest, data, compression)  # outside the write lock
+        analysed, staged = _analyse_in_pool(
+            data, filename=filename, params=params, geometry=geometry, max_bytes=max_bytes,
+            baseline=baseline, stage=None if blob_dir is None else functools.partial(
+                rec_crud.stage_blob_file, blob_dir=blob_dir, digest=digest, data=data,
+                compression=compression))
+        # named now, outside the write lock: an existing name is always a whole file
+        blob_file = None if staged is None else blobfiles.finish(staged)
         begin_write(session)
         existing = rec_crud.find_recording(session=session, content_hash=digest,
                                            asset=params.asset)

@@ -119,11 +119,68 @@ def test_failed_ingest_stores_nothing(db_url: str, fake: None, tmp_path: Path) -
             bad = b"time_s,accel\n" + b"".join(b"%d,1.0\n" % i for i in range(200)) + b"x,y\n"
             ingest_recording(session=s, data=bad, filename="bad.csv",
                              params=IngestParams(asset="NEW-ASSET"), blob_dir=tmp_path / "b")
-    assert not (tmp_path / "b").exists()  # the file is written only after the analysis
+    # staged during the analysis, removed when it refused the file: no file, no temporary
+    assert [p for p in (tmp_path / "b").rglob("*") if p.is_file()] == []
     assert _count(db_url, Recording) == 0
     assert _count(db_url, RecordingBlob) == 0
     with session_scope(db_url) as s:  # not even the asset it would have auto-registered
         assert s.execute(text("SELECT count(*) FROM gearboxes")).scalar() == 0
+
+
+def test_the_bytes_are_written_during_the_analysis_and_named_after_it(
+        db_url: str, fake: None, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The upload's bytes are written and fsynced under a temporary name while the analysis
+    runs (not after it), and take their own name only once it has accepted them."""
+    import time
+
+    from app.services import ingest
+
+    data, root = sine_csv(amplitude_for_wear(0.12)), tmp_path / "blobs"
+    digest = hashlib.sha256(data).hexdigest()
+    seen: dict[str, list[str]] = {}
+    real = ingest.analyse
+
+    def analyse_when_staged(*args, **kwargs):  # the analysis waits for the temporary file
+        for _ in range(500):
+            seen["during"] = sorted(p.name for p in root.rglob("*") if p.is_file())
+            if seen["during"]:
+                break
+            time.sleep(0.01)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(ingest, "analyse", analyse_when_staged)
+    with session_scope(db_url) as s:
+        rid = ingest_recording(session=s, data=data, filename="a.csv",
+                               params=IngestParams(asset="T1"), blob_dir=root).recording.id
+    assert len(seen["during"]) == 1 and seen["during"][0].endswith(".tmp"), seen
+    assert sorted(p.name for p in root.rglob("*") if p.is_file()) == [digest]
+    with session_scope(db_url) as s:
+        assert rec_crud.recording_bytes(session=s, recording_id=rid, blob_root=root) == data
+
+
+def test_a_bad_file_is_refused_as_bad_even_when_its_bytes_cannot_be_written(
+        db_url: str, fake: None, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Staging fails (disk full) while the analysis refuses the file: the client hears why the
+    file is bad (InputError, 422), not that the disk is full; a good file hears of the disk."""
+    import errno
+
+    from app.crud import blobfiles
+
+    def full(*args, **kwargs):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(blobfiles.os, "write", full)
+    bad = b"time_s,accel\n" + b"".join(b"%d,1.0\n" % i for i in range(200)) + b"x,y\n"
+    with pytest.raises(InputError, match="non-numeric"):
+        with session_scope(db_url) as s:
+            ingest_recording(session=s, data=bad, filename="bad.csv", params=IngestParams(),
+                             blob_dir=tmp_path / "b")
+    with pytest.raises(blobfiles.BlobStoreUnavailable, match="No space left"):
+        with session_scope(db_url) as s:
+            ingest_recording(session=s, data=sine_csv(1.0), filename="a.csv",
+                             params=IngestParams(), blob_dir=tmp_path / "b")
+    assert [p for p in (tmp_path / "b").rglob("*") if p.is_file()] == []
+    assert _count(db_url, Recording) == 0
 
 
 def test_api_keys_are_stored_hashed_and_verified(db_url: str) -> None:
