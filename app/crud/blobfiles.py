@@ -9,7 +9,8 @@ lock held meanwhile), and the row only names it.
 
 - A file is written during the upload's analysis, under a temporary name (`stage`), and
   takes its own name only when the analysis accepted the file (`finish`); a refused file's
-  temporary is removed (`discard`), so a refusal stores nothing.
+  temporary is removed (`discard`), so a refusal stores nothing. One left by a killed
+  process is removed at the next service start (`sweep_stale`).
 - A file is named by the SHA-256 of the upload (``ab/abcdef...``, ``.z`` when zlib-compressed),
   so the same content is written once; it appears under its name only complete (written to a
   temporary name, fsynced, renamed, directory fsynced), so an existing name is a whole file.
@@ -24,6 +25,7 @@ from __future__ import annotations
 import hashlib
 import os
 import threading
+import time
 import zlib
 from dataclasses import dataclass
 from pathlib import Path
@@ -103,6 +105,22 @@ def discard(staged: Staged) -> None:
     """Remove a staged file that will not be stored (its upload was refused)."""
     if staged.tmp is not None:
         staged.tmp.unlink(missing_ok=True)
+
+
+def sweep_stale(root: Path, *, older_than_s: float = 3600.0) -> int:
+    """Remove the temporaries (:func:`stage`) older than ``older_than_s`` under ``root``: a
+    process killed while an upload was analysed leaves one. Younger ones may belong to an
+    upload in progress in another worker, and stay. Returns how many were removed."""
+    cutoff = time.time() - older_than_s
+    removed = 0
+    for tmp in root.glob("*/.*.tmp"):
+        try:
+            if tmp.stat().st_mtime < cutoff:
+                tmp.unlink()
+                removed += 1
+        except FileNotFoundError:  # finished or removed meanwhile
+            continue
+    return removed
 
 
 def _unavailable(root: Path, exc: OSError) -> BlobStoreUnavailable:

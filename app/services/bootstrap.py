@@ -6,18 +6,21 @@ import os
 from pathlib import Path
 
 from app.core.config import Settings
-from app.crud import apikeys
+from app.crud import apikeys, blobfiles
 from app.db.session import migrate, session_scope
 
 
 def init_service(settings: Settings) -> str | None:
-    """Migrate the database; on the very first start create an admin key.
+    """Migrate the database, remove stale upload temporaries; on the very first start create
+    an admin key.
 
     The clear key is returned (to be printed once) and written to ``DATA_DIR/admin.key`` with
     mode 0600; only its hash is stored. Returns None when an admin key already exists.
     """
     Path(settings.DATA_DIR).mkdir(parents=True, exist_ok=True)
     migrate(settings.database_url, lock_dir=Path(settings.DATA_DIR))
+    if settings.blob_root.is_dir():  # uploads' temporaries left by a killed process
+        blobfiles.sweep_stale(settings.blob_root)
     with session_scope(settings.database_url) as s:
         if apikeys.has_admin_key(session=s):
             return None

@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 from sqlalchemy import func, select, text
 
+from app.core.config import Settings
 from app.crud import apikeys, jobs
 from app.crud import recordings as rec_crud
 from app.crud.library import list_signatures, replace_signatures
@@ -181,6 +182,27 @@ def test_a_bad_file_is_refused_as_bad_even_when_its_bytes_cannot_be_written(
                              params=IngestParams(), blob_dir=tmp_path / "b")
     assert [p for p in (tmp_path / "b").rglob("*") if p.is_file()] == []
     assert _count(db_url, Recording) == 0
+
+
+def test_service_start_removes_only_stale_upload_temporaries(settings: Settings) -> None:
+    """A process killed during an upload's analysis leaves its staged temporary; the next
+    start removes it, but not a young one (another worker's upload in progress) nor a file."""
+    import os
+    import time
+
+    from app.crud import blobfiles
+    from app.services.bootstrap import init_service
+
+    root = settings.blob_root
+    stale, young = root / "ab" / ".ab12.1.2.tmp", root / "cd" / ".cd34.1.2.tmp"
+    kept = blobfiles.put(root, "ef" + "0" * 62, b"bytes")
+    for p in (stale, young):
+        p.parent.mkdir(parents=True, exist_ok=True)
+        p.write_bytes(b"partial")
+    old = time.time() - 7200
+    os.utime(stale, (old, old))
+    init_service(settings)
+    assert not stale.exists() and young.exists() and (root / kept).exists()
 
 
 def test_api_keys_are_stored_hashed_and_verified(db_url: str) -> None:
