@@ -34,6 +34,7 @@ from app.core.config import get_settings
 from app.core.memory import tune_malloc
 from app.db.session import Checkpointer, migrate
 from app.services import analysis as analysis_service
+from app.services.bootstrap import prepare_blob_store
 from app.services.worker import InboxScheduler, JobRunner
 
 FRONTEND_DIR = Path(__file__).resolve().parent.parent / "frontend"
@@ -47,6 +48,7 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
     settings = get_settings()
     tune_malloc()  # before the request threads exist (app.core.memory)
     migrate(settings.database_url, lock_dir=Path(settings.DATA_DIR))
+    prepare_blob_store(settings)
     if not settings.auth_enabled:
         log.warning("authentication is OFF (GEARWATCH_AUTH=off): local single-user run only")
     runner, inbox = JobRunner(settings), InboxScheduler(settings)

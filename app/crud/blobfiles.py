@@ -10,7 +10,7 @@ lock held meanwhile), and the row only names it.
 - A file is written during the upload's analysis, under a temporary name (`stage`), and
   takes its own name only when the analysis accepted the file (`finish`); a refused file's
   temporary is removed (`discard`), so a refusal stores nothing. One left by a killed
-  process is removed at the next service start (`sweep_stale`).
+  process is removed when an app process next starts (`sweep_stale`).
 - A file is named by the SHA-256 of the upload (``ab/abcdef...``, ``.z`` when zlib-compressed),
   so the same content is written once; it appears under its name only complete (written to a
   temporary name, fsynced, renamed, directory fsynced), so an existing name is a whole file.
@@ -59,7 +59,7 @@ def put(root: Path, digest: str, data: bytes, *, compression: str = "none",
 
 def stage(root: Path, digest: str, data: bytes, *, compression: str = "none",
           zlib_level: int = 6) -> Staged:
-    """The slow half of :func:`put`: write ``data`` to a temporary name beside its own and
+    """The slow half of :func:`put`: write ``data`` to a temporary name in ``root`` and
     fsync it, so that the caller can do it while other work runs (the upload's analysis).
     :func:`finish` then gives it its name; :func:`discard` removes it."""
     if compression not in ("none", "zlib"):
@@ -69,11 +69,11 @@ def stage(root: Path, digest: str, data: bytes, *, compression: str = "none",
     if path.exists():
         return Staged(root, name, None)
     payload = zlib.compress(data, zlib_level) if compression == "zlib" else data
-    tmp = path.with_name(f".{digest}.{os.getpid()}.{threading.get_ident()}.tmp")
+    # in the root, not in the file's own directory: a refused upload then leaves no directory
+    tmp = root / f".{digest}.{os.getpid()}.{threading.get_ident()}.tmp"
     try:
-        if not path.parent.is_dir():
-            path.parent.mkdir(parents=True, exist_ok=True)
-            _fsync_dir(path.parent.parent)
+        if not root.is_dir():
+            root.mkdir(parents=True, exist_ok=True)
         fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC | os.O_CLOEXEC, 0o640)
         try:
             view = memoryview(payload)
@@ -93,6 +93,9 @@ def finish(staged: Staged) -> str:
     if staged.tmp is not None:
         path = staged.root / staged.name
         try:
+            if not path.parent.is_dir():
+                path.parent.mkdir(exist_ok=True)
+                _fsync_dir(staged.root)
             os.replace(staged.tmp, path)
             _fsync_dir(path.parent)
         except OSError as exc:
@@ -113,7 +116,7 @@ def sweep_stale(root: Path, *, older_than_s: float = 3600.0) -> int:
     upload in progress in another worker, and stay. Returns how many were removed."""
     cutoff = time.time() - older_than_s
     removed = 0
-    for tmp in root.glob("*/.*.tmp"):
+    for tmp in [*root.glob(".*.tmp"), *root.glob("*/.*.tmp")]:  # (in */ before 2026-12-17)
         try:
             if tmp.stat().st_mtime < cutoff:
                 tmp.unlink()

@@ -11,16 +11,13 @@ from app.db.session import migrate, session_scope
 
 
 def init_service(settings: Settings) -> str | None:
-    """Migrate the database, remove stale upload temporaries; on the very first start create
-    an admin key.
+    """Migrate the database; on the very first start create an admin key.
 
     The clear key is returned (to be printed once) and written to ``DATA_DIR/admin.key`` with
     mode 0600; only its hash is stored. Returns None when an admin key already exists.
     """
     Path(settings.DATA_DIR).mkdir(parents=True, exist_ok=True)
     migrate(settings.database_url, lock_dir=Path(settings.DATA_DIR))
-    if settings.blob_root.is_dir():  # uploads' temporaries left by a killed process
-        blobfiles.sweep_stale(settings.blob_root)
     with session_scope(settings.database_url) as s:
         if apikeys.has_admin_key(session=s):
             return None
@@ -31,6 +28,16 @@ def init_service(settings: Settings) -> str | None:
             fh.write(clear + "\n")
         os.chmod(path, 0o600)
     return clear
+
+
+def prepare_blob_store(settings: Settings) -> None:
+    """At each start of an app process: the file store of uploads exists (when uploads go to
+    files), so that no request creates it, and the temporaries a killed process left in it
+    are removed (``blobfiles.sweep_stale``)."""
+    if settings.blob_dir is not None:
+        settings.blob_dir.mkdir(parents=True, exist_ok=True)
+    if settings.blob_root.is_dir():
+        blobfiles.sweep_stale(settings.blob_root)
 
 
 def sign_in_message(settings: Settings, clear_key: str | None, url: str) -> str:

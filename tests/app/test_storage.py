@@ -190,19 +190,24 @@ def test_service_start_removes_only_stale_upload_temporaries(settings: Settings)
     import os
     import time
 
+    from fastapi.testclient import TestClient
+
     from app.crud import blobfiles
-    from app.services.bootstrap import init_service
+    from app.main import create_app
 
     root = settings.blob_root
-    stale, young = root / "ab" / ".ab12.1.2.tmp", root / "cd" / ".cd34.1.2.tmp"
+    stale = [root / ".ab12.1.2.tmp", root / "ab" / ".ab12.1.3.tmp"]  # (the older place)
+    young = root / ".cd34.1.2.tmp"
     kept = blobfiles.put(root, "ef" + "0" * 62, b"bytes")
-    for p in (stale, young):
+    for p in (*stale, young):
         p.parent.mkdir(parents=True, exist_ok=True)
         p.write_bytes(b"partial")
     old = time.time() - 7200
-    os.utime(stale, (old, old))
-    init_service(settings)
-    assert not stale.exists() and young.exists() and (root / kept).exists()
+    for p in stale:
+        os.utime(p, (old, old))
+    with TestClient(create_app(background=False)):  # an app process starts
+        pass
+    assert not any(p.exists() for p in stale) and young.exists() and (root / kept).exists()
 
 
 def test_api_keys_are_stored_hashed_and_verified(db_url: str) -> None:
