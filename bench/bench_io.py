@@ -100,12 +100,13 @@ def main() -> None:
         p = Path(d) / "six.csv"
         p.write_text("chan1,chan13,chan14,chan15,chan20,chan28\n" + "\n".join(
             ",".join(f"{c[i]:.6g}" for c in chans) for i in range(N)) + "\n")
-        ratios["6 channels, no time"] = report("6 channels, no time (Gear0 layout)", p,
-                                               {"fs_hz": FS}, 0)
+        label = "6 channels, no time (Gear0 layout)"
+        ratios[label] = report(label, p, {"fs_hz": FS}, 0)
         p = Path(d) / "seven.csv"
         p.write_text("time_s,a1,a2,a3,a4,a5,a6\n" + "\n".join(
             f"{t[i]:.8f}," + ",".join(f"{c[i]:.6g}" for c in chans) for i in range(N)) + "\n")
-        ratios["time + 6 channels"] = report("time + 6 channels", p, {}, 1)
+        label = "time + 6 channels"
+        ratios[label] = report(label, p, {}, 1)
         gz = Path(d) / "rec.csv.gz"
         gz.write_bytes(gzip.compress((Path(d) / "rec.csv").read_bytes()))
         ours, base = best_pair(lambda: read_recording(gz),

@@ -9,12 +9,11 @@ chosen channel; the other cells are checked), rows shared with a helper thread f
 CPU: on the 2-core AMD EPYC (Zen 3) VM of 2026-12-17 it was 14-24x for time plus one channel of
 8-9 digit cells, 18-27x for 17-digit cells and 24-35x for the six-channel Gear0 layout; on the
 2-core Intel Sapphire Rapids VMs before it 6-7x, 12-13x and 11-12x (loadtxt took 20-29 ms on
-the first, 5.1-8.3 ms on the second, for the typical file; this reader 0.85-1.9 and 0.76-0.88
-ms).
-A path is read with one ``open``, one ``fstat`` and, in the common case, one ``read``.
-The sampling rate comes from the
-time column (jitter tolerated; gaps and non-increasing time refused) or from ``fs_hz`` or the
-sidecar ``FILE.json`` (``{"rpm":..,"torque_nm":..,"fs_hz":..,"asset":..}``).
+the first, 5.1-8.3 ms on the second, for the typical file; this reader 0.85-1.9 and
+0.76-0.88 ms). A path is read with one ``open``, one ``fstat`` and, in the common case, one
+``read``. The sampling rate comes from the time column (jitter tolerated; gaps and
+non-increasing time refused) or from ``fs_hz`` or the sidecar ``FILE.json``
+(``{"rpm":..,"torque_nm":..,"fs_hz":..,"asset":..}``).
 
 Every refusal is a :class:`diagnostics.validate.RecordingError` with a one-line reason.
 """

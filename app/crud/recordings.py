@@ -78,8 +78,8 @@ def create_recording(*, session: Session, content_hash: str, data: bytes, asset:
 def store_blob_file(*, blob_dir: Path, digest: str, data: bytes, compression: str) -> str:
     """Write an upload to the file store under ``blob_dir`` (before the write transaction);
     the name to give :func:`create_recording` as ``blob_file``."""
-    return blobfiles.finish(stage_blob_file(blob_dir=blob_dir, digest=digest, data=data,
-                                            compression=compression))
+    return blobfiles.put(blob_dir, digest, data, compression=compression,
+                         zlib_level=BLOB_ZLIB_LEVEL)
 
 
 def stage_blob_file(*, blob_dir: Path, digest: str, data: bytes,

@@ -19,6 +19,14 @@ from app.services.ingest import IngestParams, ingest_recording
 from simulator.errors import InputError
 from tests.app.fake_analysis import amplitude_for_wear, sine_csv
 
+# a CSV the reader refuses (a non-numeric row after 200 good ones)
+BAD_CSV = b"time_s,accel\n" + b"".join(b"%d,1.0\n" % i for i in range(200)) + b"x,y\n"
+
+
+def _files(root: Path) -> list[Path]:
+    """The files under ``root`` (directories left out), sorted."""
+    return sorted(p for p in root.rglob("*") if p.is_file())
+
 
 def _count(url: str, model: type) -> int:
     with session_scope(url) as s:
@@ -57,7 +65,7 @@ def test_ingest_is_idempotent_and_lossless(db_url: str, fake: None, tmp_path: Pa
         assert other.created and other.recording.id != rid
     assert _count(db_url, Recording) == 2
     assert _count(db_url, Diagnosis) == 2
-    stored = sorted(p for p in root.rglob("*") if p.is_file()) if in_files else []
+    stored = _files(root) if in_files else []
     assert len(stored) == in_files  # one file for both recordings; no temporary left
     if in_files:
         assert stored[0].name.startswith(hashlib.sha256(data).hexdigest())
@@ -117,11 +125,10 @@ def test_a_damaged_or_missing_blob_file_is_an_error_not_wrong_data(tmp_path: Pat
 def test_failed_ingest_stores_nothing(db_url: str, fake: None, tmp_path: Path) -> None:
     with pytest.raises(InputError, match="non-numeric"):
         with session_scope(db_url) as s:
-            bad = b"time_s,accel\n" + b"".join(b"%d,1.0\n" % i for i in range(200)) + b"x,y\n"
-            ingest_recording(session=s, data=bad, filename="bad.csv",
+            ingest_recording(session=s, data=BAD_CSV, filename="bad.csv",
                              params=IngestParams(asset="NEW-ASSET"), blob_dir=tmp_path / "b")
     # staged during the analysis, removed when it refused the file: no file, no temporary
-    assert [p for p in (tmp_path / "b").rglob("*") if p.is_file()] == []
+    assert _files(tmp_path / "b") == []
     assert _count(db_url, Recording) == 0
     assert _count(db_url, RecordingBlob) == 0
     with session_scope(db_url) as s:  # not even the asset it would have auto-registered
@@ -143,7 +150,7 @@ def test_the_bytes_are_written_during_the_analysis_and_named_after_it(
 
     def analyse_when_staged(*args, **kwargs):  # the analysis waits for the temporary file
         for _ in range(500):
-            seen["during"] = sorted(p.name for p in root.rglob("*") if p.is_file())
+            seen["during"] = [p.name for p in _files(root)]
             if seen["during"]:
                 break
             time.sleep(0.01)
@@ -154,7 +161,7 @@ def test_the_bytes_are_written_during_the_analysis_and_named_after_it(
         rid = ingest_recording(session=s, data=data, filename="a.csv",
                                params=IngestParams(asset="T1"), blob_dir=root).recording.id
     assert len(seen["during"]) == 1 and seen["during"][0].endswith(".tmp"), seen
-    assert sorted(p.name for p in root.rglob("*") if p.is_file()) == [digest]
+    assert [p.name for p in _files(root)] == [digest]
     with session_scope(db_url) as s:
         assert rec_crud.recording_bytes(session=s, recording_id=rid, blob_root=root) == data
 
@@ -171,16 +178,15 @@ def test_a_bad_file_is_refused_as_bad_even_when_its_bytes_cannot_be_written(
         raise OSError(errno.ENOSPC, "No space left on device")
 
     monkeypatch.setattr(blobfiles.os, "write", full)
-    bad = b"time_s,accel\n" + b"".join(b"%d,1.0\n" % i for i in range(200)) + b"x,y\n"
     with pytest.raises(InputError, match="non-numeric"):
         with session_scope(db_url) as s:
-            ingest_recording(session=s, data=bad, filename="bad.csv", params=IngestParams(),
+            ingest_recording(session=s, data=BAD_CSV, filename="bad.csv", params=IngestParams(),
                              blob_dir=tmp_path / "b")
     with pytest.raises(blobfiles.BlobStoreUnavailable, match="No space left"):
         with session_scope(db_url) as s:
             ingest_recording(session=s, data=sine_csv(1.0), filename="a.csv",
                              params=IngestParams(), blob_dir=tmp_path / "b")
-    assert [p for p in (tmp_path / "b").rglob("*") if p.is_file()] == []
+    assert _files(tmp_path / "b") == []
     assert _count(db_url, Recording) == 0
 
 

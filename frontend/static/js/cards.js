@@ -10,7 +10,7 @@ const Cards = (() => {
     ["na4", "NA4", ""], ["m6a", "M6A", ""], ["m8a", "M8A", ""], ["er", "ER", ""],
   ];
 
-  /** @param d diagnosis object (keys of `diagnose --json`); @param warnings the recording's and the diagnosis's warnings (strings; shown once each). */
+  /** @param d diagnosis object (keys of `diagnose --json`); @param warnings the warnings to list (`Shapes.recording(...).warnings`). */
   function diagnosis(d, warnings = []) {
     const cond = d.condition || "unknown";
     const iv = d.wear_interval_mm || [];
@@ -22,9 +22,7 @@ const Cards = (() => {
     const f = d.features || {};
     const rows = KEY_FEATURES.filter(([k]) => f[k] !== undefined && f[k] !== null)
       .map(([k, label, unit]) => h("tr", {}, h("th", { scope: "row" }, label), h("td", {}, GW.fmt(f[k], 4), unit ? ` ${unit}` : "")));
-    // the recording's warnings and its diagnosis's overlap (the reader's are in both): each once
-    const warn = [...new Set([].concat(warnings || [])
-      .map((w) => (typeof w === "string" ? w : (w.message || JSON.stringify(w)))))];
+    const warn = [].concat(warnings || []).map((w) => (typeof w === "string" ? w : (w.message || JSON.stringify(w))));
     return h("section", { class: `card diag cond-border-${GW.CONDITION_COLOURS[cond] ? cond : "unknown"}`, "data-testid": "diagnosis" },
       h("div", { class: "diag-head" },
         h("div", {}, h("div", { class: "label" }, "uniform wear depth"), wear, interval),

@@ -24,7 +24,8 @@ const Shapes = (() => {
       id: pick(r, "id"), asset: pick(r, "asset", "asset_id"), filename: pick(r, "filename", "file_name", "name"),
       rpm: pick(r, "rpm"), torque_nm: pick(r, "torque_nm"), fs_hz: pick(r, "fs_hz"),
       created: pick(r, "recorded_at", "created_at", "created", "uploaded_at"),
-      diagnosis: d, warnings: [].concat(pick(r, "warnings") || [], pick(d, "warnings") || []),
+      // the recording's and its diagnosis's warnings overlap (the reader's are in both): each once
+      diagnosis: d, warnings: [...new Set([].concat(pick(r, "warnings") || [], pick(d, "warnings") || []))],
     };
   }
 

@@ -102,7 +102,7 @@ document.addEventListener("DOMContentLoaded", () => {
 
   async function showResult(data) {
     const id = data.id;
-    const warnings = [].concat(data.warnings || [], (data.diagnosis && data.diagnosis.warnings) || []);
+    const { warnings } = Shapes.recording(data);
     const asset = assets.find((a) => a.id === data.asset);
     result.append(
       h("h2", {}, "Diagnosis"), Cards.diagnosis(data.diagnosis || {}, warnings),
