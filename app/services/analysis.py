@@ -12,9 +12,15 @@ from __future__ import annotations
 import importlib
 import inspect
 from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
+from simulator import dynamics as sim_dynamics
+from simulator import effects as sim_effects
 from simulator.errors import GearWatchError
+from simulator.params import Gearbox
 
 ProgressFn = Callable[[float], None]
 
@@ -152,6 +158,77 @@ def spectrum(recording: Any, *, rpm: float | None, gearbox: Any | None = None,
     comp = _attr("diagnostics.spectrum", "compact")(amp, recording.fs_hz / 2, points=max_points)
     return {"freq_hz": comp["hz"], "amplitude": comp["amplitude"], "df_hz": amp.df,
             "zoom": [], "mesh_hz": None}
+
+
+@dataclass(frozen=True)
+class SimulatedRecording:
+    """A simulated pinion-housing recording with its gearbox's calibrated effects.
+
+    Attributes
+    ----------
+    t_s : ndarray, shape (n,)   sample times from the end of the start-up transient, s
+    accel_m_s2 : ndarray, shape (n,)   pinion-housing acceleration, m/s^2
+    fs_hz, pinion_hz, wheel_hz, mesh_hz : float   sampling rate and shaft/mesh frequencies, Hz
+    motion : str   motion class of the mesh deflection (``simulator.motion.classify``)
+    motion_evidence : dict   the classifier's numbers
+    transient_periods : int   mesh periods discarded as the start-up transient
+    effects : tuple of str   the effects simulated (names of ``simulator.effects``)
+    """
+
+    t_s: np.ndarray
+    accel_m_s2: np.ndarray
+    fs_hz: float
+    pinion_hz: float
+    wheel_hz: float
+    mesh_hz: float
+    motion: str
+    motion_evidence: dict[str, Any]
+    transient_periods: int
+    effects: tuple[str, ...]
+
+
+# effects applied to the bearing acceleration after the run, not inside the kernel
+_SENSOR_EFFECTS = frozenset({"speed_fluctuation", "transfer_path_resonance"})
+
+
+def simulate(gb: Gearbox, *, rpm: float, torque_nm: float, wear_mm: float = 0.0,
+             seconds: float = 1.0, fs_hz: float | None = None, method: str = "rk4",
+             progress: ProgressFn | None = None) -> SimulatedRecording:
+    """Simulate the gearbox *with its calibrated effects* (``gb.effects``) at an operating point.
+
+    The kernel-side effects enter the model (``simulator.effects.build_model``), the equations
+    of motion (Eq. 1-3) are integrated by ``simulator.dynamics.run`` and the sensor-side
+    effects are applied to its acceleration (``simulator.effects.sensor_chain``): the same
+    signal as ``simulator.effects.simulate``, with the motion class. A gearbox without effects
+    gives exactly ``simulator.dynamics.simulate``.
+
+    Parameters
+    ----------
+    gb : simulator.params.Gearbox
+    rpm, torque_nm, wear_mm : float   pinion speed (r/min), pinion torque (N m), uniform wear (mm)
+    seconds : float   recorded duration after the start-up transient, s
+    fs_hz : float, optional   sampling rate, Hz (default the gearbox's measurement rate)
+    method : {"rk4", "dp45"}   integrator
+    progress : callable, optional   ``progress(fraction)`` after the model and after the run
+    """
+    fs = float(gb.measurement.sampling_rate_hz if fs_hz is None else fs_hz)
+    m, eff = sim_effects.build_model(gb, rpm=rpm, torque_nm=torque_nm, wear_mm=wear_mm,
+                                     seconds=seconds)
+    if progress is not None:
+        progress(0.1)
+    sensor = bool(_SENSOR_EFFECTS & set(eff))
+    margin = sim_effects.RAW_MARGIN_S if sensor else 0.0  # the warp reads past the end
+    r = sim_dynamics.run(m, seconds=seconds + margin, fs_hz=fs, method=method)
+    a = (sim_effects.sensor_chain(r.accel_m_s2, fs, m.pinion_hz, eff, seconds) if sensor
+         else r.accel_m_s2)
+    if progress is not None:
+        progress(0.8)
+    return SimulatedRecording(t_s=np.arange(a.size) / fs, accel_m_s2=a, fs_hz=fs,
+                              pinion_hz=float(m.pinion_hz), wheel_hz=float(m.wheel_hz),
+                              mesh_hz=float(m.mesh_hz), motion=str(r.motion),
+                              motion_evidence=dict(r.motion_evidence),
+                              transient_periods=int(r.transient_periods),
+                              effects=tuple(sorted(eff)))
 
 
 def simulate_summary(*, geometry: Mapping[str, Any] | None, rpm: float, torque_nm: float,

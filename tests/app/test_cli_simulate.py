@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -60,3 +61,24 @@ def test_bifurcation_over_wear_needs_rpm(capsys):
     code, _, err = _run(capsys, "bifurcation", "--over", "wear_mm", "--start", "0", "--stop",
                         "0.2", "--points", "2")
     assert code == 2 and "`rpm`" in err
+
+
+def test_simulate_honours_the_gearbox_files_effects(capsys, tmp_path):
+    """An eccentric gearbox file simulates as ``simulator.effects.simulate`` does, not as the
+    plain reference gearbox."""
+    from simulator.effects import simulate as simulate_with_effects
+    from simulator.params import load_gearbox
+
+    ref = (Path(__file__).resolve().parents[2] / "simulator" / "data"
+           / "reference_gearbox.toml").read_text()
+    f = tmp_path / "eccentric.toml"
+    f.write_text(ref + "\n[effects.eccentricity]\npinion_um = 40.0\n")
+    argv = ("simulate", "--rpm", "4380", "--torque-nm", "100", "--seconds", "0.05", "--json")
+    code, out, _ = _run(capsys, *argv, "--gearbox", str(f))
+    assert code == 0
+    code, plain, _ = _run(capsys, *argv)
+    assert code == 0
+    ecc, ref_rms = json.loads(out)["rms"], json.loads(plain)["rms"]
+    want = simulate_with_effects(load_gearbox(f), rpm=4380, torque_nm=100, seconds=0.05)
+    np.testing.assert_allclose(ecc, np.sqrt(np.mean(want.accel_m_s2 ** 2)), rtol=1e-6)
+    assert abs(ecc / ref_rms - 1) > 0.05

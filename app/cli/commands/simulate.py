@@ -6,7 +6,12 @@ import json
 import sys
 from pathlib import Path
 
+import numpy as np
 import typer
+
+from app.services import analysis
+from simulator.params import load_gearbox, reference_gearbox
+from simulator.sweeps import stats_features
 
 
 def register(app: typer.Typer) -> None:
@@ -26,16 +31,11 @@ def register(app: typer.Typer) -> None:
                                             "(default: the reference gearbox)"),
         as_json: bool = typer.Option(False, "--json", help="print a JSON summary on stdout"),
     ) -> None:
-        """Simulate the 6-DOF gear pair and output the pinion-housing acceleration."""
-        import numpy as np
-
-        from simulator.dynamics import simulate as run
-        from simulator.params import load_gearbox, reference_gearbox
-        from simulator.sweeps import stats_features
-
+        """Simulate the 6-DOF gear pair (with the gearbox file's `[effects]`) and output the
+        pinion-housing acceleration."""
         gb = reference_gearbox() if gearbox is None else load_gearbox(gearbox)
-        r = run(gb, rpm=rpm, torque_nm=torque_nm, wear_mm=wear_mm, seconds=seconds, fs_hz=fs,
-                method=method)
+        r = analysis.simulate(gb, rpm=rpm, torque_nm=torque_nm, wear_mm=wear_mm,
+                              seconds=seconds, fs_hz=fs, method=method)
         a = r.accel_m_s2
         if out is not None:
             np.savetxt(out, np.column_stack([r.t_s, a]), delimiter=",", header="time_s,accel_m_s2",
@@ -52,6 +52,7 @@ def register(app: typer.Typer) -> None:
                 "transient_mesh_periods": r.transient_periods,
                 "motion_evidence": {k: (None if isinstance(v, float) and v != v else v)
                                     for k, v in r.motion_evidence.items()},
+                "effects": list(r.effects),
             }))
         elif out is None:
             sys.stdout.write("time_s,accel_m_s2\n")
