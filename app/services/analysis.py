@@ -10,7 +10,6 @@ maps to 503 and the CLI to exit 1.
 from __future__ import annotations
 
 import importlib
-import inspect
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -91,7 +90,7 @@ def diagnose(recording: Any, *, rpm: float | None, torque_nm: float | None,
         matcher, used = matcher.with_baseline(b), int(baseline["recording_id"])
     if matcher is not None:
         kwargs["matcher"] = matcher
-    out = dict(fn(recording, **_accepted(fn, kwargs)))
+    out = dict(fn(recording, **kwargs))
     if baseline is not None:
         out["baseline"] = {"recording_id": int(baseline["recording_id"]),
                            "used": used is not None}
@@ -234,21 +233,19 @@ def simulate(gb: Gearbox, *, rpm: float, torque_nm: float, wear_mm: float = 0.0,
 def simulate_summary(*, geometry: Mapping[str, Any] | None, rpm: float, torque_nm: float,
                      wear_mm: float, seconds: float, fs_hz: float | None,
                      progress: ProgressFn | None = None) -> dict[str, Any]:
-    """Simulate a recording and summarise it (the ``simulate --json`` keys: rms, kurtosis,
+    """Simulate a recording of the asset's model (geometry and calibrated effects, see
+    :func:`simulate`) and summarise it (the ``simulate --json`` keys: rms, kurtosis,
     peak_to_peak, mesh_hz, motion), features computed by the diagnostics package."""
-    sim = _attr("simulator.dynamics", "simulate")
     gb = gearbox_for(geometry)
-    kwargs: dict[str, Any] = {"rpm": rpm, "torque_nm": torque_nm, "wear_mm": wear_mm,
-                              "seconds": seconds, "fs_hz": fs_hz, "progress": progress}
-    res = sim(gb, **_accepted(sim, kwargs))
+    res = simulate(gb, rpm=rpm, torque_nm=torque_nm, wear_mm=wear_mm, seconds=seconds,
+                   fs_hz=fs_hz, progress=progress)
+    f = _features(res.accel_m_s2, res.fs_hz, rpm=rpm, gearbox=gb)
     if progress is not None:
-        progress(0.9)
-    fs = fs_hz or gb.measurement.sampling_rate_hz
-    f = _features(res.accel_m_s2, fs, rpm=rpm, gearbox=gb)
+        progress(0.95)
     return {"rms": float(f.rms), "kurtosis": float(f.kurtosis),
-            "peak_to_peak": float(f.peak_to_peak), "mesh_hz": float(res.mesh_hz),
-            "motion": str(res.motion), "n_samples": int(len(res.accel_m_s2)),
-            "features": f.features_block()}
+            "peak_to_peak": float(f.peak_to_peak), "mesh_hz": res.mesh_hz,
+            "motion": res.motion, "n_samples": int(len(res.accel_m_s2)),
+            "effects": list(res.effects), "features": f.features_block()}
 
 
 def _downsample(a: Any, n_max: int) -> list[float]:
@@ -349,8 +346,7 @@ def calibrate(recording: Any, *, rpm: float | None, torque_nm: float | None,
         fn = _attr("diagnostics.calibration", "calibrate_recording")
     except AnalysisUnavailable as exc:
         raise CalibrationUnavailable(f"calibration not available yet: {exc}") from exc
-    kwargs = {"rpm": rpm, "torque_nm": torque_nm, "gearbox": gearbox, "progress": progress}
-    return dict(fn(recording, **_accepted(fn, kwargs)))
+    return dict(fn(recording, rpm=rpm, torque_nm=torque_nm, gearbox=gearbox, progress=progress))
 
 
 def warm_up() -> bool:
@@ -390,14 +386,3 @@ def _clean(obj: Any) -> Any:
     if isinstance(obj, float) and obj != obj:
         return None
     return obj
-
-
-def _accepted(fn: Callable[..., Any], kwargs: dict[str, Any]) -> dict[str, Any]:
-    """The keyword arguments ``fn`` accepts (so optional extras degrade gracefully)."""
-    try:
-        params = inspect.signature(fn).parameters
-    except (TypeError, ValueError):
-        return kwargs
-    if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values()):
-        return kwargs
-    return {k: v for k, v in kwargs.items() if k in params and v is not None}

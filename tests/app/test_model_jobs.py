@@ -7,9 +7,14 @@ import pytest
 from fastapi.testclient import TestClient
 
 from app.core.config import Settings
+from app.crud import assets as assets_crud
 from app.crud import jobs as jobs_crud
 from app.db.session import session_scope
 from app.services.worker import execute_job
+from diagnostics.features import compute_features
+from simulator.dynamics import simulate as simulate_plain
+from simulator.effects import simulate as simulate_with_effects
+from simulator.params import reference_gearbox
 
 MOTIONS = {"period-1", "period-2", "period-n", "quasi-periodic", "chaotic"}
 TEETH_PINION = 36  # reference gearbox (seed Table 1)
@@ -109,7 +114,41 @@ def test_sizes_are_bounded_with_422(client: TestClient, keys: dict, settings: Se
         assert jobs_crud.list_jobs(session=s) == []
 
 
-def test_unknown_asset_is_404(client: TestClient, keys: dict) -> None:
-    r = client.post("/api/v1/simulations/responses", headers={"X-API-Key": keys["ingest"]},
+@pytest.mark.parametrize("path", ["", "/responses"])
+def test_unknown_asset_is_404(client: TestClient, keys: dict, settings: Settings,
+                              path: str) -> None:
+    r = client.post(f"/api/v1/simulations{path}", headers={"X-API-Key": keys["ingest"]},
                     json={"rpm": 4380, "torque_nm": 100, "asset": "NOPE"})
     assert r.status_code == 404 and "NOPE" in r.json()["detail"]
+    with session_scope(settings.database_url, write=False) as s:
+        assert jobs_crud.list_jobs(session=s) == []
+
+
+ECCENTRIC = {"eccentricity": {"pinion_um": 40.0}}
+
+
+def test_simulation_job_of_a_calibrated_asset_simulates_its_effects(
+        client: TestClient, keys: dict, settings: Settings,
+        progress_seen: list[float]) -> None:
+    """The job simulates the asset's calibrated model (``simulator.effects.simulate``), not
+    the plain gearbox, and reports progress as it goes."""
+    with session_scope(settings.database_url) as s:
+        gb, _ = assets_crud.upsert_gearbox(session=s, asset="ECC-1")
+        assets_crud.set_calibrated_model(session=s, gb=gb, effects=ECCENTRIC, calibration_id=None)
+    r = client.post("/api/v1/simulations", headers={"X-API-Key": keys["ingest"]},
+                    json={"rpm": 4380, "torque_nm": 100, "seconds": 0.7, "asset": "ECC-1"})
+    assert r.status_code == 202, r.text
+    _run(settings, r.json()["id"])
+    job = _job(client, keys, r.json()["id"])
+    assert job["status"] == "done", job["error"]
+    want = simulate_with_effects(reference_gearbox().replace(effects=ECCENTRIC), rpm=4380,
+                                 torque_nm=100, seconds=0.7)
+    f = compute_features(want.accel_m_s2, want.fs_hz, pinion_hz=4380 / 60,
+                         teeth_pinion=TEETH_PINION, teeth_wheel=90)
+    assert job["result"]["rms"] == pytest.approx(f.rms, rel=1e-6)
+    plain = compute_features(simulate_plain(reference_gearbox(), rpm=4380, torque_nm=100,
+                                            seconds=0.7).accel_m_s2, want.fs_hz,
+                             pinion_hz=4380 / 60, teeth_pinion=TEETH_PINION, teeth_wheel=90)
+    assert abs(f.rms / plain.rms - 1) > 0.05  # the effect is visible at all
+    assert len(progress_seen) >= 3 and progress_seen == sorted(progress_seen)
+    assert 0 < progress_seen[0] < 0.5

@@ -36,15 +36,11 @@ def _queue(session: SessionDep, kind: str, body: BaseModel) -> JobPublic:
 
 
 @router.post("", response_model=JobPublic, status_code=202,
-             responses={401: {"model": ErrorPublic}, 403: {"model": ErrorPublic}})
+             responses={404: {"model": ErrorPublic}, **RESPONSES})
 def create_simulation(body: SimulationCreate, session: SessionDep, _key: IngestKey) -> JobPublic:
-    """Queue a simulation of the (asset's) gearbox at an operating point; returns the job."""
-    begin_write(session)
-    params = body.model_dump()
-    gb = assets_crud.get_gearbox(session=session, asset=body.asset) if body.asset else None
-    params["geometry"] = assets_crud.model_overrides(gb) or {}
-    job = jobs_crud.create_job(session=session, kind="simulation", params=params)
-    return to_public(job)
+    """Queue a simulation of the asset's model (geometry and calibrated effects; the reference
+    gearbox without an asset) at an operating point; returns the job."""
+    return _queue(session, "simulation", body)
 
 
 @router.post("/responses", response_model=JobPublic, status_code=202,
