@@ -17,6 +17,7 @@ from diagnostics import envelope as env
 from diagnostics import indicators as ind
 from diagnostics import phase as ph
 from diagnostics import tsa as ts
+from diagnostics.jsonsafe import json_safe
 from diagnostics.sidebands import find_sidebands, mesh_harmonics, sideband_index
 from diagnostics.spectrum import amplitude_spectrum, compact, peak_near, zoom
 from diagnostics.validate import check_operating_point, check_signal, speed_warning
@@ -66,26 +67,14 @@ class FeatureSet:
 
     def features_block(self) -> dict[str, Any]:
         """The ``features`` object of ``diagnose --json`` (shared/docs/interfaces.md)."""
-        d = {k: _clean(getattr(self, k)) for k in FEATURE_KEYS}
+        d = {k: json_safe(getattr(self, k)) for k in FEATURE_KEYS}
         d["iso_zone"] = self.iso_zone
-        d["sidebands"] = [{k: _clean(s[k]) for k in ("harmonic", "order", "shaft", "hz",
-                                                     "amplitude")} for s in self.sidebands]
+        d["sidebands"] = [{k: json_safe(s[k]) for k in ("harmonic", "order", "shaft", "hz",
+                                                         "amplitude")} for s in self.sidebands]
         return d
 
     def to_dict(self) -> dict[str, Any]:
-        return _clean(asdict(self))
-
-
-def _clean(v: Any) -> Any:
-    if isinstance(v, dict):
-        return {k: _clean(x) for k, x in v.items()}
-    if isinstance(v, list | tuple):
-        return [_clean(x) for x in v]
-    if isinstance(v, np.generic):
-        v = v.item()
-    if isinstance(v, float) and not math.isfinite(v):
-        return None
-    return v
+        return json_safe(asdict(self))
 
 
 def _phase_plane(v: np.ndarray, a: np.ndarray, fs_hz: float, mesh_hz: float,

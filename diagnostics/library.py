@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from diagnostics.executor import Executor, ProgressCallback, SerialExecutor
+from diagnostics.jsonsafe import json_safe
 from simulator.params import Gearbox
 
 # Schema of a stored signature; bump when the content of a Signature changes meaning.
@@ -327,7 +328,7 @@ def compute_signature(job: SignatureJob) -> Signature:
         if r == 0:
             # the full set (spectra, sidebands: plots) of realisation 0; one JSON pass over a
             # shallow dict (FeatureSet.to_dict's deep copy costs more than the features)
-            first = _jsonable({f.name: getattr(fset, f.name) for f in fields(fset)})
+            first = json_safe({f.name: getattr(fset, f.name) for f in fields(fset)})
             values = scalar_features(first)
             motion = str(getattr(res, "motion", "unknown"))
         else:
@@ -337,21 +338,6 @@ def compute_signature(job: SignatureJob) -> Signature:
     return Signature(wear_mm=job.wear_mm, rpm=job.rpm, torque_nm=job.torque_nm, samples=samples,
                      features=first, motion=motion, elapsed_s=time.perf_counter() - t0,
                      index=job.index)
-
-
-def _jsonable(obj: Any) -> Any:
-    if isinstance(obj, Mapping):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        # fast path for the long float lists of spectra and phase planes
-        return [v if type(v) is float and math.isfinite(v) else _jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _jsonable(obj.tolist())
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    return obj
 
 
 # -- code version and key -----------------------------------------------------------------
@@ -457,8 +443,8 @@ class Library:
         """JSON-ready form (the inverse of :meth:`from_dict`)."""
         return {"key": self.key, "grid": self.grid.to_dict(),
                 "feature_names": list(self.feature_names),
-                "samples": _jsonable(self.samples), "motion": self.motion.tolist(),
-                "features": self.features, "meta": _jsonable(self.meta)}
+                "samples": json_safe(self.samples), "motion": self.motion.tolist(),
+                "features": self.features, "meta": json_safe(self.meta)}
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> Library:

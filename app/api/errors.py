@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import logging
-import math
 from typing import Any
 
 from fastapi import FastAPI, Request
@@ -14,7 +13,7 @@ from sqlalchemy.exc import OperationalError
 from sqlalchemy.exc import TimeoutError as PoolTimeout
 
 from app.crud.blobfiles import BlobStoreUnavailable
-from app.services.analysis import AnalysisUnavailable, CalibrationUnavailable
+from app.services.analysis import AnalysisUnavailable, CalibrationUnavailable, json_safe
 from app.services.ingest import RecordingConflict
 from simulator.errors import InputError
 
@@ -26,17 +25,6 @@ def _first_line(exc: Exception) -> str:
     return text.splitlines()[0] if text else type(exc).__name__
 
 
-def _finite(obj: Any) -> Any:
-    """JSON-safe copy: NaN/inf (which a JSON body may carry, e.g. ``{"rpm": NaN}``) as text."""
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return str(obj)
-    if isinstance(obj, dict):
-        return {k: _finite(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_finite(v) for v in obj]
-    return obj
-
-
 def _error_public(err: Any) -> Any:
     """One field error as JSON; an echoed input that is not a short scalar is summarised (a
     deeply nested or huge body would otherwise overflow the encoder's recursion: 500)."""
@@ -46,7 +34,7 @@ def _error_public(err: Any) -> Any:
         err["input"] = f"({type(inp).__name__} of {len(inp)} item(s))"
     elif isinstance(inp, str | bytes) and len(inp) > 200:
         err["input"] = f"{inp[:200]!r}... ({len(inp)} characters)"
-    return _finite(jsonable_encoder(err))
+    return json_safe(jsonable_encoder(err))
 
 
 def install_error_handlers(app: FastAPI) -> None:

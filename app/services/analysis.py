@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from diagnostics.jsonsafe import json_safe
 from simulator import dynamics as sim_dynamics
 from simulator import effects as sim_effects
 from simulator.errors import GearWatchError
@@ -152,7 +153,7 @@ def spectrum(recording: Any, *, rpm: float | None, gearbox: Any | None = None,
         spec = fs.spectrum
         return {"freq_hz": spec["compact"]["hz"], "amplitude": spec["compact"]["amplitude"],
                 "df_hz": spec["df_hz"], "zoom": spec["zoom"], "mesh_hz": fs.mesh_hz,
-                "harmonics": _clean(fs.harmonics), "sidebands": _clean(fs.sidebands)}
+                "harmonics": json_safe(fs.harmonics), "sidebands": json_safe(fs.sidebands)}
     amp = _attr("diagnostics.spectrum", "amplitude_spectrum")(recording.signal, recording.fs_hz)
     comp = _attr("diagnostics.spectrum", "compact")(amp, recording.fs_hz / 2, points=max_points)
     return {"freq_hz": comp["hz"], "amplitude": comp["amplitude"], "df_hz": amp.df,
@@ -281,7 +282,7 @@ def response(*, geometry: Mapping[str, Any] | None, rpm: float, torque_nm: float
     return {
         "rpm": float(rpm), "torque_nm": float(torque_nm), "wear_mm": float(wear_mm),
         "seconds": float(seconds), "fs_hz": fs, "mesh_hz": float(res.mesh_hz),
-        "motion": str(res.motion), "motion_evidence": _clean(res.motion_evidence),
+        "motion": str(res.motion), "motion_evidence": json_safe(res.motion_evidence),
         "transient_periods": int(res.transient_periods),
         "phase": {"x": _downsample(res.mesh_deflection_m, max_points),
                   "v": _downsample(res.mesh_velocity_m_s, max_points),
@@ -306,13 +307,13 @@ def _spectrum_summary(x: Any, fs: float, *, pinion_hz: float, wheel_hz: float,
     centers = {hh["harmonic"]: hh["hz"] for hh in harm if hh["is_peak"]}
     sbs = _attr("diagnostics.sidebands", "find_sidebands")(
         spec, mesh_hz, {"pinion": pinion_hz, "wheel": wheel_hz}, centers)
-    summary = {k: _clean(float(stats[k])) for k in ("rms", "kurtosis", "peak_to_peak",
+    summary = {k: json_safe(float(stats[k])) for k in ("rms", "kurtosis", "peak_to_peak",
                                                     "crest_factor")
                if k in stats}
-    return summary, {"freq_hz": _clean(list(comp["hz"])),
-                     "amplitude": _clean(list(comp["amplitude"])),
-                     "df_hz": float(spec.df), "harmonics": _clean(harm),
-                     "sidebands": _clean(sbs)}
+    return summary, {"freq_hz": json_safe(list(comp["hz"])),
+                     "amplitude": json_safe(list(comp["amplitude"])),
+                     "df_hz": float(spec.df), "harmonics": json_safe(harm),
+                     "sidebands": json_safe(sbs)}
 
 
 def bifurcation(*, geometry: Mapping[str, Any] | None, over: str, start: float, stop: float,
@@ -329,7 +330,7 @@ def bifurcation(*, geometry: Mapping[str, Any] | None, over: str, start: float, 
     res = sweep(gb, over=over, values=np.linspace(start, stop, points), torque_nm=torque_nm,
                 rpm=rpm, wear_mm=wear_mm, periods=periods, progress=cb,
                 workers=min(2, points))
-    d = _clean(res.to_dict())
+    d = json_safe(res.to_dict())
     d.update({"torque_nm": float(torque_nm), "rpm": rpm, "wear_mm": float(wear_mm),
               "periods": int(periods)})
     return d
@@ -373,16 +374,3 @@ def model_version(gearbox: Any | None = None) -> str:
     """Version stored with a diagnosis when the analysis does not give one: the model hash of
     the gearbox (parameters and calibrated effects)."""
     return (gearbox if gearbox is not None else gearbox_for(None)).model_hash()
-
-
-def _clean(obj: Any) -> Any:
-    """JSON-ready copy (numpy scalars to floats, NaN to None)."""
-    if isinstance(obj, dict):
-        return {k: _clean(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_clean(v) for v in obj]
-    if hasattr(obj, "item"):
-        obj = obj.item()
-    if isinstance(obj, float) and obj != obj:
-        return None
-    return obj

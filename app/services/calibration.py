@@ -26,7 +26,7 @@ from app.crud import jobs as jobs_crud
 from app.db.models import Calibration, Gearbox, Job
 from app.db.session import session_scope
 from app.services import analysis
-from app.services.ingest import _jsonable, content_hash
+from app.services.ingest import content_hash
 from simulator.errors import InputError
 
 MIN_SAMPLES = 1024  # the closed loop compares two halves of the recording
@@ -138,7 +138,7 @@ def run_job(params: Mapping[str, Any], progress: Callable[[float], None]) -> dic
     gearbox = analysis.gearbox_for(overrides)
     result = analysis.calibrate(rec, rpm=p.get("rpm"), torque_nm=p.get("torque_nm"),
                                 gearbox=gearbox, progress=lambda f: progress(0.01 + 0.97 * f))
-    out = _jsonable(dict(result))
+    out = analysis.json_safe(dict(result))
     for key in ("metric", "error_before", "error_after", "effects_added", "candidates"):
         if key not in out:
             raise ValueError(f"the calibration returned no `{key}`")

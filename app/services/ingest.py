@@ -219,7 +219,7 @@ def analyse(data: bytes, *, filename: str, params: IngestParams,
     warnings = [str(w) for w in (getattr(rec, "warnings", None) or [])] + model_warnings
     return Analysed(fs_hz=float(rec.fs_hz), n_samples=int(len(rec.signal)),
                     channel=getattr(rec, "channel", None), warnings=warnings,
-                    diagnosis=_jsonable(diag))
+                    diagnosis=analysis.json_safe(diag))
 
 
 def ingest_recording(*, session: Session, data: bytes, filename: str, params: IngestParams,
@@ -269,7 +269,7 @@ def ingest_recording(*, session: Session, data: bytes, filename: str, params: In
                 fs_hz=analysed.fs_hz, n_samples=analysed.n_samples, channel=analysed.channel,
                 units=params.units, rpm=params.rpm, torque_nm=params.torque_nm,
                 recorded_at=params.recorded_at, source=source, warnings=analysed.warnings,
-                meta=_jsonable(_meta(params)), diagnosis=analysed.diagnosis,
+                meta=analysis.json_safe(_meta(params)), diagnosis=analysed.diagnosis,
                 compression=compression, blob_file=blob_file)
     except IntegrityError:  # a concurrent upload of the same file won the race
         existing = rec_crud.find_recording(session=session, content_hash=digest,
@@ -293,15 +293,3 @@ def _meta(params: IngestParams) -> dict[str, Any]:
         meta["fs_hz_given"] = params.fs_hz
     return meta
 
-
-def _jsonable(obj: Any) -> Any:
-    """Plain JSON types (numpy scalars/arrays from the analysis become floats/lists)."""
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_jsonable(v) for v in obj]
-    if hasattr(obj, "tolist"):
-        return obj.tolist()
-    if isinstance(obj, float) and obj != obj:  # NaN is not JSON
-        return None
-    return obj

@@ -10,6 +10,7 @@ import numpy as np
 import typer
 
 from app.services import analysis
+from diagnostics.jsonsafe import json_safe
 from simulator.params import load_gearbox, reference_gearbox
 from simulator.sweeps import stats_features
 
@@ -45,15 +46,13 @@ def register(app: typer.Typer) -> None:
             stats = np.array([a.size, a.sum(), (a**2).sum(), (a**3).sum(), (a**4).sum(),
                               a.min(), a.max()])
             rms, kurt, p2p = stats_features(stats)
-            typer.echo(json.dumps({
+            typer.echo(json.dumps(json_safe({
                 "rms": rms, "kurtosis": kurt, "peak_to_peak": p2p, "mesh_hz": r.mesh_hz,
                 "motion": r.motion, "pinion_hz": r.pinion_hz, "wheel_hz": r.wheel_hz,
                 "fs_hz": r.fs_hz, "seconds": float(seconds), "wear_mm": float(wear_mm),
                 "transient_mesh_periods": r.transient_periods,
-                "motion_evidence": {k: (None if isinstance(v, float) and v != v else v)
-                                    for k, v in r.motion_evidence.items()},
-                "effects": list(r.effects),
-            }))
+                "motion_evidence": r.motion_evidence, "effects": list(r.effects),
+            })))
         elif out is None:
             sys.stdout.write("time_s,accel_m_s2\n")
             np.savetxt(sys.stdout, np.column_stack([r.t_s, a]), delimiter=",", fmt="%.9g")
