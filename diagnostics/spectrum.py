@@ -114,3 +114,54 @@ def compact(spec: Spectrum, f_max: float, points: int = 1500) -> dict[str, list[
     a = spec.amplitude[:m_even].reshape(-1, step)
     k = a.argmax(axis=1) + np.arange(a.shape[0]) * step
     return {"hz": spec.hz[k].tolist(), "amplitude": spec.amplitude[k].tolist()}
+
+
+@dataclass(frozen=True)
+class Spectrogram:
+    """Amplitude spectra of consecutive frames of a signal.
+
+    Attributes
+    ----------
+    time_s : ndarray, shape (k,)
+        Frame centres, s.
+    hz : ndarray, shape (m,)
+        Bin frequencies up to the requested maximum, Hz.
+    level_db : ndarray, shape (k, m)
+        Amplitude of each frame's :func:`amplitude_spectrum`, dB re 1 signal unit (floored at
+        -180 dB).
+    """
+
+    time_s: np.ndarray
+    hz: np.ndarray
+    level_db: np.ndarray
+
+
+def spectrogram(x: np.ndarray, fs_hz: float, *, frames: int = 48, f_max_hz: float | None = None,
+                min_frame: int = 256) -> Spectrogram:
+    """Spectrogram of ``x``: ``frames`` consecutive non-overlapping frames (each at least
+    ``min_frame`` samples long, so a short signal gives fewer frames), spectra up to
+    ``f_max_hz`` (default Nyquist).
+
+    Examples
+    --------
+    >>> fs = 1000.0
+    >>> t = np.arange(4000) / fs
+    >>> sg = spectrogram(np.sin(2 * np.pi * 100 * t), fs, frames=4)
+    >>> sg.level_db.shape, float(sg.hz[sg.level_db[0].argmax()])
+    ((4, 501), 100.0)
+    """
+    x = np.asarray(x, dtype=float)
+    if x.ndim != 1 or x.size < min_frame:
+        raise ValueError(f"`x` must be a 1-D signal of at least {min_frame} samples, got shape "
+                         f"{x.shape}")
+    if frames < 1:
+        raise ValueError(f"`frames` must be >= 1, got {frames}")
+    seg = max(min_frame, x.size // frames)
+    f_max = fs_hz / 2 if f_max_hz is None else min(f_max_hz, fs_hz / 2)
+    hz = np.arange(seg // 2 + 1) * (fs_hz / seg)
+    keep = hz <= f_max
+    levels = [20 * np.log10(np.maximum(amplitude_spectrum(x[i * seg:(i + 1) * seg],
+                                                          fs_hz).amplitude[keep], 1e-9))
+              for i in range(x.size // seg)]
+    return Spectrogram(time_s=(np.arange(len(levels)) + 0.5) * seg / fs_hz, hz=hz[keep],
+                       level_db=np.array(levels))

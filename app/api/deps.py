@@ -6,13 +6,16 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Annotated
 
-from fastapi import Depends, HTTPException, Request, status
+from fastapi import Depends, HTTPException, Path, Request, status
 from fastapi.security import APIKeyHeader
 from sqlalchemy.orm import Session
 
 from app.core.config import Settings, get_settings
 from app.crud import apikeys
-from app.db.session import session_factory
+from app.crud import recordings as rec_crud
+from app.db.models import Recording
+from app.db.session import session_factory, session_scope
+from app.schemas import DB_INT_MAX
 
 SettingsDep = Annotated[Settings, Depends(get_settings)]
 _header = APIKeyHeader(name="X-API-Key", auto_error=False,
@@ -21,20 +24,22 @@ _header = APIKeyHeader(name="X-API-Key", auto_error=False,
 
 def get_session(settings: SettingsDep) -> Iterator[Session]:
     """One session per request; committed when the route returns, rolled back on error."""
-    session = session_factory(settings.database_url)()
-    try:
+    with session_scope(settings.database_url, write=False) as session:
         yield session
-        session.commit()
-    except BaseException:
-        session.rollback()
-        raise
-    finally:
-        session.close()
 
 
 # scope="function": commit (or roll back) before the response is sent. The default ("request")
 # commits after it, so a crash in between lost writes the client had seen acknowledged.
 SessionDep = Annotated[Session, Depends(get_session, scope="function")]
+RecordingId = Annotated[int, Path(ge=1, le=DB_INT_MAX)]
+
+
+def recording_or_404(session: Session, recording_id: int) -> Recording:
+    """The stored recording ``recording_id``; 404 when there is none."""
+    rec = rec_crud.get_recording(session=session, recording_id=recording_id)
+    if rec is None:
+        raise HTTPException(404, f"no recording with id {recording_id}")
+    return rec
 
 
 @dataclass(frozen=True)

@@ -13,7 +13,7 @@ from sqlalchemy.exc import OperationalError
 from sqlalchemy.exc import TimeoutError as PoolTimeout
 
 from app.crud.blobfiles import BlobStoreUnavailable
-from app.services.analysis import AnalysisUnavailable, CalibrationUnavailable, json_safe
+from app.services.analysis import json_safe
 from app.services.ingest import RecordingConflict
 from simulator.errors import InputError
 
@@ -51,15 +51,6 @@ def install_error_handlers(app: FastAPI) -> None:
     @app.exception_handler(RecordingConflict)
     async def _conflict(_req: Request, exc: RecordingConflict) -> JSONResponse:
         return JSONResponse({"detail": _first_line(exc)}, status_code=409)
-
-    @app.exception_handler(CalibrationUnavailable)
-    async def _calib(_req: Request, exc: CalibrationUnavailable) -> JSONResponse:
-        return JSONResponse({"detail": _first_line(exc)}, status_code=501)
-
-    @app.exception_handler(AnalysisUnavailable)
-    async def _unavail(_req: Request, exc: AnalysisUnavailable) -> JSONResponse:
-        return JSONResponse({"detail": f"analysis not available in this build: "
-                                       f"{_first_line(exc)}"}, status_code=503)
 
     @app.exception_handler(PoolTimeout)
     async def _pool(_req: Request, exc: PoolTimeout) -> JSONResponse:

@@ -9,31 +9,9 @@ from sqlalchemy import func, select
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
+from app.core import asset_model
 from app.crud import recordings as rec_crud
 from app.db.models import Car, Diagnosis, Gearbox, Recording, Train
-from app.services.analysis import gearbox_for
-
-
-def _model_hash(geometry: Mapping[str, Any], effects: Mapping[str, Any] | None = None) -> str:
-    return gearbox_for(overrides(geometry, effects)).model_hash()
-
-
-def overrides(geometry: Mapping[str, Any] | None,
-              effects: Mapping[str, Any] | None = None) -> dict[str, Any]:
-    """The ``gearbox_for`` overrides of a model: dotted geometry keys, plus ``effects`` (the
-    calibrated extra effects) when there are any."""
-    out = dict(geometry or {})
-    if effects:
-        out["effects"] = {k: dict(v) for k, v in effects.items()}
-    return out
-
-
-def model_overrides(gb: Gearbox | None) -> dict[str, Any] | None:
-    """The overrides of an asset's current model (geometry and calibrated effects); None for
-    no asset (the reference gearbox)."""
-    if gb is None:
-        return None
-    return overrides(gb.geometry, gb.effects)
 
 
 def baseline_of(*, session: Session, gb: Gearbox | None) -> dict[str, Any] | None:
@@ -75,7 +53,7 @@ def set_calibrated_model(*, session: Session, gb: Gearbox, effects: Mapping[str,
     model); the model hash follows."""
     gb.effects = {k: dict(v) for k, v in effects.items()}
     gb.calibration_id = calibration_id if gb.effects else None
-    gb.model_hash = _model_hash(gb.geometry, gb.effects)
+    gb.model_hash = asset_model.model_hash(gb.geometry, gb.effects)
     session.flush()
     return gb
 
@@ -123,7 +101,7 @@ def upsert_gearbox(*, session: Session, asset: str, train: str | None = None,
     if any("." not in k for k in geometry):
         raise ValueError(f"geometry keys are dotted `section.field` names, got "
                          f"{sorted(k for k in geometry if '.' not in k)}")
-    mhash = _model_hash(geometry)  # validates the overrides
+    mhash = asset_model.model_hash(geometry)  # validates the overrides
     car_row = _car(session=session, train=train, car=car or "-") if train else None
     gb, created = _get_or_insert(
         session, select(Gearbox).where(Gearbox.code == asset),
@@ -134,7 +112,7 @@ def upsert_gearbox(*, session: Session, asset: str, train: str | None = None,
     if car_row is not None:
         gb.car_id = car_row.id
     if geometry:
-        gb.geometry, gb.model_hash = geometry, _model_hash(geometry, gb.effects)
+        gb.geometry, gb.model_hash = geometry, asset_model.model_hash(geometry, gb.effects)
     session.flush()
     return gb, False
 

@@ -1,126 +1,96 @@
 """The ONE adapter between the service and the analysis layers (``diagnostics``, ``simulator``).
 
-Every call the service makes into signal processing or physics goes through this module, so the
-routes, the batch runner and the job workers never depend on those packages' internals. The
-service does no signal processing of its own. Imports are lazy: when a layer is not installed
-(or not built yet) the call raises :class:`AnalysisUnavailable` with the reason, which the API
-maps to 503 and the CLI to exit 1.
+Every call the service makes into signal processing or physics goes through this module (with
+the reference library's store, :mod:`app.services.library_store`, and an asset's model,
+:mod:`app.core.asset_model`), so the routes, the batch runner and the job workers never
+depend on those packages' internals. The service does no signal processing of its own.
 """
 
 from __future__ import annotations
 
-import importlib
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from app.core.asset_model import gearbox_for
+from app.core.config import get_settings
+from app.services.library_store import MatcherHook, diagnosis_matcher, library_state
+from diagnostics import envelope, phase, sidebands, tsa
+from diagnostics import spectrum as dspec
+from diagnostics.calibration import calibrate_recording
+from diagnostics.diagnose import diagnose as diagnose_recording
+from diagnostics.features import FeatureSet, compute_features
+from diagnostics.indicators import global_stats
+from diagnostics.io import Recording
+from diagnostics.io import read_recording as read_file
 from diagnostics.jsonsafe import json_safe
+from diagnostics.matching import Baseline
 from simulator import dynamics as sim_dynamics
 from simulator import effects as sim_effects
-from simulator.errors import GearWatchError
+from simulator.backlash import dead_zone_array
 from simulator.params import Gearbox
+from simulator.stiffness import StiffnessCurve, mesh_stiffness
+from simulator.sweeps import bifurcation as sweep_bifurcation
+from simulator.wear import half_clearance_m
 
+__all__ = ["gearbox_for", "json_safe"]  # re-exported: the service's names for them
 ProgressFn = Callable[[float], None]
-
-
-class AnalysisUnavailable(GearWatchError):
-    """The analysis code needed for this call is not available in this installation."""
-
-
-class CalibrationUnavailable(AnalysisUnavailable):
-    """The closed-loop calibration (issue 6) is not part of this installation yet."""
-
-
-def _attr(module: str, name: str) -> Any:
-    try:
-        mod = importlib.import_module(module)
-    except ImportError as exc:
-        raise AnalysisUnavailable(f"`{module}` is not installed: {exc}") from exc
-    try:
-        return getattr(mod, name)
-    except AttributeError as exc:
-        raise AnalysisUnavailable(f"`{module}.{name}` does not exist in this build") from exc
-
-
-def gearbox_for(geometry: Mapping[str, Any] | None) -> Any:
-    """The :class:`simulator.params.Gearbox` of an asset: the reference gearbox with the asset's
-    dotted overrides (``{"gear_pair.teeth_pinion": 23}``) and, under ``"effects"``, its
-    calibrated effects (see ``app.crud.assets.model_overrides``); ``ValueError`` names a bad
-    key."""
-    from simulator.params import reference_gearbox
-
-    gb = reference_gearbox()
-    return gb.replace(**dict(geometry)) if geometry else gb
 
 
 def read_recording(data: bytes, *, filename: str, fs_hz: float | None = None,
                    channel: str | None = None, units: str = "m/s2",
-                   max_bytes: int | None = None) -> Any:
+                   max_bytes: int | None = None) -> Recording:
     """Parse an uploaded file with the diagnostics reader.
 
     Returns the reader's ``Recording(signal, fs_hz, channel, meta, warnings)``; a bad file
     raises its :class:`simulator.errors.InputError` (one-line reason, mapped to 422).
     """
-    fn = _attr("diagnostics.io", "read_recording")
-    return fn(data, filename=filename, fs_hz=fs_hz, channel=channel, units=units,
+    return read_file(data, filename=filename, fs_hz=fs_hz, channel=channel, units=units,
               max_bytes=max_bytes)
 
 
-def diagnose(recording: Any, *, rpm: float | None, torque_nm: float | None,
-             gearbox: Any | None = None,
+def diagnose(recording: Recording, *, rpm: float | None, torque_nm: float | None,
+             gearbox: Gearbox | None = None,
              baseline: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """The ``diagnose --json`` object of a parsed recording (keys of interfaces.md).
 
     ``baseline`` — the asset's healthy recording, ``{"recording_id", "features", "rpm",
     "torque_nm"}`` (its stored diagnosis): wear is then matched on features relative to it
     (``diagnostics.matching.Baseline``) and the result says so under ``baseline``."""
-    fn = _attr("diagnostics.diagnose", "diagnose")
-    kwargs: dict[str, Any] = {"rpm": rpm, "torque_nm": torque_nm}
-    if gearbox is not None:
-        kwargs.update(gearbox=gearbox, teeth_pinion=gearbox.gear_pair.teeth_pinion,
-                      teeth_wheel=gearbox.gear_pair.teeth_wheel)
     matcher = library_matcher(gearbox)
     used = None
     if matcher is not None and baseline is not None and baseline.get("rpm"):
-        from diagnostics.matching import Baseline
-
         b = Baseline.from_features(baseline.get("features") or {},
                                    {"rpm": baseline["rpm"], "torque_nm": baseline.get("torque_nm")})
         matcher, used = matcher.with_baseline(b), int(baseline["recording_id"])
-    if matcher is not None:
-        kwargs["matcher"] = matcher
-    out = dict(fn(recording, **kwargs))
+    teeth = (None, None) if gearbox is None else (gearbox.gear_pair.teeth_pinion,
+                                                   gearbox.gear_pair.teeth_wheel)
+    out = dict(diagnose_recording(recording, rpm=rpm, torque_nm=torque_nm, gearbox=gearbox,
+                                  teeth_pinion=teeth[0], teeth_wheel=teeth[1], matcher=matcher))
     if baseline is not None:
         out["baseline"] = {"recording_id": int(baseline["recording_id"]),
                            "used": used is not None}
     return out
 
 
-def library_matcher(gearbox: Any | None) -> Any | None:
-    """The wear matcher of the gearbox's reference library (issue 5), or None when the
-    library is not built yet (the diagnosis then says condition ``unknown``). A broken
-    installation raises (an ImportError is not taken for "no library")."""
-    from app.core.config import get_settings
-    from app.services.library_store import diagnosis_matcher
-
+def library_matcher(gearbox: Gearbox | None) -> MatcherHook | None:
+    """The wear matcher of the gearbox's reference library, or None when the library is not
+    built yet (the diagnosis then says condition ``unknown``)."""
     return diagnosis_matcher(settings=get_settings(), gearbox=gearbox_for(None)
                              if gearbox is None else gearbox)
 
 
-def diagnosis_model(gearbox: Any) -> tuple[Any, dict[str, Any] | None, list[str]]:
+def diagnosis_model(gearbox: Gearbox) -> tuple[Gearbox, dict[str, Any] | None, list[str]]:
     """The model a diagnosis of this gearbox uses: ``(gearbox, model_info, warnings)``.
 
     An uncalibrated gearbox is used as it is (``model_info`` None). A calibrated one (with
     ``effects``) is used once its reference library is complete; while it is absent or still
     building, the uncalibrated gearbox (and its library) is used and a warning says so.
     """
-    if not getattr(gearbox, "effects", None):
+    if not gearbox.effects:
         return gearbox, None, []
-    from app.core.config import get_settings
-    from app.services.library_store import library_state
-
     state = library_state(settings=get_settings(), gearbox=gearbox)
     info = {"calibrated": True, "effects": sorted(gearbox.effects),
             "calibrated_model_hash": gearbox.model_hash(), "library": state}
@@ -133,14 +103,15 @@ def diagnosis_model(gearbox: Any) -> tuple[Any, dict[str, Any] | None, list[str]
     return base, info | {"used": "uncalibrated"}, [warn]
 
 
-def _features(signal: Any, fs_hz: float, *, rpm: float, gearbox: Any) -> Any:
-    fn = _attr("diagnostics.features", "compute_features")
+def _features(signal: np.ndarray, fs_hz: float, *, rpm: float,
+              gearbox: Gearbox | None) -> FeatureSet:
     gb = gearbox if gearbox is not None else gearbox_for(None)
-    return fn(signal, fs_hz, pinion_hz=rpm / 60.0, teeth_pinion=gb.gear_pair.teeth_pinion,
-              teeth_wheel=gb.gear_pair.teeth_wheel)
+    return compute_features(signal, fs_hz, pinion_hz=rpm / 60.0,
+                            teeth_pinion=gb.gear_pair.teeth_pinion,
+                            teeth_wheel=gb.gear_pair.teeth_wheel)
 
 
-def spectrum(recording: Any, *, rpm: float | None, gearbox: Any | None = None,
+def spectrum(recording: Recording, *, rpm: float | None, gearbox: Gearbox | None = None,
              max_points: int = 4096) -> dict[str, Any]:
     """Amplitude spectrum of a recording for plots, as the diagnostics package computes it.
 
@@ -154,10 +125,67 @@ def spectrum(recording: Any, *, rpm: float | None, gearbox: Any | None = None,
         return {"freq_hz": spec["compact"]["hz"], "amplitude": spec["compact"]["amplitude"],
                 "df_hz": spec["df_hz"], "zoom": spec["zoom"], "mesh_hz": fs.mesh_hz,
                 "harmonics": json_safe(fs.harmonics), "sidebands": json_safe(fs.sidebands)}
-    amp = _attr("diagnostics.spectrum", "amplitude_spectrum")(recording.signal, recording.fs_hz)
-    comp = _attr("diagnostics.spectrum", "compact")(amp, recording.fs_hz / 2, points=max_points)
+    amp = dspec.amplitude_spectrum(recording.signal, recording.fs_hz)
+    comp = dspec.compact(amp, recording.fs_hz / 2, points=max_points)
     return {"freq_hz": comp["hz"], "amplitude": comp["amplitude"], "df_hz": amp.df,
             "zoom": [], "mesh_hz": None}
+
+
+ENVELOPE_ORDERS = 12  # the envelope spectrum is shown up to 12 pinion orders
+
+
+@dataclass(frozen=True)
+class RecordingPlots:
+    """The dashboard's views of one recording, computed by ``diagnostics``.
+
+    Attributes
+    ----------
+    signal : ndarray, shape (n,)   acceleration, m/s^2
+    fs_hz : float   sampling rate, Hz
+    pinion_hz, wheel_hz : float   shaft frequencies of the tacho-less angle track, Hz
+    spectrogram : diagnostics.spectrum.Spectrogram   amplitude spectra of frames
+    envelope_band_hz : (float, float)   band demodulated for the envelope, Hz
+    envelope : diagnostics.spectrum.Spectrum   envelope spectrum up to 12 pinion orders
+    tsa_pinion, tsa_wheel : diagnostics.tsa.TSA   time-synchronous averages per shaft
+    velocity : ndarray, shape (n,)   band-limited velocity of the phase plane, m/s
+    poincare_velocity, poincare_accel : ndarray, shape (k,)   once-per-mesh samples
+    """
+
+    signal: np.ndarray
+    fs_hz: float
+    pinion_hz: float
+    wheel_hz: float
+    spectrogram: dspec.Spectrogram
+    envelope_band_hz: tuple[float, float]
+    envelope: dspec.Spectrum
+    tsa_pinion: tsa.TSA
+    tsa_wheel: tsa.TSA
+    velocity: np.ndarray
+    poincare_velocity: np.ndarray
+    poincare_accel: np.ndarray
+
+
+def recording_plots(recording: Recording, *, mesh_hz: float, gearbox: Gearbox,
+                    fmax_hz: float | None = None, frames: int = 48) -> RecordingPlots:
+    """Spectrogram (``frames`` frames up to ``fmax_hz``, default 3.4x mesh), envelope
+    spectrum, tacho-less angle track with the time-synchronous averages of pinion and wheel,
+    and the phase plane with its once-per-mesh Poincaré samples of a recording whose mesh
+    frequency ``mesh_hz`` is known (its diagnosis)."""
+    x, fs = np.asarray(recording.signal, dtype=float), float(recording.fs_hz)
+    z1, z2 = gearbox.gear_pair.teeth_pinion, gearbox.gear_pair.teeth_wheel
+    sg = dspec.spectrogram(x, fs, frames=frames, f_max_hz=fmax_hz or 3.4 * mesh_hz)
+    band = envelope.default_band(fs, mesh_hz)
+    env = envelope.envelope_spectrum(x, fs, band)
+    keep = env.hz <= min(env.hz[-1], ENVELOPE_ORDERS * mesh_hz / z1)
+    track = tsa.track_angle(x, fs, mesh_hz, z1)
+    pv, pa, vel = phase.poincare(x, fs, track, z1)
+    return RecordingPlots(
+        signal=x, fs_hz=fs, pinion_hz=float(track.pinion_hz),
+        wheel_hz=float(track.pinion_hz) * z1 / z2, spectrogram=sg,
+        envelope_band_hz=(float(band[0]), float(band[1])),
+        envelope=dspec.Spectrum(hz=env.hz[keep], amplitude=env.amplitude[keep], df=env.df),
+        tsa_pinion=tsa.tsa(x, fs, track), tsa_wheel=tsa.tsa(x, fs, track, ratio=z1 / z2),
+        velocity=vel, poincare_velocity=pv, poincare_accel=pa)
 
 
 @dataclass(frozen=True)
@@ -249,9 +277,7 @@ def simulate_summary(*, geometry: Mapping[str, Any] | None, rpm: float, torque_n
             "effects": list(res.effects), "features": f.features_block()}
 
 
-def _downsample(a: Any, n_max: int) -> list[float]:
-    import numpy as np
-
+def _downsample(a: np.ndarray, n_max: int) -> list[float]:
     a = np.asarray(a, dtype=float)
     step = max(1, int(np.ceil(a.size / max(1, n_max))))
     return [float(v) for v in a[::step]]
@@ -266,14 +292,13 @@ def response(*, geometry: Mapping[str, Any] | None, rpm: float, torque_nm: float
     of the acceleration spectrum (mesh harmonics, sidebands, compact spectrum).
 
     ``max_points`` bounds the phase-plane and spectrum lengths (decimated)."""
-    build_model = _attr("simulator.effects", "build_model")
-    run = _attr("simulator.dynamics", "run")
     gb = gearbox_for(geometry)
     fs = float(fs_hz or gb.measurement.sampling_rate_hz)
     if progress is not None:
         progress(0.05)
-    m, _eff = build_model(gb, rpm=rpm, torque_nm=torque_nm, wear_mm=wear_mm, seconds=seconds)
-    res = run(m, seconds=seconds, fs_hz=fs)
+    m, _eff = sim_effects.build_model(gb, rpm=rpm, torque_nm=torque_nm, wear_mm=wear_mm,
+                                      seconds=seconds)
+    res = sim_dynamics.run(m, seconds=seconds, fs_hz=fs)
     if progress is not None:
         progress(0.8)
     summary, spec = _spectrum_summary(res.accel_m_s2, fs, pinion_hz=float(res.pinion_hz),
@@ -294,22 +319,20 @@ def response(*, geometry: Mapping[str, Any] | None, rpm: float, torque_nm: float
     }
 
 
-def _spectrum_summary(x: Any, fs: float, *, pinion_hz: float, wheel_hz: float,
+def _spectrum_summary(x: np.ndarray, fs: float, *, pinion_hz: float, wheel_hz: float,
                       mesh_hz: float, max_points: int) -> tuple[dict[str, Any], dict[str, Any]]:
     """Global statistics and the spectrum summary (compact spectrum up to 3.5x mesh, mesh
     harmonics, shaft sidebands) of a short simulated record, by the diagnostics package (no
     TSA: a response may be shorter than the TSA's 20 wheel revolutions)."""
-    stats = _attr("diagnostics.indicators", "global_stats")(x)
-    spec = _attr("diagnostics.spectrum", "amplitude_spectrum")(x, fs)
-    comp = _attr("diagnostics.spectrum", "compact")(spec, min(3.5 * mesh_hz, fs / 2),
-                                                    points=max_points)
-    harm = _attr("diagnostics.sidebands", "mesh_harmonics")(spec, mesh_hz, pinion_hz)
+    stats = global_stats(x)
+    spec = dspec.amplitude_spectrum(x, fs)
+    comp = dspec.compact(spec, min(3.5 * mesh_hz, fs / 2), points=max_points)
+    harm = sidebands.mesh_harmonics(spec, mesh_hz, pinion_hz)
     centers = {hh["harmonic"]: hh["hz"] for hh in harm if hh["is_peak"]}
-    sbs = _attr("diagnostics.sidebands", "find_sidebands")(
-        spec, mesh_hz, {"pinion": pinion_hz, "wheel": wheel_hz}, centers)
-    summary = {k: json_safe(float(stats[k])) for k in ("rms", "kurtosis", "peak_to_peak",
-                                                    "crest_factor")
-               if k in stats}
+    sbs = sidebands.find_sidebands(spec, mesh_hz, {"pinion": pinion_hz, "wheel": wheel_hz},
+                                   centers)
+    summary = {k: json_safe(float(stats[k]))
+               for k in ("rms", "kurtosis", "peak_to_peak", "crest_factor") if k in stats}
     return summary, {"freq_hz": json_safe(list(comp["hz"])),
                      "amplitude": json_safe(list(comp["amplitude"])),
                      "df_hz": float(spec.df), "harmonics": json_safe(harm),
@@ -322,39 +345,50 @@ def bifurcation(*, geometry: Mapping[str, Any] | None, over: str, start: float, 
     """A bifurcation sweep (seed Fig. 6) over pinion shaft frequency or wear depth:
     per value the Poincaré samples of the mesh deflection and the motion class
     (``simulator.sweeps.bifurcation``, the paper's model with the gearbox's geometry)."""
-    import numpy as np
-
-    sweep = _attr("simulator.sweeps", "bifurcation")
     gb = gearbox_for(geometry)
     cb = None if progress is None else (lambda done, total: progress(0.99 * done / total))
-    res = sweep(gb, over=over, values=np.linspace(start, stop, points), torque_nm=torque_nm,
-                rpm=rpm, wear_mm=wear_mm, periods=periods, progress=cb,
-                workers=min(2, points))
+    res = sweep_bifurcation(gb, over=over, values=np.linspace(start, stop, points),
+                            torque_nm=torque_nm, rpm=rpm, wear_mm=wear_mm, periods=periods,
+                            progress=cb, workers=min(2, points))
     d = json_safe(res.to_dict())
     d.update({"torque_nm": float(torque_nm), "rpm": rpm, "wear_mm": float(wear_mm),
               "periods": int(periods)})
     return d
 
 
-def calibrate(recording: Any, *, rpm: float | None, torque_nm: float | None,
-              gearbox: Any | None = None, progress: ProgressFn | None = None) -> dict[str, Any]:
-    """The ``calibrate --json`` object (closed loop, issue 6).
+def calibrate(recording: Recording, *, rpm: float | None, torque_nm: float | None,
+              gearbox: Gearbox | None = None,
+              progress: ProgressFn | None = None) -> dict[str, Any]:
+    """The ``calibrate --json`` object of the closed-loop calibration
+    (``diagnostics.calibration.calibrate_recording``)."""
+    return dict(calibrate_recording(recording, rpm=rpm, torque_nm=torque_nm, gearbox=gearbox,
+                                    progress=progress))
 
-    Raises :class:`CalibrationUnavailable` when ``diagnostics.calibrate.calibrate`` does not
-    exist in this build.
-    """
-    try:
-        fn = _attr("diagnostics.calibration", "calibrate_recording")
-    except AnalysisUnavailable as exc:
-        raise CalibrationUnavailable(f"calibration not available yet: {exc}") from exc
-    return dict(fn(recording, rpm=rpm, torque_nm=torque_nm, gearbox=gearbox, progress=progress))
+
+def stiffness_curves(wear_mm: Sequence[float], *, points: int = 256,
+                     gearbox: Gearbox | None = None) -> list[StiffnessCurve]:
+    """The mesh stiffness over one mesh period (Eq. 11-14, wear Eq. 20-21) per wear depth, mm,
+    of the gearbox (default the reference pair)."""
+    gb = gearbox if gearbox is not None else gearbox_for(None)
+    return [mesh_stiffness(gb, wear_mm=w, points=points) for w in wear_mm]
+
+
+def half_clearances_m(wear_mm: Sequence[float], *, gearbox: Gearbox | None = None
+                      ) -> list[float]:
+    """The normal half clearance b + h (Eq. 22-24), m, per wear depth, mm."""
+    gb = gearbox if gearbox is not None else gearbox_for(None)
+    return [float(half_clearance_m(gb, w)) for w in wear_mm]
+
+
+def backlash_function(x_m: np.ndarray, half_clearance: float) -> np.ndarray:
+    """The backlash (dead-zone) function f(x) of Eq. 16-18 at displacements ``x_m``, m."""
+    return dead_zone_array(np.asarray(x_m, dtype=float), half_clearance)
 
 
 def warm_up() -> bool:
     """Run the analysis once on a synthetic mesh tone so compiled kernels are loaded before
-    the first real request (each worker process pays this once). False when unavailable."""
-    import numpy as np
-
+    the first real request (each worker process pays this once). False when the analysis
+    refuses the tone (a broken build)."""
     gb = gearbox_for(None)
     fs, rpm = gb.measurement.sampling_rate_hz, gb.operation.test_bench_speed_rpm
     t = np.arange(int(fs)) / fs  # 1 s: more than 20 revolutions of the wheel
@@ -365,12 +399,12 @@ def warm_up() -> bool:
     try:
         rec = read_recording(csv.encode(), filename="warm-up.csv")
         diagnose(rec, rpm=rpm, torque_nm=gb.operation.test_bench_torque_nm, gearbox=gb)
-    except (AnalysisUnavailable, ValueError):
+    except ValueError:
         return False
     return True
 
 
-def model_version(gearbox: Any | None = None) -> str:
+def model_version(gearbox: Gearbox | None = None) -> str:
     """Version stored with a diagnosis when the analysis does not give one: the model hash of
     the gearbox (parameters and calibrated effects)."""
     return (gearbox if gearbox is not None else gearbox_for(None)).model_hash()

@@ -27,6 +27,7 @@ from typing import Any
 from sqlalchemy import select
 from sqlalchemy.exc import IntegrityError
 
+from app.core import asset_model
 from app.core.config import Settings
 from app.crud import assets as assets_crud
 from app.db.models import BatchLedger, BatchRun, utcnow
@@ -211,7 +212,7 @@ def _model(url: str, asset: str | None) -> tuple[dict[str, Any] | None, dict[str
         return None, None
     with session_scope(url, write=False) as s:
         gb = assets_crud.get_gearbox(session=s, asset=asset)
-        return assets_crud.model_overrides(gb), assets_crud.baseline_of(session=s, gb=gb)
+        return asset_model.model_overrides(gb), assets_crud.baseline_of(session=s, gb=gb)
 
 
 def _store(*, url: str, item: _Item, outcome: Analysed | InputError, run_id: int,

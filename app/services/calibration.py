@@ -11,15 +11,15 @@ say so (:func:`app.services.analysis.diagnosis_model`).
 
 from __future__ import annotations
 
-import os
-import time
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
+from app.core import asset_model
+from app.core.config import get_settings
 from app.crud import assets as assets_crud
 from app.crud import calibrations as cal_crud
 from app.crud import jobs as jobs_crud
@@ -27,6 +27,7 @@ from app.db.models import Calibration, Gearbox, Job
 from app.db.session import session_scope
 from app.services import analysis
 from app.services.ingest import content_hash
+from app.services.job_kinds import ProgressFn, job_kind
 from simulator.errors import InputError
 
 MIN_SAMPLES = 1024  # the closed loop compares two halves of the recording
@@ -78,28 +79,6 @@ def submit(*, session: Session, data: bytes, filename: str, asset: str | None,
     return Submitted(cal, job, True)
 
 
-def run_or_wait(*, settings: Any, job_id: str, timeout_s: float) -> Job:
-    """Run the queued job ``job_id`` in this thread (the synchronous ``POST``), or, when a
-    worker has claimed it already, wait for it up to ``timeout_s``; the job row as it ends."""
-    from app.services import worker
-
-    url = settings.database_url
-    with session_scope(url) as s:
-        claimed = jobs_crud.claim_job(session=s, job_id=job_id, owner=f"request:{os.getpid()}")
-    if claimed:
-        worker.execute_job(job_id, url)
-    deadline = time.monotonic() + timeout_s
-    while True:
-        with session_scope(url, write=False) as s:
-            job = jobs_crud.get_job(session=s, job_id=job_id)
-            if job is None:
-                raise ValueError(f"job {job_id} vanished")
-            if job.status in ("done", "failed") or time.monotonic() >= deadline:
-                s.expunge(job)
-                return job
-        time.sleep(0.25)
-
-
 def merged_effects(current: Mapping[str, Any], result: Mapping[str, Any]) -> dict[str, Any]:
     """The calibrated model's effects: the loop's ``model.effects`` when it gives them, else
     the current effects with the added ones (name -> parameters)."""
@@ -112,11 +91,10 @@ def merged_effects(current: Mapping[str, Any], result: Mapping[str, Any]) -> dic
     return out
 
 
-def run_job(params: Mapping[str, Any], progress: Callable[[float], None]) -> dict[str, Any]:
+@job_kind("calibration")
+def run_job(params: Mapping[str, Any], progress: ProgressFn) -> dict[str, Any]:
     """The ``calibration`` job: see the module docstring. Re-run after a worker died once the
     result was stored, it returns the stored result (nothing is calibrated or applied twice)."""
-    from app.core.config import get_settings
-
     settings = get_settings()
     url = settings.database_url
     cal_id = int(params["calibration_id"])
@@ -128,7 +106,7 @@ def run_job(params: Mapping[str, Any], progress: Callable[[float], None]) -> dic
             return dict(cal.result)
         data = cal_crud.load_input(session=s, content_hash=cal.content_hash)
         gb = s.get(Gearbox, cal.gearbox_id) if cal.gearbox_id else None
-        overrides = assets_crud.model_overrides(gb)
+        overrides = asset_model.model_overrides(gb)
         current = dict(gb.effects or {}) if gb else {}
         p, filename = dict(cal.params), cal.filename or "calibration"
     progress(0.01)

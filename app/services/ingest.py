@@ -21,6 +21,7 @@ from typing import Any
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
+from app.core import asset_model
 from app.crud import assets as assets_crud
 from app.crud import blobfiles
 from app.crud import recordings as rec_crud
@@ -242,7 +243,7 @@ def ingest_recording(*, session: Session, data: bytes, filename: str, params: In
         # analyse with no transaction open, so no lock is held during the slow part
         gb_row = assets_crud.get_gearbox(session=session, asset=params.asset) if params.asset \
             else None
-        geometry = assets_crud.model_overrides(gb_row)
+        geometry = asset_model.model_overrides(gb_row)
         baseline = assets_crud.baseline_of(session=session, gb=gb_row)
         end_read(session)
         analysed, staged = _analyse_in_pool(

@@ -16,16 +16,19 @@ from __future__ import annotations
 
 import logging
 import threading
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict
 from typing import Any
 
 from sqlalchemy import delete, select, tuple_
 from sqlalchemy.orm import Session
 
-from app.core.config import Settings
+from app.core.asset_model import gearbox_for, model_overrides
+from app.core.config import Settings, get_settings
+from app.crud import assets as assets_crud
 from app.db.models import LibrarySignature, ReferenceLibrary, utcnow
 from app.db.session import session_scope
+from app.services.job_kinds import ProgressFn, job_kind
 from diagnostics.executor import ProgressCallback, make_executor
 from diagnostics.library import (
     SIGNATURE_SCHEMA,
@@ -219,9 +222,6 @@ def gearbox_of_asset(*, settings: Settings, asset: str | None) -> Gearbox:
     """The model of an asset: the reference gearbox with the asset's stored overrides
     (geometry, and calibrated ``effects`` once the closed loop has added some); without an
     asset, the reference gearbox."""
-    from app.crud import assets as assets_crud
-    from app.services.analysis import gearbox_for
-
     if not asset:
         return gearbox_for(None)
     with session_scope(settings.database_url) as s:
@@ -229,7 +229,7 @@ def gearbox_of_asset(*, settings: Settings, asset: str | None) -> Gearbox:
         if row is None:
             raise ValueError(f"`--asset` {asset!r} is not a known gearbox; register it by "
                              "uploading a recording with that asset id")
-        model = assets_crud.model_overrides(row)
+        model = model_overrides(row)
     return gearbox_for(model)
 
 
@@ -270,11 +270,10 @@ def matcher_for(*, settings: Settings, gearbox: Gearbox,
     return m.with_baseline(baseline) if baseline is not None else m
 
 
-def build_job(params: Mapping[str, Any], progress: Callable[[float], None]) -> dict[str, Any]:
+@job_kind("library_build")
+def build_job(params: Mapping[str, Any], progress: ProgressFn) -> dict[str, Any]:
     """The service's ``library_build`` job: ``params`` may hold ``asset``, ``wear_mm``,
     ``rpm``, ``torque_nm`` (lists) and ``force``; returns the library summary."""
-    from app.core.config import get_settings
-
     settings = get_settings()
     gearbox = gearbox_of_asset(settings=settings, asset=params.get("asset"))
     base = default_grid(gearbox)

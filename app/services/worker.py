@@ -10,65 +10,30 @@ loses nothing: queued jobs wait, interrupted ones are re-run.
 from __future__ import annotations
 
 import logging
+import multiprocessing as mp
 import os
 import socket
 import threading
+import time
 import traceback
-from collections.abc import Callable
 from concurrent.futures import Future, ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
 from app.core.config import Settings
 from app.crud import jobs as jobs_crud
+from app.db.models import Job
 from app.db.session import session_scope
-from app.services import analysis
+from app.services import calibration, library_store, model_jobs
+from app.services.batch import run_batch, scan_lock
+from app.services.job_kinds import JOB_KINDS
 
 log = logging.getLogger("gearwatch.worker")
 POLL_S = 0.5  # how often an idle runner looks for queued jobs
 SETTLE_S = 2.0  # inbox files younger than this may still be being copied: next scan
 
-JobFn = Callable[[dict[str, Any], Callable[[float], None]], dict[str, Any]]
-
-
-def _simulation(params: dict[str, Any], progress: Callable[[float], None]) -> dict[str, Any]:
-    return analysis.simulate_summary(
-        geometry=params.get("geometry"), rpm=params["rpm"], torque_nm=params["torque_nm"],
-        wear_mm=params.get("wear_mm", 0.0), seconds=params.get("seconds", 1.0),
-        fs_hz=params.get("fs_hz"), progress=progress)
-
-
-def _library_build(params: dict[str, Any], progress: Callable[[float], None]) -> dict[str, Any]:
-    from app.services.library_store import build_job
-
-    return build_job(params, progress)
-
-
-def _calibration(params: dict[str, Any], progress: Callable[[float], None]) -> dict[str, Any]:
-    from app.services.calibration import run_job
-
-    return run_job(params, progress)
-
-
-def _response(params: dict[str, Any], progress: Callable[[float], None]) -> dict[str, Any]:
-    return analysis.response(
-        geometry=params.get("geometry"), rpm=params["rpm"], torque_nm=params["torque_nm"],
-        wear_mm=params.get("wear_mm", 0.0), seconds=params["seconds"],
-        fs_hz=params.get("fs_hz"), max_points=params["max_points"], progress=progress)
-
-
-def _bifurcation(params: dict[str, Any], progress: Callable[[float], None]) -> dict[str, Any]:
-    return analysis.bifurcation(
-        geometry=params.get("geometry"), over=params["over"], start=params["start"],
-        stop=params["stop"], points=params["points"], torque_nm=params["torque_nm"],
-        rpm=params.get("rpm"), wear_mm=params.get("wear_mm", 0.0), periods=params["periods"],
-        progress=progress)
-
-
-# kind -> function(params, progress) -> result; other issues register more kinds here
-JOB_KINDS: dict[str, JobFn] = {"simulation": _simulation, "library_build": _library_build,
-                               "calibration": _calibration, "response": _response,
-                               "bifurcation": _bifurcation}
+# the modules whose job kinds this runner serves (each registers its kinds on import)
+JOB_MODULES = (calibration, library_store, model_jobs)
 
 
 def execute_job(job_id: str, database_url: str) -> None:
@@ -89,13 +54,33 @@ def execute_job(job_id: str, database_url: str) -> None:
     except Exception as exc:  # noqa: BLE001 - a failed job is reported on its row
         log.warning("job %s (%s) failed: %s", job_id, kind, exc)
         msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        if not isinstance(exc, ValueError | analysis.AnalysisUnavailable):
+        if not isinstance(exc, ValueError):
             msg = f"{type(exc).__name__}: {msg}\n{traceback.format_exc(limit=3)}"
         with session_scope(database_url) as s:
             jobs_crud.fail_job(session=s, job_id=job_id, error=msg)
         return
     with session_scope(database_url) as s:
         jobs_crud.finish_job(session=s, job_id=job_id, result=result)
+
+
+def run_or_wait(*, settings: Settings, job_id: str, timeout_s: float) -> Job:
+    """Run the queued job ``job_id`` in this thread (a synchronous ``POST``), or, when a
+    worker has claimed it already, wait for it up to ``timeout_s``; the job row as it ends."""
+    url = settings.database_url
+    with session_scope(url) as s:
+        claimed = jobs_crud.claim_job(session=s, job_id=job_id, owner=f"request:{os.getpid()}")
+    if claimed:
+        execute_job(job_id, url)
+    deadline = time.monotonic() + timeout_s
+    while True:
+        with session_scope(url, write=False) as s:
+            job = jobs_crud.get_job(session=s, job_id=job_id)
+            if job is None:
+                raise ValueError(f"job {job_id} vanished")
+            if job.status in ("done", "failed") or time.monotonic() >= deadline:
+                s.expunge(job)
+                return job
+        time.sleep(0.25)
 
 
 class JobRunner:
@@ -113,13 +98,11 @@ class JobRunner:
         url = self.settings.database_url
         if self.settings.DASK_SCHEDULER:
             if self._pool is None:
-                from distributed import Client
+                from distributed import Client  # optional: only with GEARWATCH_DASK_SCHEDULER
 
                 self._pool = Client(self.settings.DASK_SCHEDULER)
             return self._pool.submit(execute_job, job_id, url, pure=False)
         if self._pool is None:
-            import multiprocessing as mp
-
             self._pool = ProcessPoolExecutor(max_workers=self.settings.JOB_WORKERS,
                                              mp_context=mp.get_context("spawn"))
         return self._pool.submit(execute_job, job_id, url)
@@ -179,8 +162,6 @@ class InboxScheduler:
         self.last_report: dict[str, Any] | None = None
 
     def scan_once(self) -> dict[str, Any] | None:
-        from app.services.batch import run_batch, scan_lock
-
         inbox = self.settings.INBOX_DIR
         if inbox is None or not Path(inbox).is_dir():
             return None

@@ -157,3 +157,41 @@ def test_the_services_matcher_hook_takes_a_baseline(monkeypatch: pytest.MonkeyPa
             "torque_nm": 100.0})
     assert later["baseline"] == {"recording_id": 3, "used": True}
     assert later["wear_mm"] is not None and hook.matcher.baseline is None
+
+
+def test_the_analysis_views_of_a_stored_recording(real_client: TestClient, keys: dict) -> None:
+    h = {"X-API-Key": keys["ingest"]}
+    r = real_client.post("/api/v1/recordings", headers=h, data={"rpm": str(RPM)},
+                         files={"file": ("m.csv", mesh_csv(1.0), "text/csv")})
+    assert r.status_code == 201, r.text
+    a = real_client.get(f"/api/v1/recordings/{r.json()['id']}/analysis", headers=h)
+    assert a.status_code == 200, a.text
+    d = a.json()
+    assert d["shaft_hz"]["pinion"] == pytest.approx(RPM / 60, rel=1e-3)
+    assert d["shaft_hz"]["wheel"] == pytest.approx(RPM / 60 * Z1 / Z2, rel=1e-3)
+    sg = d["spectrogram"]
+    level = np.array(sg["level_db"])  # (frequency, frame)
+    assert level.shape == (len(sg["freq_hz"]), len(sg["time_s"])) and len(sg["time_s"]) == 48
+    f = np.array(sg["freq_hz"])
+    assert f[-1] <= 3.4 * 2628.0 and np.all(np.abs(f[level.argmax(axis=0)] - 2628.0) < 60)
+    # the 10 m/s^2 mesh tone: 20 dB within the frame spectra's scalloping and thinning
+    assert np.all(np.abs(level.max(axis=0) - 20.0) < 2.0)
+    env = d["envelope"]
+    assert env["freq_hz"][-1] <= 12 * RPM / 60 and len(env["band_hz"]) == 2
+    assert d["tsa"]["pinion"]["revolutions"] >= 20 and len(d["tsa"]["pinion"]["signal"]) > 0
+    assert len(d["phase"]["poincare_velocity"]) == len(d["phase"]["poincare_accel"]) > 0
+
+
+def test_the_model_views(real_client: TestClient, keys: dict) -> None:
+    h = {"X-API-Key": keys["read"]}
+    s = real_client.get("/api/v1/model/stiffness?wear_mm=0&wear_mm=0.2&points=64", headers=h)
+    assert s.status_code == 200, s.text
+    c = s.json()["curves"]
+    assert c[0]["mean_n_m"] == pytest.approx(1.304e9, rel=0.01)  # docs/architecture.md
+    assert c[1]["mean_n_m"] < c[0]["mean_n_m"]  # wear lowers the mesh stiffness
+    b = real_client.get("/api/v1/model/backlash?wear_mm=0&points=11", headers=h).json()
+    cur = b["curves"][0]
+    x, fx = np.array(cur["displacement_m"]), np.array(cur["function_m"])
+    half = cur["half_backlash_m"]
+    np.testing.assert_allclose(fx, np.where(np.abs(x) > half, x - np.sign(x) * half, 0.0),
+                               atol=1e-15)

@@ -1,10 +1,10 @@
 """``GET /api/v1/recordings/{id}/analysis``: the dashboard's plots of one stored recording.
 
-Read-only and thin: the stored file is parsed by the diagnostics reader (through
-``app.services.analysis``) and every transform comes from ``diagnostics``: amplitude spectra
-(frames of the spectrogram), the envelope spectrum (``diagnostics.envelope``), the tacho-less
-angle track and time-synchronous averages (``diagnostics.tsa``), and the phase plane with its
-once-per-mesh Poincaré samples (``diagnostics.phase``). Arrays are thinned for plotting.
+Read-only and thin: the stored file is parsed by the diagnostics reader and every transform
+comes from ``diagnostics``, both through the adapter (``app.services.analysis.recording_plots``):
+the spectrogram (``diagnostics.spectrum.spectrogram``), the envelope spectrum, the tacho-less
+angle track and time-synchronous averages, and the phase plane with its once-per-mesh Poincaré
+samples. Arrays are thinned for plotting here.
 """
 
 from __future__ import annotations
@@ -15,16 +15,12 @@ import numpy as np
 from fastapi import APIRouter, HTTPException, Query
 from pydantic import BaseModel
 
-from app.api.deps import ReadKey, SessionDep, SettingsDep
-from app.api.routes.recordings import RecordingId, _get
+from app.api.deps import ReadKey, RecordingId, SessionDep, SettingsDep, recording_or_404
 from app.crud import recordings as rec_crud
 from app.db.models import Gearbox
 from app.schemas import ErrorPublic
 from app.services import analysis as svc
-from diagnostics.envelope import default_band, envelope_spectrum
-from diagnostics.phase import poincare
-from diagnostics.spectrum import amplitude_spectrum
-from diagnostics.tsa import track_angle, tsa
+from app.services.ingest import analysis_pool
 
 router = APIRouter(prefix="/api/v1/recordings", tags=["recordings"])
 WAVEFORM_S = 0.1  # seconds of waveform shown at full rate (about 260 mesh periods at 2628 Hz)
@@ -85,10 +81,10 @@ def _thin(a: np.ndarray, n: int) -> list[float]:
     return a[::step].astype(float).tolist()
 
 
-def _tsa_curve(avg) -> TsaCurve:
-    angle = np.arange(avg.signal.size) * 360.0 / avg.signal.size
-    return TsaCurve(angle_deg=_thin(angle, 2000), signal=_thin(avg.signal, 2000),
-                    revolutions=avg.revolutions)
+def _tsa_curve(signal: np.ndarray, revolutions: int) -> TsaCurve:
+    angle = np.arange(signal.size) * 360.0 / signal.size
+    return TsaCurve(angle_deg=_thin(angle, 2000), signal=_thin(signal, 2000),
+                    revolutions=revolutions)
 
 
 @router.get("/{recording_id}/analysis", response_model=AnalysisPublic,
@@ -98,7 +94,7 @@ def get_analysis(recording_id: RecordingId, session: SessionDep, settings: Setti
                  _key: ReadKey, fmax_hz: Annotated[float | None, Query(gt=0, le=1e6)] = None,
                  ) -> AnalysisPublic:
     """Waveform, spectrogram, envelope spectrum, TSA and phase plane of a stored recording."""
-    rec = _get(session, recording_id)
+    rec = recording_or_404(session, recording_id)
     diag = rec_crud.latest_diagnosis(rec)
     mesh_hz = (diag.result or {}).get("mesh_hz") if diag else None
     if not mesh_hz:
@@ -106,41 +102,29 @@ def get_analysis(recording_id: RecordingId, session: SessionDep, settings: Setti
                                  "diagnosis: upload it with `rpm` so the mesh line is known")
     gb_row = session.get(Gearbox, rec.gearbox_id) if rec.gearbox_id else None
     gb = svc.gearbox_for(gb_row.geometry if gb_row else None)
-    z1, z2 = gb.gear_pair.teeth_pinion, gb.gear_pair.teeth_wheel
     parsed = svc.read_recording(rec_crud.recording_bytes(session=session, recording_id=rec.id,
                                                          blob_root=settings.blob_root),
                                 filename=rec.filename, fs_hz=(rec.meta or {}).get("fs_hz_given"),
                                 channel=rec.channel, units=rec.units,
                                 max_bytes=settings.max_upload_bytes)
-    x, fs = np.asarray(parsed.signal, dtype=float), float(parsed.fs_hz)
+    # on the analysis threads, as uploads are (see app.services.ingest.analysis_pool)
+    p = analysis_pool().submit(svc.recording_plots, parsed, mesh_hz=float(mesh_hz), gearbox=gb,
+                               fmax_hz=fmax_hz, frames=FRAMES).result()
+    x, fs, sg = p.signal, p.fs_hz, p.spectrogram
     n_wave = min(x.size, int(WAVEFORM_S * fs))
-    # spectrogram: amplitude spectra of consecutive frames, in dB re 1 m/s^2
-    seg = max(256, x.size // FRAMES)
-    fmax = min(fmax_hz or 3.4 * mesh_hz, fs / 2)
-    frames, times = [], []
-    for i in range(x.size // seg):
-        s = amplitude_spectrum(x[i * seg:(i + 1) * seg], fs)
-        keep = s.hz <= fmax
-        frames.append(20 * np.log10(np.maximum(s.amplitude[keep], 1e-9)))
-        times.append((i + 0.5) * seg / fs)
-    f_frame = s.hz[keep]
-    stride = max(1, int(np.ceil(f_frame.size / 400)))
-    band = default_band(fs, mesh_hz)
-    env = envelope_spectrum(x, fs, band)
-    ekeep = env.hz <= min(env.hz[-1], 12 * mesh_hz / z1)  # up to 12 pinion orders
-    track = track_angle(x, fs, mesh_hz, z1)
-    tp, tw = tsa(x, fs, track), tsa(x, fs, track, ratio=z1 / z2)
-    pv, pa, vel = poincare(x, fs, track, z1)
+    stride = max(1, int(np.ceil(sg.hz.size / 400)))
     n_ph = min(x.size, MAX_PHASE)
     return AnalysisPublic(
         recording_id=rec.id, fs_hz=fs, mesh_hz=float(mesh_hz),
-        shaft_hz={"pinion": track.pinion_hz, "wheel": track.pinion_hz * z1 / z2},
+        shaft_hz={"pinion": p.pinion_hz, "wheel": p.wheel_hz},
         motion=(diag.result or {}).get("motion"),
         waveform=Waveform(time_s=(np.arange(n_wave) / fs).tolist(), accel=x[:n_wave].tolist()),
-        spectrogram=Spectrogram(time_s=times, freq_hz=f_frame[::stride].tolist(),
-                                level_db=np.array(frames)[:, ::stride].T.tolist()),
-        envelope=Envelope(band_hz=list(band), freq_hz=env.hz[ekeep].tolist(),
-                          amplitude=env.amplitude[ekeep].tolist()),
-        tsa=Tsa(pinion=_tsa_curve(tp), wheel=_tsa_curve(tw)),
-        phase=Phase(velocity=vel[:n_ph].tolist(), accel=x[:n_ph].tolist(),
-                    poincare_velocity=pv.tolist(), poincare_accel=pa.tolist()))
+        spectrogram=Spectrogram(time_s=sg.time_s.tolist(), freq_hz=sg.hz[::stride].tolist(),
+                                level_db=sg.level_db[:, ::stride].T.tolist()),
+        envelope=Envelope(band_hz=list(p.envelope_band_hz), freq_hz=p.envelope.hz.tolist(),
+                          amplitude=p.envelope.amplitude.tolist()),
+        tsa=Tsa(pinion=_tsa_curve(p.tsa_pinion.signal, p.tsa_pinion.revolutions),
+                wheel=_tsa_curve(p.tsa_wheel.signal, p.tsa_wheel.revolutions)),
+        phase=Phase(velocity=p.velocity[:n_ph].tolist(), accel=x[:n_ph].tolist(),
+                    poincare_velocity=p.poincare_velocity.tolist(),
+                    poincare_accel=p.poincare_accel.tolist()))

@@ -5,6 +5,7 @@ from __future__ import annotations
 from fastapi import APIRouter, HTTPException, Path, Query, Response
 
 from app.api.deps import AdminKey, ReadKey, SessionDep, SettingsDep
+from app.core import asset_model
 from app.crud import assets as assets_crud
 from app.crud import recordings as rec_crud
 from app.db.models import Gearbox
@@ -72,7 +73,7 @@ def _with_library(session: SessionDep, settings: SettingsDep, out: AssetPublic) 
     from app.services.library_store import library_state
 
     gb = assets_crud.get_gearbox(session=session, asset=out.asset)
-    gearbox = analysis.gearbox_for(assets_crud.model_overrides(gb))
+    gearbox = analysis.gearbox_for(asset_model.model_overrides(gb))
     out.library = library_state(settings=settings, gearbox=gearbox)
     return out
 

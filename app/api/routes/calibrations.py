@@ -9,8 +9,7 @@ from fastapi import APIRouter, File, Form, Header, HTTPException, Path, Query, R
 
 from app.api.deps import IngestKey, ReadKey, SessionDep, SettingsDep
 from app.api.routes.jobs import to_public as job_public
-from app.api.routes.recordings import _read_limited
-from app.api.uploads import check_upload_filename
+from app.api.uploads import check_upload_filename, read_upload
 from app.crud import assets as assets_crud
 from app.crud import calibrations as cal_crud
 from app.db.models import Calibration
@@ -25,6 +24,7 @@ from app.schemas import (
     JobPublic,
 )
 from app.services import calibration as cal_service
+from app.services import worker
 from simulator.errors import InputError
 
 router = APIRouter(prefix="/api/v1/calibrations", tags=["calibrations"])
@@ -72,7 +72,7 @@ def calibrate(
     a calibration that fails on an accepted file is 422 with its reason.
     """
     filename = check_upload_filename(file.filename)
-    data = _read_limited(file, settings.max_upload_bytes, settings.MAX_UPLOAD_MB)
+    data = read_upload(file, settings.max_upload_bytes, settings.MAX_UPLOAD_MB)
     begin_write(session)
     sub = cal_service.submit(session=session, data=data, filename=filename, asset=asset,
                              rpm=rpm, torque_nm=torque_nm, fs_hz=fs_hz, units=units,
@@ -82,8 +82,8 @@ def calibrate(
     if prefer is not None and "respond-async" in prefer.lower():
         response.status_code = 202 if sub.created else 200
         return job_public(sub.job)
-    job = cal_service.run_or_wait(settings=settings, job_id=sub.job.id,
-                                  timeout_s=settings.CALIBRATION_WAIT_S)
+    job = worker.run_or_wait(settings=settings, job_id=sub.job.id,
+                             timeout_s=settings.CALIBRATION_WAIT_S)
     if job.status == "done" and job.result:
         return CalibrationPublic.model_validate(job.result)
     if job.status == "failed":

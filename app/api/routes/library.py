@@ -9,6 +9,7 @@ from pydantic import BaseModel, Field
 
 from app.api.deps import AdminKey, ReadKey, SessionDep, SettingsDep
 from app.api.routes.jobs import to_public
+from app.core import asset_model
 from app.crud import assets as assets_crud
 from app.crud import jobs as jobs_crud
 from app.crud import library as lib_crud
@@ -49,7 +50,7 @@ def list_library(session: SessionDep, settings: SettingsDep, _key: ReadKey,
             gb = assets_crud.get_gearbox(session=session, asset=asset)
             if gb is None:
                 raise HTTPException(404, f"no asset `{asset}`; list them with GET /api/v1/assets")
-            gearbox = analysis.gearbox_for(assets_crud.model_overrides(gb))
+            gearbox = analysis.gearbox_for(asset_model.model_overrides(gb))
         gearbox, _info, _warn = analysis.diagnosis_model(gearbox)
         model_hash = library_state(settings=settings, gearbox=gearbox)["key"]
     total, hashes, rows = lib_crud.list_signatures(session=session, model_hash=model_hash,

@@ -1,15 +1,13 @@
 """Model explorer data (read-only): mesh stiffness over a mesh period and the backlash function.
 
-Thin routes over the simulator: ``simulator.stiffness.mesh_stiffness`` (seed Eq. 11-14 and the
-wear of Eq. 20-21, Fig. 2 and 5) and the dead zone ``simulator.backlash.dead_zone_array`` with the
-wear-widened half clearance ``simulator.wear.half_clearance_m`` (Eq. 16-18, 22-24, Fig. 3-4).
-Imports are lazy: a simulator piece not in this build answers 503 with the reason.
+Thin routes over the simulator, through the adapter (``app.services.analysis``): the mesh
+stiffness (seed Eq. 11-14 and the wear of Eq. 20-21, Fig. 2 and 5) and the dead zone with the
+wear-widened half clearance (Eq. 16-18, 22-24, Fig. 3-4).
 """
 
 from __future__ import annotations
 
-import importlib
-from typing import Annotated, Any
+from typing import Annotated
 
 import numpy as np
 from fastapi import APIRouter, HTTPException, Query
@@ -17,11 +15,10 @@ from pydantic import BaseModel
 
 from app.api.deps import ReadKey
 from app.schemas import ErrorPublic
-from simulator.params import reference_gearbox
+from app.services import analysis
 
 router = APIRouter(prefix="/api/v1/model", tags=["model"])
-RESPONSES = {401: {"model": ErrorPublic}, 403: {"model": ErrorPublic},
-             503: {"model": ErrorPublic, "description": "simulator piece not in this build"}}
+RESPONSES = {401: {"model": ErrorPublic}, 403: {"model": ErrorPublic}}
 WearList = Annotated[list[float], Query(min_length=1, max_length=8)]
 BACKLASH_SPAN = 3.0  # the function is drawn over +- 3 half clearances of the widest curve
 
@@ -50,13 +47,6 @@ class BacklashPublic(BaseModel):
     curves: list[BacklashCurvePublic]
 
 
-def _sim(module: str, name: str) -> Any:
-    try:
-        return getattr(importlib.import_module(module), name)
-    except (ImportError, AttributeError) as exc:
-        raise HTTPException(503, f"`{module}.{name}` is not in this build yet: {exc}") from exc
-
-
 def _check_wears(wear_mm: list[float]) -> list[float]:
     for w in wear_mm:
         if not np.isfinite(w) or not 0.0 <= w <= 2.0:
@@ -68,9 +58,7 @@ def _check_wears(wear_mm: list[float]) -> list[float]:
 def stiffness(_key: ReadKey, wear_mm: WearList = [0.0],  # noqa: B006 - FastAPI query default
               points: Annotated[int, Query(ge=16, le=2048)] = 256) -> StiffnessPublic:
     """Mesh stiffness over one mesh period of the reference pair for each wear depth."""
-    mesh_stiffness = _sim("simulator.stiffness", "mesh_stiffness")
-    gb = reference_gearbox()
-    curves = [mesh_stiffness(gb, wear_mm=float(w), points=points) for w in _check_wears(wear_mm)]
+    curves = analysis.stiffness_curves([float(w) for w in _check_wears(wear_mm)], points=points)
     return StiffnessPublic(
         contact_ratio_transverse=float(curves[0].contact_ratio_transverse),
         contact_ratio_axial=float(curves[0].contact_ratio_axial),
@@ -83,12 +71,9 @@ def stiffness(_key: ReadKey, wear_mm: WearList = [0.0],  # noqa: B006 - FastAPI 
 def backlash(_key: ReadKey, wear_mm: WearList = [0.0],  # noqa: B006 - FastAPI query default
              points: Annotated[int, Query(ge=11, le=4001)] = 401) -> BacklashPublic:
     """The backlash (dead-zone) function f(x) for each wear depth's half clearance."""
-    dead_zone_array = _sim("simulator.backlash", "dead_zone_array")
-    half_clearance_m = _sim("simulator.wear", "half_clearance_m")
-    gb = reference_gearbox()
-    bs = [float(half_clearance_m(gb, float(w))) for w in _check_wears(wear_mm)]
+    bs = analysis.half_clearances_m([float(w) for w in _check_wears(wear_mm)])
     x = np.linspace(-BACKLASH_SPAN * max(bs), BACKLASH_SPAN * max(bs), points)
     return BacklashPublic(curves=[
         BacklashCurvePublic(wear_mm=float(w), half_backlash_m=b, displacement_m=x.tolist(),
-                            function_m=dead_zone_array(x, b).tolist())
+                            function_m=analysis.backlash_function(x, b).tolist())
         for w, b in zip(wear_mm, bs, strict=True)])

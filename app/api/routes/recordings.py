@@ -5,10 +5,17 @@ from __future__ import annotations
 import datetime as dt
 from typing import Annotated
 
-from fastapi import APIRouter, File, Form, HTTPException, Path, Query, Response, UploadFile, status
+from fastapi import APIRouter, File, Form, Query, Response, UploadFile, status
 
-from app.api.deps import IngestKey, ReadKey, SessionDep, SettingsDep
-from app.api.uploads import check_upload_filename
+from app.api.deps import (
+    IngestKey,
+    ReadKey,
+    RecordingId,
+    SessionDep,
+    SettingsDep,
+    recording_or_404,
+)
+from app.api.uploads import check_upload_filename, read_upload
 from app.crud import recordings as rec_crud
 from app.db.models import Gearbox, Recording
 from app.schemas import (
@@ -22,13 +29,10 @@ from app.schemas import (
 )
 from app.services import analysis
 from app.services.ingest import IngestParams, analysis_backlog, ingest_recording
-from simulator.errors import InputError
 
 router = APIRouter(prefix="/api/v1/recordings", tags=["recordings"])
-CHUNK = 1 << 20
 BUSY_BACKLOG = 2  # other uploads of this process waiting for analysis: ask to reconnect
 ERRORS = {401: {"model": ErrorPublic}, 403: {"model": ErrorPublic}}
-RecordingId = Annotated[int, Path(ge=1, le=DB_INT_MAX)]
 
 
 def to_public(rec: Recording) -> RecordingPublic:
@@ -40,19 +44,6 @@ def to_public(rec: Recording) -> RecordingPublic:
         torque_nm=rec.torque_nm, recorded_at=rec.recorded_at, created_at=rec.created_at,
         source=rec.source, warnings=list(rec.warnings or []),
         diagnosis=DiagnosisPublic.model_validate(diag.result) if diag else None)
-
-
-def _read_limited(file: UploadFile, limit: int, mb: float) -> bytes:
-    buf = bytearray()
-    while chunk := file.file.read(CHUNK):
-        buf += chunk
-        if len(buf) > limit:
-            raise HTTPException(status.HTTP_413_REQUEST_ENTITY_TOO_LARGE,
-                                f"upload too large: the limit is {mb:g} MB "
-                                "(GEARWATCH_MAX_UPLOAD_MB)")
-    if not buf:
-        raise InputError("the uploaded file is empty: send the recording as the `file` part")
-    return bytes(buf)
 
 
 @router.post("", response_model=RecordingPublic, status_code=201,
@@ -78,7 +69,7 @@ def upload_recording(
     A file the reader refuses gives 422 with the reader's reason, and nothing is stored.
     """
     filename = check_upload_filename(file.filename)
-    data = _read_limited(file, settings.max_upload_bytes, settings.MAX_UPLOAD_MB)
+    data = read_upload(file, settings.max_upload_bytes, settings.MAX_UPLOAD_MB)
     if recorded_at is not None and recorded_at.tzinfo is None:
         recorded_at = recorded_at.replace(tzinfo=dt.UTC)
     params = IngestParams(rpm=rpm, torque_nm=torque_nm, fs_hz=fs_hz, asset=asset or None,
@@ -109,27 +100,20 @@ def list_recordings(session: SessionDep, _key: ReadKey,
     return RecordingList(items=[to_public(r) for r in rows])
 
 
-def _get(session: SessionDep, recording_id: int) -> Recording:
-    rec = rec_crud.get_recording(session=session, recording_id=recording_id)
-    if rec is None:
-        raise HTTPException(404, f"no recording with id {recording_id}")
-    return rec
-
-
 @router.get("/{recording_id}", response_model=RecordingPublic,
             responses={404: {"model": ErrorPublic}, **ERRORS})
 def get_recording(recording_id: RecordingId, session: SessionDep, _key: ReadKey) -> RecordingPublic:
     """One recording with its latest diagnosis."""
-    return to_public(_get(session, recording_id))
+    return to_public(recording_or_404(session, recording_id))
 
 
 @router.get("/{recording_id}/spectrum", response_model=SpectrumPublic,
-            responses={404: {"model": ErrorPublic}, 503: {"model": ErrorPublic}, **ERRORS})
+            responses={404: {"model": ErrorPublic}, **ERRORS})
 def get_spectrum(recording_id: RecordingId, session: SessionDep, settings: SettingsDep,
                  _key: ReadKey,
                  max_points: Annotated[int, Query(ge=16, le=65536)] = 4096) -> SpectrumPublic:
     """Amplitude spectrum of the stored samples (computed by the diagnostics package)."""
-    rec = _get(session, recording_id)
+    rec = recording_or_404(session, recording_id)
     data = rec_crud.recording_bytes(session=session, recording_id=rec.id,
                                     blob_root=settings.blob_root)
     gb = session.get(Gearbox, rec.gearbox_id) if rec.gearbox_id else None

@@ -8,6 +8,7 @@ from pydantic import BaseModel
 
 from app.api.deps import IngestKey, SessionDep
 from app.api.routes.jobs import to_public
+from app.core import asset_model
 from app.crud import assets as assets_crud
 from app.crud import jobs as jobs_crud
 from app.db.session import begin_write
@@ -31,7 +32,7 @@ def _queue(session: SessionDep, kind: str, body: BaseModel) -> JobPublic:
     gb = assets_crud.get_gearbox(session=session, asset=asset) if asset else None
     if asset and gb is None:
         raise HTTPException(404, f"no asset `{asset}`; list them with GET /api/v1/assets")
-    params["geometry"] = assets_crud.model_overrides(gb) or {}
+    params["geometry"] = asset_model.model_overrides(gb) or {}
     return to_public(jobs_crud.create_job(session=session, kind=kind, params=params))
 
 
