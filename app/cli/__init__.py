@@ -15,6 +15,7 @@ import sys
 import typer
 
 from app.cli import commands
+from simulator.errors import GearWatchError
 
 cli = typer.Typer(
     name="gearwatch",
@@ -37,8 +38,6 @@ for _mod in sorted(pkgutil.iter_modules(commands.__path__), key=lambda m: m.name
 
 def main(argv: list[str] | None = None) -> None:
     """Entry point: run the CLI, mapping errors to the documented exit codes."""
-    from simulator.errors import GearWatchError
-
     try:
         cli(args=argv, standalone_mode=False)
     except SystemExit:

@@ -10,11 +10,14 @@ from __future__ import annotations
 import contextlib
 import fcntl
 import functools
+import logging
 import os
 import threading
 from collections.abc import Iterator
 from pathlib import Path
 
+from alembic import command
+from alembic.config import Config
 from sqlalchemy import Engine, create_engine, event, text
 from sqlalchemy.engine import make_url
 from sqlalchemy.orm import Session, sessionmaker
@@ -73,8 +76,6 @@ class Checkpointer:
         self._thread.start()
 
     def _run(self) -> None:
-        import logging
-
         log = logging.getLogger("gearwatch.db")
         while not self._stop.wait(self.interval_s):
             try:
@@ -242,9 +243,6 @@ def migrate(url: str, *, lock_dir: Path | None = None) -> None:
     PostgreSQL serialises concurrent starters with an advisory lock, sqlite with a file lock
     next to the database (or in ``lock_dir``).
     """
-    from alembic import command
-    from alembic.config import Config
-
     cfg = Config()
     cfg.set_main_option("script_location", str(MIGRATIONS_DIR))
     cfg.set_main_option("sqlalchemy.url", url.replace("%", "%%"))

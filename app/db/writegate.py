@@ -24,6 +24,7 @@ import time
 import weakref
 from typing import Any
 
+from sqlalchemy import event
 from sqlalchemy.exc import OperationalError
 
 POLL_S = 0.0005  # a waiting process tries the flock this often
@@ -96,8 +97,6 @@ def install(engine: Any, gate: WriteGate) -> None:
     """Release ``gate`` after every commit and rollback of ``engine``'s connections, and when
     a connection is checked in, reset, invalidated or closed (the acquiring side is
     ``app.db.session._sqlite_begin``)."""
-    from sqlalchemy import event
-
     dialect = engine.dialect
     commit, rollback = dialect.do_commit, dialect.do_rollback
 

@@ -16,6 +16,7 @@ import hashlib
 import json
 import logging
 import math
+import multiprocessing as mp
 import time
 from collections import deque
 from collections.abc import Iterator
@@ -249,8 +250,6 @@ def _executor(workers: int) -> Iterator[Executor | None]:
     if workers <= 1:
         yield None
         return
-    import multiprocessing as mp
-
     with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("fork")) as pool:
         yield pool
 

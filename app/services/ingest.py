@@ -22,6 +22,8 @@ from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from app.core import asset_model
+from app.core.config import get_settings
+from app.core.memory import trim, tune_malloc
 from app.crud import assets as assets_crud
 from app.crud import blobfiles
 from app.crud import recordings as rec_crud
@@ -126,9 +128,6 @@ def analysis_pool() -> ThreadPoolExecutor:
     global _pool
     with _pool_lock:
         if _pool is None:
-            from app.core.config import get_settings
-            from app.core.memory import tune_malloc
-
             tune_malloc()
             _pool = ThreadPoolExecutor(max_workers=get_settings().ANALYSIS_CONCURRENCY,
                                        thread_name_prefix="analysis")
@@ -186,8 +185,6 @@ def _analyse_and_trim(*args: Any, **kwargs: Any) -> Analysed:
         return analyse(*args, **kwargs)
     finally:
         if next(_analyses) % TRIM_EVERY == 0:
-            from app.core.memory import trim
-
             trim()
 
 

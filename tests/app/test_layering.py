@@ -148,3 +148,26 @@ def test_storage_does_not_import_services() -> None:
            if m.startswith("app.crud") for t, ln in deps.items()
            if t.startswith("app.services")]
     assert bad == []
+
+
+OPTIONAL = {"distributed"}  # optional heavy dependencies, imported only where used
+
+
+def test_app_imports_at_module_top() -> None:
+    """In-function imports in app/ only for optional heavy dependencies, each with a reason
+    (a comment on its line)."""
+    bad = []
+    for name, path in MODULES.items():
+        if not name.startswith("app."):
+            continue
+        lines = path.read_text().splitlines()
+        for node in ast.walk(ast.parse(path.read_text())):
+            if not isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+                continue
+            for sub in ast.walk(node):
+                if isinstance(sub, ast.Import | ast.ImportFrom):
+                    mod = sub.module if isinstance(sub, ast.ImportFrom) else sub.names[0].name
+                    if (mod or "").split(".")[0] not in OPTIONAL \
+                            or "#" not in lines[sub.lineno - 1]:
+                        bad.append(f"{name} line {sub.lineno}")
+    assert bad == []

@@ -22,6 +22,7 @@ from app.schemas import (
 )
 from app.services import analysis, trends
 from app.services import calibration as cal_service
+from app.services.library_store import library_state
 
 router = APIRouter(prefix="/api/v1/assets", tags=["assets"])
 ERRORS = {401: {"model": ErrorPublic}, 403: {"model": ErrorPublic}}
@@ -70,8 +71,6 @@ def upsert_asset(body: AssetCreate, response: Response, session: SessionDep,
 
 
 def _with_library(session: SessionDep, settings: SettingsDep, out: AssetPublic) -> AssetPublic:
-    from app.services.library_store import library_state
-
     gb = assets_crud.get_gearbox(session=session, asset=out.asset)
     gearbox = analysis.gearbox_for(asset_model.model_overrides(gb))
     out.library = library_state(settings=settings, gearbox=gearbox)

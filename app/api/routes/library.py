@@ -22,6 +22,7 @@ from app.schemas import (
     SignaturePublic,
 )
 from app.services import analysis
+from app.services.library_store import library_state
 
 router = APIRouter(prefix="/api/v1/library", tags=["library"])
 
@@ -43,8 +44,6 @@ def list_library(session: SessionDep, settings: SettingsDep, _key: ReadKey,
     if sum((model_hash is not None, asset is not None, reference)) > 1:
         raise HTTPException(422, "give at most one of `model_hash`, `asset` and `reference`")
     if asset is not None or reference:
-        from app.services.library_store import library_state
-
         gearbox = analysis.gearbox_for(None)
         if asset is not None:
             gb = assets_crud.get_gearbox(session=session, asset=asset)

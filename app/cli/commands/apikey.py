@@ -6,6 +6,10 @@ import json
 
 import typer
 
+from app.core.config import get_settings
+from app.crud import apikeys
+from app.db.session import migrate, session_scope
+
 apikey_app = typer.Typer(help="Create and revoke API keys.", no_args_is_help=True)
 
 
@@ -14,10 +18,6 @@ def create(role: str = typer.Option(..., help="read | ingest | admin"),
            name: str = typer.Option("", help="a label, e.g. the depot system using it"),
            as_json: bool = typer.Option(False, "--json", help="print one JSON object")) -> None:
     """Create a key and print it once (it cannot be shown again)."""
-    from app.core.config import get_settings
-    from app.crud import apikeys
-    from app.db.session import migrate, session_scope
-
     if role not in apikeys.ROLES:
         raise ValueError(f"`--role` must be one of {', '.join(apikeys.ROLES)}, got {role!r}")
     settings = get_settings()
@@ -36,10 +36,6 @@ def create(role: str = typer.Option(..., help="read | ingest | admin"),
 @apikey_app.command("revoke")
 def revoke(prefix: str = typer.Argument(..., help="the part after gw_ up to the next _")) -> None:
     """Revoke a key by its public prefix."""
-    from app.core.config import get_settings
-    from app.crud import apikeys
-    from app.db.session import migrate, session_scope
-
     settings = get_settings()
     migrate(settings.database_url)
     with session_scope(settings.database_url) as s:

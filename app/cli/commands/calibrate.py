@@ -9,6 +9,9 @@ from typing import Annotated
 
 import typer
 
+from diagnostics.calibration import calibrate_recording
+from diagnostics.io import read_recording
+
 
 def register(app: typer.Typer) -> None:
     @app.command()
@@ -21,9 +24,6 @@ def register(app: typer.Typer) -> None:
         as_json: bool = typer.Option(False, "--json", help="print the result object as JSON"),
     ) -> None:
         """Residual against the model, effects traced and added, error before and after."""
-        from diagnostics.calibration import calibrate_recording
-        from diagnostics.io import read_recording
-
         rec = read_recording(file, fs_hz=fs)
 
         def progress(f: float) -> None:

@@ -9,6 +9,11 @@ from collections.abc import Callable
 
 import typer
 
+from app.core.config import get_settings
+from app.db.session import migrate, session_scope
+from app.services import library_store as store
+from diagnostics.library import LibraryGrid, default_grid, library_key
+
 library_app = typer.Typer(help="The reference-signature library the wear matcher uses.",
                           no_args_is_help=True)
 
@@ -74,11 +79,6 @@ def build(
     as_json: bool = typer.Option(False, "--json", help="print the library summary as JSON"),
 ) -> None:
     """Build or refresh the reference-signature library (cached by model hash)."""
-    from app.core.config import get_settings
-    from app.db.session import migrate
-    from app.services import library_store as store
-    from diagnostics.library import LibraryGrid, default_grid
-
     settings = get_settings()
     migrate(settings.database_url, lock_dir=settings.DATA_DIR)
     gearbox = store.gearbox_of_asset(settings=settings, asset=asset)
@@ -112,11 +112,6 @@ def status(
     as_json: bool = typer.Option(False, "--json", help="print as JSON"),
 ) -> None:
     """Whether the (asset's) library is built for the current model and code."""
-    from app.core.config import get_settings
-    from app.db.session import migrate, session_scope
-    from app.services import library_store as store
-    from diagnostics.library import library_key
-
     settings = get_settings()
     migrate(settings.database_url, lock_dir=settings.DATA_DIR)
     gearbox = store.gearbox_of_asset(settings=settings, asset=asset)

@@ -5,6 +5,10 @@ from __future__ import annotations
 import os
 
 import typer
+import uvicorn
+
+from app.core.config import get_settings
+from app.services.bootstrap import init_service, sign_in_message
 
 
 def register(app: typer.Typer) -> None:
@@ -16,11 +20,6 @@ def register(app: typer.Typer) -> None:
                                            "[default: GEARWATCH_WORKERS or 1]"),
     ) -> None:
         """Serve the REST API and the browser dashboard (first start: creates an admin key)."""
-        import uvicorn
-
-        from app.core.config import get_settings
-        from app.services.bootstrap import init_service, sign_in_message
-
         settings = get_settings()
         if workers is None:
             workers = settings.WORKERS

@@ -3,8 +3,12 @@
 from __future__ import annotations
 
 import json
+import warnings
 
 import typer
+
+from simulator.params import reference_gearbox
+from simulator.stiffness import mesh_stiffness
 
 
 def register(app: typer.Typer) -> None:
@@ -15,11 +19,6 @@ def register(app: typer.Typer) -> None:
         as_json: bool = typer.Option(False, "--json", help="print one JSON object on stdout"),
     ) -> None:
         """Time-varying mesh stiffness of the reference gearbox by the potential-energy method."""
-        import warnings
-
-        from simulator.params import reference_gearbox
-        from simulator.stiffness import mesh_stiffness
-
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             curve = mesh_stiffness(reference_gearbox(), wear_mm=wear_mm, points=points)
