@@ -38,7 +38,7 @@ class Settings(BaseSettings):
     MAX_UPLOAD_MB: float = Field(default=50.0, gt=0, description="upload size limit, MB")
     BLOB_COMPRESSION: Literal["none", "zlib"] = Field(
         default="none", description="how uploaded files are stored (both lossless): none is "
-        "fastest, zlib about 2.5x smaller on CSV for ~10 ms per MB")
+        "fastest, zlib a few times smaller on CSV at some CPU time per MB")
     BLOB_STORE: Literal["auto", "database", "files"] = Field(
         default="auto", description="where uploaded files are kept: files under "
         "DATA_DIR/blobs (fast on sqlite), or in the database (one place to back up, and what "
@@ -59,7 +59,7 @@ class Settings(BaseSettings):
                          "uploading client's connection so its next upload may reach another")
     JOB_WORKERS: int = Field(default=1, ge=1, le=64,
                              description="local worker processes for simulation jobs")
-    # condition classes of the wear matcher (issue 5): healthy < HEALTHY <= early_wear < EARLY
+    # condition classes of the wear matcher: healthy < HEALTHY <= early_wear < EARLY
     # <= worn < WORN <= severe, wear depth in mm
     WEAR_HEALTHY_BELOW_MM: float = Field(default=0.1, gt=0, description="healthy below, mm")
     WEAR_EARLY_BELOW_MM: float = Field(default=0.2, gt=0, description="early_wear below, mm")

@@ -1,17 +1,18 @@
 """glibc malloc settings for a long-running service process.
 
-Measured (``bench/bench_load.py``, 50 clients): with the analysis run by whichever of the
-request threads held the gate, the RSS grew by about 20 MB/min while traced Python memory
-stayed flat: every thread that ever ran an analysis got its own malloc arena, and numpy's
-~0.4 MB arrays, once glibc had raised its dynamic mmap threshold past them, were carved from
-all of those arenas and fragmented them. The service therefore (a) runs analyses on a fixed
-set of threads (:func:`app.services.ingest.analysis_pool`), (b) caps the arenas at 2 here, and
-(c) trims free heap pages back to the OS now and then (:func:`trim`).
+Seen under load (``bench/bench_load.py``, 50 clients; figures in docs/reliability.md): with
+the analysis run by whichever of the request threads held the gate, the RSS grew steadily
+while traced Python memory stayed flat: every thread that ever ran an analysis got its own
+malloc arena, and numpy's ~0.4 MB arrays, once glibc had raised its dynamic mmap threshold
+past them, were carved from all of those arenas and fragmented them. The service therefore
+(a) runs analyses on a fixed set of threads (:func:`app.services.ingest.analysis_pool`),
+(b) caps the arenas at 2 here, and (c) trims free heap pages back to the OS now and then
+(:func:`trim`).
 
 The mmap threshold is left dynamic on purpose: fixing it at 256 KiB (every large numpy
 temporary mapped and unmapped whole, with fresh zeroed pages each time) made one analysis
-about 50 % slower on this project's VM (p50 47 -> 70 ms, measured in-process back to back);
-the arena cap alone cost nothing measurable.
+markedly slower (measured in-process back to back); the arena cap alone cost nothing
+measurable.
 
 On other C libraries every function here is a no-op.
 """

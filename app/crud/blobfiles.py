@@ -2,8 +2,7 @@
 
 On sqlite, a 1 MB upload written into the database went through the WAL and again into the
 database file at each checkpoint, and the checkpoint's fsync of those megabytes stalled the
-next commit: with 8 upload clients on 2 workers, 44-52 uploads/s at a p99 of 280-330 ms,
-against 61-62/s and 206-253 ms with the same rows minus the bytes (docs/reliability.md). So
+next commit (throughput and tail latency with and without the bytes: docs/reliability.md). So
 the bytes go to a file of their own, written and fsynced *before* the write transaction (no
 lock held meanwhile), and the row only names it.
 
@@ -116,7 +115,7 @@ def sweep_stale(root: Path, *, older_than_s: float = 3600.0) -> int:
     upload in progress in another worker, and stay. Returns how many were removed."""
     cutoff = time.time() - older_than_s
     removed = 0
-    for tmp in [*root.glob(".*.tmp"), *root.glob("*/.*.tmp")]:  # (in */ before 2026-12-17)
+    for tmp in [*root.glob(".*.tmp"), *root.glob("*/.*.tmp")]:  # */: older layout
         try:
             if tmp.stat().st_mtime < cutoff:
                 tmp.unlink()

@@ -1,4 +1,4 @@
-"""Storage of reference-library signatures (the builder and matcher are issue 5's)."""
+"""Storage of reference-library signatures (built by ``diagnostics.library``)."""
 
 from __future__ import annotations
 

@@ -61,11 +61,11 @@ class Gearbox(Base):
     # dotted overrides of simulator.params.Gearbox, e.g. {"gear_pair.teeth_pinion": 36}
     geometry: Mapped[dict[str, Any]] = mapped_column(default=dict)
     model_hash: Mapped[str] = mapped_column(String(64))  # of geometry and calibrated effects
-    # the calibrated model (closed loop, issue 6): effect name -> parameters, and the
+    # the calibrated model (closed loop): effect name -> parameters, and the
     # calibration that set them; {} / None = the uncalibrated (paper) model
     effects: Mapped[dict[str, Any]] = mapped_column(default=dict)
     calibration_id: Mapped[int | None] = mapped_column(Integer)
-    # the recording marked healthy (issue 5): diagnoses match features relative to it
+    # the recording marked healthy: diagnoses match features relative to it
     baseline_recording_id: Mapped[int | None] = mapped_column(Integer)
     created_at: Mapped[dt.datetime] = mapped_column(default=utcnow)
     car: Mapped[Car | None] = relationship(back_populates="gearboxes")
@@ -160,7 +160,7 @@ class CalibrationInput(Base):
 
 
 class LibrarySignature(Base):
-    """One reference signature of the wear library (filled by the library builder, issue 5)."""
+    """One reference signature of the wear library (filled by the library builder)."""
 
     __tablename__ = "library_signatures"
     __table_args__ = (UniqueConstraint("model_hash", "wear_mm", "rpm", "torque_nm",
@@ -230,7 +230,7 @@ class BatchLedger(Base):
 
 
 class ReferenceLibrary(Base):
-    """One reference-signature library (issue 5): its grid and how it was built. Its signatures
+    """One reference-signature library: its grid and how it was built. Its signatures
     are the :class:`LibrarySignature` rows with ``model_hash == key``."""
 
     __tablename__ = "reference_libraries"

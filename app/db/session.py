@@ -31,10 +31,10 @@ SQLITE_BUSY_TIMEOUT_MS = 30_000  # writers queue for up to 30 s instead of faili
 # the WAL passes this many pages. The service checkpoints in the background instead
 # (:class:`Checkpointer`); the threshold stays as the safety net of processes without one
 # (CLI batch) and of a stalled checkpointer. 1 MB uploads made SQLite's default (1000 pages)
-# checkpoint inside every fourth upload request: 11 ms mean, 50 ms worst commit, against 3 ms.
+# checkpoint inside every fourth upload request (commit times: docs/reliability.md).
 SQLITE_AUTOCHECKPOINT_PAGES = 16_000  # 64 MB at 4 KiB pages
 # every 2 s let the WAL pass the 64 MB above under 8 clients' 1 MB uploads, so commits
-# checkpointed again (commit p99 100-180 ms); every 0.5 s: 22-39 ms (docs/reliability.md)
+# checkpointed again; every 0.5 s it stays below (commit times: docs/reliability.md)
 CHECKPOINT_INTERVAL_S = 0.5
 _PG_MIGRATION_LOCK = 7_031_977  # arbitrary application-wide pg_advisory_lock key
 

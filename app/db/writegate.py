@@ -2,9 +2,8 @@
 
 sqlite lets one transaction write at a time. A writer that finds the write lock taken sleeps
 in sqlite's busy handler and tries again after 1, 2, 5, 10 ... up to 100 ms, so under a steady
-stream of uploads a wait of a few milliseconds often became one of 100-300 ms: with 8 upload
-clients on 2 workers, ``BEGIN IMMEDIATE`` waited 0.7-3 ms at the median but 180-330 ms at the
-99th percentile (docs/reliability.md). The gate queues the writers of one process on a lock
+stream of uploads a wait of a few milliseconds often became one of a hundred or more (the
+waits measured: docs/reliability.md). The gate queues the writers of one process on a lock
 and the processes on an ``flock`` of ``DATABASE.write-gate`` polled every half millisecond, so
 the next writer starts within about half a millisecond of the last commit; sqlite's own lock
 stays in force underneath (a process without the gate, such as an old CLI, is still safe).

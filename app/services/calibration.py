@@ -1,4 +1,4 @@
-"""Calibrations as jobs, and the calibrated model of each asset (issue 6, steps 3-4).
+"""Calibrations as jobs, and the calibrated model of each asset.
 
 ``submit`` keeps the uploaded recording (by content hash, so a restart loses nothing), records
 the calibration and queues its ``calibration`` job. ``run_job`` (in a worker process) reads the
@@ -31,7 +31,7 @@ from app.services.job_kinds import ProgressFn, job_kind
 from simulator.errors import InputError
 
 MIN_SAMPLES = 1024  # the closed loop compares two halves of the recording
-MAX_SECONDS = 20.0  # ~ 15 s of calibration per second of recording on this machine
+MAX_SECONDS = 20.0  # the closed loop's run time grows with the recording's length
 
 
 @dataclass(frozen=True)

@@ -121,8 +121,8 @@ def analysis_pool() -> ThreadPoolExecutor:
     """The per-process analysis threads (``GEARWATCH_ANALYSIS_CONCURRENCY`` of them).
 
     The analysis is CPU-bound numpy work: run by many request threads at once in one process
-    it only trades the GIL back and forth (measured: 8 clients on 2 workers got 31 uploads/s,
-    p99 415 ms), and run by whichever request thread comes, every one of them grows a malloc
+    it only trades the GIL back and forth (throughput measured: docs/reliability.md), and
+    run by whichever request thread comes, every one of them grows a malloc
     arena of its own (memory not flat under load, see :mod:`app.core.memory`). So requests
     hand the analysis to these fixed threads and wait; reads are not gated."""
     global _pool
@@ -152,8 +152,8 @@ def _analyse_in_pool(data: bytes, *, stage: Callable[[], blobfiles.Staged] | Non
                      **kwargs: Any) -> tuple[Analysed, blobfiles.Staged | None]:
     """:func:`analyse` on the process's analysis threads, counted in :func:`analysis_backlog`
     while it waits and runs; meanwhile this thread runs ``stage`` (the upload's bytes written
-    and fsynced under a temporary name: 2-3 ms of a 1 MB upload's latency on the VMs seen,
-    now spent during the analysis). A refused file's staged bytes are removed again; a file
+    and fsynced under a temporary name, a part of a 1 MB upload's latency now spent during the
+    analysis). A refused file's staged bytes are removed again; a file
     that could not be staged is refused only once the analysis has accepted it (a bad file
     is told as bad first)."""
     global _backlog

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-WARNING_RISE_MM = 0.20  # worn (issue 5 classes)
+WARNING_RISE_MM = 0.20  # worn (the wear matcher's classes)
 WARNING_FALL_MM = 0.17  # 0.03 mm hysteresis, about the spread of one wear estimate
 ALARM_RISE_MM = 0.30  # severe
 ALARM_FALL_MM = 0.27

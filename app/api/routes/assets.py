@@ -105,7 +105,7 @@ def revert_calibration(session: SessionDep, settings: SettingsDep, _key: AdminKe
 def set_baseline(body: BaselineSet, session: SessionDep, settings: SettingsDep, _key: AdminKey,
                  asset: str = Path(pattern=ASSET_PATTERN)) -> AssetPublic:
     """Mark one of the asset's recordings as its healthy baseline: later diagnoses match wear on
-    features relative to it (issue 5; NA4 then drops out of the match). Stored diagnoses are
+    features relative to it (NA4 then drops out of the match). Stored diagnoses are
     not changed."""
     begin_write(session)
     gb = _gearbox(session, asset)

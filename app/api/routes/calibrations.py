@@ -1,4 +1,4 @@
-"""Calibrations (issue 6's closed loop) as jobs: submit a recording, follow the job, read the
+"""Calibrations (the closed loop) as jobs: submit a recording, follow the job, read the
 stored result; list them per asset."""
 
 from __future__ import annotations

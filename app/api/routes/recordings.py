@@ -82,7 +82,7 @@ def upload_recording(
     session.commit()
     if settings.WORKERS > 1 and analysis_backlog() >= BUSY_BACKLOG:
         # a keep-alive connection ties its client to the process that accepted it: 8 clients
-        # on 2 processes split 7/1 or 6/2 in some runs (per-client mean 220 against 48 ms);
+        # on 2 processes split unevenly in some runs (docs/reliability.md);
         # a busy process lets the client reconnect, to whichever process accepts first
         response.headers["Connection"] = "close"
     if not res.created:

@@ -56,7 +56,7 @@ def register(app: typer.Typer) -> None:
 
 
 def _wear_matcher(asset: str | None):  # noqa: ANN202
-    """The stored library's matcher (issue 5) for the asset's model (the reference gearbox
+    """The stored library's matcher for the asset's model (the reference gearbox
     when the asset is unknown), wrapped to keep its evidence; (None, []) when not built."""
     settings = get_settings()
     try:

@@ -1,4 +1,4 @@
-"""``gearwatch library build|status``: the reference-signature library (issue 5)."""
+"""``gearwatch library build|status``: the reference-signature library."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""reference libraries: grid, settings and build facts of each signature library (issue 5)
+"""reference libraries: grid, settings and build facts of each signature library
 
 Revision ID: 0002
 Revises: 0001
