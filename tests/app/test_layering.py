@@ -151,23 +151,39 @@ def test_storage_does_not_import_services() -> None:
 
 
 OPTIONAL = {"distributed"}  # optional heavy dependencies, imported only where used
+# the CLI's numerics commands load the numerics when they run: importing them takes seconds,
+# which every other command (and `gearwatch --help`) would pay at start
+DEFERRED_IN_CLI = ("app.services", "diagnostics", "simulator")
+
+
+def _reason(lines: list[str], lineno: int) -> bool:
+    """A comment on the import's line, or on the line above its block of imports."""
+    i = lineno - 1
+    if "#" in lines[i]:
+        return True
+    while i > 0 and lines[i - 1].lstrip().startswith(("from ", "import ")):
+        i -= 1
+    return lines[i - 1].lstrip().startswith("#")
 
 
 def test_app_imports_at_module_top() -> None:
-    """In-function imports in app/ only for optional heavy dependencies, each with a reason
-    (a comment on its line)."""
+    """In-function imports in app/ only for optional heavy dependencies (and, in the CLI's
+    commands, the numerics), each with its reason in a comment."""
     bad = []
     for name, path in MODULES.items():
         if not name.startswith("app."):
             continue
         lines = path.read_text().splitlines()
+        allowed = tuple(OPTIONAL) + (DEFERRED_IN_CLI if name.startswith("app.cli.commands.")
+                                     else ())
         for node in ast.walk(ast.parse(path.read_text())):
             if not isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
                 continue
             for sub in ast.walk(node):
                 if isinstance(sub, ast.Import | ast.ImportFrom):
-                    mod = sub.module if isinstance(sub, ast.ImportFrom) else sub.names[0].name
-                    if (mod or "").split(".")[0] not in OPTIONAL \
-                            or "#" not in lines[sub.lineno - 1]:
-                        bad.append(f"{name} line {sub.lineno}")
+                    mod = (sub.module if isinstance(sub, ast.ImportFrom)
+                           else sub.names[0].name) or ""
+                    if not any(mod == a or mod.startswith(a + ".") for a in allowed) \
+                            or not _reason(lines, sub.lineno):
+                        bad.append(f"{name} line {sub.lineno}: {mod}")
     assert bad == []

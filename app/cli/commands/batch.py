@@ -12,8 +12,6 @@ import typer
 
 from app.core.config import get_settings
 from app.db.session import migrate
-from app.services.batch import run_batch
-from app.services.worker import SETTLE_S
 
 
 def register(app: typer.Typer) -> None:
@@ -27,6 +25,10 @@ def register(app: typer.Typer) -> None:
         watch: bool = typer.Option(False, help="rescan every GEARWATCH_BATCH_INTERVAL_S"),
     ) -> None:
         """Diagnose each new file (by content hash); files already done are skipped."""
+        # deferred: the numerics take seconds to import; other commands skip them
+        from app.services.batch import run_batch
+        from app.services.worker import SETTLE_S
+
         settings = get_settings()
         migrate(settings.database_url)
         # watching an inbox: a file modified in the last SETTLE_S may still be being copied in,

@@ -9,7 +9,6 @@ import numpy as np
 import typer
 
 from simulator.params import load_gearbox, reference_gearbox
-from simulator.sweeps import bifurcation as sweep
 
 
 def register(app: typer.Typer) -> None:
@@ -31,6 +30,9 @@ def register(app: typer.Typer) -> None:
         as_json: bool = typer.Option(False, "--json", help="print one JSON object on stdout"),
     ) -> None:
         """Per value: the Poincaré samples of the mesh deflection and the motion class."""
+        # deferred: the numerics take seconds to import; other commands skip them
+        from simulator.sweeps import bifurcation as sweep
+
         if points < 1:
             raise ValueError(f"`--points` must be >= 1, got {points}")
         gb = reference_gearbox() if gearbox is None else load_gearbox(gearbox)

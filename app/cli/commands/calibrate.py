@@ -9,9 +9,6 @@ from typing import Annotated
 
 import typer
 
-from diagnostics.calibration import calibrate_recording
-from diagnostics.io import read_recording
-
 
 def register(app: typer.Typer) -> None:
     @app.command()
@@ -24,6 +21,10 @@ def register(app: typer.Typer) -> None:
         as_json: bool = typer.Option(False, "--json", help="print the result object as JSON"),
     ) -> None:
         """Residual against the model, effects traced and added, error before and after."""
+        # deferred: the numerics take seconds to import; other commands skip them
+        from diagnostics.calibration import calibrate_recording
+        from diagnostics.io import read_recording
+
         rec = read_recording(file, fs_hz=fs)
 
         def progress(f: float) -> None:

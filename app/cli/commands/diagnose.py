@@ -9,9 +9,6 @@ from typing import Annotated
 import typer
 
 from app.core.config import get_settings
-from app.services import library_store as store
-from diagnostics.diagnose import diagnose as run
-from diagnostics.io import read_recording
 
 
 def register(app: typer.Typer) -> None:
@@ -30,6 +27,10 @@ def register(app: typer.Typer) -> None:
         as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
     ) -> None:
         """Features + matched wear state for one recording."""
+        # deferred: the numerics take seconds to import; other commands skip them
+        from diagnostics.diagnose import diagnose as run
+        from diagnostics.io import read_recording
+
         rec = read_recording(file, fs_hz=fs, channel=channel, units=units)
         if asset is not None:
             rec.meta["asset"] = asset
@@ -58,6 +59,9 @@ def register(app: typer.Typer) -> None:
 def _wear_matcher(asset: str | None):  # noqa: ANN202
     """The stored library's matcher for the asset's model (the reference gearbox
     when the asset is unknown), wrapped to keep its evidence; (None, []) when not built."""
+    # deferred: the numerics take seconds to import; other commands skip them
+    from app.services import library_store as store
+
     settings = get_settings()
     try:
         try:

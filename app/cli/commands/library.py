@@ -11,8 +11,6 @@ import typer
 
 from app.core.config import get_settings
 from app.db.session import migrate, session_scope
-from app.services import library_store as store
-from diagnostics.library import LibraryGrid, default_grid, library_key
 
 library_app = typer.Typer(help="The reference-signature library the wear matcher uses.",
                           no_args_is_help=True)
@@ -79,6 +77,10 @@ def build(
     as_json: bool = typer.Option(False, "--json", help="print the library summary as JSON"),
 ) -> None:
     """Build or refresh the reference-signature library (cached by model hash)."""
+    # deferred: the numerics take seconds to import; other commands skip them
+    from app.services import library_store as store
+    from diagnostics.library import LibraryGrid, default_grid
+
     settings = get_settings()
     migrate(settings.database_url, lock_dir=settings.DATA_DIR)
     gearbox = store.gearbox_of_asset(settings=settings, asset=asset)
@@ -112,6 +114,10 @@ def status(
     as_json: bool = typer.Option(False, "--json", help="print as JSON"),
 ) -> None:
     """Whether the (asset's) library is built for the current model and code."""
+    # deferred: the numerics take seconds to import; other commands skip them
+    from app.services import library_store as store
+    from diagnostics.library import library_key
+
     settings = get_settings()
     migrate(settings.database_url, lock_dir=settings.DATA_DIR)
     gearbox = store.gearbox_of_asset(settings=settings, asset=asset)

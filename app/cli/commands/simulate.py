@@ -9,10 +9,8 @@ from pathlib import Path
 import numpy as np
 import typer
 
-from app.services import analysis
 from diagnostics.jsonsafe import json_safe
 from simulator.params import load_gearbox, reference_gearbox
-from simulator.sweeps import stats_features
 
 
 def register(app: typer.Typer) -> None:
@@ -34,6 +32,10 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         """Simulate the 6-DOF gear pair (with the gearbox file's `[effects]`) and output the
         pinion-housing acceleration."""
+        # deferred: the numerics take seconds to import; other commands skip them
+        from app.services import analysis
+        from simulator.sweeps import stats_features
+
         gb = reference_gearbox() if gearbox is None else load_gearbox(gearbox)
         r = analysis.simulate(gb, rpm=rpm, torque_nm=torque_nm, wear_mm=wear_mm,
                               seconds=seconds, fs_hz=fs, method=method)

@@ -8,7 +8,6 @@ import warnings
 import typer
 
 from simulator.params import reference_gearbox
-from simulator.stiffness import mesh_stiffness
 
 
 def register(app: typer.Typer) -> None:
@@ -19,6 +18,9 @@ def register(app: typer.Typer) -> None:
         as_json: bool = typer.Option(False, "--json", help="print one JSON object on stdout"),
     ) -> None:
         """Time-varying mesh stiffness of the reference gearbox by the potential-energy method."""
+        # deferred: the numerics take seconds to import; other commands skip them
+        from simulator.stiffness import mesh_stiffness
+
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             curve = mesh_stiffness(reference_gearbox(), wear_mm=wear_mm, points=points)
