@@ -8,7 +8,7 @@ depend on those packages' internals. The service does no signal processing of it
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -16,6 +16,7 @@ import numpy as np
 
 from app.core.asset_model import gearbox_for
 from app.core.config import get_settings
+from app.services.job_kinds import ProgressFn
 from app.services.library_store import MatcherHook, diagnosis_matcher, library_state
 from diagnostics import envelope, phase, sidebands, tsa
 from diagnostics import spectrum as dspec
@@ -35,9 +36,6 @@ from simulator.stiffness import StiffnessCurve, mesh_stiffness
 from simulator.sweeps import bifurcation as sweep_bifurcation
 from simulator.wear import half_clearance_m
 
-__all__ = ["gearbox_for", "json_safe"]  # re-exported: the service's names for them
-ProgressFn = Callable[[float], None]
-
 
 def read_recording(data: bytes, *, filename: str, fs_hz: float | None = None,
                    channel: str | None = None, units: str = "m/s2",
@@ -48,7 +46,7 @@ def read_recording(data: bytes, *, filename: str, fs_hz: float | None = None,
     raises its :class:`simulator.errors.InputError` (one-line reason, mapped to 422).
     """
     return read_file(data, filename=filename, fs_hz=fs_hz, channel=channel, units=units,
-              max_bytes=max_bytes)
+                     max_bytes=max_bytes)
 
 
 def diagnose(recording: Recording, *, rpm: float | None, torque_nm: float | None,
