@@ -187,3 +187,4 @@ def test_app_imports_at_module_top() -> None:
                             or not _reason(lines, sub.lineno):
                         bad.append(f"{name} line {sub.lineno}: {mod}")
     assert bad == []
+

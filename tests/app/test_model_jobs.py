@@ -10,6 +10,7 @@ from app.core.config import Settings
 from app.crud import assets as assets_crud
 from app.crud import jobs as jobs_crud
 from app.db.session import session_scope
+from app.services import job_kinds, worker
 from app.services.worker import execute_job
 from diagnostics.features import compute_features
 from simulator.dynamics import simulate as simulate_plain
@@ -152,3 +153,11 @@ def test_simulation_job_of_a_calibrated_asset_simulates_its_effects(
     assert abs(f.rms / plain.rms - 1) > 0.05  # the effect is visible at all
     assert len(progress_seen) >= 3 and progress_seen == sorted(progress_seen)
     assert 0 < progress_seen[0] < 0.5
+
+
+def test_every_job_kind_is_registered_once() -> None:
+    assert set(job_kinds.JOB_KINDS) >= {"simulation", "response", "bifurcation",
+                                         "library_build", "calibration"}
+    assert worker.JOB_KINDS is job_kinds.JOB_KINDS
+    with pytest.raises(ValueError, match="`simulation` is registered twice"):
+        job_kinds.job_kind("simulation")(lambda params, progress: {})

@@ -4,7 +4,7 @@ from numpy.testing import assert_allclose
 
 from diagnostics.indicators import band_rms
 from diagnostics.sidebands import find_sidebands
-from diagnostics.spectrum import amplitude_spectrum, peak_near
+from diagnostics.spectrum import amplitude_spectrum, peak_near, spectrogram
 
 FS = 25600.0
 
@@ -59,3 +59,19 @@ def test_parseval_hann_spectrum_power_of_white_noise():
     spec = amplitude_spectrum(x, FS)
     power = np.sum(spec.amplitude[1:-1] ** 2 / 2) / 1.5
     assert_allclose(power, x.var(), rtol=0.03)
+
+
+def test_spectrogram_frames_a_tone_that_moves() -> None:
+    """A 200 Hz tone of amplitude 2 for the first half, 300 Hz after: each frame's peak sits on
+    its tone at 20 log10(2) dB (bin-centred tones), frames at their centre times."""
+    fs, n = 1024.0, 8192
+    t = np.arange(n) / fs
+    x = np.where(t < 4.0, 2 * np.sin(2 * np.pi * 200 * t), 2 * np.sin(2 * np.pi * 300 * t))
+    sg = spectrogram(x, fs, frames=8, f_max_hz=400.0)
+    assert sg.level_db.shape == (8, sg.hz.size) and sg.hz[-1] <= 400.0
+    np.testing.assert_allclose(sg.time_s, (np.arange(8) + 0.5) * 1.0)
+    peaks = sg.hz[sg.level_db.argmax(axis=1)]
+    np.testing.assert_array_equal(peaks, [200.0] * 4 + [300.0] * 4)
+    np.testing.assert_allclose(sg.level_db.max(axis=1), 20 * np.log10(2.0), atol=1e-9)
+    with pytest.raises(ValueError, match="`x`"):
+        spectrogram(np.zeros(100), fs)
