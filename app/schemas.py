@@ -47,6 +47,7 @@ class RecordingPublic(BaseModel):
     rpm: float | None
     torque_nm: float | None
     recorded_at: dt.datetime
+    odometer_km: float | None = Field(default=None, description="odometer reading, km")
     created_at: dt.datetime
     source: str
     warnings: list[str]

@@ -43,7 +43,8 @@ def create_recording(*, session: Session, content_hash: str, data: bytes, asset:
                      torque_nm: float | None, recorded_at: dt.datetime | None,
                      source: str, warnings: list[str], meta: dict[str, Any],
                      diagnosis: dict[str, Any], compression: str = "none",
-                     blob_file: str | None = None) -> Recording:
+                     blob_file: str | None = None,
+                     odometer_km: float | None = None) -> Recording:
     """Insert a recording, its raw bytes (as sent, or zlib: lossless either way) and its
     diagnosis (flush, no commit: the caller's transaction makes the three one unit).
 
@@ -53,7 +54,8 @@ def create_recording(*, session: Session, content_hash: str, data: bytes, asset:
     rec = Recording(content_hash=content_hash, asset_code=asset or "", gearbox_id=gearbox_id,
                     filename=filename[:255], size_bytes=len(data), fs_hz=float(fs_hz),
                     n_samples=int(n_samples), channel=channel, units=units, rpm=rpm,
-                    torque_nm=torque_nm, source=source, warnings=list(warnings), meta=meta)
+                    torque_nm=torque_nm, source=source, warnings=list(warnings), meta=meta,
+                    odometer_km=odometer_km)
     if recorded_at is not None:
         rec.recorded_at = recorded_at
     if blob_file is not None:
@@ -148,3 +150,34 @@ def trend_rows(*, session: Session, asset: str, features: tuple[str, ...],
                     "motion": motion, "wear_interval_mm": interval,
                     "features": dict(zip(features, vals, strict=True))})
     return out
+
+
+def odometer_conflict(*, session: Session, asset: str, recorded_at: dt.datetime,
+                      odometer_km: float) -> Recording | None:
+    """A recording of ``asset`` whose odometer reading contradicts ``odometer_km`` at
+    ``recorded_at``: recorded earlier with more km, or later with fewer; None when the
+    readings agree (the odometer never runs backwards)."""
+    return session.scalar(
+        select(Recording).where(
+            Recording.asset_code == asset, Recording.odometer_km.is_not(None),
+            ((Recording.recorded_at < recorded_at) & (Recording.odometer_km > odometer_km))
+            | ((Recording.recorded_at > recorded_at) & (Recording.odometer_km < odometer_km)))
+        .order_by(Recording.recorded_at).limit(1))
+
+
+def prognosis_history(*, session: Session, asset: str) -> list[dict[str, Any]]:
+    """Every recording of an asset with its latest diagnosis' wear estimate, oldest first:
+    what the prognosis fits (``recording_id, recorded_at, odometer_km, rpm, torque_nm,
+    wear_mm, wear_interval_mm, condition``)."""
+    last = _latest_diagnoses(asset)
+    rows = session.execute(
+        select(Recording.id, Recording.recorded_at, Recording.odometer_km, Recording.rpm,
+               Recording.torque_nm, Diagnosis.wear_mm, Diagnosis.condition,
+               Diagnosis.result["wear_interval_mm"], Diagnosis.result["torque_nm"].as_float())
+        .join(last, last.c.id == Diagnosis.id)
+        .join(Recording, Diagnosis.recording_id == Recording.id)
+        .order_by(Recording.recorded_at, Recording.id)).all()
+    return [{"recording_id": rid, "recorded_at": t, "odometer_km": km, "rpm": rpm,
+             "torque_nm": tq if tq is not None else diag_tq, "wear_mm": wear,
+             "wear_interval_mm": interval, "condition": cond}
+            for rid, t, km, rpm, tq, wear, cond, interval, diag_tq in rows]

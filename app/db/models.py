@@ -91,6 +91,7 @@ class Recording(Base):
     rpm: Mapped[float | None] = mapped_column(Float)
     torque_nm: Mapped[float | None] = mapped_column(Float)
     recorded_at: Mapped[dt.datetime] = mapped_column(default=utcnow, index=True)
+    odometer_km: Mapped[float | None] = mapped_column(Float)  # the train's reading, km
     created_at: Mapped[dt.datetime] = mapped_column(default=utcnow)
     source: Mapped[str] = mapped_column(String(20), default="api")  # api | batch
     warnings: Mapped[list[Any]] = mapped_column(default=list)

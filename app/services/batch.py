@@ -37,7 +37,8 @@ from simulator.errors import InputError
 
 log = logging.getLogger("gearwatch.batch")
 SKIP_SUFFIXES = (".json", ".part", ".tmp", ".partial", ".lock")
-SIDECAR_KEYS = {"rpm", "torque_nm", "fs_hz", "asset", "units", "channel", "recorded_at"}
+SIDECAR_KEYS = {"rpm", "torque_nm", "fs_hz", "asset", "units", "channel", "recorded_at",
+                "odometer_km"}
 
 
 def candidate_files(directory: Path) -> list[Path]:
@@ -62,7 +63,7 @@ def sidecar_params(path: Path) -> IngestParams:
     if not isinstance(meta, dict):
         raise InputError(f"sidecar `{side.name}` must hold a JSON object")
     kw: dict[str, Any] = {}
-    for k in ("rpm", "torque_nm", "fs_hz"):
+    for k in ("rpm", "torque_nm", "fs_hz", "odometer_km"):
         if meta.get(k) is not None:
             v = meta[k]
             if (isinstance(v, bool) or not isinstance(v, int | float)

@@ -44,11 +44,12 @@ class IngestParams:
     units: str = "m/s2"
     channel: str | None = None
     recorded_at: dt.datetime | None = None
+    odometer_km: float | None = None  # the train's odometer when recorded, km
     meta: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         for name, lo, hi in (("rpm", 1.0, 30000.0), ("torque_nm", 0.0, 1e5),
-                             ("fs_hz", 100.0, 1e6)):
+                             ("fs_hz", 100.0, 1e6), ("odometer_km", 0.0, 1e8)):
             v = getattr(self, name)
             if v is not None and not (lo <= v <= hi):  # also rejects NaN
                 raise InputError(f"`{name}` must lie in [{lo:g}, {hi:g}], got {v!r}")
@@ -62,6 +63,22 @@ class IngestParams:
 
 class RecordingConflict(InputError):
     """The same file is stored for this asset already, with other parameters (API: 409)."""
+
+
+def check_odometer(*, session: Session, params: IngestParams) -> None:
+    """InputError (API: 422) when the asset's odometer would run backwards with this reading:
+    a recording made earlier with more km, or later with fewer."""
+    if params.odometer_km is None or not params.asset:
+        return
+    t = (params.recorded_at or dt.datetime.now(dt.UTC)).astimezone(dt.UTC)
+    other = rec_crud.odometer_conflict(session=session, asset=params.asset, recorded_at=t,
+                                       odometer_km=params.odometer_km)
+    if other is not None:
+        raise InputError(
+            f"odometer runs backwards for asset `{params.asset}`: {params.odometer_km:g} km "
+            f"at {t.isoformat()} against {other.odometer_km:g} km at "
+            f"{other.recorded_at.isoformat()} (recording {other.id}); check `odometer_km` "
+            "and `recorded_at`")
 
 
 def _same_or_conflict(existing: Recording, params: IngestParams) -> Recording:
@@ -238,6 +255,7 @@ def ingest_recording(*, session: Session, data: bytes, filename: str, params: In
     existing = rec_crud.find_recording(session=session, content_hash=digest, asset=params.asset)
     if existing is not None:
         return IngestResult(_same_or_conflict(existing, params), False)
+    check_odometer(session=session, params=params)
     if analysed is None:
         # analyse with no transaction open, so no lock is held during the slow part
         gb_row = assets_crud.get_gearbox(session=session, asset=params.asset) if params.asset \
@@ -270,7 +288,7 @@ def ingest_recording(*, session: Session, data: bytes, filename: str, params: In
                 units=params.units, rpm=params.rpm, torque_nm=params.torque_nm,
                 recorded_at=params.recorded_at, source=source, warnings=analysed.warnings,
                 meta=_jsonable(_meta(params)), diagnosis=analysed.diagnosis,
-                compression=compression, blob_file=blob_file)
+                compression=compression, blob_file=blob_file, odometer_km=params.odometer_km)
     except IntegrityError:  # a concurrent upload of the same file won the race
         existing = rec_crud.find_recording(session=session, content_hash=digest,
                                            asset=params.asset)

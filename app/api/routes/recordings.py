@@ -37,7 +37,8 @@ def to_public(rec: Recording) -> RecordingPublic:
         id=rec.id, asset=rec.asset_code or None, filename=rec.filename,
         content_hash=rec.content_hash, size_bytes=rec.size_bytes, fs_hz=rec.fs_hz,
         n_samples=rec.n_samples, channel=rec.channel, units=rec.units, rpm=rec.rpm,
-        torque_nm=rec.torque_nm, recorded_at=rec.recorded_at, created_at=rec.created_at,
+        torque_nm=rec.torque_nm, recorded_at=rec.recorded_at, odometer_km=rec.odometer_km,
+        created_at=rec.created_at,
         source=rec.source, warnings=list(rec.warnings or []),
         diagnosis=DiagnosisPublic.model_validate(diag.result) if diag else None)
 
@@ -71,18 +72,22 @@ def upload_recording(
     units: Annotated[str, Form(pattern=r"^(m/s2|g)$")] = "m/s2",
     channel: Annotated[str | None, Form(max_length=100)] = None,
     recorded_at: Annotated[dt.datetime | None, Form()] = None,
+    odometer_km: Annotated[float | None, Form(ge=0, le=1e8,
+                                              description="odometer reading, km")] = None,
 ) -> RecordingPublic:
     """Upload a recording; it is diagnosed and stored in one transaction.
 
     The same file for the same asset returns the stored recording with 200 instead of 201.
-    A file the reader refuses gives 422 with the reader's reason, and nothing is stored.
+    A file the reader refuses gives 422 with the reader's reason, and nothing is stored; so
+    does an ``odometer_km`` that would make the asset's odometer run backwards.
     """
     filename = check_upload_filename(file.filename)
     data = _read_limited(file, settings.max_upload_bytes, settings.MAX_UPLOAD_MB)
     if recorded_at is not None and recorded_at.tzinfo is None:
         recorded_at = recorded_at.replace(tzinfo=dt.UTC)
     params = IngestParams(rpm=rpm, torque_nm=torque_nm, fs_hz=fs_hz, asset=asset or None,
-                          units=units, channel=channel or None, recorded_at=recorded_at)
+                          units=units, channel=channel or None, recorded_at=recorded_at,
+                          odometer_km=odometer_km)
     res = ingest_recording(session=session, data=data, filename=filename, params=params,
                            max_bytes=settings.max_upload_bytes,
                            compression=settings.BLOB_COMPRESSION, blob_dir=settings.blob_dir)
