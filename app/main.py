@@ -25,6 +25,7 @@ from app.api.routes import (
     jobs,
     library,
     model,
+    prognosis,
     recordings,
     simulations,
 )
@@ -38,8 +39,8 @@ from app.services.bootstrap import prepare_blob_store
 from app.services.worker import InboxScheduler, JobRunner
 
 FRONTEND_DIR = Path(__file__).resolve().parent.parent / "frontend"
-ROUTERS = (health, recordings, assets, calibrations, simulations, jobs, library, batch, apikeys,
-           analysis_routes, model, dashboard)
+ROUTERS = (health, recordings, assets, prognosis, calibrations, simulations, jobs, library,
+           batch, apikeys, analysis_routes, model, dashboard)
 log = logging.getLogger("gearwatch")
 
 

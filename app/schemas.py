@@ -104,6 +104,10 @@ class AssetPublic(BaseModel):
     library: dict[str, Any] | None = Field(
         default=None, description="the current model's reference library: key and status "
         "(complete | building | absent); shown by GET /api/v1/assets/{asset}")
+    km_to_limit: float | None = Field(
+        default=None, description="median km left until the wear reaches the severe "
+        "threshold (GET /api/v1/assets/{asset}/prognosis), from the latest odometer reading; "
+        "null when there is no prognosis")
 
 
 class AssetList(BaseModel):
@@ -295,3 +299,20 @@ class BaselineSet(BaseModel):
     """The recording of this asset to use as its healthy baseline."""
 
     recording_id: int = Field(ge=1, le=DB_INT_MAX)
+
+
+class PrognosisPublic(BaseModel):
+    """The asset's wear prognosis (interfaces.md; more keys may be present)."""
+
+    model_config = ConfigDict(extra="allow")
+    wear_rate_mm_per_1000km: float | None = Field(description="Archard fit, at the mean load "
+                                                  "of the recordings")
+    wear_coefficient: float | None = Field(description="Archard dimensional wear "
+                                           "coefficient k of dh/ds = k p, m^2/N")
+    limit_mm: float = Field(description="the severe threshold, mm")
+    limit_at_km: list[float | None] = Field(description="[lo, median, hi] odometer km at "
+                                            "which the fitted depth reaches limit_mm (90 %)")
+    limit_at_date: list[str | None] = Field(description="[lo, median, hi] dates YYYY-MM-DD")
+    based_on: int = Field(description="estimates fitted")
+    left_out: int = Field(description="estimates left out (condition unknown, interval "
+                          "wider than the condition class, no odometer reading)")

@@ -342,7 +342,8 @@ def prognose(estimates: Sequence[WearEstimate | Mapping[str, Any]], gearbox: Gea
     dict
         ``wear_rate_mm_per_1000km`` (median of the Archard fit at the future load),
         ``wear_coefficient`` (m^2/N), ``limit_mm``, ``limit_at_km`` and ``limit_at_date``
-        ([lo, median, hi]; dates ``YYYY-MM-DD``), ``based_on``, ``left_out`` and the evidence
+        ([lo, median, hi]; dates ``YYYY-MM-DD``), ``based_on``, ``left_out``,
+        ``km_to_limit`` (median limit km minus the latest odometer reading) and the evidence
         (``left_out_reasons``, ``check`` = the plain weighted linear fit, ``assumptions``,
         ``band`` = the fitted depth with its interval out to the limit).
 
@@ -441,7 +442,6 @@ def prognose(estimates: Sequence[WearEstimate | Mapping[str, Any]], gearbox: Gea
                            "based_on": len(used), "left_out": left_out,
                            "left_out_reasons": reasons, "model": "archard",
                            "axis": "km" if by_km else "time"}
-    last = max(x_of)
     if by_km:
         km_q = _quantiles(axis_lim, level)
         out["wear_rate_mm_per_1000km"] = float(np.median(rate)) * 1000.0
@@ -451,7 +451,8 @@ def prognose(estimates: Sequence[WearEstimate | Mapping[str, Any]], gearbox: Gea
         out["wear_coefficient"] = float(arch.theta[1] / scale) * 1e-3
         out["wear_coefficient_unit"] = "m^2/N"
         out["limit_at_km"] = km_q
-        out["km_to_limit"] = None if km_q[1] is None else km_q[1] - last
+        latest = max(e.odometer_km for e in est if e.odometer_km is not None)
+        out["km_to_limit"] = None if km_q[1] is None else km_q[1] - latest
         days = _km_to_days(est, axis_lim, rng)
         out["limit_at_date"] = [_iso_date(v) for v in _quantiles(days, level)] \
             if days is not None else [None, None, None]

@@ -64,6 +64,9 @@ class Settings(BaseSettings):
     WEAR_HEALTHY_BELOW_MM: float = Field(default=0.1, gt=0, description="healthy below, mm")
     WEAR_EARLY_BELOW_MM: float = Field(default=0.2, gt=0, description="early_wear below, mm")
     WEAR_WORN_BELOW_MM: float = Field(default=0.3, gt=0, description="worn below; severe above")
+    WHEEL_DIAMETER_MM: float = Field(
+        default=920.0, ge=300, le=2000, description="train wheel (tread) diameter, mm: turns "
+        "the odometer's km into axle and pinion revolutions for the wear prognosis")
     LIBRARY_WORKERS: int | None = Field(
         default=None, ge=1, le=256, description="local processes building the reference "
         "library; unset = one per CPU")

@@ -165,19 +165,28 @@ def odometer_conflict(*, session: Session, asset: str, recorded_at: dt.datetime,
         .order_by(Recording.recorded_at).limit(1))
 
 
-def prognosis_history(*, session: Session, asset: str) -> list[dict[str, Any]]:
-    """Every recording of an asset with its latest diagnosis' wear estimate, oldest first:
-    what the prognosis fits (``recording_id, recorded_at, odometer_km, rpm, torque_nm,
-    wear_mm, wear_interval_mm, condition``)."""
-    last = _latest_diagnoses(asset)
+def prognosis_histories(*, session: Session, asset: str | None = None
+                        ) -> dict[str, list[dict[str, Any]]]:
+    """Every recording of an asset (of every asset when ``asset`` is None: one query) with
+    its latest diagnosis' wear estimate, oldest first, by asset: what the prognosis fits
+    (``recording_id, recorded_at, odometer_km, rpm, torque_nm, wear_mm, wear_interval_mm,
+    condition``)."""
+    last = select(func.max(Diagnosis.id).label("id")).join(
+        Recording, Diagnosis.recording_id == Recording.id)
+    last = (last.where(Recording.asset_code == asset) if asset is not None else
+            last.where(Recording.asset_code != "")).group_by(Diagnosis.recording_id).subquery()
     rows = session.execute(
-        select(Recording.id, Recording.recorded_at, Recording.odometer_km, Recording.rpm,
-               Recording.torque_nm, Diagnosis.wear_mm, Diagnosis.condition,
-               Diagnosis.result["wear_interval_mm"], Diagnosis.result["torque_nm"].as_float())
+        select(Recording.asset_code, Recording.id, Recording.recorded_at,
+               Recording.odometer_km, Recording.rpm, Recording.torque_nm, Diagnosis.wear_mm,
+               Diagnosis.condition, Diagnosis.result["wear_interval_mm"],
+               Diagnosis.result["torque_nm"].as_float())
         .join(last, last.c.id == Diagnosis.id)
         .join(Recording, Diagnosis.recording_id == Recording.id)
         .order_by(Recording.recorded_at, Recording.id)).all()
-    return [{"recording_id": rid, "recorded_at": t, "odometer_km": km, "rpm": rpm,
+    out: dict[str, list[dict[str, Any]]] = {}
+    for code, rid, t, km, rpm, tq, wear, cond, interval, diag_tq in rows:
+        out.setdefault(code, []).append(
+            {"recording_id": rid, "recorded_at": t, "odometer_km": km, "rpm": rpm,
              "torque_nm": tq if tq is not None else diag_tq, "wear_mm": wear,
-             "wear_interval_mm": interval, "condition": cond}
-            for rid, t, km, rpm, tq, wear, cond, interval, diag_tq in rows]
+             "wear_interval_mm": interval, "condition": cond})
+    return out

@@ -276,6 +276,22 @@ def calibrate(recording: Any, *, rpm: float | None, torque_nm: float | None,
     return dict(fn(recording, **_accepted(fn, kwargs)))
 
 
+def prognosis(history: list[Mapping[str, Any]], *, gearbox: Any,
+              thresholds_mm: tuple[float, float, float], wheel_diameter_mm: float
+              ) -> dict[str, Any]:
+    """The asset's wear prognosis (``diagnostics.prognosis.prognose``, the object of
+    ``GET /api/v1/assets/{id}/prognosis``) from its ``history`` (``recorded_at``,
+    ``odometer_km``, ``torque_nm``, ``wear_mm``, ``wear_interval_mm``, ``condition`` per
+    recording); ``thresholds_mm`` the condition thresholds (healthy, early_wear, worn below).
+    A history that does not support one raises its ``PrognosisRefused`` (a ValueError)."""
+    from diagnostics.matching import ConditionThresholds
+
+    fn = _attr("diagnostics.prognosis", "prognose")
+    th = ConditionThresholds(*thresholds_mm)
+    return _clean(fn(history, gearbox, thresholds=th,
+                     wheel_diameter_m=wheel_diameter_mm * 1e-3))
+
+
 def warm_up() -> bool:
     """Run the analysis once on a synthetic mesh tone so compiled kernels are loaded before
     the first real request (each worker process pays this once). False when unavailable."""

@@ -21,6 +21,7 @@ REQUIRED = {
     ("POST", "/api/v1/assets"): "admin",
     ("GET", "/api/v1/assets/{asset}"): "read",
     ("GET", "/api/v1/assets/{asset}/trend"): "read",
+    ("GET", "/api/v1/assets/{asset}/prognosis"): "read",
     ("DELETE", "/api/v1/assets/{asset}/calibration"): "admin",
     ("PUT", "/api/v1/assets/{asset}/baseline"): "admin",
     ("DELETE", "/api/v1/assets/{asset}/baseline"): "admin",

@@ -19,7 +19,7 @@ from app.schemas import (
     TrendPoint,
     TrendPublic,
 )
-from app.services import analysis, trends
+from app.services import analysis, prognosis, trends
 from app.services import calibration as cal_service
 
 router = APIRouter(prefix="/api/v1/assets", tags=["assets"])
@@ -45,9 +45,11 @@ def _gearbox(session: SessionDep, asset: str) -> Gearbox:
 
 
 @router.get("", response_model=AssetList, responses=ERRORS)
-def list_assets(session: SessionDep, _key: ReadKey) -> AssetList:
-    """Every gearbox with its train, car, geometry and latest condition."""
-    return AssetList(items=[AssetPublic(**a) for a in assets_crud.list_assets(session=session)])
+def list_assets(session: SessionDep, settings: SettingsDep, _key: ReadKey) -> AssetList:
+    """Every gearbox with its train, car, geometry, latest condition and ``km_to_limit``."""
+    items = [AssetPublic(**a) for a in assets_crud.list_assets(session=session)]
+    prognosis.add_km_to_limit(session=session, settings=settings, items=items)
+    return AssetList(items=items)
 
 
 @router.post("", response_model=AssetPublic, status_code=201,
