@@ -13,7 +13,13 @@ sqlite database), and the prognosis is asked of the service
 answers). A second asset has the same six recordings plus two at a light-load operating point
 where wear is not observable; those should be left out.
 
-Usage: nice -n 10 python bench/bench_prognosis.py [--grid 9x5x3] [--seed 0] [--json]
+Each case also shows the fit of the same estimates with every one used, weighted by its
+interval (``prognose(..., leave_out_unknown=False, max_interval_mm=1.0)``), next to the
+service's answer under the specified leave-out rule (condition ``unknown`` or an interval
+wider than the condition class).
+
+Usage: nice -n 10 python bench/bench_prognosis.py [--grid 9x5x3] [--seed 0] [--data-dir D]
+       [--json]   (``--data-dir`` of an earlier run reuses its library)
 
 The library grid defaults to the product's 9 x 5 x 3; a smaller one (``--grid 7x3x3``) builds
 faster; the slow test (``tests/app/test_prognosis_simulated.py``) runs the same path.
@@ -149,6 +155,20 @@ def run(grid_shape: tuple[int, int, int] = (9, 5, 3), seed: int = 0,
             lo, med, hi = p["limit_at_km"]
             case["median_error_pct"] = round(100 * (med - KM[-1]) / KM[-1], 1)
             case["truth_inside"] = bool(lo is not None and hi is not None and lo <= KM[-1] <= hi)
+        # the same estimates, every one used and weighted by its interval (no leave-out rule)
+        try:
+            w = prognose(history, gb, leave_out_unknown=False, max_interval_mm=1.0)
+            lo, med, hi = w["limit_at_km"]
+            case["weights_only"] = {
+                "limit_at_km": w["limit_at_km"], "based_on": w["based_on"],
+                "left_out": w["left_out"], "wear_coefficient": w["wear_coefficient"],
+                "median_error_pct": round(100 * (med - KM[-1]) / KM[-1], 1),
+                "truth_inside": bool(lo is not None and hi is not None
+                                     and lo <= KM[-1] <= hi),
+                "check_limit_at_km": w["check"]["limit_at_km"]}
+        except ValueError as exc:
+            case["weights_only"] = {"refused": str(exc)}
+        if "limit_at_km" in p:
             # extrapolation beyond the history: the same estimates against a 0.35 mm limit
             try:
                 q = prognose(history, gb, limit_mm=0.35)
@@ -176,9 +196,19 @@ def report(out: dict[str, Any], log=print) -> None:  # noqa: ANN001
             log(f"  {r['km']:7.0f}  {r['hz']:4.0f}  {r['torque_nm']:4.0f}  {r['true_mm']:7.3f}"
                 f"  {r['wear_mm'] if r['wear_mm'] is not None else float('nan'):8.3f}"
                 f"  [{iv[0]:.3f}, {iv[1]:.3f}]  {r['condition']}")
+        wo = c.get("weights_only", {})
+        if "limit_at_km" in wo:
+            log(f"  every estimate used, weighted by its interval ({wo['based_on']} used, "
+                f"{wo['left_out']} left out): limit_at_km "
+                f"{[None if v is None else round(v) for v in wo['limit_at_km']]}: median "
+                f"{wo['median_error_pct']:+.1f} %, truth inside: {wo['truth_inside']}; wear "
+                f"coefficient {wo['wear_coefficient']:.3g} m^2/N; linear check limit_at_km "
+                f"{[None if v is None else round(v) for v in wo['check_limit_at_km']]}")
+        elif wo:
+            log(f"  every estimate used: refused: {wo['refused']}")
         p = c["prognosis"]
         if "refused" in p:
-            log(f"  prognosis refused: {p['refused']}")
+            log(f"  service prognosis (as specified) refused: {p['refused']}")
             continue
         lo, med, hi = p["limit_at_km"]
         log(f"  limit_at_km [{lo:,.0f}, {med:,.0f}, "
@@ -206,11 +236,13 @@ def main() -> None:
     ap.add_argument("--grid", default="9x5x3", help="library wear x speed x torque levels")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", action="store_true", help="print the figures as JSON too")
+    ap.add_argument("--data-dir", type=Path, default=None,
+                    help="sqlite database and data folder (default: a new temporary one)")
     a = ap.parse_args()
     shape = tuple(int(v) for v in a.grid.lower().split("x"))
     if len(shape) != 3:
         raise SystemExit("--grid is WEARxSPEEDxTORQUE, e.g. 9x5x3")
-    out = run(shape, a.seed)  # type: ignore[arg-type]
+    out = run(shape, a.seed, data_dir=a.data_dir)  # type: ignore[arg-type]
     report(out)
     if a.json:
         print(json.dumps(out, default=str))

@@ -317,7 +317,8 @@ def _iso_date(t: float | None) -> str | None:
 def prognose(estimates: Sequence[WearEstimate | Mapping[str, Any]], gearbox: Gearbox, *,
              thresholds: ConditionThresholds | None = None, limit_mm: float | None = None,
              wheel_diameter_m: float = DEFAULT_WHEEL_DIAMETER_M,
-             level: float = INTERVAL_LEVEL, samples: int = SAMPLES, seed: int = 0
+             level: float = INTERVAL_LEVEL, samples: int = SAMPLES, seed: int = 0,
+             leave_out_unknown: bool = True, max_interval_mm: float | None = None
              ) -> dict[str, Any]:
     """Kilometre and date at which the asset's wear reaches ``limit_mm``.
 
@@ -336,6 +337,12 @@ def prognose(estimates: Sequence[WearEstimate | Mapping[str, Any]], gearbox: Gea
     samples, seed : int
         Draws of the fitted parameters propagated to the limit (fixed seed: the same history
         gives the same answer).
+    leave_out_unknown : bool
+        Leave out estimates of condition ``unknown`` (default). False: every estimate with
+        an interval is used, weighted by it (the weights alone discount the vague ones).
+    max_interval_mm : float, optional
+        Leave out estimates whose interval is wider than this, mm; default the width of the
+        estimate's condition class.
 
     Returns
     -------
@@ -369,10 +376,15 @@ def prognose(estimates: Sequence[WearEstimate | Mapping[str, Any]], gearbox: Gea
 
     used: list[WearEstimate] = []
     for e in est:
-        if e.condition == "unknown" or e.wear_mm is None or e.interval_mm is None:
+        if e.wear_mm is None or e.interval_mm is None:
+            leave("no wear estimate")
+        elif leave_out_unknown and e.condition == "unknown":
             leave("condition unknown")
-        elif e.interval_mm[1] - e.interval_mm[0] > _class_width(th, e.wear_mm) + 1e-12:
-            leave("interval wider than the condition class")
+        elif e.interval_mm[1] - e.interval_mm[0] > (
+                _class_width(th, e.wear_mm) if max_interval_mm is None else max_interval_mm
+        ) + 1e-12:
+            leave("interval wider than the condition class" if max_interval_mm is None
+                  else f"interval wider than {max_interval_mm:g} mm")
         elif by_km and e.odometer_km is None:
             leave("no odometer_km")
         else:

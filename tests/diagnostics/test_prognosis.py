@@ -209,3 +209,21 @@ def test_same_history_same_answer_and_mappings_accepted() -> None:
              "odometer_km": e.odometer_km, "torque_nm": e.torque_nm} for e in est]
     a, b = prognose(est, GB), prognose(maps, GB)
     assert a["limit_at_km"] == b["limit_at_km"] and a["limit_at_date"] == b["limit_at_date"]
+
+
+def test_weights_only_uses_unknown_estimates_and_discounts_vague_ones() -> None:
+    """``leave_out_unknown=False, max_interval_mm=1``: estimates of condition ``unknown`` (a
+    wide interval) are fitted too, weighted by their intervals; a vague outlier barely moves
+    the answer."""
+    est = [WearEstimate(e.wear_mm, e.interval_mm, "unknown", e.recorded_at, e.odometer_km,
+                        e.torque_nm) for e in history(11)]
+    with pytest.raises(PrognosisRefused, match="6 condition unknown"):
+        prognose(est, GB)
+    base = prognose(est, GB, leave_out_unknown=False, max_interval_mm=1.0)
+    assert base["based_on"] == 6 and base["left_out"] == 0
+    vague = WearEstimate(0.39, (0.0, 0.4), "unknown", T0 + dt.timedelta(days=100), 70_000.0,
+                         900.0)
+    out = prognose([*est, vague], GB, leave_out_unknown=False, max_interval_mm=1.0)
+    assert out["based_on"] == 7
+    assert abs(out["limit_at_km"][1] - base["limit_at_km"][1]) < 0.05 * 250_000
+    assert abs(out["limit_at_km"][1] - 250_000) <= 0.15 * 250_000
