@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import datetime as dt
 import zlib
+from collections.abc import Collection
 from pathlib import Path
 from typing import Any
 
@@ -165,16 +166,23 @@ def odometer_conflict(*, session: Session, asset: str, recorded_at: dt.datetime,
         .order_by(Recording.recorded_at).limit(1))
 
 
-def prognosis_histories(*, session: Session, asset: str | None = None
+def assets_with_odometer(*, session: Session) -> set[str]:
+    """The assets with at least one odometer reading."""
+    return set(session.scalars(select(Recording.asset_code).where(
+        Recording.odometer_km.is_not(None), Recording.asset_code != "").distinct()))
+
+
+def prognosis_histories(*, session: Session, assets: Collection[str]
                         ) -> dict[str, list[dict[str, Any]]]:
-    """Every recording of an asset (of every asset when ``asset`` is None: one query) with
-    its latest diagnosis' wear estimate, oldest first, by asset: what the prognosis fits
-    (``recording_id, recorded_at, odometer_km, rpm, torque_nm, wear_mm, wear_interval_mm,
-    condition``)."""
-    last = select(func.max(Diagnosis.id).label("id")).join(
-        Recording, Diagnosis.recording_id == Recording.id)
-    last = (last.where(Recording.asset_code == asset) if asset is not None else
-            last.where(Recording.asset_code != "")).group_by(Diagnosis.recording_id).subquery()
+    """Every recording of the ``assets`` (one query) with its latest diagnosis' wear
+    estimate, oldest first, by asset: what the prognosis fits (``recording_id, recorded_at,
+    odometer_km, rpm, torque_nm, wear_mm, wear_interval_mm, condition``)."""
+    if not assets:
+        return {}
+    last = (select(func.max(Diagnosis.id).label("id"))
+            .join(Recording, Diagnosis.recording_id == Recording.id)
+            .where(Recording.asset_code.in_(sorted(assets)))
+            .group_by(Diagnosis.recording_id).subquery())
     rows = session.execute(
         select(Recording.asset_code, Recording.id, Recording.recorded_at,
                Recording.odometer_km, Recording.rpm, Recording.torque_nm, Diagnosis.wear_mm,

@@ -62,18 +62,20 @@ def asset_prognosis(*, session: Session, settings: Settings, asset: str) -> dict
     gb = assets_crud.get_gearbox(session=session, asset=asset)
     if gb is None:
         raise LookupError(f"no asset `{asset}`; list them with GET /api/v1/assets")
-    history = rec_crud.prognosis_histories(session=session, asset=asset).get(asset, [])
+    history = rec_crud.prognosis_histories(session=session, assets=[asset]).get(asset, [])
     out = _prognose(settings, assets_crud.model_overrides(gb), history)
     out["asset"] = asset
     return out
 
 
 def add_km_to_limit(*, session: Session, settings: Settings, items: list[AssetPublic]) -> None:
-    """Set ``km_to_limit`` of every asset of the fleet list (None where no prognosis)."""
-    histories = rec_crud.prognosis_histories(session=session)
+    """Set ``km_to_limit`` of every asset of the fleet list (None where no prognosis: only
+    the histories of assets with odometer readings are read)."""
+    histories = rec_crud.prognosis_histories(
+        session=session, assets=rec_crud.assets_with_odometer(session=session))
     for item in items:
         history = histories.get(item.asset)
-        if not history or not any(h["odometer_km"] is not None for h in history):
+        if not history:
             continue
         gb = assets_crud.get_gearbox(session=session, asset=item.asset)
         try:
