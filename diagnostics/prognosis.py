@@ -49,6 +49,7 @@ import datetime as dt
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
+from statistics import NormalDist
 from typing import Any
 
 import numpy as np
@@ -67,7 +68,6 @@ MIN_SIGMA_MM = 0.0025 / 2
 INTERVAL_LEVEL = 0.90  # of limit_at_km, limit_at_date and the rate
 SAMPLES = 20000  # parameter draws propagated to the limit
 MIN_ESTIMATES = 3
-_Z90 = 1.6448536  # standard normal quantile of 0.95
 _EPOCH = dt.datetime(1970, 1, 1, tzinfo=dt.UTC)
 
 
@@ -206,9 +206,11 @@ class _Line:
     cov: np.ndarray
     red_chi2: float
 
-    def rate_interval(self) -> tuple[float, float]:
+    def rate_interval(self, level: float) -> tuple[float, float]:
+        """Normal ``level`` interval of the slope b."""
+        z = NormalDist().inv_cdf((1 + level) / 2)
         sb = math.sqrt(self.cov[1, 1])
-        return float(self.theta[1] - _Z90 * sb), float(self.theta[1] + _Z90 * sb)
+        return float(self.theta[1] - z * sb), float(self.theta[1] + z * sb)
 
 
 def fit_line(x: np.ndarray, y: np.ndarray, sigma: np.ndarray) -> _Line:
@@ -431,10 +433,10 @@ def prognose(estimates: Sequence[WearEstimate | Mapping[str, Any]], gearbox: Gea
                                + ("odometer reading" if by_km else "time")
                                + ": a trend needs readings spread over the service")
     arch = fit_line(X / scale, h, sig)
-    lo_r, hi_r = arch.rate_interval()
+    lo_r, _ = arch.rate_interval(level)
     if lo_r <= 0:
         raise PrognosisRefused(
-            f"the wear rate's {level:.0%} interval includes zero (rate "
+            f"the wear rate's {level:.0%} interval includes zero or lies below it (rate "
             f"{arch.theta[1] / scale * q_future * per_unit * (1000 if by_km else 365.25):.3g}"
             f" mm per {'1000 km' if by_km else 'year'}, interval from "
             f"{lo_r / scale * q_future * per_unit * (1000 if by_km else 365.25):.3g}): the "
@@ -459,7 +461,7 @@ def prognose(estimates: Sequence[WearEstimate | Mapping[str, Any]], gearbox: Gea
         out["wear_rate_mm_per_1000km"] = float(np.median(rate)) * 1000.0
         r_lo, _, r_hi = _quantiles(rate, level)
         out["wear_rate_interval_mm_per_1000km"] = [r_lo * 1000.0, r_hi * 1000.0]
-        # h in mm = k [mm m/N... ] X [N/m]: k in m^2/N is 1e-3 of it
+        # h (mm) = h0 + k' X (N/m), k' in mm m/N: k in m^2/N is 1e-3 k'
         out["wear_coefficient"] = float(arch.theta[1] / scale) * 1e-3
         out["wear_coefficient_unit"] = "m^2/N"
         out["limit_at_km"] = km_q
