@@ -62,6 +62,8 @@ SCAN_MIN_DB = 3.0  # a fit error above this that the surrogate barely reduces is
 SCAN_VERIFY = 3  # best scanned values verified by whole-recording simulations
 WEAR_SCAN_UM = tuple(float(v) for v in range(2, 81, 2))  # Archard depths scanned, um (wells
 # about 1.5 um wide below 5 dB: a grid point in or next to the well, refined between neighbours)
+SPEED_FLUCTUATION_MAX_HZ = fx.PARAMETERS["speed_fluctuation"]["freq_hz"][2]  # its bound: an
+# offset from the mesh line beyond it is not a fluctuation of the shaft speed
 RESONANCE_MIN_MESH = 0.3  # housing modes searched above 0.3 x mesh frequency (structural modes)
 
 
@@ -312,7 +314,7 @@ def fit_speed_fluctuation(st: _State, res: rs.Residual) -> dict | None:
     for f in _nonsync(st, "nonsync"):
         h = max(1, round(f / fm))
         o = abs(f - h * fm)
-        if 0.05 * st.pinion_hz < o < 0.5 * fm:
+        if 0.05 * st.pinion_hz < o < min(0.5 * fm, SPEED_FLUCTUATION_MAX_HZ):
             offs.append(o)
     if not offs:
         return None
@@ -514,16 +516,27 @@ def _trial(st: _State, name: str, res0: rs.Residual, scores: dict, err_full: flo
     """Fit candidate ``name`` (``fit_kw`` to its fitter) and score it: ``(held-out error,
     name, params, raw, signal, full error, held-out residual)``, or None when no residual line
     is its to explain; its entry of ``scores`` is written either way."""
-    params = _clip(name, FITTERS[name](st, res0, **fit_kw))
-    if params is None:
+    def dropped(note: str) -> None:
         scores[name] = {"name": name, "error_after": float(err_full), "accepted": False,
-                        "held_out_error": float(err_b), "parameters": {},
-                        "note": "no residual line this effect could explain"}
+                        "held_out_error": float(err_b), "parameters": {}, "note": note}
+
+    try:
+        params = _clip(name, FITTERS[name](st, res0, **fit_kw))
+        if params is None:
+            dropped("no residual line this effect could explain")
+            return None
+        eff = _with(st.effects, name, params)
+        raw = st.raw_sim(eff) if name in KERNEL_SIDE else st.raw
+        xs = st.signal(raw, eff)
+        ea, eb, ef, rb = st.errors(xs)
+    except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+        # the recording was accepted before the loop started, so a failure here is the
+        # candidate's own (a guess outside its bounds, a diverging simulation): drop it, say why
+        dropped(f"could not be fitted: {str(exc)[:300]}")
         return None
-    eff = _with(st.effects, name, params)
-    raw = st.raw_sim(eff) if name in KERNEL_SIDE else st.raw
-    xs = st.signal(raw, eff)
-    ea, eb, ef, rb = st.errors(xs)
+    if not all(np.isfinite(v) for v in (ea, eb, ef)):
+        dropped("could not be fitted: the simulated signal is not finite")
+        return None
     scores[name] = {"name": name, "error_after": float(ef), "accepted": False,
                     "held_out_error": float(eb), "fit_error": float(ea),
                     "parameters": fx.check_effects({name: params})[name]}

@@ -271,3 +271,42 @@ def test_family_eccentricity_plus_bearing_both_found():
 def test_family_wear_profile_meets_the_bar():
     named, halved = _family_rates(("wear_profile",))
     assert named >= 0.9 and halved >= 0.9
+
+
+def _line_far_off_mesh():
+    """A recording with a strong non-synchronous line 1170 Hz above the mesh line: an offset
+    beyond the speed-fluctuation rate's bound (1 kHz) but inside half the mesh frequency."""
+    rpm, tq = 4380.0, 1500.0
+    r = fx.simulate(GB, rpm=rpm, torque_nm=tq, seconds=1.0, fs_hz=FS)
+    t = np.arange(r.accel_m_s2.size) / FS
+    fm = rpm / 60.0 * GB.gear_pair.teeth_pinion
+    x = r.accel_m_s2 + 0.5 * r.accel_m_s2.std() * np.sin(2 * np.pi * (fm + 1170.0) * t)
+    x = x + np.random.default_rng(3).normal(scale=0.05 * x.std(), size=x.size)
+    return x, rpm, tq
+
+
+def test_guess_beyond_a_bound_drops_nothing_but_that_candidate():
+    x, rpm, tq = _line_far_off_mesh()
+    out = calibrate(x, FS, gb=GB, rpm=rpm, torque_nm=tq, candidates=("speed_fluctuation",))
+    (cand,) = out["candidates"]
+    assert cand["name"] == "speed_fluctuation" and not cand["accepted"]
+    assert cand["note"]
+    assert out["effects_added"] == []
+
+
+def test_candidate_that_fails_to_fit_is_dropped_with_a_note(monkeypatch):
+    from diagnostics import calibration as cal
+
+    def out_of_bounds(st, res, **kw):  # a fitter whose own guess breaks the effect's bounds
+        st.signal(st.raw, cal._with(st.effects, "speed_fluctuation",
+                                    {"depth": 0.01, "freq_hz": 1170.0, "phase_rad": 0.0}))
+        return {"depth": 0.01, "freq_hz": 1170.0, "phase_rad": 0.0}
+
+    monkeypatch.setitem(cal.FITTERS, "speed_fluctuation", out_of_bounds)
+    x, rpm, tq = _line_far_off_mesh()
+    out = calibrate(x, FS, gb=GB, rpm=rpm, torque_nm=tq,
+                    candidates=("speed_fluctuation", "eccentricity"))
+    sf = next(c for c in out["candidates"] if c["name"] == "speed_fluctuation")
+    assert not sf["accepted"] and sf["note"].startswith("could not be fitted")
+    assert "freq_hz" in sf["note"]
+    assert {c["name"] for c in out["candidates"]} == {"speed_fluctuation", "eccentricity"}
