@@ -1,0 +1,91 @@
+"""The closed loop on recordings of the independent generator (tests/independent_gearbox.py).
+
+For each family, ``N`` random cases (seeded): the loop runs on the reference gearbox with the
+declared operating point (speed +0.1 %, as a tachometer-less depot would give it) and the
+sensor direction of the case. Prints, per family, how often the expected effect is named
+(first or at all), how often the error is at least halved, and for the clean control how often
+nothing is added; one row with two effects at once. ``--markdown FILE`` writes the table.
+
+Usage: python bench/validate_independent.py [--cases N] [--jobs J] [--markdown FILE]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from diagnostics.calibration import calibrate  # noqa: E402
+from simulator.params import reference_gearbox  # noqa: E402
+from tests.independent_gearbox import EXPECTED, FAMILIES, FS, generate  # noqa: E402
+
+PAIRS = (("runout", "bearing"),)
+
+
+def run_case(family: str, extra: tuple[str, ...], i: int) -> dict:
+    rng = np.random.default_rng(7000 + 97 * i + 13 * FAMILIES.index(family))
+    case = generate(family, rng, extra=extra)
+    gb = reference_gearbox()
+    t0 = time.perf_counter()
+    out = calibrate(case.x, FS, gb=gb, rpm=case.rpm * 1.001, torque_nm=case.torque_nm)
+    return {"family": family, "extra": extra, "i": i, "truth": case.truth,
+            "added": [e["name"] for e in out["effects_added"]],
+            "before": out["error_before"], "after": out["error_after"],
+            "seconds": time.perf_counter() - t0}
+
+
+def summarise(rows: list[dict]) -> list[str]:
+    lines = ["| family | expected | named | named first | error halved | added (all cases) |",
+             "|---|---|---:|---:|---:|---|"]
+    keys = sorted({(r["family"], r["extra"]) for r in rows},
+                  key=lambda k: (len(k[1]), FAMILIES.index(k[0])))
+    for fam, extra in keys:
+        rs = [r for r in rows if r["family"] == fam and r["extra"] == extra]
+        want = [EXPECTED[f] for f in (fam, *extra) if EXPECTED[f]]
+        n = len(rs)
+        if not want:
+            ok = sum(not r["added"] for r in rs)
+            named = first = f"nothing added {ok}/{n}"
+        else:
+            ok = sum(all(w in r["added"] for w in want) for r in rs)
+            named = f"{ok}/{n}"
+            first = f"{sum(bool(r['added']) and r['added'][0] in want for r in rs)}/{n}"
+        halved = sum(r["after"] <= 0.5 * r["before"] for r in rs)
+        added = "; ".join(",".join(r["added"]) or "-" for r in rs)
+        label = "+".join((fam, *extra))
+        lines.append(f"| {label} | {', '.join(want) or 'nothing'} | {named} | {first} | "
+                     f"{halved}/{n} | {added} |")
+    return lines
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--cases", type=int, default=10)
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--families", default=",".join(FAMILIES))
+    ap.add_argument("--markdown", type=Path)
+    a = ap.parse_args()
+    fams = [f for f in a.families.split(",") if f]
+    tasks = [(f, (), i) for f in fams for i in range(a.cases)]
+    tasks += [(p[0], p[1:], i) for p in PAIRS for i in range(a.cases)]
+    t0 = time.perf_counter()
+    with ProcessPoolExecutor(a.jobs) as ex:
+        rows = list(ex.map(run_case, *zip(*tasks, strict=True)))
+    lines = summarise(rows)
+    lines.append("")
+    lines.append(f"{len(rows)} calibrations in {time.perf_counter() - t0:.0f} s wall "
+                 f"({a.jobs} processes), median {np.median([r['seconds'] for r in rows]):.1f} s "
+                 "each")
+    print("\n".join(lines))
+    if a.markdown:
+        a.markdown.write_text("\n".join(lines) + "\n")
+
+
+if __name__ == "__main__":
+    main()

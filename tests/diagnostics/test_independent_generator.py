@@ -1,0 +1,82 @@
+"""The independent generator (tests/independent_gearbox.py) against known answers, and the
+closed loop on its clean control."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.signal import hilbert
+
+from tests.independent_gearbox import FAMILIES, FS, PAIR, _archard_depth, _friction_sign, generate
+
+
+def _line(x: np.ndarray, f0: float) -> float:
+    spec = np.abs(np.fft.rfft(x * np.hanning(x.size))) * 4 / x.size
+    f = np.fft.rfftfreq(x.size, 1 / FS)
+    i = int(np.argmin(np.abs(f - f0)))
+    return float(spec[i - 2:i + 3].max())
+
+
+def test_geometry_matches_the_textbook_contact_ratios():
+    # ISO 21771 for 36/90, m_n 7 mm, beta 26 deg, alpha_n 20 deg, b 70 mm, x = 0
+    assert PAIR.eps_a == pytest.approx(1.507, abs=2e-3)
+    assert PAIR.eps_b == pytest.approx(70 * math.sin(math.radians(26)) / (math.pi * 7), rel=1e-12)
+    assert 0.0 < PAIR.s_pitch < PAIR.path
+
+
+def test_archard_depth_vanishes_at_the_pitch_point_and_grows_with_sliding():
+    s = np.linspace(0.0, PAIR.path, 401)
+    h = _archard_depth(s)
+    assert h.max() == pytest.approx(1.0)
+    i_min = int(np.argmin(h))
+    assert abs(s[i_min] - PAIR.s_pitch) < 0.02 * PAIR.path
+    assert h[i_min] < 0.05
+    # in the single-contact zone on each side of P, depth grows away from P
+    lo, hi = (PAIR.eps_a - 1) * PAIR.pbt, PAIR.path - (PAIR.eps_a - 1) * PAIR.pbt
+    left = (s > lo) & (s < PAIR.s_pitch)
+    right = (s > PAIR.s_pitch) & (s < hi)
+    assert np.all(np.diff(h[left]) < 0) and np.all(np.diff(h[right]) > 0)
+
+
+def test_friction_reverses_at_the_pitch_point():
+    u = np.linspace(0.0, 1.0, 256, endpoint=False)
+    sgn = _friction_sign(u)
+    assert np.all(np.abs(sgn) <= 1.0)
+    # contacts spend (s_pitch / path) of their time before P: the mean sign says so
+    assert sgn.mean() == pytest.approx(2 * PAIR.s_pitch / PAIR.path - 1, abs=0.05)
+
+
+@pytest.mark.parametrize("family", FAMILIES)
+def test_each_family_has_its_mesh_line_and_noise(family):
+    c = generate(family, np.random.default_rng(2), seconds=1.0)
+    assert c.x.size == int(FS) and np.all(np.isfinite(c.x))
+    fm = c.rpm / 60 * 36
+    if family != "speed":  # a 1-2 % fluctuation smears the mesh line over many bins
+        assert _line(c.x, fm) > 10 * np.median(np.abs(np.fft.rfft(c.x))) * 4 / c.x.size
+    assert (family == "clean") == (c.truth == {})
+
+
+def test_runout_raises_the_once_per_revolution_line_and_its_sidebands():
+    kw = {"rpm": 3000.0, "torque_nm": 1500.0, "seconds": 2.0}
+    clean = generate("clean", np.random.default_rng(4), **kw)
+    ecc = generate("runout", np.random.default_rng(4), **kw)
+    fp, fm = 50.0, 1800.0
+    assert _line(ecc.x, fp) > 5 * _line(clean.x, fp)
+    # the tooth timing shifts with the runout's arc (phase modulation of index ~ 2 pi e / p_bt):
+    # weak sidebands, as in a real torque-driven pair (the 1x line stands well above them)
+    assert _line(ecc.x, fm + fp) > 1.3 * _line(clean.x, fm + fp)
+
+
+def test_bearing_impacts_show_at_their_order_in_the_envelope():
+    c = generate("bearing", np.random.default_rng(8), rpm=3000.0, torque_nm=1500.0)
+    fr = c.truth["bearing"]["ring_hz"]
+    spec = np.fft.rfft(c.x)
+    f = np.fft.rfftfreq(c.x.size, 1 / FS)
+    spec[(f < fr - 1000) | (f > fr + 1000)] = 0
+    env = np.abs(hilbert(np.fft.irfft(spec, n=c.x.size)))
+    fd = c.truth["bearing"]["order"] * 50.0
+    e_spec = np.abs(np.fft.rfft(env - env.mean()))
+    band = (f > 0.5 * fd) & (f < 1.5 * fd)
+    assert abs(f[band][np.argmax(e_spec[band])] - fd) < 0.03 * fd

@@ -1,0 +1,347 @@
+"""An independent generator of gearbox recordings, sharing no code with ``simulator/``.
+
+GearWatch's closed loop is judged on recordings that its own simulator did not make. This module
+is a second, independently written model of the same helical pair (36/90 teeth, normal module
+7 mm, helix 26 deg, 20 deg pressure angle): other equations, other numbers, other numerics.
+
+Model (a linear, transmission-error-excited gear pair, the classic textbook form):
+
+- Mesh stiffness from the length of the contact lines: each tooth pair's line of contact
+  sweeps the transverse path of contact and the face width diagonally (helical overlap); the
+  stiffness is ``c_gamma * L(t) / L_mean`` per unit face width, with the ISO 6336-1 single-pair
+  stiffness ``c' = 14 N/(mm um)`` and ``c_gamma = c' (0.75 eps_alpha + 0.25)``.
+- Loaded transmission error: ``e(t) = W / k(t) + e_geo(t) + e_wear(t) + e_runout(t)`` with the
+  geometric TE as two mesh harmonics of random phase and amplitude.
+- Dynamics in the frequency domain: the equivalent-mass mesh oscillator ``m_e y'' + c y' +
+  k_mean (y - e) = 0`` gives the dynamic mesh force ``W_d = m_e y''``; the pinion on its bearing
+  (``m_1``, ``k_b``, ``zeta_b``) passes ``W_d`` to the housing, whose acceleration is the bearing
+  force over the housing mass. Everything periodic is built against the pinion angle, so a
+  speed fluctuation warps all of it consistently; the time-invariant filters then act in time.
+- Off the line of action: Coulomb friction ``mu W`` of each contact, reversing at the pitch
+  point, through a bearing of the same stiffness in the perpendicular direction. A sensor at
+  angle ``sensor_deg`` from the line of action reads ``cos`` of the one and ``sin`` of the other.
+- Sensor noise (white) and structure noise (broadband, through a housing mode) on every case.
+
+Families (``FAMILIES``): ``clean``, ``runout``, ``wear`` (its own Archard profile: depth
+``~ p(s) |v_s(s)| / v(s)`` with Hertz pressure and pair load sharing), ``resonance`` (a housing
+mode between bearing and sensor), ``bearing`` (McFadden & Smith impacts with slip jitter, load
+zone modulation for the inner race, ringing a 2-10 kHz mode), ``speed`` (1-2 % at 1-3 Hz),
+``friction`` (sensor >= 30 deg off the line of action).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.signal import bilinear, lfilter
+
+FS = 25600.0
+FAMILIES = ("clean", "runout", "wear", "resonance", "bearing", "speed", "friction")
+# the effect GearWatch should name for each family (``clean``: none)
+EXPECTED = {"clean": None, "runout": "eccentricity", "wear": "wear_profile",
+            "resonance": "transfer_path_resonance", "bearing": "bearing_defect",
+            "speed": "speed_fluctuation", "friction": "tooth_friction"}
+
+Z1, Z2 = 36, 90
+MN = 7e-3  # normal module, m
+BETA = math.radians(26.0)
+ALPHA_N = math.radians(20.0)
+FACE = 0.070  # face width, m
+C_PRIME = 14.0e9  # ISO 6336-1 single-pair stiffness, N/m per m of face (14 N/(mm um))
+RHO = 7850.0  # steel, kg/m^3
+E_STAR = 2.1e11 / (2 * (1 - 0.3**2))  # contact modulus of two steel bodies, Pa
+PAD_S = 0.25  # lead-in / lead-out generated and cut off, s (the filters' transients decay in it)
+HOUSING_KG = 40.0  # the reference gearbox's housing modal mass (a parameter, not code)
+BEARING_N_M = 6.0e8
+
+
+@dataclass(frozen=True)
+class Pair:
+    """Geometry of the pair, written from the textbook formulas (ISO 21771)."""
+
+    alpha_t: float = field(init=False)
+    rb1: float = field(init=False)
+    rb2: float = field(init=False)
+    path: float = field(init=False)  # transverse length of the path of contact, m
+    pbt: float = field(init=False)  # transverse base pitch, m
+    eps_a: float = field(init=False)
+    eps_b: float = field(init=False)
+    s_pitch: float = field(init=False)  # pitch point's distance from the start of contact, m
+
+    def __post_init__(self) -> None:
+        at = math.atan(math.tan(ALPHA_N) / math.cos(BETA))
+        mt = MN / math.cos(BETA)
+        r1, r2 = Z1 * mt / 2, Z2 * mt / 2
+        rb1, rb2 = r1 * math.cos(at), r2 * math.cos(at)
+        ra1, ra2 = r1 + MN, r2 + MN
+        a = r1 + r2
+        g1 = math.sqrt(ra1**2 - rb1**2)
+        g2 = math.sqrt(ra2**2 - rb2**2)
+        path = g1 + g2 - a * math.sin(at)
+        pbt = math.pi * mt * math.cos(at)
+        set_ = object.__setattr__
+        set_(self, "alpha_t", at)
+        set_(self, "rb1", rb1)
+        set_(self, "rb2", rb2)
+        set_(self, "path", path)
+        set_(self, "pbt", pbt)
+        set_(self, "eps_a", path / pbt)
+        set_(self, "eps_b", FACE * math.sin(BETA) / (math.pi * MN))
+        # the contact starts on the wheel's tip circle: distance from there to the pitch point
+        set_(self, "s_pitch", g2 - r2 * math.sin(at))
+
+
+PAIR = Pair()
+
+
+def _contact_lines(u: np.ndarray, wear_um: float = 0.0, n_face: int = 48):
+    """Per mesh phase ``u`` (in base pitches, any real): the summed contact-line length
+    (relative to the face width) and the TE of a worn profile.
+
+    A tooth pair's transverse contact point at face position ``w`` (0..1) lies at path
+    coordinate ``s = (u + j - eps_b w) p_bt``; it carries load where ``0 <= s <= path``.
+    """
+    p = PAIR
+    w = (np.arange(n_face) + 0.5) / n_face
+    length = np.zeros_like(u)
+    wear_te = np.zeros_like(u)
+    jmax = int(math.ceil(p.eps_a + p.eps_b)) + 1
+    depth = _archard_depth if wear_um > 0 else None
+    for j in range(-jmax, jmax + 1):
+        s = ((u[:, None] + j) - p.eps_b * w[None, :]) * p.pbt
+        on = (s >= 0) & (s <= p.path)
+        length += on.mean(axis=1)
+        if depth is not None:
+            # a worn flank moves away by its local depth: the pair closes that gap under load;
+            # averaged over the pair's loaded length (a load-weighted deviation)
+            wear_te += np.where(on, depth(np.clip(s, 0, p.path)), 0.0).mean(axis=1)
+    if depth is not None:
+        wear_te = wear_um * 1e-6 * wear_te / np.maximum(length, 1e-9)
+    return length, wear_te
+
+
+def _archard_depth(s: np.ndarray) -> np.ndarray:
+    """Normalised Archard depth profile (max 1) along the path coordinate ``s`` (m).
+
+    Archard: ``dh = k p ds_slide``. Per mesh the slide distance at a point of the pinion flank is
+    the Hertz contact width ``2 b`` times the slide-to-roll ratio ``|v1 - v2| / v1``; ``p`` the
+    mean Hertz pressure of the load the pair carries there (two pairs share it in the double
+    contact zones, in proportion to nothing finer than halves here).
+    """
+    p = PAIR
+    rho1 = p.rb1 * math.tan(p.alpha_t) - p.s_pitch + s  # pinion's radius of curvature
+    rho1 = np.maximum(rho1, 1e-4)
+    rho2 = np.maximum((p.rb1 + p.rb2) * math.tan(p.alpha_t) - rho1, 1e-4)
+    r_eq = rho1 * rho2 / (rho1 + rho2)
+    two = (s < (p.eps_a - 1) * p.pbt) | (s > p.path - (p.eps_a - 1) * p.pbt)
+    load = np.where(two, 0.5, 1.0)  # share of the normal load per unit face
+    b = np.sqrt(4 * load * r_eq / (math.pi * E_STAR))  # Hertz half-width per unit load^0.5
+    pm = load / (2 * b)
+    v1 = rho1  # rolling speeds proportional to the radii of curvature at one angular speed
+    v2 = rho2 * Z1 / Z2
+    slide = np.abs(v1 - v2) / v1
+    h = pm * 2 * b * slide
+    return h / max(float(np.max(h)), 1e-30)
+
+
+def _housing_mode(fs: float, fn: float, zeta: float):
+    """Digital base-excited oscillator (relative response) by the bilinear transform."""
+    wn = 2 * fs * math.tan(math.pi * fn / fs)
+    return bilinear([-1.0, 0.0, 0.0], [1.0, 2 * zeta * wn, wn**2], fs=fs)
+
+
+def _fir_response(x: np.ndarray, fs: float, h_of_f) -> np.ndarray:
+    """Apply a frequency response ``h_of_f(f)`` (complex) to ``x`` by FFT.
+
+    The record is generated with ``PAD_S`` of lead-in and lead-out that are tapered to zero
+    before the transform, so the FFT's periodic wrap has no jump to ring on; the caller cuts
+    the pads off afterwards.
+    """
+    f = np.fft.rfftfreq(x.size, 1.0 / fs)
+    m = int(PAD_S * fs)
+    ramp = 0.5 - 0.5 * np.cos(np.linspace(0.0, math.pi, m))
+    xt = x.copy()
+    xt[:m] *= ramp
+    xt[-m:] *= ramp[::-1]
+    return np.fft.irfft(np.fft.rfft(xt) * h_of_f(f), n=x.size)
+
+
+@dataclass
+class Case:
+    x: np.ndarray  # sensor signal, m/s^2
+    rpm: float
+    torque_nm: float
+    family: str
+    truth: dict
+    sensor_deg: float
+
+
+def generate(family: str, rng: np.random.Generator, seconds: float = 2.0,
+             rpm: float | None = None, torque_nm: float | None = None,
+             sensor_deg: float | None = None, extra: tuple[str, ...] = ()) -> Case:
+    """One recording of ``family`` (and optionally ``extra`` families at once), random
+    plausible parameters from ``rng``.
+
+    Returns
+    -------
+    Case   signal, operating point, family, the true parameters, sensor direction
+    """
+    if family not in FAMILIES or any(e not in FAMILIES for e in extra):
+        raise ValueError(f"`family` must be one of {FAMILIES}, got {family!r} {extra!r}")
+    kinds = {family, *extra} - {"clean"}
+    p = PAIR
+    rpm = float(rng.uniform(2400, 3600)) if rpm is None else rpm
+    torque = float(rng.uniform(800, 2000)) if torque_nm is None else torque_nm
+    if sensor_deg is None:
+        sensor_deg = float(rng.uniform(35, 60)) if "friction" in kinds else 0.0
+    fp = rpm / 60.0
+    n_out = int(round(seconds * FS))
+    pad = int(PAD_S * FS)
+    n = n_out + 2 * pad
+    t = np.arange(n) / FS
+    truth: dict = {}
+
+    # pinion angle (revolutions) against time; a speed fluctuation warps it
+    rev = fp * t
+    if "speed" in kinds:
+        d, fs_ = rng.uniform(0.01, 0.02), rng.uniform(1.0, 3.0)
+        rev = fp * (t + d / (2 * math.pi * fs_) * np.sin(2 * math.pi * fs_ * t))
+        truth["speed"] = {"depth": d, "freq_hz": fs_}
+    u = rev * Z1  # mesh cycles
+
+    wear_um = rng.uniform(20, 60) if "wear" in kinds else 0.0
+    if wear_um:
+        truth["wear"] = {"max_depth_um": wear_um}
+    # one mesh period tabulated finely, read at the (warped) mesh phase
+    grid = np.linspace(0.0, 1.0, 512, endpoint=False)
+    length, wear_te = _contact_lines(grid, wear_um)
+    k_mean = C_PRIME * FACE * (0.75 * p.eps_a + 0.25)
+    k_tab = k_mean * length / length.mean()
+    frac = np.mod(u, 1.0) * grid.size
+    i0 = np.floor(frac).astype(int) % grid.size
+    wgt = frac - np.floor(frac)
+
+    def read(tab: np.ndarray) -> np.ndarray:
+        return tab[i0] * (1 - wgt) + tab[(i0 + 1) % grid.size] * wgt
+
+    w_static = torque / p.rb1  # transverse load along the line of action, N
+    a1, a2 = rng.uniform(2.0, 5.0) * 1e-6, rng.uniform(0.5, 1.5) * 1e-6
+    ph1, ph2 = rng.uniform(-math.pi, math.pi, 2)
+    te = w_static / read(k_tab) + read(wear_te)
+    te += a1 * np.cos(2 * math.pi * u + ph1) + a2 * np.cos(4 * math.pi * u + ph2)
+    if "runout" in kinds:
+        e_r, phr = rng.uniform(10, 30) * 1e-6, rng.uniform(-math.pi, math.pi)
+        # runout moves the pinion's centre: once per revolution along the line of action, and
+        # the base-pitch timing of the teeth shifts by the same arc (phase modulation)
+        te += e_r * np.sin(2 * math.pi * rev + phr)
+        shift = e_r * np.cos(2 * math.pi * rev + phr) / p.pbt
+        te += a1 * (np.cos(2 * math.pi * (u + shift) + ph1) - np.cos(2 * math.pi * u + ph1))
+        truth["runout"] = {"pinion_um": e_r * 1e6}
+    te -= te.mean()
+
+    # equivalent mass of the pair in the line of action (solid discs, webbed wheel 0.63)
+    mt = MN / math.cos(BETA)
+    j1 = 0.5 * RHO * math.pi * FACE * (Z1 * mt / 2) ** 4
+    j2 = 0.63 * 0.5 * RHO * math.pi * FACE * (Z2 * mt / 2) ** 4
+    m_e = 1.0 / (p.rb1**2 / j1 + p.rb2**2 / j2)
+    m1 = 0.9 * RHO * math.pi * FACE * (Z1 * mt / 2) ** 2
+    zeta_m = rng.uniform(0.04, 0.08)
+    zeta_b = rng.uniform(0.03, 0.05)
+    kb = BEARING_N_M * rng.uniform(0.9, 1.1)
+
+    def mesh_force(f: np.ndarray) -> np.ndarray:  # W_d / e
+        w = 2 * math.pi * f
+        c = 2 * zeta_m * math.sqrt(k_mean * m_e)
+        y_over_e = (k_mean + 1j * w * c) / (k_mean + 1j * w * c - m_e * w**2)
+        return m_e * (w**2) * y_over_e
+
+    def bearing(f: np.ndarray) -> np.ndarray:  # bearing force / applied force on the pinion
+        w = 2 * math.pi * f
+        cb = 2 * zeta_b * math.sqrt(kb * m1)
+        return (kb + 1j * w * cb) / (kb + 1j * w * cb - m1 * w**2)
+
+    w_dyn = _fir_response(te, FS, mesh_force)
+    a_loa = _fir_response(w_dyn, FS, bearing) / HOUSING_KG
+    a_off = np.zeros(n)
+    if "friction" in kinds:
+        mu = rng.uniform(0.06, 0.12)
+        # sign of sliding of each contact: + before the pitch point, - after; the net friction
+        # force is mu x (load on the contacts before P - load on those after P)
+        sgn_tab = _friction_sign(grid)
+        f_fric = mu * (w_static + w_dyn) * read(sgn_tab)
+        a_off = _fir_response(f_fric - f_fric.mean(), FS, bearing) / HOUSING_KG
+        truth["friction"] = {"mu": mu}
+    th = math.radians(sensor_deg)
+    x = math.cos(th) * a_loa + math.sin(th) * a_off
+
+    if "bearing" in kinds:
+        x = x + _bearing_impacts(t, rev, fp, rng, truth, x.std())
+    if "resonance" in kinds:
+        fn, zeta, g = rng.uniform(2500, 7000), rng.uniform(0.01, 0.05), rng.uniform(0.8, 2.0)
+        b, a = _housing_mode(FS, fn, zeta)
+        x = x + g * lfilter(b, a, x)
+        truth["resonance"] = {"freq_hz": fn, "damping_ratio": zeta, "gain": g}
+
+    x = x[pad:pad + n_out]
+    n = n_out
+    # structure noise (broadband forcing through a 3-5 kHz housing mode) and sensor noise
+    b, a = _housing_mode(FS, rng.uniform(3000, 5000), 0.05)
+    s_noise = lfilter(b, a, rng.normal(size=n))
+    x = x + 0.03 * x.std() * s_noise / max(s_noise.std(), 1e-30)
+    x = x + rng.normal(scale=0.1 * x.std(), size=n)
+    return Case(x=x, rpm=rpm, torque_nm=torque, family=family, truth=truth,
+                sensor_deg=sensor_deg)
+
+
+def _friction_sign(u: np.ndarray, n_face: int = 48) -> np.ndarray:
+    """Net sliding direction of the loaded contacts at mesh phase ``u`` (-1..1)."""
+    p = PAIR
+    w = (np.arange(n_face) + 0.5) / n_face
+    out = np.zeros_like(u)
+    total = np.zeros_like(u)
+    jmax = int(math.ceil(p.eps_a + p.eps_b)) + 1
+    for j in range(-jmax, jmax + 1):
+        s = ((u[:, None] + j) - p.eps_b * w[None, :]) * p.pbt
+        on = (s >= 0) & (s <= p.path)
+        out += np.where(on, np.sign(p.s_pitch - s), 0.0).sum(axis=1)
+        total += on.sum(axis=1)
+    return out / np.maximum(total, 1)
+
+
+def _bearing_impacts(t: np.ndarray, rev: np.ndarray, fp: float, rng: np.random.Generator,
+                     truth: dict, level: float) -> np.ndarray:
+    """McFadden & Smith (1984): impacts at the defect rate with 1-2 % slip jitter, each ringing
+    a structural mode; an inner-race defect's impacts are modulated by the load zone once per
+    revolution (Stribeck load distribution, ``q = (1 - cos(theta) / (2 eps))^1.11``)."""
+    inner = bool(rng.integers(0, 2))
+    # a tapered roller bearing of 18 rollers, pitch 110 mm, roller 16 mm, contact 15 deg
+    nb, dp, d, ca = 18, 0.110, 0.016, math.radians(15.0)
+    r = d / dp * math.cos(ca)
+    order = nb / 2 * (1 + r) if inner else nb / 2 * (1 - r)
+    f_d = order * fp
+    fr, zeta = rng.uniform(2000, 10000), rng.uniform(0.02, 0.06)
+    jitter = rng.uniform(0.01, 0.02)
+    n_imp = int(t[-1] * f_d) + 2
+    gaps = (1.0 + jitter * rng.standard_normal(n_imp)) / f_d
+    times = np.cumsum(gaps) - gaps[0] * rng.uniform()
+    out = np.zeros_like(t)
+    dt = t[1] - t[0]
+    n_ring = int(8.0 / (zeta * 2 * math.pi * fr) / dt) + 1
+    tau = np.arange(n_ring) * dt
+    ring = np.exp(-zeta * 2 * math.pi * fr * tau) * np.sin(2 * math.pi * fr * tau)
+    amp = rng.uniform(1.0, 2.5) * level
+    for ti in times:
+        k = int(ti / dt)
+        if k < 0 or k >= t.size:
+            continue
+        a = amp
+        if inner:
+            theta = 2 * math.pi * np.interp(ti, t, rev)
+            a *= max(0.0, 1 - math.cos(theta) / (2 * 0.5)) ** 1.11 / 2.0 ** 1.11
+        m = min(n_ring, t.size - k)
+        out[k:k + m] += a * ring[:m]
+    truth["bearing"] = {"order": order, "race": float(inner), "ring_hz": fr,
+                        "damping_ratio": zeta}
+    return out
