@@ -38,6 +38,8 @@ import numpy as np
 from scipy.optimize import minimize, minimize_scalar
 
 from diagnostics import residual as rs
+from diagnostics.envelope import envelope_spectrum
+from diagnostics.kurtogram import impulsive_band
 from diagnostics.spectrum import amplitude_spectrum
 from diagnostics.tsa import refine_mesh_hz
 from simulator import effects as fx
@@ -64,6 +66,7 @@ WEAR_SCAN_UM = tuple(float(v) for v in range(2, 81, 2))  # Archard depths scanne
 # about 1.5 um wide below 5 dB: a grid point in or next to the well, refined between neighbours)
 SPEED_FLUCTUATION_MAX_HZ = fx.PARAMETERS["speed_fluctuation"]["freq_hz"][2]  # its bound: an
 # offset from the mesh line beyond it is not a fluctuation of the shaft speed
+KURTOGRAM_MIN_HZ = 1000.0  # structural modes rung by bearing impacts are searched above this
 RESONANCE_MIN_MESH = 0.3  # housing modes searched above 0.3 x mesh frequency (structural modes)
 
 
@@ -244,11 +247,87 @@ def fit_transfer_path(st: _State, res: rs.Residual) -> dict:
     return make(best.x)
 
 
+def _defect_rate(env: np.ndarray, df: float, fp: float) -> float | None:
+    """Defect rate (Hz) from an envelope spectrum: among its strongest lines between 1.5 f_p
+    and 30 f_p and their halves and thirds, the rate whose first harmonics (slip smears the
+    higher ones) carry the most amplitude; None when the envelope has no line off the shaft
+    orders."""
+    f = np.arange(env.size) * df
+    sel = np.nonzero((f > 1.5 * fp) & (f < 30 * fp))[0]
+    if sel.size < 8:
+        return None
+    top = sel[np.argsort(env[sel])[-5:]]
+    floor = float(np.median(env[sel]))
+
+    def level(r: float) -> float:
+        out = 0.0
+        for k in range(1, 4):
+            i = int(round(k * r / df))
+            if i + 2 < env.size:
+                out += float(env[max(i - 2, 0):i + 3].max()) / k
+        return out
+
+    cands = [f[i] / k for i in top for k in (1, 2, 3) if f[i] / k > 1.5 * fp]
+    cands = [c for c in cands if abs(c / fp - round(c / fp)) > 0.03]  # not a shaft order
+    if not cands or env[top].max() < 4 * floor:
+        return None
+    return max(cands, key=lambda r: (level(r), r))
+
+
+def _ringing_variants(st: _State) -> list[tuple[dict, np.ndarray]]:
+    """The sensor-side (ringing) bearing defect fitted to the recording's most impulsive band
+    (:func:`diagnostics.kurtogram.impulsive_band` of the fit half): the band's centre starts
+    the ring frequency, the envelope spectrum in the band gives the defect order, then ring
+    frequency, damping and amplitude are fitted on the fit half, for the outer and the inner
+    race. Empty when no band is impulsive."""
+    h = st.rec.size // 2
+    band = impulsive_band(st.rec[:h], st.fs, KURTOGRAM_MIN_HZ, 0.45 * st.fs)
+    if not band.significant:
+        return []
+    env = envelope_spectrum(st.rec[:h], st.fs, (band.lo_hz, band.hi_hz),
+                            f_max_hz=40 * st.pinion_hz)
+    rate = _defect_rate(env.amplitude, env.df, st.pinion_hz)
+    if rate is None:
+        return []
+    return [_fit_ringing(st, rate / st.pinion_hz, race, band.centre_hz) for race in (0.0, 1.0)]
+
+
+def _fit_ringing(st: _State, order: float, race: float, ring0_hz: float
+                 ) -> tuple[dict, np.ndarray]:
+    """Ring frequency and damping (Nelder-Mead, log scale) and amplitude (linear surrogate:
+    the impacts add at the housing) of a ringing bearing defect of known order and race."""
+    level = float(np.std(st.rec))
+    memo: dict = {}
+
+    def at(v: np.ndarray) -> tuple[float, dict, np.ndarray]:
+        key = tuple(np.round(v, 4))
+        if key not in memo:
+            p = {"order": order, "race": race,
+                 "ring_hz": float(np.clip(ring0_hz * math.exp(v[0]), KURTOGRAM_MIN_HZ,
+                                          0.45 * st.fs)),
+                 "damping_ratio": float(np.clip(math.exp(v[1]), 5e-3, 0.2))}
+            d = fx.bearing_impacts(st.raw.size, st.fs, st.pinion_hz, order, race,
+                                   p["ring_hz"], p["damping_ratio"], 0.01)
+            c = _fit_linear(st, [d], [(1e-4 * level, 20.0 * level)], starts=[(level,)])[0]
+            p["accel_m_s2"] = float(c)
+            x = st.signal(st.raw + c * d, st.effects)
+            memo[key] = (st.fit_error(x), p, x)
+        return memo[key]
+
+    z0 = math.log(0.03)
+    r = minimize(lambda v: at(v)[0], np.array([0.0, z0]), method="Nelder-Mead",
+                 options={"maxfev": 24, "xatol": 0.02, "fatol": 1e-2,
+                          "initial_simplex": [[0.0, z0], [0.15, z0], [0.0, math.log(0.08)]]})
+    _, p, x = at(r.x)
+    return p, x
+
+
 def fit_bearing_defect(st: _State, res: rs.Residual) -> dict | None:
+    ringing = _ringing_variants(st)
     lines = _nonsync(st, "envelope") or _nonsync(st, "nonsync")
     lines = [f for f in lines if 0.2 * st.pinion_hz <= f <= 50 * st.pinion_hz]
     if not lines:
-        return None
+        return _choose_variant(st, ringing) if ringing else None
     order = lines[0] / st.pinion_hz
     for f in sorted(lines):  # the fundamental: the lowest line with a harmonic among the others
         if any(abs(g / f - round(g / f)) < 0.02 and round(g / f) >= 2 for g in lines):
@@ -261,7 +340,7 @@ def fit_bearing_defect(st: _State, res: rs.Residual) -> dict | None:
         c = _fit_linear(st, [d], [(0.0, 100.0)], starts=[(1.0,)])
         fits.append(({"order": o, "force_n": float(c[0] * TRIAL["bearing_defect"]),
                       "race": race}, st.signal(st.raw + c[0] * d, st.effects)))
-    return _choose_variant(st, fits)
+    return _choose_variant(st, fits + ringing)
 
 
 def _choose_variant(st: _State, fits: list[tuple[dict, np.ndarray]]) -> dict:
@@ -449,6 +528,14 @@ KERNEL_SIDE = {"eccentricity", "bearing_defect", "tooth_friction", "wear_profile
                "local_tooth_defect"}
 
 
+def _kernel_side(name: str, params: dict) -> bool:
+    """Whether effect ``name`` with ``params`` changes the kernel's run (else only the sensor
+    chain): the ringing form of a bearing defect acts at the sensor."""
+    if name == "bearing_defect":
+        return not params.get("ring_hz", 0.0) > 0.0
+    return name in KERNEL_SIDE
+
+
 def _evidence(before: rs.Residual, after: rs.Residual) -> str:
     db, da = before.centred(), after.centred()
     gain = np.abs(db) - np.abs(da)
@@ -526,7 +613,7 @@ def _trial(st: _State, name: str, res0: rs.Residual, scores: dict, err_full: flo
             dropped("no residual line this effect could explain")
             return None
         eff = _with(st.effects, name, params)
-        raw = st.raw_sim(eff) if name in KERNEL_SIDE else st.raw
+        raw = st.raw_sim(eff) if _kernel_side(name, params) else st.raw
         xs = st.signal(raw, eff)
         ea, eb, ef, rb = st.errors(xs)
     except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:

@@ -16,9 +16,13 @@ pinion's angle against time, or the path from the pinion bearing force to the se
                              sensor reads ``a_h + g a_rel``, ``a_rel`` the relative acceleration
                              of a base-excited oscillator driven by the housing acceleration
                              ``a_h`` (exact ZOH-free discretisation in the frequency domain)
-``bearing_defect``           outer (race = 0) / inner (race = 1) race defect: half-sine force
-                             pulses on ``y_p`` at ``order x f_p``; inner race pulses modulated
-                             by the load zone once per pinion revolution
+``bearing_defect``           outer (race = 0) / inner (race = 1) race defect at ``order x f_p``;
+                             inner race modulated by the load zone once per pinion revolution.
+                             ``ring_hz = 0``: half-sine force pulses on ``y_p`` through the gear
+                             dynamics. ``ring_hz > 0`` (as measured, McFadden & Smith 1984):
+                             each impact rings a housing structural mode (``ring_hz``,
+                             ``damping_ratio``) at the sensor, ``accel_m_s2`` peak, arrival
+                             times jittered by the rolling elements' ``slip`` (fraction)
 ``speed_fluctuation``        pinion angle ``phi(t) = 2 pi f_p (t + eps / (2 pi f_s)
                              sin(2 pi f_s t))``: the response is read at the fluctuating angle
                              (quasi-static: ``f_s`` well below the first mode)
@@ -43,6 +47,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, replace
 
 import numpy as np
+from scipy.signal import fftconvolve
 
 EFFECT_NAMES = ("eccentricity", "transfer_path_resonance", "bearing_defect", "speed_fluctuation",
                 "tooth_friction", "wear_profile", "local_tooth_defect")
@@ -54,7 +59,9 @@ PARAMETERS: dict[str, dict[str, tuple[float, float, float]]] = {
     "transfer_path_resonance": {"freq_hz": (3000.0, 10.0, 1e6), "damping_ratio": (0.03, 1e-3, 0.5),
                                 "gain": (0.0, 0.0, 50.0)},
     "bearing_defect": {"order": (4.3, 0.2, 50.0), "force_n": (0.0, 0.0, 1e6),
-                       "race": (0.0, 0.0, 1.0), "pulse_ms": (0.15, 0.01, 5.0)},
+                       "race": (0.0, 0.0, 1.0), "pulse_ms": (0.15, 0.01, 5.0),
+                       "ring_hz": (0.0, 0.0, 2e4), "damping_ratio": (0.03, 2e-3, 0.3),
+                       "accel_m_s2": (0.0, 0.0, 1e5), "slip": (0.01, 0.0, 0.05)},
     "speed_fluctuation": {"depth": (0.0, 0.0, 0.2), "freq_hz": (5.0, 0.01, 1e3),
                           "phase_rad": (0.0, -7.0, 7.0)},
     "tooth_friction": {"mu": (0.0, 0.0, 0.3)},
@@ -208,7 +215,7 @@ def external_table(gb, m, effects, geo, torque_nm: float, t_total_s: float
         u = np.mod(m.mesh_hz * t, 1.0)
         ext[:, 4] += np.interp(u, uc, mp - mp.mean(), period=1.0)
         ext[:, 5] += np.interp(u, uc, mg - mg.mean(), period=1.0)
-    if "bearing_defect" in effects:
+    if "bearing_defect" in effects and not rings_at_sensor(effects):
         p = effects["bearing_defect"]
         f_d = p["order"] * m.pinion_hz
         w = p["pulse_ms"] * 1e-3
@@ -221,6 +228,53 @@ def external_table(gb, m, effects, geo, torque_nm: float, t_total_s: float
 
 
 # ----------------------------------------------------------------------------- sensor side
+SLIP_SEED = 20240  # the slip jitter's draw: fixed, so a model signal is reproducible
+
+
+def rings_at_sensor(effects) -> bool:
+    """True when the effects' bearing defect is the sensor-side (ringing) form."""
+    p = effects.get("bearing_defect")
+    return p is not None and p.get("ring_hz", 0.0) > 0.0
+
+
+def bearing_impacts(n: int, fs_hz: float, pinion_hz: float, order: float, race: float,
+                    ring_hz: float, damping_ratio: float, slip: float) -> np.ndarray:
+    """Impacts of a rolling-bearing defect ringing a structural mode, peak 1 (McFadden & Smith
+    1984; Randall & Antoni 2011).
+
+    Impacts arrive at ``order x f_p`` with each interval jittered by ``slip`` (the rolling
+    elements' slip, a fraction of the interval; fixed draw :data:`SLIP_SEED`); each one starts
+    a decaying ring ``exp(-zeta w t) sin(w_d t)`` of the mode ``ring_hz`` / ``damping_ratio``.
+    An inner-race defect (``race >= 0.5``) passes through the load zone once per revolution:
+    its impacts are weighted by ``(1 + cos 2 pi f_p t) / 2``.
+
+    Returns
+    -------
+    ndarray, shape (n,)   the impact signal, peak of one isolated ring 1
+    """
+    if not 0 < ring_hz < 0.5 * fs_hz:
+        raise ValueError(f"`bearing_defect.ring_hz` must lie below fs/2 = {0.5 * fs_hz:g} Hz, "
+                         f"got {ring_hz!r}")
+    f_d = order * pinion_hz
+    t_end = n / fs_hz
+    rng = np.random.default_rng(SLIP_SEED)
+    m = int(t_end * f_d) + 3
+    gaps = np.maximum(1.0 + slip * rng.standard_normal(m), 0.2) / f_d
+    times = np.cumsum(gaps) - gaps[0]
+    times = times[times < t_end]
+    weight = np.ones_like(times)
+    if race >= 0.5:
+        weight = 0.5 * (1.0 + np.cos(2 * np.pi * pinion_hz * times))
+    train = np.zeros(n)
+    np.add.at(train, np.minimum((times * fs_hz).astype(np.int64), n - 1), weight)
+    wn = 2 * np.pi * ring_hz
+    decay = damping_ratio * wn
+    tau = np.arange(min(n, int(10.0 / decay * fs_hz) + 1)) / fs_hz
+    ring = np.exp(-decay * tau) * np.sin(wn * math.sqrt(1 - damping_ratio**2) * tau)
+    ring /= max(float(np.max(np.abs(ring))), 1e-30)
+    return fftconvolve(train, ring)[:n]
+
+
 def housing_mode(a: np.ndarray, fs_hz: float, freq_hz: float, damping_ratio: float,
                  gain: float) -> np.ndarray:
     """Sensor signal through a housing mode: ``a + g a_rel`` (base-excited oscillator).
@@ -272,7 +326,7 @@ def build_model(gb, *, rpm: float, torque_nm: float, wear_mm: float = 0.0, effec
     if {"eccentricity", "wear_profile", "local_tooth_defect"} & set(eff):
         k, e, span = excitation_tables(gb0, m, eff, geo)
         m = replace(m, table=spline_table(k, e, span), table_periods=span)
-    if {"tooth_friction", "bearing_defect"} & set(eff):
+    if "tooth_friction" in eff or ("bearing_defect" in eff and not rings_at_sensor(eff)):
         n_tr = dynamics.transient_periods(m)
         t_total = (n_tr + 2) / m.mesh_hz + seconds + RAW_MARGIN_S + 0.05
         ext, period = external_table(gb0, m, eff, geo, torque_nm, t_total)
@@ -303,10 +357,17 @@ def simulate_raw(gb, *, rpm: float, torque_nm: float, wear_mm: float = 0.0, seco
 
 def sensor_chain(raw: np.ndarray, fs_hz: float, pinion_hz: float, effects, seconds: float
                  ) -> np.ndarray:
-    """Apply the angle (speed fluctuation) and transfer-path effects to a raw run; shape (n,)."""
+    """Apply the sensor-side effects to a raw run: a ringing bearing defect's impacts (on the
+    raw run's time base, so the angle warp carries them too), the angle (speed fluctuation) and
+    the transfer path; shape (n,)."""
     eff = check_effects(effects)
     n = int(round(seconds * fs_hz))
     t = np.arange(n) / fs_hz
+    if rings_at_sensor(eff) and eff["bearing_defect"]["accel_m_s2"] > 0:
+        p = eff["bearing_defect"]
+        raw = raw + p["accel_m_s2"] * bearing_impacts(
+            raw.size, fs_hz, pinion_hz, p["order"], p["race"], p["ring_hz"], p["damping_ratio"],
+            p["slip"])
     sf = eff.get("speed_fluctuation")
     if sf is not None and sf["depth"] > 0:
         lead = min(sf["depth"] / (2 * np.pi * sf["freq_hz"]), 0.45 * RAW_MARGIN_S)

@@ -83,3 +83,22 @@ def test_friction_is_nearly_invisible_on_the_line_of_action_channel():
     for h in (1, 2, 3):
         f = h * r0.mesh_hz
         assert abs(20 * np.log10(_line(r1.accel_m_s2, f) / _line(r0.accel_m_s2, f))) < 0.3
+
+
+def test_ringing_bearing_impacts_have_their_rate_mode_and_load_zone():
+    fs, n, fp = 25600.0, 51200, 50.0
+    x = fx.bearing_impacts(n, fs, fp, 7.3, 0.0, 6000.0, 0.03, 0.0)
+    assert np.max(np.abs(x)) == pytest.approx(1.0, rel=0.05)
+    f = np.fft.rfftfreq(n, 1 / fs)
+    spec = np.abs(np.fft.rfft(x))
+    assert abs(f[np.argmax(spec)] - 6000.0) < 200.0  # rings the mode
+    env = np.abs(np.fft.rfft(np.abs(x)))
+    band = (f > 200) & (f < 500)
+    assert f[band][np.argmax(env[band])] == pytest.approx(7.3 * fp, abs=1.0)  # at the rate
+    inner = fx.bearing_impacts(n, fs, fp, 7.3, 1.0, 6000.0, 0.03, 0.0)
+    env_i = np.abs(np.fft.rfft(np.abs(inner)))
+    i1 = np.argmin(np.abs(f - fp))
+    assert env_i[i1] > 10 * env[i1]  # the load zone modulates an inner race once per rev
+    assert np.array_equal(x, fx.bearing_impacts(n, fs, fp, 7.3, 0.0, 6000.0, 0.03, 0.0))
+    with pytest.raises(ValueError, match="ring_hz"):
+        fx.bearing_impacts(n, fs, fp, 7.3, 0.0, 13000.0, 0.03, 0.0)

@@ -1,5 +1,5 @@
 """The independent generator (tests/independent_gearbox.py) against known answers, and the
-closed loop on its clean control."""
+closed loop on one of its families (the bearing defect as measured)."""
 
 from __future__ import annotations
 
@@ -9,6 +9,8 @@ import numpy as np
 import pytest
 from scipy.signal import hilbert
 
+from diagnostics.calibration import calibrate
+from simulator.params import reference_gearbox
 from tests.independent_gearbox import FAMILIES, FS, PAIR, _archard_depth, _friction_sign, generate
 
 
@@ -80,3 +82,15 @@ def test_bearing_impacts_show_at_their_order_in_the_envelope():
     e_spec = np.abs(np.fft.rfft(env - env.mean()))
     band = (f > 0.5 * fd) & (f < 1.5 * fd)
     assert abs(f[band][np.argmax(e_spec[band])] - fd) < 0.03 * fd
+
+
+def test_loop_names_an_independent_bearing_defect_at_its_order():
+    c = generate("bearing", np.random.default_rng(2))
+    out = calibrate(c.x, FS, gb=reference_gearbox(), rpm=c.rpm * 1.001, torque_nm=c.torque_nm)
+    found = {e["name"]: e["parameters"] for e in out["effects_added"]}
+    assert "bearing_defect" in found, out["candidates"]
+    p = found["bearing_defect"]
+    assert p["order"] == pytest.approx(c.truth["bearing"]["order"], rel=0.02)
+    assert p["race"] == c.truth["bearing"]["race"]
+    assert p["ring_hz"] == pytest.approx(c.truth["bearing"]["ring_hz"], rel=0.15)
+    assert out["error_after"] < 0.7 * out["error_before"]
