@@ -6,7 +6,11 @@ sensor direction of the case. Prints, per family, how often the expected effect 
 (first or at all), how often the error is at least halved, and for the clean control how often
 nothing is added; one row with two effects at once. ``--markdown FILE`` writes the table.
 
-Usage: python bench/validate_independent.py [--cases N] [--jobs J] [--markdown FILE]
+With ``--baseline`` the loop also gets the healthy recording of the same gearbox instance at
+the same operating point (``calibrate(baseline=)``: it explains the change from it).
+
+Usage: python bench/validate_independent.py [--cases N] [--jobs J] [--baseline]
+       [--families a,b] [--markdown FILE]
 """
 
 from __future__ import annotations
@@ -23,17 +27,19 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from diagnostics.calibration import calibrate  # noqa: E402
 from simulator.params import reference_gearbox  # noqa: E402
-from tests.independent_gearbox import EXPECTED, FAMILIES, FS, generate  # noqa: E402
+from tests.independent_gearbox import EXPECTED, FAMILIES, FS, baseline_of, generate  # noqa: E402
 
 PAIRS = (("runout", "bearing"),)
 
 
-def run_case(family: str, extra: tuple[str, ...], i: int) -> dict:
+def run_case(family: str, extra: tuple[str, ...], i: int, baseline: bool) -> dict:
     rng = np.random.default_rng(7000 + 97 * i + 13 * FAMILIES.index(family))
     case = generate(family, rng, extra=extra)
     gb = reference_gearbox()
     t0 = time.perf_counter()
-    out = calibrate(case.x, FS, gb=gb, rpm=case.rpm * 1.001, torque_nm=case.torque_nm)
+    base = baseline_of(case, seed=i).x if baseline else None
+    out = calibrate(case.x, FS, gb=gb, rpm=case.rpm * 1.001, torque_nm=case.torque_nm,
+                    baseline=base)
     return {"family": family, "extra": extra, "i": i, "truth": case.truth,
             "added": [e["name"] for e in out["effects_added"]],
             "before": out["error_before"], "after": out["error_after"],
@@ -70,10 +76,12 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--families", default=",".join(FAMILIES))
     ap.add_argument("--markdown", type=Path)
+    ap.add_argument("--baseline", action="store_true",
+                    help="give the loop the healthy recording of the same gearbox instance")
     a = ap.parse_args()
     fams = [f for f in a.families.split(",") if f]
-    tasks = [(f, (), i) for f in fams for i in range(a.cases)]
-    tasks += [(p[0], p[1:], i) for p in PAIRS for i in range(a.cases)]
+    tasks = [(f, (), i, a.baseline) for f in fams for i in range(a.cases)]
+    tasks += [(p[0], p[1:], i, a.baseline) for p in PAIRS for i in range(a.cases)]
     t0 = time.perf_counter()
     with ProcessPoolExecutor(a.jobs) as ex:
         rows = list(ex.map(run_case, *zip(*tasks, strict=True)))

@@ -35,6 +35,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+import scipy.fft as sfft
 from scipy.optimize import minimize, minimize_scalar
 
 from diagnostics import residual as rs
@@ -66,6 +67,7 @@ WEAR_SCAN_UM = tuple(float(v) for v in range(2, 81, 2))  # Archard depths scanne
 # about 1.5 um wide below 5 dB: a grid point in or next to the well, refined between neighbours)
 SPEED_FLUCTUATION_MAX_HZ = fx.PARAMETERS["speed_fluctuation"]["freq_hz"][2]  # its bound: an
 # offset from the mesh line beyond it is not a fluctuation of the shaft speed
+SLOW_MIN_DEPTH = 2e-3  # a slow speed wander read from the mesh phase counts from 0.2 %
 KURTOGRAM_MIN_HZ = 1000.0  # structural modes rung by bearing impacts are searched above this
 RESONANCE_MIN_MESH = 0.3  # housing modes searched above 0.3 x mesh frequency (structural modes)
 
@@ -387,6 +389,71 @@ def _fundamental(offs: list[float], tol: float, most: int = 6) -> float:
     return best
 
 
+def _slow_fluctuation(x: np.ndarray, fs: float, mesh_hz: float, pinion_hz: float
+                      ) -> tuple[float, float, float] | None:
+    """A slow speed fluctuation read from the phase of the mesh line: ``(depth, freq_hz,
+    phase_rad)`` of :func:`simulator.effects.speed_warp`, or None.
+
+    The band ``f_m +- 0.9 f_p`` is shifted to base band; its unwrapped phase over ``z_p`` is
+    the pinion angle (revolutions). Its deviation from a straight line is fitted by one
+    sinusoid ``R sin(2 pi f t + phi)`` (plus offset and slope) on a grid of rates below
+    ``0.1 f_p`` that fit at least one cycle in the record; ``depth = 2 pi f R / f_p``.
+    A fluctuation of 1-2 % at 1-3 Hz sweeps the mesh line by tens of Hz, so it makes no
+    separate sideband lines for the non-synchronous features to find.
+    """
+    n = x.size
+    df = fs / n
+    k0 = max(int((mesh_hz - 0.9 * pinion_hz) / df), 1)
+    k1 = int((mesh_hz + 0.9 * pinion_hz) / df) + 1
+    if k1 - k0 < 8 or k1 >= n // 2:
+        return None
+    band = sfft.rfft(x - x.mean())[k0:k1 + 1]
+    m = 1 << int(np.ceil(np.log2(8 * band.size)))
+    z = sfft.ifft(band, n=m)
+    t = np.arange(m) * (n / fs / m)
+    keep = (t > 0.05 * t[-1]) & (t < 0.95 * t[-1])
+    if np.abs(z[keep]).min() < 0.2 * np.median(np.abs(z)):
+        return None  # the mesh line does not dominate its band: its phase is not the angle
+    rev = (np.unwrap(np.angle(z)) / (2 * np.pi) + k0 * df * t) * pinion_hz / mesh_hz
+    t, rev = t[keep], rev[keep]
+    dur = t[-1] - t[0]
+    best = None
+    for f in np.geomspace(max(1.0 / dur, 0.2), 0.1 * pinion_hz, 60):
+        a = np.column_stack([np.sin(2 * np.pi * f * t), np.cos(2 * np.pi * f * t),
+                             np.ones_like(t), t])
+        c, *_ = np.linalg.lstsq(a, rev, rcond=None)
+        err = float(np.sum((rev - a @ c) ** 2))
+        if best is None or err < best[0]:
+            best = (err, f, c)
+    _, f, c = best
+    amp = math.hypot(c[0], c[1])
+    total = float(np.sum((rev - np.polyval(np.polyfit(t, rev, 1), t)) ** 2))
+    if total <= 0 or best[0] > 0.5 * total:
+        return None  # no sinusoid explains the angle's wander
+    # speed_warp: rev = f_p (t + d / (2 pi f) sin(2 pi f t + phi)); R sin + phase from (c0, c1)
+    return (float(min(2 * np.pi * f * amp / pinion_hz, 0.2)), float(f),
+            float(math.atan2(c[1], c[0])))
+
+
+def _refine_slow(st: _State, depth: float, freq_hz: float, phase_rad: float) -> dict:
+    """The demodulated fluctuation refined on the fit half (Nelder-Mead in log depth, log
+    rate and phase): its line features are Bessel levels of a large modulation index, which
+    move by many dB for a small error in depth or rate."""
+    def make(v: np.ndarray) -> dict:
+        return {"depth": float(np.clip(depth * math.exp(v[0]), 0.0, 0.2)),
+                "freq_hz": float(np.clip(freq_hz * math.exp(v[1]), 0.01, 1e3)),
+                "phase_rad": float(phase_rad + v[2])}
+
+    def cost(v: np.ndarray) -> float:
+        return st.fit_error(st.signal(st.raw, _with(st.effects, "speed_fluctuation", make(v))))
+
+    r = minimize(cost, np.zeros(3), method="Nelder-Mead",
+                 options={"maxfev": 40, "xatol": 2e-3, "fatol": 1e-2,
+                          "initial_simplex": [[0, 0, 0], [0.05, 0, 0], [0, 0.02, 0],
+                                              [0, 0, 0.3]]})
+    return make(r.x)
+
+
 def fit_speed_fluctuation(st: _State, res: rs.Residual) -> dict | None:
     fm = st.pinion_hz * st.space.teeth_pinion
     offs = []
@@ -395,6 +462,9 @@ def fit_speed_fluctuation(st: _State, res: rs.Residual) -> dict | None:
         o = abs(f - h * fm)
         if 0.05 * st.pinion_hz < o < min(0.5 * fm, SPEED_FLUCTUATION_MAX_HZ):
             offs.append(o)
+    slow = _slow_fluctuation(st.rec[:st.rec.size // 2], st.fs, fm, st.pinion_hz)
+    if slow is not None and slow[0] >= SLOW_MIN_DEPTH:
+        return _refine_slow(st, *slow)
     if not offs:
         return None
     df = st.fs / st.space.n_samples

@@ -35,7 +35,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.signal import bilinear, lfilter
+from scipy.signal import bilinear, lfilter, resample_poly
 
 FS = 25600.0
 FAMILIES = ("clean", "runout", "wear", "resonance", "bearing", "speed", "friction")
@@ -52,6 +52,7 @@ FACE = 0.070  # face width, m
 C_PRIME = 14.0e9  # ISO 6336-1 single-pair stiffness, N/m per m of face (14 N/(mm um))
 RHO = 7850.0  # steel, kg/m^3
 E_STAR = 2.1e11 / (2 * (1 - 0.3**2))  # contact modulus of two steel bodies, Pa
+OVERSAMPLE = 4  # internal rate / FS: the excitation's high harmonics do not alias
 PAD_S = 0.25  # lead-in / lead-out generated and cut off, s (the filters' transients decay in it)
 HOUSING_KG = 40.0  # the reference gearbox's housing modal mass (a parameter, not code)
 BEARING_N_M = 6.0e8
@@ -96,7 +97,7 @@ class Pair:
 PAIR = Pair()
 
 
-def _contact_lines(u: np.ndarray, wear_um: float = 0.0, n_face: int = 48):
+def _contact_lines(u: np.ndarray, wear_um: float = 0.0, n_face: int = 256):
     """Per mesh phase ``u`` (in base pitches, any real): the summed contact-line length
     (relative to the face width) and the TE of a worn profile.
 
@@ -110,10 +111,13 @@ def _contact_lines(u: np.ndarray, wear_um: float = 0.0, n_face: int = 48):
     jmax = int(math.ceil(p.eps_a + p.eps_b)) + 1
     depth = _archard_depth if wear_um > 0 else None
     for j in range(-jmax, jmax + 1):
-        s = ((u[:, None] + j) - p.eps_b * w[None, :]) * p.pbt
-        on = (s >= 0) & (s <= p.path)
-        length += on.mean(axis=1)
+        # exact loaded fraction of the face: w in [(u + j - eps_a) / eps_b, (u + j) / eps_b]
+        # within [0, 1] (continuous, piecewise linear: no slice steps to alias)
+        length += np.clip(np.minimum(1.0, (u + j) / p.eps_b)
+                          - np.maximum(0.0, (u + j - p.eps_a) / p.eps_b), 0.0, None)
         if depth is not None:
+            s = ((u[:, None] + j) - p.eps_b * w[None, :]) * p.pbt
+            on = (s >= 0) & (s <= p.path)
             # a worn flank moves away by its local depth: the pair closes that gap under load;
             # averaged over the pair's loaded length (a load-weighted deviation)
             wear_te += np.where(on, depth(np.clip(s, 0, p.path)), 0.0).mean(axis=1)
@@ -176,13 +180,19 @@ class Case:
     family: str
     truth: dict
     sensor_deg: float
+    instance: int
 
 
 def generate(family: str, rng: np.random.Generator, seconds: float = 2.0,
              rpm: float | None = None, torque_nm: float | None = None,
-             sensor_deg: float | None = None, extra: tuple[str, ...] = ()) -> Case:
+             sensor_deg: float | None = None, extra: tuple[str, ...] = (),
+             instance: int | None = None) -> Case:
     """One recording of ``family`` (and optionally ``extra`` families at once), random
     plausible parameters from ``rng``.
+
+    ``instance`` seeds what makes one gearbox differ from the drawing (TE harmonics, damping,
+    bearing stiffness, the housing's structure-noise mode); drawn from ``rng`` when not given.
+    :func:`baseline_of` makes the healthy recording of the same instance.
 
     Returns
     -------
@@ -192,15 +202,19 @@ def generate(family: str, rng: np.random.Generator, seconds: float = 2.0,
         raise ValueError(f"`family` must be one of {FAMILIES}, got {family!r} {extra!r}")
     kinds = {family, *extra} - {"clean"}
     p = PAIR
+    if instance is None:
+        instance = int(rng.integers(2**31))
+    inst = np.random.default_rng(instance)
     rpm = float(rng.uniform(2400, 3600)) if rpm is None else rpm
     torque = float(rng.uniform(800, 2000)) if torque_nm is None else torque_nm
     if sensor_deg is None:
         sensor_deg = float(rng.uniform(35, 60)) if "friction" in kinds else 0.0
     fp = rpm / 60.0
+    fs = FS * OVERSAMPLE  # everything is synthesised at this rate, then decimated to FS
     n_out = int(round(seconds * FS))
-    pad = int(PAD_S * FS)
-    n = n_out + 2 * pad
-    t = np.arange(n) / FS
+    pad = int(PAD_S * fs)
+    n = n_out * OVERSAMPLE + 2 * pad
+    t = np.arange(n) / fs
     truth: dict = {}
 
     # pinion angle (revolutions) against time; a speed fluctuation warps it
@@ -215,7 +229,7 @@ def generate(family: str, rng: np.random.Generator, seconds: float = 2.0,
     if wear_um:
         truth["wear"] = {"max_depth_um": wear_um}
     # one mesh period tabulated finely, read at the (warped) mesh phase
-    grid = np.linspace(0.0, 1.0, 512, endpoint=False)
+    grid = np.linspace(0.0, 1.0, 1024, endpoint=False)
     length, wear_te = _contact_lines(grid, wear_um)
     k_mean = C_PRIME * FACE * (0.75 * p.eps_a + 0.25)
     k_tab = k_mean * length / length.mean()
@@ -227,8 +241,8 @@ def generate(family: str, rng: np.random.Generator, seconds: float = 2.0,
         return tab[i0] * (1 - wgt) + tab[(i0 + 1) % grid.size] * wgt
 
     w_static = torque / p.rb1  # transverse load along the line of action, N
-    a1, a2 = rng.uniform(2.0, 5.0) * 1e-6, rng.uniform(0.5, 1.5) * 1e-6
-    ph1, ph2 = rng.uniform(-math.pi, math.pi, 2)
+    a1, a2 = inst.uniform(2.0, 5.0) * 1e-6, inst.uniform(0.5, 1.5) * 1e-6
+    ph1, ph2 = inst.uniform(-math.pi, math.pi, 2)
     te = w_static / read(k_tab) + read(wear_te)
     te += a1 * np.cos(2 * math.pi * u + ph1) + a2 * np.cos(4 * math.pi * u + ph2)
     if "runout" in kinds:
@@ -247,9 +261,10 @@ def generate(family: str, rng: np.random.Generator, seconds: float = 2.0,
     j2 = 0.63 * 0.5 * RHO * math.pi * FACE * (Z2 * mt / 2) ** 4
     m_e = 1.0 / (p.rb1**2 / j1 + p.rb2**2 / j2)
     m1 = 0.9 * RHO * math.pi * FACE * (Z1 * mt / 2) ** 2
-    zeta_m = rng.uniform(0.04, 0.08)
-    zeta_b = rng.uniform(0.03, 0.05)
-    kb = BEARING_N_M * rng.uniform(0.9, 1.1)
+    zeta_m = inst.uniform(0.04, 0.08)
+    zeta_b = inst.uniform(0.03, 0.05)
+    kb = BEARING_N_M * inst.uniform(0.9, 1.1)
+    f_structure = inst.uniform(3000, 5000)
 
     def mesh_force(f: np.ndarray) -> np.ndarray:  # W_d / e
         w = 2 * math.pi * f
@@ -262,8 +277,8 @@ def generate(family: str, rng: np.random.Generator, seconds: float = 2.0,
         cb = 2 * zeta_b * math.sqrt(kb * m1)
         return (kb + 1j * w * cb) / (kb + 1j * w * cb - m1 * w**2)
 
-    w_dyn = _fir_response(te, FS, mesh_force)
-    a_loa = _fir_response(w_dyn, FS, bearing) / HOUSING_KG
+    w_dyn = _fir_response(te, fs, mesh_force)
+    a_loa = _fir_response(w_dyn, fs, bearing) / HOUSING_KG
     a_off = np.zeros(n)
     if "friction" in kinds:
         mu = rng.uniform(0.06, 0.12)
@@ -271,7 +286,7 @@ def generate(family: str, rng: np.random.Generator, seconds: float = 2.0,
         # force is mu x (load on the contacts before P - load on those after P)
         sgn_tab = _friction_sign(grid)
         f_fric = mu * (w_static + w_dyn) * read(sgn_tab)
-        a_off = _fir_response(f_fric - f_fric.mean(), FS, bearing) / HOUSING_KG
+        a_off = _fir_response(f_fric - f_fric.mean(), fs, bearing) / HOUSING_KG
         truth["friction"] = {"mu": mu}
     th = math.radians(sensor_deg)
     x = math.cos(th) * a_loa + math.sin(th) * a_off
@@ -280,22 +295,30 @@ def generate(family: str, rng: np.random.Generator, seconds: float = 2.0,
         x = x + _bearing_impacts(t, rev, fp, rng, truth, x.std())
     if "resonance" in kinds:
         fn, zeta, g = rng.uniform(2500, 7000), rng.uniform(0.01, 0.05), rng.uniform(0.8, 2.0)
-        b, a = _housing_mode(FS, fn, zeta)
+        b, a = _housing_mode(fs, fn, zeta)
         x = x + g * lfilter(b, a, x)
         truth["resonance"] = {"freq_hz": fn, "damping_ratio": zeta, "gain": g}
 
-    x = x[pad:pad + n_out]
+    x = resample_poly(x, 1, OVERSAMPLE)[pad // OVERSAMPLE:pad // OVERSAMPLE + n_out]
     n = n_out
     # structure noise (broadband forcing through a 3-5 kHz housing mode) and sensor noise
-    b, a = _housing_mode(FS, rng.uniform(3000, 5000), 0.05)
+    b, a = _housing_mode(FS, f_structure, 0.05)
     s_noise = lfilter(b, a, rng.normal(size=n))
     x = x + 0.03 * x.std() * s_noise / max(s_noise.std(), 1e-30)
     x = x + rng.normal(scale=0.1 * x.std(), size=n)
     return Case(x=x, rpm=rpm, torque_nm=torque, family=family, truth=truth,
-                sensor_deg=sensor_deg)
+                sensor_deg=sensor_deg, instance=instance)
 
 
-def _friction_sign(u: np.ndarray, n_face: int = 48) -> np.ndarray:
+def baseline_of(case: Case, seed: int = 0, seconds: float = 2.0) -> Case:
+    """The healthy recording of ``case``'s gearbox instance at its operating point and sensor
+    direction (other noise: a recording made earlier)."""
+    return generate("clean", np.random.default_rng(seed), seconds=seconds, rpm=case.rpm,
+                    torque_nm=case.torque_nm, sensor_deg=case.sensor_deg,
+                    instance=case.instance)
+
+
+def _friction_sign(u: np.ndarray, n_face: int = 256) -> np.ndarray:
     """Net sliding direction of the loaded contacts at mesh phase ``u`` (-1..1)."""
     p = PAIR
     w = (np.arange(n_face) + 0.5) / n_face
