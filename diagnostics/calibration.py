@@ -35,9 +35,12 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+import scipy.fft as sfft
 from scipy.optimize import minimize, minimize_scalar
 
 from diagnostics import residual as rs
+from diagnostics.envelope import envelope_spectrum
+from diagnostics.kurtogram import impulsive_band
 from diagnostics.spectrum import amplitude_spectrum
 from diagnostics.tsa import refine_mesh_hz
 from simulator import effects as fx
@@ -62,6 +65,10 @@ SCAN_MIN_DB = 3.0  # a fit error above this that the surrogate barely reduces is
 SCAN_VERIFY = 3  # best scanned values verified by whole-recording simulations
 WEAR_SCAN_UM = tuple(float(v) for v in range(2, 81, 2))  # Archard depths scanned, um (wells
 # about 1.5 um wide below 5 dB: a grid point in or next to the well, refined between neighbours)
+SPEED_FLUCTUATION_MAX_HZ = fx.PARAMETERS["speed_fluctuation"]["freq_hz"][2]  # its bound: an
+# offset from the mesh line beyond it is not a fluctuation of the shaft speed
+SLOW_MIN_DEPTH = 2e-3  # a slow speed wander read from the mesh phase counts from 0.2 %
+KURTOGRAM_MIN_HZ = 1000.0  # structural modes rung by bearing impacts are searched above this
 RESONANCE_MIN_MESH = 0.3  # housing modes searched above 0.3 x mesh frequency (structural modes)
 
 
@@ -242,11 +249,87 @@ def fit_transfer_path(st: _State, res: rs.Residual) -> dict:
     return make(best.x)
 
 
+def _defect_rate(env: np.ndarray, df: float, fp: float) -> float | None:
+    """Defect rate (Hz) from an envelope spectrum: among its strongest lines between 1.5 f_p
+    and 30 f_p and their halves and thirds, the rate whose first harmonics (slip smears the
+    higher ones) carry the most amplitude; None when the envelope has no line off the shaft
+    orders."""
+    f = np.arange(env.size) * df
+    sel = np.nonzero((f > 1.5 * fp) & (f < 30 * fp))[0]
+    if sel.size < 8:
+        return None
+    top = sel[np.argsort(env[sel])[-5:]]
+    floor = float(np.median(env[sel]))
+
+    def level(r: float) -> float:
+        out = 0.0
+        for k in range(1, 4):
+            i = int(round(k * r / df))
+            if i + 2 < env.size:
+                out += float(env[max(i - 2, 0):i + 3].max()) / k
+        return out
+
+    cands = [f[i] / k for i in top for k in (1, 2, 3) if f[i] / k > 1.5 * fp]
+    cands = [c for c in cands if abs(c / fp - round(c / fp)) > 0.03]  # not a shaft order
+    if not cands or env[top].max() < 4 * floor:
+        return None
+    return max(cands, key=lambda r: (level(r), r))
+
+
+def _ringing_variants(st: _State) -> list[tuple[dict, np.ndarray]]:
+    """The sensor-side (ringing) bearing defect fitted to the recording's most impulsive band
+    (:func:`diagnostics.kurtogram.impulsive_band` of the fit half): the band's centre starts
+    the ring frequency, the envelope spectrum in the band gives the defect order, then ring
+    frequency, damping and amplitude are fitted on the fit half, for the outer and the inner
+    race. Empty when no band is impulsive."""
+    h = st.rec.size // 2
+    band = impulsive_band(st.rec[:h], st.fs, KURTOGRAM_MIN_HZ, 0.45 * st.fs)
+    if not band.significant:
+        return []
+    env = envelope_spectrum(st.rec[:h], st.fs, (band.lo_hz, band.hi_hz),
+                            f_max_hz=40 * st.pinion_hz)
+    rate = _defect_rate(env.amplitude, env.df, st.pinion_hz)
+    if rate is None:
+        return []
+    return [_fit_ringing(st, rate / st.pinion_hz, race, band.centre_hz) for race in (0.0, 1.0)]
+
+
+def _fit_ringing(st: _State, order: float, race: float, ring0_hz: float
+                 ) -> tuple[dict, np.ndarray]:
+    """Ring frequency and damping (Nelder-Mead, log scale) and amplitude (linear surrogate:
+    the impacts add at the housing) of a ringing bearing defect of known order and race."""
+    level = float(np.std(st.rec))
+    memo: dict = {}
+
+    def at(v: np.ndarray) -> tuple[float, dict, np.ndarray]:
+        key = tuple(np.round(v, 4))
+        if key not in memo:
+            p = {"order": order, "race": race,
+                 "ring_hz": float(np.clip(ring0_hz * math.exp(v[0]), KURTOGRAM_MIN_HZ,
+                                          0.45 * st.fs)),
+                 "damping_ratio": float(np.clip(math.exp(v[1]), 5e-3, 0.2))}
+            d = fx.bearing_impacts(st.raw.size, st.fs, st.pinion_hz, order, race,
+                                   p["ring_hz"], p["damping_ratio"], 0.01)
+            c = _fit_linear(st, [d], [(1e-4 * level, 20.0 * level)], starts=[(level,)])[0]
+            p["accel_m_s2"] = float(c)
+            x = st.signal(st.raw + c * d, st.effects)
+            memo[key] = (st.fit_error(x), p, x)
+        return memo[key]
+
+    z0 = math.log(0.03)
+    r = minimize(lambda v: at(v)[0], np.array([0.0, z0]), method="Nelder-Mead",
+                 options={"maxfev": 24, "xatol": 0.02, "fatol": 1e-2,
+                          "initial_simplex": [[0.0, z0], [0.15, z0], [0.0, math.log(0.08)]]})
+    _, p, x = at(r.x)
+    return p, x
+
+
 def fit_bearing_defect(st: _State, res: rs.Residual) -> dict | None:
+    ringing = _ringing_variants(st)
     lines = _nonsync(st, "envelope") or _nonsync(st, "nonsync")
     lines = [f for f in lines if 0.2 * st.pinion_hz <= f <= 50 * st.pinion_hz]
     if not lines:
-        return None
+        return _choose_variant(st, ringing) if ringing else None
     order = lines[0] / st.pinion_hz
     for f in sorted(lines):  # the fundamental: the lowest line with a harmonic among the others
         if any(abs(g / f - round(g / f)) < 0.02 and round(g / f) >= 2 for g in lines):
@@ -259,7 +342,7 @@ def fit_bearing_defect(st: _State, res: rs.Residual) -> dict | None:
         c = _fit_linear(st, [d], [(0.0, 100.0)], starts=[(1.0,)])
         fits.append(({"order": o, "force_n": float(c[0] * TRIAL["bearing_defect"]),
                       "race": race}, st.signal(st.raw + c[0] * d, st.effects)))
-    return _choose_variant(st, fits)
+    return _choose_variant(st, fits + ringing)
 
 
 def _choose_variant(st: _State, fits: list[tuple[dict, np.ndarray]]) -> dict:
@@ -306,14 +389,82 @@ def _fundamental(offs: list[float], tol: float, most: int = 6) -> float:
     return best
 
 
+def _slow_fluctuation(x: np.ndarray, fs: float, mesh_hz: float, pinion_hz: float
+                      ) -> tuple[float, float, float] | None:
+    """A slow speed fluctuation read from the phase of the mesh line: ``(depth, freq_hz,
+    phase_rad)`` of :func:`simulator.effects.speed_warp`, or None.
+
+    The band ``f_m +- 0.9 f_p`` is shifted to base band; its unwrapped phase over ``z_p`` is
+    the pinion angle (revolutions). Its deviation from a straight line is fitted by one
+    sinusoid ``R sin(2 pi f t + phi)`` (plus offset and slope) on a grid of rates below
+    ``0.1 f_p`` that fit at least one cycle in the record; ``depth = 2 pi f R / f_p``.
+    A fluctuation of 1-2 % at 1-3 Hz sweeps the mesh line by tens of Hz, so it makes no
+    separate sideband lines for the non-synchronous features to find.
+    """
+    n = x.size
+    df = fs / n
+    k0 = max(int((mesh_hz - 0.9 * pinion_hz) / df), 1)
+    k1 = int((mesh_hz + 0.9 * pinion_hz) / df) + 1
+    if k1 - k0 < 8 or k1 >= n // 2:
+        return None
+    band = sfft.rfft(x - x.mean())[k0:k1 + 1]
+    m = 1 << int(np.ceil(np.log2(8 * band.size)))
+    z = sfft.ifft(band, n=m)
+    t = np.arange(m) * (n / fs / m)
+    keep = (t > 0.05 * t[-1]) & (t < 0.95 * t[-1])
+    if np.abs(z[keep]).min() < 0.2 * np.median(np.abs(z)):
+        return None  # the mesh line does not dominate its band: its phase is not the angle
+    rev = (np.unwrap(np.angle(z)) / (2 * np.pi) + k0 * df * t) * pinion_hz / mesh_hz
+    t, rev = t[keep], rev[keep]
+    dur = t[-1] - t[0]
+    best = None
+    for f in np.geomspace(max(1.0 / dur, 0.2), 0.1 * pinion_hz, 60):
+        a = np.column_stack([np.sin(2 * np.pi * f * t), np.cos(2 * np.pi * f * t),
+                             np.ones_like(t), t])
+        c, *_ = np.linalg.lstsq(a, rev, rcond=None)
+        err = float(np.sum((rev - a @ c) ** 2))
+        if best is None or err < best[0]:
+            best = (err, f, c)
+    _, f, c = best
+    amp = math.hypot(c[0], c[1])
+    total = float(np.sum((rev - np.polyval(np.polyfit(t, rev, 1), t)) ** 2))
+    if total <= 0 or best[0] > 0.5 * total:
+        return None  # no sinusoid explains the angle's wander
+    # speed_warp: rev = f_p (t + d / (2 pi f) sin(2 pi f t + phi)); R sin + phase from (c0, c1)
+    return (float(min(2 * np.pi * f * amp / pinion_hz, 0.2)), float(f),
+            float(math.atan2(c[1], c[0])))
+
+
+def _refine_slow(st: _State, depth: float, freq_hz: float, phase_rad: float) -> dict:
+    """The demodulated fluctuation refined on the fit half (Nelder-Mead in log depth, log
+    rate and phase): its line features are Bessel levels of a large modulation index, which
+    move by many dB for a small error in depth or rate."""
+    def make(v: np.ndarray) -> dict:
+        return {"depth": float(np.clip(depth * math.exp(v[0]), 0.0, 0.2)),
+                "freq_hz": float(np.clip(freq_hz * math.exp(v[1]), 0.01, 1e3)),
+                "phase_rad": float(phase_rad + v[2])}
+
+    def cost(v: np.ndarray) -> float:
+        return st.fit_error(st.signal(st.raw, _with(st.effects, "speed_fluctuation", make(v))))
+
+    r = minimize(cost, np.zeros(3), method="Nelder-Mead",
+                 options={"maxfev": 40, "xatol": 2e-3, "fatol": 1e-2,
+                          "initial_simplex": [[0, 0, 0], [0.05, 0, 0], [0, 0.02, 0],
+                                              [0, 0, 0.3]]})
+    return make(r.x)
+
+
 def fit_speed_fluctuation(st: _State, res: rs.Residual) -> dict | None:
     fm = st.pinion_hz * st.space.teeth_pinion
     offs = []
     for f in _nonsync(st, "nonsync"):
         h = max(1, round(f / fm))
         o = abs(f - h * fm)
-        if 0.05 * st.pinion_hz < o < 0.5 * fm:
+        if 0.05 * st.pinion_hz < o < min(0.5 * fm, SPEED_FLUCTUATION_MAX_HZ):
             offs.append(o)
+    slow = _slow_fluctuation(st.rec[:st.rec.size // 2], st.fs, fm, st.pinion_hz)
+    if slow is not None and slow[0] >= SLOW_MIN_DEPTH:
+        return _refine_slow(st, *slow)
     if not offs:
         return None
     df = st.fs / st.space.n_samples
@@ -447,6 +598,14 @@ KERNEL_SIDE = {"eccentricity", "bearing_defect", "tooth_friction", "wear_profile
                "local_tooth_defect"}
 
 
+def _kernel_side(name: str, params: dict) -> bool:
+    """Whether effect ``name`` with ``params`` changes the kernel's run (else only the sensor
+    chain): the ringing form of a bearing defect acts at the sensor."""
+    if name == "bearing_defect":
+        return not params.get("ring_hz", 0.0) > 0.0
+    return name in KERNEL_SIDE
+
+
 def _evidence(before: rs.Residual, after: rs.Residual) -> str:
     db, da = before.centred(), after.centred()
     gain = np.abs(db) - np.abs(da)
@@ -514,16 +673,27 @@ def _trial(st: _State, name: str, res0: rs.Residual, scores: dict, err_full: flo
     """Fit candidate ``name`` (``fit_kw`` to its fitter) and score it: ``(held-out error,
     name, params, raw, signal, full error, held-out residual)``, or None when no residual line
     is its to explain; its entry of ``scores`` is written either way."""
-    params = _clip(name, FITTERS[name](st, res0, **fit_kw))
-    if params is None:
+    def dropped(note: str) -> None:
         scores[name] = {"name": name, "error_after": float(err_full), "accepted": False,
-                        "held_out_error": float(err_b), "parameters": {},
-                        "note": "no residual line this effect could explain"}
+                        "held_out_error": float(err_b), "parameters": {}, "note": note}
+
+    try:
+        params = _clip(name, FITTERS[name](st, res0, **fit_kw))
+        if params is None:
+            dropped("no residual line this effect could explain")
+            return None
+        eff = _with(st.effects, name, params)
+        raw = st.raw_sim(eff) if _kernel_side(name, params) else st.raw
+        xs = st.signal(raw, eff)
+        ea, eb, ef, rb = st.errors(xs)
+    except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+        # the recording was accepted before the loop started, so a failure here is the
+        # candidate's own (a guess outside its bounds, a diverging simulation): drop it, say why
+        dropped(f"could not be fitted: {str(exc)[:300]}")
         return None
-    eff = _with(st.effects, name, params)
-    raw = st.raw_sim(eff) if name in KERNEL_SIDE else st.raw
-    xs = st.signal(raw, eff)
-    ea, eb, ef, rb = st.errors(xs)
+    if not all(np.isfinite(v) for v in (ea, eb, ef)):
+        dropped("could not be fitted: the simulated signal is not finite")
+        return None
     scores[name] = {"name": name, "error_after": float(ef), "accepted": False,
                     "held_out_error": float(eb), "fit_error": float(ea),
                     "parameters": fx.check_effects({name: params})[name]}
