@@ -27,7 +27,8 @@ from diagnostics.indicators import global_stats
 from diagnostics.io import Recording
 from diagnostics.io import read_recording as read_file
 from diagnostics.jsonsafe import json_safe
-from diagnostics.matching import Baseline
+from diagnostics.matching import Baseline, ConditionThresholds
+from diagnostics.prognosis import prognose
 from simulator import dynamics as sim_dynamics
 from simulator import effects as sim_effects
 from simulator.backlash import dead_zone_array
@@ -383,7 +384,7 @@ def backlash_function(x_m: np.ndarray, half_clearance: float) -> np.ndarray:
     return dead_zone_array(np.asarray(x_m, dtype=float), half_clearance)
 
 
-def prognosis(history: list[Mapping[str, Any]], *, gearbox: Any,
+def prognosis(history: list[Mapping[str, Any]], *, gearbox: Gearbox,
               thresholds_mm: tuple[float, float, float], wheel_diameter_mm: float
               ) -> dict[str, Any]:
     """The asset's wear prognosis (``diagnostics.prognosis.prognose``, the object of
@@ -391,12 +392,9 @@ def prognosis(history: list[Mapping[str, Any]], *, gearbox: Any,
     ``odometer_km``, ``torque_nm``, ``wear_mm``, ``wear_interval_mm``, ``condition`` per
     recording); ``thresholds_mm`` the condition thresholds (healthy, early_wear, worn below).
     A history that does not support one raises its ``PrognosisRefused`` (a ValueError)."""
-    from diagnostics.matching import ConditionThresholds
-
-    fn = _attr("diagnostics.prognosis", "prognose")
     th = ConditionThresholds(*thresholds_mm)
-    return _clean(fn(history, gearbox, thresholds=th,
-                     wheel_diameter_m=wheel_diameter_mm * 1e-3))
+    return json_safe(prognose(history, gearbox, thresholds=th,
+                              wheel_diameter_m=wheel_diameter_mm * 1e-3))
 
 
 def warm_up() -> bool:

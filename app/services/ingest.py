@@ -210,7 +210,7 @@ def analyse(data: bytes, *, filename: str, params: IngestParams,
             baseline: dict[str, Any] | None = None) -> Analysed:
     """Read and diagnose a file (no storage; safe to run in a worker process).
 
-    ``geometry`` holds the asset's model overrides (``app.crud.assets.model_overrides``:
+    ``geometry`` holds the asset's model overrides (``app.core.asset_model.model_overrides``:
     dotted geometry keys and calibrated ``effects``).
 
     A bad file raises the reader's :class:`~simulator.errors.InputError`.

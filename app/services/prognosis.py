@@ -11,6 +11,7 @@ from typing import Any
 
 from sqlalchemy.orm import Session
 
+from app.core import asset_model
 from app.core.config import Settings
 from app.crud import assets as assets_crud
 from app.crud import recordings as rec_crud
@@ -63,7 +64,7 @@ def asset_prognosis(*, session: Session, settings: Settings, asset: str) -> dict
     if gb is None:
         raise LookupError(f"no asset `{asset}`; list them with GET /api/v1/assets")
     history = rec_crud.prognosis_histories(session=session, assets=[asset]).get(asset, [])
-    out = _prognose(settings, assets_crud.model_overrides(gb), history)
+    out = _prognose(settings, asset_model.model_overrides(gb), history)
     out["asset"] = asset
     return out
 
@@ -79,7 +80,7 @@ def add_km_to_limit(*, session: Session, settings: Settings, items: list[AssetPu
             continue
         gb = assets_crud.get_gearbox(session=session, asset=item.asset)
         try:
-            item.km_to_limit = _prognose(settings, assets_crud.model_overrides(gb),
+            item.km_to_limit = _prognose(settings, asset_model.model_overrides(gb),
                                          history).get("km_to_limit")
         except PrognosisRefused:
             item.km_to_limit = None
