@@ -6,6 +6,9 @@ import json
 
 import typer
 
+from app.core.config import get_settings
+from app.db.session import migrate, session_scope
+
 
 def register(app: typer.Typer) -> None:
     @app.command()
@@ -16,8 +19,7 @@ def register(app: typer.Typer) -> None:
         """Archard wear-growth fit of the asset's stored wear estimates and the 90 % interval
         of the km and date at which it reaches the severe threshold (exit 2 with the reason
         when the history does not support one)."""
-        from app.core.config import get_settings
-        from app.db.session import migrate, session_scope
+        # deferred: the numerics take seconds to import; other commands skip them
         from app.services.prognosis import asset_prognosis
 
         settings = get_settings()
