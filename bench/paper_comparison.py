@@ -65,8 +65,9 @@ def variant(m, p, wear_mm):
     tab = m.table.copy()
     tab[:, 4:8] *= p["te_scale"]
     h = wear_mm * 1e-3 if ref.mesh.wear_adds_to_half_backlash else 0.0
+    b = p["half_backlash_um"] * 1e-6
     return dataclasses.replace(m, mesh_damping_n_s_m=m.mesh_damping_n_s_m * ratio, table=tab,
-                               half_clearance_m=p["half_backlash_um"] * 1e-6 + h,
+                               half_clearance_m=b + h, nominal_half_clearance_m=b,
                                torque_pinion_nm=p["torque_nm"])
 
 

@@ -5,8 +5,9 @@ Implements Eq. (1)-(3) of the seed paper (dimensional, typos corrected as descri
 compiled integrators (:mod:`simulator.integrators`) and give the same motion.
 
 Data flow: :func:`simulator.excitation.build` (gearbox + wear + operating point ->
-:class:`~simulator.excitation.GearPairModel`) -> :func:`param_vector` -> kernel -> recorded
-states, measured acceleration and Poincaré samples -> :func:`simulator.motion.classify`.
+:class:`~simulator.excitation.GearPairModel`) -> :func:`simulator.kernel_params.param_vector`
+-> kernel -> recorded states, measured acceleration and Poincaré samples ->
+:func:`simulator.motion.classify_model`.
 
 Start-up transient (``transient="auto"``): the run first integrates the number of whole mesh
 periods in which the slowest decaying mode of the linearised system (mean stiffness, teeth in
@@ -21,78 +22,21 @@ from typing import Any
 
 import numpy as np
 
+from simulator import excitation, motion
 from simulator import integrators as ig
 from simulator import kernel as kn
 from simulator.excitation import GearPairModel
+from simulator.kernel_params import length_scale, param_vector, scales
 
 # The start-up offset from the attractor is at most of the order of the transmission-error
-# amplitude (~0.1 b_s); decaying it 1e4-fold leaves 1e-5 b_s, 100x below the Poincaré
-# return tolerance of simulator.motion (PERIOD_TOL = 1e-3 b_s).
+# amplitude (~0.1 b, b the unworn half-clearance); decaying it 1e4-fold leaves 1e-5 b, 100x
+# below the Poincaré return tolerance of simulator.motion (PERIOD_TOL in units of
+# simulator.motion.period_scales, 1e-3 b).
 TRANSIENT_DECAY_FACTOR = 1e4
 MIN_TRANSIENT_PERIODS = 20  # never fewer mesh periods than this (nonlinear settling)
 STEPS_PER_FASTEST_PERIOD = 40  # RK4 steps per period of the highest linearised mode
 MIN_STEPS_PER_MESH = 32  # and at least this many per mesh period
 METHODS = ("rk4", "dp45")
-
-
-def param_vector(m: GearPairModel, model: int = kn.MODEL_DIM) -> np.ndarray:
-    """Parameter vector of the kernel (layout in :mod:`simulator.kernel`).
-
-    For ``MODEL_NONDIM`` it also holds the Eq. (10) coefficients: ``eta`` bearing damping,
-    ``K`` stiffness and ``epsilon`` mesh damping ratios over ``w_n = sqrt(k_mean / m_e)``
-    (Eq. 7-8), the dead-zone threshold ``(b + h) / b_s`` and ``F K_30 / b_s``, F = T_p / R_p.
-    """
-    p = np.zeros(kn.N_PARAM)
-    cpy, cgy, cpz, cgz = m.bearing_damping()
-    vals = {kn.P_MP: m.mass_pinion_kg, kn.P_MG: m.mass_wheel_kg, kn.P_IP: m.inertia_pinion_kg_m2,
-            kn.P_IG: m.inertia_wheel_kg_m2, kn.P_RP: m.base_radius_pinion_m,
-            kn.P_RG: m.base_radius_wheel_m, kn.P_KPY: m.k_py_n_m, kn.P_KGY: m.k_gy_n_m,
-            kn.P_KPZ: m.k_pz_n_m, kn.P_KGZ: m.k_gz_n_m, kn.P_CPY: cpy, kn.P_CGY: cgy,
-            kn.P_CPZ: cpz, kn.P_CGZ: cgz, kn.P_CM: m.mesh_damping_n_s_m,
-            kn.P_COSB: math.cos(m.helix_angle_rad), kn.P_SINB: math.sin(m.helix_angle_rad),
-            kn.P_BH: m.half_clearance_m, kn.P_TP: m.torque_pinion_nm, kn.P_TG: m.torque_wheel_nm,
-            kn.P_FMESH: m.mesh_hz, kn.P_TABINV: 1.0 / m.table_periods, kn.P_U0: 0.0,
-            kn.P_EXTF: m.ext_hz, kn.P_MH: m.housing_mass_kg, kn.P_KMEAN: m.k_mean_n_m,
-            kn.P_IMP: 1 / m.mass_pinion_kg, kn.P_IMG: 1 / m.mass_wheel_kg,
-            kn.P_IIP: 1 / m.inertia_pinion_kg_m2, kn.P_IIG: 1 / m.inertia_wheel_kg_m2}
-    for i, v in vals.items():
-        p[i] = v
-    if model == kn.MODEL_NONDIM:
-        me = equivalent_mass(m)
-        wn = math.sqrt(m.k_mean_n_m / me)
-        bs = length_scale(m)
-        mp, mg = m.mass_pinion_kg, m.mass_wheel_kg
-        p[kn.D_ETA11] = cpy / (2 * mp * wn)
-        p[kn.D_ETA21] = cgy / (2 * mg * wn)
-        p[kn.D_ETA12] = cpz / (2 * mp * wn)
-        p[kn.D_ETA22] = cgz / (2 * mg * wn)
-        p[kn.D_K11] = m.k_py_n_m / (mp * wn**2)
-        p[kn.D_K21] = m.k_gy_n_m / (mg * wn**2)
-        p[kn.D_K12] = m.k_pz_n_m / (mp * wn**2)
-        p[kn.D_K22] = m.k_gz_n_m / (mg * wn**2)
-        p[kn.D_K10] = m.k_mean_n_m / (mp * wn**2)
-        p[kn.D_K20] = m.k_mean_n_m / (mg * wn**2)
-        p[kn.D_K0] = m.k_mean_n_m / (me * wn**2)  # = 1 by Eq. (7)
-        p[kn.D_EPS10] = m.mesh_damping_n_s_m / (2 * mp * wn)
-        p[kn.D_EPS20] = m.mesh_damping_n_s_m / (2 * mg * wn)
-        p[kn.D_EPS0] = m.mesh_damping_n_s_m / (2 * me * wn)
-        p[kn.D_THR] = m.half_clearance_m / bs
-        p[kn.D_FK30B] = (m.torque_pinion_nm / m.base_radius_pinion_m) / (me * wn**2) / bs
-        p[kn.D_CYC] = m.mesh_hz / wn
-        p[kn.D_BS] = bs
-        p[kn.D_WN] = wn
-    return p
-
-
-def equivalent_mass(m: GearPairModel) -> float:
-    """m_e of Eq. (8): ``I_p I_g / (I_p R_g^2 + I_g R_p^2)``, kg."""
-    ip, ig_ = m.inertia_pinion_kg_m2, m.inertia_wheel_kg_m2
-    return ip * ig_ / (ip * m.base_radius_wheel_m**2 + ig_ * m.base_radius_pinion_m**2)
-
-
-def length_scale(m: GearPairModel) -> float:
-    """b_s of Eq. (4)-(10): the normal half-clearance, or 1 um when there is no backlash."""
-    return m.half_clearance_m if m.half_clearance_m > 0 else 1e-6
 
 
 def linear_matrices(m: GearPairModel) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -159,12 +103,6 @@ def static_state(m: GearPairModel, model: int = kn.MODEL_DIM) -> np.ndarray:
     x = np.zeros(10)
     x[:5] = np.array([yp, yg, zp, zg, rel]) / bs
     return x
-
-
-def scales(m: GearPairModel) -> tuple[float, float]:
-    """Length (m) and velocity (m/s) scales of the relative motion: b_s and b_s w_n."""
-    bs = length_scale(m)
-    return bs, bs * math.sqrt(m.k_mean_n_m / equivalent_mass(m))
 
 
 @dataclass
@@ -264,8 +202,6 @@ def run(m: GearPairModel, *, seconds: float = 1.0, fs_hz: float = 25600.0,
         method: str = "rk4", transient: str | int = "auto", rtol: float = 1e-8,
         seed: int | None = None, classify: bool = True) -> SimulationResult:
     """Simulate a :class:`GearPairModel` (the core of :func:`simulate`)."""
-    from simulator import motion
-
     if method not in METHODS:
         raise ValueError(f"`method` must be one of {METHODS}, got {method!r}")
     if not (math.isfinite(seconds) and seconds > 0):
@@ -334,8 +270,6 @@ def simulate(gb, *, rpm: float, torque_nm: float, wear_mm: float = 0.0, seconds:
     -------
     SimulationResult
     """
-    from simulator import excitation
-
     fs = gb.measurement.sampling_rate_hz if fs_hz is None else fs_hz
     m = excitation.build(gb, wear_mm=wear_mm, rpm=rpm, torque_nm=torque_nm)
     return run(m, seconds=seconds, fs_hz=fs, method=method, transient=transient, rtol=rtol,

@@ -68,6 +68,8 @@ class GearPairModel:
 
     ``table`` is a :func:`spline_table`; ``ext`` a periodic generalised-force table of
     frequency ``ext_hz`` (see :mod:`simulator.kernel`), None by default.
+    ``nominal_half_clearance_m`` is the unworn normal half-clearance b, m (``half_clearance_m``
+    is the worn one, the dead-zone threshold); None means the two are equal.
     """
 
     mass_pinion_kg: float
@@ -94,6 +96,7 @@ class GearPairModel:
     table_periods: int = 1
     ext: np.ndarray | None = field(default=None, repr=False)
     ext_hz: float = 1.0
+    nominal_half_clearance_m: float | None = None
 
     @property
     def mesh_hz(self) -> float:
@@ -179,6 +182,7 @@ def build(gb, *, wear_mm: float = 0.0, rpm: float, torque_nm: float,
         bearing_damping_ratio=sup.bearing_damping_ratio,
         mesh_damping_n_s_m=c_m, helix_angle_rad=beta_b,
         half_clearance_m=float(worn.half_clearance_m),
+        nominal_half_clearance_m=float(wear.half_clearance_m(gb, 0.0)),
         torque_pinion_nm=float(torque_nm),
         teeth_pinion=gb.gear_pair.teeth_pinion, teeth_wheel=gb.gear_pair.teeth_wheel,
         pinion_hz=rpm / 60.0, housing_mass_kg=gb.measurement.housing_modal_mass_kg,

@@ -4,8 +4,8 @@ The Poincaré section samples the normal mesh deflection and its rate once per m
 (the period of the parametric stiffness excitation). Classification:
 
 1. period-n: the smallest n <= :data:`MAX_PERIOD` for which every Poincaré point returns to
-   within ``tol`` of the point n samples earlier (distances in the relative-motion scales
-   b_s and b_s w_mesh) — clustering the section into n points;
+   within ``tol`` of the point n samples earlier (distances in the scales of
+   :func:`period_scales`, which wear does not change) — clustering the section into n points;
 2. otherwise the largest Lyapunov exponent, by two nearby trajectories renormalised once per
    mesh period (:func:`simulator.integrators.rk4_lyapunov`; a short estimate first, accepted
    when clearly positive, else the full LYAPUNOV_PERIODS average): chaotic if it exceeds
@@ -21,7 +21,12 @@ from typing import Any
 
 import numpy as np
 
-PERIOD_TOL = 1e-3  # return distance, in units of the relative-motion scales, counting as "same"
+from simulator import integrators, kernel
+from simulator.excitation import GearPairModel
+from simulator.kernel_params import natural_frequency, param_vector
+
+PERIOD_TOL = 1e-3  # return distance, in units of period_scales, counting as "same"
+NO_BACKLASH_SCALE_M = 1e-6  # length unit of a mesh without backlash (the kernel's b_s there)
 MAX_PERIOD = 16  # longest period named period-n
 LYAPUNOV_TOL = 0.01  # per mesh period; above it the motion is chaotic
 LYAPUNOV_PERIODS = 200  # mesh periods over which the exponent is averaged
@@ -29,6 +34,27 @@ LYAPUNOV_BURN = 20  # periods to align the separation first
 LYAPUNOV_SHORT_PERIODS = 80  # first, short estimate ...
 LYAPUNOV_CLEAR = 5 * LYAPUNOV_TOL  # ... accepted when it is this clearly positive
 LYAPUNOV_D0 = 1e-7  # initial separation, in units of the relative-motion scales
+
+
+def period_scales(m: GearPairModel) -> tuple[float, float]:
+    """Length (m) and velocity (m/s) units of the Poincaré return distance and the Lyapunov
+    separation: the unworn normal half-clearance b and ``b 2 pi f_mesh``.
+
+    The unit must not depend on the wear depth, or wear alone moves the class: with the worn
+    clearance b + h (the dead-zone threshold of Eq. 22-24) the tolerance grows 16x from
+    h = 0 to 0.4 mm, and a period-2 orbit whose two section points stay 67 nm apart at every
+    wear depth (the paper-fit gearbox at 66.5 Hz) reads period-1 from h = 0.05 mm on. The
+    unworn b is the length of the paper's dimensionless form (Eq. 4-10) at h = 0, so every
+    unworn result keeps its class. The alternatives are unfit for a fixed tolerance: the static
+    mesh deflection F / k_mean is 0.5 um at 100 N m and zero without load, below the residual
+    of the start-up transient of orbits near the mesh resonance (9 nm after 300 mesh periods),
+    so 1e-3 of it calls settling period-1 orbits aperiodic; the static transmission error
+    (1-4 um) has the same fault at 1e-3, and under Archard wear the error grows with the wear
+    itself.
+    """
+    b0 = m.half_clearance_m if m.nominal_half_clearance_m is None else m.nominal_half_clearance_m
+    ls = b0 if b0 > 0 else NO_BACKLASH_SCALE_M
+    return ls, ls * 2 * math.pi * m.mesh_hz
 
 
 def detect_period(px: np.ndarray, pv: np.ndarray, ls: float, vs: float, *,
@@ -95,16 +121,16 @@ def classify(px: np.ndarray, pv: np.ndarray, ls: float, vs: float,
     return ("chaotic" if lyapunov_per_period > LYAPUNOV_TOL else "quasi-periodic"), ev
 
 
-def lyapunov(m, x_start: np.ndarray, t_start: float, spp: int,
+def lyapunov(m: GearPairModel, x_start: np.ndarray, t_start: float, spp: int,
              n_periods: int = LYAPUNOV_PERIODS, seed: int = 0) -> tuple[float, np.ndarray]:
     """Largest Lyapunov exponent (1/s) of the dimensional model from a state on the attractor.
 
-    Returns the exponent and the ln-growth per mesh period.
+    Separations are measured with lengths in units of :func:`period_scales` and velocities in
+    that length times w_n (Eq. 7). Returns the exponent and the ln-growth per mesh period.
     """
-    from simulator import dynamics, integrators, kernel
-
-    p = dynamics.param_vector(m)
-    ls, vs = dynamics.scales(m)
+    p = param_vector(m)
+    ls, _ = period_scales(m)
+    vs = ls * natural_frequency(m)
     rng = np.random.default_rng(seed)
     d_dir = np.concatenate([rng.normal(size=6) * ls, rng.normal(size=6) * vs])
     d_dir[4] /= m.base_radius_pinion_m
@@ -119,13 +145,11 @@ def lyapunov(m, x_start: np.ndarray, t_start: float, spp: int,
     return float(lam), logs
 
 
-def classify_model(m, px: np.ndarray, pv: np.ndarray, *, x_start: np.ndarray, t_start: float,
-                   spp: int) -> tuple[str, dict[str, Any]]:
-    """:func:`classify` for a run of model ``m``; computes the exponent only when needed."""
-    from simulator import dynamics
-
-    ls, _ = dynamics.scales(m)
-    vs = ls * 2 * math.pi * m.mesh_hz
+def classify_model(m: GearPairModel, px: np.ndarray, pv: np.ndarray, *, x_start: np.ndarray,
+                   t_start: float, spp: int) -> tuple[str, dict[str, Any]]:
+    """:func:`classify` for a run of model ``m`` (scales of :func:`period_scales`); computes
+    the exponent only when needed."""
+    ls, vs = period_scales(m)
     n, _ = detect_period(px, pv, ls, vs)
     lam_p = None
     extra: dict[str, Any] = {}

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from simulator import dynamics, motion
+from simulator import dynamics, excitation, motion
 from simulator import integrators as ig
 from simulator.excitation import GearPairModel
 
@@ -104,8 +104,7 @@ def sweep_point(m: GearPairModel, periods: int, lyapunov: bool = True) -> dict[s
         cls, ev = motion.classify_model(m, px, pv, x_start=raw.x_end, t_start=raw.t_end,
                                         spp=spp)
     else:
-        ls, _ = dynamics.scales(m)
-        cls, ev = motion.classify(px, pv, ls, ls * 2 * math.pi * m.mesh_hz, None)
+        cls, ev = motion.classify(px, pv, *motion.period_scales(m), None)
     rms, kurt, p2p = stats_features(raw.stats)
     return {"px": px, "pv": pv, "motion": cls, "evidence": ev, "rms": rms, "kurtosis": kurt,
             "p2p": p2p, "mesh_hz": m.mesh_hz, "transient": n_tr}
@@ -155,8 +154,6 @@ def bifurcation(gb, *, over: str = "shaft_hz", values, torque_nm: float, rpm: fl
     progress : callable(done, total), optional   called as points finish
     workers : int, optional   threads (default: all cores)
     """
-    from simulator import excitation
-
     if over not in OVER:
         raise ValueError(f"`over` must be one of {OVER}, got {over!r}")
     vals = np.asarray(values, dtype=float).ravel()

@@ -9,7 +9,7 @@ import pytest
 from numpy.testing import assert_allclose
 from scipy.integrate import solve_ivp
 
-from simulator import dynamics, kernel
+from simulator import dynamics, kernel, kernel_params
 from simulator import integrators as ig
 from tests.simulator import synthetic as syn
 
@@ -17,7 +17,7 @@ NS = 12
 
 
 def _end_error(a, b, m):
-    ls, vs = dynamics.scales(m)
+    ls, vs = kernel_params.scales(m)
     rp, rg = m.base_radius_pinion_m, m.base_radius_wheel_m
     d = a - b
     red = np.r_[d[:4] / ls, (rp * d[4] - rg * d[5]) / ls, d[6:10] / vs,
@@ -101,7 +101,7 @@ def test_energy_is_conserved_without_damping_and_forcing(clearance, method, kw, 
 
 def _py_rhs(m):
     """The kernel's right-hand side called from Python (what scipy integrates)."""
-    p = dynamics.param_vector(m)
+    p = kernel_params.param_vector(m)
 
     def f(t, x):
         dx = np.empty(12)
@@ -118,13 +118,13 @@ def test_agreement_with_scipy_dop853_on_a_backlash_run():
     nper = 6
     x0 = dynamics.static_state(m)
     t_out = np.linspace(0, nper * per, 601)
-    ls, vs = dynamics.scales(m)
+    ls, vs = kernel_params.scales(m)
     rp, rg = m.base_radius_pinion_m, m.base_radius_wheel_m
     atol = 1e-12 * np.array([ls] * 4 + [ls / rp, ls / rg] + [vs] * 4 + [vs / rp, vs / rg])
     ref = solve_ivp(_py_rhs(m), (0, nper * per), x0, method="DOP853", t_eval=t_out, rtol=1e-10,
                     atol=atol)
     assert ref.success
-    p = dynamics.param_vector(m)
+    p = kernel_params.param_vector(m)
     dn_ref = np.array([kernel.mesh_deflection(0, t, x, p, m.table)[0]
                        for t, x in zip(t_out, ref.y.T, strict=True)])
     assert np.any(np.abs(dn_ref) < m.half_clearance_m)  # contact is lost during the run
@@ -157,7 +157,7 @@ def test_static_state_is_an_equilibrium_of_the_mean_system():
     m = syn.model(k_var=0.0, te1_um=0.0, te2_um=0.0, torque_nm=2000.0)
     x = dynamics.static_state(m)
     dx = np.empty(12)
-    kernel.rhs(0, 0.0, x, dynamics.param_vector(m), m.table, None, dx)
+    kernel.rhs(0, 0.0, x, kernel_params.param_vector(m), m.table, None, dx)
     assert_allclose(dx[6:], 0.0, atol=1e-6 * np.max(np.abs(
         [m.torque_pinion_nm / m.inertia_pinion_kg_m2, 1.0])))
 
@@ -169,7 +169,7 @@ def test_external_force_hook_adds_a_generalised_force():
     m1 = syn.model(half_clearance_m=0.0, k_var=0.0, te1_um=0.0, te2_um=0.0, ext=ext, ext_hz=50.)
     x = dynamics.static_state(m0)
     d0, d1 = np.empty(12), np.empty(12)
-    kernel.rhs(0, 0.001, x, dynamics.param_vector(m0), m0.table, None, d0)
-    kernel.rhs(0, 0.001, x, dynamics.param_vector(m1), m1.table, ext, d1)
+    kernel.rhs(0, 0.001, x, kernel_params.param_vector(m0), m0.table, None, d0)
+    kernel.rhs(0, 0.001, x, kernel_params.param_vector(m1), m1.table, ext, d1)
     assert_allclose(d1[6] - d0[6], 500.0 / m0.mass_pinion_kg, rtol=1e-12)
     assert_allclose(d1[7:], d0[7:], rtol=1e-12, atol=1e-12)

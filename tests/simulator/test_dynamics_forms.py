@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from simulator import dynamics, kernel
+from simulator import dynamics, kernel, kernel_params
 from simulator import integrators as ig
 from tests.simulator import synthetic as syn
 
@@ -13,9 +13,9 @@ from tests.simulator import synthetic as syn
 @pytest.mark.parametrize("clearance", [40e-6, 0.0])
 def test_dimensional_and_dimensionless_forms_agree(clearance):
     m = syn.model(pinion_hz=60.0, half_clearance_m=clearance)
-    p_nd = dynamics.param_vector(m, kernel.MODEL_NONDIM)
+    p_nd = kernel_params.param_vector(m, kernel.MODEL_NONDIM)
     wn = p_nd[kernel.D_WN]
-    bs = dynamics.length_scale(m)
+    bs = kernel_params.length_scale(m)
     per, nper, spp = 1 / m.mesh_hz, 60, 64
     t_out = np.linspace(0, nper * per, 1201)
     a = dynamics.integrate(m, n_transient=0, n_periods=nper, t_out=t_out, spp=spp)
@@ -36,8 +36,8 @@ def test_dimensional_and_dimensionless_forms_agree(clearance):
 
 def test_dimensionless_coefficients_follow_eq_7_and_8():
     m = syn.model()
-    p = dynamics.param_vector(m, kernel.MODEL_NONDIM)
-    me = dynamics.equivalent_mass(m)
+    p = kernel_params.param_vector(m, kernel.MODEL_NONDIM)
+    me = kernel_params.equivalent_mass(m)
     assert p[kernel.D_K0] == pytest.approx(1.0)
     assert p[kernel.D_WN] == pytest.approx(np.sqrt(m.k_mean_n_m / me))
     assert p[kernel.D_K10] == pytest.approx(me / m.mass_pinion_kg)

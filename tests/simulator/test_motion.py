@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
-from simulator import dynamics, motion
+from simulator import dynamics, excitation, motion, sweeps
+from simulator.params import load_gearbox, reference_gearbox
 from tests.simulator import synthetic as syn
 
 
@@ -78,3 +81,29 @@ def test_quasi_periodic_when_no_period_and_no_positive_exponent():
     assert cls == "quasi-periodic" and ev["period"] is None
     cls, _ = motion.classify(px, px, 1.0, 1.0, 0.2)
     assert cls == "chaotic"
+
+
+PAPER_FIT = Path(motion.__file__).with_name("data") / "paper_fit_gearbox.toml"
+
+
+@pytest.mark.parametrize("shape", ["uniform", "archard"])
+def test_period_scales_do_not_depend_on_the_wear_depth(shape):
+    gb = reference_gearbox().replace(**{"wear.shape": shape})
+    m0, m4 = (excitation.build(gb, wear_mm=h, rpm=3000.0, torque_nm=500.0) for h in (0.0, 0.4))
+    assert m4.half_clearance_m > m0.half_clearance_m  # the dead zone does widen with wear
+    assert motion.period_scales(m4) == motion.period_scales(m0)
+    assert motion.period_scales(m0)[0] == pytest.approx(40e-6)  # the unworn half-backlash
+
+
+def test_wear_does_not_turn_an_unchanged_period_2_orbit_into_period_1():
+    # paper-fit gearbox, 66.5 Hz: a period-2 orbit whose two section points lie 67 nm apart
+    # at every uniform wear depth up to 0.35 mm; with the worn clearance b + h as the unit the
+    # classifier called it period-1 from h = 0.05 mm on
+    gb = load_gearbox(PAPER_FIT)
+    r = sweeps.bifurcation(gb, over="wear_mm", values=[0.0, 0.1, 0.3], rpm=60 * 66.5,
+                           torque_nm=109.0, periods=120, workers=1)
+    assert r.motion == ["period-2"] * 3
+    d = [ev["return_distance_1"] for ev in r.evidence]
+    np.testing.assert_allclose(d, d[0], rtol=0.01)
+    ls, _ = motion.period_scales(excitation.build(gb, rpm=60 * 66.5, torque_nm=109.0))
+    assert 40e-9 < d[0] * ls < 100e-9
