@@ -15,7 +15,9 @@ steps keep it from reading as chaos (issue 4):
    while white noise outside the band is gone);
 2. the white noise left inside the band is estimated from the spectrum above it, where the
    dynamics have no content (:func:`noise_floor`), and the scatter it alone gives the section
-   is allowed for in the tests of :func:`motion_class`.
+   is allowed for in the tests of :func:`motion_class`. When the sampling rate leaves no room
+   above the band (3x mesh close to Nyquist, still an accepted recording), the floor is read
+   below the band instead, between DC and mesh / 16, which holds no dynamics either.
 """
 
 from __future__ import annotations
@@ -53,8 +55,12 @@ NOISE_TOP = 0.9
 # ... as the lowest of the median powers of this many equal sub-bands (the median ignores
 # lines, the lowest sub-band avoids a resonance hump or the dynamics' own decaying tail) ...
 NOISE_SUBBANDS = 4
-# ... each at least this many bins wide, else no floor is estimated (the old noise-free test).
+# ... each at least this many bins wide (a narrower band is read whole, as one sub-band;
+# one narrower than this gives no floor: the noise-free test) ...
 NOISE_MIN_BINS = 32
+# ... and, when the band above the dynamics is too narrow, below them from this many bins
+# above DC (the Hann window's leakage of the removed mean reaches the first bins).
+NOISE_LOW_START_BINS = 2
 # Hann-windowed amplitude spectrum of white noise of variance s^2 per bin: amp^2 is
 # exponential with mean 3 s^2 (2 for amplitude vs power, 1.5 the window's noise bandwidth)
 # and median ln 2 times its mean.
@@ -104,7 +110,9 @@ def noise_floor(spec: Spectrum, lo_hz: float, hi_hz: float) -> float:
 
     The band should hold no dynamics (above the gear mesh harmonics analysed): the estimate is
     the lowest of the median powers of :data:`NOISE_SUBBANDS` equal sub-bands, so lines and a
-    broadband hump in part of the band do not raise it. 0 when the band is too narrow.
+    broadband hump in part of the band do not raise it (one median over the whole band when it
+    holds fewer than ``NOISE_SUBBANDS * NOISE_MIN_BINS`` bins). 0 when the band is narrower
+    than :data:`NOISE_MIN_BINS` bins.
 
     Parameters
     ----------
@@ -114,10 +122,13 @@ def noise_floor(spec: Spectrum, lo_hz: float, hi_hz: float) -> float:
         The band, Hz.
     """
     k0 = int(np.ceil(lo_hz / spec.df))
-    m = (int(np.floor(hi_hz / spec.df)) - k0) // NOISE_SUBBANDS
-    if m < NOISE_MIN_BINS:
+    bins = min(int(np.floor(hi_hz / spec.df)), spec.amplitude.size) - k0
+    if bins < NOISE_MIN_BINS:
         return 0.0
-    amp = spec.amplitude[k0:k0 + NOISE_SUBBANDS * m].reshape(NOISE_SUBBANDS, m)
+    # a band too narrow for NOISE_SUBBANDS sub-bands is read whole: one median of all its bins
+    n_sub = NOISE_SUBBANDS if bins >= NOISE_SUBBANDS * NOISE_MIN_BINS else 1
+    m = bins // n_sub
+    amp = spec.amplitude[k0:k0 + n_sub * m].reshape(n_sub, m)
     return float(np.median(amp, axis=1).min()) ** 2 / HANN_NOISE_MEDIAN / spec.df
 
 
@@ -170,6 +181,8 @@ def section(x: np.ndarray, fs_hz: float, track: AngleTrack, teeth_pinion: int, *
     # white PSD N0 through the brick-wall band: N0 df per bin, divided by (2 pi f)^2 for v
     df = fs_hz / x.size
     psd = noise_floor(spec, f[-1], NOISE_TOP * fs_hz / 2)
+    if psd == 0.0:  # no room above the band: below it, above the first bins
+        psd = noise_floor(spec, NOISE_LOW_START_BINS * spec.df, f[0] - spec.df)
     w = 2 * np.pi * f
     noise = (psd * df * f.size, psd * df * float(np.sum(1.0 / (w * w))))
     return Section(v=v, a=a, velocity=vel, v_std=float(vel.std()), a_std=float(acc.std()),

@@ -30,20 +30,21 @@ def _noisy(x, snr_db, seed=1):
     return add_sensor_noise(np.asarray(x, dtype=float), snr_db, np.random.default_rng(seed))
 
 
-def _motion(x, pinion_hz):
-    rec = Recording(signal=x, fs_hz=FS, channel="accel")
+def _motion(x, pinion_hz, fs_hz=FS):
+    rec = Recording(signal=x, fs_hz=fs_hz, channel="accel")
     return diagnose(rec, rpm=60.0 * pinion_hz, torque_nm=100.0)["motion"]
 
 
 _SIM: dict = {}
 
 
-def _gearbox_response(pinion_hz, torque_nm, seconds=2.5):
+def _gearbox_response(pinion_hz, torque_nm, seconds=2.5, fs_hz=FS):
     """Housing acceleration of the reference gearbox, unworn (cached per module run)."""
-    key = (pinion_hz, torque_nm)
+    key = (pinion_hz, torque_nm, seconds, fs_hz)
     if key not in _SIM:
         m = excitation.build(reference_gearbox(), rpm=60.0 * pinion_hz, torque_nm=torque_nm)
-        _SIM[key] = dynamics.run(m, seconds=seconds, fs_hz=FS, seed=0, classify=False).accel_m_s2
+        _SIM[key] = dynamics.run(m, seconds=seconds, fs_hz=fs_hz, seed=0,
+                                 classify=False).accel_m_s2
     return _SIM[key]
 
 
@@ -66,7 +67,10 @@ def test_noise_floor_of_white_noise_is_its_psd_and_ignores_lines():
     # one-sided PSD of white noise: sigma^2 / (fs / 2); the lowest of 4 sub-band medians
     # reads a few per cent low
     assert psd == pytest.approx(sigma**2 / (FS / 2), rel=0.06)
-    assert ph.noise_floor(amplitude_spectrum(x, FS), 8000.0, 8040.0) == 0.0  # too narrow
+    # 100 bins (fewer than 4 x 32): read whole, one median
+    assert ph.noise_floor(amplitude_spectrum(x, FS), 8000.0, 8040.0) == pytest.approx(
+        sigma**2 / (FS / 2), rel=0.3)
+    assert ph.noise_floor(amplitude_spectrum(x, FS), 8000.0, 8012.0) == 0.0  # 30: too narrow
 
 
 def test_section_noise_variance_is_that_of_the_band_limited_noise():
@@ -142,3 +146,26 @@ def test_noise_allowance_is_what_makes_a_noisy_point_period_1():
     assert ph.motion_class(v, a, 1.0, 1.0)[0] != "period-1"
     assert ph.motion_class(v, a, 1.0, 1.0, noise_var=(0.04, 0.04)) == ("period-1", 1)
     assert ph.motion_class(v, a, 1.0, 1.0, noise_var=(0.01, 0.01))[0] != "period-1"
+
+
+# 80 Hz pinion sampled at 19.2 kHz: 3x mesh (8640 Hz) is 0.9 Nyquist, so no band is left
+# above the dynamics to read the noise floor from; 22 wheel revolutions
+LOW_FS, LOW_FS_HZ, LOW_FS_SECONDS = 19200.0, 80.0, 0.6875
+
+
+def test_noise_floor_is_read_below_the_dynamics_when_none_is_left_above():
+    x = np.random.default_rng(6).standard_normal(int(LOW_FS * LOW_FS_SECONDS))
+    track = ts._constant_speed(x.size, LOW_FS, LOW_FS_HZ)
+    s = ph.section(x, LOW_FS, track, Z1)
+    assert s.band_hz[1] == pytest.approx(0.9 * LOW_FS / 2, abs=LOW_FS / x.size)
+    # the white noise's variance in the band, as with a floor read above it
+    # (one median of ~120 bins: +-15 %)
+    np.testing.assert_allclose(s.noise_var, (s.a_std**2, s.v_std**2), rtol=0.3)
+
+
+@pytest.mark.parametrize(("torque_nm", "motion"), [(1500.0, "period-1"), (100.0, "chaotic")])
+def test_motion_with_sensor_noise_when_3x_mesh_is_near_nyquist(torque_nm, motion):
+    # the simulator: period-1 at 1500 N m, chaotic at 100 N m (positive Lyapunov exponent)
+    x = _gearbox_response(LOW_FS_HZ, torque_nm, LOW_FS_SECONDS, LOW_FS)
+    assert _motion(x, LOW_FS_HZ, LOW_FS) == motion
+    assert _motion(_noisy(x, 20.0), LOW_FS_HZ, LOW_FS) == motion
