@@ -1,5 +1,6 @@
 """Compiled integrators for the gear-pair equations (numba ``njit(cache=True, nogil=True)``).
 
+- :func:`rk4_step` — one classical 4th-order Runge-Kutta step, the one every RK4 kernel takes.
 - :func:`rk4_run` — classical fixed-step 4th-order Runge-Kutta with a whole number of steps per
   mesh period, so the Poincaré samples (once per mesh period) fall on step boundaries; output at
   arbitrary times by cubic Hermite interpolation between steps (4th-order accurate, it uses the
@@ -24,7 +25,7 @@ import math
 import numpy as np
 from numba import njit
 
-from simulator.kernel import measured, mesh_deflection, rhs
+from simulator.kernel import MODEL_DIM, P_RG, P_RP, measured, mesh_deflection, rhs
 
 C_ACCEL, C_DN, C_VN = 0, 1, 2  # offsets of the derived columns after the state
 N_DERIVED = 3
@@ -51,6 +52,29 @@ def _stat_add(stats, a):
         stats[5] = a
     if a > stats[6]:
         stats[6] = a
+
+
+@njit(cache=True, inline="always")
+def rk4_step(model, t, dt, x, k1, p, tab, ext, xt, k2, k3, k4, xn):
+    """One classical 4th-order Runge-Kutta step of ``dx/dt = rhs`` from ``(t, x)``.
+
+    ``k1`` holds ``rhs(t, x)`` on entry (so a caller that has it pays three right-hand sides
+    per step); ``xt``, ``k2``-``k4`` are work arrays; ``xn`` receives ``x(t + dt)``. Every
+    RK4 integration of this module takes its steps here.
+    """
+    n = x.shape[0]
+    h2 = 0.5 * dt
+    for c in range(n):
+        xt[c] = x[c] + h2 * k1[c]
+    rhs(model, t + h2, xt, p, tab, ext, k2)
+    for c in range(n):
+        xt[c] = x[c] + h2 * k2[c]
+    rhs(model, t + h2, xt, p, tab, ext, k3)
+    for c in range(n):
+        xt[c] = x[c] + dt * k3[c]
+    rhs(model, t + dt, xt, p, tab, ext, k4)
+    for c in range(n):
+        xn[c] = x[c] + dt / 6.0 * (k1[c] + 2.0 * (k2[c] + k3[c]) + k4[c])
 
 
 @njit(cache=True, nogil=True)
@@ -95,7 +119,6 @@ def rk4_run(model, x0, t0, dt, n_skip, n_rec, spp, p, tab, ext, t_out, out, poin
             row[c] = x[c]
         _derived(model, t0, x, p, tab, row, n)
         j_out += 1
-    h2 = 0.5 * dt
     for i in range(n_tot):
         t = t0 + i * dt
         if i >= n_skip:
@@ -106,17 +129,7 @@ def rk4_run(model, x0, t0, dt, n_skip, n_rec, spp, p, tab, ext, t_out, out, poin
                     row[c] = x[c]
                 _derived(model, t, x, p, tab, row, n)
             _stat_add(stats, measured(model, x, p))
-        for c in range(n):
-            xt[c] = x[c] + h2 * k1[c]
-        rhs(model, t + h2, xt, p, tab, ext, k2)
-        for c in range(n):
-            xt[c] = x[c] + h2 * k2[c]
-        rhs(model, t + h2, xt, p, tab, ext, k3)
-        for c in range(n):
-            xt[c] = x[c] + dt * k3[c]
-        rhs(model, t + dt, xt, p, tab, ext, k4)
-        for c in range(n):
-            xn[c] = x[c] + dt / 6.0 * (k1[c] + 2.0 * (k2[c] + k3[c]) + k4[c])
+        rk4_step(model, t, dt, x, k1, p, tab, ext, xt, k2, k3, k4, xn)
         t1 = t0 + (i + 1) * dt
         rhs(model, t1, xn, p, tab, ext, fn)
         # cubic Hermite output on (t, t1]
@@ -286,9 +299,9 @@ def dp45(model, x0, t0, t_end, p, tab, ext, t_out, out, t_poinc, poinc, rtol, at
 @njit(cache=True, inline="always")
 def _reduced_dist(model, d, p, ls, vs):
     """Distance in the relative coordinates (the free rigid-body rotation does not count)."""
-    if model == 0:
-        rp = p[4]
-        rg = p[5]
+    if model == MODEL_DIM:
+        rp = p[P_RP]
+        rg = p[P_RG]
         s = 0.0
         for c in range(4):
             s += (d[c] / ls) ** 2 + (d[6 + c] / vs) ** 2
@@ -325,9 +338,9 @@ def rk4_lyapunov(model, x0, t0, dt, n_per, spp, n_burn, p, tab, ext, d_dir, d0, 
     k3 = np.empty(n)
     k4 = np.empty(n)
     xt = np.empty(n)
+    xn = np.empty(n)
     d = np.empty(n)
     logs = np.zeros(n_per)
-    h2 = 0.5 * dt
     total = 0.0
     for per in range(n_burn + n_per):
         for i in range(spp):
@@ -335,17 +348,9 @@ def rk4_lyapunov(model, x0, t0, dt, n_per, spp, n_burn, p, tab, ext, d_dir, d0, 
             for traj in range(2):
                 z = x if traj == 0 else y
                 rhs(model, t, z, p, tab, ext, k1)
+                rk4_step(model, t, dt, z, k1, p, tab, ext, xt, k2, k3, k4, xn)
                 for c in range(n):
-                    xt[c] = z[c] + h2 * k1[c]
-                rhs(model, t + h2, xt, p, tab, ext, k2)
-                for c in range(n):
-                    xt[c] = z[c] + h2 * k2[c]
-                rhs(model, t + h2, xt, p, tab, ext, k3)
-                for c in range(n):
-                    xt[c] = z[c] + dt * k3[c]
-                rhs(model, t + dt, xt, p, tab, ext, k4)
-                for c in range(n):
-                    z[c] += dt / 6.0 * (k1[c] + 2.0 * (k2[c] + k3[c]) + k4[c])
+                    z[c] = xn[c]
         for c in range(n):
             d[c] = y[c] - x[c]
         dist = _reduced_dist(model, d, p, ls, vs)
