@@ -97,6 +97,7 @@ class GearPairModel:
     ext: np.ndarray | None = field(default=None, repr=False)
     ext_hz: float = 1.0
     nominal_half_clearance_m: float | None = None
+    mesh_damping: str = "paper"  # one of simulator.params.MESH_DAMPING_FORMS
 
     @property
     def mesh_hz(self) -> float:
@@ -183,6 +184,7 @@ def build(gb, *, wear_mm: float = 0.0, rpm: float, torque_nm: float,
         mesh_damping_n_s_m=c_m, helix_angle_rad=beta_b,
         half_clearance_m=float(worn.half_clearance_m),
         nominal_half_clearance_m=float(wear.half_clearance_m(gb, 0.0)),
+        mesh_damping=gb.mesh.damping,
         torque_pinion_nm=float(torque_nm),
         teeth_pinion=gb.gear_pair.teeth_pinion, teeth_wheel=gb.gear_pair.teeth_wheel,
         pinion_hz=rpm / 60.0, housing_mass_kg=gb.measurement.housing_modal_mass_kg,

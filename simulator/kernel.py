@@ -14,6 +14,11 @@ Two forms of the same physics, selected by the integer ``model``:
     (``+ h`` with wear) applied to ``delta_n``; the transverse part is ``F_n cos(b)``, the axial
     part ``F_n sin(b)``.
 
+Mesh damping (``p[P_DMODE]``, the gearbox's ``[mesh] damping``)
+    ``"paper"`` (default): ``F_n = k f(delta_n) + c_m delta_n'`` as in Eq. (3), so the damping
+    force acts across the backlash gap too (a tension while the teeth are apart).
+    ``"in_contact"``: the contact-gated force of :func:`contact_force`. Both models read it.
+
 ``MODEL_NONDIM`` (1)
     Eq. (4)-(10), dimensionless, 10 states ``[zeta_1..zeta_5, their 5 derivatives]`` with
     ``zeta_i = (y_p, y_g, z_p, z_g, R_p theta_p - R_g theta_g) / b_s`` and ``tau = w_n t``.
@@ -63,7 +68,27 @@ D_ETA11, D_ETA21, D_ETA12, D_ETA22 = 30, 31, 32, 33
 D_K11, D_K21, D_K12, D_K22, D_K10, D_K20, D_K0 = 34, 35, 36, 37, 38, 39, 40
 D_EPS10, D_EPS20, D_EPS0, D_THR, D_FK30B = 41, 42, 43, 44, 45
 D_CYC, D_BS, D_WN = 46, 47, 48  # mesh cycles per unit tau, length scale b_s (m), w_n (rad/s)
+P_DMODE = 49  # mesh damping form: DAMPING_PAPER or DAMPING_IN_CONTACT
 N_PARAM = 50
+DAMPING_PAPER, DAMPING_IN_CONTACT = 0.0, 1.0  # codes of params.MESH_DAMPING_FORMS, in order
+
+
+@njit(cache=True, inline="always")
+def contact_force(dn, half_clearance, f_elastic, f_damping):
+    """Normal mesh force with the damping gated by contact (``[mesh] damping = "in_contact"``).
+
+    Drive flank in contact (``dn > b``): ``max(f_elastic + f_damping, 0)``; back flank
+    (``dn < -b``): ``min(f_elastic + f_damping, 0)``; teeth apart (``|dn| <= b``): 0. So the
+    damping acts only while the teeth touch and never pulls them together (the total force
+    never changes sign against the elastic one: no tension on the drive flank).
+    """
+    if dn > half_clearance:
+        f = f_elastic + f_damping
+        return f if f > 0.0 else 0.0
+    if dn < -half_clearance:
+        f = f_elastic + f_damping
+        return f if f < 0.0 else 0.0
+    return 0.0
 
 
 @njit(cache=True, inline="always")
@@ -124,7 +149,10 @@ def rhs_dim(t, x, p, tab, ext, dx):
     rg = p[P_RG]
     dn = cb * (x[0] - x[1] + rp * x[4] - rg * x[5]) + sb * (x[2] - x[3]) - e
     vn = cb * (x[6] - x[7] + rp * x[10] - rg * x[11]) + sb * (x[8] - x[9]) - de * p[P_FMESH]
-    fn = k * dead_zone(dn, p[P_BH]) + p[P_CM] * vn  # normal mesh force, N
+    if p[P_DMODE] == DAMPING_PAPER:
+        fn = k * dead_zone(dn, p[P_BH]) + p[P_CM] * vn  # normal mesh force, N (Eq. 3)
+    else:
+        fn = contact_force(dn, p[P_BH], k * dead_zone(dn, p[P_BH]), p[P_CM] * vn)
     fy = fn * cb
     fz = fn * sb
     g0 = -fy
@@ -173,13 +201,21 @@ def rhs_nondim(t, x, p, tab, dx):
     dn = cb * (x[0] - x[1] + x[4]) + sb * (x[2] - x[3]) - e / bs
     vn = cb * (x[5] - x[6] + x[9]) + sb * (x[7] - x[8]) - de * p[D_CYC] / bs
     f = k / p[P_KMEAN] * dead_zone(dn, p[D_THR])
+    if p[P_DMODE] == DAMPING_PAPER:  # Eq. (10): the mesh terms of the pinion, wheel, relative
+        a1 = p[D_K10] * f + 2 * p[D_EPS10] * vn
+        a2 = p[D_K20] * f + 2 * p[D_EPS20] * vn
+        a0 = p[D_K0] * f + 2 * p[D_EPS0] * vn
+    else:  # the gated force in the relative coordinate's units, shared by the masses
+        a0 = contact_force(dn, p[D_THR], p[D_K0] * f, 2 * p[D_EPS0] * vn)
+        a1 = p[D_K10] / p[D_K0] * a0
+        a2 = p[D_K20] / p[D_K0] * a0
     for i in range(5):
         dx[i] = x[5 + i]
-    dx[5] = -2 * p[D_ETA11] * x[5] - p[D_K11] * x[0] - cb * (p[D_K10] * f + 2 * p[D_EPS10] * vn)
-    dx[6] = -2 * p[D_ETA21] * x[6] - p[D_K21] * x[1] + cb * (p[D_K20] * f + 2 * p[D_EPS20] * vn)
-    dx[7] = -2 * p[D_ETA12] * x[7] - p[D_K12] * x[2] - sb * (p[D_K10] * f + 2 * p[D_EPS10] * vn)
-    dx[8] = -2 * p[D_ETA22] * x[8] - p[D_K22] * x[3] + sb * (p[D_K20] * f + 2 * p[D_EPS20] * vn)
-    dx[9] = p[D_FK30B] - cb * (p[D_K0] * f + 2 * p[D_EPS0] * vn)
+    dx[5] = -2 * p[D_ETA11] * x[5] - p[D_K11] * x[0] - cb * a1
+    dx[6] = -2 * p[D_ETA21] * x[6] - p[D_K21] * x[1] + cb * a2
+    dx[7] = -2 * p[D_ETA12] * x[7] - p[D_K12] * x[2] - sb * a1
+    dx[8] = -2 * p[D_ETA22] * x[8] - p[D_K22] * x[3] + sb * a2
+    dx[9] = p[D_FK30B] - cb * a0
 
 
 @njit(cache=True, inline="always")

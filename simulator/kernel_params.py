@@ -13,6 +13,7 @@ import numpy as np
 
 from simulator import kernel as kn
 from simulator.excitation import GearPairModel
+from simulator.params import MESH_DAMPING_FORMS
 
 
 def equivalent_mass(m: GearPairModel) -> float:
@@ -43,7 +44,11 @@ def param_vector(m: GearPairModel, model: int = kn.MODEL_DIM) -> np.ndarray:
     For ``MODEL_NONDIM`` it also holds the Eq. (10) coefficients: ``eta`` bearing damping,
     ``K`` stiffness and ``epsilon`` mesh damping ratios over ``w_n = sqrt(k_mean / m_e)``
     (Eq. 7-8), the dead-zone threshold ``(b + h) / b_s`` and ``F K_30 / b_s``, F = T_p / R_p.
+    ``p[P_DMODE]`` codes the mesh-damping form (``kernel.DAMPING_PAPER`` / ``_IN_CONTACT``).
     """
+    if m.mesh_damping not in MESH_DAMPING_FORMS:
+        raise ValueError(f"`mesh_damping` must be one of {MESH_DAMPING_FORMS}, "
+                         f"got {m.mesh_damping!r}")
     p = np.zeros(kn.N_PARAM)
     cpy, cgy, cpz, cgz = m.bearing_damping()
     vals = {kn.P_MP: m.mass_pinion_kg, kn.P_MG: m.mass_wheel_kg, kn.P_IP: m.inertia_pinion_kg_m2,
@@ -56,7 +61,9 @@ def param_vector(m: GearPairModel, model: int = kn.MODEL_DIM) -> np.ndarray:
             kn.P_FMESH: m.mesh_hz, kn.P_TABINV: 1.0 / m.table_periods, kn.P_U0: 0.0,
             kn.P_EXTF: m.ext_hz, kn.P_MH: m.housing_mass_kg, kn.P_KMEAN: m.k_mean_n_m,
             kn.P_IMP: 1 / m.mass_pinion_kg, kn.P_IMG: 1 / m.mass_wheel_kg,
-            kn.P_IIP: 1 / m.inertia_pinion_kg_m2, kn.P_IIG: 1 / m.inertia_wheel_kg_m2}
+            kn.P_IIP: 1 / m.inertia_pinion_kg_m2, kn.P_IIG: 1 / m.inertia_wheel_kg_m2,
+            kn.P_DMODE: (kn.DAMPING_PAPER, kn.DAMPING_IN_CONTACT)[
+                MESH_DAMPING_FORMS.index(m.mesh_damping)]}
     for i, v in vals.items():
         p[i] = v
     if model == kn.MODEL_NONDIM:

@@ -114,6 +114,11 @@ class Supports:
         _nonneg(self, "bearing_damping_ratio", "mesh_damping_ratio")
 
 
+# Mesh damping across the backlash gap: "paper" keeps c_m * v_n at every deflection (Eq. 3);
+# "in_contact" applies it only while the teeth touch (see simulator.kernel).
+MESH_DAMPING_FORMS = ("paper", "in_contact")
+
+
 @dataclass(frozen=True)
 class Mesh:
     """Backlash and static transmission error of the mesh (not in the paper)."""
@@ -123,10 +128,13 @@ class Mesh:
     static_te_mesh_harmonic_2_um: float = 1.2
     static_te_harmonic_2_phase_rad: float = DEFAULT_TE_HARMONIC_2_PHASE_RAD
     wear_adds_to_half_backlash: bool = True
+    damping: str = "paper"  # form of the mesh damping force, one of MESH_DAMPING_FORMS
 
     def __post_init__(self) -> None:
         _nonneg(self, "half_backlash_um", "static_te_mesh_harmonic_1_um",
                 "static_te_mesh_harmonic_2_um")
+        _check(self.damping in MESH_DAMPING_FORMS, "mesh.damping",
+               f"must be one of {MESH_DAMPING_FORMS}, got {self.damping!r}")
         _check(math.isfinite(self.static_te_harmonic_2_phase_rad),
                "static_te_harmonic_2_phase_rad", "must be finite")
 

@@ -10,9 +10,10 @@ from simulator import integrators as ig
 from tests.simulator import synthetic as syn
 
 
+@pytest.mark.parametrize("damping", ["paper", "in_contact"])
 @pytest.mark.parametrize("clearance", [40e-6, 0.0])
-def test_dimensional_and_dimensionless_forms_agree(clearance):
-    m = syn.model(pinion_hz=60.0, half_clearance_m=clearance)
+def test_dimensional_and_dimensionless_forms_agree(clearance, damping):
+    m = syn.model(pinion_hz=60.0, half_clearance_m=clearance, mesh_damping=damping)
     p_nd = kernel_params.param_vector(m, kernel.MODEL_NONDIM)
     wn = p_nd[kernel.D_WN]
     bs = kernel_params.length_scale(m)

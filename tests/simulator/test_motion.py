@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 from simulator import dynamics, excitation, motion, sweeps
-from simulator.params import load_gearbox, reference_gearbox
+from simulator.params import reference_gearbox
 from tests.simulator import synthetic as syn
 
 
@@ -83,7 +81,10 @@ def test_quasi_periodic_when_no_period_and_no_positive_exponent():
     assert cls == "chaotic"
 
 
-PAPER_FIT = Path(motion.__file__).with_name("data") / "paper_fit_gearbox.toml"
+# the paper-fit values of bench/paper_comparison.py's first search (the file it writes may
+# change when the search is rerun; this orbit is pinned to these values)
+FIT_66 = {"supports.mesh_damping_ratio": 0.0597, "mesh.half_backlash_um": 25.94,
+          "mesh.static_te_mesh_harmonic_1_um": 1.0, "mesh.static_te_mesh_harmonic_2_um": 0.3}
 
 
 @pytest.mark.parametrize("shape", ["uniform", "archard"])
@@ -96,10 +97,10 @@ def test_period_scales_do_not_depend_on_the_wear_depth(shape):
 
 
 def test_wear_does_not_turn_an_unchanged_period_2_orbit_into_period_1():
-    # paper-fit gearbox, 66.5 Hz: a period-2 orbit whose two section points lie 67 nm apart
+    # paper-fit values, 66.5 Hz: a period-2 orbit whose two section points lie 67 nm apart
     # at every uniform wear depth up to 0.35 mm; with the worn clearance b + h as the unit the
     # classifier called it period-1 from h = 0.05 mm on
-    gb = load_gearbox(PAPER_FIT)
+    gb = reference_gearbox().replace(**FIT_66)
     r = sweeps.bifurcation(gb, over="wear_mm", values=[0.0, 0.1, 0.3], rpm=60 * 66.5,
                            torque_nm=109.0, periods=120, workers=1)
     assert r.motion == ["period-2"] * 3
