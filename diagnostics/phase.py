@@ -8,7 +8,7 @@ a scattered cloud chaotic. A housing accelerometer measures acceleration, so the
 (:func:`diagnostics.tsa.track_angle`).
 
 A measured section also holds sensor noise, which the paper's noise-free sections do not. Two
-steps keep it from reading as chaos (issue 4):
+steps keep it from reading as chaos:
 
 1. the section is taken from the band where the gear dynamics live, :data:`DYNAMICS_BAND`
    (a band-limited copy of a period-n signal is still period-n, so the class is unchanged,

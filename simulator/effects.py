@@ -44,6 +44,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from simulator import dynamics, excitation, geometry
+from simulator.excitation import spline_table, table_values
+
 EFFECT_NAMES = ("eccentricity", "transfer_path_resonance", "bearing_defect", "speed_fluctuation",
                 "tooth_friction", "wear_profile", "local_tooth_defect")
 
@@ -130,8 +133,6 @@ def _table_span(gb, effects) -> int:
 
 def excitation_tables(gb, m, effects, geo) -> tuple[np.ndarray, np.ndarray, int]:
     """Stiffness (N/m) and TE (m) at ``POINTS_PER_MESH`` knots per mesh over the span."""
-    from simulator.excitation import table_values
-
     span = _table_span(gb, effects)
     n = span * (256 if span == 1 else POINTS_PER_MESH)
     u = np.arange(n) * span / n
@@ -259,9 +260,6 @@ class EffectRun:
 def build_model(gb, *, rpm: float, torque_nm: float, wear_mm: float = 0.0, effects=None,
                 seconds: float = 1.0):
     """The kernel model (:class:`simulator.excitation.GearPairModel`) with table/force effects."""
-    from simulator import dynamics, excitation, geometry
-    from simulator.excitation import spline_table
-
     eff = check_effects(gb.effects if effects is None else effects)
     gb0 = gb.replace(effects={})
     extra_wear = 0.0
@@ -290,8 +288,6 @@ def simulate_raw(gb, *, rpm: float, torque_nm: float, wear_mm: float = 0.0, seco
     Returns ``(accel, model)``: ndarray, shape (round((seconds + RAW_MARGIN_S) fs),), m/s^2,
     and the :class:`~simulator.excitation.GearPairModel` that made it.
     """
-    from simulator import dynamics
-
     if not (math.isfinite(seconds) and seconds > 0):
         raise ValueError(f"`seconds` must be a positive finite number, got {seconds!r}")
     fs = float(gb.measurement.sampling_rate_hz if fs_hz is None else fs_hz)

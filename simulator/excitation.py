@@ -1,13 +1,13 @@
 """Numeric inputs of the equations of motion, built from a gearbox, a wear depth and a load.
 
 This is the one module of the dynamics that calls the stiffness side of the simulator
-(geometry, bodies, mesh stiffness, backlash clearance, mesh damping, transmission error;
-issue 2). Everything downstream (kernel, integrators, sweeps) sees only the plain numbers and
-tables of :class:`GearPairModel`, so synthetic tables can drive the same code in tests.
+(geometry, bodies, mesh stiffness, backlash clearance, mesh damping, transmission error).
+Everything downstream (kernel, integrators, sweeps) sees only the plain numbers and tables of
+:class:`GearPairModel`, so synthetic tables can drive the same code in tests.
 
 Tables are periodic over ``table_periods`` mesh periods. One mesh period is the default; a
-once-per-revolution or per-tooth effect (issue 6) uses ``table_periods = z_p`` (a full pinion
-revolution) and the same kernel.
+once-per-revolution or per-tooth effect (:mod:`simulator.effects`) uses
+``table_periods = z_p`` (a full pinion revolution) and the same kernel.
 """
 
 from __future__ import annotations
@@ -17,6 +17,8 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy.interpolate import CubicSpline
+
+from simulator import bodies, damping, geometry, stiffness, transmission_error, wear
 
 
 def spline_table(k_n_m: np.ndarray, e_m: np.ndarray, periods: int = 1) -> np.ndarray:
@@ -132,19 +134,16 @@ def build(gb, *, wear_mm: float = 0.0, rpm: float, torque_nm: float,
     transmission error (Eq. 15), normal half-clearance widened by the wear (Eq. 22-24); with
     ``gb.wear.shape = "archard"`` the wear is the Archard profile of
     :func:`simulator.wear.worn_mesh` (load-dependent TE and clearance), mesh
-    damping (Eq. 19) from the mean stiffness, masses and inertias, all from issue 2's modules.
+    damping (Eq. 19) from the mean stiffness, masses and inertias, from the stiffness-side modules.
     The tooth normal is taken at the base helix angle beta_b (``helix_angle_rad`` of the
     result); k, e and c_m are converted from the transverse line of action to the normal.
     """
-    from simulator import backlash, bodies, damping, geometry, stiffness, transmission_error, wear
-
     if not (math.isfinite(rpm) and rpm > 0):
         raise ValueError(f"`rpm` must be a positive finite number, got {rpm!r}")
     if not (math.isfinite(torque_nm) and torque_nm >= 0):
         raise ValueError(f"`torque_nm` must be a non-negative finite number, got {torque_nm!r}")
     if not (math.isfinite(wear_mm) and wear_mm >= 0):
         raise ValueError(f"`wear_mm` must be a non-negative finite number, got {wear_mm!r}")
-    del backlash  # the kernel applies the dead zone; imported to fail early if absent
     geo = geometry.GearGeometry.from_gearbox(gb)
     bp = bodies.body_properties(gb)
     worn = wear.worn_mesh(gb, wear_mm, torque_nm, points)  # uniform or Archard ([wear] shape)
@@ -159,8 +158,8 @@ def build(gb, *, wear_mm: float = 0.0, rpm: float, torque_nm: float,
         grid = np.arange(n) / n
         k = np.interp(grid, phase, k, period=1.0)
         e = np.interp(grid, phase, e, period=1.0)
-    # issue 2 refers k_m, e and c_m (Eq. 19) to the transverse line of action; the kernel's
-    # mesh spring acts on the normal deflection, inclined at the base helix angle beta_b in
+    # the stiffness side refers k_m, e and c_m (Eq. 19) to the transverse line of action; the
+    # kernel's mesh spring acts on the normal deflection, inclined at the base helix angle beta_b in
     # the plane of action: k_n = k_t / cos^2(beta_b), e_n = e_t cos(beta_b),
     # c_n = c_t / cos^2(beta_b), so the torsional coordinate R_p theta_p - R_g theta_g still
     # sees k_t, c_t and e_t exactly.

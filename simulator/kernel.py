@@ -111,7 +111,7 @@ def table_eval(tab, p, u):
 def mesh_cycles(model, t, p):
     """Mesh cycles elapsed at time ``t`` and their rate (cycles per unit time of the model).
 
-    The pinion angle is nominal here (constant speed); a speed fluctuation (issue 6) modulates
+    The pinion angle is nominal here (constant speed); a speed fluctuation modulates
     it in this one place.
     """
     if model == MODEL_DIM:

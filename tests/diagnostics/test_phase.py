@@ -1,4 +1,4 @@
-"""Motion class of measured signals with sensor noise (issue 4): Poincaré section of the
+"""Motion class of measured signals with sensor noise: Poincaré section of the
 band-limited signal, white-noise floor from the spectrum above the dynamics, noise-aware tests.
 
 The noisy recordings go through :func:`diagnostics.diagnose.diagnose`, the entry the CLI, API
