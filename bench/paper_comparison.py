@@ -26,7 +26,16 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from simulator import dynamics, excitation, motion, sweeps  # noqa: E402
-from simulator.params import REFERENCE_GEARBOX_PATH, load_gearbox, reference_gearbox  # noqa: E402
+from simulator.params import REFERENCE_GEARBOX_PATH, load_gearbox  # noqa: E402
+from simulator.params import reference_gearbox as _product_gearbox  # noqa: E402
+
+# The paper's model: uniform wear (Eq. 20-24), whatever the product's default `[wear] shape`.
+PAPER_WEAR = {"wear.shape": "uniform"}
+
+
+def reference_gearbox():  # noqa: ANN201
+    """The reference gearbox in the paper's uniform-wear mode."""
+    return _product_gearbox().replace(**PAPER_WEAR)
 
 OUT_MD = ROOT / "docs" / "paper-comparison.md"
 OUT_TOML = ROOT / "simulator" / "data" / "paper_fit_gearbox.toml"
@@ -183,7 +192,7 @@ def write_toml(p):
             f"# The Section-3 load the search found is an operating point, not a gearbox value:\n"
             f"# simulate it with --torque-nm {p['torque_nm']:.0f}.\n")
     OUT_TOML.write_text(head + text)
-    return load_gearbox(OUT_TOML)
+    return load_gearbox(OUT_TOML).replace(**PAPER_WEAR)
 
 
 def part_a(gb, torque, workers, tag):

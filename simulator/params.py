@@ -138,13 +138,14 @@ WEAR_SHAPES = ("uniform", "archard")
 class Wear:
     """How a wear depth h (mm) is distributed over the flank (not in the paper's Table 1).
 
-    ``shape = "uniform"`` (default): the seed's uniform wear (Section 2.6, Eq. 20-24).
-    ``shape = "archard"``: Archard sliding wear, zero at the pitch point and growing linearly
-    with the distance from it along the path of contact; h is the maximum profile depth (at
-    the end of the path farthest from the pitch point). See :mod:`simulator.wear`.
+    ``shape = "archard"`` (the product default, also for a gearbox file without ``[wear]``
+    such as the seed's reference gearbox): Archard sliding wear from the mesh's load sharing
+    (Eq. 15), Hertz pressure and sliding, zero at the pitch point; h is the maximum depth on
+    the pinion flank. ``shape = "uniform"``: the seed's uniform wear (Section 2.6, Eq.
+    20-24), the paper-reproduction mode. See :mod:`simulator.wear`.
     """
 
-    shape: str = "uniform"
+    shape: str = "archard"
 
     def __post_init__(self) -> None:
         _check(self.shape in WEAR_SHAPES, "wear.shape",

@@ -17,7 +17,8 @@ from tests.conftest import REPO
 
 @pytest.fixture(scope="module")
 def gb():
-    return reference_gearbox()
+    """The paper's uniform-wear mode (Eq. 20-24: stiffness of depth h, clearance b + h)."""
+    return reference_gearbox().replace(**{"wear.shape": "uniform"})
 
 
 def test_spline_table_reproduces_its_samples_and_is_periodic():
@@ -100,7 +101,7 @@ def test_paper_fit_gearbox_differs_from_the_reference_only_in_the_searched_value
     from simulator.params import load_gearbox
 
     fit = load_gearbox(REPO / "simulator" / "data" / "paper_fit_gearbox.toml")
-    d_ref, d_fit = gb.to_dict(), fit.to_dict()
+    d_ref, d_fit = reference_gearbox().to_dict(), fit.to_dict()  # both files: default shape
     changed = {(sec, k) for sec in d_ref if isinstance(d_ref[sec], dict)
                for k in d_ref[sec] if d_ref[sec][k] != d_fit[sec][k]}
     assert changed <= {("supports", "mesh_damping_ratio"), ("mesh", "half_backlash_um"),

@@ -61,7 +61,8 @@ def test_bifurcation_rejects_bad_arguments():
 def test_wear_sweep_on_the_reference_gearbox():
     from simulator.params import reference_gearbox
 
-    r = sweeps.bifurcation(reference_gearbox(), over="wear_mm", values=[0.0, 0.3], rpm=3000.0,
+    uniform = reference_gearbox().replace(**{"wear.shape": "uniform"})  # the paper's wear
+    r = sweeps.bifurcation(uniform, over="wear_mm", values=[0.0, 0.3], rpm=3000.0,
                            torque_nm=2000.0, periods=20, workers=1)
     assert r.over == "wear_mm" and r.poincare.shape == (2, 20)
     # a heavy load keeps the teeth in contact: period-1, and the clearance b + h never matters

@@ -21,16 +21,19 @@ from simulator.params import Wear, gearbox_from_dict, reference_gearbox
 
 @pytest.fixture(scope="module")
 def gb():
-    return reference_gearbox()
+    """The paper's uniform-wear mode."""
+    return reference_gearbox().replace(**{"wear.shape": "uniform"})
 
 
 @pytest.fixture(scope="module")
-def arch(gb):
-    return gb.replace(**{"wear.shape": "archard"})
+def arch():
+    return reference_gearbox()
 
 
 def test_shape_setting_validates_defaults_and_enters_the_hash(gb, arch):
-    assert gb.wear.shape == "uniform"  # the paper's model stays the default
+    # the product default: the reference gearbox file has no [wear] section
+    assert reference_gearbox().wear.shape == "archard" == Wear().shape
+    assert gb.wear.shape == "uniform"
     with pytest.raises(ValueError, match="`wear.shape`"):
         Wear(shape="pitting")
     d = gb.to_dict()
@@ -50,15 +53,60 @@ def test_uniform_worn_mesh_is_the_papers(gb):
     assert np.all(w.te_m == 0.0)
 
 
-def test_archard_gap_is_zero_at_the_pitch_point_and_h_at_the_far_end(arch):
-    a, e, s_p = wear._path(arch)
-    f_pitch = (s_p - a) / (e - a)
-    g = wear.archard_gap_m(arch, 0.3, np.array([0.0, f_pitch, 1.0]))
-    assert g[1] == pytest.approx(0.0, abs=1e-12)
-    assert max(g[0], g[2]) == pytest.approx(0.3e-3)
-    f = np.linspace(0, 1, 20001)
-    assert wear.archard_mean_depth_mm(arch, 0.3) == pytest.approx(
-        1e3 * wear.archard_gap_m(arch, 0.3, f).mean(), rel=1e-3)
+def _at(p, frac):
+    return int(np.argmin(np.abs(p.frac - frac)))
+
+
+def test_archard_depth_is_zero_at_the_pitch_point_and_largest_at_the_pinion_root(arch):
+    p = wear.archard_wear(arch, torque_nm=3000.0, wear_coefficient_m2_n=1e-17,
+                          pinion_cycles=1e6)
+    i_p = _at(p, wear.pitch_fraction(arch))
+    assert p.frac[i_p] == pytest.approx(wear.pitch_fraction(arch), abs=1e-12)
+    assert p.slide_pinion[i_p] == pytest.approx(0.0, abs=1e-9)
+    assert p.pinion_depth_m[i_p] == pytest.approx(0.0, abs=1e-15)
+    assert p.wheel_depth_m[i_p] == pytest.approx(0.0, abs=1e-15)
+    # specific sliding: pinion largest at its root (path start), wheel at its root (end)
+    assert int(np.argmax(p.slide_pinion)) == 0 and int(np.argmax(p.slide_wheel)) == p.frac.size - 1
+    assert int(np.argmax(p.pinion_depth_m)) == 0
+    # asymmetric: the pinion's dedendum (approach) wears more than its addendum (recess),
+    # and the pinion (z2/z1 more passes) more than the wheel
+    assert p.pinion_depth_m[0] > 1.5 * p.pinion_depth_m[-1]
+    assert p.pinion_depth_m.max() > 1.5 * p.wheel_depth_m.max()
+    # wheel/pinion depth at one contact point = rho_1 / rho_2 (kinematics, same load)
+    j = _at(p, 0.2)
+    rho1 = p.roll_m[j]
+    rho2 = rho1 / (p.wheel_depth_m[j] / p.pinion_depth_m[j])
+    lp = wear.mesh_model(arch).geometry.line_of_action_length_m
+    assert rho1 + rho2 == pytest.approx(lp, rel=1e-9)
+    # Hertz: p_mean * 2a = w, so the depth per pass is k w slide; p0 of the order of 1 GPa
+    assert 3e8 < p.pressure_pa.max() < 3e9
+
+
+def test_archard_depth_is_linear_in_k_and_cycles_and_depends_on_their_product(arch):
+    kw = {"torque_nm": 1500.0}
+    base = wear.archard_wear(arch, wear_coefficient_m2_n=1e-17, pinion_cycles=1e6, **kw)
+    twice_k = wear.archard_wear(arch, wear_coefficient_m2_n=2e-17, pinion_cycles=1e6, **kw)
+    twice_n = wear.archard_wear(arch, wear_coefficient_m2_n=1e-17, pinion_cycles=2e6, **kw)
+    np.testing.assert_allclose(twice_k.pinion_depth_m, 2 * base.pinion_depth_m, rtol=1e-12)
+    np.testing.assert_allclose(twice_n.wheel_depth_m, 2 * base.wheel_depth_m, rtol=1e-12)
+    # with the load sharing updated on the worn gaps only k N matters, and it is no
+    # longer linear once the depth exceeds the elastic approach (wear runs in)
+    fb1 = wear.archard_wear(arch, wear_coefficient_m2_n=2e-17, pinion_cycles=4e8, steps=20, **kw)
+    fb2 = wear.archard_wear(arch, wear_coefficient_m2_n=4e-17, pinion_cycles=2e8, steps=20, **kw)
+    np.testing.assert_allclose(fb1.pinion_depth_m, fb2.pinion_depth_m, rtol=1e-9)
+    lin = wear.archard_wear(arch, wear_coefficient_m2_n=2e-17, pinion_cycles=4e8, **kw)
+    assert fb1.pinion_depth_m.max() < 0.9 * lin.pinion_depth_m.max()
+
+
+def test_archard_profile_is_scaled_to_the_pinion_maximum(arch):
+    for h in (0.05, 0.2, 0.4):
+        p = wear.archard_profile(arch, h)
+        assert p.pinion_depth_m.max() == pytest.approx(h * 1e-3, rel=1e-6)
+        assert p.torque_nm == wear.design_torque_nm(arch) == 3000.0
+        assert p.pinion_depth_m[_at(p, wear.pitch_fraction(arch))] == pytest.approx(0, abs=1e-15)
+    a, b = wear.archard_profile(arch, 0.1), wear.archard_profile(arch, 0.3)
+    assert b.wear_coefficient_cycles_m2_n > 3 * a.wear_coefficient_cycles_m2_n  # runs in
+    assert np.all(b.pinion_depth_m >= a.pinion_depth_m - 1e-12)  # wear never un-wears
 
 
 def test_archard_te_grows_with_depth_and_load(arch):
@@ -69,7 +117,9 @@ def test_archard_te_grows_with_depth_and_load(arch):
         assert abs(m.te_m.mean()) < 1e-12  # the mean goes to the clearance
         assert m.half_clearance_m > 40e-6
     assert p2p[(0.4, 100.0)] > p2p[(0.1, 100.0)] > 1e-6  # more than the 4 um static TE's scale
-    assert p2p[(0.4, 3000.0)] > p2p[(0.4, 100.0)]  # more contact lines loaded: more TE
+    # worn in at the design load (3000 N m) the flanks conform there: less TE than at light
+    # load, where the unworn pitch band carries the mesh alone
+    assert p2p[(0.4, 3000.0)] < p2p[(0.4, 100.0)]
     assert np.all(wear.worn_mesh(arch, 0.0, 500.0).te_m == 0.0)
 
 
@@ -90,4 +140,4 @@ def test_uniform_wear_only_shifts_the_mesh_archard_changes_the_signal(gb, arch):
         return math.sqrt(float(np.mean(np.square(r.accel_m_s2))))
 
     assert abs(rms(ru) / rms(r0) - 1) < 0.03
-    assert rms(ra) / rms(r0) > 1.5
+    assert rms(ra) / rms(r0) > 1.15  # 0.2 mm of Archard wear: about +28 % at 3000 N m
