@@ -1,8 +1,11 @@
 """The ``diagnose --json`` object of shared/docs/interfaces.md for one recording.
 
-The wear match is delegated to an optional ``matcher`` (the reference-library issue fills it
-in); without one, ``wear_mm`` and ``wear_interval_mm`` are None and ``condition`` is
-``"unknown"``.
+The wear match is delegated to an optional ``matcher`` (the grid library's,
+:class:`diagnostics.matching.LibraryMatcher`) and refined by an optional ``refiner``
+(signatures simulated at the recording's operating point, :class:`diagnostics.refine.Refiner`);
+without either, ``wear_mm`` and ``wear_interval_mm`` are None and ``condition`` is
+``"unknown"``. ``estimate`` says which answered (``"grid"`` or ``"local"``), ``wear_shape``
+the gearbox's ``[wear] shape``.
 """
 
 from __future__ import annotations
@@ -34,7 +37,8 @@ def _number(name: str, v: Any) -> float | None:
 
 def diagnose(recording: Recording, *, rpm: float | None = None, torque_nm: float | None = None,
              gearbox: Gearbox | None = None, teeth_pinion: int | None = None,
-             teeth_wheel: int | None = None, matcher: Matcher | None = None) -> dict[str, Any]:
+             teeth_wheel: int | None = None, matcher: Matcher | None = None,
+             refiner: Matcher | None = None) -> dict[str, Any]:
     """Features and (when a matcher is given) the wear state of one recording.
 
     Parameters
@@ -50,7 +54,11 @@ def diagnose(recording: Recording, *, rpm: float | None = None, torque_nm: float
     teeth_pinion, teeth_wheel : int, optional
         Override the gearbox tooth counts. ``teeth_wheel=0`` means unknown.
     matcher : callable, optional
-        ``matcher(features, operating_point) -> {"wear_mm", "wear_interval_mm", "condition"}``.
+        ``matcher(features, operating_point) -> {"wear_mm", "wear_interval_mm", "condition"}``:
+        the grid estimate.
+    refiner : callable, optional
+        The same call against signatures at the recording's operating point; when given its
+        answer replaces the grid estimate (kept under ``grid_estimate``).
     """
     gb = gearbox or reference_gearbox()
     meta = recording.meta or {}
@@ -68,13 +76,28 @@ def diagnose(recording: Recording, *, rpm: float | None = None, torque_nm: float
     op = {"rpm": fs.refined_pinion_hz * 60.0, "rpm_declared": rpm_v, "torque_nm": torque,
           "pinion_hz": fs.refined_pinion_hz, "mesh_hz": fs.mesh_hz}
     match: dict[str, Any] = {"wear_mm": None, "wear_interval_mm": None, "condition": "unknown"}
+    estimate = None
+    grid: dict[str, Any] | None = None
     if matcher is not None:
         match |= matcher(fs, op)
+        estimate = "grid"
+    if refiner is not None:
+        if estimate == "grid":
+            grid = {k: match.get(k) for k in ("wear_mm", "wear_interval_mm", "condition")}
+        match |= refiner(fs, op)
+        estimate = "local"
     if match["condition"] not in CONDITIONS:
         raise ValueError(f"`matcher` returned unknown condition {match['condition']!r}")
+    extra: dict[str, Any] = {}
+    if grid is not None:
+        extra["grid_estimate"] = grid
+    for k in ("advice", "local_signatures"):
+        if match.get(k) is not None:
+            extra[k] = match[k]
     return {
         "wear_mm": match["wear_mm"], "wear_interval_mm": match["wear_interval_mm"],
-        "condition": match["condition"], "motion": fs.motion, "mesh_hz": fs.mesh_hz,
+        "condition": match["condition"], "estimate": estimate, "wear_shape": gb.wear.shape,
+        **extra, "motion": fs.motion, "mesh_hz": fs.mesh_hz,
         "features": fs.features_block(), "model_version": gb.model_hash(),
         "rpm": op["rpm"], "rpm_declared": rpm_v, "torque_nm": torque,
         "teeth_pinion": z1, "teeth_wheel": z2, "fs_hz": recording.fs_hz,

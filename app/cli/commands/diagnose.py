@@ -23,20 +23,28 @@ def register(app: typer.Typer) -> None:
                                         help="wheel teeth Z2 (0 = unknown)"),
         asset: str = typer.Option(None, "--asset", help="asset id (overrides the sidecar)"),
         as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
+        refine: bool = typer.Option(True, "--refine/--no-refine",
+                                    help="refine the wear estimate with signatures simulated "
+                                         "at the recording's operating point (a few seconds)"),
     ) -> None:
         """Features + matched wear state for one recording."""
         from diagnostics.diagnose import diagnose as run
         from diagnostics.io import read_recording
+        from diagnostics.refine import Refiner
 
         rec = read_recording(file, fs_hz=fs, channel=channel, units=units)
         if asset is not None:
             rec.meta["asset"] = asset
-        matcher, evidence = _wear_matcher(asset or rec.meta.get("asset"))
+        matcher, evidence, gearbox, library = _wear_matcher(asset or rec.meta.get("asset"))
+        refiner = None
+        if refine:
+            # signatures at the recording's own speed and torque; works without a grid library
+            refiner = _keep_evidence(Refiner.for_library(gearbox, library), evidence)
         out = run(rec, rpm=rpm, torque_nm=torque_nm, teeth_pinion=teeth_pinion,
-                  teeth_wheel=teeth_wheel, matcher=matcher)
+                  teeth_wheel=teeth_wheel, gearbox=gearbox, matcher=matcher, refiner=refiner)
         if evidence:
             out["match"] = evidence[-1]
-        elif matcher is None:
+        if matcher is None and refiner is None:
             out["warnings"].append("reference library not built (`gearwatch library build`):"
                                    " wear not estimated")
         for w in out["warnings"]:
@@ -55,11 +63,15 @@ def register(app: typer.Typer) -> None:
 
 def _wear_matcher(asset: str | None):  # noqa: ANN202
     """The stored library's matcher (issue 5) for the asset's model (the reference gearbox
-    when the asset is unknown), wrapped to keep its evidence; (None, []) when not built."""
+    when the asset is unknown), wrapped to keep its evidence, with the gearbox and the grid
+    library: ``(matcher, evidence, gearbox, library)``; matcher and library None when not
+    built."""
     from app.core.config import get_settings
     from app.services import library_store as store
+    from simulator.params import reference_gearbox
 
     settings = get_settings()
+    gearbox = reference_gearbox()
     try:
         try:
             gearbox = store.gearbox_of_asset(settings=settings, asset=asset)
@@ -68,13 +80,23 @@ def _wear_matcher(asset: str | None):  # noqa: ANN202
         hook = store.diagnosis_matcher(settings=settings, gearbox=gearbox)
     except Exception:  # noqa: BLE001 - no database yet: diagnose without a library
         hook = None
-    if hook is None:
-        return None, []
     evidence: list = []
+    if hook is None:
+        return None, evidence, gearbox, None
+    return _keep_evidence(hook, evidence), evidence, gearbox, hook.matcher.library
+
+
+def _keep_evidence(hook, evidence: list):  # noqa: ANN001, ANN202
+    """``hook`` with its evidence (everything but the three answer keys) appended to
+    ``evidence``."""
 
     def matcher(features, operating_point):  # noqa: ANN001, ANN202
-        res = hook(features, operating_point)
-        evidence.append(res.pop("match", {}))
+        res = dict(hook(features, operating_point))
+        ev = res.pop("match", None)
+        if ev is None:  # a bare matcher's answer: the evidence is the rest
+            ev = {k: v for k, v in res.items()
+                  if k not in ("wear_mm", "wear_interval_mm", "condition", "advice")}
+        evidence.append(ev)
         return res
 
-    return matcher, evidence
+    return matcher

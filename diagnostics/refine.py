@@ -1,0 +1,208 @@
+"""Signatures at the recording's operating point: the local refinement of a wear estimate.
+
+The grid library (:mod:`diagnostics.library`) interpolates its signatures in speed and torque
+to a recording's operating point; the response of the gear model changes regime inside a grid
+cell (period-1, period-n, chaos), so that interpolation costs most of the precision wear could
+give (docs/wear-observability.md). The refinement simulates the library's wear axis *at* the
+recording's refined speed and torque - same :class:`~diagnostics.library.SignatureSettings`
+(duration, realisations, perturbations, sensor noise), same worker
+(:func:`~diagnostics.library.compute_signature`), same matcher
+(:class:`~diagnostics.matching.LibraryMatcher`, its temperature calibrated on the local
+signatures' own held-out wear levels) - and matches the recording against them.
+
+Unknown torque is marginalised as the grid matcher does it: the local signatures are simulated
+at the refined speed and every torque level of the default grid, and the likelihood is
+averaged over log torque between them.
+
+Local signatures are cached in process by library key and operating point: a recording within
+:data:`SPEED_TOLERANCE` of the speed and :data:`TORQUE_TOLERANCE` of the torque of a cached
+point reuses it (with its calibrated matcher).
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from collections import OrderedDict
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from diagnostics.executor import Executor, SerialExecutor
+from diagnostics.library import (
+    Library,
+    LibraryGrid,
+    SignatureSettings,
+    build_library,
+    default_grid,
+    library_key,
+)
+from diagnostics.matching import (
+    ConditionThresholds,
+    LibraryMatcher,
+    MatchSettings,
+    OperatingPoint,
+)
+from simulator.params import Gearbox
+
+# A cached local point is reused within these relative distances of speed and torque (the
+# refined speed is known to far better than 0.5 %; torque from a drive's current to ~2 %).
+SPEED_TOLERANCE = 0.005
+TORQUE_TOLERANCE = 0.02
+
+
+@dataclass
+class _Entry:
+    shaft_hz: float
+    torque_nm: float | None
+    library: Library
+    matcher: LibraryMatcher
+    simulated_s: float
+
+
+class LocalSignatureCache:
+    """In-process cache of local signatures (and their calibrated matchers), by library key
+    and operating point; least recently used entries are dropped beyond ``max_entries``."""
+
+    def __init__(self, max_entries: int = 128) -> None:
+        if not isinstance(max_entries, int) or max_entries < 1:
+            raise ValueError(f"`max_entries` must be a positive integer, got {max_entries!r}")
+        self.max_entries = max_entries
+        self._entries: OrderedDict[tuple, _Entry] = OrderedDict()
+        self._lock = threading.Lock()
+
+    def __len__(self) -> int:
+        return len(self._entries)
+
+    def get(self, key: str, shaft_hz: float, torque_nm: float | None) -> _Entry | None:
+        """The cached entry of ``key`` whose operating point is within the tolerances."""
+        with self._lock:
+            for k, e in self._entries.items():
+                if k[0] != key or (e.torque_nm is None) != (torque_nm is None):
+                    continue
+                if abs(e.shaft_hz - shaft_hz) > SPEED_TOLERANCE * shaft_hz:
+                    continue
+                if torque_nm is not None and e.torque_nm is not None \
+                        and abs(e.torque_nm - torque_nm) > TORQUE_TOLERANCE * torque_nm:
+                    continue
+                self._entries.move_to_end(k)
+                return e
+        return None
+
+    def put(self, key: str, entry: _Entry) -> None:
+        with self._lock:
+            self._entries[(key, entry.shaft_hz, entry.torque_nm)] = entry
+            while len(self._entries) > self.max_entries:
+                self._entries.popitem(last=False)
+
+    def clear(self) -> None:
+        with self._lock:
+            self._entries.clear()
+
+
+LOCAL_CACHE = LocalSignatureCache()
+
+
+class Refiner:
+    """``refiner(features, operating_point)``: the wear match against signatures simulated at
+    the recording's operating point (the ``refiner=`` hook of
+    :func:`diagnostics.diagnose.diagnose`).
+
+    Parameters
+    ----------
+    gearbox : Gearbox
+        The asset's model (its ``[wear] shape`` included).
+    settings : SignatureSettings, optional
+        How a signature is simulated; pass the grid library's (``Library.meta["settings"]``)
+        so that local and grid signatures are alike. Default ``SignatureSettings()``.
+    wear_mm : sequence of float, optional
+        Wear axis; default that of :func:`~diagnostics.library.default_grid`.
+    torque_levels_nm : sequence of float, optional
+        Torques simulated when the recording's torque is unknown; default the default grid's.
+    match_settings, thresholds :
+        Of the :class:`~diagnostics.matching.LibraryMatcher`.
+    executor : Executor, optional
+        Where the local signatures are simulated; default in this process.
+    cache : LocalSignatureCache, optional
+        Default the module's :data:`LOCAL_CACHE`.
+    """
+
+    def __init__(self, gearbox: Gearbox, *, settings: SignatureSettings | None = None,
+                 wear_mm: Sequence[float] | None = None,
+                 torque_levels_nm: Sequence[float] | None = None,
+                 match_settings: MatchSettings | None = None,
+                 thresholds: ConditionThresholds | None = None,
+                 executor: Executor | None = None,
+                 cache: LocalSignatureCache | None = None) -> None:
+        if not isinstance(gearbox, Gearbox):
+            raise ValueError(f"`gearbox` must be a simulator.params.Gearbox, got "
+                             f"{type(gearbox).__name__}")
+        self.gearbox = gearbox
+        self.settings = settings or SignatureSettings()
+        grid = default_grid(gearbox)
+        self.wear_mm = tuple(float(w) for w in (wear_mm if wear_mm is not None
+                                                 else grid.wear_mm))
+        self.torque_levels_nm = tuple(float(t) for t in (torque_levels_nm
+                                                         if torque_levels_nm is not None
+                                                         else grid.torque_nm))
+        LibraryGrid(self.wear_mm, (1.0,), self.torque_levels_nm)  # validates both axes
+        self.match_settings = match_settings
+        self.thresholds = thresholds
+        self.executor = executor
+        self.cache = LOCAL_CACHE if cache is None else cache
+        self.key = f"{library_key(gearbox, self.settings)}|{self.wear_mm}|" \
+                   f"{self.torque_levels_nm}"
+
+    @classmethod
+    def for_library(cls, gearbox: Gearbox, library: Library | None, **kwargs: Any) -> Refiner:
+        """A refiner with the settings and wear axis of the grid ``library`` (when given)."""
+        if library is not None:
+            st = dict(library.meta.get("settings") or {})
+            if st:
+                kwargs.setdefault("settings", SignatureSettings(**st))
+            kwargs.setdefault("wear_mm", library.grid.wear_mm)
+            kwargs.setdefault("torque_levels_nm", library.grid.torque_nm)
+        return cls(gearbox, **kwargs)
+
+    def local(self, shaft_hz: float, torque_nm: float | None) -> tuple[_Entry, bool]:
+        """The local signatures (and matcher) at an operating point; ``(entry, cached)``."""
+        hit = self.cache.get(self.key, shaft_hz, torque_nm)
+        if hit is not None:
+            return hit, True
+        hz = round(float(shaft_hz), 4)
+        tq = None if torque_nm is None else round(float(torque_nm), 3)
+        torques = self.torque_levels_nm if tq is None else (tq,)
+        grid = LibraryGrid(self.wear_mm, (hz,), torques)
+        t0 = time.perf_counter()
+        lib = build_library(self.gearbox, grid, settings=self.settings,
+                            executor=self.executor or SerialExecutor())
+        m = LibraryMatcher(lib, settings=self.match_settings, thresholds=self.thresholds)
+        m.calibration()  # once, here: a cached point then costs one likelihood evaluation
+        entry = _Entry(hz, tq, lib, m, time.perf_counter() - t0)
+        self.cache.put(self.key, entry)
+        return entry, False
+
+    def __call__(self, features: Mapping[str, Any] | Any, operating_point: Any
+                 ) -> dict[str, Any]:
+        """Match ``features`` (a ``FeatureSet`` or its dict) at ``operating_point`` (mapping
+        with ``rpm``/``pinion_hz`` and ``torque_nm`` or None) against local signatures;
+        the matcher's answer plus ``estimate = "local"`` and ``local_signatures``."""
+        op = OperatingPoint.parse(operating_point)
+        t0 = time.perf_counter()
+        entry, cached = self.local(op.shaft_hz, op.torque_nm)
+        res = entry.matcher(features, {"pinion_hz": op.shaft_hz, "torque_nm": op.torque_nm})
+        res["estimate"] = "local"
+        res["local_signatures"] = {
+            "shaft_hz": entry.shaft_hz, "torque_nm": entry.torque_nm,
+            "torques_simulated_nm": list(entry.library.grid.torque_nm),
+            "wear_mm": list(entry.library.grid.wear_mm), "cached": cached,
+            "simulated_s": round(entry.simulated_s, 3),
+            "elapsed_s": round(time.perf_counter() - t0, 3)}
+        return res
+
+
+def interval_width(result: Mapping[str, Any]) -> float:
+    """Width of a match result's ``wear_interval_mm``, mm (NaN without an interval)."""
+    iv = result.get("wear_interval_mm")
+    return float(iv[1] - iv[0]) if iv else math.nan
