@@ -191,7 +191,9 @@ class Refiner:
         op = OperatingPoint.parse(operating_point)
         t0 = time.perf_counter()
         entry, cached = self.local(op.shaft_hz, op.torque_nm)
-        res = entry.matcher(features, {"pinion_hz": op.shaft_hz, "torque_nm": op.torque_nm})
+        # at the cached point itself (within the tolerances of the recording's)
+        res = entry.matcher(features, {"pinion_hz": entry.shaft_hz,
+                                       "torque_nm": entry.torque_nm})
         res["estimate"] = "local"
         res["local_signatures"] = {
             "shaft_hz": entry.shaft_hz, "torque_nm": entry.torque_nm,

@@ -57,14 +57,14 @@ def test_rpm_from_sidecar_and_missing_rpm_refused(rec_file):
 
 def test_cli_json_and_exit_2(rec_file, tmp_path, capsys):
     with pytest.raises(SystemExit) as e:
-        main(["diagnose", str(rec_file), "--rpm", "1500", "--json"])
+        main(["diagnose", str(rec_file), "--rpm", "1500", "--json", "--no-refine"])
     assert e.value.code == 0
     out = json.loads(capsys.readouterr().out)
     assert KEYS <= set(out) and out["teeth_pinion"] == 36
     bad = tmp_path / "bad.csv"
     bad.write_text("t,a\n0,1\n0.1,abc\n")
     with pytest.raises(SystemExit) as e:
-        main(["diagnose", str(bad), "--rpm", "1500", "--json"])
+        main(["diagnose", str(bad), "--rpm", "1500", "--json", "--no-refine"])
     assert e.value.code == 2
     err = capsys.readouterr()
     assert err.out == ""
@@ -75,7 +75,7 @@ def test_cli_json_and_exit_2(rec_file, tmp_path, capsys):
 def test_cli_teeth_override_and_unknown_wheel(rec_file, capsys):
     with pytest.raises(SystemExit) as e:
         main(["diagnose", str(rec_file), "--rpm", "1500", "--teeth-pinion", "36",
-              "--teeth-wheel", "0", "--json"])
+              "--teeth-wheel", "0", "--json", "--no-refine"])
     assert e.value.code == 0
     out = json.loads(capsys.readouterr().out)
     assert out["teeth_wheel"] is None

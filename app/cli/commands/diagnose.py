@@ -37,6 +37,12 @@ def register(app: typer.Typer) -> None:
             rec.meta["asset"] = asset
         matcher, evidence, gearbox, library = _wear_matcher(asset or rec.meta.get("asset"))
         refiner = None
+        gp = gearbox.gear_pair
+        if refine and ((teeth_pinion and teeth_pinion != gp.teeth_pinion)
+                       or (teeth_wheel is not None and teeth_wheel != gp.teeth_wheel)):
+            refine = False
+            rec.warnings.append("tooth counts differ from the gearbox model's: the estimate "
+                                "is not refined at the operating point (--no-refine)")
         if refine:
             # signatures at the recording's own speed and torque; works without a grid library
             refiner = _keep_evidence(Refiner.for_library(gearbox, library), evidence)

@@ -1,0 +1,102 @@
+"""Local refinement: signatures at the recording's operating point (diagnostics.refine)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from diagnostics.diagnose import diagnose
+from diagnostics.features import compute_features
+from diagnostics.io import Recording
+from diagnostics.library import SignatureSettings, add_sensor_noise
+from diagnostics.refine import SPEED_TOLERANCE, LocalSignatureCache, Refiner
+from simulator.dynamics import simulate
+from simulator.params import reference_gearbox
+
+# a small, short wear axis: the path, not the accuracy (bench/study_matching.py has that)
+SETTINGS = SignatureSettings(seconds=0.2, wheel_revolutions=21.0, realisations=2)
+WEAR = (0.0, 0.15, 0.3, 0.45)
+HZ, TQ = 80.0, 400.0
+
+
+@pytest.fixture(scope="module")
+def gb():
+    return reference_gearbox()
+
+
+@pytest.fixture(scope="module")
+def recording(gb):
+    res = simulate(gb, rpm=60 * HZ, torque_nm=TQ, wear_mm=0.3, seconds=0.7, seed=77)
+    x = add_sensor_noise(np.asarray(res.accel_m_s2), 20.0, np.random.default_rng(77))
+    return Recording(signal=x, fs_hz=res.fs_hz, channel="accel", meta={}, warnings=[])
+
+
+@pytest.fixture(scope="module")
+def refined(gb, recording):
+    cache = LocalSignatureCache()
+    ref = Refiner(gb, settings=SETTINGS, wear_mm=WEAR, torque_levels_nm=(300.0, 600.0),
+                  cache=cache)
+    out = diagnose(recording, rpm=60 * HZ, torque_nm=TQ, gearbox=gb, refiner=ref)
+    return ref, cache, out
+
+
+def test_refined_diagnosis_reports_a_local_estimate_covering_the_truth(refined):
+    _, cache, out = refined
+    assert out["estimate"] == "local" and out["wear_shape"] == "archard"
+    lo, hi = out["wear_interval_mm"]
+    assert lo <= 0.3 <= hi and hi - lo < 0.4  # narrower than the whole axis
+    assert abs(out["wear_mm"] - 0.3) <= 0.1
+    loc = out["local_signatures"]
+    assert loc["cached"] is False and loc["torques_simulated_nm"] == [TQ]
+    assert loc["shaft_hz"] == pytest.approx(out["rpm"] / 60, abs=1e-4)
+    assert len(cache) == 1
+    json.dumps(out, allow_nan=False)
+
+
+def test_a_nearby_point_reuses_the_cache_a_farther_one_does_not(refined, recording):
+    ref, cache, out = refined
+    fs = compute_features(recording.signal, recording.fs_hz, pinion_hz=HZ, teeth_pinion=36,
+                          teeth_wheel=90)
+    hz = out["local_signatures"]["shaft_hz"]
+    near = ref(fs, {"pinion_hz": hz * (1 + 0.8 * SPEED_TOLERANCE), "torque_nm": TQ * 1.015})
+    assert near["local_signatures"]["cached"] is True
+    assert near["wear_interval_mm"] == pytest.approx(out["wear_interval_mm"], abs=0.02)
+    assert cache.get(ref.key, hz * (1 + 2 * SPEED_TOLERANCE), TQ) is None
+    assert cache.get(ref.key, hz, TQ * 1.03) is None
+    assert cache.get(ref.key, hz, None) is None  # unknown torque is another entry
+
+
+def test_unknown_torque_is_marginalised_over_the_torque_levels(refined, recording, gb):
+    ref, _, known = refined
+    out = diagnose(recording, rpm=60 * HZ, torque_nm=None, gearbox=gb, refiner=ref)
+    assert out["estimate"] == "local"
+    assert out["local_signatures"]["torques_simulated_nm"] == [300.0, 600.0]
+    lo, hi = out["wear_interval_mm"]
+    assert lo <= 0.3 <= hi
+
+
+def test_grid_estimate_is_kept_when_a_refiner_answers(recording, gb):
+    def grid(features, op):
+        return {"wear_mm": 0.2, "wear_interval_mm": [0.0, 0.4], "condition": "unknown"}
+
+    def local(features, op):
+        return {"wear_mm": 0.31, "wear_interval_mm": [0.27, 0.35], "condition": "severe"}
+
+    out = diagnose(recording, rpm=60 * HZ, torque_nm=TQ, gearbox=gb, matcher=grid,
+                   refiner=local)
+    assert out["estimate"] == "local" and out["condition"] == "severe"
+    assert out["grid_estimate"] == {"wear_mm": 0.2, "wear_interval_mm": [0.0, 0.4],
+                                    "condition": "unknown"}
+    only = diagnose(recording, rpm=60 * HZ, torque_nm=TQ, gearbox=gb, matcher=grid)
+    assert only["estimate"] == "grid" and "grid_estimate" not in only
+    none = diagnose(recording, rpm=60 * HZ, torque_nm=TQ, gearbox=gb)
+    assert none["estimate"] is None
+
+
+def test_refiner_rejects_a_bad_axis(gb):
+    with pytest.raises(ValueError, match="`wear_mm`"):
+        Refiner(gb, wear_mm=(0.2, 0.1))
+    with pytest.raises(ValueError, match="`gearbox`"):
+        Refiner("reference")  # type: ignore[arg-type]
