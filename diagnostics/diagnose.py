@@ -16,6 +16,7 @@ from typing import Any
 
 from diagnostics.features import compute_features
 from diagnostics.io import Recording
+from diagnostics.observability import ObservabilityMap, advice
 from diagnostics.validate import RecordingError
 from simulator.params import Gearbox, reference_gearbox
 
@@ -38,7 +39,8 @@ def _number(name: str, v: Any) -> float | None:
 def diagnose(recording: Recording, *, rpm: float | None = None, torque_nm: float | None = None,
              gearbox: Gearbox | None = None, teeth_pinion: int | None = None,
              teeth_wheel: int | None = None, matcher: Matcher | None = None,
-             refiner: Matcher | None = None) -> dict[str, Any]:
+             refiner: Matcher | None = None,
+             observability_map: ObservabilityMap | None = None) -> dict[str, Any]:
     """Features and (when a matcher is given) the wear state of one recording.
 
     Parameters
@@ -59,6 +61,10 @@ def diagnose(recording: Recording, *, rpm: float | None = None, torque_nm: float
     refiner : callable, optional
         The same call against signatures at the recording's operating point; when given its
         answer replaces the grid estimate (kept under ``grid_estimate``).
+    observability_map : ObservabilityMap, optional
+        Of the gearbox's grid library (:func:`diagnostics.observability.interval_width_map`):
+        a diagnosis that comes out ``unknown`` then names the nearest operating point with a
+        narrow interval in its ``advice``.
     """
     gb = gearbox or reference_gearbox()
     meta = recording.meta or {}
@@ -88,6 +94,8 @@ def diagnose(recording: Recording, *, rpm: float | None = None, torque_nm: float
         estimate = "local"
     if match["condition"] not in CONDITIONS:
         raise ValueError(f"`matcher` returned unknown condition {match['condition']!r}")
+    if match["condition"] == "unknown" and match.get("wear_interval_mm"):
+        match["advice"] = advice(match, op, observability_map)
     extra: dict[str, Any] = {}
     if grid is not None:
         extra["grid_estimate"] = grid
