@@ -1,22 +1,23 @@
-"""Accuracy study of the wear matcher; writes docs/matching.md.
+"""Acceptance study of the wear diagnosis on held-out simulated recordings; writes docs/matching.md.
 
-Builds the default library (9 wear x 5 speeds x 3 torques) of the reference gearbox, then
-simulates recordings at off-grid wear (0.07, 0.17, 0.26, 0.33 mm) and off-grid speeds and
-torques, adds sensor noise at 20 dB SNR, computes their features with the diagnostic code and
-matches them. Reports coverage of the interval, point accuracy at light load, gross class
-errors, and the interval width against load and speed.
+Builds (or loads, ``--library FILE``, when its key matches) the default grid library of the
+reference gearbox (its default ``[wear] shape``), then draws held-out recordings: wear uniform
+in 0-0.4 mm, pinion speed uniform in 40-80 Hz, torque log-uniform in 100-500 N m for a third of
+them and 500-3000 N m for the rest; each simulated with its own seed on a gearbox whose mesh
+and bearing damping, static TE and bearing stiffness are perturbed by +-5 % (unknown to the
+matcher), with 20 dB sensor noise. Every recording is diagnosed as the product does it
+(``diagnostics.diagnose.diagnose`` with the grid matcher and the local refinement of
+``diagnostics.refine``), with the torque given and - for every ``--unknown-every``-th case - with
+the torque not given. Reports the acceptance bars.
 
-Usage: python bench/study_matching.py [--cases-per-wear N] [--shapes uniform archard]
-       [--local] [--out docs/matching.md]
-
-``--local`` also matches every case against signatures simulated at its own operating point
-(the library's wear levels, no speed/torque interpolation): what the physics allows when the
-grid's interpolation is taken out.
+Usage: python bench/study_matching.py [--cases 48] [--unknown-every 2] [--library FILE]
+       [--out docs/matching.md]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import sys
 import time
@@ -27,199 +28,233 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from diagnostics.diagnose import diagnose  # noqa: E402
 from diagnostics.executor import LocalExecutor  # noqa: E402
-from diagnostics.features import compute_features  # noqa: E402
+from diagnostics.io import Recording  # noqa: E402
 from diagnostics.library import (  # noqa: E402
-    LibraryGrid,
+    Library,
     add_sensor_noise,
     build_library,
     default_grid,
+    library_key,
+    perturbed_gearbox,
 )
-from diagnostics.matching import LibraryMatcher  # noqa: E402
+from diagnostics.matching import ConditionThresholds, LibraryMatcher  # noqa: E402
+from diagnostics.refine import LocalSignatureCache, Refiner  # noqa: E402
 from simulator.dynamics import simulate  # noqa: E402
-from simulator.params import WEAR_SHAPES, reference_gearbox  # noqa: E402
+from simulator.params import reference_gearbox  # noqa: E402
 
-WEARS = (0.07, 0.17, 0.26, 0.33)
-OFF_GRID_HZ = (44.0, 53.0, 66.0, 76.0, 47.5, 71.0)
-OFF_GRID_NM = (150.0, 320.0, 450.0, 900.0, 1800.0, 2600.0)
+SEED = 20261218
+LIGHT_NM = 500.0
 
 
-def cases(n_per_wear: int, rng: np.random.Generator) -> list[tuple[float, float, float]]:
+def draw_cases(n: int, rng: np.random.Generator) -> list[tuple[float, float, float]]:
+    """(wear mm, pinion Hz, torque N m): a third at <= 500 N m."""
+    n_light = n // 3
     out = []
-    for w in WEARS:
-        for c in range(n_per_wear):
-            out.append((w, OFF_GRID_HZ[(c + WEARS.index(w)) % len(OFF_GRID_HZ)],
-                        OFF_GRID_NM[c % len(OFF_GRID_NM)]))
+    for c in range(n):
+        w = float(rng.uniform(0.0, 0.4))
+        hz = float(rng.uniform(40.0, 80.0))
+        lo, hi = (100.0, LIGHT_NM) if c < n_light else (LIGHT_NM, 3000.0)
+        tq = float(np.exp(rng.uniform(np.log(lo), np.log(hi))))
+        out.append((round(w, 4), round(hz, 3), round(tq, 1)))
     return out
 
 
-def run_case(gb, w, hz, tq, seed):  # noqa: ANN001, ANN201
-    res = simulate(gb, rpm=60 * hz, torque_nm=tq, wear_mm=w, seconds=max(0.25, 22 / (hz * 0.4)),
-                   seed=seed)
-    x = add_sensor_noise(res.accel_m_s2, 20.0, np.random.default_rng(seed))
-    return compute_features(x, res.fs_hz, pinion_hz=hz, teeth_pinion=36, teeth_wheel=90)
+def recording(gb, w: float, hz: float, tq: float, seed: int) -> Recording:  # noqa: ANN001
+    rng = np.random.default_rng(seed)
+    gb_true = perturbed_gearbox(gb, rng, 0.05)
+    wheel_hz = hz * gb.gear_pair.teeth_pinion / gb.gear_pair.teeth_wheel
+    res = simulate(gb_true, rpm=60 * hz, torque_nm=tq, wear_mm=w,
+                   seconds=max(0.25, 24.0 / wheel_hz), seed=seed)
+    x = add_sensor_noise(np.asarray(res.accel_m_s2), 20.0, rng)
+    return Recording(signal=x, fs_hz=res.fs_hz, channel="accel", meta={}, warnings=[])
 
 
-def study(gb, n_per_wear: int, local: bool = False) -> tuple[list[str], dict]:  # noqa: ANN001
-    """Build the library of ``gb``, match the test cases; markdown lines and the bars."""
+def library_for(gb, path: str | None) -> tuple[Library, float, float]:  # noqa: ANN001
+    key = library_key(gb)
+    if path and Path(path).exists():
+        lib = Library.from_dict(json.loads(Path(path).read_text()))
+        if lib.key == key:
+            return lib, float(lib.meta.get("study_build_s", lib.meta.get("build_s", 0))), \
+                float(lib.meta.get("load0", float("nan")))
     load0 = os.getloadavg()[0]
     t0 = time.perf_counter()
     with LocalExecutor() as ex:
         lib = build_library(gb, default_grid(gb), executor=ex)
-    build_s = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    m = LibraryMatcher(lib)
-    cal = m.calibration()
-    cal_s = time.perf_counter() - t0
-    rng = np.random.default_rng(2024)
-    rows, local_rows = [], []
-    t_local = 0.0
-    for n, (w, hz, tq) in enumerate(cases(n_per_wear, rng)):
-        fs = run_case(gb, w, hz, tq, seed=1000 + n)
-        op = {"pinion_hz": fs.refined_pinion_hz, "torque_nm": tq}
-        r = m(fs, op)
-        lo, hi = r["wear_interval_mm"]
-        rows.append((w, hz, tq, r["wear_mm"], lo, hi, r["condition"], r["motion_library"],
-                     fs.motion, r["fit_reduced_chi2"]))
-        if local:
-            # signatures at the recording's own operating point: the library's wear levels,
-            # one speed (the refined one) and one torque, same settings; no interpolation
-            t0 = time.perf_counter()
-            grid = LibraryGrid(lib.grid.wear_mm, (round(fs.refined_pinion_hz, 4),),
-                               (round(tq, 3),))
-            with LocalExecutor() as ex:
-                loc = build_library(gb, grid, executor=ex)
-            rl = LibraryMatcher(loc)(fs, op)
-            t_local += time.perf_counter() - t0
-            local_rows.append((w, hz, tq, rl["wear_mm"], *rl["wear_interval_mm"],
-                               rl["condition"]))
-    a = np.array([r[:6] for r in rows], dtype=float)
-    cover = np.mean((a[:, 4] <= a[:, 0]) & (a[:, 0] <= a[:, 5]))
-    light = a[:, 2] <= 500
-    close = np.mean(np.abs(a[light, 3] - a[light, 0]) <= 0.05) if light.any() else float("nan")
-    gross = sum(1 for r in rows if (r[0] < 0.1 and r[6] == "severe")
-                or (r[0] >= 0.3 and r[6] == "healthy"))
-    width = a[:, 5] - a[:, 4]
-    shape = gb.wear.shape
-    lines = [
-        f"## Wear shape `{shape}`",
-        "",
-        f"Library: {lib.grid.shape[0]} wear x {lib.grid.shape[1]} speeds x "
-        f"{lib.grid.shape[2]} torques, {lib.samples.shape[3]} realisations per point "
-        f"(noise, seed, +-{100 * lib.meta['settings']['perturbation']:.0f} % perturbations of "
-        f"damping, static TE, bearing stiffness); built in {build_s:.0f} s (load average "
-        f"{load0:.1f} at the start); likelihood temperature {cal['temperature']:g} calibrated "
-        f"on {cal['held_out']} held-out library realisations in {cal_s:.1f} s (held-out "
-        f"coverage per temperature: {cal['coverage']}).",
-        "",
-        f"- cases: {len(rows)}",
-        f"- interval ({100 * m.settings.interval_level:.0f} % HPD) covers the truth: "
-        f"{100 * cover:.0f} % (target >= 90 %)",
-        f"- light load (<= 500 N m), point estimate within +-0.05 mm: "
-        f"{100 * close:.0f} % of {int(light.sum())} (target >= 90 %)",
-        f"- healthy called severe or severe called healthy: {gross} (target 0)",
-        f"- condition `unknown` (interval spans more than {m.settings.max_classes} classes): "
-        f"{sum(r[6] == 'unknown' for r in rows)} of {len(rows)}",
-        "",
-        "### Interval width against load and speed",
-        "",
-        "| torque N m | mean width mm | cases |",
-        "|---:|---:|---:|",
-    ]
-    for tq in sorted(set(a[:, 2])):
-        sel = a[:, 2] == tq
-        lines.append(f"| {tq:.0f} | {width[sel].mean():.3f} | {int(sel.sum())} |")
-    lines += ["", "| speed Hz | mean width mm | cases |", "|---:|---:|---:|"]
-    for hz in sorted(set(a[:, 1])):
-        sel = a[:, 1] == hz
-        lines.append(f"| {hz:.1f} | {width[sel].mean():.3f} | {int(sel.sum())} |")
-    lines += ["", "### Every case", "",
-              "Motion: the library's class at the estimate (noise-free model: Poincare return "
-              "and Lyapunov exponent) and the class the diagnostic code reads from the noisy "
-              "test recording (20 dB SNR: the noise alone scatters the Poincare samples by "
-              "about the classifier's periodic tolerance, so a periodic motion reads "
-              "`chaotic`; see docs/wear-observability.md).", "",
-              "| wear mm | speed Hz | torque N m | estimate mm | interval mm | condition | "
-              "motion library / read | reduced chi2 |", "|---:|---:|---:|---:|---|---|---|---:|"]
-    for r in rows:
-        lines.append(f"| {r[0]:.2f} | {r[1]:.1f} | {r[2]:.0f} | {r[3]:.3f} | "
-                     f"[{r[4]:.3f}, {r[5]:.3f}] | {r[6]} | {r[7]} / {r[8]} | {r[9]:.2f} |")
-    bars = {"coverage": cover, "light_close": close, "gross": gross, "build_s": build_s}
-    if local_rows:
-        b = _bars(local_rows)
-        bars["local"] = b
-        lines[lines.index("### Interval width against load and speed"):
-              lines.index("### Interval width against load and speed")] = [
-            "Signatures simulated at each recording's own operating point instead (the "
-            "library's 9 wear levels x the refined speed x the torque, same settings, matched "
-            f"by the same matcher; {t_local / len(local_rows):.1f} s wall per recording):",
-            "",
-            f"- interval covers the truth: {100 * b['coverage']:.0f} %",
-            f"- light load, point estimate within +-0.05 mm: {100 * b['light_close']:.0f} % "
-            f"of {b['n_light']}",
-            f"- healthy called severe or severe called healthy: {b['gross']}",
-            f"- mean interval width: light load {b['width_light']:.3f} mm, above 500 N m "
-            f"{b['width_heavy']:.3f} mm",
-            "", "| wear mm | speed Hz | torque N m | estimate mm | interval mm | condition |",
-            "|---:|---:|---:|---:|---|---|",
-            *[f"| {r[0]:.2f} | {r[1]:.1f} | {r[2]:.0f} | {r[3]:.3f} | [{r[4]:.3f}, "
-              f"{r[5]:.3f}] | {r[6]} |" for r in local_rows], ""]
-    return lines, bars
+    lib.meta["study_build_s"] = time.perf_counter() - t0
+    lib.meta["load0"] = load0
+    if path:
+        Path(path).write_text(json.dumps(lib.to_dict()))
+    return lib, lib.meta["study_build_s"], load0
 
 
-def _bars(rows: list[tuple]) -> dict:
-    a = np.array([r[:6] for r in rows], dtype=float)
-    light = a[:, 2] <= 500
-    width = a[:, 5] - a[:, 4]
-    return {"coverage": float(np.mean((a[:, 4] <= a[:, 0]) & (a[:, 0] <= a[:, 5]))),
-            "light_close": float(np.mean(np.abs(a[light, 3] - a[light, 0]) <= 0.05)),
-            "n_light": int(light.sum()),
-            "gross": sum(1 for r in rows if (r[0] < 0.1 and r[6] == "severe")
-                         or (r[0] >= 0.3 and r[6] == "healthy")),
-            "width_light": float(width[light].mean()),
-            "width_heavy": float(width[~light].mean())}
+def bars(rows: list[dict], th: ConditionThresholds) -> dict:
+    a = np.array([[r["wear"], r["torque"], r["est"], r["lo"], r["hi"]] for r in rows])
+    light = a[:, 1] <= LIGHT_NM
+    close = np.abs(a[:, 2] - a[:, 0]) <= 0.05
+    cover = (a[:, 3] - 1e-9 <= a[:, 0]) & (a[:, 0] <= a[:, 4] + 1e-9)
+    width = a[:, 4] - a[:, 3]
+    truth = [th.classify(r["wear"]) for r in rows]
+    right = np.array([c == r["condition"] for c, r in zip(truth, rows, strict=True)])
+    unknown = np.array([r["condition"] == "unknown" for r in rows])
+    gross = sum(1 for c, r in zip(truth, rows, strict=True)
+                if {c, r["condition"]} == {"healthy", "severe"})
+    return {"n": len(rows), "n_light": int(light.sum()),
+            "close_light": float(close[light].mean()) if light.any() else float("nan"),
+            "close_all": float(close.mean()), "coverage": float(cover.mean()),
+            "median_width": float(np.median(width)),
+            "median_width_light": float(np.median(width[light])) if light.any() else np.nan,
+            "median_width_heavy": float(np.median(width[~light])) if (~light).any() else np.nan,
+            "right": float(right.mean()), "unknown": int(unknown.sum()), "gross": gross}
+
+
+def verdict(ok: bool) -> str:
+    return "met" if ok else "**missed**"
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--cases-per-wear", type=int, default=6)
-    ap.add_argument("--shapes", nargs="+", choices=WEAR_SHAPES, default=list(WEAR_SHAPES))
+    ap.add_argument("--cases", type=int, default=48)
+    ap.add_argument("--unknown-every", type=int, default=2,
+                    help="diagnose every N-th case also with the torque not given")
+    ap.add_argument("--library", default=None, help="library JSON cache (read if its key "
+                    "matches, written after a build)")
     ap.add_argument("--out", default=str(ROOT / "docs" / "matching.md"))
-    ap.add_argument("--local", action="store_true",
-                    help="also match against signatures simulated at each case's own "
-                         "operating point")
     args = ap.parse_args()
-    ref = reference_gearbox()
+    gb = reference_gearbox()
+    th = ConditionThresholds()
+    lib, build_s, load0 = library_for(gb, args.library)
+    t0 = time.perf_counter()
+    grid_matcher = LibraryMatcher(lib, thresholds=th)
+    cal = grid_matcher.calibration()
+    cal_s = time.perf_counter() - t0
+    cases = draw_cases(args.cases, np.random.default_rng(SEED))
+    rows, rows_grid, rows_unknown, rows_unknown_known = [], [], [], []
+    t_local = []
+    load_study = os.getloadavg()[0]
+    t_all = time.perf_counter()
+    with LocalExecutor(max_workers=2) as ex:
+        refiner = Refiner.for_library(gb, lib, thresholds=th, executor=ex,
+                                      cache=LocalSignatureCache())
+        for n, (w, hz, tq) in enumerate(cases):
+            rec = recording(gb, w, hz, tq, seed=SEED + 1000 + n)
+            t1 = time.perf_counter()
+            out = diagnose(rec, rpm=60 * hz, torque_nm=tq, gearbox=gb, matcher=grid_matcher,
+                           refiner=refiner)
+            t_local.append(time.perf_counter() - t1)
+            g = out["grid_estimate"]
+            base = {"wear": w, "hz": hz, "torque": tq}
+            row = base | {"est": out["wear_mm"], "lo": out["wear_interval_mm"][0],
+                          "hi": out["wear_interval_mm"][1], "condition": out["condition"],
+                          "motion": out["motion"]}
+            rows.append(row)
+            rows_grid.append(base | {"est": g["wear_mm"], "lo": g["wear_interval_mm"][0],
+                                     "hi": g["wear_interval_mm"][1],
+                                     "condition": g["condition"]})
+            if args.unknown_every and n % args.unknown_every == 0:
+                u = diagnose(rec, rpm=60 * hz, torque_nm=None, gearbox=gb,
+                             matcher=grid_matcher, refiner=refiner)
+                rows_unknown.append(base | {"est": u["wear_mm"], "lo": u["wear_interval_mm"][0],
+                                            "hi": u["wear_interval_mm"][1],
+                                            "condition": u["condition"]})
+                rows_unknown_known.append(row)
+            print(f"{n + 1}/{len(cases)} {w:.3f} mm {hz:.1f} Hz {tq:.0f} N m -> "
+                  f"{row['est']:.3f} [{row['lo']:.3f}, {row['hi']:.3f}] {row['condition']} "
+                  f"({t_local[-1]:.1f} s)", flush=True)
+    total_s = time.perf_counter() - t_all
+    b, bg = bars(rows, th), bars(rows_grid, th)
+    bu = bars(rows_unknown, th) if rows_unknown else None
+    bk = bars(rows_unknown_known, th) if rows_unknown_known else None
     lines = [
-        "# Wear matching: accuracy on simulated recordings",
+        "# Wear diagnosis: acceptance study on held-out simulated recordings",
         "",
-        "Generated by `bench/study_matching.py` (do not edit by hand). For each wear shape "
-        "(`[wear] shape` of the gearbox: `uniform` = the seed paper's uniform wear, "
-        "`archard` = Archard profile wear, h its maximum depth; see simulator/wear.py) the "
-        "default library of the reference gearbox is built with that shape and test "
-        "recordings are simulated with the same shape: nominal gearbox, off-grid "
-        "wear/speed/torque, sensor noise at 20 dB SNR, features by "
-        "`diagnostics.features.compute_features` with speed refinement. The reference "
-        f"gearbox's default shape is `{ref.wear.shape}`.",
+        "Generated by `bench/study_matching.py` (do not edit by hand; it takes several minutes).",
         "",
+        f"Model: the reference gearbox with its default `[wear] shape = \"{gb.wear.shape}\"` "
+        "(Archard sliding wear from the mesh's load sharing, Hertz pressure and sliding; "
+        "wear_mm = maximum depth on the pinion flank; see docs/wear-observability.md). "
+        f"Grid library: {lib.grid.shape[0]} wear x {lib.grid.shape[1]} speeds x "
+        f"{lib.grid.shape[2]} torques, {lib.samples.shape[3]} realisations per point; built in "
+        f"{build_s:.0f} s (load average {load0:.1f} at the start); likelihood temperature "
+        f"{cal['temperature']:g} from {cal['held_out']} held-out library realisations "
+        f"({cal_s:.1f} s).",
+        "",
+        f"Held-out recordings: {len(cases)}, wear uniform in 0-0.4 mm, pinion speed uniform in "
+        f"40-80 Hz, torque log-uniform in 100-{LIGHT_NM:.0f} N m for {b['n_light']} of them "
+        f"and {LIGHT_NM:.0f}-3000 N m for the rest; each with its own seed (none of the "
+        "library's) on a gearbox whose mesh and bearing damping ratios, static TE harmonics "
+        "and transverse bearing stiffness are scaled by independent U(0.95, 1.05) factors "
+        "(unknown to the matcher); 20 dB sensor noise; features by the diagnostic code with "
+        "speed refinement. Each is diagnosed as `gearwatch diagnose` does it: grid estimate, "
+        "then signatures simulated at the recording's refined speed and torque "
+        "(`diagnostics/refine.py`: the library's wear levels, settings, realisations and "
+        "matcher). Torque not given: every "
+        f"{args.unknown_every}-th case again without the torque (local signatures at the "
+        f"refined speed and the library's {len(lib.grid.torque_nm)} torque levels, "
+        "likelihood averaged over log torque).",
+        "",
+        f"Wall time: {total_s:.0f} s for all diagnoses incl. local signatures (2 worker "
+        f"processes, load average {load_study:.1f} at the start: the machine is shared, so "
+        f"times are inflated); per diagnosis with torque given median "
+        f"{np.median(t_local):.1f} s, max {np.max(t_local):.1f} s.",
+        "",
+        "## Acceptance bars",
+        "",
+        "| bar | target | result | |",
+        "|---|---|---:|---|",
+        f"| point estimate within +-0.05 mm, <= 500 N m | >= 90 % | "
+        f"{100 * b['close_light']:.0f} % of {b['n_light']} | "
+        f"{verdict(b['close_light'] >= 0.9)} |",
+        f"| point estimate within +-0.05 mm, all | >= 85 % | {100 * b['close_all']:.0f} % of "
+        f"{b['n']} | {verdict(b['close_all'] >= 0.85)} |",
+        f"| 95 % interval covers the truth | 90-99 % | {100 * b['coverage']:.0f} % | "
+        f"{verdict(0.9 <= b['coverage'] <= 0.99)} |",
+        f"| median interval width | goal <= 0.12 mm | {b['median_width']:.3f} mm (light "
+        f"{b['median_width_light']:.3f}, heavy {b['median_width_heavy']:.3f}) | "
+        f"{verdict(b['median_width'] <= 0.12)} |",
+        f"| condition class right | >= 90 % | {100 * b['right']:.0f} % ({b['unknown']} "
+        f"`unknown`) | {verdict(b['right'] >= 0.9)} |",
+        f"| healthy <-> severe | never | {b['gross']} | {verdict(b['gross'] == 0)} |",
     ]
-    summary = []
-    for shape in args.shapes:
-        part, bars = study(ref.replace(**{"wear.shape": shape}), args.cases_per_wear,
-                           args.local)
-        lines += part + [""]
-        summary.append(f"{shape}, grid library: coverage {100 * bars['coverage']:.0f} %, "
-                       f"light-load +-0.05 mm {100 * bars['light_close']:.0f} %, "
-                       f"healthy<->severe {bars['gross']}, build {bars['build_s']:.0f} s")
-        if "local" in bars:
-            b = bars["local"]
-            summary.append(f"{shape}, signatures at the recording's operating point: coverage "
-                           f"{100 * b['coverage']:.0f} %, light-load +-0.05 mm "
-                           f"{100 * b['light_close']:.0f} %, healthy<->severe {b['gross']}")
-    lines[4:4] = ["Summary (targets: coverage >= 90 %, light load >= 90 %, healthy<->severe 0):",
-                  "", *[f"- {s}" for s in summary], ""]
+    if bu is not None and bk is not None:
+        lines += [
+            f"| torque not given: coverage | >= 90 % | {100 * bu['coverage']:.0f} % of "
+            f"{bu['n']} | {verdict(bu['coverage'] >= 0.9)} |",
+            "",
+            f"Torque not given ({bu['n']} cases): median width {bu['median_width']:.3f} mm "
+            f"against {bk['median_width']:.3f} mm for the same cases with the torque "
+            f"(x{bu['median_width'] / max(bk['median_width'], 1e-9):.2f}); within +-0.05 mm "
+            f"{100 * bu['close_all']:.0f} % (with torque {100 * bk['close_all']:.0f} %); "
+            f"condition right {100 * bu['right']:.0f} %, healthy <-> severe {bu['gross']}.",
+        ]
+    lines += [
+        "",
+        f"Grid estimate alone (no local signatures), same cases: within +-0.05 mm "
+        f"{100 * bg['close_light']:.0f} % at <= 500 N m and {100 * bg['close_all']:.0f} % "
+        f"overall, coverage {100 * bg['coverage']:.0f} %, median width "
+        f"{bg['median_width']:.3f} mm, condition right {100 * bg['right']:.0f} % "
+        f"({bg['unknown']} `unknown`), healthy <-> severe {bg['gross']}.",
+        "",
+        "## Every case",
+        "",
+        "| wear mm | speed Hz | torque N m | local estimate mm | interval mm | condition | "
+        "grid estimate mm | grid interval mm | motion read |",
+        "|---:|---:|---:|---:|---|---|---:|---|---|",
+    ]
+    for r, g in zip(rows, rows_grid, strict=True):
+        lines.append(f"| {r['wear']:.3f} | {r['hz']:.1f} | {r['torque']:.0f} | {r['est']:.3f} | "
+                     f"[{r['lo']:.3f}, {r['hi']:.3f}] | {r['condition']} | {g['est']:.3f} | "
+                     f"[{g['lo']:.3f}, {g['hi']:.3f}] | {r['motion']} |")
+    if rows_unknown:
+        lines += ["", "### Torque not given", "",
+                  "| wear mm | speed Hz | torque N m (hidden) | estimate mm | interval mm | "
+                  "condition |", "|---:|---:|---:|---:|---|---|"]
+        for r in rows_unknown:
+            lines.append(f"| {r['wear']:.3f} | {r['hz']:.1f} | {r['torque']:.0f} | "
+                         f"{r['est']:.3f} | [{r['lo']:.3f}, {r['hi']:.3f}] | {r['condition']} |")
     Path(args.out).write_text("\n".join(lines) + "\n")
-    print("\n".join(summary))
+    print("\n".join(lines[lines.index("## Acceptance bars"):lines.index("## Every case")]))
 
 
 if __name__ == "__main__":

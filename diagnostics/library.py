@@ -367,7 +367,8 @@ def code_version() -> str:
     files = sorted((_REPO / "simulator").rglob("*.py"))
     files += sorted((_REPO / "simulator" / "data").glob("*.toml"))
     files += [p for p in (_REPO / "diagnostics").glob("*.py")
-              if p.name not in ("matching.py", "executor.py", "diagnose.py", "__init__.py")
+              if p.name not in ("matching.py", "executor.py", "diagnose.py", "__init__.py",
+                                "refine.py", "observability.py")
               and not p.name.startswith(("residual", "attribution", "calibrat"))]
     for p in sorted(set(files)):
         h.update(p.relative_to(_REPO).as_posix().encode())
