@@ -115,6 +115,9 @@ class MatchSettings:
     calibration_levels : tuple of float
         Temperatures tried, increasing; the first whose held-out coverage reaches
         ``interval_level`` is taken (the last if none does).
+    temperature : float or None
+        A fixed likelihood temperature (calibrated elsewhere, e.g. pooled over a grid
+        library's nodes for local signatures: ``diagnostics.refine``); None: calibrate.
     """
 
     interval_level: float = 0.95
@@ -128,6 +131,7 @@ class MatchSettings:
     calibrate: bool = True
     calibration_levels: tuple[float, ...] = (1.0, 1.25, 1.5, 1.75, 2.0, 2.5, 3.0, 4.0, 5.0,
                                              6.0, 8.0)
+    temperature: float | None = None
 
     def __post_init__(self) -> None:
         if not 0.5 <= self.interval_level < 1:
@@ -152,6 +156,9 @@ class MatchSettings:
         if not lv or any(not (math.isfinite(t) and t >= 1) for t in lv) \
                 or any(b <= a for a, b in zip(lv, lv[1:], strict=False)):
             raise ValueError(f"`calibration_levels` must be increasing numbers >= 1, got {lv!r}")
+        if self.temperature is not None and not (math.isfinite(self.temperature)
+                                                 and self.temperature > 0):
+            raise ValueError(f"`temperature` must be positive, got {self.temperature!r}")
 
 
 @dataclass(frozen=True)
@@ -517,6 +524,10 @@ class LibraryMatcher:
         if self._calibration is not None:
             return self._calibration
         st = self.settings
+        if st.temperature is not None:
+            self._calibration = {"temperature": st.temperature, "held_out": 0, "coverage": {},
+                                 "fixed": True}
+            return self._calibration
         if not st.calibrate:
             self._calibration = {"temperature": 1.0, "held_out": 0, "coverage": {}}
             return self._calibration

@@ -6,7 +6,7 @@ features move with wear by many realisation spreads, in others by a fraction of 
 (docs/wear-observability.md). The map answers "where should I record?" from the grid library
 itself, with the method a diagnosis uses there: at each (speed, torque) node the node's own
 signatures play the part of the local signatures of :mod:`diagnostics.refine` (same settings,
-same matcher, temperature calibrated on the node's held-out wear levels); a realisation at the
+same matcher, the temperature the refinement uses: :func:`diagnostics.refine.node_temperature`); a realisation at the
 wear level nearest the asked depth is matched against that node with its own level left out,
 and the width of its ``interval_level`` interval averaged over the realisations is the
 predicted width at that point. No new simulation: the map costs matcher evaluations only.
@@ -25,13 +25,14 @@ from typing import Any
 
 import numpy as np
 
-from diagnostics.library import Library, LibraryGrid
+from diagnostics.library import Library
 from diagnostics.matching import (
     ConditionThresholds,
     LibraryMatcher,
     MatchSettings,
     OperatingPoint,
 )
+from diagnostics.refine import node_library, node_temperature
 
 # Width under which an interval decides the condition class in practice, mm (half a class).
 NARROW_INTERVAL_MM = 0.1
@@ -99,16 +100,6 @@ class ObservabilityMap:
         return self.rpm[j], self.torque_nm[k], float(w[k, j])
 
 
-def _node(lib: Library, j: int, k: int, keep: np.ndarray | None = None) -> Library:
-    g = lib.grid
-    wear = np.asarray(g.wear_mm)
-    keep = np.ones(wear.size, bool) if keep is None else keep
-    grid = LibraryGrid(tuple(wear[keep]), (g.shaft_hz[j],), (g.torque_nm[k],))
-    return Library(key=f"{lib.key}|node{j},{k}", grid=grid, feature_names=lib.feature_names,
-                   samples=lib.samples[keep][:, j:j + 1, k:k + 1],
-                   motion=lib.motion[keep][:, j:j + 1, k:k + 1], features=[], meta={})
-
-
 def interval_width_map(library: Library, wear_mm: float = 0.2, *,
                        settings: MatchSettings | None = None,
                        thresholds: ConditionThresholds | None = None) -> ObservabilityMap:
@@ -140,13 +131,12 @@ def interval_width_map(library: Library, wear_mm: float = 0.2, *,
     if hit is not None:
         return hit
     keep = np.arange(wear.size) != i
+    temp = node_temperature(library, st, thresholds)["temperature"]  # as the refinement's
     widths = np.full((len(g.torque_nm), len(g.shaft_hz)), np.nan)
     for j in range(len(g.shaft_hz)):
         for k in range(len(g.torque_nm)):
-            temp = LibraryMatcher(_node(library, j, k), settings=st,
-                                  thresholds=thresholds).calibration()["temperature"]
-            m = LibraryMatcher(_node(library, j, k, keep), settings=replace(st, calibrate=False),
-                               thresholds=thresholds)
+            m = LibraryMatcher(node_library(library, j, k, keep),
+                               settings=replace(st, calibrate=False), thresholds=thresholds)
             op = OperatingPoint(g.shaft_hz[j], g.torque_nm[k])
             ws = []
             for vec in library.samples[i, j, k]:

@@ -14,6 +14,11 @@ Unknown torque is marginalised as the grid matcher does it: the local signatures
 at the refined speed and every torque level of the default grid, and the likelihood is
 averaged over log torque between them.
 
+The likelihood temperature of the local match: with a grid library, the one calibrated on
+the library's nodes taken as local signatures (every interior wear level of every node held
+out in turn and matched against its node: :func:`node_temperature`, pooled over the nodes);
+without one, calibrated on the local signatures' own held-out wear levels.
+
 Local signatures are cached in process by library key and operating point: a recording within
 :data:`SPEED_TOLERANCE` of the speed and :data:`TORQUE_TOLERANCE` of the torque of a cached
 point reuses it (with its calibrated matcher).
@@ -26,8 +31,10 @@ import threading
 import time
 from collections import OrderedDict
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
+
+import numpy as np
 
 from diagnostics.executor import Executor, SerialExecutor
 from diagnostics.library import (
@@ -50,6 +57,54 @@ from simulator.params import Gearbox
 # refined speed is known to far better than 0.5 %; torque from a drive's current to ~2 %).
 SPEED_TOLERANCE = 0.005
 TORQUE_TOLERANCE = 0.02
+
+
+_NODE_TEMPERATURES: dict[tuple, dict[str, Any]] = {}
+
+
+def node_library(library: Library, j: int, k: int, keep: np.ndarray | None = None) -> Library:
+    """The signatures of ``library`` at speed index ``j`` and torque index ``k`` (optionally
+    only the wear levels where ``keep``): a one-point library, as local signatures are."""
+    g = library.grid
+    wear = np.asarray(g.wear_mm)
+    keep = np.ones(wear.size, bool) if keep is None else np.asarray(keep, bool)
+    grid = LibraryGrid(tuple(wear[keep]), (g.shaft_hz[j],), (g.torque_nm[k],))
+    return Library(key=f"{library.key}|node{j},{k}", grid=grid,
+                   feature_names=library.feature_names,
+                   samples=library.samples[keep][:, j:j + 1, k:k + 1],
+                   motion=library.motion[keep][:, j:j + 1, k:k + 1], features=[], meta={})
+
+
+def node_temperature(library: Library, settings: MatchSettings | None = None,
+                     thresholds: ConditionThresholds | None = None) -> dict[str, Any]:
+    """Likelihood temperature for matching against local signatures, calibrated on the grid
+    library's nodes: each node is matched as a local library, every interior wear level held
+    out in turn (:meth:`LibraryMatcher.calibration`), and the held-out coverage pooled over
+    the nodes; the smallest of ``settings.calibration_levels`` whose pooled coverage reaches
+    ``settings.interval_level`` is taken. Cached by library key and settings."""
+    st = settings or MatchSettings()
+    ck = (library.key, repr(st), repr(thresholds))
+    hit = _NODE_TEMPERATURES.get(ck)
+    if hit is not None:
+        return hit
+    g = library.grid
+    levels = [f"{t:g}" for t in st.calibration_levels]
+    cover = []
+    for j in range(len(g.shaft_hz)):
+        for k in range(len(g.torque_nm)):
+            cal = LibraryMatcher(node_library(library, j, k), settings=replace(
+                st, temperature=None, calibrate=True), thresholds=thresholds).calibration()
+            if cal["held_out"]:
+                cover.append([cal["coverage"][t] for t in levels])
+    pooled = np.mean(cover, axis=0) if cover else np.ones(len(levels))
+    ok = np.nonzero(pooled >= st.interval_level)[0]
+    temp = float(st.calibration_levels[ok[0]] if ok.size else st.calibration_levels[-1])
+    hit = {"temperature": temp, "nodes": len(cover),
+           "coverage": {t: round(float(c), 4) for t, c in zip(levels, pooled, strict=True)}}
+    _NODE_TEMPERATURES[ck] = hit
+    while len(_NODE_TEMPERATURES) > 16:
+        _NODE_TEMPERATURES.pop(next(iter(_NODE_TEMPERATURES)))
+    return hit
 
 
 @dataclass
@@ -126,6 +181,8 @@ class Refiner:
         Where the local signatures are simulated; default in this process.
     cache : LocalSignatureCache, optional
         Default the module's :data:`LOCAL_CACHE`.
+    library : Library, optional
+        The grid library: the local match then uses its :func:`node_temperature`.
     """
 
     def __init__(self, gearbox: Gearbox, *, settings: SignatureSettings | None = None,
@@ -134,7 +191,8 @@ class Refiner:
                  match_settings: MatchSettings | None = None,
                  thresholds: ConditionThresholds | None = None,
                  executor: Executor | None = None,
-                 cache: LocalSignatureCache | None = None) -> None:
+                 cache: LocalSignatureCache | None = None,
+                 library: Library | None = None) -> None:
         if not isinstance(gearbox, Gearbox):
             raise ValueError(f"`gearbox` must be a simulator.params.Gearbox, got "
                              f"{type(gearbox).__name__}")
@@ -151,8 +209,9 @@ class Refiner:
         self.thresholds = thresholds
         self.executor = executor
         self.cache = LOCAL_CACHE if cache is None else cache
+        self.library = library
         self.key = f"{library_key(gearbox, self.settings)}|{self.wear_mm}|" \
-                   f"{self.torque_levels_nm}"
+                   f"{self.torque_levels_nm}|{library.key if library is not None else ''}"
 
     @classmethod
     def for_library(cls, gearbox: Gearbox, library: Library | None, **kwargs: Any) -> Refiner:
@@ -163,6 +222,7 @@ class Refiner:
                 kwargs.setdefault("settings", SignatureSettings(**st))
             kwargs.setdefault("wear_mm", library.grid.wear_mm)
             kwargs.setdefault("torque_levels_nm", library.grid.torque_nm)
+            kwargs.setdefault("library", library)
         return cls(gearbox, **kwargs)
 
     def local(self, shaft_hz: float, torque_nm: float | None) -> tuple[_Entry, bool]:
@@ -177,7 +237,11 @@ class Refiner:
         t0 = time.perf_counter()
         lib = build_library(self.gearbox, grid, settings=self.settings,
                             executor=self.executor or SerialExecutor())
-        m = LibraryMatcher(lib, settings=self.match_settings, thresholds=self.thresholds)
+        ms = self.match_settings or MatchSettings()
+        if self.library is not None and ms.temperature is None:
+            temp = node_temperature(self.library, ms, self.thresholds)["temperature"]
+            ms = replace(ms, temperature=temp)
+        m = LibraryMatcher(lib, settings=ms, thresholds=self.thresholds)
         m.calibration()  # once, here: a cached point then costs one likelihood evaluation
         entry = _Entry(hz, tq, lib, m, time.perf_counter() - t0)
         self.cache.put(self.key, entry)
