@@ -64,6 +64,9 @@ class Settings(BaseSettings):
     WEAR_HEALTHY_BELOW_MM: float = Field(default=0.1, gt=0, description="healthy below, mm")
     WEAR_EARLY_BELOW_MM: float = Field(default=0.2, gt=0, description="early_wear below, mm")
     WEAR_WORN_BELOW_MM: float = Field(default=0.3, gt=0, description="worn below; severe above")
+    REFINE_AFTER_UPLOAD: bool = Field(
+        default=True, description="queue a `refine` job after each new upload: the wear "
+        "estimate refined with signatures at the recording's operating point")
     LIBRARY_WORKERS: int | None = Field(
         default=None, ge=1, le=256, description="local processes building the reference "
         "library; unset = one per CPU")

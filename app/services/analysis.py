@@ -64,12 +64,16 @@ def read_recording(data: bytes, *, filename: str, fs_hz: float | None = None,
 
 def diagnose(recording: Any, *, rpm: float | None, torque_nm: float | None,
              gearbox: Any | None = None,
-             baseline: Mapping[str, Any] | None = None) -> dict[str, Any]:
+             baseline: Mapping[str, Any] | None = None,
+             refine: bool = False) -> dict[str, Any]:
     """The ``diagnose --json`` object of a parsed recording (keys of interfaces.md).
 
     ``baseline`` — the asset's healthy recording, ``{"recording_id", "features", "rpm",
     "torque_nm"}`` (its stored diagnosis): wear is then matched on features relative to it
-    (``diagnostics.matching.Baseline``) and the result says so under ``baseline``."""
+    (``diagnostics.matching.Baseline``) and the result says so under ``baseline``.
+    ``refine`` — also simulate signatures at the recording's operating point
+    (``diagnostics.refine``, seconds: the ``refine`` job, not an upload) and report that
+    estimate (``estimate: "local"``), with the observability advice of an ``unknown`` one."""
     fn = _attr("diagnostics.diagnose", "diagnose")
     kwargs: dict[str, Any] = {"rpm": rpm, "torque_nm": torque_nm}
     if gearbox is not None:
@@ -85,6 +89,15 @@ def diagnose(recording: Any, *, rpm: float | None, torque_nm: float | None,
         matcher, used = matcher.with_baseline(b), int(baseline["recording_id"])
     if matcher is not None:
         kwargs["matcher"] = matcher
+    if refine and used is None:  # relative-to-baseline matching has no local counterpart
+        from diagnostics.observability import interval_width_map
+        from diagnostics.refine import Refiner
+
+        gb = gearbox if gearbox is not None else gearbox_for(None)
+        grid_lib = matcher.matcher.library if matcher is not None else None
+        kwargs["refiner"] = Refiner.for_library(gb, grid_lib)
+        if grid_lib is not None:
+            kwargs["observability_map"] = interval_width_map(grid_lib)
     out = dict(fn(recording, **_accepted(fn, kwargs)))
     if baseline is not None:
         out["baseline"] = {"recording_id": int(baseline["recording_id"]),
@@ -300,6 +313,11 @@ def model_version(gearbox: Any | None = None) -> str:
     """Version stored with a diagnosis when the analysis does not give one: the model hash of
     the gearbox (parameters and calibrated effects)."""
     return (gearbox if gearbox is not None else gearbox_for(None)).model_hash()
+
+
+def jsonable(obj: Any) -> Any:
+    """JSON-ready copy of an analysis result (numpy scalars to floats, NaN to None)."""
+    return _clean(obj)
 
 
 def _clean(obj: Any) -> Any:

@@ -65,10 +65,16 @@ def _bifurcation(params: dict[str, Any], progress: Callable[[float], None]) -> d
         progress=progress)
 
 
+def _refine(params: dict[str, Any], progress: Callable[[float], None]) -> dict[str, Any]:
+    from app.services.refine_job import run_job
+
+    return run_job(params, progress)
+
+
 # kind -> function(params, progress) -> result; other issues register more kinds here
 JOB_KINDS: dict[str, JobFn] = {"simulation": _simulation, "library_build": _library_build,
                                "calibration": _calibration, "response": _response,
-                               "bifurcation": _bifurcation}
+                               "bifurcation": _bifurcation, "refine": _refine}
 
 
 def execute_job(job_id: str, database_url: str) -> None:

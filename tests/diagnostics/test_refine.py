@@ -100,3 +100,25 @@ def test_refiner_rejects_a_bad_axis(gb):
         Refiner(gb, wear_mm=(0.2, 0.1))
     with pytest.raises(ValueError, match="`gearbox`"):
         Refiner("reference")  # type: ignore[arg-type]
+
+
+@pytest.mark.slow
+def test_cli_simulate_then_diagnose_locates_the_wear(tmp_path, capsys):
+    """`simulate --wear-mm 0.25` then `diagnose` (refined at the operating point, the default
+    library settings; no grid library needed): an interval covering 0.25 and a condition."""
+    from app.cli import main
+
+    f = tmp_path / "rec.csv"
+    with pytest.raises(SystemExit) as e:
+        main(["simulate", "--rpm", "3600", "--torque-nm", "400", "--wear-mm", "0.25",
+              "--seconds", "1.0", "--out", str(f)])
+    assert e.value.code == 0
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as e:
+        main(["diagnose", str(f), "--rpm", "3600", "--torque-nm", "400", "--json"])
+    assert e.value.code == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["estimate"] == "local" and out["wear_shape"] == "archard"
+    lo, hi = out["wear_interval_mm"]
+    assert lo <= 0.25 <= hi
+    assert out["condition"] != "unknown"

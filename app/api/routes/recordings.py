@@ -20,7 +20,7 @@ from app.schemas import (
     RecordingPublic,
     SpectrumPublic,
 )
-from app.services import analysis
+from app.services import analysis, refine_job
 from app.services.ingest import IngestParams, analysis_backlog, ingest_recording
 from simulator.errors import InputError
 
@@ -86,6 +86,9 @@ def upload_recording(
     res = ingest_recording(session=session, data=data, filename=filename, params=params,
                            max_bytes=settings.max_upload_bytes,
                            compression=settings.BLOB_COMPRESSION, blob_dir=settings.blob_dir)
+    if res.created and settings.REFINE_AFTER_UPLOAD:  # the grid estimate now, the local later
+        response.headers["X-Refine-Job"] = refine_job.enqueue(session=session,
+                                                              recording_id=res.recording.id)
     # commit here, in this worker thread: a commit in the dependency's teardown runs in another
     # threadpool thread, which under load may never come while every thread waits for the lock
     session.commit()
