@@ -25,6 +25,7 @@ from app.api.routes import (
     jobs,
     library,
     model,
+    observability,
     recordings,
     simulations,
 )
@@ -39,7 +40,7 @@ from app.services.worker import InboxScheduler, JobRunner
 
 FRONTEND_DIR = Path(__file__).resolve().parent.parent / "frontend"
 ROUTERS = (health, recordings, assets, calibrations, simulations, jobs, library, batch, apikeys,
-           analysis_routes, model, dashboard)
+           analysis_routes, model, observability, dashboard)
 log = logging.getLogger("gearwatch")
 
 

@@ -116,6 +116,17 @@ def library_matcher(gearbox: Any | None) -> Any | None:
                              if gearbox is None else gearbox)
 
 
+def observability(gearbox: Any, wear_mm: float = 0.2) -> dict[str, Any] | None:
+    """The observability map of the gearbox's grid library (``diagnostics.observability``):
+    predicted interval width per operating point at ``wear_mm``, the narrowest point and the
+    advice; None when the library is not built yet."""
+    hook = library_matcher(gearbox)
+    if hook is None:
+        return None
+    fn = _attr("diagnostics.observability", "interval_width_map")
+    return _clean(fn(hook.matcher.library, wear_mm).to_dict())
+
+
 def diagnosis_model(gearbox: Any) -> tuple[Any, dict[str, Any] | None, list[str]]:
     """The model a diagnosis of this gearbox uses: ``(gearbox, model_info, warnings)``.
 

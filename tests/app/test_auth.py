@@ -17,6 +17,7 @@ REQUIRED = {
     ("GET", "/api/v1/recordings/{recording_id}/analysis"): "read",
     ("GET", "/api/v1/model/stiffness"): "read",
     ("GET", "/api/v1/model/backlash"): "read",
+    ("GET", "/api/v1/observability"): "read",
     ("GET", "/api/v1/assets"): "read",
     ("POST", "/api/v1/assets"): "admin",
     ("GET", "/api/v1/assets/{asset}"): "read",

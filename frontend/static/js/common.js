@@ -132,7 +132,7 @@ const GW = (() => {
 
   const NAV = [
     ["/", "Upload"], ["/fleet.html", "Fleet"], ["/model.html", "Model explorer"],
-    ["/calibration.html", "Calibration"],
+    ["/calibration.html", "Calibration"], ["/observability.html", "Where to record"],
   ];
 
   /** Header with navigation and the sign-in state; returns the page's <main>. */
