@@ -3,13 +3,14 @@
 How precisely a recording can locate the wear depends on where it was taken: in some
 regimes of the gear model (period-1 at heavy load, chaos at light load and high speed...) the
 features move with wear by many realisation spreads, in others by a fraction of one
-(docs/wear-observability.md). The map answers "where should I record?" from the grid library
-itself, with the method a diagnosis uses there: at each (speed, torque) node the node's own
-signatures play the part of the local signatures of :mod:`diagnostics.refine` (same settings,
-same matcher, the temperature the refinement uses: :func:`diagnostics.refine.node_temperature`); a realisation at the
-wear level nearest the asked depth is matched against that node with its own level left out,
-and the width of its ``interval_level`` interval averaged over the realisations is the
-predicted width at that point. No new simulation: the map costs matcher evaluations only.
+(docs/wear-observability.md). The map answers "where should I record?" from the grid
+library itself, with the method a diagnosis uses there: at each (speed, torque) node the
+node's own signatures play the part of the local signatures of :mod:`diagnostics.refine`
+(same settings, same matcher, the temperature the refinement uses:
+:func:`diagnostics.refine.node_temperature`); a realisation at the wear level nearest the
+asked depth is matched against that node with its own level left out, and the width of its
+``interval_level`` interval, averaged over the realisations, is the predicted width at that
+point. No new simulation: the map costs matcher evaluations only.
 
 :func:`advice` puts into words what dominates the uncertainty of a diagnosis that came out
 ``unknown`` and names the nearest operating point where the predicted interval is narrower

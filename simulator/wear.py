@@ -267,8 +267,8 @@ def archard_wear(gb: Gearbox, *, torque_nm: float, wear_coefficient_m2_n: float,
                     ("pinion_cycles", pinion_cycles)):
         if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) \
                 or v < 0 or (name == "torque_nm" and v == 0):
-            raise ValueError(f"`{name}` must be a {'positive' if name == 'torque_nm' else 'non-negative'} "
-                             f"finite number, got {v!r}")
+            kind = "positive" if name == "torque_nm" else "non-negative"
+            raise ValueError(f"`{name}` must be a {kind} finite number, got {v!r}")
     if not isinstance(steps, int) or steps < 1:
         raise ValueError(f"`steps` must be an integer >= 1, got {steps!r}")
     m = _Mesh(gb, torque_nm)
