@@ -14,7 +14,8 @@ def register(app: typer.Typer) -> None:
     def simulate(
         rpm: float = typer.Option(..., "--rpm", help="pinion shaft speed, r/min"),
         torque_nm: float = typer.Option(..., "--torque-nm", help="pinion torque, N m"),
-        wear_mm: float = typer.Option(0.0, "--wear-mm", help="flank wear depth h, mm (archard: the pinion flank's maximum)"),
+        wear_mm: float = typer.Option(0.0, "--wear-mm", help="flank wear depth h, mm (archard: "
+                                      "the pinion flank's maximum)"),
         seconds: float = typer.Option(1.0, "--seconds", help="recorded duration after the "
                                       "start-up transient, s"),
         fs: float | None = typer.Option(None, "--fs", help="sampling rate, Hz (default: the "
