@@ -23,6 +23,7 @@ sys.path.insert(0, str(ROOT))
 
 from diagnostics.diagnose import diagnose  # noqa: E402
 from diagnostics.executor import LocalExecutor, SerialExecutor  # noqa: E402
+from diagnostics.features import compute_features  # noqa: E402
 from diagnostics.io import Recording  # noqa: E402
 from diagnostics.library import add_sensor_noise  # noqa: E402
 from diagnostics.refine import LocalSignatureCache, Refiner  # noqa: E402
@@ -31,7 +32,7 @@ from simulator.params import reference_gearbox  # noqa: E402
 
 
 def rec(gb, hz, tq, w, seed):  # noqa: ANN001, ANN201
-    res = simulate(gb, rpm=60 * hz, torque_nm=tq, wear_mm=w, seconds=1.0, seed=seed)
+    res = simulate(gb, rpm=60 * hz, torque_nm=tq, wear_mm=w, seconds=1.3, seed=seed)
     x = add_sensor_noise(np.asarray(res.accel_m_s2), 20.0, np.random.default_rng(seed))
     return Recording(signal=x, fs_hz=res.fs_hz, channel="accel", meta={}, warnings=[])
 
@@ -53,24 +54,36 @@ def main() -> None:
     diagnose(warm, rpm=60 * 79.0, torque_nm=2900.0, gearbox=gb, refiner=ref)
     first = time.perf_counter() - t0
     load0 = os.getloadavg()[0]
-    new, cached = [], []
+    new, new_cpu, cached, match_only, feats = [], [], [], [], []
     for r, (hz, tq, _) in zip(recs, points, strict=True):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         diagnose(r, rpm=60 * hz, torque_nm=tq, gearbox=gb, refiner=ref)
         new.append(time.perf_counter() - t0)
+        new_cpu.append(time.process_time() - c0)
+        fs = compute_features(r.signal, r.fs_hz, pinion_hz=hz, teeth_pinion=36, teeth_wheel=90)
         for _ in range(5):
             t0 = time.perf_counter()
             out = diagnose(r, rpm=60 * hz * 1.002, torque_nm=tq * 1.01, gearbox=gb, refiner=ref)
             cached.append(time.perf_counter() - t0)
             assert out["local_signatures"]["cached"]
+            t0 = time.perf_counter()
+            compute_features(r.signal, r.fs_hz, pinion_hz=hz, teeth_pinion=36, teeth_wheel=90)
+            feats.append(time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            ref(fs, {"pinion_hz": fs.refined_pinion_hz * 1.002, "torque_nm": tq * 1.01})
+            match_only.append(time.perf_counter() - t0)
     ex.close()
     print(f"workers {args.workers or 'in-process'}; load average {load0:.1f} (shared machine: "
           "times inflated)")
     print(f"first diagnosis in a fresh process (incl. compile/caches): {first:.2f} s")
     print(f"new operating point, diagnosis incl. local signatures: median {np.median(new):.2f} s,"
-          f" max {np.max(new):.2f} s over {len(new)} (budget 10 s)")
+          f" max {np.max(new):.2f} s over {len(new)} (budget 10 s); CPU of this process "
+          f"median {np.median(new_cpu):.2f} s" + (" (the simulations run here)"
+                                                  if not args.workers else ""))
     print(f"cached operating point, diagnosis in-process: median {1e3 * np.median(cached):.1f} ms,"
-          f" max {1e3 * np.max(cached):.1f} ms over {len(cached)} (budget 50 ms)")
+          f" max {1e3 * np.max(cached):.1f} ms over {len(cached)} (budget 50 ms); of which "
+          f"features median {1e3 * np.median(feats):.1f} ms, cached local match median "
+          f"{1e3 * np.median(match_only):.1f} ms")
 
 
 if __name__ == "__main__":
