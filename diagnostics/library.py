@@ -354,7 +354,7 @@ def code_version() -> str:
     files += sorted((_REPO / "simulator" / "data").glob("*.toml"))
     files += [p for p in (_REPO / "diagnostics").glob("*.py")
               if p.name not in ("matching.py", "executor.py", "diagnose.py", "__init__.py",
-                                "prognosis.py")
+                                "prognosis.py", "refine.py", "observability.py")
               and not p.name.startswith(("residual", "attribution", "calibrat"))]
     for p in sorted(set(files)):
         h.update(p.relative_to(_REPO).as_posix().encode())

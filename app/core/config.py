@@ -67,6 +67,9 @@ class Settings(BaseSettings):
     WHEEL_DIAMETER_MM: float = Field(
         default=920.0, ge=300, le=2000, description="train wheel (tread) diameter, mm: turns "
         "the odometer's km into axle and pinion revolutions for the wear prognosis")
+    REFINE_AFTER_UPLOAD: bool = Field(
+        default=True, description="queue a `refine` job after each new upload: the wear "
+        "estimate refined with signatures at the recording's operating point")
     LIBRARY_WORKERS: int | None = Field(
         default=None, ge=1, le=256, description="local processes building the reference "
         "library; unset = one per CPU")

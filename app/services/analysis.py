@@ -28,7 +28,9 @@ from diagnostics.io import Recording
 from diagnostics.io import read_recording as read_file
 from diagnostics.jsonsafe import json_safe
 from diagnostics.matching import Baseline, ConditionThresholds
+from diagnostics.observability import interval_width_map
 from diagnostics.prognosis import prognose
+from diagnostics.refine import Refiner
 from simulator import dynamics as sim_dynamics
 from simulator import effects as sim_effects
 from simulator.backlash import dead_zone_array
@@ -52,12 +54,16 @@ def read_recording(data: bytes, *, filename: str, fs_hz: float | None = None,
 
 def diagnose(recording: Recording, *, rpm: float | None, torque_nm: float | None,
              gearbox: Gearbox | None = None,
-             baseline: Mapping[str, Any] | None = None) -> dict[str, Any]:
+             baseline: Mapping[str, Any] | None = None, refine: bool = False
+             ) -> dict[str, Any]:
     """The ``diagnose --json`` object of a parsed recording (keys of interfaces.md).
 
     ``baseline`` — the asset's healthy recording, ``{"recording_id", "features", "rpm",
     "torque_nm"}`` (its stored diagnosis): wear is then matched on features relative to it
-    (``diagnostics.matching.Baseline``) and the result says so under ``baseline``."""
+    (``diagnostics.matching.Baseline``) and the result says so under ``baseline``.
+    ``refine`` — also simulate signatures at the recording's operating point
+    (``diagnostics.refine``, seconds: the ``refine`` job, not an upload) and report that
+    estimate (``estimate: "local"``), with the observability advice of an ``unknown`` one."""
     matcher = library_matcher(gearbox)
     used = None
     if matcher is not None and baseline is not None and baseline.get("rpm"):
@@ -66,8 +72,16 @@ def diagnose(recording: Recording, *, rpm: float | None, torque_nm: float | None
         matcher, used = matcher.with_baseline(b), int(baseline["recording_id"])
     teeth = (None, None) if gearbox is None else (gearbox.gear_pair.teeth_pinion,
                                                    gearbox.gear_pair.teeth_wheel)
+    refiner, obs_map = None, None
+    if refine and used is None:  # relative-to-baseline matching has no local counterpart
+        gb = gearbox if gearbox is not None else gearbox_for(None)
+        grid_lib = matcher.matcher.library if matcher is not None else None
+        refiner = Refiner.for_library(gb, grid_lib)
+        if grid_lib is not None:
+            obs_map = interval_width_map(grid_lib)
     out = dict(diagnose_recording(recording, rpm=rpm, torque_nm=torque_nm, gearbox=gearbox,
-                                  teeth_pinion=teeth[0], teeth_wheel=teeth[1], matcher=matcher))
+                                  teeth_pinion=teeth[0], teeth_wheel=teeth[1], matcher=matcher,
+                                  refiner=refiner, observability_map=obs_map))
     if baseline is not None:
         out["baseline"] = {"recording_id": int(baseline["recording_id"]),
                            "used": used is not None}
@@ -79,6 +93,16 @@ def library_matcher(gearbox: Gearbox | None) -> MatcherHook | None:
     built yet (the diagnosis then says condition ``unknown``)."""
     return diagnosis_matcher(settings=get_settings(), gearbox=gearbox_for(None)
                              if gearbox is None else gearbox)
+
+
+def observability(gearbox: Gearbox, wear_mm: float = 0.2) -> dict[str, Any] | None:
+    """The observability map of the gearbox's grid library (``diagnostics.observability``):
+    predicted interval width per operating point at ``wear_mm``, the narrowest point and the
+    advice; None when the library is not built yet."""
+    hook = library_matcher(gearbox)
+    if hook is None:
+        return None
+    return json_safe(interval_width_map(hook.matcher.library, wear_mm).to_dict())
 
 
 def diagnosis_model(gearbox: Gearbox) -> tuple[Gearbox, dict[str, Any] | None, list[str]]:
