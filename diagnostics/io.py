@@ -2,80 +2,106 @@
 
 CSV: optional header, optional time column (``time``, ``time_s``, ``t``), ``,`` ``;`` or tab
 separated (``;`` files may use a decimal comma), one or more acceleration channels. The body is
-parsed by compiled kernels (:mod:`diagnostics._csvparse`): cell ends from byte masks, cells
-converted independently into column-major channels (with a header, only the time column and the
-chosen channel; the other cells are checked), rows shared with a helper thread for large bodies.
-``bench/bench_io.py`` prints the speed against ``numpy.loadtxt``. The ratio depends on the
-CPU: on the 2-core AMD EPYC (Zen 3) VM of 2026-12-17 it was 14-24x for time plus one channel of
-8-9 digit cells, 18-27x for 17-digit cells and 24-35x for the six-channel Gear0 layout; on the
-2-core Intel Sapphire Rapids VMs before it 6-7x, 12-13x and 11-12x (loadtxt took 20-29 ms on
-the first, 5.1-8.3 ms on the second, for the typical file; this reader 0.85-1.9 and
-0.76-0.88 ms). A path is read with one ``open``, one ``fstat`` and, in the common case, one
-``read``. The sampling rate comes from the time column (jitter tolerated; gaps and
-non-increasing time refused) or from ``fs_hz`` or the sidecar ``FILE.json``
-(``{"rpm":..,"torque_nm":..,"fs_hz":..,"asset":..}``).
+parsed in one compiled pass (:func:`diagnostics._csvparse.parse_table`) that converts only the
+time column and the chosen channel (the other cells are checked) and gives every cell the
+double ``float()`` gives for its text. The sampling rate comes from the time column (jitter
+tolerated; gaps and non-increasing time refused) or from ``fs_hz`` or the sidecar
+``FILE.json`` (``{"rpm":..,"torque_nm":..,"fs_hz":..,"asset":..}``).
 
-Every refusal is a :class:`diagnostics.validate.RecordingError` with a one-line reason.
+The limits (size, inflation, columns, line length, samples) are checked before the work they
+guard, so a hostile file is refused for about the cost of reading its first line. Every
+refusal is a :class:`diagnostics.validate.RecordingError` with a one-line reason of at most
+1000 bytes.
 """
 
 from __future__ import annotations
 
-import gzip
 import io
 import json
 import os
 import stat
 import struct
-import threading
-import time
 import tokenize
 import zlib
-from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.lib import format as npf
+from scipy.io import wavfile
 
-from diagnostics._csvparse import (
-    DONE,
-    ERR_CELL,
-    FAILED,
-    OK,
-    PAD,
-    READY,
-    convert_cells,
-    convert_shared,
-    index_cells,
-    parse_table,
-    step_range,
-    wait_at_least,
-)
-from diagnostics.validate import RecordingError, check_signal, msg_empty
+from diagnostics._csvparse import ERR_CELL, ERR_COLUMNS, ERR_LINE, ERR_ROWS, OK, parse_table
+from diagnostics.validate import RecordingError, check_signal, msg_empty, quote, quote_list
 
-try:  # ISA-L's inflate: the same API as zlib/gzip, about 3x faster
-    from isal import igzip as _GZIP
+try:  # ISA-L's inflate: the same API as zlib, about 3x faster
     from isal import isal_zlib as _ZLIB
 except ImportError:  # pragma: no cover - isal is a dependency; zlib is the fallback
-    _GZIP, _ZLIB = gzip, zlib
+    _ZLIB = zlib
 
 # what scipy.io.wavfile raises on truncated or inconsistent headers
 _WAV_FAULTS = (ValueError, EOFError, struct.error, ZeroDivisionError, OverflowError, IndexError,
                UnboundLocalError, KeyError)  # UnboundLocalError: a RIFF/WAVE file without `fmt `
 G_M_S2 = 9.80665  # standard gravity, m/s^2 per g (ISO 80000-3)
-DEFAULT_MAX_BYTES = 512 * 2**20  # decompressed-size limit, bytes (guards against gzip bombs)
+DEFAULT_MAX_BYTES = 512 * 2**20  # size limit of the (decompressed) file, bytes
+# Most columns a file may have (time and channels); the service's GEARWATCH_MAX_COLUMNS.
+DEFAULT_MAX_COLUMNS = 64
+# Longest line, bytes: 64 columns of 25-character cells need 1.6 kB.
+DEFAULT_MAX_LINE_BYTES = 64 * 1024
+# Most samples per channel: 164 s at 25.6 kHz; a channel of them is 32 MiB of float64.
+DEFAULT_MAX_SAMPLES = 2**22
+# A .gz whose output grows by more than this factor over the input it consumed, for any
+# INFLATE_STEP bytes of output, is a decompression bomb (CSV text compresses 2-5 fold).
+MAX_INFLATE_RATIO = 100
+INFLATE_STEP = 1 << 20  # bytes of output inflated at a time
 TIME_NAMES = ("time", "time_s", "t")
 UNITS = {"m/s2": 1.0, "m/s^2": 1.0, "m_s2": 1.0, "g": G_M_S2}
 # A time step larger than this multiple of the median step is a gap (missing samples).
 GAP_FACTOR = 1.5
 # Relative step-to-step scatter of the time column tolerated as jitter.
 JITTER_REL = 0.25
-# Bodies at least this long are parsed on two threads (a helper takes chunks of rows).
-SPLIT_BYTES = 256 * 1024
-# Rows per chunk handed between the two threads (about 40 kB of text, 20-40 us of work).
-CHUNK_ROWS = 2048
-# CPU cycles (about 2 ms) a thread spins for before it waits on the OS instead.
-SPIN_CYCLES = 6_000_000
+# Cells converted by float() after the compiled pass, listed at most this many at a time.
+SLOW_CELLS = 4096
+
+
+@dataclass(frozen=True)
+class Limits:
+    """What a file may hold; each is checked before the work it bounds.
+
+    Attributes
+    ----------
+    max_bytes : int
+        Size of the file, decompressed, bytes.
+    max_columns : int
+        Columns (time and channels).
+    max_line_bytes : int
+        Length of one line, bytes.
+    max_samples : int
+        Samples per channel (rows of a CSV file; lines are counted, blank ones too).
+    """
+
+    max_bytes: int = DEFAULT_MAX_BYTES
+    max_columns: int = DEFAULT_MAX_COLUMNS
+    max_line_bytes: int = DEFAULT_MAX_LINE_BYTES
+    max_samples: int = DEFAULT_MAX_SAMPLES
+
+    def __post_init__(self) -> None:
+        for name in ("max_bytes", "max_columns", "max_line_bytes", "max_samples"):
+            v = getattr(self, name)
+            if not (isinstance(v, int) and v >= 1):
+                raise ValueError(f"`{name}` must be a positive integer, got {v!r}")
+
+    def check_columns(self, ncols: int, where: str) -> None:
+        if ncols > self.max_columns:
+            raise RecordingError(
+                f"{where} has {ncols} columns, more than the limit of {self.max_columns}: give"
+                " a file of at most that many columns (time and acceleration channels)")
+
+    def check_samples(self, n: int, what: str) -> None:
+        if n > self.max_samples:
+            raise RecordingError(
+                f"the recording has {n} {what}, more than the limit of {self.max_samples}"
+                " samples: send a shorter recording, or split it")
 
 
 @dataclass
@@ -110,7 +136,9 @@ class Recording:
 def read_recording(source: str | Path | bytes, *, filename: str | None = None,
                    fs_hz: float | None = None, channel: str | int | None = None,
                    units: str = "m/s2", max_bytes: int | None = None,
-                   wav_scale: float | None = None) -> Recording:
+                   wav_scale: float | None = None, max_columns: int = DEFAULT_MAX_COLUMNS,
+                   max_line_bytes: int = DEFAULT_MAX_LINE_BYTES,
+                   max_samples: int = DEFAULT_MAX_SAMPLES) -> Recording:
     """Read one acceleration channel from a file path or from the bytes of an upload.
 
     Parameters
@@ -128,75 +156,82 @@ def read_recording(source: str | Path | bytes, *, filename: str | None = None,
     units : {"m/s2", "g"}
         Unit of the samples; the result is always m/s^2.
     max_bytes : int, optional
-        Limit of the (decompressed) size, bytes; default 512 MiB.
+        Limit of the (decompressed) size, bytes; default ``DEFAULT_MAX_BYTES`` (512 MiB).
     wav_scale : float, optional
         m/s^2 per full-scale unit of a WAV file (integer PCM is first scaled to +-1); default
         the sidecar's ``wav_scale`` or 1.
+    max_columns : int
+        Most columns (time and channels) a file may have.
+    max_line_bytes : int
+        Longest line of a CSV file, bytes.
+    max_samples : int
+        Most samples per channel (lines of a CSV file).
 
     Returns
     -------
     Recording
+
+    Examples
+    --------
+    >>> rec = read_recording(b"time_s,acc\\n0,1.5\\n0.001,-0.5\\n0.002,0.25\\n",
+    ...                      filename="r.csv")
+    >>> rec.fs_hz, rec.signal.tolist()
+    (1000.0, [1.5, -0.5, 0.25])
     """
     if units not in UNITS:
         raise ValueError(f"`units` must be one of {sorted(UNITS)}, got {units!r}")
     if fs_hz is not None and not (np.isfinite(fs_hz) and fs_hz > 0):
         raise ValueError(f"`fs_hz` must be a positive finite number, got {fs_hz!r}")
-    limit = DEFAULT_MAX_BYTES if max_bytes is None else int(max_bytes)
+    lim = Limits(DEFAULT_MAX_BYTES if max_bytes is None else int(max_bytes), max_columns,
+                 max_line_bytes, max_samples)
     meta: dict[str, Any] = {}
-    job = None  # the CSV helper thread, woken before a large file is read
-    try:
-        if isinstance(source, bytes | bytearray | memoryview):
-            raw = bytes(source)
-            name = filename or "upload.csv"
+    if isinstance(source, bytes | bytearray | memoryview):
+        raw = bytes(source)
+        name = filename or "upload.csv"
+    else:
+        path = Path(source)
+        name = filename or path.name
+        fd, size = _open_file(path)
+        try:
+            meta = _read_sidecar(path)
+            if size > lim.max_bytes:
+                raise RecordingError(f"recording `{quote(name)}` is {size} bytes, above the"
+                                     f" {lim.max_bytes}-byte limit")
+            raw = _read_all(fd, size, lim.max_bytes)
+        finally:
+            os.close(fd)
+    lname = name.lower()
+    if lname.endswith(".gz"):
+        raw = _gunzip(raw, lim.max_bytes, quote(name))
+        lname = lname[:-3]
+    if len(raw) > lim.max_bytes:
+        raise RecordingError(f"recording `{quote(name)}` is {len(raw)} bytes, above the"
+                             f" {lim.max_bytes}-byte limit")
+    if fs_hz is None and meta.get("fs_hz") is not None:
+        fs_hz = float(meta["fs_hz"])
+    warnings: list[str] = []
+    if lname.endswith(".wav") or lname.endswith(".npy"):
+        if lname.endswith(".wav"):
+            scale = wav_scale if wav_scale is not None else float(meta.get("wav_scale", 1.0))
+            data, fs_t = _read_wav(raw, scale, lim)
         else:
-            path = Path(source)
-            name = filename or path.name
-            fd, size = _open_file(path)
-            try:
-                meta = _read_sidecar(path)
-                if size > limit:
-                    raise RecordingError(
-                        f"recording `{name}` is {size} bytes, above the {limit}-byte limit")
-                if size >= SPLIT_BYTES and not name.lower().endswith((".gz", ".wav", ".npy")):
-                    job = _wake_helper()
-                raw = _read_all(fd, size, limit)
-            finally:
-                os.close(fd)
-        lname = name.lower()
-        if lname.endswith(".gz"):
-            raw = _gunzip(raw, limit, name)
-            lname = lname[:-3]
-        if len(raw) > limit:
-            raise RecordingError(
-                f"recording `{name}` is {len(raw)} bytes, above the {limit}-byte limit")
-        if fs_hz is None and meta.get("fs_hz") is not None:
-            fs_hz = float(meta["fs_hz"])
-        warnings: list[str] = []
-        if lname.endswith(".wav") or lname.endswith(".npy"):
-            if lname.endswith(".wav"):
-                scale = wav_scale if wav_scale is not None else float(meta.get("wav_scale", 1.0))
-                data, fs_t = _read_wav(raw, scale)
-            else:
-                data, fs_t = _read_npy(raw), None
-            names = [f"ch{i}" for i in range(data.shape[1])]
-            col = _choose_channel(channel, names)
-            x = data[:, col]
-        else:
-            x, names, col, fs_t = _read_csv(raw, warnings, job, channel)
-    finally:
-        _release(job)
+            data, fs_t = _read_npy(raw, lim), None
+        names = [f"ch{i}" for i in range(data.shape[1])]
+        col = _choose_channel(channel, names)
+        x = data[:, col]
+    else:
+        x, names, col, fs_t = _read_csv(raw, warnings, channel, lim)
     fs = _choose_fs(fs_hz, fs_t, warnings)
     x = np.ascontiguousarray(x, dtype=np.float64)
     if UNITS[units] != 1.0:
         x = x * UNITS[units]
-    check_signal(x, channel=names[col])
+    check_signal(x, channel=quote(names[col]))
     return Recording(signal=x, fs_hz=fs, channel=names[col], meta=meta, warnings=warnings,
                      channels=list(names), filename=name)
 
 
 def _open_file(path: Path) -> tuple[int, int]:
-    """An open descriptor of the regular file ``path`` and its size (one ``open`` and one
-    ``fstat``: the reader's per-file system calls are few, as they are on the hot path)."""
+    """An open descriptor of the regular file ``path`` and its size."""
     try:
         fd = os.open(path, os.O_RDONLY | getattr(os, "O_CLOEXEC", 0))
     except (FileNotFoundError, NotADirectoryError, IsADirectoryError):
@@ -237,29 +272,39 @@ def _read_sidecar(path: Path) -> dict[str, Any]:
 
 
 def _gunzip(raw: bytes, limit: int, name: str) -> bytes:
-    """Decompress with a hard limit on the output size (gzip-bomb guard). Uses ISA-L
-    (``isal``, about 3x zlib's speed on the measured recordings) where it is installed."""
-    d = _ZLIB.decompressobj(16 + _ZLIB.MAX_WBITS)
-    try:
-        out = d.decompress(raw, limit + 1)
-    except _ZLIB.error as exc:
-        raise RecordingError(f"`{name}` is not a valid gzip file ({exc})") from None
-    if len(out) > limit or d.unconsumed_tail:
-        raise RecordingError(
-            f"`{name}` decompresses to more than the {limit}-byte limit: refused")
-    if not d.eof:
-        raise RecordingError(
-            f"`{name}` is truncated: its gzip stream ends early; send the whole file")
-    if d.unused_data:  # a multi-member gzip file: fall back to the stream reader, still limited
-        try:
-            with _GZIP.GzipFile(fileobj=io.BytesIO(raw)) as fh:
-                out = fh.read(limit + 1)
-        except (OSError, EOFError, _ZLIB.error) as exc:
-            raise RecordingError(f"`{name}` is not a valid gzip file ({exc})") from None
-        if len(out) > limit:
+    """Inflate every gzip member of ``raw``, ``INFLATE_STEP`` bytes of output at a time, with
+    a hard limit on the output size and on how much each step inflates (bomb guards)."""
+    parts: list[bytes] = []
+    total = 0
+    rest = raw
+    while True:  # one gzip member per turn (``cat a.gz b.gz`` is one file)
+        d = _ZLIB.decompressobj(16 + _ZLIB.MAX_WBITS)
+        tail = rest
+        while True:
+            try:
+                out = d.decompress(tail, min(INFLATE_STEP, limit + 1 - total))
+            except _ZLIB.error as exc:
+                raise RecordingError(f"`{name}` is not a valid gzip file ({exc})") from None
+            used = len(tail) - len(d.unconsumed_tail)
+            tail = d.unconsumed_tail
+            total += len(out)
+            parts.append(out)
+            if total > limit:
+                raise RecordingError(
+                    f"`{name}` decompresses to more than the {limit}-byte limit: refused")
+            if len(out) >= INFLATE_STEP // 2 and len(out) > MAX_INFLATE_RATIO * max(used, 1):
+                raise RecordingError(
+                    f"`{name}` inflates more than {MAX_INFLATE_RATIO}-fold ({len(out)} bytes"
+                    f" from {used}): refused as a decompression bomb; send it uncompressed")
+            if d.eof or not (tail or out):
+                break
+        if not d.eof:
             raise RecordingError(
-                f"`{name}` decompresses to more than the {limit}-byte limit: refused")
-    return out
+                f"`{name}` is truncated: its gzip stream ends early; send the whole file")
+        rest = d.unused_data
+        if not rest.lstrip(b"\0"):  # trailing NUL padding is not another member
+            break
+    return parts[0] if len(parts) == 1 else b"".join(parts)
 
 
 def _is_number(tok: str) -> bool:
@@ -270,8 +315,22 @@ def _is_number(tok: str) -> bool:
     return True
 
 
-def _read_csv(raw: bytes, warnings: list[str], job: _Job | None = None,
-              channel: str | int | None = None,
+def _first_line(raw: bytes, lo: int, hi: int, max_line: int) -> tuple[str, int]:
+    """The first line of ``raw[lo:hi]`` (decoded, ``\\r`` dropped) and where it ends (-1: it
+    is the last); refused when longer than ``max_line`` bytes, before it is copied."""
+    nl = raw.find(b"\n", lo, min(hi, lo + max_line + 1))
+    end = hi if nl < 0 else nl
+    if end - lo > max_line:
+        raise RecordingError(_msg_long_line(1, max_line))
+    return raw[lo:end].rstrip(b"\r").decode("utf-8", "replace"), nl
+
+
+def _msg_long_line(line_no: int, max_line: int) -> str:
+    return (f"line {line_no} is longer than the limit of {max_line} bytes: a row of samples is"
+            " far shorter; check the delimiter and the line ends")
+
+
+def _read_csv(raw: bytes, warnings: list[str], channel: str | int | None, lim: Limits,
               ) -> tuple[np.ndarray, list[str], int, float | None]:
     """The chosen channel of a CSV file: ``(samples, channel names, its index, fs from the
     time column or None)``. With a header the time column and the channel are known before
@@ -281,22 +340,23 @@ def _read_csv(raw: bytes, warnings: list[str], job: _Job | None = None,
     lo, hi = _stripped(raw)  # offsets, not a copy of the file
     if lo == hi:
         raise RecordingError(msg_empty())
-    nl = raw.find(b"\n", lo, hi)
-    first = raw[lo:hi if nl < 0 else nl].rstrip(b"\r").decode("utf-8", "replace")
+    first, nl = _first_line(raw, lo, hi, lim.max_line_bytes)
     delim = max((",", ";", "\t"), key=first.count)
     if first.count(delim) == 0:
         delim = ","
+    ncols = first.count(delim) + 1
+    lim.check_columns(ncols, "line 1")
     cells = [c.strip().strip('"').strip("'") for c in first.split(delim)]
     header = not all(_is_number(c) for c in cells)
-    # the body (a view of raw, stripped) is blank only when empty
     text = memoryview(raw)[lo:hi]
     body = (text[:0] if nl < 0 else text[nl + 1 - lo:]) if header else text
     line0 = 2 if header else 1  # file line number of the first body row
-    ncols = len(cells)
-    if delim == ";" and b"," in bytes(body[:4096]):
-        body = memoryview(bytes(body).replace(b",", b"."))  # decimal comma
     if not body:
         raise RecordingError(msg_empty())
+    if len(body) > 2 * lim.max_samples:  # else too short for that many lines ("1\n" each)
+        lim.check_samples(raw.count(b"\n", hi - len(body), hi) + 1, "lines")
+    if delim == ";" and b"," in bytes(body[:4096]):
+        body = memoryview(bytes(body).replace(b",", b"."))  # decimal comma
     if header:
         low = [c.lower() for c in cells]
         tcol = next((low.index(tn) for tn in TIME_NAMES if tn in low), None)
@@ -304,24 +364,24 @@ def _read_csv(raw: bytes, warnings: list[str], job: _Job | None = None,
         names = [cells[i] for i in chans]
         chosen = _choose_channel(channel, names)
         keep = sorted({chans[chosen]} | ({tcol} if tcol is not None else set()))
-        data = _parse_body(body, delim, ncols, cells, line0, job, keep)
-        x = data[:, keep.index(chans[chosen])]
-        t = data[:, keep.index(tcol)] if tcol is not None else None
+        data = _parse_body(body, delim, ncols, cells, line0, keep, lim)
+        x = data[keep.index(chans[chosen])]
+        t = data[keep.index(tcol)] if tcol is not None else None
         tname = cells[tcol] if tcol is not None else ""
     else:
-        data = _parse_body(body, delim, ncols, None, line0, job)
+        data = _parse_body(body, delim, ncols, None, line0, list(range(ncols)), lim)
         t, tname = None, "column 1"
-        if ncols >= 2 and data.shape[0] >= 3:
-            d = np.diff(data[:, 0])
+        if ncols >= 2 and data.shape[1] >= 3:
+            d = np.diff(data[0])
             med = float(np.median(d))
             if med > 0 and (d > 0).all() and np.abs(d - med).max() <= JITTER_REL * med:
-                t = data[:, 0]
+                t = data[0]
                 warnings.append("no header: column 1 taken as time in s (it increases uniformly)")
         chans = _acceleration_columns(ncols, 0 if t is not None else None)
         names = [f"ch{i}" for i in range(len(chans))]
         chosen = _choose_channel(channel, names)
-        x = data[:, chans[chosen]]
-    fs_t = _fs_from_time(t, tname, line0) if t is not None else None
+        x = data[chans[chosen]]
+    fs_t = _fs_from_time(t, quote(tname), line0) if t is not None else None
     if x.size == 0:
         raise RecordingError(msg_empty())
     return x, names, chosen, fs_t
@@ -348,166 +408,61 @@ def _stripped(raw: bytes) -> tuple[int, int]:
     return lo, hi
 
 
-def _parse_chunk(buf: np.ndarray, delim: str, ncols: int) -> tuple[np.ndarray, tuple]:
+def _parse_body(body: bytes | memoryview, delim: str, ncols: int, names: list[str] | None,
+                line0: int, keep: list[int], lim: Limits) -> np.ndarray:
+    """The columns ``keep`` of the table body, shape (len(keep), rows), every cell checked.
+
+    One pass of the compiled `parse_table`; the few cells it leaves (more than 18 significant
+    digits, subnormal values) are converted here by ``float()``. A fault becomes a one-line
+    refusal naming the file's line and column.
+    """
+    view = memoryview(body).cast("B")
+    buf = np.empty(len(view) + 1, dtype=np.uint8)  # the body and the kernel's 0 byte
+    buf[:-1] = view
+    buf[-1] = 0
+    slot = np.full(ncols, -1, dtype=np.int64)
+    slot[keep] = np.arange(len(keep))
     # a row takes at least 2 * ncols bytes ("d,d\n"); np.empty maps pages lazily, so the
     # over-allocation costs nothing until written
-    out = np.empty((buf.size // (2 * ncols) + 1, ncols))
-    res = parse_table(buf, ord(delim), ncols, out)
-    return out[:res[1]], res
-
-
-def _index(buf: np.ndarray, stop: int, delim: str, crlf: int) -> np.ndarray | None:
-    """Cell ends of ``buf[:stop]`` (`index_cells`), or None when the fast path gives up."""
-    idx = np.empty(stop // 2 + PAD, dtype=np.int32 if stop < 2**31 - PAD else np.int64)
-    count = index_cells(buf, 0, stop, ord(delim), crlf, idx)
-    return idx[:count] if count >= 0 else None
-
-
-class _Job:
-    """The helper thread's share of one body: ``args`` of `convert_shared`, filled in by the
-    calling thread once the cells are indexed, then ``ctl[READY]`` = 1 (go) or 2 (nothing)."""
-
-    __slots__ = ("ctl", "args", "future")
-
-    def __init__(self) -> None:
-        self.ctl = np.zeros(4, dtype=np.int64)
-        self.args: tuple | None = None
-        self.future: Future | None = None
-
-
-def _wake_helper() -> _Job:
-    """Hand a job to the helper thread now, so that it is awake by the time there is work."""
-    job = _Job()
-    job.future = _splitter().submit(_help, job)
-    return job
-
-
-def _release(job: _Job | None) -> None:
-    """Let the helper go if its job was never started (``READY`` still 0)."""
-    if job is not None and job.ctl[READY] == 0:
-        job.ctl[READY] = 2
-
-
-def _help(job: _Job) -> None:
-    """The helper thread: wait (spinning first) for the go, then take chunks of rows."""
-    while wait_at_least(job.ctl, READY, 1, SPIN_CYCLES) < 1:
-        time.sleep(1e-4)  # the calling thread is slow (descheduled): wait on the OS instead
-    if job.ctl[READY] == 1 and job.args is not None:
-        convert_shared(*job.args, job.ctl)
-
-
-def _parse_body(body: bytes | memoryview, delim: str, ncols: int, names: list[str] | None,
-                line0: int, job: _Job | None = None, keep: list[int] | None = None,
-                ) -> np.ndarray:
-    """Parse the table body with the compiled kernels; a fault becomes a one-line refusal.
-
-    The fast kernels take the common case, reading the body in place: they load up to 64
-    bytes at a time, so they stop at the last line that starts ``PAD`` bytes before the end,
-    and only that short tail is copied into a zero-padded buffer. `index_cells` finds the
-    cells' ends, then `convert_shared` converts them, a chunk of ``CHUNK_ROWS`` rows at a
-    time, into one column-major array (each channel contiguous). A body of at least
-    ``SPLIT_BYTES`` has a helper thread (``job``, woken by the caller before it read the
-    file, or here) take chunks too once it is up (the kernels release the GIL). Anything the
-    fast kernels do not take (over 18 digits, |exponent| > 999, mixed line ends, faults)
-    is parsed again by the general kernel, which also words the refusal. Returns the columns
-    ``keep`` (all by default), shape (rows, len(keep)); the others are only checked.
-    """
-    keep = list(range(ncols)) if keep is None else keep
-    view = memoryview(body).cast("B")
-    n = len(view)
-    buf = np.frombuffer(view, dtype=np.uint8)
-    if job is None and n >= SPLIT_BYTES:
-        job = _wake_helper()
-    try:
-        safe = _line_start_before(view, n - PAD)  # [0, safe) needs no padding
-        tail = np.frombuffer(b"".join((view[safe:], bytes(PAD))), dtype=np.uint8)
-        nl = bytes(view[:4096]).find(b"\n")
-        crlf = int(nl > 0 and view[nl - 1] == 13)
-        head, rest = _index(buf, safe, delim, crlf), _index(tail, n - safe, delim, crlf)
-        if (head is not None and rest is not None
-                and head.size % ncols == 0 and rest.size % ncols == 0):
-            rows_head = head.size // ncols
-            rows = rows_head + rest.size // ncols
-            out = np.empty(len(keep) * rows)
-            at = np.full(ncols, -1, dtype=np.int64)  # where each kept column starts in `out`
-            at[keep] = np.arange(len(keep)) * rows
-            args = (buf, crlf, ord(delim), ncols, head, out, rows, at, CHUNK_ROWS)
-            ctl = job.ctl if job is not None else np.zeros(4, dtype=np.int64)
-            if job is not None:
-                job.args = args
-                ctl[READY] = 1
-            convert_shared(*args, ctl)
-            tail_ok = convert_cells(tail, 0, crlf, ord(delim), ncols, rest, 0, rest.size, out,
-                                    rows, rows_head, at)[0] == OK
-            chunks = -(-rows_head // CHUNK_ROWS)
-            if (job is not None and job.future is not None
-                    and wait_at_least(ctl, DONE, chunks, SPIN_CYCLES) < chunks):
-                job.future.result()  # the helper is mid-chunk and slow: wait on the OS
-            if tail_ok and ctl[FAILED] == 0:
-                return out.reshape(len(keep), rows).T
-    finally:
-        _release(job)
-    data, (status, _rows, bad_row, bad_col, off) = _parse_chunk(buf, delim, ncols)
+    out = np.empty((len(keep), min(len(view) // (2 * ncols) + 1, lim.max_samples)))
+    slow = np.empty((SLOW_CELLS, 4), dtype=np.int64)
+    status, rows, line, bad_col, off, nslow = parse_table(buf, ord(delim), ncols, slot, out,
+                                                          slow, lim.max_line_bytes)
     if status != OK:
-        _raise_parse_error(bytes(view), status, bad_row, bad_col, off, delim, ncols, names,
-                           line0)
-    return data if len(keep) == ncols else data[:, keep]
+        _raise_parse_error(view, status, rows, line + line0, bad_col, off, delim, ncols, names,
+                           lim)
+    if nslow > SLOW_CELLS:  # many such cells: list them all
+        slow = np.empty((nslow, 4), dtype=np.int64)
+        parse_table(buf, ord(delim), ncols, slot, out, slow, lim.max_line_bytes)
+    for start, end, k, row in slow[:nslow].tolist():
+        out[k, row] = float(bytes(view[start:end]))
+    return out[:, :rows]
 
 
-def _line_start_before(view: memoryview, pos: int) -> int:
-    """Start of the line that holds byte ``pos`` (0 if no line ends before it); the search
-    copies only a window of the body, widened as needed."""
-    hi = min(pos, len(view))
-    width = 4096
-    while hi > 0:
-        lo = max(0, hi - width)
-        i = bytes(view[lo:hi]).rfind(b"\n")
-        if i >= 0:
-            return lo + i + 1
-        hi, width = lo, width * 4
-    return 0
-
-
-_SPLITTER: ThreadPoolExecutor | None = None
-_SPLITTER_LOCK = threading.Lock()
-
-
-def _forget_splitter_after_fork() -> None:
-    # a forked child (the batch runner's pool) has the parent's executor object but not its
-    # thread: work submitted to it would wait forever
-    global _SPLITTER, _SPLITTER_LOCK
-    _SPLITTER, _SPLITTER_LOCK = None, threading.Lock()
-
-
-os.register_at_fork(after_in_child=_forget_splitter_after_fork)
-
-
-def _splitter() -> ThreadPoolExecutor:
-    """The one extra thread that parses the second half of large bodies (made on first use)."""
-    global _SPLITTER
-    with _SPLITTER_LOCK:
-        if _SPLITTER is None:
-            _SPLITTER = ThreadPoolExecutor(max_workers=1, thread_name_prefix="csv-half")
-        return _SPLITTER
-
-
-def _raise_parse_error(body: bytes, status: int, row: int, col: int, off: int, delim: str,
-                       ncols: int, names: list[str] | None, line0: int) -> None:
-    # count blank lines before `off` so the reported line number is the file's
-    line_no = body.count(b"\n", 0, off) + line0
-    end = body.find(b"\n", off)
-    text = body[off: end if end >= 0 else len(body)].decode("utf-8", "replace").rstrip("\r")
+def _raise_parse_error(body: memoryview, status: int, row: int, line_no: int, col: int,
+                       off: int, delim: str, ncols: int, names: list[str] | None,
+                       lim: Limits) -> None:
+    """Word the fault `parse_table` found in row ``row`` (file line ``line_no``), quoting
+    at most one line of the body."""
+    if status == ERR_ROWS:
+        lim.check_samples(row + 1, "rows")
+    window = bytes(body[off: off + lim.max_line_bytes + 1])
+    end = window.find(b"\n")
+    if status == ERR_LINE or (end < 0 and len(window) > lim.max_line_bytes):
+        raise RecordingError(_msg_long_line(line_no, lim.max_line_bytes))
+    text = window[: end if end >= 0 else len(window)].decode("utf-8", "replace").rstrip("\r")
     if status == ERR_CELL:
-        cell = text.split(delim)[0].strip()
-        cname = f"`{names[col]}`" if names and col < len(names) else f"{col + 1}"
+        cell = text.split(delim, 1)[0].strip()
+        cname = f"`{quote(names[col])}`" if names and col < len(names) else f"{col + 1}"
         if cell.strip("+-").lower() in ("nan", "inf", "infinity"):
             raise RecordingError(
                 f"line {line_no}, column {cname}: value `{cell}` is not finite: remove or repair"
                 " NaN/inf samples before analysis")
-        shown = cell if cell else "(empty)"
+        shown = quote(cell) if cell else "(empty)"
         raise RecordingError(
             f"line {line_no}, column {cname}: cell `{shown}` is not a number: the file must hold"
             " only numeric cells below the header")
+    assert status == ERR_COLUMNS
     got = text.count(delim) + 1
     raise RecordingError(
         f"line {line_no} has {got} columns, expected {ncols}: every row must have as many cells"
@@ -517,11 +472,11 @@ def _raise_parse_error(body: bytes, status: int, row: int, col: int, off: int, d
 def _fs_from_time(t: np.ndarray, name: str, line0: int) -> float:
     if t.size < 2:
         raise RecordingError(msg_empty())
-    lo, hi = step_range(t)
+    d = np.diff(t)
+    lo, hi = d.min(), d.max()  # NaN if a step is: then the checks below say where
     if lo > 0 and hi <= GAP_FACTOR * lo:  # no step can exceed GAP_FACTOR x the median
         return float((t.size - 1) / (t[-1] - t[0]))
-    d = np.diff(t)
-    bad = np.flatnonzero(d <= 0)
+    bad = np.flatnonzero(~(d > 0))
     if bad.size:
         i = int(bad[0]) + 1
         raise RecordingError(
@@ -549,27 +504,49 @@ def _choose_fs(fs_hz: float | None, fs_t: float | None, warnings: list[str]) -> 
 
 
 def _choose_channel(channel: str | int | None, names: list[str]) -> int:
+    """Index of ``channel`` (a name, any case, or an index) among ``names``."""
     if channel is None:
         return 0
     if isinstance(channel, str):
         low = [n.lower() for n in names]
         if channel.lower() in low:
             return low.index(channel.lower())
-        if channel.strip().isdigit():
+        if channel.strip().isdigit() and len(channel.strip()) <= 18:
             channel = int(channel)
         else:
-            raise RecordingError(
-                f"channel `{channel}` not in the file: choose one of {', '.join(names)}")
+            raise RecordingError(f"channel `{quote(channel)}` not in the file: choose one of"
+                                 f" {quote_list(names)}")
     if not 0 <= int(channel) < len(names):
         raise RecordingError(
             f"channel index {channel} out of range: the file has {len(names)} channel(s)"
-            f" ({', '.join(names)})")
+            f" ({quote_list(names)})")
     return int(channel)
 
 
-def _read_wav(raw: bytes, scale: float) -> tuple[np.ndarray, float]:
-    from scipy.io import wavfile
+def _wav_frames(raw: bytes) -> tuple[int, int] | None:
+    """``(channels, frames)`` from the ``fmt `` and ``data`` chunks of a RIFF/WAVE header, or
+    None where the header is not that plain (scipy then reads it, or words its fault)."""
+    if len(raw) < 12 or raw[:4] != b"RIFF" or raw[8:12] != b"WAVE":
+        return None
+    pos, channels, block = 12, 0, 0
+    while pos + 8 <= len(raw):
+        cid, size = raw[pos:pos + 4], struct.unpack_from("<I", raw, pos + 4)[0]
+        if cid == b"fmt " and size >= 16 and pos + 24 <= len(raw):
+            channels, block = struct.unpack_from("<H", raw, pos + 10)[0], \
+                struct.unpack_from("<H", raw, pos + 20)[0]
+        elif cid == b"data":
+            if channels <= 0 or block <= 0:
+                return None
+            return channels, min(size, len(raw) - pos - 8) // block
+        pos += 8 + size + (size & 1)
+    return None
 
+
+def _read_wav(raw: bytes, scale: float, lim: Limits) -> tuple[np.ndarray, float]:
+    shape = _wav_frames(raw)
+    if shape is not None:
+        lim.check_columns(shape[0], "the WAV file")
+        lim.check_samples(shape[1], "samples per channel")
     try:
         fs, data = wavfile.read(io.BytesIO(raw))
     except _WAV_FAULTS as exc:  # scipy lets truncated/odd headers escape as these
@@ -579,6 +556,8 @@ def _read_wav(raw: bytes, scale: float) -> tuple[np.ndarray, float]:
     data = np.asarray(data)
     if data.ndim == 1:
         data = data[:, None]
+    lim.check_columns(data.shape[1], "the WAV file")
+    lim.check_samples(data.shape[0], "samples per channel")
     if data.dtype.kind in "iu":
         info = np.iinfo(data.dtype)
         full = float(max(abs(info.min), info.max))
@@ -588,12 +567,10 @@ def _read_wav(raw: bytes, scale: float) -> tuple[np.ndarray, float]:
     return data, float(fs)
 
 
-def _npy_check_header(raw: bytes) -> None:
-    """Refuse a .npy whose header is unparsable or promises more (or fewer) bytes than the
-    file holds, before numpy allocates the array it describes (a 40-byte file could ask for
-    petabytes)."""
-    from numpy.lib import format as npf
-
+def _npy_check_header(raw: bytes, lim: Limits) -> None:
+    """Refuse a .npy whose header is unparsable, promises more (or fewer) bytes than the file
+    holds, or more columns or samples than the limits, before numpy allocates the array it
+    describes (a 40-byte file could ask for petabytes)."""
     fh = io.BytesIO(raw)
     try:
         version = npf.read_magic(fh)
@@ -603,16 +580,20 @@ def _npy_check_header(raw: bytes) -> None:
             tokenize.TokenError, UnicodeDecodeError) as exc:
         raise RecordingError(f"not a readable .npy file (bad header: {exc})") from None
     if dtype.hasobject:
-        raise RecordingError(f".npy array has dtype {dtype}: it must be numeric")
+        raise RecordingError(f".npy array has dtype {quote(dtype)}: it must be numeric")
     need = int(np.prod(shape, dtype=object)) * dtype.itemsize
     have = len(raw) - fh.tell()
     if need != have:
         raise RecordingError(f"not a readable .npy file: its header promises {need} bytes of "
                              f"data, the file holds {have}")
+    if len(shape) == 2:
+        lim.check_columns(int(shape[1]), "the .npy array")
+    if len(shape) >= 1:
+        lim.check_samples(int(shape[0]), "samples per channel")
 
 
-def _read_npy(raw: bytes) -> np.ndarray:
-    _npy_check_header(raw)
+def _read_npy(raw: bytes, lim: Limits) -> np.ndarray:
+    _npy_check_header(raw, lim)
     try:
         data = np.load(io.BytesIO(raw), allow_pickle=False)
     except (ValueError, OSError, EOFError) as exc:

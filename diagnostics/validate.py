@@ -28,8 +28,35 @@ CLIP_MIN_RUNS = 2
 SPEED_DISAGREEMENT = 0.02
 
 
+# Longest refusal message, bytes of UTF-8: a message quotes the file (names, cells) only in
+# clipped pieces, and whatever it quotes it stays this short.
+MAX_MESSAGE_BYTES = 1000
+# Longest piece of the file (a column name, a cell) or of the request quoted in a message.
+MAX_QUOTE_CHARS = 40
+
+
 class RecordingError(InputError):
-    """A recording cannot be analysed; ``str(err)`` is the one-line reason."""
+    """A recording cannot be analysed; ``str(err)`` is the one-line reason (at most
+    ``MAX_MESSAGE_BYTES`` bytes of UTF-8: a longer one is cut and ends in ``...``)."""
+
+    def __init__(self, message: str) -> None:
+        raw = message.encode("utf-8")
+        if len(raw) > MAX_MESSAGE_BYTES:
+            message = raw[:MAX_MESSAGE_BYTES - 3].decode("utf-8", "ignore") + "..."
+        super().__init__(message)
+
+
+def quote(text: object) -> str:
+    """``text`` as quoted in a message: at most ``MAX_QUOTE_CHARS`` characters, a longer one
+    cut and ending in ``...``."""
+    s = str(text)
+    return s if len(s) <= MAX_QUOTE_CHARS else s[:MAX_QUOTE_CHARS - 3] + "..."
+
+
+def quote_list(names: list[str], shown: int = 8) -> str:
+    """The first ``shown`` of ``names`` (each quoted), and how many more there are."""
+    head = ", ".join(quote(n) for n in names[:shown])
+    return head if len(names) <= shown else f"{head} and {len(names) - shown} more"
 
 
 def msg_empty() -> str:

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
-from numpy.testing import assert_allclose, assert_array_equal, assert_array_max_ulp
+from numpy.testing import assert_allclose, assert_array_equal
 
-from diagnostics.io import G_M_S2, read_recording
+from diagnostics.io import G_M_S2, Limits, _parse_body, read_recording
 from diagnostics.validate import RecordingError
 
 FS = 25600.0
@@ -17,10 +17,9 @@ SIG = RNG.standard_normal(2000)
 SIG2 = RNG.standard_normal(2000)
 
 
-def _ulp_equal(a, b):
-    """Equal within a few ulp: 16-18 significant digits (or exponents beyond +-22) leave the
-    correctly rounded fast path (``diagnostics._csvparse`` docstring)."""
-    assert_array_max_ulp(a, b, maxulp=4)
+def _exact(a, b):
+    """Bit for bit the same doubles (``-0.0`` and ``0.0`` told apart)."""
+    assert_array_equal(np.asarray(a).view(np.int64), np.asarray(b, dtype=np.float64).view(np.int64))
 
 
 def _csv(delim=",", header=True, time_name="time_s", decimals=".", fs=FS, cols=(SIG, SIG2)):
@@ -39,28 +38,28 @@ def _csv(delim=",", header=True, time_name="time_s", decimals=".", fs=FS, cols=(
 @pytest.mark.parametrize("time_name", ["time", "time_s", "t", "TIME_S"])
 def test_csv_with_header_and_time(delim, time_name):
     rec = read_recording(_csv(delim, time_name=time_name), filename="r.csv")
-    _ulp_equal(rec.signal, SIG)
+    _exact(rec.signal, SIG)
     assert_allclose(rec.fs_hz, FS, rtol=1e-9)
     assert rec.channel == "acc0" and rec.channels == ["acc0", "acc1"]
 
 
 def test_semicolon_with_decimal_comma():
     rec = read_recording(_csv(";", decimals=","), filename="r.csv")
-    _ulp_equal(rec.signal, SIG)
+    _exact(rec.signal, SIG)
 
 
 def test_channel_by_name_and_index_and_units_g():
     raw = _csv()
-    _ulp_equal(read_recording(raw, filename="r.csv", channel="acc1").signal, SIG2)
-    _ulp_equal(read_recording(raw, filename="r.csv", channel=1).signal, SIG2)
-    _ulp_equal(read_recording(raw, filename="r.csv", channel="1").signal, SIG2)
+    _exact(read_recording(raw, filename="r.csv", channel="acc1").signal, SIG2)
+    _exact(read_recording(raw, filename="r.csv", channel=1).signal, SIG2)
+    _exact(read_recording(raw, filename="r.csv", channel="1").signal, SIG2)
     assert_allclose(read_recording(raw, filename="r.csv", units="g").signal, SIG * G_M_S2)
 
 
 def test_no_header_no_time_needs_fs():
     raw = _csv(header=False, time_name=None)
     rec = read_recording(raw, filename="r.csv", fs_hz=1000.0)
-    _ulp_equal(rec.signal, SIG) and rec.fs_hz == 1000.0
+    _exact(rec.signal, SIG) and rec.fs_hz == 1000.0
     with pytest.raises(RecordingError) as e:
         read_recording(raw, filename="r.csv")
     assert str(e.value) == ("no time column and no sampling rate: pass --fs (fs_hz) or add"
@@ -69,7 +68,7 @@ def test_no_header_no_time_needs_fs():
 
 def test_no_header_with_time_column_is_detected():
     rec = read_recording(_csv(header=False), filename="r.csv")
-    _ulp_equal(rec.signal, SIG)
+    _exact(rec.signal, SIG)
     assert_allclose(rec.fs_hz, FS, rtol=1e-9)
     assert rec.warnings
 
@@ -88,9 +87,9 @@ def test_gz_path_sidecar_and_bytes_agree(tmp_path):
     (tmp_path / "rec.csv.gz.json").write_text(json.dumps({"rpm": 1500, "asset": "T1"}))
     rec = read_recording(p)
     assert rec.meta == {"rpm": 1500, "asset": "T1"}
-    _ulp_equal(rec.signal, SIG)
+    _exact(rec.signal, SIG)
     rec2 = read_recording(p.read_bytes(), filename="rec.csv.gz")
-    _ulp_equal(rec2.signal, SIG) and rec2.meta == {}
+    _exact(rec2.signal, SIG) and rec2.meta == {}
 
 
 def test_sidecar_gives_fs(tmp_path):
@@ -187,10 +186,9 @@ floats = st.floats(min_value=-1e6, max_value=1e6, allow_nan=False, allow_infinit
 
 @given(vals=st.lists(floats, min_size=2, max_size=200, unique=True),
        delim=st.sampled_from([",", ";", "\t"]),
-       fmt=st.sampled_from(["{!r}", "{:.6g}", "{:.3e}", "{:.9f}"]),
+       fmt=st.sampled_from(["{!r}", "{:.6g}", "{:.3e}", "{:.9f}", "{:.17g}", "{:.20e}"]),
        crlf=st.booleans())
 def test_reader_round_trips_numbers(vals, delim, fmt, crlf):
-    x = np.array(vals)
     text = [fmt.format(v) for v in vals]
     nl = "\r\n" if crlf else "\n"
     raw = ("acc" + nl + nl.join(text) + nl).encode()
@@ -198,11 +196,7 @@ def test_reader_round_trips_numbers(vals, delim, fmt, crlf):
     if np.ptp(expect) == 0:
         return  # constant: refused, covered above
     rec = read_recording(raw, filename="r.csv", fs_hz=100.0)
-    _ulp_equal(rec.signal, expect)
-    if fmt in ("{:.6g}", "{:.3e}"):  # <= 15 digits and |exponent| <= 22: correctly rounded
-        fast = (expect == 0) | ((np.abs(expect) > 1e-15) & (np.abs(expect) < 1e15))
-        assert_array_equal(rec.signal[fast], expect[fast])
-    assert rec.signal.size == x.size
+    _exact(rec.signal, expect)
 
 
 @given(n=st.integers(3, 60), k=st.integers(0, 59), junk=st.sampled_from(["x", "1.2.3", "--1",
@@ -217,192 +211,91 @@ def test_reader_locates_any_bad_cell(n, k, junk):
     assert str(e.value).startswith(f"line {k + 2}, column `a`: cell `{junk}` is not a number")
 
 
-def _general(body: bytes, ncols: int) -> np.ndarray:
-    from diagnostics._csvparse import parse_table
-    out = np.empty((len(body) // 2 + 1, ncols))
-    status, rows, *_ = parse_table(np.frombuffer(body, dtype=np.uint8), ord(","), ncols, out)
-    assert status == 0
-    return out[:rows]
+def _table(body: bytes, ncols: int, keep=None) -> np.ndarray:
+    """The reader's columns ``keep`` (all by default) of a table body, shape (rows, kept)."""
+    keep = list(range(ncols)) if keep is None else keep
+    return _parse_body(body, ",", ncols, None, 1, keep, Limits()).T
 
 
-def _fast_kernels(body: bytes, crlf: int, ncols: int = 2) -> tuple[int, int, int, np.ndarray]:
-    """`index_cells` then `convert_cells` over the whole (zero-padded) body, all columns
-    kept: ``(cells indexed, status, cells done, data of shape (rows, ncols))``."""
-    from diagnostics._csvparse import PAD, convert_cells, index_cells
-    buf = np.frombuffer(body + bytes(PAD), dtype=np.uint8)
-    idx = np.empty(len(body) // 2 + PAD, dtype=np.int32)
-    cells = index_cells(buf, 0, len(body), ord(","), crlf, idx)
-    rows = cells // ncols
-    out = np.empty(cells)
-    status, done = convert_cells(buf, 0, crlf, ord(","), ncols, idx, 0, cells, out, rows, 0,
-                                 np.arange(ncols) * rows)
-    return cells, status, done, out.reshape(ncols, rows).T
+def _floats(cells: list[str]) -> np.ndarray:
+    return np.array([float(c) for c in cells])
 
 
-@pytest.mark.parametrize("fmt", ["{:.8f},{:.6g}", "{!r},{!r}", "{:+.3e},{:.12f}", "{:.1f},{:g}"])
-@pytest.mark.parametrize("eol", ["\n", "\r\n"])
-def test_fast_kernel_and_its_two_halves_give_the_general_kernels_doubles(fmt, eol):
-    """The eight-bytes-at-a-time kernel (and the body split over two threads, above
-    SPLIT_BYTES) must give bit for bit what the general kernel gives."""
-    from diagnostics.io import SPLIT_BYTES, _parse_body
-    rng = np.random.default_rng(3)
-    n = 30000  # about 0.6-1.2 MB: above SPLIT_BYTES, so the two-thread path runs
-    a, b = rng.standard_normal(n) * 10.0 ** rng.integers(-6, 6, n), rng.standard_normal(n)
-    body = (eol.join(fmt.format(x, y) for x, y in zip(a.tolist(), b.tolist(), strict=True))
-            + eol).encode()
-    assert len(body) > SPLIT_BYTES
-    assert_array_equal(_parse_body(body, ",", 2, None, 1), _general(body, 2))
-    from diagnostics._csvparse import OK
-    cells, status, done, data = _fast_kernels(body, int(eol == "\r\n"))
-    assert cells == 2 * n
-    assert (status, done) == (OK, 2 * n)  # the fast path took it all (no silent fallback)
-    assert_array_equal(data, _general(body, 2))
-    small = body[:body.index(b"\n", 4000) + 1]  # one thread
-    assert_array_equal(_parse_body(small, ",", 2, None, 1), _general(small, 2))
+# hard cases of decimal-to-double conversion: ties at 2^53, the largest subnormal and the
+# smallest normal, DBL_MAX and just past it, half the smallest subnormal, 1e23 (a classic
+# rounding trap), 19-25 digit mantissas, and exponents far past the Clinger range
+HARD = ["9007199254740993", "9007199254740992.5", "9007199254740994.999999999999",
+        "2.2250738585072011e-308", "2.2250738585072014e-308", "2.225073858507201136057e-308",
+        "1.7976931348623157e308", "1.7976931348623158e308", "1.7976931348623159e308",
+        "4.9406564584124654e-324", "2.4703282292062327e-324", "2.4703282292062328e-324",
+        "1e23", "8.98846567431158e307", "0.1", "0.30000000000000004", "123456789012345678",
+        "1234567890123456789", "12345678901234567890123", "0.000000000000000000000012345",
+        "7.2057594037927933e16", "3.0517578125e-05", "1e-400", "1e400", "-0", "-0.0e10",
+        "0.99999999999999999999", "5e-324", "0.000123456789012345678", "0.0001234567890123456",
+        "1.00000000000000011102230246251565404236316680908203125",
+        "1.00000000000000011102230246251565404236316680908203124", "1e22", "1e-22", "4.35e-30",
+        "9999999999999999999e-350", "+3", "7.", "-.5", "00000000000000000000000001.5"]
 
 
-@pytest.mark.parametrize("body", [
-    b"1.5,2",  # shorter than the padding: all of it is the copied tail
-    b"1.5,2\n",
-    b"0.125,-3.5\n" * 3 + b"7,8",  # the unpadded part ends a few bytes before the end
-    b"1,2\r" * 50,  # old Mac line ends: no \n to cut at, so the tail is the whole body
-    b"1" * 17 + b".5,2\n" + b"3,4\n",  # a line longer than the kernel's 8-byte steps
-    b"0.5," + b"1" * 9000 + b"\n1,2\n",  # a line longer than the 4096-byte search window
-])
-def test_in_place_parse_and_copied_tail_give_the_general_kernels_doubles(body):
-    """The fast kernel reads the body in place up to the last line starting PAD bytes before
-    the end and only copies that tail: every cut must give the general kernel's rows."""
-    from diagnostics.io import _parse_body
-    assert_array_equal(_parse_body(body, ",", 2, None, 1), _general(body, 2))
-    assert_array_equal(_parse_body(memoryview(b"xx" + body)[2:], ",", 2, None, 1),
-                       _general(body, 2))  # a view into a larger buffer, as _read_csv passes
+def test_hard_cells_are_the_doubles_float_gives():
+    """Every cell is converted to Python's ``float()`` of its text, bit for bit: Clinger's
+    fast path, Eisel-Lemire, and ``float()`` itself for what neither takes."""
+    body = ("\n".join(HARD) + "\n").encode()
+    _exact(_table(body, 1)[:, 0], _floats(HARD))
 
 
-def test_whitespace_around_the_table_is_ignored_without_a_copy_of_the_file():
-    rec = read_recording(b"\xef\xbb\xbf \n\ttime_s,a\n" + b"".join(
-        b"%.6f,%d\n" % (i / FS, (i % 5) - 2) for i in range(6000)) + b" \r\n\n\x0c",
-        filename="r.csv")
-    assert rec.signal.size == 6000 and rec.fs_hz == pytest.approx(FS)
+@given(st.lists(st.floats(allow_nan=False, allow_infinity=False), min_size=1, max_size=80),
+       st.sampled_from(["{!r}", "{:.17g}", "{:.15e}", "{:.20g}", "{:.6g}", "{:.25f}"]))
+def test_any_double_printed_any_way_reads_back_as_float_does(vals, fmt):
+    cells = [fmt.format(v) for v in vals]
+    _exact(_table(("\n".join(cells)).encode(), 1)[:, 0], _floats(cells))
 
 
-def test_fast_kernel_hands_unusual_cells_to_the_general_kernel():
-    """Blank lines, spaces, 20-digit mantissas and large exponents leave the fast path; the
-    result is still the general kernel's, and a bad cell is still located exactly."""
-    from diagnostics.io import _parse_body
-    body = b"1.5,2\n\n 3.25 , -4e-30\n12345678901234567890123,1e300\n-.5,+7.\n"
-    assert_array_equal(_parse_body(body, ",", 2, None, 1), _general(body, 2))
-    big = b"0.1,0.2\n" * 40000 + b"0.1,x\n"
-    with pytest.raises(RecordingError, match="line 40001, column 2: cell `x` is not a number"):
-        _parse_body(big, ",", 2, None, 1)
+@given(st.lists(st.tuples(st.integers(0, 10**25), st.integers(-360, 330)), min_size=1,
+                max_size=80))
+def test_any_mantissa_and_exponent_reads_back_as_float_does(pairs):
+    cells = [f"{m}e{e}" for m, e in pairs]
+    _exact(_table(("\n".join(cells)).encode(), 1)[:, 0], _floats(cells))
 
 
-def test_a_forked_child_parses_large_bodies_too():
-    """The batch runner forks analysis workers after the parent may have parsed a large body
-    (and so made the second-half thread): the child must make its own, not wait forever on
-    the parent's executor, whose thread it does not have."""
-    import multiprocessing as mp
-
-    from diagnostics.io import SPLIT_BYTES
-    body = b"0.5,1.25\n" * (SPLIT_BYTES // 9 + 1000)
-    raw = b"time_s,acc\n" + b"".join(b"%.6f,%.3f\n" % (i / FS, (i % 7) - 3.0)
-                                     for i in range(len(body) // 9))
-    assert len(raw) > SPLIT_BYTES
-    read_recording(raw, filename="big.csv")  # the parent makes its splitter thread
-    with mp.get_context("fork").Pool(1) as pool:
-        res = pool.apply_async(_rows_in_child, (raw,))
-        assert res.get(timeout=60) == len(body) // 9
-
-
-def _rows_in_child(raw: bytes) -> int:
-    return read_recording(raw, filename="big.csv").signal.size
+def test_eisel_lemire_table_holds_powers_of_ten_rounded_down():
+    from diagnostics._csvparse import _P10_HI, _P10_LO, P10_MIN
+    for q in (-348, -27, -1, 0, 1, 27, 28, 55, 347):
+        v = (int(_P10_HI[q - P10_MIN]) << 64) | int(_P10_LO[q - P10_MIN])
+        assert v.bit_length() == 128
+        # v * 2^k <= 10^q < (v + 1) * 2^k for the k that makes v a 128-bit number
+        if q >= 0:
+            k = (10**q).bit_length() - 128
+            lo, hi = (v << k, (v + 1) << k) if k >= 0 else (v, v + 1)
+            target = 10**q if k >= 0 else 10**q << -k
+        else:
+            k = 127 + (10**-q).bit_length()
+            lo, hi, target = v * 10**-q, (v + 1) * 10**-q, 1 << k
+        assert lo <= target < hi, q
 
 
-def _general_or_error(body: bytes, ncols: int):
-    """What the general kernel alone makes of ``body``: its rows, or its one-line refusal."""
-    from diagnostics.io import _parse_chunk, _raise_parse_error
-    data, (status, _rows, bad_row, bad_col, off) = _parse_chunk(
-        np.frombuffer(body, dtype=np.uint8), ",", ncols)
-    if status == 0:
-        return data
-    try:
-        _raise_parse_error(body, status, bad_row, bad_col, off, ",", ncols, None, 1)
-    except RecordingError as exc:
-        return str(exc)
-    raise AssertionError("the general kernel failed without a refusal")
-
-
-_TOKENS = ["0.5", "-12.25", "+3", "7.", "-.5", "1e-05", "123456789.123456789", "9" * 20, "x",
-           "", " 1", "2.5  ", " -1e-3 ", " ", "1 2", "1.2.3", "-", "0.000100438"]
-
-
-@given(cells=st.lists(st.sampled_from(_TOKENS), min_size=2, max_size=120),
-       ends=st.lists(st.sampled_from([",", ",", "\n", "\r\n", "\n\n"]), min_size=120,
-                     max_size=120))
-def test_fast_kernels_agree_with_the_general_kernel_on_any_mix(cells, ends):
-    """Random tokens and separators (empty cells, blank lines, mixed line ends, exponents,
-    long mantissas, junk) across the 64-byte blocks: the fast path gives the general
-    kernel's doubles or hands over, so the result or refusal is always the general one."""
-    from diagnostics.io import _parse_body
-    body = "".join(c + e for c, e in zip(cells, ends, strict=False)).encode()
-    ncols = max(1, body.split(b"\n")[0].count(b",") + 1)
-    expect = _general_or_error(body, ncols)
-    if isinstance(expect, str):
-        with pytest.raises(RecordingError) as e:
-            _parse_body(body, ",", ncols, None, 1)
-        assert str(e.value) == expect
-    else:
-        assert_array_equal(_parse_body(body, ",", ncols, None, 1), expect)
-
-
-def test_rows_are_shared_in_chunks_and_a_failed_chunk_is_counted():
-    """`convert_shared` hands out chunks of rows off one counter: two callers on the same
-    arguments cover every row once; a bad cell marks FAILED, and every chunk is still
-    counted DONE, so a waiting thread is never left hanging."""
-    from diagnostics._csvparse import DONE, FAILED, NEXT, PAD, convert_shared, index_cells
-    rows = 5000
-    body = b"".join(b"%.8f,%.6g\n" % (i / FS, np.sin(i)) for i in range(rows))
-    buf = np.frombuffer(body + bytes(PAD), dtype=np.uint8)
-    idx = np.empty(len(body) // 2 + PAD, dtype=np.int32)
-    idx = idx[:index_cells(buf, 0, len(body), ord(","), 0, idx)]
-    out = np.full(2 * rows, np.nan)
-    ctl = np.zeros(4, dtype=np.int64)
-    ctl[NEXT] = 1  # another thread already took chunk 0
-    convert_shared(buf, 0, ord(","), 2, idx, out, rows, np.array([0, rows]), 1024, ctl)
-    assert ctl[DONE] == 4 and ctl[FAILED] == 0 and ctl[NEXT] == 6
-    table = out.reshape(2, rows).T
-    assert np.isnan(table[:1024]).all()  # chunk 0 left to its taker, nothing else
-    assert_array_equal(table[1024:], _general(body, 2)[1024:])
-    bad = bytearray(body)
-    bad[len(body) // 2 + bad[len(body) // 2:].index(b",") + 1] = ord("x")
-    buf = np.frombuffer(bytes(bad) + bytes(PAD), dtype=np.uint8)
-    ctl = np.zeros(4, dtype=np.int64)
-    convert_shared(buf, 0, ord(","), 2, idx, out, rows, np.array([0, rows]), 1024, ctl)
-    assert ctl[FAILED] == 1 and ctl[DONE] == 5
-
-
-def test_a_helper_that_never_comes_leaves_the_whole_body_to_the_caller(monkeypatch):
-    """If the helper thread is busy elsewhere (its job never starts), the calling thread takes
-    every chunk itself and returns without waiting for it."""
-    from diagnostics import io as dio
-    monkeypatch.setattr(dio, "_wake_helper", lambda: dio._Job())  # a job nobody runs
-    body = b"".join(b"%.8f,%.6g\n" % (i / FS, np.cos(i)) for i in range(40000))
-    assert len(body) > dio.SPLIT_BYTES
-    assert_array_equal(dio._parse_body(body, ",", 2, None, 1), _general(body, 2))
+def test_many_cells_for_float_are_all_converted():
+    """More cells than the kernel lists at a time (``SLOW_CELLS``) need ``float()``: all are
+    converted, none is left unset."""
+    from diagnostics.io import SLOW_CELLS
+    cells = [f"{i}.{'7' * 25}" for i in range(SLOW_CELLS + 500)]
+    body = "".join(f"{i},{c}\n" for i, c in enumerate(cells)).encode()
+    got = _table(body, 2)
+    _exact(got[:, 1], _floats(cells))
+    _exact(got[:, 0], np.arange(len(cells), dtype=float))
 
 
 def test_only_the_time_column_and_the_chosen_channel_are_converted_but_all_are_checked():
     """With a header, the time column and the chosen channel are known before the body is
-    parsed: the kept columns come out as the general kernel's, and a bad cell in a channel
-    that is not analysed still refuses the file at its exact line and column."""
-    from diagnostics.io import _parse_body
+    parsed: those columns come out, and a bad cell in a channel that is not analysed still
+    refuses the file at its exact line and column."""
     rows = 3000
     cols = [RNG.standard_normal(rows) for _ in range(4)]
     raw = _csv(cols=tuple(cols))
     body = raw[raw.index(b"\n") + 1:]
-    assert_array_equal(_parse_body(body, ",", 5, None, 2, keep=[0, 3]),
-                       _general(body, 5)[:, [0, 3]])
+    _exact(_table(body, 5, keep=[0, 3]), _table(body, 5)[:, [0, 3]])
     rec = read_recording(raw, filename="r.csv", channel="acc2")
-    assert_array_equal(rec.signal, _general(body, 5)[:, 3])
+    _exact(rec.signal, cols[2])
     assert rec.channels == ["acc0", "acc1", "acc2", "acc3"] and rec.fs_hz == pytest.approx(FS)
     lines = raw.split(b"\n")
     cells = lines[1500].split(b",")
@@ -412,67 +305,47 @@ def test_only_the_time_column_and_the_chosen_channel_are_converted_but_all_are_c
         read_recording(b"\n".join(lines), filename="r.csv", channel="acc0")
 
 
-def test_concurrent_callers_share_the_one_helper_thread():
-    """Several threads (the API's worker pool) parsing large bodies at once each get their own
-    rows back: jobs queue on the one helper, and no caller waits for another's."""
-    from concurrent.futures import ThreadPoolExecutor
-
-    from diagnostics.io import SPLIT_BYTES, _parse_body
-    bodies = [b"".join(b"%.8f,%.6g\n" % (i / FS, np.sin(i * (k + 1))) for i in range(30000))
-              for k in range(4)]
-    assert min(map(len, bodies)) > SPLIT_BYTES
-    with ThreadPoolExecutor(4) as pool:
-        got = list(pool.map(lambda b: _parse_body(b, ",", 2, None, 1), bodies * 3))
-    for body, data in zip(bodies * 3, got, strict=True):
-        assert_array_equal(data, _general(body, 2))
-
-
 @pytest.mark.parametrize("eol", ["\n", "\r\n"])
-def test_blank_lines_stay_on_the_fast_path(eol):
-    """Blank lines (single and in runs, across 64-byte blocks and at the cut before the
-    copied tail) are stepped over by the fast kernels, which give the general kernel's rows
-    without handing over."""
-    from diagnostics._csvparse import OK
-    from diagnostics.io import _parse_body
-    rows = [f"{i / FS:.8f},{np.sin(i):.6g}" for i in range(3000)]
+def test_blank_lines_spaces_and_line_ends(eol):
+    """Blank lines (single and in runs) are stepped over, spaces around cells are allowed,
+    and a fault after them is reported at the file's line."""
     text = ""
-    for i, r in enumerate(rows):
-        text += r + eol * (1 + (i % 7 == 3) + 2 * (i % 29 == 5))
-    body = (text + eol * 3 + rows[0] + eol).encode()  # a run of blank lines near the end
-    expect = _general(body, 2)
-    assert expect.shape == (3001, 2)
-    assert_array_equal(_parse_body(body, ",", 2, None, 1), expect)
-    cells, status, _, data = _fast_kernels(body, int(eol == "\r\n"))
-    assert cells == 2 * 3001
-    assert status == OK
-    assert_array_equal(data, expect)
+    for i in range(300):
+        text += f" {i / FS:.8f} , {np.sin(i):.6g}" + eol * (1 + (i % 7 == 3) + 2 * (i % 29 == 5))
+    got = _table((text + eol * 3).encode(), 2)
+    _exact(got[:, 0], np.array([float(f"{i / FS:.8f}") for i in range(300)]))
+    _exact(got[:, 1], np.array([float(f"{np.sin(i):.6g}") for i in range(300)]))
+    lines = (text + "0.5,x" + eol).encode().count(b"\n")
+    with pytest.raises(RecordingError, match=f"^line {lines}, column 2: cell `x` is not"):
+        _table((text + "0.5,x" + eol).encode(), 2)
 
 
-def test_spaces_around_numbers_stay_on_the_fast_path():
-    """``1.5, 2.5`` (a space after the delimiter, as some exports write): those cells take the
-    scalar path cell by cell, the body does not go back to the general kernel."""
-    from diagnostics._csvparse import OK
-    body = b"".join(b"%.8f, %.6g \n" % (i / FS, np.cos(i)) for i in range(2000))
-    _, status, _, data = _fast_kernels(body, 0)
-    assert status == OK
-    assert_array_equal(data, _general(body, 2))
-
-
-@pytest.mark.parametrize(("t", "accepted"), [
-    (np.arange(1000) / FS, True),
-    (np.array([0.0, 1.0, 0.5, 2.0]), False),  # a negative step
-    (np.array([0.0, 1.0, 1.0, 2.0]), False),  # a zero step
-    (np.array([0.0, 1.0, np.inf, 3.0]), False),
-    (np.array([0.0, 1.0, np.inf, np.inf, 4.0]), False),  # inf - inf is NaN
+@pytest.mark.parametrize(("body", "msg"), [
+    (b"1,2\n3,4,5\n", "line 2 has 3 columns, expected 2"),
+    (b"1,2\n3\n", "line 2 has 1 columns, expected 2"),
+    (b"1,2\n3,4\x005\n", "line 2, column 2: cell `4\x005` is not a number"),
+    (b"1,2\n\n\n3,1e\n", "line 4, column 2: cell `1e` is not a number"),
+    (b"1,2\n3, \n", "line 2, column 2: cell `(empty)` is not a number"),
+    (b"1,2\n-,4\n", "line 2, column 1: cell `-` is not a number"),
+    (b"1,2\n.,4\n", "line 2, column 1: cell `.` is not a number"),
+    (b"1,2\n3,4,\n", "line 2 has 3 columns, expected 2"),
 ])
-def test_step_range_is_exact_or_sends_to_the_exact_path(t, accepted):
-    from diagnostics._csvparse import step_range
+def test_faults_are_located(body, msg):
+    with pytest.raises(RecordingError) as e:
+        _table(body, 2)
+    assert str(e.value).startswith(msg)
 
-    lo, hi = step_range(t)
-    assert bool(lo > 0) == accepted
-    if accepted:
-        d = np.diff(t)
-        assert (lo, hi) == (d.min(), d.max())
+
+def test_concurrent_callers_get_their_own_rows():
+    """The kernel releases the GIL: threads (the API's worker pool) parsing at once each get
+    their own rows back."""
+    from concurrent.futures import ThreadPoolExecutor
+    bodies = [b"".join(b"%.8f,%.6g\n" % (i / FS, np.sin(i * (k + 1))) for i in range(20000))
+              for k in range(4)]
+    with ThreadPoolExecutor(4) as pool:
+        got = list(pool.map(lambda b: _table(b, 2), bodies * 3))
+    for body, data in zip(bodies * 3, got, strict=True):
+        _exact(data[:, 1], np.array([float(r.split(b",")[1]) for r in body.split()]))
 
 
 def test_a_directory_is_not_a_recording(tmp_path):
@@ -514,3 +387,17 @@ def test_a_time_column_alone_is_refused():
     with pytest.raises(RecordingError) as e:
         read_recording(b"time_s\n0.0\n0.5\n1.0\n", filename="r.csv")
     assert str(e.value) == "the file holds only a time column: add an acceleration column"
+
+
+def test_seventeen_digit_cells_stay_in_the_compiled_pass():
+    """``repr`` cells (17 significant digits) are converted by Eisel-Lemire in the kernel;
+    none is left for ``float()``."""
+    from diagnostics._csvparse import parse_table
+    vals = RNG.standard_normal(2000) * 10.0 ** RNG.integers(-8, 8, 2000)
+    body = "\n".join(repr(float(v)) for v in vals).encode() + b"\n\0"
+    out = np.empty((1, 2000))
+    status, rows, _, _, _, nslow = parse_table(np.frombuffer(body, dtype=np.uint8), ord(","), 1,
+                                               np.zeros(1, dtype=np.int64), out,
+                                               np.empty((8, 4), dtype=np.int64), 1 << 16)
+    assert (status, rows, nslow) == (0, 2000, 0)
+    _exact(out[0], vals)
