@@ -36,6 +36,8 @@ class Settings(BaseSettings):
     INBOX_DIR: Path | None = Field(default=None, description="batch inbox; unset = idle")
     BATCH_INTERVAL_S: float = Field(default=300.0, gt=0, description="seconds between scans")
     MAX_UPLOAD_MB: float = Field(default=50.0, gt=0, description="upload size limit, MB")
+    MAX_COLUMNS: int = Field(default=64, ge=1, le=4096, description="most columns (time and "
+                             "channels) a recording may have; more is refused before parsing")
     BLOB_COMPRESSION: Literal["none", "zlib"] = Field(
         default="none", description="how uploaded files are stored (both lossless): none is "
         "fastest, zlib about 2.5x smaller on CSV for ~10 ms per MB")

@@ -14,6 +14,7 @@ import inspect
 from collections.abc import Callable, Mapping
 from typing import Any
 
+from app.core.config import get_settings
 from simulator.errors import GearWatchError
 
 ProgressFn = Callable[[float], None]
@@ -51,15 +52,18 @@ def gearbox_for(geometry: Mapping[str, Any] | None) -> Any:
 
 def read_recording(data: bytes, *, filename: str, fs_hz: float | None = None,
                    channel: str | None = None, units: str = "m/s2",
-                   max_bytes: int | None = None) -> Any:
+                   max_bytes: int | None = None, max_columns: int | None = None) -> Any:
     """Parse an uploaded file with the diagnostics reader.
 
     Returns the reader's ``Recording(signal, fs_hz, channel, meta, warnings)``; a bad file
     raises its :class:`simulator.errors.InputError` (one-line reason, mapped to 422).
+    ``max_columns`` defaults to the ``GEARWATCH_MAX_COLUMNS`` setting.
     """
     fn = _attr("diagnostics.io", "read_recording")
+    if max_columns is None:
+        max_columns = get_settings().MAX_COLUMNS
     return fn(data, filename=filename, fs_hz=fs_hz, channel=channel, units=units,
-              max_bytes=max_bytes)
+              max_bytes=max_bytes, max_columns=max_columns)
 
 
 def diagnose(recording: Any, *, rpm: float | None, torque_nm: float | None,

@@ -401,3 +401,91 @@ def test_seventeen_digit_cells_stay_in_the_compiled_pass():
                                                np.empty((8, 4), dtype=np.int64), 1 << 16)
     assert (status, rows, nslow) == (0, 2000, 0)
     _exact(out[0], vals)
+
+
+# --- limits checked before the work ---------------------------------------------------------
+
+def test_more_columns_than_the_limit_are_refused_before_parsing():
+    header = ",".join(f"c{i}" for i in range(65))
+    raw = (header + "\n" + ",".join(["1.5"] * 65) + "\n").encode()
+    with pytest.raises(RecordingError) as e:
+        read_recording(raw, filename="r.csv", fs_hz=1000.0)
+    assert str(e.value) == ("line 1 has 65 columns, more than the limit of 64: give a file of"
+                            " at most that many columns (time and acceleration channels)")
+    raw = b"t,a,b,c\n" + b"".join(b"%d,%d,1,2\n" % (i, i % 3) for i in range(50))
+    assert read_recording(raw, filename="r.csv", max_columns=4).channels == ["a", "b", "c"]
+    with pytest.raises(RecordingError, match="^line 1 has 4 columns, more than the limit of 3"):
+        read_recording(raw, filename="r.csv", max_columns=3)
+
+
+def test_columns_of_npy_and_wav_are_limited_too():
+    from scipy.io import wavfile
+    b = io.BytesIO()
+    np.save(b, RNG.standard_normal((100, 5)))
+    with pytest.raises(RecordingError, match="^the .npy array has 5 columns, more than the"):
+        read_recording(b.getvalue(), filename="r.npy", fs_hz=FS, max_columns=4)
+    w = io.BytesIO()
+    wavfile.write(w, 12800, (RNG.standard_normal((100, 5)) * 1000).astype(np.int16))
+    with pytest.raises(RecordingError, match="^the WAV file has 5 columns, more than the"):
+        read_recording(w.getvalue(), filename="r.wav", max_columns=4)
+
+
+@pytest.mark.parametrize(("raw", "line"), [
+    (b"time_s,acc" + b"x" * 70_000 + b"\n0,1\n", 1),  # a header
+    (b"acc\n0.5\n" + b"1" * 70_000 + b"\n0.25\n", 3),  # a cell of digits in the body
+    (b"acc\n0.5\n" + b" " * 70_000 + b"1\n0.25\n", 3),  # spaces
+    (b"0.5," * 20_000 + b"1\n", 1),  # a first line without a header
+])
+def test_lines_longer_than_the_limit_are_refused(raw, line):
+    with pytest.raises(RecordingError) as e:
+        read_recording(raw, filename="r.csv", fs_hz=1000.0)
+    assert str(e.value) == (f"line {line} is longer than the limit of 65536 bytes: a row of"
+                            " samples is far shorter; check the delimiter and the line ends")
+
+
+def test_more_samples_than_the_limit_are_refused():
+    raw = b"acc\n" + b"".join(b"%d\n" % (i % 7) for i in range(1001))
+    assert read_recording(raw, filename="r.csv", fs_hz=1e3, max_samples=1001).signal.size == 1001
+    with pytest.raises(RecordingError) as e:
+        read_recording(raw, filename="r.csv", fs_hz=1e3, max_samples=1000)
+    assert str(e.value) == ("the recording has 1001 lines, more than the limit of 1000 samples:"
+                            " send a shorter recording, or split it")
+    b = io.BytesIO()
+    np.save(b, RNG.standard_normal(1001))
+    with pytest.raises(RecordingError, match="^the recording has 1001 samples per channel, mor"):
+        read_recording(b.getvalue(), filename="r.npy", fs_hz=1e3, max_samples=1000)
+    from scipy.io import wavfile
+    w = io.BytesIO()
+    wavfile.write(w, 12800, (RNG.standard_normal(1001) * 1000).astype(np.int16))
+    with pytest.raises(RecordingError, match="^the recording has 1001 samples per channel, mor"):
+        read_recording(w.getvalue(), filename="r.wav", max_samples=1000)
+
+
+def test_refusal_messages_are_bounded():
+    """Whatever the file or the request holds, a refusal quotes it in clipped pieces: at most
+    a few names and how many more, at most 40 characters of a cell or name."""
+    names = [f"channel_with_a_long_name_{i:04d}_" + "x" * 30 for i in range(800)]
+    raw = (",".join(names) + "\n" + ",".join(["1"] * 800) + "\n").encode()
+    with pytest.raises(RecordingError) as e:
+        read_recording(raw, filename="r.csv", fs_hz=1e3, channel="nope" * 5000,
+                       max_columns=5000)
+    msg = str(e.value)
+    assert len(msg.encode()) <= 1000
+    assert msg.startswith("channel `nopenopenope") and msg.endswith(" and 792 more")
+    with pytest.raises(RecordingError) as e:
+        read_recording(b"t,a\n0,1\n0.1," + b"z" * 60_000 + b"\n", filename="r.csv")
+    assert str(e.value) == ("line 3, column `a`: cell `" + "z" * 37 + "...` is not a number:"
+                            " the file must hold only numeric cells below the header")
+    assert len(str(RecordingError("y" * 10**6)).encode()) == 1000
+
+
+def test_a_gzip_bomb_is_refused_by_its_inflation_before_the_size_limit():
+    bomb = gzip.compress(b"0.0,0.0\n" * (8 << 20))  # 64 MiB of rows in about 64 kB
+    with pytest.raises(RecordingError, match=r"^`b\.csv\.gz` inflates more than 100-fold \("):
+        read_recording(bomb, filename="b.csv.gz")
+    wide = gzip.compress(b"0," * 10**7 + b"0\n")  # ten million columns in about 20 kB
+    with pytest.raises(RecordingError, match="decompression bomb"):
+        read_recording(wide, filename="w.csv.gz")
+    raw = _csv()  # a real recording inflates 2-5 fold, also in many members
+    rec = read_recording(gzip.compress(raw[:5000]) + gzip.compress(raw[5000:]), filename="r.gz")
+    _exact(rec.signal, SIG)
