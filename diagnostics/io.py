@@ -285,7 +285,7 @@ def _gunzip(raw: bytes, limit: int, name: str) -> bytes:
                 out = d.decompress(tail, min(INFLATE_STEP, limit + 1 - total))
             except _ZLIB.error as exc:
                 raise RecordingError(f"`{name}` is not a valid gzip file ({exc})") from None
-            used = len(tail) - len(d.unconsumed_tail)
+            used = len(tail) - len(d.unconsumed_tail) - len(d.unused_data)  # input consumed
             tail = d.unconsumed_tail
             total += len(out)
             parts.append(out)

@@ -9,14 +9,11 @@ simulated signal goes through exactly the same refusals as a measured one.
 from __future__ import annotations
 
 import numpy as np
-from llvmlite import ir
-from numba import njit, types
-from numba.extending import intrinsic
 
 from simulator.errors import InputError
 
 # Fewest revolutions of the slower shaft that give a usable TSA and shaft-order resolution
-# (issue 4: "fewer than 20 revolutions of the slower shaft" is refused).
+# ("fewer than 20 revolutions of the slower shaft" is refused).
 MIN_REVOLUTIONS = 20
 # Highest mesh harmonic analysed (mesh harmonics 1-3x); it must lie below Nyquist.
 HIGHEST_MESH_HARMONIC = 3
@@ -24,7 +21,7 @@ HIGHEST_MESH_HARMONIC = 3
 # waveform; two such runs are required so one coincidence of a quantised ADC does not refuse.
 CLIP_RUN = 3
 CLIP_MIN_RUNS = 2
-# Relative tolerance for "the declared speed disagrees with the mesh line" (issue 4: 2 %).
+# Relative tolerance for "the declared speed disagrees with the mesh line" (2 %).
 SPEED_DISAGREEMENT = 0.02
 
 
@@ -103,58 +100,17 @@ def check_signal(x: np.ndarray, *, channel: str = "signal") -> None:
                 f" {ext:g}; lower the gain or use a sensor with a larger range")
 
 
-@intrinsic
-def float_bits(typingctx, x):  # pragma: no cover - compiled
-    """The IEEE-754 bit pattern of the float64 ``x`` as an int64 (a bit cast, no conversion):
-    for x >= +0 the patterns are ordered as the values are."""
-    sig = types.int64(x)
+def signal_extremes(x: np.ndarray) -> tuple[float, float, int, int]:
+    """``(min, max, samples equal to min, samples equal to max)`` of ``x``; any NaN makes the
+    min and the max NaN (and both counts 0).
 
-    def codegen(context, builder, signature, args):
-        return builder.bitcast(args[0], ir.IntType(64))
-
-    return sig, codegen
-
-
-@intrinsic
-def bits_float(typingctx, b):  # pragma: no cover - compiled
-    """The float64 whose bit pattern is the int64 ``b`` (the inverse of `float_bits`)."""
-    sig = types.float64(b)
-
-    def codegen(context, builder, signature, args):
-        return builder.bitcast(args[0], ir.DoubleType())
-
-    return sig, codegen
-
-
-@njit(inline="always")
-def _ordered(b):  # pragma: no cover - compiled
-    """A bit pattern (int64) to an integer ordered as the floats are, and back (an involution):
-    a negative float's magnitude bits are flipped."""
-    return b ^ ((b >> np.int64(63)) & np.int64(2**63 - 1))
-
-
-@njit(cache=True, nogil=True)
-def signal_extremes(x):  # pragma: no cover - compiled
-    """``(min, max, samples equal to min, samples equal to max)`` of ``x`` in two passes.
-
-    The extremes are found on an order-preserving integer image of the IEEE-754 bit patterns
-    (negative values have their magnitude bits flipped), a reduction the compiler vectorises;
-    a NaN maps beyond +-inf, so any NaN makes the min or the max NaN.
+    Examples
+    --------
+    >>> signal_extremes(np.array([1.0, -2.0, 1.0, 0.5]))
+    (-2.0, 1.0, 1, 2)
     """
-    lo = np.int64(2**63 - 1)
-    hi = np.int64(-(2**63))
-    for i in range(x.size):
-        k = _ordered(float_bits(x[i]))
-        lo = min(lo, k)
-        hi = max(hi, k)
-    vlo = bits_float(_ordered(lo))
-    vhi = bits_float(_ordered(hi))
-    n_lo = 0
-    n_hi = 0
-    for i in range(x.size):
-        n_lo += x[i] == vlo
-        n_hi += x[i] == vhi
-    return vlo, vhi, n_lo, n_hi
+    lo, hi = float(np.min(x)), float(np.max(x))
+    return lo, hi, int(np.count_nonzero(x == lo)), int(np.count_nonzero(x == hi))
 
 
 def _runs_at(x: np.ndarray, value: float) -> int:

@@ -1,4 +1,4 @@
-"""A deterministic corpus of malformed and hostile uploads and requests (issue 10).
+"""A deterministic corpus of malformed and hostile uploads and requests.
 
 ``case(i)`` builds case number ``i`` from a generator seeded by ``i`` alone, so any sample of
 the corpus (and any failing case) can be rebuilt exactly: ``case(4711)``. Categories cycle
@@ -6,9 +6,14 @@ with ``i``; within a category the seed picks the variant and its random details.
 
 Every case is something the service must refuse with a clear 4xx (and store nothing):
 broken files (empty, one row, NaN/inf, text in numbers, ragged or mixed delimiters, binary,
-non-UTF-8, non-monotonic time, bad WAV/.npy, gzip bombs, over the upload limit) and hostile
-requests (wrong units, absurd rpm/torque/fs, CSV-injection strings in metadata, path traversal
-in names and URLs, broken multipart, bad JSON bodies).
+non-UTF-8, non-monotonic time, bad WAV/.npy, gzip bombs, over the upload limit, too many
+columns, overlong lines) and hostile requests (wrong units, absurd rpm/torque/fs,
+CSV-injection strings in metadata, path traversal in names and URLs, broken multipart, bad
+JSON bodies).
+
+``REFUSALS`` holds one file of each class of hostile recording at its full size (not cut to
+the test service's upload limit): ``tests/app/test_hostile_inputs.py`` times the reader's
+refusal of each, and its peak memory, in a fresh process.
 """
 
 from __future__ import annotations
@@ -17,6 +22,7 @@ import functools
 import gzip
 import io
 import struct
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -530,14 +536,79 @@ def c_auth(rng: np.random.Generator) -> Case:
     return Case(f"auth_{key}", body=_short_ok(rng), data={"rpm": "4380"}, key=key)
 
 
+def c_limits(rng: np.random.Generator) -> Case:
+    """Files within the upload limit that break a reader limit: too many columns, a line
+    far too long, a header of many long names with an unknown channel asked for."""
+    kind = _pick(rng, ["columns", "long-line", "long-cell", "channel", "wide-gz"])
+    if kind == "columns":
+        n = int(rng.integers(65, 5000))
+        body = (",".join(f"c{i}" for i in range(n)) + "\n" + ",".join(["0.5"] * n) + "\n")
+        return Case("limit_columns", body=body.encode(), data={**GOOD_FORM})
+    if kind == "long-line":
+        return Case("limit_long_line", body=b"0.5;" * int(rng.integers(20_000, 200_000)),
+                    data={**GOOD_FORM})
+    if kind == "long-cell":
+        body = good_recording()
+        cut = body.index(b"\n", len(body) // 2) + 1
+        body = body[:cut] + b"1" * int(rng.integers(70_000, 500_000)) + b"\n" + body[cut:]
+        return Case("limit_long_cell", body=body, data={**GOOD_FORM})
+    if kind == "channel":
+        names = [f"accelerometer_{i:02d}_" + "n" * 60 for i in range(64)]
+        body = (",".join(names) + "\n" + "\n".join(
+            ",".join(f"{v:.4f}" for v in rng.standard_normal(64)) for _ in range(200)) + "\n")
+        return Case("limit_unknown_channel", body=body.encode(),
+                    data={**GOOD_FORM, "channel": "no_such_channel"})
+    return Case("limit_wide_gz", filename="rec.csv.gz", body=_wide_gz(), data={**GOOD_FORM})
+
+
+@functools.cache
+def _wide_gz() -> bytes:
+    """Ten million columns on one line, in about 20-40 kB of gzip."""
+    return _gz(b"0," * 10**7 + b"0\n")
+
+
 CATEGORIES = (c_empty, c_one_row, c_nan_inf, c_text_in_numbers, c_mixed_delimiters, c_ragged,
               c_over_limit, c_binary, c_gzip, c_non_utf8, c_non_monotonic, c_wrong_units,
               c_absurd_op, c_in_range_but_impossible, c_injection, c_traversal_name,
               c_traversal_url, c_bad_multipart, c_bad_json, c_bad_wav, c_bad_npy,
-              c_constant_or_clipped, c_auth)
+              c_constant_or_clipped, c_auth, c_limits)
 
 
 def case(i: int) -> Case:
     """Case number ``i`` of the corpus (deterministic)."""
     gen = CATEGORIES[i % len(CATEGORIES)]
     return gen(np.random.default_rng([10, i]))
+
+
+# --- one hostile recording of each class, full size, for the refusal budgets -----------------
+
+def _refusal_inputs() -> dict[str, Callable[[], tuple[str, bytes, dict[str, Any]]]]:
+    rng = np.random.default_rng(26)
+    wide_names = ",".join(f"accelerometer_{i:02d}_" + "n" * 60 for i in range(64))
+    return {
+        # (file name, content, reader keyword arguments)
+        "gzip bomb, CSV rows (64 MiB)": lambda: ("b.csv.gz", _gz(b"0.0,0.0\n" * (8 << 20)), {}),
+        "gzip bomb, NUL bytes (64 MiB)": lambda: ("b.csv.gz", _bomb("zeros"), {}),
+        "gzip bomb, nested": lambda: ("b.csv.gz", _bomb("nested"), {}),
+        "gzip bomb, 40 members": lambda: ("b.csv.gz", _bomb("concat"), {}),
+        "gzip, 10^7 columns": lambda: ("w.csv.gz", _wide_gz(), {}),
+        "CSV, 10^7 columns (20 MB line)": lambda: ("w.csv", b"0," * 10**7 + b"0\n", {}),
+        "CSV, 5000 columns": lambda: ("w.csv", (",".join(["0.5"] * 5000) + "\n").encode() * 3,
+                                      {"fs_hz": FS}),
+        "CSV, one 1 MB cell": lambda: ("l.csv", b"acc\n0.5\n" + b"7" * 2**20 + b"\n", {}),
+        "CSV, unknown channel of 64 long names": lambda: (
+            "c.csv", (wide_names + "\n" + ",".join(["0.5"] * 64) + "\n").encode(),
+            {"channel": "x" * 10_000, "fs_hz": FS}),
+        "CSV, 5 million rows": lambda: ("s.csv", b"acc\n" + b"1\n2\n" * 2_500_000,
+                                        {"fs_hz": FS}),
+        "WAV, 5 million samples": lambda: (
+            "s.wav", _wav(25600, (rng.standard_normal(5_000_000) * 1000).astype("<i2")), {}),
+        "WAV, header promising 2 GB": lambda: (
+            "s.wav", _wav(25600, np.zeros(10, dtype="<i2"), lie_size=2**31), {}),
+        ".npy, header promising petabytes": lambda: (
+            "s.npy", _npy_header_lie((10**15,), rng.bytes(64)), {"fs_hz": FS}),
+        ".npy, 5 million samples": lambda: ("s.npy", _npy(np.zeros(5_000_000)), {"fs_hz": FS}),
+    }
+
+
+REFUSALS = _refusal_inputs()

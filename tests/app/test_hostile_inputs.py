@@ -4,11 +4,19 @@ Every case must give a clear 4xx (a JSON ``detail`` a person can act on), never 
 may be stored; afterwards the service still answers ``/healthz`` and ingests a good file.
 The default run posts a deterministic sample of ``HOSTILE_SAMPLE`` cases covering every
 category; the full corpus of ``HOSTILE_FULL`` cases runs under ``-m slow``.
+
+``test_refusal_budgets`` takes one full-size file of each class of hostile recording and, in a
+fresh process per class, records what the reader's refusal costs: the peak RSS it adds and the
+best of three times. Every refusal must stay within ``REFUSAL_SECONDS`` and ``REFUSAL_RSS``.
 """
 
 from __future__ import annotations
 
 import collections
+import json
+import os
+import subprocess
+import sys
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -22,8 +30,11 @@ from app.db import models
 from app.db.session import session_scope
 from tests.app import hostile_corpus as hc
 
-HOSTILE_SAMPLE = 23 * 40  # 40 cases of each of the 23 categories
-HOSTILE_FULL = 10_120  # >= 10 000, a whole number of category cycles
+HOSTILE_SAMPLE = len(hc.CATEGORIES) * 40  # 40 cases of each category
+HOSTILE_FULL = len(hc.CATEGORIES) * 420  # >= 10 000, a whole number of category cycles
+REFUSAL_SECONDS = 0.100  # a refusal costs at most this, s (best of 3 runs)
+REFUSAL_RSS = 50e6  # ... and adds at most this to the peak RSS, bytes
+REFUSAL_MAX_BYTES = 50 * 2**20  # the reader's size limit as the service sets it (50 MB)
 STORED_TABLES = (models.Recording, models.RecordingBlob, models.Diagnosis, models.Gearbox,
                  models.Car, models.Train, models.Calibration, models.Job, models.BatchLedger,
                  models.LibrarySignature)
@@ -138,3 +149,80 @@ def test_hostile_sample(real_client: TestClient, keys: dict[str, str],
 def test_hostile_full_corpus(real_client: TestClient, keys: dict[str, str],
                              settings: Settings) -> None:
     run_corpus(real_client, keys, settings, range(HOSTILE_FULL))
+
+
+# Run in a fresh interpreter per class: read the file, warm the reader up on small valid
+# files (imports, compiled code), then reset the kernel's peak-RSS mark (/proc/self/clear_refs)
+# and refuse the file once for its peak RSS and three more times for its best time.
+_CHILD = r"""
+import gc, json, resource, sys, time
+from pathlib import Path
+import numpy as np, io as _io, gzip
+from diagnostics.io import read_recording
+from simulator.errors import InputError
+
+name, path, kw, max_bytes = sys.argv[1], sys.argv[2], json.loads(sys.argv[3]), int(sys.argv[4])
+data = Path(path).read_bytes()
+ok = b"t,a\n" + b"".join(b"%d,%d\n" % (i, i % 5) for i in range(3000))
+read_recording(ok, filename="ok.csv")
+read_recording(gzip.compress(ok), filename="ok.csv.gz")
+npy = _io.BytesIO(); np.save(npy, np.arange(3000.0) % 7)
+read_recording(npy.getvalue(), filename="ok.npy", fs_hz=1e3)
+
+
+def refuse():
+    try:
+        read_recording(data, filename=name, max_bytes=max_bytes, **kw)
+    except InputError as exc:
+        return str(exc)
+    raise SystemExit("not refused: " + name)
+
+
+def status(key):
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith(key + ":"):
+            return int(line.split()[1]) * 1024
+    raise KeyError(key)
+
+
+gc.collect()
+try:
+    Path("/proc/self/clear_refs").write_text("5")  # peak RSS := current RSS
+    before, how = status("VmRSS"), "VmHWM"
+except OSError:
+    before, how = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024, "ru_maxrss"
+msg = refuse()
+peak = status("VmHWM") if how == "VmHWM" else \
+    resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+times = []
+for _ in range(3):
+    t0 = time.perf_counter()
+    refuse()
+    times.append(time.perf_counter() - t0)
+print(json.dumps({"rss": peak - before, "best_s": min(times), "message": msg, "how": how}))
+"""
+
+
+def test_refusal_budgets(tmp_path: Path) -> None:
+    """Each class of hostile recording is refused within REFUSAL_SECONDS and REFUSAL_RSS, with
+    a message of at most 1000 bytes."""
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(
+        [str(Path(__file__).resolve().parents[2])] + sys.path)}
+    rows, over = [], []
+    for label, build in hc.REFUSALS.items():
+        fname, data, kw = build()
+        path = tmp_path / "input.bin"
+        path.write_bytes(data)
+        out = subprocess.run([sys.executable, "-c", _CHILD, fname, str(path), json.dumps(kw),
+                              str(REFUSAL_MAX_BYTES)], env=env, capture_output=True, text=True,
+                             timeout=300, check=False)
+        assert out.returncode == 0, f"{label}: {out.stderr[-2000:]}"
+        got = json.loads(out.stdout.strip().splitlines()[-1])
+        rows.append(f"  {label:40s} {len(data) / 1e6:8.2f} MB  {got['best_s'] * 1e3:7.2f} ms"
+                    f"  {got['rss'] / 1e6:7.1f} MB RSS ({got['how']})  {got['message'][:60]!r}")
+        if got["best_s"] > REFUSAL_SECONDS or got["rss"] > REFUSAL_RSS \
+                or len(got["message"].encode()) > 1000:
+            over.append(label)
+    print("\nrefusal costs (best of 3; peak RSS added by the first refusal):")
+    print("\n".join(rows))
+    assert not over, "over the refusal budget: " + ", ".join(over) + "\n" + "\n".join(rows)
