@@ -113,14 +113,19 @@ def _eisel_lemire(mant, exp10):  # pragma: no cover - compiled
 def _value(mant, exp10):  # pragma: no cover - compiled
     """``mant`` (int64 >= 0) x 10^``exp10`` as ``(exact, value)``; not exact only where the
     caller must use ``float()``."""
+    if mant < FAST_MANTISSA and -FAST_EXP <= exp10 <= FAST_EXP:  # most cells: one operation
+        if exp10 >= 0:
+            return True, float(mant) * _POW10[np.uint64(exp10)]
+        return True, float(mant) / _POW10[np.uint64(-exp10)]
+    return _rare_value(mant, exp10)
+
+
+@njit(cache=True, nogil=True)
+def _rare_value(mant, exp10):  # pragma: no cover - compiled
     if mant == 0 or exp10 < P10_MIN:
         return True, 0.0
     if exp10 > P10_MAX:
         return True, np.inf
-    if mant < FAST_MANTISSA and -FAST_EXP <= exp10 <= FAST_EXP:
-        if exp10 >= 0:
-            return True, float(mant) * _POW10[exp10]
-        return True, float(mant) / _POW10[-exp10]
     return _eisel_lemire(mant, exp10)
 
 
@@ -229,8 +234,6 @@ def parse_table(buf, delim, ncols, slot, out, slow, max_line):  # pragma: no cov
             while c == 32:
                 pos += 1
                 c = buf[np.uint64(pos)]
-            if pos - row_start > max_line:
-                return ERR_LINE, row, line, col, row_start, nslow
             k = slot[col]
             if k >= 0:
                 ok, v = _value(mant, exp10)
@@ -254,6 +257,8 @@ def parse_table(buf, delim, ncols, slot, out, slow, max_line):  # pragma: no cov
             return ERR_CELL, row, line, col - 1, cell_start, nslow
         if col != ncols:
             return ERR_COLUMNS, row, line, col, row_start, nslow
+        if pos - row_start > max_line:
+            return ERR_LINE, row, line, col, row_start, nslow
         while buf[np.uint64(pos)] == 13:
             pos += 1
         if buf[np.uint64(pos)] == 10:
