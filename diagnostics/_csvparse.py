@@ -15,6 +15,8 @@ converted to the double Python's ``float()`` gives for its text:
   ``float()``.
 
 It stops at the first fault and reports where it is; the Python caller words the refusal.
+Indices into ``buf`` are cast to unsigned (``buf[np.uint64(pos)]``): numba then emits no
+negative-index check, a quarter of the loop's time.
 Cells may carry spaces around them; ``\\r`` before a newline and blank lines are ignored.
 """
 
