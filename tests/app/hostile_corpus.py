@@ -601,6 +601,8 @@ def _refusal_inputs() -> dict[str, Callable[[], tuple[str, bytes, dict[str, Any]
             {"channel": "x" * 10_000, "fs_hz": FS}),
         "CSV, 5 million rows": lambda: ("s.csv", b"acc\n" + b"1\n2\n" * 2_500_000,
                                         {"fs_hz": FS}),
+        "CSV, 25 million rows (the 50 MB limit)": lambda: (
+            "s.csv", b"acc\n" + b"1\n2\n" * 12_500_000, {"fs_hz": FS}),
         "WAV, 5 million samples": lambda: (
             "s.wav", _wav(25600, (rng.standard_normal(5_000_000) * 1000).astype("<i2")), {}),
         "WAV, header promising 2 GB": lambda: (
