@@ -5,8 +5,9 @@ layout of the simulator's and most loggers' exports). Budget: ``read_recording``
 takes at most 15 % of ``diagnostics.diagnose.diagnose()`` on the recording it gives, and is at
 least 3x as fast as ``numpy.loadtxt`` on the same file. All three are timed in the same run,
 in alternating rounds (best of N each), so a slow spell of a shared machine falls on all
-alike. Three more layouts are printed for information (17-digit cells, six channels without a
-time column, the .csv.gz of the main file). The CPU is printed too: the figures depend on it.
+alike; the same ratios in CPU time follow (a shared machine moves them less). Three more
+layouts are printed for information (17-digit cells, six channels without a time column, the
+.csv.gz of the main file). The CPU and the load average are printed too.
 
 Run: ``python bench/bench_io.py`` (``--rounds N`` for more rounds on a noisy machine).
 """
@@ -35,18 +36,19 @@ SHARE_BAR = 0.15  # reading <= 15 % of a diagnosis
 LOADTXT_BAR = 3.0  # reading >= 3x as fast as numpy.loadtxt
 
 
-def once(fn: Callable[[], object]) -> float:
-    t0 = time.perf_counter()
+def once(fn: Callable[[], object], clock: Callable[[], float] = time.perf_counter) -> float:
+    t0 = clock()
     fn()
-    return time.perf_counter() - t0
+    return clock() - t0
 
 
-def best_of(fns: dict[str, Callable[[], object]], rounds: int) -> dict[str, float]:
+def best_of(fns: dict[str, Callable[[], object]], rounds: int,
+            clock: Callable[[], float] = time.perf_counter) -> dict[str, float]:
     """Best time of each of ``fns``, s, measured in ``rounds`` alternating rounds."""
     times: dict[str, list[float]] = {k: [] for k in fns}
     for _ in range(rounds):
         for k, fn in fns.items():
-            times[k].append(once(fn))
+            times[k].append(once(fn, clock))
     return {k: min(v) for k, v in times.items()}
 
 
@@ -111,6 +113,14 @@ def main() -> None:
               f" {'met' if ok_share else 'NOT MET'}")
         print(f"  numpy.loadtxt / reading: {speedup:5.1f}x  (bar >= {LOADTXT_BAR:.0f}x):"
               f" {'met' if ok_speed else 'NOT MET'}")
+        cpu = best_of({"read": lambda: read_recording(p),
+                       "diagnose": lambda: diagnose(rec, rpm=RPM),
+                       "loadtxt": lambda: np.loadtxt(p, delimiter=",", skiprows=1)},
+                      args.rounds, clock=time.process_time)
+        print(f"  the same in CPU time (time.process_time, less moved by other jobs): reading"
+              f" {cpu['read'] * 1e3:.2f} ms = {cpu['read'] / cpu['diagnose'] * 100:.1f} % of"
+              f" diagnose() {cpu['diagnose'] * 1e3:.2f} ms; loadtxt"
+              f" {cpu['loadtxt'] / cpu['read']:.1f}x")
         print("for information:")
         p17 = Path(d) / "rec17.csv"
         p17.write_text("time_s,accel_m_s2\n" + "\n".join(
