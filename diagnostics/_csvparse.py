@@ -14,10 +14,10 @@ converted to the double Python's ``float()`` gives for its text:
   Eisel-Lemire declines) is listed in ``slow`` and converted by the caller with
   ``float()``.
 
+Cells may carry spaces around them; ``\\r`` before a newline and blank lines are ignored.
 It stops at the first fault and reports where it is; the Python caller words the refusal.
 Indices into ``buf`` are cast to unsigned (``buf[np.uint64(pos)]``): numba then emits no
-negative-index check, a quarter of the loop's time.
-Cells may carry spaces around them; ``\\r`` before a newline and blank lines are ignored.
+negative-index check in the byte loop.
 """
 
 from __future__ import annotations
@@ -39,6 +39,7 @@ P10_MIN, P10_MAX = -348, 347
 
 
 def _pow10_128(q: int) -> int:
+    """10^q scaled by a power of two to a 128-bit integer (top bit set), rounded down."""
     if q >= 0:
         v = 10**q
         bits = v.bit_length()

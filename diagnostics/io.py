@@ -9,7 +9,7 @@ tolerated; gaps and non-increasing time refused) or from ``fs_hz`` or the sideca
 ``FILE.json`` (``{"rpm":..,"torque_nm":..,"fs_hz":..,"asset":..}``).
 
 The limits (size, inflation, columns, line length, samples) are checked before the work they
-guard, so a hostile file is refused for about the cost of reading its first line. Every
+guard: a file that breaks one is refused before it is parsed (or inflated past a MiB). Every
 refusal is a :class:`diagnostics.validate.RecordingError` with a one-line reason of at most
 1000 bytes.
 """
@@ -34,7 +34,7 @@ from scipy.io import wavfile
 from diagnostics._csvparse import ERR_CELL, ERR_COLUMNS, ERR_LINE, ERR_ROWS, OK, parse_table
 from diagnostics.validate import RecordingError, check_signal, msg_empty, quote, quote_list
 
-try:  # ISA-L's inflate: the same API as zlib, about 3x faster
+try:  # ISA-L's inflate: the same API as zlib, and faster
     from isal import isal_zlib as _ZLIB
 except ImportError:  # pragma: no cover - isal is a dependency; zlib is the fallback
     _ZLIB = zlib
@@ -388,8 +388,8 @@ def _read_csv(raw: bytes, warnings: list[str], channel: str | int | None, lim: L
 
 
 def _count_lines(body: memoryview) -> int:
-    """Lines of ``body`` (which ends without a line end), counted a MiB at a time: a quarter
-    of the time ``bytes.count`` takes, without a copy."""
+    """Lines of ``body`` (which ends without a line end), counted a MiB at a time by numpy
+    (faster than ``bytes.count`` of one byte, and without a copy)."""
     b = np.frombuffer(body, dtype=np.uint8)
     step = 1 << 20
     return 1 + sum(int(np.count_nonzero(b[i:i + step] == 10)) for i in range(0, b.size, step))
