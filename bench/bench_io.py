@@ -117,10 +117,11 @@ def main() -> None:
                        "diagnose": lambda: diagnose(rec, rpm=RPM),
                        "loadtxt": lambda: np.loadtxt(p, delimiter=",", skiprows=1)},
                       args.rounds, clock=time.process_time)
+        cpu_share, cpu_speed = cpu["read"] / cpu["diagnose"], cpu["loadtxt"] / cpu["read"]
         print(f"  the same in CPU time (time.process_time, less moved by other jobs): reading"
-              f" {cpu['read'] * 1e3:.2f} ms = {cpu['read'] / cpu['diagnose'] * 100:.1f} % of"
-              f" diagnose() {cpu['diagnose'] * 1e3:.2f} ms; loadtxt"
-              f" {cpu['loadtxt'] / cpu['read']:.1f}x")
+              f" {cpu['read'] * 1e3:.2f} ms = {cpu_share * 100:.1f} % of diagnose()"
+              f" {cpu['diagnose'] * 1e3:.2f} ms: {'met' if cpu_share <= SHARE_BAR else 'NOT MET'};"
+              f" loadtxt {cpu_speed:.1f}x: {'met' if cpu_speed >= LOADTXT_BAR else 'NOT MET'}")
         print("for information:")
         p17 = Path(d) / "rec17.csv"
         p17.write_text("time_s,accel_m_s2\n" + "\n".join(
@@ -134,8 +135,12 @@ def main() -> None:
         gz = Path(d) / "rec.csv.gz"
         gz.write_bytes(gzip.compress(p.read_bytes()))
         info_line("the main file as .csv.gz", gz, {}, args.rounds // 3 + 1)
-    print(f"verdict: share bar {'met' if ok_share else 'NOT MET'}, loadtxt bar"
-          f" {'met' if ok_speed else 'NOT MET'}")
+    def word(ok: bool) -> str:
+        return "met" if ok else "NOT MET"
+
+    print(f"verdict (wall clock / CPU time): share bar {word(ok_share)} /"
+          f" {word(cpu_share <= SHARE_BAR)}, loadtxt bar {word(ok_speed)} /"
+          f" {word(cpu_speed >= LOADTXT_BAR)}")
 
 
 if __name__ == "__main__":
