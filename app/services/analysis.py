@@ -42,14 +42,18 @@ from simulator.wear import half_clearance_m
 
 def read_recording(data: bytes, *, filename: str, fs_hz: float | None = None,
                    channel: str | None = None, units: str = "m/s2",
-                   max_bytes: int | None = None) -> Recording:
+                   max_bytes: int | None = None, max_columns: int | None = None
+                   ) -> Recording:
     """Parse an uploaded file with the diagnostics reader.
 
     Returns the reader's ``Recording(signal, fs_hz, channel, meta, warnings)``; a bad file
     raises its :class:`simulator.errors.InputError` (one-line reason, mapped to 422).
+    ``max_columns`` defaults to the ``GEARWATCH_MAX_COLUMNS`` setting.
     """
+    if max_columns is None:
+        max_columns = get_settings().MAX_COLUMNS
     return read_file(data, filename=filename, fs_hz=fs_hz, channel=channel, units=units,
-                     max_bytes=max_bytes)
+                     max_bytes=max_bytes, max_columns=max_columns)
 
 
 def diagnose(recording: Recording, *, rpm: float | None, torque_nm: float | None,
