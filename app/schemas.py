@@ -270,6 +270,9 @@ class BatchReport(BaseModel):
     rejected: int
     pending: int = 0
     files: list[dict[str, Any]]
+    not_listed: int = Field(default=0, description="skipped or pending files not in `files`")
+    status: str | None = Field(default=None, description="finished | failed | interrupted; "
+                               "null while running")
 
 
 class BatchRunList(BaseModel):

@@ -11,6 +11,7 @@ from typing import Any
 
 from sqlalchemy import (
     JSON,
+    BigInteger,
     Boolean,
     DateTime,
     Float,
@@ -214,6 +215,8 @@ class BatchRun(Base):
     started_at: Mapped[dt.datetime] = mapped_column(default=utcnow)
     finished_at: Mapped[dt.datetime | None] = mapped_column()
     report: Mapped[dict[str, Any]] = mapped_column(default=dict)
+    # "host:pid" of the process running it: a later run closes it once that process is gone
+    owner: Mapped[str | None] = mapped_column(String(300))
 
 
 class BatchLedger(Base):
@@ -227,6 +230,20 @@ class BatchLedger(Base):
     recording_id: Mapped[int | None] = mapped_column(ForeignKey("recordings.id"))
     run_id: Mapped[int | None] = mapped_column(ForeignKey("batch_runs.id"))
     processed_at: Mapped[dt.datetime] = mapped_column(default=utcnow)
+
+
+class BatchFile(Base):
+    """A file of an inbox as last seen (name, size, mtime, its sidecar's) and the ledger key
+    its content had: a file unchanged since is skipped without being read."""
+
+    __tablename__ = "batch_files"
+    directory: Mapped[str] = mapped_column(Text, primary_key=True)
+    filename: Mapped[str] = mapped_column(Text, primary_key=True)
+    size_bytes: Mapped[int] = mapped_column(BigInteger)
+    mtime_ns: Mapped[int] = mapped_column(BigInteger)
+    sidecar: Mapped[str] = mapped_column(String(64), default="")  # "size:mtime_ns" or ""
+    ledger_key: Mapped[str] = mapped_column(String(64))
+    seen_at: Mapped[dt.datetime] = mapped_column(default=utcnow)
 
 
 class ReferenceLibrary(Base):

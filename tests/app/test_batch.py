@@ -137,6 +137,10 @@ def test_kill_9_mid_batch_loses_and_duplicates_nothing(settings: Settings,
     rep = json.loads(rerun.stdout)
     assert rep["processed"] == n - recs and rep["skipped"] == recs
     assert _counts(settings.database_url) == (n, n, n)
+    with session_scope(settings.database_url) as s:  # the killed run was closed by the rerun
+        runs = list(s.scalars(select(BatchRun).order_by(BatchRun.id)))
+    assert [r.report.get("status") for r in runs] == ["interrupted", "finished"]
+    assert all(r.finished_at is not None for r in runs)
 
 
 @pytest.mark.parametrize("bad", ["no such dir"])

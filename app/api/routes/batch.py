@@ -27,5 +27,7 @@ def list_runs(session: SessionDep, _key: ReadKey,
                                  processed=rep.get("processed", 0),
                                  skipped=rep.get("skipped", 0), rejected=rep.get("rejected", 0),
                                  pending=rep.get("pending", 0),
-                                 files=rep.get("files", [])))
+                                 files=rep.get("files", []),
+                                 not_listed=rep.get("not_listed", 0),
+                                 status=rep.get("status")))
     return BatchRunList(items=items)
