@@ -11,6 +11,7 @@ from pathlib import Path
 from fastapi import FastAPI
 from fastapi.staticfiles import StaticFiles
 
+from app.api.auth_gate import AuthGate
 from app.api.errors import install_error_handlers
 from app.api.limits import BodySizeLimit
 from app.api.ratelimit import RateLimit
@@ -76,6 +77,7 @@ def create_app(*, background: bool = True) -> FastAPI:
         app.include_router(mod.router)
     app.add_middleware(BodySizeLimit)
     app.add_middleware(RateLimit)
+    app.add_middleware(AuthGate)  # outside RateLimit: the limiter keys on the verified key
     app.add_middleware(SecurityHeaders)
     app.add_middleware(ServerTiming)
     if FRONTEND_DIR.is_dir():

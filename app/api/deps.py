@@ -10,6 +10,7 @@ from fastapi import Depends, HTTPException, Request, status
 from fastapi.security import APIKeyHeader
 from sqlalchemy.orm import Session
 
+from app.api.ratelimit import PRINCIPAL
 from app.core.config import Settings, get_settings
 from app.crud import apikeys
 from app.db.session import session_factory
@@ -52,6 +53,10 @@ def require_role(required: str) -> Callable[..., Principal]:
             key: Annotated[str | None, Depends(_header)]) -> Principal:
         if not settings.auth_enabled:
             return Principal(role="admin", key_prefix="auth-off")
+        verified = getattr(request.state, PRINCIPAL, None)  # by app.api.auth_gate
+        if verified is not None and apikeys.role_allows(verified[0], required):
+            request.state.key_prefix = verified[1]
+            return Principal(role=verified[0], key_prefix=verified[1])
         if not key:
             raise HTTPException(status.HTTP_401_UNAUTHORIZED,
                                 "missing API key: send it in the X-API-Key header "
@@ -72,6 +77,7 @@ def require_role(required: str) -> Callable[..., Principal]:
         return Principal(role=role, key_prefix=prefix)
 
     dep.__name__ = f"require_{required}"
+    dep.gearwatch_role = required  # type: ignore[attr-defined]  # read by app.api.auth_gate
     return dep
 
 

@@ -3,9 +3,11 @@
 Each caller owns a bucket of ``GEARWATCH_RATE_LIMIT_BURST`` tokens refilled at
 ``GEARWATCH_RATE_LIMIT_PER_S`` tokens per second; a request takes one token, and a request that
 finds the bucket empty gets 429 with ``Retry-After`` (seconds until the next token). The caller
-is the presented ``X-API-Key`` (digested, never kept in clear), else the client address, so one
-misbehaving depot system cannot starve the others. ``/healthz`` is never limited (orchestrator
-probes). ``GEARWATCH_RATE_LIMIT_PER_S=0`` turns the limit off.
+is the verified API key (its digest, never kept in clear; verified by
+:mod:`app.api.auth_gate` before this runs), else the client address, so one misbehaving depot
+system cannot starve the others. Failed authentications take from a bucket of their client
+address (``fail:<address>``), so rotating bogus keys is limited like any caller.
+``/healthz`` is never limited (orchestrator probes). ``GEARWATCH_RATE_LIMIT_PER_S=0`` turns the limit off.
 
 The buckets live in this process only (one uvicorn worker = one limiter); at most
 ``MAX_BUCKETS`` are kept (least recently used evicted), so a flood of random keys cannot grow
@@ -73,13 +75,59 @@ class TokenBuckets:
         return len(self._b)
 
 
+PRINCIPAL = "gearwatch_principal"  # request-state key: (role, prefix) of the verified key
+
+
 def caller_identity(scope: dict[str, Any]) -> str:
-    """``key:<digest>`` of the presented X-API-Key, else ``addr:<client host>``."""
-    for name, value in scope.get("headers", []):
-        if name == b"x-api-key" and value:
-            return "key:" + hashlib.sha256(value).hexdigest()[:32]
+    """``key:<digest>`` of the verified key's prefix (set by :mod:`app.api.auth_gate`),
+    else ``addr:<client host>``: an unverified X-API-Key header is not an identity."""
+    principal = (scope.get("state") or {}).get(PRINCIPAL)
+    if principal:
+        return "key:" + hashlib.sha256(principal[1].encode()).hexdigest()[:32]
+    return f"addr:{_address(scope)}"
+
+
+def failure_identity(scope: dict[str, Any]) -> str:
+    """The bucket a failed authentication from this client address takes from."""
+    return f"fail:{_address(scope)}"
+
+
+def _address(scope: dict[str, Any]) -> str:
     client = scope.get("client")
-    return f"addr:{client[0] if client else 'unknown'}"
+    return str(client[0]) if client else "unknown"
+
+
+def buckets_for(app: Any) -> TokenBuckets | None:
+    """The token buckets of ``app`` under the current settings (None: limit off); kept on the
+    app's state, so every middleware of one app shares them."""
+    s = get_settings()
+    conf = (float(s.RATE_LIMIT_PER_S), int(s.RATE_LIMIT_BURST))
+    if conf[0] <= 0:
+        return None
+    holder = getattr(app, "state", None) if app is not None else None
+    if holder is None:
+        holder = _DEFAULT
+    current = getattr(holder, "gearwatch_buckets", None)
+    if current is None or current[0] != conf:  # settings changed (tests): start anew
+        current = (conf, TokenBuckets(conf[0], conf[1]))
+        holder.gearwatch_buckets = current
+    return current[1]
+
+
+class _Holder:
+    gearwatch_buckets: tuple[tuple[float, int], TokenBuckets] | None = None
+
+
+_DEFAULT = _Holder()
+
+
+def limit_message(wait_s: float) -> str:
+    """The 429 reason (says which setting sets the limit)."""
+    s = get_settings()
+    retry = max(1, math.ceil(wait_s))
+    return (f"rate limit exceeded: at most {s.RATE_LIMIT_PER_S:g} requests/s (burst "
+            f"{s.RATE_LIMIT_BURST}) per API key or client address "
+            f"(GEARWATCH_RATE_LIMIT_PER_S); retry in {retry} s")
 
 
 class RateLimit:
@@ -87,33 +135,18 @@ class RateLimit:
 
     def __init__(self, app: Callable[..., Awaitable[None]]) -> None:
         self.app = app
-        self._buckets: TokenBuckets | None = None
-        self._conf: tuple[float, int] | None = None
-
-    def _bucket_set(self) -> TokenBuckets | None:
-        s = get_settings()
-        conf = (float(s.RATE_LIMIT_PER_S), int(s.RATE_LIMIT_BURST))
-        if conf[0] <= 0:
-            return None
-        if self._buckets is None or conf != self._conf:  # settings changed (tests): start anew
-            self._buckets, self._conf = TokenBuckets(conf[0], conf[1]), conf
-        return self._buckets
 
     async def __call__(self, scope: dict[str, Any], receive: Any, send: Any) -> None:
         if scope["type"] != "http" or scope.get("path", "") in EXEMPT_PATHS:
             await self.app(scope, receive, send)
             return
-        buckets = self._bucket_set()
+        buckets = buckets_for(scope.get("app"))
         wait = buckets.take(caller_identity(scope)) if buckets is not None else 0.0
         if wait <= 0.0:
             await self.app(scope, receive, send)
             return
         retry = max(1, math.ceil(wait))
-        assert self._conf is not None
-        body = json.dumps({"detail": (
-            f"rate limit exceeded: at most {self._conf[0]:g} requests/s (burst "
-            f"{self._conf[1]}) per API key (GEARWATCH_RATE_LIMIT_PER_S); retry in {retry} s")}
-        ).encode()
+        body = json.dumps({"detail": limit_message(wait)}).encode()
         await send({"type": "http.response.start", "status": 429,
                     "headers": [(b"content-type", b"application/json"),
                                 (b"content-length", str(len(body)).encode()),

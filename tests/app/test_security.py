@@ -263,8 +263,9 @@ def test_token_buckets_are_bounded_in_memory() -> None:
 
 def test_caller_identity_never_keeps_the_clear_key() -> None:
     ident = caller_identity({"headers": [(b"x-api-key", b"gw_abc_secret")],
-                             "client": ("10.0.0.1", 5)})
-    assert ident.startswith("key:") and "secret" not in ident
+                             "client": ("10.0.0.1", 5),
+                             "state": {"gearwatch_principal": ("read", "abc")}})  # verified
+    assert ident.startswith("key:") and "secret" not in ident and "abc" not in ident
     assert caller_identity({"headers": [], "client": ("10.0.0.1", 5)}) == "addr:10.0.0.1"
 
 

@@ -1,0 +1,119 @@
+"""What a refusal costs the server: anonymous and bogus-key uploads of 49 MB (bar: 401 within
+50 ms), against a real uvicorn on loopback.
+
+Each upload is sent over a raw socket, the body pushed as fast as the server takes it; the
+time is from the first byte sent to the first byte of the answer, with the body bytes the
+server had taken by then. ``Expect: 100-continue`` shows the same with no body sent at all.
+
+    python bench/bench_refusals.py [--mb 49] [--n 8]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import select
+import socket
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import httpx
+
+REPO = Path(__file__).resolve().parent.parent
+BOUNDARY = "gearwatch-bench-refusal"
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def start(env: dict[str, str], port: int) -> subprocess.Popen:
+    p = subprocess.Popen([sys.executable, "-m", "app", "serve", "--port", str(port)], env=env,
+                         cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                         start_new_session=True)
+    for _ in range(600):
+        try:
+            if httpx.get(f"http://127.0.0.1:{port}/healthz", timeout=1).status_code == 200:
+                return p
+        except httpx.HTTPError:
+            time.sleep(0.1)
+    p.kill()
+    raise SystemExit("server did not start")
+
+
+def upload_body(mb: float) -> bytes:
+    rows = b"0.000039,1.234567\n" * int(mb * 1e6 / 18)
+    return (f"--{BOUNDARY}\r\nContent-Disposition: form-data; name=\"file\"; "
+            f"filename=\"big.csv\"\r\nContent-Type: text/csv\r\n\r\n").encode() + \
+        b"time_s,accel_m_s2\n" + rows + f"\r\n--{BOUNDARY}--\r\n".encode()
+
+
+def refused(port: int, body: bytes, key: str | None, expect: bool) -> tuple[float, int, str]:
+    """(ms to the first answer byte, body bytes sent by then, status line)."""
+    head = (f"POST /api/v1/recordings HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\n"
+            f"Content-Type: multipart/form-data; boundary={BOUNDARY}\r\n"
+            f"Content-Length: {len(body)}\r\n"
+            + (f"X-API-Key: {key}\r\n" if key else "")
+            + ("Expect: 100-continue\r\n" if expect else "") + "\r\n").encode()
+    with socket.create_connection(("127.0.0.1", port)) as s:
+        t0 = time.perf_counter()
+        s.sendall(head)
+        s.setblocking(False)
+        view, sent = memoryview(body), 0
+        while True:
+            want_write = [s] if (sent < len(body) and not expect) else []
+            r, w, _ = select.select([s], want_write, [], 30)
+            if r:
+                ms = (time.perf_counter() - t0) * 1e3
+                s.setblocking(True)
+                line = s.recv(4096).split(b"\r\n", 1)[0].decode()
+                return ms, sent, line
+            if w:
+                try:
+                    sent += s.send(view[sent:sent + (1 << 16)])
+                except (BrokenPipeError, ConnectionResetError):
+                    continue
+            if not r and not w:
+                return float("inf"), sent, "timeout"
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--mb", type=float, default=49.0)
+    ap.add_argument("--n", type=int, default=8)
+    a = ap.parse_args()
+    la = os.getloadavg()
+    print(f"load average (1, 5, 15 min): {la[0]:.1f} {la[1]:.1f} {la[2]:.1f} on "
+          f"{os.cpu_count()} CPUs (other work on the machine inflates every figure)")
+    tmp = Path(tempfile.mkdtemp(prefix="gw-bench-refusal-"))
+    env = {**os.environ, "GEARWATCH_DATA_DIR": str(tmp / "data"), "GEARWATCH_DATABASE_URL": "",
+           "GEARWATCH_AUTH": "on", "PYTHONPATH": str(REPO)}
+    body = upload_body(a.mb)
+    port = free_port()
+    srv = start(env, port)
+    worst = 0.0
+    try:
+        for label, key, expect in (("anonymous", None, False),
+                                   ("bogus key", "gw_0123456789ab_" + "x" * 32, False),
+                                   ("anonymous, Expect: 100-continue", None, True)):
+            runs = [refused(port, body, key, expect) for _ in range(a.n)]
+            ms = [r[0] for r in runs]
+            worst = max(worst, *ms)
+            print(f"{label:32s}: {runs[0][2]!r}; {len(body) / 1e6:.1f} MB upload answered in "
+                  f"p50 {statistics.median(ms):.1f} ms, max {max(ms):.1f} ms over {a.n}; body "
+                  f"bytes taken before the answer: max {max(r[1] for r in runs) / 1e6:.2f} MB")
+    finally:
+        srv.terminate()
+        srv.wait(timeout=30)
+    print(f"verdict: {'PASS' if worst <= 50 else 'FAIL'} (worst {worst:.1f} ms; bar 50 ms)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
