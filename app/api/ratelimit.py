@@ -7,7 +7,8 @@ is the verified API key (its digest, never kept in clear; verified by
 :mod:`app.api.auth_gate` before this runs), else the client address, so one misbehaving depot
 system cannot starve the others. Failed authentications take from a bucket of their client
 address (``fail:<address>``), so rotating bogus keys is limited like any caller.
-``/healthz`` is never limited (orchestrator probes). ``GEARWATCH_RATE_LIMIT_PER_S=0`` turns the limit off.
+``/healthz`` is never limited (orchestrator probes). ``GEARWATCH_RATE_LIMIT_PER_S=0`` turns
+the limit off.
 
 The buckets live in this process only (one uvicorn worker = one limiter); at most
 ``MAX_BUCKETS`` are kept (least recently used evicted), so a flood of random keys cannot grow
