@@ -11,7 +11,7 @@ from sqlalchemy import func, select
 from sqlalchemy.orm import Session, selectinload
 
 from app.crud import blobfiles
-from app.db.models import Diagnosis, Recording, RecordingBlob
+from app.db.models import Diagnosis, Recording, RecordingBlob, as_utc
 
 # zlib level 1: ~3x on CSV text for a few ms; the bytes come back identical (lossless).
 BLOB_ZLIB_LEVEL = 1
@@ -55,7 +55,7 @@ def create_recording(*, session: Session, content_hash: str, data: bytes, asset:
                     n_samples=int(n_samples), channel=channel, units=units, rpm=rpm,
                     torque_nm=torque_nm, source=source, warnings=list(warnings), meta=meta)
     if recorded_at is not None:
-        rec.recorded_at = recorded_at
+        rec.recorded_at = as_utc(recorded_at)  # the instant as it will be read back
     if blob_file is not None:
         rec.blob = RecordingBlob(compression=compression, data=None, file_name=blob_file)
     elif compression == "zlib":

@@ -21,6 +21,7 @@ from sqlalchemy import (
     LargeBinary,
     String,
     Text,
+    TypeDecorator,
     UniqueConstraint,
 )
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
@@ -30,9 +31,34 @@ def utcnow() -> dt.datetime:
     return dt.datetime.now(dt.UTC)
 
 
+class UTCDateTime(TypeDecorator[dt.datetime]):
+    """A point in time, stored in UTC and read back as an aware UTC datetime.
+
+    sqlite has no time zone type: SQLAlchemy wrote an aware value's wall time and dropped its
+    offset (12:00+02:00 was stored as 12:00, read back naive), so instants given with
+    different offsets were misordered and came back without ``Z``. Every value is converted to
+    UTC before it is bound (a naive one is taken as UTC) and every value read is aware UTC, on
+    sqlite and PostgreSQL alike (``timestamptz`` there, read in the session's zone).
+    """
+
+    impl = DateTime(timezone=True)
+    cache_ok = True
+
+    def process_bind_param(self, value: dt.datetime | None, dialect: Any) -> dt.datetime | None:
+        return None if value is None else as_utc(value)
+
+    def process_result_value(self, value: dt.datetime | None,
+                             dialect: Any) -> dt.datetime | None:
+        return None if value is None else as_utc(value)
+
+
+def as_utc(t: dt.datetime) -> dt.datetime:
+    """``t`` as an aware UTC datetime (a naive ``t`` is taken to be UTC already)."""
+    return t.replace(tzinfo=dt.UTC) if t.tzinfo is None else t.astimezone(dt.UTC)
+
+
 class Base(DeclarativeBase):
-    type_annotation_map = {dict[str, Any]: JSON, list[Any]: JSON,
-                           dt.datetime: DateTime(timezone=True)}
+    type_annotation_map = {dict[str, Any]: JSON, list[Any]: JSON, dt.datetime: UTCDateTime()}
 
 
 class Train(Base):
