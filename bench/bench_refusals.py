@@ -1,11 +1,14 @@
-"""What a refusal costs the server: anonymous and bogus-key uploads of 49 MB (bar: 401 within
-50 ms), against a real uvicorn on loopback.
+"""What refusals and reads cost the server, against a real uvicorn on loopback:
 
-Each upload is sent over a raw socket, the body pushed as fast as the server takes it; the
-time is from the first byte sent to the first byte of the answer, with the body bytes the
-server had taken by then. ``Expect: 100-continue`` shows the same with no body sent at all.
+1. anonymous and bogus-key uploads of 49 MB (bar: 401 within 50 ms). Each is sent over a raw
+   socket, the body pushed as fast as the server takes it; the time is from the first byte
+   sent to the first byte of the answer, with the body bytes sent by then.
+   ``Expect: 100-continue`` shows the same with no body sent at all;
+2. ``GET /recordings/{id}/analysis`` of a long recording (``--analysis-mb``, 0 = skip): time
+   and the server's peak RSS (``VmHWM``) for the first read, a second read, and six
+   concurrent first reads of another recording.
 
-    python bench/bench_refusals.py [--mb 49] [--n 8]
+    python bench/bench_refusals.py [--mb 49] [--n 8] [--analysis-mb 46]
 """
 
 from __future__ import annotations
@@ -83,10 +86,76 @@ def refused(port: int, body: bytes, key: str | None, expect: bool) -> tuple[floa
                 return float("inf"), sent, "timeout"
 
 
+def gear_csv(mb: float, seed: int) -> bytes:
+    """A gear-mesh-like CSV of about ``mb`` MB (2628 Hz mesh at 25.6 kHz, noise)."""
+    import numpy as np
+
+    n = int(mb * 1e6 / 19)
+    fs, fm = 25600.0, 2628.0
+    t = np.arange(n) / fs
+    rng = np.random.default_rng(seed)
+    x = 10 * np.sin(2 * np.pi * fm * t) + np.sin(2 * np.pi * (fm + 73) * t) + rng.normal(0, 1, n)
+    body = "\n".join(f"{a:.6f},{b:.5f}" for a, b in zip(t, x, strict=True))
+    return ("time_s,accel_m_s2\n" + body + "\n").encode()
+
+
+def vm(pid: int, field: str) -> float:
+    """A /proc/PID/status figure in MB (VmRSS, VmHWM)."""
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith(field + ":"):
+            return int(line.split()[1]) / 1024
+    return float("nan")
+
+
+def analysis_reads(port: int, pid: int, key: str, mb: float) -> None:
+    import threading
+
+    url = f"http://127.0.0.1:{port}"
+    h = {"X-API-Key": key}
+    ids = []
+    with httpx.Client(base_url=url, timeout=600) as c:
+        for seed in (1, 2):
+            data = gear_csv(mb, seed)
+            r = c.post("/api/v1/recordings", headers=h, data={"rpm": "4380"},
+                       files={"file": (f"long{seed}.csv", data, "text/csv")})
+            if r.status_code not in (200, 201):
+                print(f"analysis  : upload failed {r.status_code} {r.text[:200]}")
+                return
+            ids.append(r.json()["id"])
+        print(f"analysis  : recordings of {len(data) / 1e6:.1f} MB, "
+              f"{r.json()['n_samples']} samples; server RSS {vm(pid, 'VmRSS'):.0f} MB, "
+              f"peak so far {vm(pid, 'VmHWM'):.0f} MB (the uploads' own analysis)")
+        Path(f"/proc/{pid}/clear_refs").write_text("5")  # reset VmHWM to the current RSS
+        for label in ("first read", "second read"):
+            t0 = time.perf_counter()
+            r = c.get(f"/api/v1/recordings/{ids[0]}/analysis", headers=h)
+            body = r.json()
+            print(f"analysis  : {label:12s} {r.status_code} in {time.perf_counter() - t0:.2f} s, "
+                  f"{body.get('samples_analysed')} of {body.get('samples_total')} samples; "
+                  f"server peak RSS {vm(pid, 'VmHWM'):.0f} MB")
+    Path(f"/proc/{pid}/clear_refs").write_text("5")
+    codes: list[int] = []
+
+    def read() -> None:
+        with httpx.Client(base_url=url, timeout=600) as c6:
+            codes.append(c6.get(f"/api/v1/recordings/{ids[1]}/analysis", headers=h)
+                         .status_code)
+
+    t0 = time.perf_counter()
+    th = [threading.Thread(target=read) for _ in range(6)]
+    for t in th:
+        t.start()
+    for t in th:
+        t.join()
+    print(f"analysis  : 6 concurrent first reads {codes} in {time.perf_counter() - t0:.2f} s; "
+          f"server peak RSS {vm(pid, 'VmHWM'):.0f} MB")
+
+
 def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--mb", type=float, default=49.0)
     ap.add_argument("--n", type=int, default=8)
+    ap.add_argument("--analysis-mb", type=float, default=46.0)
     a = ap.parse_args()
     la = os.getloadavg()
     print(f"load average (1, 5, 15 min): {la[0]:.1f} {la[1]:.1f} {la[2]:.1f} on "
@@ -107,7 +176,11 @@ def main() -> int:
             worst = max(worst, *ms)
             print(f"{label:32s}: {runs[0][2]!r}; {len(body) / 1e6:.1f} MB upload answered in "
                   f"p50 {statistics.median(ms):.1f} ms, max {max(ms):.1f} ms over {a.n}; body "
-                  f"bytes taken before the answer: max {max(r[1] for r in runs) / 1e6:.2f} MB")
+                  f"bytes sent before the answer (into socket buffers): max "
+                  f"{max(r[1] for r in runs) / 1e6:.2f} MB")
+        if a.analysis_mb > 0:
+            key = (tmp / "data" / "admin.key").read_text().strip()
+            analysis_reads(port, srv.pid, key, a.analysis_mb)
     finally:
         srv.terminate()
         srv.wait(timeout=30)

@@ -54,6 +54,10 @@ class Settings(BaseSettings):
     ANALYSIS_CONCURRENCY: int = Field(default=1, ge=1, le=64, description="uploads analysed "
                                       "at once per server process (CPU-bound; more threads "
                                       "only contend for the GIL); others wait their turn")
+    ANALYSIS_MAX_SAMPLES: int = Field(
+        default=1 << 19, ge=4096, le=1 << 26, description="samples of a recording the "
+        "dashboard analysis (GET /recordings/{id}/analysis) reads: the first this many; "
+        "bounds its time and memory on long recordings")
     WORKERS: int = Field(default=1, ge=1, le=64, description="server processes (`gearwatch "
                          "serve --workers`); with more than one, a busy process closes an "
                          "uploading client's connection so its next upload may reach another")

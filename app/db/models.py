@@ -272,6 +272,19 @@ class BatchFile(Base):
     seen_at: Mapped[dt.datetime] = mapped_column(default=utcnow)
 
 
+class RecordingAnalysis(Base):
+    """The dashboard's analysis of a recording (``GET /recordings/{id}/analysis``), computed
+    once on its first read and kept: ``key`` names what it depends on (code version, sample
+    cap, mesh frequency, teeth)."""
+
+    __tablename__ = "recording_analyses"
+    recording_id: Mapped[int] = mapped_column(
+        ForeignKey("recordings.id", ondelete="CASCADE"), primary_key=True)
+    key: Mapped[str] = mapped_column(String(64), primary_key=True)
+    result: Mapped[dict[str, Any]] = mapped_column()
+    created_at: Mapped[dt.datetime] = mapped_column(default=utcnow)
+
+
 class ReferenceLibrary(Base):
     """One reference-signature library (issue 5): its grid and how it was built. Its signatures
     are the :class:`LibrarySignature` rows with ``model_hash == key``."""

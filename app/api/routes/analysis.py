@@ -1,10 +1,12 @@
 """``GET /api/v1/recordings/{id}/analysis``: the dashboard's plots of one stored recording.
 
-Read-only and thin: the stored file is parsed by the diagnostics reader (through
-``app.services.analysis``) and every transform comes from ``diagnostics``: amplitude spectra
-(frames of the spectrogram), the envelope spectrum (``diagnostics.envelope``), the tacho-less
-angle track and time-synchronous averages (``diagnostics.tsa``), and the phase plane with its
-once-per-mesh Poincaré samples (``diagnostics.phase``). Arrays are thinned for plotting.
+Computed once per recording on the analysis threads and stored
+(``app.services.analysis_reads``), over at most ``GEARWATCH_ANALYSIS_MAX_SAMPLES`` samples. The
+stored file is parsed by the diagnostics reader (through ``app.services.analysis``) and
+every transform comes from ``diagnostics``: amplitude spectra (frames of the spectrogram),
+the envelope spectrum (``diagnostics.envelope``), the tacho-less angle track and
+time-synchronous averages (``diagnostics.tsa``), and the phase plane with its once-per-mesh
+Poincaré samples (``diagnostics.phase``). Arrays are thinned for plotting.
 """
 
 from __future__ import annotations
@@ -13,14 +15,16 @@ from typing import Annotated
 
 import numpy as np
 from fastapi import APIRouter, HTTPException, Query
-from pydantic import BaseModel
+from pydantic import BaseModel, Field
 
 from app.api.deps import ReadKey, SessionDep, SettingsDep
 from app.api.routes.recordings import RecordingId, _get
 from app.crud import recordings as rec_crud
 from app.db.models import Gearbox
+from app.db.session import end_read, session_scope
 from app.schemas import ErrorPublic
 from app.services import analysis as svc
+from app.services import analysis_reads
 from diagnostics.envelope import default_band, envelope_spectrum
 from diagnostics.phase import poincare
 from diagnostics.spectrum import amplitude_spectrum
@@ -73,6 +77,9 @@ class AnalysisPublic(BaseModel):
     mesh_hz: float
     shaft_hz: dict[str, float]
     motion: str | None
+    samples_total: int = Field(description="samples in the stored recording")
+    samples_analysed: int = Field(description="samples analysed: the first "
+                                  "GEARWATCH_ANALYSIS_MAX_SAMPLES of them at most")
     waveform: Waveform
     spectrogram: Spectrogram
     envelope: Envelope
@@ -97,7 +104,8 @@ def _tsa_curve(avg) -> TsaCurve:
 def get_analysis(recording_id: RecordingId, session: SessionDep, settings: SettingsDep,
                  _key: ReadKey, fmax_hz: Annotated[float | None, Query(gt=0, le=1e6)] = None,
                  ) -> AnalysisPublic:
-    """Waveform, spectrogram, envelope spectrum, TSA and phase plane of a stored recording."""
+    """Waveform, spectrogram, envelope spectrum, TSA and phase plane of a stored recording
+    (its first ``GEARWATCH_ANALYSIS_MAX_SAMPLES`` samples; computed once, then stored)."""
     rec = _get(session, recording_id)
     diag = rec_crud.latest_diagnosis(rec)
     mesh_hz = (diag.result or {}).get("mesh_hz") if diag else None
@@ -107,12 +115,38 @@ def get_analysis(recording_id: RecordingId, session: SessionDep, settings: Setti
     gb_row = session.get(Gearbox, rec.gearbox_id) if rec.gearbox_id else None
     gb = svc.gearbox_for(gb_row.geometry if gb_row else None)
     z1, z2 = gb.gear_pair.teeth_pinion, gb.gear_pair.teeth_wheel
-    parsed = svc.read_recording(rec_crud.recording_bytes(session=session, recording_id=rec.id,
-                                                         blob_root=settings.blob_root),
-                                filename=rec.filename, fs_hz=(rec.meta or {}).get("fs_hz_given"),
-                                channel=rec.channel, units=rec.units,
-                                max_bytes=settings.max_upload_bytes)
+    max_samples = settings.ANALYSIS_MAX_SAMPLES
+    url, blob_root, max_bytes = settings.database_url, settings.blob_root, \
+        settings.max_upload_bytes
+    reading = {"recording_id": rec.id, "filename": rec.filename, "channel": rec.channel,
+               "units": rec.units, "fs_hz": (rec.meta or {}).get("fs_hz_given"),
+               "motion": (diag.result or {}).get("motion")}
+    key = analysis_reads.cache_key(mesh_hz=float(mesh_hz), teeth=[z1, z2], fmax_hz=fmax_hz,
+                                   max_samples=max_samples, reading=reading)
+    end_read(session)  # no snapshot held while it waits for the gate and computes
+
+    def compute() -> dict:
+        with session_scope(url, write=False) as s:  # the bytes are loaded on the gated thread
+            data = rec_crud.recording_bytes(session=s, recording_id=reading["recording_id"],
+                                            blob_root=blob_root)
+        return _compute(data, reading=reading, mesh_hz=float(mesh_hz), z1=z1, z2=z2,
+                        fmax_hz=fmax_hz, max_samples=max_samples,
+                        max_bytes=max_bytes).model_dump()
+
+    return AnalysisPublic.model_validate(analysis_reads.analysis_of(
+        url=url, recording_id=rec.id, key=key, keep=fmax_hz is None, compute=compute))
+
+
+def _compute(data: bytes, *, reading: dict, mesh_hz: float, z1: int, z2: int,
+             fmax_hz: float | None, max_samples: int, max_bytes: int) -> AnalysisPublic:
+    parsed = svc.read_recording(data, filename=reading["filename"], fs_hz=reading["fs_hz"],
+                                channel=reading["channel"], units=reading["units"],
+                                max_bytes=max_bytes)
+    del data
     x, fs = np.asarray(parsed.signal, dtype=float), float(parsed.fs_hz)
+    n_total = int(x.size)
+    x = x[:max_samples]  # the first max_samples: every transform below is bounded by them
+    del parsed
     n_wave = min(x.size, int(WAVEFORM_S * fs))
     # spectrogram: amplitude spectra of consecutive frames, in dB re 1 m/s^2
     seg = max(256, x.size // FRAMES)
@@ -133,9 +167,9 @@ def get_analysis(recording_id: RecordingId, session: SessionDep, settings: Setti
     pv, pa, vel = poincare(x, fs, track, z1)
     n_ph = min(x.size, MAX_PHASE)
     return AnalysisPublic(
-        recording_id=rec.id, fs_hz=fs, mesh_hz=float(mesh_hz),
+        recording_id=reading["recording_id"], fs_hz=fs, mesh_hz=float(mesh_hz),
         shaft_hz={"pinion": track.pinion_hz, "wheel": track.pinion_hz * z1 / z2},
-        motion=(diag.result or {}).get("motion"),
+        motion=reading["motion"], samples_total=n_total, samples_analysed=int(x.size),
         waveform=Waveform(time_s=(np.arange(n_wave) / fs).tolist(), accel=x[:n_wave].tolist()),
         spectrogram=Spectrogram(time_s=times, freq_hz=f_frame[::stride].tolist(),
                                 level_db=np.array(frames)[:, ::stride].T.tolist()),

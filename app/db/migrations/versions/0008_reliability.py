@@ -1,4 +1,5 @@
-"""inbox files known by name, size and mtime (batch_files); the owner of a batch run
+"""inbox files known by name, size and mtime (batch_files); the owner of a batch run; the
+dashboard analysis of a recording computed once (recording_analyses)
 
 Revision ID: 0008
 Revises: 0006
@@ -28,9 +29,18 @@ def upgrade() -> None:
     )
     with op.batch_alter_table("batch_runs", schema=None) as batch_op:
         batch_op.add_column(sa.Column("owner", sa.String(300), nullable=True))
+    op.create_table(
+        "recording_analyses",
+        sa.Column("recording_id", sa.Integer(),
+                  sa.ForeignKey("recordings.id", ondelete="CASCADE"), primary_key=True),
+        sa.Column("key", sa.String(64), primary_key=True),
+        sa.Column("result", sa.JSON(), nullable=False),
+        sa.Column("created_at", sa.DateTime(timezone=True), nullable=False),
+    )
 
 
 def downgrade() -> None:
+    op.drop_table("recording_analyses")
     with op.batch_alter_table("batch_runs", schema=None) as batch_op:
         batch_op.drop_column("owner")
     op.drop_table("batch_files")
