@@ -43,6 +43,10 @@ class Settings(BaseSettings):
         default="auto", description="where uploaded files are kept: files under "
         "DATA_DIR/blobs (fast on sqlite), or in the database (one place to back up, and what "
         "several hosts on one PostgreSQL need); auto = files on sqlite, database otherwise")
+    SQLITE_SYNCHRONOUS: Literal["FULL", "NORMAL"] = Field(
+        default="FULL", description="sqlite's synchronous mode (WAL): FULL fsyncs every "
+        "commit, so an acknowledged upload survives a power cut; NORMAL only at checkpoints "
+        "(the last commits can be lost on power loss, never corrupted)")
     # per-caller token bucket (app/api/ratelimit.py); 0 = no limit
     RATE_LIMIT_PER_S: float = Field(default=100.0, ge=0, description="sustained requests/s "
                                     "per API key (or client address); 0 = off")

@@ -9,8 +9,9 @@ lock held meanwhile), and the row only names it.
 
 - A file is written during the upload's analysis, under a temporary name (`stage`), and
   takes its own name only when the analysis accepted the file (`finish`); a refused file's
-  temporary is removed (`discard`), so a refusal stores nothing. One left by a killed
-  process is removed when an app process next starts (`sweep_stale`).
+  temporary is removed (`discard`), so a refusal stores nothing. The writer holds an
+  ``flock`` on its temporary until then; one left by a killed process (its lock went with
+  it) is removed when an app process next starts (`sweep_stale`), however young.
 - A file is named by the SHA-256 of the upload (``ab/abcdef...``, ``.z`` when zlib-compressed),
   so the same content is written once; it appears under its name only complete (written to a
   temporary name, fsynced, renamed, directory fsynced), so an existing name is a whole file.
@@ -22,15 +23,16 @@ lock held meanwhile), and the row only names it.
 
 from __future__ import annotations
 
+import fcntl
 import hashlib
 import os
 import threading
-import time
 import zlib
 from dataclasses import dataclass
 from pathlib import Path
 
 ZLIB_SUFFIX = ".z"
+FILE_MODE = 0o600  # uploads are read by the service's user only
 
 
 class BlobFileError(LookupError):
@@ -44,11 +46,14 @@ class BlobStoreUnavailable(OSError):
 @dataclass(frozen=True)
 class Staged:
     """An upload written and fsynced under a temporary name (:func:`stage`), not yet under its
-    own: ``tmp`` is None when a file of that content already exists."""
+    own: ``tmp`` is None when a file of that content already exists. ``fd`` stays open with
+    an exclusive ``flock`` on the temporary until :func:`finish` or :func:`discard`: the
+    mark of a live owner that :func:`sweep_stale` respects."""
 
     root: Path
     name: str
     tmp: Path | None
+    fd: int | None = None
 
 
 def put(root: Path, digest: str, data: bytes, *, compression: str = "none",
@@ -71,21 +76,22 @@ def stage(root: Path, digest: str, data: bytes, *, compression: str = "none",
     payload = zlib.compress(data, zlib_level) if compression == "zlib" else data
     # in the root, not in the file's own directory: a refused upload then leaves no directory
     tmp = root / f".{digest}.{os.getpid()}.{threading.get_ident()}.tmp"
+    fd = None
     try:
         if not root.is_dir():
-            root.mkdir(parents=True, exist_ok=True)
-        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC | os.O_CLOEXEC, 0o640)
-        try:
-            view = memoryview(payload)
-            while view:
-                view = view[os.write(fd, view):]
-            os.fsync(fd)
-        finally:
-            os.close(fd)
+            root.mkdir(mode=0o700, parents=True, exist_ok=True)
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC | os.O_CLOEXEC, FILE_MODE)
+        fcntl.flock(fd, fcntl.LOCK_EX)  # ours until finish/discard (sweep_stale skips it)
+        view = memoryview(payload)
+        while view:
+            view = view[os.write(fd, view):]
+        os.fsync(fd)
     except OSError as exc:
         tmp.unlink(missing_ok=True)
+        if fd is not None:
+            os.close(fd)
         raise _unavailable(root, exc) from exc
-    return Staged(root, name, tmp)
+    return Staged(root, name, tmp, fd)
 
 
 def finish(staged: Staged) -> str:
@@ -94,13 +100,15 @@ def finish(staged: Staged) -> str:
         path = staged.root / staged.name
         try:
             if not path.parent.is_dir():
-                path.parent.mkdir(exist_ok=True)
+                path.parent.mkdir(mode=0o700, exist_ok=True)
                 _fsync_dir(staged.root)
             os.replace(staged.tmp, path)
             _fsync_dir(path.parent)
         except OSError as exc:
             staged.tmp.unlink(missing_ok=True)
             raise _unavailable(staged.root, exc) from exc
+        finally:
+            _release(staged)
     return staged.name
 
 
@@ -108,21 +116,41 @@ def discard(staged: Staged) -> None:
     """Remove a staged file that will not be stored (its upload was refused)."""
     if staged.tmp is not None:
         staged.tmp.unlink(missing_ok=True)
+        _release(staged)
 
 
-def sweep_stale(root: Path, *, older_than_s: float = 3600.0) -> int:
-    """Remove the temporaries (:func:`stage`) older than ``older_than_s`` under ``root``: a
-    process killed while an upload was analysed leaves one. Younger ones may belong to an
-    upload in progress in another worker, and stay. Returns how many were removed."""
-    cutoff = time.time() - older_than_s
+def _release(staged: Staged) -> None:
+    if staged.fd is not None:
+        try:
+            os.close(staged.fd)  # drops the flock
+        except OSError:
+            pass
+
+
+def sweep_stale(root: Path) -> int:
+    """Remove the temporaries (:func:`stage`) under ``root`` that no live process owns: a
+    process killed while an upload was analysed leaves one, and its ``flock`` died with it.
+    One whose lock is held belongs to an upload in progress (another worker) and stays.
+    Returns how many were removed."""
     removed = 0
     for tmp in [*root.glob(".*.tmp"), *root.glob("*/.*.tmp")]:  # (in */ before 2026-12-17)
         try:
-            if tmp.stat().st_mtime < cutoff:
-                tmp.unlink()
-                removed += 1
+            fd = os.open(tmp, os.O_RDONLY | os.O_CLOEXEC)
         except FileNotFoundError:  # finished or removed meanwhile
             continue
+        try:
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                continue  # a live owner
+            try:  # still the file we locked (not renamed and replaced meanwhile)?
+                if os.stat(tmp).st_ino == os.fstat(fd).st_ino:
+                    tmp.unlink()
+                    removed += 1
+            except FileNotFoundError:
+                continue
+        finally:
+            os.close(fd)
     return removed
 
 

@@ -19,6 +19,7 @@ from sqlalchemy import Engine, create_engine, event, text
 from sqlalchemy.engine import make_url
 from sqlalchemy.orm import Session, sessionmaker
 
+from app.core.config import get_settings
 from app.db import writegate
 from app.db.writegate import WriteGate
 
@@ -41,10 +42,15 @@ _factories: dict[str, sessionmaker[Session]] = {}
 _lock = threading.Lock()
 
 
+DB_FILE_MODE = 0o600  # the database (and sqlite's -wal/-shm, which copy its mode)
+
+
 def _sqlite_pragmas(dbapi_conn, _record) -> None:  # noqa: ANN001 - DBAPI hook
     cur = dbapi_conn.cursor()
     cur.execute("PRAGMA journal_mode=WAL")
-    cur.execute("PRAGMA synchronous=NORMAL")  # durable at each checkpoint; safe in WAL
+    # FULL (default): the WAL is fsynced at every commit, so an acknowledged upload survives
+    # a power cut; NORMAL syncs at checkpoints only (docs/reliability.md has the cost)
+    cur.execute(f"PRAGMA synchronous={get_settings().SQLITE_SYNCHRONOUS}")
     cur.execute("PRAGMA foreign_keys=ON")
     cur.execute(f"PRAGMA busy_timeout={SQLITE_BUSY_TIMEOUT_MS}")
     cur.execute(f"PRAGMA wal_autocheckpoint={SQLITE_AUTOCHECKPOINT_PAGES}")
@@ -160,6 +166,7 @@ def get_engine(url: str) -> Engine:
             if u.get_backend_name() == "sqlite":
                 if u.database and u.database != ":memory:":
                     Path(u.database).parent.mkdir(parents=True, exist_ok=True)
+                    _create_private(Path(u.database))
                 eng = create_engine(url, connect_args={"check_same_thread": False,
                                                        "timeout": SQLITE_BUSY_TIMEOUT_MS / 1000})
                 event.listen(eng, "connect", _sqlite_pragmas)
@@ -176,6 +183,16 @@ def get_engine(url: str) -> Engine:
                 eng = create_engine(url, pool_pre_ping=True, pool_size=10, max_overflow=10)
             _engines[url] = eng
         return eng
+
+
+def _create_private(path: Path) -> None:
+    """Create an empty database file readable by its owner only (sqlite would create it with
+    the umask's 0644; its -wal and -shm files take the database file's mode)."""
+    try:
+        os.close(os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_CLOEXEC,
+                         DB_FILE_MODE))
+    except FileExistsError:
+        pass
 
 
 def write_gate(url: str) -> WriteGate | None:

@@ -192,9 +192,10 @@ def test_a_bad_file_is_refused_as_bad_even_when_its_bytes_cannot_be_written(
 
 def test_service_start_removes_only_stale_upload_temporaries(settings: Settings) -> None:
     """A process killed during an upload's analysis leaves its staged temporary; the next
-    start removes it, but not a young one (another worker's upload in progress) nor a file."""
+    start removes it however young, but not one whose writer still holds its lock (another
+    worker's upload in progress) nor a stored file."""
+    import fcntl
     import os
-    import time
 
     from fastapi.testclient import TestClient
 
@@ -203,17 +204,19 @@ def test_service_start_removes_only_stale_upload_temporaries(settings: Settings)
 
     root = settings.blob_root
     stale = [root / ".ab12.1.2.tmp", root / "ab" / ".ab12.1.3.tmp"]  # (the older place)
-    young = root / ".cd34.1.2.tmp"
+    live = root / ".cd34.1.2.tmp"
     kept = blobfiles.put(root, "ef" + "0" * 62, b"bytes")
-    for p in (*stale, young):
+    for p in (*stale, live):
         p.parent.mkdir(parents=True, exist_ok=True)
         p.write_bytes(b"partial")
-    old = time.time() - 7200
-    for p in stale:
-        os.utime(p, (old, old))
-    with TestClient(create_app(background=False)):  # an app process starts
-        pass
-    assert not any(p.exists() for p in stale) and young.exists() and (root / kept).exists()
+    fd = os.open(live, os.O_RDONLY)
+    fcntl.flock(fd, fcntl.LOCK_EX)  # as stage() holds it while the upload is analysed
+    try:
+        with TestClient(create_app(background=False)):  # an app process starts
+            pass
+        assert not any(p.exists() for p in stale) and live.exists() and (root / kept).exists()
+    finally:
+        os.close(fd)
 
 
 def test_api_keys_are_stored_hashed_and_verified(db_url: str) -> None:
