@@ -4,6 +4,10 @@
 #
 #   docker compose up -d --scale dask-worker=4
 #
+# Only the `proxy` (Caddy) is reachable from outside: it terminates TLS on 443 (a certificate
+# from Let's Encrypt for SITE_ADDRESS, or Caddy's own CA for `localhost`) and forwards to the
+# API, which listens on the internal `backend` network only (see docs/deploy.md).
+#
 # Checked by tests/app/test_compose.py (every command, port and variable must exist in the code).
 
 x-gearwatch: &gearwatch
@@ -17,17 +21,44 @@ x-gearwatch: &gearwatch
     GEARWATCH_AUTH: "on"
   volumes:
     - gearwatch-data:/data
+  networks:
+    - backend
   restart: unless-stopped
 
 services:
+  proxy:
+    image: caddy:2
+    # the only published ports: HTTPS (and HTTP, which Caddy redirects to HTTPS)
+    ports:
+      - "80:80"
+      - "443:443"
+      - "443:443/udp"
+    environment:
+      SITE_ADDRESS: ${SITE_ADDRESS:-localhost}
+    volumes:
+      - ./deploy/Caddyfile:/etc/caddy/Caddyfile:ro
+      - caddy-data:/data
+      - caddy-config:/config
+    networks:
+      - edge
+      - backend
+    depends_on:
+      api:
+        condition: service_healthy
+    restart: unless-stopped
+
   api:
     <<: *gearwatch
     command: ["gearwatch", "serve", "--host", "0.0.0.0", "--port", "8000", "--workers", "2"]
-    ports:
-      - "8000:8000"
+    # not published: reachable only on the backend network, through the proxy
+    expose:
+      - "8000"
     environment:
       <<: *gearwatch-env
       GEARWATCH_MAX_UPLOAD_MB: "50"
+      # uvicorn takes the client address from the proxy's X-Forwarded-For (per-address rate
+      # limits); only services of the internal backend network can reach the API at all
+      FORWARDED_ALLOW_IPS: "*"
     depends_on:
       postgres:
         condition: service_healthy
@@ -67,6 +98,9 @@ services:
     ports:
       - "127.0.0.1:8786:8786"
       - "127.0.0.1:8787:8787"
+    networks:  # edge only so that Docker can publish the loopback ports above
+      - backend
+      - edge
     healthcheck:
       test: ["CMD", "curl", "-fsS", "http://127.0.0.1:8787/health"]
       interval: 10s
@@ -96,6 +130,8 @@ services:
       POSTGRES_USER: gearwatch
     volumes:
       - postgres-data:/var/lib/postgresql/data
+    networks:
+      - backend
     healthcheck:
       test: ["CMD-SHELL", "pg_isready -U gearwatch -d gearwatch"]
       interval: 5s
@@ -103,7 +139,14 @@ services:
       retries: 10
     restart: unless-stopped
 
+networks:
+  edge: {}
+  backend:
+    internal: true  # no route to or from outside: the API, database and Dask live here
+
 volumes:
   gearwatch-data:
   gearwatch-inbox:
   postgres-data:
+  caddy-data:
+  caddy-config:

@@ -86,7 +86,7 @@ def test_api_port_and_healthcheck_match_the_code():
     api = SERVICES["api"]
     argv = api["command"]
     port = argv[argv.index("--port") + 1]
-    assert any(p.split(":")[-1] == port for p in api["ports"])
+    assert port in [str(p) for p in api["expose"]]  # to the proxy only (not published)
     assert int(argv[argv.index("--workers") + 1]) >= 2
     from app.main import create_app
 
@@ -145,3 +145,55 @@ def test_dask_ports_are_not_published_beyond_loopback():
     for name in ("dask-scheduler", "dask-worker"):
         for p in SERVICES[name].get("ports", []):
             assert str(p).startswith("127.0.0.1:"), f"{name} publishes {p} on every interface"
+
+
+# --- TLS: only the reverse proxy is reachable from outside ---------------------------------
+
+
+def _published_beyond_loopback(svc: dict) -> list[str]:
+    return [str(p) for p in svc.get("ports", []) if not str(p).startswith("127.0.0.1:")]
+
+
+def _networks(svc: dict) -> set[str]:
+    nets = svc.get("networks", [])
+    return set(nets if isinstance(nets, list) else nets.keys())
+
+
+def test_only_the_tls_proxy_is_published():
+    proxy = SERVICES["proxy"]
+    assert proxy["image"].split(":")[0] == "caddy"
+    published = _published_beyond_loopback(proxy)
+    assert any(p.split(":")[-1].split("/")[0] == "443" for p in published), published
+    for name, svc in SERVICES.items():
+        if name != "proxy":
+            assert not _published_beyond_loopback(svc), f"{name} is published: bypasses TLS"
+    assert "ports" not in SERVICES["api"]
+
+
+def test_the_api_lives_on_the_internal_network_only():
+    nets = COMPOSE["networks"]
+    internal = {n for n, spec in nets.items() if (spec or {}).get("internal")}
+    assert _networks(SERVICES["api"]) and _networks(SERVICES["api"]) <= internal
+    for name in ("postgres", "scheduler", "dask-worker"):
+        assert _networks(SERVICES[name]) <= internal, f"{name} is on an outside network"
+    assert _networks(SERVICES["proxy"]) & internal, "the proxy cannot reach the API"
+    assert _networks(SERVICES["proxy"]) - internal, "the proxy is not reachable from outside"
+    # per-address rate limits see the client behind the proxy, not the proxy
+    assert _env(SERVICES["api"]).get("FORWARDED_ALLOW_IPS")
+
+
+def test_the_caddyfile_proxies_to_the_api_with_tls():
+    proxy = SERVICES["proxy"]
+    mount = next(v for v in proxy["volumes"] if v.endswith(":/etc/caddy/Caddyfile:ro"))
+    caddyfile = (REPO / mount.split(":", 1)[0]).read_text()
+    body = "\n".join(ln.split("#", 1)[0] for ln in caddyfile.splitlines())
+    api = SERVICES["api"]["command"]
+    port = api[api.index("--port") + 1]
+    assert re.search(rf"reverse_proxy\s+api:{port}\b", body), "the proxy does not reach the API"
+    site = re.search(r"^(\S+)\s*\{\s*$", body, re.M)
+    assert site and not site.group(1).startswith("http://"), "the site is served without TLS"
+    assert "auto_https off" not in body and "tls off" not in body
+    limit = re.search(r"max_size\s+(\d+)MB", body)
+    assert limit and int(limit.group(1)) >= float(
+        _env(SERVICES["api"])["GEARWATCH_MAX_UPLOAD_MB"]), "the proxy refuses valid uploads"
+    assert "caddy-data" in COMPOSE["volumes"]  # certificates survive a restart
