@@ -107,25 +107,29 @@ def vm(pid: int, field: str) -> float:
     return float("nan")
 
 
-def analysis_reads(port: int, pid: int, key: str, mb: float) -> None:
+def upload_long(port: int, pid: int, key: str, mb: float) -> list[int]:
+    ids = []
+    with httpx.Client(base_url=f"http://127.0.0.1:{port}", timeout=600) as c:
+        for seed in (1, 2):
+            data = gear_csv(mb, seed)
+            r = c.post("/api/v1/recordings", headers={"X-API-Key": key}, data={"rpm": "4380"},
+                       files={"file": (f"long{seed}.csv", data, "text/csv")})
+            if r.status_code not in (200, 201):
+                raise SystemExit(f"analysis  : upload failed {r.status_code} {r.text[:200]}")
+            ids.append(r.json()["id"])
+    print(f"analysis  : 2 recordings of {len(data) / 1e6:.1f} MB, {r.json()['n_samples']} "
+          f"samples uploaded; server peak RSS {vm(pid, 'VmHWM'):.0f} MB (the uploads' own "
+          "analysis); server restarted")
+    return ids
+
+
+def analysis_reads(port: int, pid: int, key: str, ids: list[int]) -> None:
     import threading
 
     url = f"http://127.0.0.1:{port}"
     h = {"X-API-Key": key}
-    ids = []
+    print(f"analysis  : fresh server RSS {vm(pid, 'VmRSS'):.0f} MB")
     with httpx.Client(base_url=url, timeout=600) as c:
-        for seed in (1, 2):
-            data = gear_csv(mb, seed)
-            r = c.post("/api/v1/recordings", headers=h, data={"rpm": "4380"},
-                       files={"file": (f"long{seed}.csv", data, "text/csv")})
-            if r.status_code not in (200, 201):
-                print(f"analysis  : upload failed {r.status_code} {r.text[:200]}")
-                return
-            ids.append(r.json()["id"])
-        print(f"analysis  : recordings of {len(data) / 1e6:.1f} MB, "
-              f"{r.json()['n_samples']} samples; server RSS {vm(pid, 'VmRSS'):.0f} MB, "
-              f"peak so far {vm(pid, 'VmHWM'):.0f} MB (the uploads' own analysis)")
-        Path(f"/proc/{pid}/clear_refs").write_text("5")  # reset VmHWM to the current RSS
         for label in ("first read", "second read"):
             t0 = time.perf_counter()
             r = c.get(f"/api/v1/recordings/{ids[0]}/analysis", headers=h)
@@ -180,7 +184,11 @@ def main() -> int:
                   f"{max(r[1] for r in runs) / 1e6:.2f} MB")
         if a.analysis_mb > 0:
             key = (tmp / "data" / "admin.key").read_text().strip()
-            analysis_reads(port, srv.pid, key, a.analysis_mb)
+            ids = upload_long(port, srv.pid, key, a.analysis_mb)
+            srv.terminate()
+            srv.wait(timeout=30)
+            srv = start(env, port)
+            analysis_reads(port, srv.pid, key, ids)
     finally:
         srv.terminate()
         srv.wait(timeout=30)
