@@ -241,7 +241,7 @@ class BatchRun(Base):
     started_at: Mapped[dt.datetime] = mapped_column(default=utcnow)
     finished_at: Mapped[dt.datetime | None] = mapped_column()
     report: Mapped[dict[str, Any]] = mapped_column(default=dict)
-    # "host:pid" of the process running it: a later run closes it once that process is gone
+    # "host:pid:start" of the process running it: a later run closes it once that is gone
     owner: Mapped[str | None] = mapped_column(String(300))
 
 

@@ -185,7 +185,7 @@ def run_batch(*, settings: Settings, directory: Path, workers: int = 1,
     url = settings.database_url
     directory = Path(directory).resolve()
     files = candidate_files(directory)
-    owner = f"{socket.gethostname()}:{os.getpid()}"[:300]
+    owner = f"{socket.gethostname()}:{os.getpid()}:{_started(os.getpid())}"[:300]
     with session_scope(url) as s:
         _close_interrupted(s, directory=str(directory), by=owner)
         run = BatchRun(directory=str(directory), owner=owner)
@@ -311,22 +311,31 @@ def _close_interrupted(session: Session, *, directory: str, by: str) -> None:
         log.warning("batch run %s (%s) was interrupted; closed", run.id, run.owner)
 
 
+def _started(pid: int) -> str:
+    """When process ``pid`` started (clock ticks since boot, from /proc), "" if unknown: with
+    the pid it names one process, also after a container restart reuses the pid."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[19]
+    except (OSError, IndexError):
+        return ""
+
+
 def _owner_gone(owner: str | None, *, host: str, age_s: float) -> bool:
+    """Whether the process ``host:pid:start`` that opened a run is gone."""
     if not owner:
         return True  # recorded before runs had owners
-    o_host, _, o_pid = owner.rpartition(":")
+    o_host, _, rest = owner.partition(":")
+    o_pid, _, o_start = rest.partition(":")
     if o_host != host or not o_pid.isdigit():  # another machine's: only when long stale
         return age_s > OTHER_HOST_RUN_STALE_S
     pid = int(o_pid)
-    if pid == os.getpid():
-        return False  # a run of this process in another thread
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
         return True
     except PermissionError:
-        return False  # alive, someone else's
-    return False
+        pass  # alive, someone else's
+    return bool(o_start) and _started(pid) != o_start  # the pid now names another process
 
 
 def _remember(url: str, *, directory: str, item: _Item,

@@ -135,3 +135,22 @@ def test_reports_list_a_bounded_number_of_skipped_files(settings: Settings, fake
     assert rep["skipped"] == 9
     assert [f["status"] for f in rep["files"]] == ["skipped"] * 4
     assert rep["not_listed"] == 5
+
+
+def test_a_run_whose_pid_now_names_another_process_is_closed(settings: Settings, fake: None,
+                                                             tmp_path: Path) -> None:
+    """A container restart reuses the pid (often 1): the pid alone does not say the run's
+    process is alive; its start time does."""
+    import socket
+
+    inbox = tmp_path / "inbox"
+    _file(inbox, "a.csv", 0.0)
+    with session_scope(settings.database_url) as s:
+        s.add(BatchRun(directory=str(inbox.resolve()),
+                       owner=f"{socket.gethostname()}:{os.getpid()}:1"))  # started at tick 1
+        s.add(BatchRun(directory=str(inbox.resolve()),
+                       owner=f"{socket.gethostname()}:{os.getpid()}:{batch._started(os.getpid())}"))
+    run_batch(settings=settings, directory=inbox)
+    with session_scope(settings.database_url) as s:
+        runs = list(s.scalars(select(BatchRun).order_by(BatchRun.id)))
+    assert [r.report.get("status") for r in runs] == ["interrupted", None, "finished"]
