@@ -24,7 +24,7 @@ from sqlalchemy.orm import Session
 from app.crud import assets as assets_crud
 from app.crud import blobfiles
 from app.crud import recordings as rec_crud
-from app.db.models import Recording
+from app.db.models import Recording, as_utc
 from app.db.session import begin_write, end_read
 from app.schemas import ASSET_PATTERN
 from app.services import analysis
@@ -58,6 +58,12 @@ class IngestParams:
             raise InputError(f"`asset` must match {ASSET_PATTERN}, got {self.asset[:60]!r}")
         if self.channel is not None and len(self.channel) > 100:
             raise InputError("`channel` is longer than 100 characters")
+        if self.recorded_at is not None:  # stored in UTC (app.db.models.UTCDateTime)
+            try:
+                object.__setattr__(self, "recorded_at", as_utc(self.recorded_at))
+            except OverflowError:
+                raise InputError(f"`recorded_at` {self.recorded_at.isoformat()} lies outside "
+                                 "the years 1-9999 in UTC") from None
 
 
 class RecordingConflict(InputError):

@@ -68,3 +68,11 @@ def test_stored_times_are_aware_utc_on_read(db_settings: Settings, fake: None,
         assert rec.recorded_at == dt.datetime(2026, 3, 1, 13, 0, tzinfo=dt.UTC)
         assert rec.recorded_at.utcoffset() == dt.timedelta(0)
         assert run.started_at.utcoffset() == dt.timedelta(0)
+
+
+def test_a_recorded_at_beyond_the_calendar_in_utc_is_refused(client: TestClient,
+                                                             keys: dict[str, str]) -> None:
+    r = client.post("/api/v1/recordings", headers={"X-API-Key": keys["ingest"]},
+                    data={"recorded_at": "9999-12-31T23:00:00-23:00"},
+                    files={"file": ("r.csv", sine_csv(1.0))})
+    assert r.status_code == 422 and "recorded_at" in r.json()["detail"]
