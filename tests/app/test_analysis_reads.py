@@ -26,7 +26,7 @@ def _gear_csv(n: int) -> bytes:
     fp = MESH_HZ / 36
     x = 10 * np.sin(2 * np.pi * MESH_HZ * t) + np.sin(2 * np.pi * (MESH_HZ + fp) * t)
     x += rng.normal(0, 0.5, n)
-    return ("time_s,accel_m_s2\n" + "\n".join(f"{a:.7f},{b:.5f}" for a, b in zip(t, x))
+    return ("time_s,accel_m_s2\n" + "\n".join(f"{a:.7f},{b:.5f}" for a, b in zip(t, x, strict=True))
             + "\n").encode()
 
 
