@@ -11,10 +11,12 @@ Poincaré samples (``diagnostics.phase``). Arrays are thinned for plotting.
 
 from __future__ import annotations
 
+import json
 from typing import Annotated
 
 import numpy as np
 from fastapi import APIRouter, HTTPException, Query
+from fastapi.responses import JSONResponse
 from pydantic import BaseModel, Field
 
 from app.api.deps import ReadKey, SessionDep, SettingsDep
@@ -103,7 +105,7 @@ def _tsa_curve(avg) -> TsaCurve:
                        404: {"model": ErrorPublic}, 409: {"model": ErrorPublic}})
 def get_analysis(recording_id: RecordingId, session: SessionDep, settings: SettingsDep,
                  _key: ReadKey, fmax_hz: Annotated[float | None, Query(gt=0, le=1e6)] = None,
-                 ) -> AnalysisPublic:
+                 ) -> JSONResponse:
     """Waveform, spectrogram, envelope spectrum, TSA and phase plane of a stored recording
     (its first ``GEARWATCH_ANALYSIS_MAX_SAMPLES`` samples; computed once, then stored)."""
     rec = _get(session, recording_id)
@@ -129,11 +131,12 @@ def get_analysis(recording_id: RecordingId, session: SessionDep, settings: Setti
         with session_scope(url, write=False) as s:  # the bytes are loaded on the gated thread
             data = rec_crud.recording_bytes(session=s, recording_id=reading["recording_id"],
                                             blob_root=blob_root)
-        return _compute(data, reading=reading, mesh_hz=float(mesh_hz), z1=z1, z2=z2,
-                        fmax_hz=fmax_hz, max_samples=max_samples,
-                        max_bytes=max_bytes).model_dump()
+        result = _compute(data, reading=reading, mesh_hz=float(mesh_hz), z1=z1, z2=z2,
+                          fmax_hz=fmax_hz, max_samples=max_samples, max_bytes=max_bytes)
+        return json.loads(result.model_dump_json())  # as sent: NaN/inf already null
 
-    return AnalysisPublic.model_validate(analysis_reads.analysis_of(
+    # the stored JSON is the response as it was validated when computed: sent as it is
+    return JSONResponse(analysis_reads.analysis_of(
         url=url, recording_id=rec.id, key=key, keep=fmax_hz is None, compute=compute))
 
 
