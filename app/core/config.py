@@ -45,6 +45,10 @@ class Settings(BaseSettings):
         default="auto", description="where uploaded files are kept: files under "
         "DATA_DIR/blobs (fast on sqlite), or in the database (one place to back up, and what "
         "several hosts on one PostgreSQL need); auto = files on sqlite, database otherwise")
+    SQLITE_SYNCHRONOUS: Literal["FULL", "NORMAL"] = Field(
+        default="FULL", description="sqlite's synchronous mode (WAL): FULL fsyncs every "
+        "commit, so an acknowledged upload survives a power cut; NORMAL only at checkpoints "
+        "(the last commits can be lost on power loss, never corrupted)")
     # per-caller token bucket (app/api/ratelimit.py); 0 = no limit
     RATE_LIMIT_PER_S: float = Field(default=100.0, ge=0, description="sustained requests/s "
                                     "per API key (or client address); 0 = off")
@@ -56,6 +60,10 @@ class Settings(BaseSettings):
     ANALYSIS_CONCURRENCY: int = Field(default=1, ge=1, le=64, description="uploads analysed "
                                       "at once per server process (CPU-bound; more threads "
                                       "only contend for the GIL); others wait their turn")
+    ANALYSIS_MAX_SAMPLES: int = Field(
+        default=1 << 19, ge=4096, le=1 << 26, description="samples of a recording the "
+        "dashboard analysis (GET /recordings/{id}/analysis) reads: the first this many; "
+        "bounds its time and memory on long recordings")
     WORKERS: int = Field(default=1, ge=1, le=64, description="server processes (`gearwatch "
                          "serve --workers`); with more than one, a busy process closes an "
                          "uploading client's connection so its next upload may reach another")

@@ -11,6 +11,7 @@ from typing import Any
 
 from sqlalchemy import (
     JSON,
+    BigInteger,
     Boolean,
     DateTime,
     Float,
@@ -20,6 +21,7 @@ from sqlalchemy import (
     LargeBinary,
     String,
     Text,
+    TypeDecorator,
     UniqueConstraint,
 )
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
@@ -29,9 +31,34 @@ def utcnow() -> dt.datetime:
     return dt.datetime.now(dt.UTC)
 
 
+class UTCDateTime(TypeDecorator[dt.datetime]):
+    """A point in time, stored in UTC and read back as an aware UTC datetime.
+
+    sqlite has no time zone type: SQLAlchemy wrote an aware value's wall time and dropped its
+    offset (12:00+02:00 was stored as 12:00, read back naive), so instants given with
+    different offsets were misordered and came back without ``Z``. Every value is converted to
+    UTC before it is bound (a naive one is taken as UTC) and every value read is aware UTC, on
+    sqlite and PostgreSQL alike (``timestamptz`` there, read in the session's zone).
+    """
+
+    impl = DateTime(timezone=True)
+    cache_ok = True
+
+    def process_bind_param(self, value: dt.datetime | None, dialect: Any) -> dt.datetime | None:
+        return None if value is None else as_utc(value)
+
+    def process_result_value(self, value: dt.datetime | None,
+                             dialect: Any) -> dt.datetime | None:
+        return None if value is None else as_utc(value)
+
+
+def as_utc(t: dt.datetime) -> dt.datetime:
+    """``t`` as an aware UTC datetime (a naive ``t`` is taken to be UTC already)."""
+    return t.replace(tzinfo=dt.UTC) if t.tzinfo is None else t.astimezone(dt.UTC)
+
+
 class Base(DeclarativeBase):
-    type_annotation_map = {dict[str, Any]: JSON, list[Any]: JSON,
-                           dt.datetime: DateTime(timezone=True)}
+    type_annotation_map = {dict[str, Any]: JSON, list[Any]: JSON, dt.datetime: UTCDateTime()}
 
 
 class Train(Base):
@@ -215,6 +242,8 @@ class BatchRun(Base):
     started_at: Mapped[dt.datetime] = mapped_column(default=utcnow)
     finished_at: Mapped[dt.datetime | None] = mapped_column()
     report: Mapped[dict[str, Any]] = mapped_column(default=dict)
+    # "host:pid:start" of the process running it: a later run closes it once that is gone
+    owner: Mapped[str | None] = mapped_column(String(300))
 
 
 class BatchLedger(Base):
@@ -228,6 +257,33 @@ class BatchLedger(Base):
     recording_id: Mapped[int | None] = mapped_column(ForeignKey("recordings.id"))
     run_id: Mapped[int | None] = mapped_column(ForeignKey("batch_runs.id"))
     processed_at: Mapped[dt.datetime] = mapped_column(default=utcnow)
+
+
+class BatchFile(Base):
+    """A file of an inbox as last seen (name, size, mtime, its sidecar's) and the ledger key
+    its content had: a file unchanged since is skipped without being read."""
+
+    __tablename__ = "batch_files"
+    directory: Mapped[str] = mapped_column(Text, primary_key=True)
+    filename: Mapped[str] = mapped_column(Text, primary_key=True)
+    size_bytes: Mapped[int] = mapped_column(BigInteger)
+    mtime_ns: Mapped[int] = mapped_column(BigInteger)
+    sidecar: Mapped[str] = mapped_column(String(64), default="")  # "size:mtime_ns" or ""
+    ledger_key: Mapped[str] = mapped_column(String(64))
+    seen_at: Mapped[dt.datetime] = mapped_column(default=utcnow)
+
+
+class RecordingAnalysis(Base):
+    """The dashboard's analysis of a recording (``GET /recordings/{id}/analysis``), computed
+    once on its first read and kept: ``key`` names what it depends on (code version, sample
+    cap, mesh frequency, teeth)."""
+
+    __tablename__ = "recording_analyses"
+    recording_id: Mapped[int] = mapped_column(
+        ForeignKey("recordings.id", ondelete="CASCADE"), primary_key=True)
+    key: Mapped[str] = mapped_column(String(64), primary_key=True)
+    result: Mapped[dict[str, Any]] = mapped_column()
+    created_at: Mapped[dt.datetime] = mapped_column(default=utcnow)
 
 
 class ReferenceLibrary(Base):

@@ -193,12 +193,14 @@ class RecordingPlots:
 
 
 def recording_plots(recording: Recording, *, mesh_hz: float, gearbox: Gearbox,
-                    fmax_hz: float | None = None, frames: int = 48) -> RecordingPlots:
+                    fmax_hz: float | None = None, frames: int = 48,
+                    max_samples: int | None = None) -> RecordingPlots:
     """Spectrogram (``frames`` frames up to ``fmax_hz``, default 3.4x mesh), envelope
     spectrum, tacho-less angle track with the time-synchronous averages of pinion and wheel,
     and the phase plane with its once-per-mesh Poincaré samples of a recording whose mesh
-    frequency ``mesh_hz`` is known (its diagnosis)."""
-    x, fs = np.asarray(recording.signal, dtype=float), float(recording.fs_hz)
+    frequency ``mesh_hz`` is known (its diagnosis), over its first ``max_samples`` samples
+    (all by default)."""
+    x, fs = np.asarray(recording.signal, dtype=float)[:max_samples], float(recording.fs_hz)
     z1, z2 = gearbox.gear_pair.teeth_pinion, gearbox.gear_pair.teeth_wheel
     sg = dspec.spectrogram(x, fs, frames=frames, f_max_hz=fmax_hz or 3.4 * mesh_hz)
     band = envelope.default_band(fs, mesh_hz)
