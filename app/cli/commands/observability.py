@@ -7,6 +7,8 @@ from pathlib import Path
 
 import typer
 
+from app.core.config import get_settings
+
 
 def register(app: typer.Typer) -> None:
     @app.command()
@@ -20,6 +22,7 @@ def register(app: typer.Typer) -> None:
         as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
     ) -> None:
         """Predicted 95 % interval width of the wear estimate at each operating point."""
+        # deferred: the numerics take seconds to import; other commands skip them
         from diagnostics.library import Library
         from diagnostics.observability import interval_width_map
 
@@ -47,7 +50,7 @@ def register(app: typer.Typer) -> None:
 def _stored_library(gearbox_file: Path | None, asset: str | None):  # noqa: ANN202
     """The stored grid library of the gearbox file's (or the asset's) model; ValueError with
     the fix when it is not built."""
-    from app.core.config import get_settings
+    # deferred: the numerics take seconds to import; other commands skip them
     from app.services import library_store as store
     from simulator.params import load_gearbox
 
