@@ -21,6 +21,8 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
+from simulator.gearbox_file import LAYOUT_SECTIONS, Layout, Stage, parse_layout
+
 REFERENCE_GEARBOX_PATH = Path(__file__).with_name("data") / "reference_gearbox.toml"
 
 # Phase of the 2x-mesh static transmission-error harmonic relative to the 1x one; the gearbox
@@ -207,6 +209,34 @@ class Gearbox:
     measurement: Measurement = field(default_factory=Measurement)
     effects: Mapping[str, Mapping[str, float]] = field(default_factory=dict)
     name: str = "reference"
+    layout: Layout | None = None  # several stages, bearings, sensor, tachometer (gearbox_file)
+
+    def train(self) -> Layout:
+        """The gear train: the file's layout, or for a single-stage file its one pair (shafts
+        ``pinion`` and ``wheel``, input ``pinion``, no bearings)."""
+        if self.layout is not None:
+            return self.layout
+        gp = self.gear_pair
+        st = Stage(name="stage1", pinion_shaft="pinion", wheel_shaft="wheel",
+                   teeth_pinion=gp.teeth_pinion, teeth_wheel=gp.teeth_wheel)
+        return Layout(input_shaft="pinion", speed_range_hz=self.operation.shaft_speed_range_hz,
+                      stages=(st,), ratios={"pinion": 1.0,
+                                            "wheel": gp.teeth_pinion / gp.teeth_wheel})
+
+    def stage_gearbox(self, index: int) -> Gearbox:
+        """The single-pair gearbox of stage ``index`` (its teeth and geometry; the other
+        sections shared), without layout or effects: what the pair simulator runs."""
+        train = self.train()
+        if not 0 <= index < len(train.stages):
+            raise ValueError(f"`index` must lie in 0..{len(train.stages) - 1}, got {index!r}")
+        st = train.stages[index]
+        geo = {k: getattr(st, k) for k in ("normal_module_mm", "face_width_mm",
+                                           "helix_angle_deg", "normal_pressure_angle_deg")
+               if getattr(st, k) is not None}
+        gp = dataclasses.replace(self.gear_pair, teeth_pinion=st.teeth_pinion,
+                                 teeth_wheel=st.teeth_wheel, **geo)
+        return dataclasses.replace(self, gear_pair=gp, layout=None, effects={},
+                                   name=f"{self.name}:{st.name}")
 
     def replace(self, **changes: Any) -> Gearbox:
         """Return a copy with values changed, by section (``gear_pair=GearPair(...)``) or by
@@ -235,6 +265,8 @@ class Gearbox:
                       for k, v in dataclasses.asdict(getattr(self, sec)).items()}
         d["effects"] = {k: dict(v) for k, v in self.effects.items()}
         d["name"] = self.name
+        if self.layout is not None:  # absent for a single-stage file: its hash is unchanged
+            d |= self.layout.to_dict()
         return d
 
     def model_hash(self, code_version: str = "") -> str:
@@ -257,11 +289,13 @@ def gearbox_from_dict(data: Mapping[str, Any], name: str = "custom") -> Gearbox:
     """Build a :class:`Gearbox` from a nested mapping (a parsed TOML file).
 
     Unknown sections or keys raise ``ValueError`` naming them, so a typo in a gearbox file is
-    never silently ignored.
+    never silently ignored. The layout sections (``[input]``, ``[[stages]]``, ``[[bearings]]``,
+    ``[sensor]``, ``[tachometer]``) are read by :func:`simulator.gearbox_file.parse_layout`;
+    ``[gear_pair]`` then holds the defaults of every stage and takes the first stage's teeth.
     """
     kwargs: dict[str, Any] = {}
     for sec, values in data.items():
-        if sec in ("effects", "name"):
+        if sec in ("effects", "name") or sec in LAYOUT_SECTIONS:
             continue
         if sec not in _SECTIONS:
             raise ValueError(f"unknown gearbox section `{sec}`; expected one of "
@@ -274,7 +308,14 @@ def gearbox_from_dict(data: Mapping[str, Any], name: str = "custom") -> Gearbox:
         vals = {k: (tuple(v) if isinstance(v, list) else v) for k, v in values.items()}
         kwargs[sec] = cls(**vals)
     effects = {k: dict(v) for k, v in dict(data.get("effects", {})).items()}
-    return Gearbox(**kwargs, effects=effects, name=str(data.get("name", name)))
+    op = kwargs.get("operation", Operation())
+    layout = parse_layout(data, default_speed_range_hz=op.shaft_speed_range_hz)
+    if layout is not None:
+        s0 = layout.stages[0]
+        gp = kwargs.get("gear_pair", GearPair())
+        kwargs["gear_pair"] = dataclasses.replace(gp, teeth_pinion=s0.teeth_pinion,
+                                                  teeth_wheel=s0.teeth_wheel)
+    return Gearbox(**kwargs, effects=effects, name=str(data.get("name", name)), layout=layout)
 
 
 def load_gearbox(path: str | Path | None = None) -> Gearbox:
@@ -289,3 +330,37 @@ def load_gearbox(path: str | Path | None = None) -> Gearbox:
 def reference_gearbox() -> Gearbox:
     """The reference gearbox (cached; it is immutable)."""
     return load_gearbox()
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int | float):
+        if isinstance(v, float) and not math.isfinite(v):
+            raise ValueError(f"cannot write the non-finite value {v!r} to a gearbox file")
+        return repr(v)
+    if isinstance(v, str):
+        return json.dumps(v)
+    if isinstance(v, list | tuple):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {type(v).__name__} to a gearbox file")
+
+
+def gearbox_toml(gb: Gearbox, header: str = "") -> str:
+    """The gearbox file (TOML) of ``gb``: :func:`load_gearbox` reads it back equal."""
+    d = gb.to_dict()
+    lines = [f"# {ln}" for ln in header.splitlines()]
+    lines.append(f"name = {_toml_value(d.pop('name'))}")
+    effects = d.pop("effects")
+    for sec, vals in d.items():
+        if isinstance(vals, list):  # arrays of tables: stages, bearings
+            for item in vals:
+                lines.append(f"\n[[{sec}]]")
+                lines += [f"{k} = {_toml_value(v)}" for k, v in item.items()]
+            continue
+        lines.append(f"\n[{sec}]")
+        lines += [f"{k} = {_toml_value(v)}" for k, v in vals.items()]
+    for name, params in effects.items():
+        lines.append(f"\n[effects.{name}]")
+        lines += [f"{k} = {_toml_value(float(v))}" for k, v in params.items()]
+    return "\n".join(lines) + "\n"
