@@ -13,6 +13,8 @@ from typing import Any
 
 from diagnostics.features import compute_features
 from diagnostics.io import Recording
+from diagnostics.train import train_lines
+from diagnostics.tsa import AngleTrack
 from diagnostics.validate import RecordingError
 from simulator.params import Gearbox, reference_gearbox
 
@@ -34,7 +36,8 @@ def _number(name: str, v: Any) -> float | None:
 
 def diagnose(recording: Recording, *, rpm: float | None = None, torque_nm: float | None = None,
              gearbox: Gearbox | None = None, teeth_pinion: int | None = None,
-             teeth_wheel: int | None = None, matcher: Matcher | None = None) -> dict[str, Any]:
+             teeth_wheel: int | None = None, matcher: Matcher | None = None,
+             tach: AngleTrack | None = None) -> dict[str, Any]:
     """Features and (when a matcher is given) the wear state of one recording.
 
     Parameters
@@ -51,10 +54,18 @@ def diagnose(recording: Recording, *, rpm: float | None = None, torque_nm: float
         Override the gearbox tooth counts. ``teeth_wheel=0`` means unknown.
     matcher : callable, optional
         ``matcher(features, operating_point) -> {"wear_mm", "wear_interval_mm", "condition"}``.
+    tach : AngleTrack, optional
+        Stage 0's pinion angle from a tachometer (:func:`diagnostics.tacho.tach_track`); gives
+        the speed when ``rpm`` is not declared. With a multi-stage gearbox ``rpm`` is the
+        input shaft's.
     """
     gb = gearbox or reference_gearbox()
     meta = recording.meta or {}
-    rpm_v = _number("rpm", rpm if rpm is not None else meta.get("rpm"))
+    lines = train_lines(gb)
+    rpm_in = rpm if rpm is not None else meta.get("rpm")
+    if rpm_in is None and tach is not None:
+        rpm_in = tach.pinion_hz * 60.0 / lines.input_ratio
+    rpm_v = _number("rpm", rpm_in)
     if rpm_v is None:
         raise RecordingError(
             "no operating point: pass --rpm (pinion r/min) or add `rpm` to the sidecar FILE.json")
@@ -63,8 +74,9 @@ def diagnose(recording: Recording, *, rpm: float | None = None, torque_nm: float
     torque = _number("torque_nm", torque_nm if torque_nm is not None else meta.get("torque_nm"))
     z1 = int(teeth_pinion) if teeth_pinion else gb.gear_pair.teeth_pinion
     z2 = gb.gear_pair.teeth_wheel if teeth_wheel is None else (int(teeth_wheel) or None)
-    fs = compute_features(recording.signal, recording.fs_hz, pinion_hz=rpm_v / 60.0,
-                          teeth_pinion=z1, teeth_wheel=z2)
+    fs = compute_features(recording.signal, recording.fs_hz,
+                          pinion_hz=rpm_v / 60.0 * lines.input_ratio,
+                          teeth_pinion=z1, teeth_wheel=z2, angle_track=tach, train=lines)
     op = {"rpm": fs.refined_pinion_hz * 60.0, "rpm_declared": rpm_v, "torque_nm": torque,
           "pinion_hz": fs.refined_pinion_hz, "mesh_hz": fs.mesh_hz}
     match: dict[str, Any] = {"wear_mm": None, "wear_interval_mm": None, "condition": "unknown"}
@@ -80,4 +92,5 @@ def diagnose(recording: Recording, *, rpm: float | None = None, torque_nm: float
         "teeth_pinion": z1, "teeth_wheel": z2, "fs_hz": recording.fs_hz,
         "channel": recording.channel, "n_samples": fs.n_samples,
         "asset": meta.get("asset"), "warnings": [*recording.warnings, *fs.warnings],
+        "stages": fs.stages, "speed_source": "tachometer" if tach is not None else "mesh phase",
     }

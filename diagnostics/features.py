@@ -19,6 +19,7 @@ from diagnostics import phase as ph
 from diagnostics import tsa as ts
 from diagnostics.sidebands import find_sidebands, mesh_harmonics, sideband_index
 from diagnostics.spectrum import amplitude_spectrum, compact, peak_near, zoom
+from diagnostics.train import TrainLines, stage_report
 from diagnostics.validate import check_operating_point, check_signal, speed_warning
 
 FEATURE_KEYS = ("rms", "kurtosis", "peak_to_peak", "crest_factor", "sideband_index",
@@ -63,6 +64,7 @@ class FeatureSet:
     poincare: dict[str, list[float]] = field(default_factory=dict)
     spectrum: dict[str, Any] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
+    stages: list[dict] = field(default_factory=list)  # every stage of a multi-stage gearbox
 
     def features_block(self) -> dict[str, Any]:
         """The ``features`` object of ``diagnose --json`` (shared/docs/interfaces.md)."""
@@ -115,7 +117,9 @@ def _check_args(signal: Any, fs_hz: Any, pinion_hz: Any, teeth_pinion: Any,
 def compute_features(signal: np.ndarray, fs_hz: float, *, pinion_hz: float, teeth_pinion: int,
                      teeth_wheel: int | None, baseline: dict | None = None,
                      refine_speed: bool = True,
-                     envelope_band_hz: tuple[float, float] | None = None) -> FeatureSet:
+                     envelope_band_hz: tuple[float, float] | None = None,
+                     angle_track: ts.AngleTrack | None = None,
+                     train: TrainLines | None = None) -> FeatureSet:
     """All condition features of one acceleration signal.
 
     Parameters
@@ -138,6 +142,12 @@ def compute_features(signal: np.ndarray, fs_hz: float, *, pinion_hz: float, teet
     envelope_band_hz : (float, float), optional
         Demodulation band of the envelope spectrum (around a chosen resonance), Hz; default
         :func:`diagnostics.envelope.default_band`.
+    angle_track : AngleTrack, optional
+        The pinion angle from a tachometer (:func:`diagnostics.tacho.tach_track`): used for
+        the speed and the TSA instead of the tacho-less mesh-phase estimate.
+    train : TrainLines, optional
+        A multi-stage gearbox's lines (:func:`diagnostics.train.train_lines`): every stage's
+        mesh harmonics and shaft sidebands (``stages``), the bearings' envelope lines.
 
     Raises
     ------
@@ -151,7 +161,14 @@ def compute_features(signal: np.ndarray, fs_hz: float, *, pinion_hz: float, teet
     warnings: list[str] = []
     spec = amplitude_spectrum(x, fs_hz)
     xf = sfft.rfft(x - x.mean())  # the unwindowed DFT, shared by five of the steps below
-    if refine_speed:
+    if angle_track is not None:
+        track = angle_track
+        pin = track.pinion_hz
+        w = speed_warning(pinion_hz, pin)
+        if w:
+            warnings.append(w.replace("mesh line", "tachometer"))
+            check_operating_point(x.size, fs_hz, pin, teeth_pinion, teeth_wheel)
+    elif refine_speed:
         mesh0 = ts.refine_mesh_hz(spec, pinion_hz * teeth_pinion)
         if abs(mesh0 / (pinion_hz * teeth_pinion) - 1) > 0.9 * ts.SEARCH_FRACTION:
             warnings.append(f"mesh line found at the edge of the +-{ts.SEARCH_FRACTION:.0%}"
@@ -212,6 +229,14 @@ def compute_features(signal: np.ndarray, fs_hz: float, *, pinion_hz: float, teet
             fk, ak, ok = peak_near(es, k * f, max(1.5 * es.df, 0.02 * f))
             env_lines.append({"shaft": name, "order": k, "hz": fk, "amplitude": ak,
                               "is_peak": ok})
+    stages: list[dict] = []
+    if train is not None and train.multi:
+        stages = stage_report(spec, train, pin)
+        for name, o in train.bearings.items():
+            if o * pin < env_f_max:
+                fk, ak, ok = peak_near(es, o * pin, max(1.5 * es.df, 0.02 * o * pin))
+                env_lines.append({"shaft": name, "order": 1, "hz": fk, "amplitude": ak,
+                                  "is_peak": ok})
 
     sec = ph.section(x, fs_hz, track, teeth_pinion, spec=spec, xf=xf)
     pv, pa, velsig = sec.v, sec.a, sec.velocity
@@ -238,4 +263,4 @@ def compute_features(signal: np.ndarray, fs_hz: float, *, pinion_hz: float, teet
                   "compact": compact(es, env_f_max, 600)},
         poincare={"velocity_m_s": pv[:1000].tolist(), "accel_m_s2": pa[:1000].tolist(),
                   "phase_plane": _phase_plane(velsig, x, fs_hz, mesh)},
-        spectrum=spectrum, warnings=warnings)
+        spectrum=spectrum, warnings=warnings, stages=stages)

@@ -624,3 +624,39 @@ def _read_npy(raw: bytes) -> np.ndarray:
     elif data.ndim != 2:
         raise RecordingError(f".npy array has {data.ndim} dimensions: give (n,) or (n, channels)")
     return data.astype(np.float64)
+
+
+def read_pulse_channel(source: str | Path | bytes, *, channel: str | int,
+                       filename: str | None = None, fs_hz: float | None = None,
+                       max_bytes: int | None = None) -> tuple[np.ndarray, float]:
+    """One channel as recorded, without the acceleration checks: a tachometer's pulses.
+
+    A pulse train sits flat at its two levels, which :func:`read_recording` refuses as a
+    clipped acceleration; this reads the same file formats and returns ``(samples, fs_hz)``
+    for :func:`diagnostics.tacho.tach_track`, which judges whether the pulses are readable.
+    """
+    limit = DEFAULT_MAX_BYTES if max_bytes is None else int(max_bytes)
+    meta: dict[str, Any] = {}
+    if isinstance(source, bytes | bytearray | memoryview):
+        raw, name = bytes(source), filename or "upload.csv"
+    else:
+        path = Path(source)
+        name = filename or path.name
+        fd, size = _open_file(path)
+        try:
+            meta = _read_sidecar(path)
+            raw = _read_all(fd, size, limit)
+        finally:
+            os.close(fd)
+    lname = name.lower()
+    if lname.endswith(".gz"):
+        raw, lname = _gunzip(raw, limit, name), lname[:-3]
+    if fs_hz is None and meta.get("fs_hz") is not None:
+        fs_hz = float(meta["fs_hz"])
+    warnings: list[str] = []
+    if lname.endswith((".wav", ".npy")):
+        data, fs_t = _read_wav(raw, 1.0) if lname.endswith(".wav") else (_read_npy(raw), None)
+        x = data[:, _choose_channel(channel, [f"ch{i}" for i in range(data.shape[1])])]
+    else:
+        x, _, _, fs_t = _read_csv(raw, warnings, None, channel)
+    return np.ascontiguousarray(x, dtype=np.float64), _choose_fs(fs_hz, fs_t, warnings)

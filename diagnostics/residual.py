@@ -5,11 +5,17 @@ Features (all in dB, so a ratio of amplitudes is a difference):
 ``mesh``      amplitude of mesh harmonics h = 1..3 (``mesh_h1``)
 ``sideband``  sidebands h f_m +- k f_shaft, k = 1..3, of each shaft (``sb_h1_pinion-1``)
 ``shaft``     shaft lines k f_p (k = 1..5), k f_w (k = 1..3) and mesh sub-harmonics (h - 1/2) f_m
-``nonsync``   the strongest lines of the *recording* that are no combination a f_p + b f_w
+``nonsync``   the strongest lines of the *recording* that are no line the gearbox documents
 ``envelope``  envelope-spectrum lines (shaft orders, and the recording's strongest non-synchronous
               envelope lines), relative to the RMS of the demodulated band
 ``band``      energy in 16 logarithmic bands from half the wheel speed to 0.45 fs
 ``tsa``       TSA (pinion) residual kurtosis and residual-to-TSA energy ratio (Lebold residual)
+
+With a multi-stage gearbox file (:class:`diagnostics.train.TrainLines`) the other stages'
+mesh harmonics (``s2_mesh_h1``) and their sidebands of every shaft of the stage
+(``sb_s2_h1_idler-1``) join the mesh and sideband groups, the other shafts' lines 1..3x the
+shaft group (``shaft_output_x1``), the bearings' defect frequencies the envelope group
+(``env_input-in_bpfo``); none of these, nor their harmonics, counts as non-synchronous.
 
 A line's level is ``10 log10(A^2 + F^2)``, ``F`` the recording's local noise floor at that line,
 so a line the model lacks and the recording does not show either costs nothing, and a line the
@@ -30,6 +36,7 @@ import scipy.fft as sfft
 
 from diagnostics.envelope import default_band
 from diagnostics.spectrum import amplitude_spectrum
+from diagnostics.train import TrainLines
 from diagnostics.tsa import AngleTrack, cubic_at, gear_signals, tsa
 
 GROUPS = ("mesh", "sideband", "shaft", "nonsync", "envelope", "band", "tsa")
@@ -63,6 +70,8 @@ class FeatureSpace:
     band_edges: np.ndarray
     env_band: tuple[float, float]
     n_samples: int
+    known_hz: tuple[float, ...] = ()  # further documented lines (other shafts, bearings)
+    families: tuple[tuple[float, tuple[float, ...]], ...] = ()  # other stages' mesh families
 
     @property
     def mesh_hz(self) -> float:
@@ -123,7 +132,9 @@ def _local_floor(a: np.ndarray, df: float, hz: np.ndarray, half_bins: int = 60) 
     return out
 
 
-def _synchronous(f: float, fp: float, fw: float, tol: float, fm: float | None = None) -> bool:
+def _synchronous(f: float, fp: float, fw: float, tol: float, fm: float | None = None,
+                 known: tuple[float, ...] = (),
+                 families: tuple[tuple[float, tuple[float, ...]], ...] = ()) -> bool:
     """Whether ``f`` is a line the gear pair's own periodicities make.
 
     Those are low shaft harmonics ``k f_p`` (k <= 10), ``k f_w`` (k <= 5), their first
@@ -132,10 +143,18 @@ def _synchronous(f: float, fp: float, fw: float, tol: float, fm: float | None = 
     Every combination ``a f_p + b f_w`` is *not* used: for a ratio of 2.5 that is a grid of
     0.2 pinion orders, which hid a third of all bearing-defect orders and speed-fluctuation
     rates from the non-synchronous features.
+
+    ``known`` adds lines of a multi-stage file (other shafts' harmonics, bearing defect
+    harmonics), ``families`` the mesh families of its other stages: ``(f_mesh, offsets)``, a
+    line within ``tol`` of ``h f_mesh + offset`` (h >= 1) being theirs.
     """
     combos = [k * fp for k in range(1, 11)] + [k * fw for k in range(1, 6)] + [fp + fw, fp - fw]
-    if any(abs(f - c) < tol for c in combos):
+    if any(abs(f - c) < tol for c in combos) or any(abs(f - c) < tol for c in known):
         return True
+    for fmx, offs in families:
+        hx = max(1, int(round(f / fmx)))
+        if any(abs(f - h * fmx - o) < tol for h in (hx - 1, hx, hx + 1) if h >= 1 for o in offs):
+            return True
     if fm is None or fm <= 0:
         return False
     offs = [k * fp for k in range(-3, 4)] + [k * fw for k in range(-3, 4) if k] \
@@ -145,7 +164,8 @@ def _synchronous(f: float, fp: float, fw: float, tol: float, fm: float | None = 
 
 
 def _nonsync_peaks(a: np.ndarray, df: float, fp: float, fw: float, lo: float, hi: float,
-                   count: int, fm: float | None = None) -> list[float]:
+                   count: int, fm: float | None = None, known: tuple[float, ...] = (),
+                   families: tuple = ()) -> list[float]:
     k0, k1 = max(int(lo / df), 4), min(int(hi / df), a.size - 5)
     if k1 <= k0:
         return []
@@ -160,7 +180,8 @@ def _nonsync_peaks(a: np.ndarray, df: float, fp: float, fw: float, lo: float, hi
     out: list[float] = []
     for k in idx:
         f = k * df
-        if not _synchronous(f, fp, fw, tol, fm) and all(abs(f - g) > 4 * df for g in out):
+        if not _synchronous(f, fp, fw, tol, fm, known, families) \
+                and all(abs(f - g) > 4 * df for g in out):
             out.append(f)
         if len(out) >= count:
             break
@@ -180,12 +201,20 @@ def _envelope(x: np.ndarray, fs: float, band: tuple[float, float]) -> tuple[np.n
 
 
 def design(x: np.ndarray, fs_hz: float, *, pinion_hz: float, teeth_pinion: int,
-           teeth_wheel: int) -> FeatureSpace:
-    """Choose the features from the recording ``x`` (shape (n,), m/s^2) at a known speed."""
+           teeth_wheel: int, lines: TrainLines | None = None) -> FeatureSpace:
+    """Choose the features from the recording ``x`` (shape (n,), m/s^2) at a known speed.
+
+    ``lines`` (optional): the whole train of a multi-stage gearbox file, see the module doc;
+    ``pinion_hz`` is then the speed of its stage 0's pinion shaft."""
     x = np.asarray(x, dtype=float)
     n = x.size
     fp, fw = pinion_hz, pinion_hz * teeth_pinion / teeth_wheel
     fm = fp * teeth_pinion
+    known: tuple[float, ...] = ()
+    families: tuple = ()
+    if lines is not None and lines.multi:
+        known = tuple(lines.known_lines_hz(fp))
+        families = tuple((f, tuple(o)) for f, o in lines.families_hz(fp))
     nyq = 0.45 * fs_hz
     spec = amplitude_spectrum(x, fs_hz)
     names: list[str] = []
@@ -205,11 +234,25 @@ def design(x: np.ndarray, fs_hz: float, *, pinion_hz: float, teeth_pinion: int,
                 add(f"sb_h{h}_{shaft}-{k}", "sideband", h * fm - k * fs_)
                 add(f"sb_h{h}_{shaft}+{k}", "sideband", h * fm + k * fs_)
         add(f"sub_h{h - 0.5:g}", "shaft", (h - 0.5) * fm)
+    if known or families:
+        for i, s in enumerate(lines.stages[1:], start=2):
+            fmx = s.mesh_order * fp
+            for h in (1, 2, 3):
+                add(f"s{i}_mesh_h{h}", "mesh", h * fmx)
+                for shaft in (s.pinion_shaft, s.wheel_shaft):
+                    for k in (1, 2, 3):
+                        fsx = lines.shafts[shaft] * fp
+                        add(f"sb_s{i}_h{h}_{shaft}-{k}", "sideband", h * fmx - k * fsx)
+                        add(f"sb_s{i}_h{h}_{shaft}+{k}", "sideband", h * fmx + k * fsx)
+        for shaft, fsx in lines.other_shafts_hz(fp).items():
+            for k in (1, 2, 3):
+                add(f"shaft_{shaft}_x{k}", "shaft", k * fsx)
     for k in range(1, 6):
         add(f"pinion_x{k}", "shaft", k * fp)
     for k in range(1, 4):
         add(f"wheel_x{k}", "shaft", k * fw)
-    for f in _nonsync_peaks(spec.amplitude, spec.df, fp, fw, 0.5 * fw, nyq, N_NONSYNC, fm):
+    for f in _nonsync_peaks(spec.amplitude, spec.df, fp, fw, 0.5 * fw, nyq, N_NONSYNC, fm,
+                            known, families):
         add(f"nonsync_{f:.1f}Hz", "nonsync", f)
     line_hz = np.array(hz)
     floor = list(NOISE_MAX3 * _local_floor(spec.amplitude, spec.df, line_hz))
@@ -217,8 +260,13 @@ def design(x: np.ndarray, fs_hz: float, *, pinion_hz: float, teeth_pinion: int,
     ea, _ = _envelope(x, fs_hz, band)
     env_hz = [k * fp for k in (1, 2, 3)] + [fw]
     env_names = ["env_pinion_x1", "env_pinion_x2", "env_pinion_x3", "env_wheel_x1"]
+    if known or families:
+        for nm, o in lines.bearings.items():
+            if 0 < o * fp < min(20 * fp, nyq):
+                env_hz.append(o * fp)
+                env_names.append(f"env_{nm}")
     for f in _nonsync_peaks(ea, spec.df, fp, fw, 0.5 * fw, min(20 * fp, nyq), N_ENV_NONSYNC,
-                            fm):
+                            fm, known, families):
         env_hz.append(f)
         env_names.append(f"env_{f:.1f}Hz")
     env_hz_a = np.array(env_hz)
@@ -247,7 +295,8 @@ def design(x: np.ndarray, fs_hz: float, *, pinion_hz: float, teeth_pinion: int,
     return FeatureSpace(fs_hz=float(fs_hz), pinion_hz=float(fp), wheel_hz=float(fw),
                         teeth_pinion=int(teeth_pinion), names=names,
                         groups=np.array(groups), hz=np.array(hz), floor=np.array(floor),
-                        band_edges=edges, env_band=band, n_samples=n)
+                        band_edges=edges, env_band=band, n_samples=n, known_hz=known,
+                        families=families)
 
 
 def with_predicted_lines(space: FeatureSpace, recording: np.ndarray,
@@ -290,7 +339,8 @@ def with_predicted_lines(space: FeatureSpace, recording: np.ndarray,
             m = np.asarray(m, dtype=float)
             a = amplitude_spectrum(m, fs).amplitude if grp == "nonsync" else \
                 _envelope(m, fs, space.env_band)[0]
-            for f in _nonsync_peaks(a, df, fp, fw, lo, hi, count, fm):
+            for f in _nonsync_peaks(a, df, fp, fw, lo, hi, count, fm, space.known_hz,
+                                    space.families):
                 taken = [h for h, gi in zip(hz, groups, strict=True) if gi == g]
                 if all(abs(f - h) > 4 * df for h in taken):
                     names.append(f"{prefix}_{f:.1f}Hz")
@@ -382,8 +432,8 @@ def compare(measured_db: np.ndarray, model_db: np.ndarray, space: FeatureSpace) 
 
 
 def residual(recording: np.ndarray, model: np.ndarray, fs_hz: float, *, pinion_hz: float,
-             teeth_pinion: int, teeth_wheel: int) -> Residual:
+             teeth_pinion: int, teeth_wheel: int, lines: TrainLines | None = None) -> Residual:
     """One-call residual: features designed on ``recording``, model compared in them."""
     space = design(recording, fs_hz, pinion_hz=pinion_hz, teeth_pinion=teeth_pinion,
-                   teeth_wheel=teeth_wheel)
+                   teeth_wheel=teeth_wheel, lines=lines)
     return compare(features(recording, space), features(model, space), space)

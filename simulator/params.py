@@ -181,6 +181,32 @@ class Measurement:
         _positive(self, "sampling_rate_hz", "housing_modal_mass_kg")
 
 
+@dataclass(frozen=True)
+class Twin:
+    """The nominal sensor side of an asset's twin, fitted on its healthy recording (``gearwatch
+    baseline``); the defaults leave the paper's model unchanged.
+
+    ``stage_gains``: transfer gain of each stage's housing acceleration to the sensor (empty =
+    all 1); ``sensor_gain``: common gain of the sensor chain; a housing mode ``transfer_*``
+    between housing and sensor (gain 0 = none); ``noise_rms_m_s2``: the sensor's noise floor.
+    """
+
+    stage_gains: tuple[float, ...] = ()
+    sensor_gain: float = 1.0
+    transfer_freq_hz: float = 3000.0
+    transfer_damping_ratio: float = 0.05
+    transfer_gain: float = 0.0
+    noise_rms_m_s2: float = 0.0
+    fitted_from: str = ""
+
+    def __post_init__(self) -> None:
+        _positive(self, "sensor_gain", "transfer_freq_hz", "transfer_damping_ratio")
+        _nonneg(self, "transfer_gain", "noise_rms_m_s2")
+        _check(all(isinstance(g, int | float) and math.isfinite(g) and g >= 0
+                   for g in self.stage_gains), "twin.stage_gains",
+               f"must be non-negative finite numbers, got {self.stage_gains!r}")
+
+
 _SECTIONS: dict[str, type] = {
     "gear_pair": GearPair,
     "bodies": Bodies,
@@ -189,6 +215,7 @@ _SECTIONS: dict[str, type] = {
     "wear": Wear,
     "operation": Operation,
     "measurement": Measurement,
+    "twin": Twin,
 }
 
 
@@ -210,6 +237,7 @@ class Gearbox:
     effects: Mapping[str, Mapping[str, float]] = field(default_factory=dict)
     name: str = "reference"
     layout: Layout | None = None  # several stages, bearings, sensor, tachometer (gearbox_file)
+    twin: Twin = field(default_factory=Twin)
 
     def train(self) -> Layout:
         """The gear train: the file's layout, or for a single-stage file its one pair (shafts
@@ -261,6 +289,8 @@ class Gearbox:
         """Plain nested dict (JSON-ready), the inverse of :func:`gearbox_from_dict`."""
         d: dict[str, Any] = {}
         for sec in _SECTIONS:
+            if sec == "twin" and self.twin == Twin():  # a model with no twin: hash unchanged
+                continue
             d[sec] = {k: (list(v) if isinstance(v, tuple) else v)
                       for k, v in dataclasses.asdict(getattr(self, sec)).items()}
         d["effects"] = {k: dict(v) for k, v in self.effects.items()}

@@ -22,18 +22,34 @@ def register(app: typer.Typer) -> None:
         teeth_wheel: int = typer.Option(None, "--teeth-wheel",
                                         help="wheel teeth Z2 (0 = unknown)"),
         asset: str = typer.Option(None, "--asset", help="asset id (overrides the sidecar)"),
+        gearbox: Path = typer.Option(None, "--gearbox", help="gearbox file (TOML; default: the"
+                                     " reference train, or the asset's model)"),
+        tach_channel: str = typer.Option(None, "--tach-channel",
+                                         help="tachometer pulse channel (name or index)"),
+        tach_ppr: int = typer.Option(None, "--tach-ppr", help="tachometer pulses per revolution"),
         as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
     ) -> None:
         """Features + matched wear state for one recording."""
         from diagnostics.diagnose import diagnose as run
         from diagnostics.io import read_recording
+        from diagnostics.tacho import recording_track
+        from diagnostics.train import channels_of, tach_ratio
+        from simulator.params import load_gearbox
 
-        rec = read_recording(file, fs_hz=fs, channel=channel, units=units)
+        gb = load_gearbox(gearbox) if gearbox is not None else None
+        ch, tc, ppr = (channel, tach_channel, tach_ppr) if gb is None else \
+            channels_of(gb, channel, tach_channel, tach_ppr)
+        if gb is None and (tc is None) != (ppr is None):
+            raise ValueError("--tach-channel and --tach-ppr go together")
+        rec = read_recording(file, fs_hz=fs, channel=ch, units=units)
+        track = None if tc is None else recording_track(
+            file, channel=tc, pulses_per_rev=ppr, fs_hz=rec.fs_hz,
+            ratio=1.0 if gb is None else tach_ratio(gb))
         if asset is not None:
             rec.meta["asset"] = asset
         matcher, evidence = _wear_matcher(asset or rec.meta.get("asset"))
         out = run(rec, rpm=rpm, torque_nm=torque_nm, teeth_pinion=teeth_pinion,
-                  teeth_wheel=teeth_wheel, matcher=matcher)
+                  teeth_wheel=teeth_wheel, matcher=matcher, gearbox=gb, tach=track)
         if evidence:
             out["match"] = evidence[-1]
         elif matcher is None:

@@ -1,0 +1,104 @@
+"""A multi-stage gear train at the sensor: every stage simulated, responses superposed.
+
+Each stage of a gearbox file (:mod:`simulator.gearbox_file`) is run as its own 6-DOF pair
+(Eq. 1-3 of the seed paper, :func:`simulator.effects.simulate_raw`) at its own pinion speed and
+torque (lossless train: ``T_k = T_in f_in / f_k``), and the housing accelerations add at the
+sensor, each scaled by the stage's transfer gain (``[twin] stage_gains``, 1 by default), then the
+twin's sensor chain (a housing mode and the noise floor, :func:`sensor_chain`) acts on the sum.
+
+Why superposition and not shafts coupled through their shared inertia: the stages of a
+parallel-axis train couple through the intermediate shaft's torsion, whose mode (idler inertia
+against two mesh stiffnesses) lies far above the mesh frequencies of slow rigs; below it each
+mesh's dynamic force is set by its own stiffness and TE, and the sensor sees their sum through
+different paths, which the per-stage gain carries. The coupled alternative needs a kernel with
+more degrees of freedom (not in this module); the error of each choice on measured data is in
+``docs/validation.md`` where measured.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+
+import numpy as np
+
+from simulator import effects as fx
+
+
+def stage_operating_points(gb, rpm: float, torque_nm: float) -> list[tuple[float, float]]:
+    """(pinion r/min, pinion torque N m) of every stage, from the input shaft's ``rpm`` and
+    ``torque_nm`` (lossless)."""
+    train = gb.train()
+    out = []
+    for st in train.stages:
+        r = train.ratios[st.pinion_shaft] / train.ratios[train.input_shaft]
+        out.append((rpm * r, torque_nm / r))
+    return out
+
+
+def simulate_train_raw(gb, *, rpm: float, torque_nm: float, seconds: float, fs_hz: float,
+                       effects: Mapping[str, Mapping[str, float]] | None = None,
+                       effect_stages: Mapping[str, int] | None = None, wear_mm: float = 0.0,
+                       cache: dict | None = None) -> np.ndarray:
+    """Sum over stages of ``gain_k x`` the stage's housing acceleration (pre-sensor), m/s^2.
+
+    Parameters
+    ----------
+    gb : Gearbox   with or without a layout (a single stage is simply simulated)
+    rpm, torque_nm : float   input-shaft speed (r/min) and torque (N m)
+    seconds, fs_hz : float   duration (s) and sampling rate (Hz)
+    effects : mapping   kernel-side effects; each applies to the stage ``effect_stages`` names
+        (default stage 0)
+    cache : dict, optional   stage runs reused across calls (keyed by their inputs)
+
+    Returns
+    -------
+    ndarray, shape (round((seconds + RAW_MARGIN_S) fs),)
+    """
+    eff = fx.check_effects(gb.effects if effects is None else effects)
+    where = dict(gb.train().effect_stages if effect_stages is None else effect_stages)
+    gains = gb.twin.stage_gains
+    out = None
+    for k, (rpm_k, tq_k) in enumerate(stage_operating_points(gb, rpm, torque_nm)):
+        g = gains[k] if k < len(gains) else 1.0
+        if g == 0.0:
+            continue
+        eff_k = {n: p for n, p in eff.items() if where.get(n, 0) == k}
+        sg = gb.stage_gearbox(k) if gb.layout is not None else gb.replace(effects={})
+        key = repr((sg.model_hash(), rpm_k, tq_k, seconds, fs_hz, wear_mm,
+                    sorted((n, sorted(p.items())) for n, p in eff_k.items())))
+        raw = None if cache is None else cache.get(key)
+        if raw is None:
+            raw, _ = fx.simulate_raw(sg, rpm=rpm_k, torque_nm=tq_k, wear_mm=wear_mm,
+                                     seconds=seconds, fs_hz=fs_hz, effects=eff_k)
+            if cache is not None:
+                if len(cache) > 32:
+                    cache.pop(next(iter(cache)))
+                cache[key] = raw
+        out = g * raw if out is None else out + g * raw
+    if out is None:
+        n = int(round((seconds + fx.RAW_MARGIN_S) * fs_hz))
+        out = np.zeros(n)
+    return out
+
+
+def sensor_chain(raw: np.ndarray, fs_hz: float, pinion_hz: float, effects, seconds: float,
+                 twin, seed: int = 0) -> np.ndarray:
+    """The effects' sensor chain (:func:`simulator.effects.sensor_chain`), then the twin's
+    nominal transfer path (a housing mode ``transfer_freq_hz``, ``transfer_damping_ratio``,
+    ``transfer_gain``) and white noise of ``noise_rms_m_s2`` (a fixed draw)."""
+    a = fx.sensor_chain(raw, fs_hz, pinion_hz, effects, seconds)
+    if twin.transfer_gain > 0:
+        a = fx.housing_mode(a, fs_hz, twin.transfer_freq_hz, twin.transfer_damping_ratio,
+                            twin.transfer_gain)
+    if twin.noise_rms_m_s2 > 0:
+        a = a + twin.noise_rms_m_s2 * np.random.default_rng(seed).standard_normal(a.size)
+    if twin.sensor_gain != 1.0:
+        a = a * twin.sensor_gain
+    return a
+
+
+def check_stage_gains(gains, n_stages: int) -> None:
+    if len(gains) not in (0, n_stages) or not all(math.isfinite(g) and g >= 0 for g in gains):
+        raise ValueError(f"`twin.stage_gains` must be {n_stages} non-negative numbers, "
+                         f"got {list(gains)!r}")
