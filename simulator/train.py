@@ -23,6 +23,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from simulator import effects as fx
+from simulator.params import Twin
 
 
 def stage_operating_points(gb, rpm: float, torque_nm: float) -> list[tuple[float, float]]:
@@ -65,6 +66,7 @@ def simulate_train_raw(gb, *, rpm: float, torque_nm: float, seconds: float, fs_h
             continue
         eff_k = {n: p for n, p in eff.items() if where.get(n, 0) == k}
         sg = gb.stage_gearbox(k) if gb.layout is not None else gb.replace(effects={})
+        sg = sg.replace(twin=Twin())  # the sensor side acts after the sum
         key = repr((sg.model_hash(), rpm_k, tq_k, seconds, fs_hz, wear_mm,
                     sorted((n, sorted(p.items())) for n, p in eff_k.items())))
         raw = None if cache is None else cache.get(key)

@@ -1,0 +1,287 @@
+"""The baseline twin: a gearbox's nominal parameters fitted to its own healthy recording.
+
+Every real gearbox differs from its drawing in what no fault explains: damping, the static
+transmission error's amplitude, the mesh stiffness, the path from each stage's mesh to the
+sensor, the sensor's gain and noise floor, and often the load. :func:`fit_twin` fits these to a
+healthy recording in the feature space of :mod:`diagnostics.residual` (the closed loop's metric,
+so the twin's error and the calibration's are one number) and returns the twin's gearbox. The
+same fit is the *nominal fit* the calibration may run before it tries any effect
+(:func:`diagnostics.calibration.calibrate` ``nominal_fit=True``).
+
+The model is the train of :mod:`simulator.train` (every stage simulated, superposed at the
+sensor). Two groups of parameters, fitted in turn:
+
+- *sensor side* (no new simulation: the stage runs are cached): the transfer gain of every stage
+  after the first, a housing mode between housing and sensor (frequency, damping ratio, gain),
+  the noise floor; Nelder-Mead in log coordinates;
+- *kernel side* (each value a simulation of every stage): torque (when not given), static TE
+  amplitude, mesh damping ratio, stiffness scale (Young's modulus of the gears), bearing damping
+  ratio; a coordinate search over factors of each, keeping a value that lowers the error.
+
+The fit works on the first half of the recording (its own feature space) and the errors
+reported (``error_before`` / ``error_after``) are those of the whole recording.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable
+
+import numpy as np
+from scipy.optimize import minimize
+
+from diagnostics import residual as rs
+from diagnostics.calibration import refine_operating_point
+from diagnostics.tacho import order_track
+from diagnostics.train import train_lines
+from diagnostics.tsa import AngleTrack
+from simulator.params import Gearbox, Twin
+from simulator.train import sensor_chain, simulate_train_raw
+
+KERNEL_FACTORS = (0.5, 2.0)  # trial factors of each kernel-side parameter, in turn
+TORQUE_FACTORS = (0.3, 3.0)
+SENSOR_EVALS = 45  # Nelder-Mead evaluations of the sensor-side fit (first pass)
+SENSOR_EVALS_FINAL = 25
+RESONANCE_MIN_MESH = 0.3  # housing modes searched above 0.3 x the lowest mesh frequency
+NOISE_START = 0.1  # starting noise floor, x the model signal's RMS
+
+
+@dataclasses.dataclass
+class _Fit:
+    """The fit's fixed inputs: operating point and the fit half's features."""
+
+    gb: Gearbox
+    rpm: float  # input shaft, r/min
+    fs: float
+    pinion_hz: float
+    h: int  # samples of the fit half
+    space_fit: rs.FeatureSpace
+    meas_fit: np.ndarray
+    cache: dict = dataclasses.field(default_factory=dict)
+    sims: int = 0
+
+    @property
+    def seconds_fit(self) -> float:
+        return self.h / self.fs
+
+    def residual_fit(self, m: np.ndarray) -> rs.Residual:
+        return rs.compare(self.meas_fit, rs.features(m[:self.h], self.space_fit), self.space_fit)
+
+    def error_fit(self, m: np.ndarray) -> float:
+        return self.residual_fit(m).error
+
+    def stage_raws(self, gb: Gearbox, torque_nm: float, seconds: float) -> list[np.ndarray]:
+        """Each stage's run alone (gain 1), from the cache when it has them."""
+        out = []
+        n = len(gb.train().stages)
+        for k in range(n):
+            gains = tuple(1.0 if j == k else 0.0 for j in range(n))
+            g = gb.replace(twin=dataclasses.replace(gb.twin, stage_gains=gains))
+            before = len(self.cache)
+            out.append(simulate_train_raw(g, rpm=self.rpm, torque_nm=torque_nm, seconds=seconds,
+                                          fs_hz=self.fs, cache=self.cache, effects={}))
+            self.sims += len(self.cache) != before
+        return out
+
+
+def model_signal(stage_raws: list[np.ndarray], twin: Twin, fs: float, pinion_hz: float,
+                 seconds: float) -> np.ndarray:
+    """The twin's sensor signal from the stages' runs: ``sum g_k raw_k`` through the chain."""
+    gains = twin.stage_gains or (1.0,) * len(stage_raws)
+    raw = sum(g * r for g, r in zip(gains, stage_raws, strict=True))
+    return sensor_chain(raw, fs, pinion_hz, {}, seconds, dataclasses.replace(twin,
+                                                                              sensor_gain=1.0))
+
+
+def _sensor_fit(f: _Fit, raws: list[np.ndarray], twin: Twin, evals: int) -> tuple[Twin, float]:
+    """Sensor-side parameters by Nelder-Mead on the fit half (stage runs fixed)."""
+    sec = f.seconds_fit
+    n = len(raws)
+    base = model_signal(raws, dataclasses.replace(twin, noise_rms_m_s2=0.0, transfer_gain=0.0),
+                        f.fs, f.pinion_hz, sec)
+    rms = float(np.sqrt(np.mean(base ** 2))) + 1e-30
+    lo_f = RESONANCE_MIN_MESH * min(f.gb.train().mesh_hz(f.rpm / 60.0))
+    gains0 = twin.stage_gains or (1.0,) * n
+
+    def make(v: np.ndarray) -> Twin:
+        g = (1.0,) + tuple(float(math.exp(np.clip(u, -7, 7))) for u in v[:n - 1])
+        fr, dz, tg, nz = v[n - 1:]
+        return dataclasses.replace(
+            twin, stage_gains=g if n > 1 else (),
+            transfer_freq_hz=float(np.clip(math.exp(fr), lo_f, 0.45 * f.fs)),
+            transfer_damping_ratio=float(np.clip(math.exp(dz), 1e-3, 0.5)),
+            transfer_gain=float(np.clip(math.exp(tg), 0.0, 20.0)) if tg > -9 else 0.0,
+            noise_rms_m_s2=float(rms * math.exp(np.clip(nz, -12, 3))))
+
+    def cost(v: np.ndarray) -> float:
+        return f.error_fit(model_signal(raws, make(v), f.fs, f.pinion_hz, sec))
+
+    g0 = [math.log(max(g, 1e-3) / max(gains0[0], 1e-3)) for g in gains0[1:]]
+    tg0 = math.log(twin.transfer_gain) if twin.transfer_gain > 0 else math.log(0.3)
+    nz0 = math.log(twin.noise_rms_m_s2 / rms) if twin.noise_rms_m_s2 > 0 else \
+        math.log(NOISE_START)
+    starts = [np.array(g0 + [math.log(twin.transfer_freq_hz), math.log(
+        twin.transfer_damping_ratio), tg0, nz0])]
+    if twin.transfer_gain == 0:  # also start with the mode where the model under-predicts most
+        d = f.residual_fit(model_signal(raws, make(starts[0]), f.fs, f.pinion_hz,
+                                        sec)).centred()
+        sel = np.nonzero((f.space_fit.groups == rs.GROUPS.index("band"))
+                         & (f.space_fit.hz >= lo_f))[0]
+        if sel.size:
+            fr = float(f.space_fit.hz[sel[int(np.argmax(d[sel]))]])
+            starts.append(np.array(g0 + [math.log(fr), math.log(0.03), math.log(1.0), nz0]))
+    best = None
+    for s0 in starts:
+        r = minimize(cost, s0, method="Nelder-Mead",
+                     options={"maxfev": evals // len(starts), "xatol": 0.02, "fatol": 1e-3})
+        if best is None or r.fun < best.fun:
+            best = r
+    t = make(best.x)
+    e_off = f.error_fit(model_signal(raws, dataclasses.replace(t, transfer_gain=0.0), f.fs,
+                                     f.pinion_hz, sec))
+    if e_off <= best.fun + 1e-3:  # the housing mode does not earn its place
+        return dataclasses.replace(t, transfer_gain=0.0), e_off
+    return t, float(best.fun)
+
+
+def _kernel_params(gb: Gearbox) -> dict[str, float]:
+    return {"te_um": gb.mesh.static_te_mesh_harmonic_1_um,
+            "mesh_damping_ratio": gb.supports.mesh_damping_ratio,
+            "stiffness_scale": 1.0,
+            "bearing_damping_ratio": gb.supports.bearing_damping_ratio}
+
+
+def _apply_kernel(gb0: Gearbox, p: dict[str, float]) -> Gearbox:
+    h1 = gb0.mesh.static_te_mesh_harmonic_1_um
+    scale = p["te_um"] / h1 if h1 > 0 else 1.0
+    return gb0.replace(**{
+        "mesh.static_te_mesh_harmonic_1_um": p["te_um"],
+        "mesh.static_te_mesh_harmonic_2_um": gb0.mesh.static_te_mesh_harmonic_2_um * scale,
+        "supports.mesh_damping_ratio": float(np.clip(p["mesh_damping_ratio"], 0.005, 0.3)),
+        "supports.bearing_damping_ratio": float(np.clip(p["bearing_damping_ratio"], 0.005, 0.3)),
+        "gear_pair.youngs_modulus_pa": gb0.gear_pair.youngs_modulus_pa * p["stiffness_scale"]})
+
+
+def fit_twin(x: np.ndarray, fs_hz: float, *, gb: Gearbox, rpm: float | None = None,
+             torque_nm: float | None = None, track: AngleTrack | None = None,
+             progress: Callable[[float, str], None] | None = None,
+             source: str = "") -> dict:
+    """Fit the nominal parameters of ``gb`` to the healthy recording ``x``.
+
+    Parameters
+    ----------
+    x : ndarray, shape (n,)   healthy recording, m/s^2 (any gain)
+    fs_hz : float   sampling rate, Hz
+    gb : Gearbox   the gearbox file (any number of stages)
+    rpm : float, optional   input-shaft speed, r/min (refined from the mesh lines); needed
+        unless ``track`` is given
+    torque_nm : float, optional   input torque, N m; fitted when None
+    track : AngleTrack, optional   stage 0's pinion angle from a tachometer: the recording is
+        order-tracked with it and its mean speed is the speed
+    progress : callable(fraction, message), optional
+    source : str   what the twin was fitted on (written to ``[twin] fitted_from``)
+
+    Returns
+    -------
+    dict   ``{"error_before", "error_after", "parameters", "gearbox", "metric",
+        "operating_point", "simulations", "by_group_before", "by_group_after"}``;
+        ``gearbox`` is the twin (a :class:`Gearbox`; :func:`simulator.params.gearbox_toml`
+        writes its file)
+    """
+    x = np.asarray(x, dtype=float)
+    if x.ndim != 1 or x.size < 4096 or not np.all(np.isfinite(x)):
+        raise ValueError("`x` must be a finite 1-D signal of at least 4096 samples")
+    if not (math.isfinite(fs_hz) and fs_hz > 0):
+        raise ValueError(f"`fs_hz` must be a positive finite number, got {fs_hz!r}")
+    report = progress or (lambda f_, m: None)
+    lines = train_lines(gb)
+    zp, zw = gb.gear_pair.teeth_pinion, gb.gear_pair.teeth_wheel
+    if track is not None:
+        x = order_track(x, fs_hz, track)
+        fp = track.pinion_hz
+    else:
+        if rpm is None or not (math.isfinite(rpm) and rpm > 0):
+            raise ValueError("give the input speed (--rpm R) or a tachometer "
+                             "(--tach-channel T --tach-ppr N)")
+        fp = refine_operating_point(x, fs_hz, rpm * lines.input_ratio, zp)
+    rpm_in = fp * 60.0 / lines.input_ratio
+    fit_torque = torque_nm is None
+    tq = float(gb.operation.test_bench_torque_nm if torque_nm is None else torque_nm)
+    if not (math.isfinite(tq) and tq > 0):
+        raise ValueError(f"`torque_nm` must be a positive finite number, got {tq!r}")
+    h = x.size // 2
+    space_full = rs.design(x, fs_hz, pinion_hz=fp, teeth_pinion=zp, teeth_wheel=zw, lines=lines)
+    meas_full = rs.features(x, space_full)
+    space_fit = rs.design(x[:h], fs_hz, pinion_hz=fp, teeth_pinion=zp, teeth_wheel=zw,
+                          lines=lines)
+    f = _Fit(gb=gb, rpm=rpm_in, fs=fs_hz, pinion_hz=fp, h=h, space_fit=space_fit,
+             meas_fit=rs.features(x[:h], space_fit))
+    seconds = x.size / fs_hz
+
+    def full_residual(g: Gearbox, torque: float) -> rs.Residual:
+        raws = f.stage_raws(g, torque, seconds)
+        m = model_signal(raws, g.twin, fs_hz, fp, seconds)
+        return rs.compare(meas_full, rs.features(m, space_full), space_full)
+
+    report(0.02, "simulating the gearbox file's model")
+    gb0 = gb.replace(effects={}, twin=Twin())
+    before = full_residual(gb0, tq)
+    sec = h / fs_hz
+    report(0.15, "fitting the sensor side")
+    raws = f.stage_raws(gb0, tq, sec)
+    twin, err = _sensor_fit(f, raws, Twin(), SENSOR_EVALS)
+    kp = _kernel_params(gb0)
+    trials: list[tuple[str, float]] = []
+    if fit_torque:
+        trials.append(("torque_nm", tq))
+    trials += list(kp.items())
+    cur_gb = gb0
+    for i, (name, v0) in enumerate(trials):
+        report(0.25 + 0.55 * i / len(trials), f"fitting {name}")
+        factors = TORQUE_FACTORS if name == "torque_nm" else KERNEL_FACTORS
+        best_v, best_e = (tq if name == "torque_nm" else kp[name]), err
+        for fac in factors:
+            v = best_v * fac if name == "torque_nm" else kp[name] * fac
+            if name == "torque_nm":
+                lo, hi = gb.operation.service_torque_range_nm
+                v = float(np.clip(v, max(lo, 1e-3), hi))
+                g_try, t_try = cur_gb, v
+            else:
+                g_try, t_try = _apply_kernel(gb0, kp | {name: v}), tq
+            e = f.error_fit(model_signal(f.stage_raws(g_try, t_try, sec), twin, fs_hz, fp, sec))
+            if e < best_e - 1e-3:
+                best_v, best_e = v, e
+        if name == "torque_nm":
+            tq = best_v
+        else:
+            kp[name] = best_v
+            cur_gb = _apply_kernel(gb0, kp)
+        err = best_e
+    report(0.85, "refitting the sensor side")
+    raws = f.stage_raws(cur_gb, tq, sec)
+    twin, err = _sensor_fit(f, raws, twin, SENSOR_EVALS_FINAL)
+    twin_gb = cur_gb.replace(twin=dataclasses.replace(twin, fitted_from=source))
+    report(0.92, "verifying the twin on the whole recording")
+    after = full_residual(twin_gb, tq)
+    gain = 10 ** (after.gain_db / 20.0)  # the sensor gain: recording over model, weighted median
+    twin_gb = twin_gb.replace(twin=dataclasses.replace(twin_gb.twin, sensor_gain=float(gain)),
+                              operation=dataclasses.replace(
+                                  twin_gb.operation, test_bench_torque_nm=float(tq),
+                                  test_bench_speed_rpm=float(rpm_in)))
+    report(1.0, "done")
+    params = {"torque_nm": float(tq), "torque_fitted": fit_torque, **{k: float(v) for k, v in
+                                                                       kp.items()},
+              "te_harmonic_2_um": twin_gb.mesh.static_te_mesh_harmonic_2_um,
+              "stage_gains": list(twin.stage_gains) or [1.0],
+              "sensor_gain": float(gain), "transfer_freq_hz": twin.transfer_freq_hz,
+              "transfer_damping_ratio": twin.transfer_damping_ratio,
+              "transfer_gain": twin.transfer_gain, "noise_rms_m_s2": twin.noise_rms_m_s2}
+    return {"metric": rs.METRIC, "error_before": float(before.error),
+            "error_after": float(after.error), "parameters": params, "gearbox": twin_gb,
+            "operating_point": {"rpm": float(rpm_in), "pinion_hz": float(fp),
+                                "torque_nm": float(tq), "fs_hz": float(fs_hz),
+                                "speed_source": "tachometer" if track is not None
+                                else "mesh phase"},
+            "simulations": f.sims, "by_group_before": before.by_group(),
+            "by_group_after": after.by_group()}
