@@ -30,6 +30,7 @@ simulations (:func:`_direct_1d`).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -38,9 +39,13 @@ import numpy as np
 from scipy.optimize import minimize, minimize_scalar
 
 from diagnostics import residual as rs
-from diagnostics.spectrum import amplitude_spectrum
-from diagnostics.tsa import refine_mesh_hz
+from diagnostics.tacho import order_track
+from diagnostics.train import train_lines
+from diagnostics.tsa import AngleTrack, refine_operating_point
+from diagnostics.twin import fit_twin
 from simulator import effects as fx
+from simulator import train as tr
+from simulator.params import Twin
 
 MIN_RELATIVE_GAIN = 0.20  # held-out error must fall by 20 % ...
 MIN_ABSOLUTE_GAIN_DB = 0.5  # ... and by 0.5 dB, to earn a place; or (a local signature):
@@ -88,16 +93,27 @@ class _State:
     rec: np.ndarray | None = None  # the recording, shape (n,)
     base: np.ndarray | None = None  # the baseline recording (first n samples), or None
     model0: np.ndarray | None = None  # the starting model's signal (baseline targets)
+    train: bool = False  # a multi-stage gearbox or a twin: stages superposed (simulator.train)
+    where: dict = field(default_factory=dict)  # effect -> stage it acts on (train only)
+    stage_cache: dict = field(default_factory=dict)  # stage runs (simulator.train cache)
+    where_trial: dict = field(default_factory=dict)  # effect -> stage of its best trial
 
     def raw_sim(self, effects: dict, seconds: float | None = None) -> np.ndarray:
         """Raw run of the model with ``effects`` over the recording (or ``seconds``)."""
         seconds = self.seconds if seconds is None else seconds
-        key = repr((seconds, sorted((k, sorted(v.items())) for k, v in effects.items())))
+        key = repr((seconds, sorted((k, sorted(v.items())) for k, v in effects.items()),
+                    sorted((k, v) for k, v in self.where.items() if k in effects)))
         if key not in self.cache:
             self.sims += 1
-            raw, _ = fx.simulate_raw(self.gb, rpm=self.rpm, torque_nm=self.torque_nm,
-                                     wear_mm=self.wear_mm, seconds=seconds, fs_hz=self.fs,
-                                     effects=effects)
+            if self.train:  # rpm is the input shaft's; the other stages' runs are reused
+                raw = tr.simulate_train_raw(self.gb, rpm=self.rpm, torque_nm=self.torque_nm,
+                                            wear_mm=self.wear_mm, seconds=seconds,
+                                            fs_hz=self.fs, effects=effects,
+                                            effect_stages=self.where, cache=self.stage_cache)
+            else:
+                raw, _ = fx.simulate_raw(self.gb, rpm=self.rpm, torque_nm=self.torque_nm,
+                                         wear_mm=self.wear_mm, seconds=seconds, fs_hz=self.fs,
+                                         effects=effects)
             if len(self.cache) > 24:
                 self.cache.pop(next(iter(self.cache)))
             self.cache[key] = raw
@@ -105,8 +121,10 @@ class _State:
 
     def signal(self, raw: np.ndarray, effects: dict, seconds: float | None = None
                ) -> np.ndarray:
-        return fx.sensor_chain(raw, self.fs, self.pinion_hz, effects,
-                               self.seconds if seconds is None else seconds)
+        seconds = self.seconds if seconds is None else seconds
+        if self.train:
+            return tr.sensor_chain(raw, self.fs, self.pinion_hz, effects, seconds, self.gb.twin)
+        return fx.sensor_chain(raw, self.fs, self.pinion_hz, effects, seconds)
 
     def errors(self, x: np.ndarray) -> tuple[float, float, float, rs.Residual]:
         """(fit-half, held-out-half, full-record) errors of model signal ``x``, and its
@@ -154,9 +172,10 @@ def _clip(name: str, params: dict | None) -> dict | None:
 
 
 def _delta(st: _State, name: str, key: str, params: dict) -> np.ndarray:
-    if (name, key) not in st.basis:
-        st.basis[(name, key)] = st.raw_sim(_with(st.effects, name, params)) - st.raw
-    return st.basis[(name, key)]
+    bk = (name, key, st.where.get(name, 0))
+    if bk not in st.basis:
+        st.basis[bk] = st.raw_sim(_with(st.effects, name, params)) - st.raw
+    return st.basis[bk]
 
 
 def _fit_linear(st: _State, deltas: list[np.ndarray], bounds: list[tuple[float, float]],
@@ -479,34 +498,38 @@ def accepts(err_b: float, eb: float, res_b: rs.Residual, res_b_new: rs.Residual)
     return None
 
 
-def refine_operating_point(x: np.ndarray, fs_hz: float, rpm: float, teeth_pinion: int) -> float:
-    """Pinion speed (Hz) refined from the recording's mesh family around the declared speed.
+GEAR_EFFECTS = ("eccentricity", "local_tooth_defect", "wear_profile")
 
-    The harmonic sum of :func:`diagnostics.tsa.refine_mesh_hz` finds the strongest mesh-family
-    line; under a speed fluctuation of modulation index ``beta = eps f_m / f_s > 1.2`` that is
-    a sideband ``f_m +- k f_s``, not the carrier. The carrier is the mean instantaneous
-    frequency of the band around it: the slope of the unwrapped phase of the analytic signal
-    of ``f_0 +- 0.6 f_p`` (periodic phase modulation and amplitude modulation by either shaft
-    average out of the slope), kept when it lies within ``0.3 f_p`` of ``f_0``.
-    """
-    x = np.asarray(x, float)
-    spec = amplitude_spectrum(x, fs_hz)
-    f0 = refine_mesh_hz(spec, rpm / 60.0 * teeth_pinion)
-    half = 0.6 * f0 / teeth_pinion
-    xf = np.fft.rfft(x - x.mean())
-    f = np.fft.rfftfreq(x.size, 1.0 / fs_hz)
-    xf[(f < f0 - half) | (f > f0 + half)] = 0.0
-    full = np.zeros(x.size, dtype=complex)
-    full[:xf.size] = 2.0 * xf
-    z = np.fft.ifft(full)
-    n_edge = int(round(2.0 / half * fs_hz))  # the band filter's ring-in at both ends
-    if x.size > 4 * n_edge:
-        z = z[n_edge:-n_edge]
-    t = np.arange(z.size) / fs_hz
-    phase = np.unwrap(np.angle(z))
-    fc = float(np.polyfit(t, phase, 1)[0] / (2 * np.pi))
-    f_mesh = fc if abs(fc - f0) < 0.5 * half else f0
-    return f_mesh / teeth_pinion
+
+def _target(gb, name: str, params: dict, stage: int, train: bool) -> dict:
+    """``{"stage", "target_teeth"}`` of an added effect that concerns a gear: the pinion of its
+    stage (a local tooth defect and the Archard profile are the pinion's in the effect
+    catalogue), for eccentricity the gear of the larger runout."""
+    out: dict = {"stage": gb.train().stages[stage].name} if train else {}
+    if name in GEAR_EFFECTS:
+        s = gb.train().stages[stage]
+        wheel = name == "eccentricity" and params.get("wheel_um", 0) > params.get("pinion_um", 0)
+        out["target_teeth"] = s.teeth_wheel if wheel else s.teeth_pinion
+    return out
+
+
+def _trial_stages(st: _State, name: str, res0: rs.Residual, scores: dict, err_full: float,
+                  err_b: float, n_stages: int, **fit_kw) -> tuple | None:
+    """:func:`_trial` of ``name`` on every stage (kernel-side effects of a multi-stage train),
+    the best held-out error kept; the stage is noted in ``st.where_trial``."""
+    if n_stages == 1 or name not in KERNEL_SIDE:
+        return _trial(st, name, res0, scores, err_full, err_b, **fit_kw)
+    best, best_score, best_k = None, None, 0
+    for k in range(n_stages):
+        st.where[name] = k
+        t = _trial(st, name, res0, scores, err_full, err_b, **fit_kw)
+        if t is not None and (best is None or t[0] < best[0]):
+            best, best_score, best_k = t, dict(scores[name]), k
+    st.where[name] = best_k
+    st.where_trial[name] = best_k
+    if best_score is not None:
+        scores[name] = best_score | {"stage": best_k}
+    return best
 
 
 def _trial(st: _State, name: str, res0: rs.Residual, scores: dict, err_full: float,
@@ -533,7 +556,8 @@ def _trial(st: _State, name: str, res0: rs.Residual, scores: dict, err_full: flo
 def calibrate(x: np.ndarray, fs_hz: float, *, gb, rpm: float, torque_nm: float,
               wear_mm: float = 0.0, candidates: Sequence[str] = fx.EFFECT_NAMES,
               progress: Callable[[float, str], None] | None = None,
-              refine_speed: bool = True, baseline: np.ndarray | None = None) -> dict:
+              refine_speed: bool = True, baseline: np.ndarray | None = None,
+              track: AngleTrack | None = None, nominal_fit: bool = False) -> dict:
     """Calibrate the model ``gb`` (with its ``effects``) against recording ``x``.
 
     Parameters
@@ -551,6 +575,17 @@ def calibrate(x: np.ndarray, fs_hz: float, *, gb, rpm: float, torque_nm: float,
         recording-minus-baseline feature differences, so the part of the asset the catalogue
         cannot represent (rig geometry, an unknown transfer function), which is common to both
         recordings, is carried by the baseline instead of swamping the residual
+    track : AngleTrack, optional   stage 0's pinion angle from a tachometer: the recording is
+        order-tracked with it (:func:`diagnostics.tacho.order_track`) and its mean speed is the
+        speed (no refinement from the mesh lines)
+    nominal_fit : bool   when ``gb`` carries no twin (``[twin]`` at its defaults), fit its
+        nominal parameters to the recording first (:func:`diagnostics.twin.fit_twin`, the
+        baseline twin's fit) and calibrate the effects against that
+
+    A multi-stage gearbox (or a twin) is simulated stage by stage and superposed at the sensor
+    (:mod:`simulator.train`); ``rpm`` is then the input shaft's, every kernel-side candidate is
+    tried on every stage and kept on the stage where it explains most, and each added effect
+    names its ``stage`` and, where it concerns a gear, ``target_teeth``.
 
     Returns
     -------
@@ -567,13 +602,29 @@ def calibrate(x: np.ndarray, fs_hz: float, *, gb, rpm: float, torque_nm: float,
         raise ValueError(f"`candidates`: unknown effect(s) {bad}; expected {fx.EFFECT_NAMES}")
     report = progress or (lambda f, m: None)
     zp, zw = gb.gear_pair.teeth_pinion, gb.gear_pair.teeth_wheel
-    fp = refine_operating_point(x, fs_hz, rpm, zp) if refine_speed else rpm / 60.0
+    lines = train_lines(gb)
+    nominal = None
+    if track is not None:
+        x = order_track(x, fs_hz, track)
+        fp = track.pinion_hz
+    else:
+        fp = refine_operating_point(x, fs_hz, rpm * lines.input_ratio, zp) if refine_speed \
+            else rpm * lines.input_ratio / 60.0
+    if nominal_fit and gb.twin == Twin():
+        report(0.01, "fitting the nominal parameters")
+        nominal = fit_twin(x, fs_hz, gb=gb.replace(effects={}), rpm=fp * 60 / lines.input_ratio,
+                           torque_nm=torque_nm, track=None)
+        gb = nominal["gearbox"].replace(effects=gb.effects)
+        torque_nm = nominal["operating_point"]["torque_nm"]
+    train = gb.layout is not None or gb.twin != Twin()
     seconds = x.size / fs_hz
-    space = rs.design(x, fs_hz, pinion_hz=fp, teeth_pinion=zp, teeth_wheel=zw)
+    space = rs.design(x, fs_hz, pinion_hz=fp, teeth_pinion=zp, teeth_wheel=zw, lines=lines)
     h = x.size // 2
-    st = _State(gb=gb.replace(effects={}), rpm=fp * 60.0, torque_nm=torque_nm, wear_mm=wear_mm,
-                fs=fs_hz, seconds=seconds, pinion_hz=fp, space=space,
-                effects=fx.check_effects(gb.effects), rec=x)
+    st = _State(gb=gb.replace(effects={}), rpm=fp * 60.0 / lines.input_ratio,
+                torque_nm=torque_nm, wear_mm=wear_mm, fs=fs_hz, seconds=seconds, pinion_hz=fp,
+                space=space, effects=fx.check_effects(gb.effects), rec=x, train=train,
+                where=dict(gb.train().effect_stages))
+    n_stages = len(gb.train().stages) if train else 1
     report(0.02, "simulating the current model")
     st.raw = st.raw_sim(st.effects)
     model_x = st.signal(st.raw, st.effects)
@@ -600,7 +651,7 @@ def calibrate(x: np.ndarray, fs_hz: float, *, gb, rpm: float, torque_nm: float,
         for name in todo:
             step += 1
             report(0.05 + 0.9 * step / n_steps, f"fitting {name}")
-            trial = _trial(st, name, res0, scores, err_full, err_b)
+            trial = _trial_stages(st, name, res0, scores, err_full, err_b, n_stages)
             if trial is not None:
                 trials.append(trial)
         best = min((t[0] for t in trials), default=np.inf)
@@ -611,7 +662,8 @@ def calibrate(x: np.ndarray, fs_hz: float, *, gb, rpm: float, torque_nm: float,
             report(0.05 + 0.9 * step / n_steps, "scanning non-linear candidates")
             for name in [n for n in SCANNED if n in todo]:
                 trials = [t for t in trials if t[1] != name]
-                trial = _trial(st, name, res0, scores, err_full, err_b, scan=True)
+                trial = _trial_stages(st, name, res0, scores, err_full, err_b, n_stages,
+                                      scan=True)
                 if trial is not None:
                     trials.append(trial)
         if not trials:
@@ -626,6 +678,8 @@ def calibrate(x: np.ndarray, fs_hz: float, *, gb, rpm: float, torque_nm: float,
         if chosen is None:
             break
         eb, name, params, raw, xs, ef, rb = chosen
+        if name in st.where_trial:
+            st.where[name] = st.where_trial[name]
         names, params = (name,), {name: params}
         res1 = st.residual(xs)
         for name in names:
@@ -634,7 +688,8 @@ def calibrate(x: np.ndarray, fs_hz: float, *, gb, rpm: float, torque_nm: float,
                           "error_reduction": float((err_full - ef) / err_full) if err_full else 0.0,
                           "held_out_error_before": float(err_b),
                           "held_out_error_after": float(eb),
-                          "accepted_by": why, "evidence": _evidence(res0, res1)})
+                          "accepted_by": why, "evidence": _evidence(res0, res1)}
+                         | _target(gb, name, params[name], st.where.get(name, 0), train))
             scores[name]["accepted"] = True
             scores[name]["parameters"] = fx.check_effects({name: params[name]})[name]
             st.effects = _with(st.effects, name, params[name])
@@ -645,7 +700,8 @@ def calibrate(x: np.ndarray, fs_hz: float, *, gb, rpm: float, torque_nm: float,
         res0, err_b, err_full, res_b = res1, eb, ef, rb
         step = max(step, 0)
     report(1.0, "done")
-    calibrated = gb.replace(effects=st.effects)
+    calibrated = calibrated_gearbox(gb, {"model": {"effects": st.effects, "effect_stages": {
+        k: v for k, v in st.where.items() if k in st.effects}}})
     return {
         "metric": rs.METRIC,
         "error_before": float(before_full), "error_after": float(err_full),
@@ -661,28 +717,40 @@ def calibrate(x: np.ndarray, fs_hz: float, *, gb, rpm: float, torque_nm: float,
                             "torque_nm": float(torque_nm), "fs_hz": float(fs_hz),
                             "mesh_hz": float(fp * zp), "wear_mm": float(wear_mm)},
         "model": {"effects": {k: dict(v) for k, v in st.effects.items()},
+                  "effect_stages": {k: v for k, v in st.where.items() if k in st.effects},
                   "model_hash": calibrated.model_hash()},
+        "nominal_fit": None if nominal is None else {
+            k: nominal[k] for k in ("error_before", "error_after", "parameters")},
         "simulations": st.sims,
     }
 
 
 def calibrated_gearbox(gb, result: dict):
-    """The asset's calibrated model: ``gb`` with the effects of a :func:`calibrate` result."""
-    return gb.replace(effects=result["model"]["effects"])
+    """The asset's calibrated model: ``gb`` with the effects of a :func:`calibrate` result
+    (and, for a multi-stage gearbox, the stage each acts on)."""
+    out = gb.replace(effects=result["model"]["effects"])
+    stages = result["model"].get("effect_stages") or {}
+    if gb.layout is not None and stages:
+        out = out.replace(layout=dataclasses.replace(gb.layout, effect_stages=dict(stages)))
+    return out
 
 
 def calibrate_recording(recording, *, rpm: float | None = None, torque_nm: float | None = None,
                         gearbox=None, progress: Callable[[float], None] | None = None,
-                        wear_mm: float = 0.0, baseline=None) -> dict:
+                        wear_mm: float = 0.0, baseline=None, track: AngleTrack | None = None,
+                        nominal_fit: bool = False) -> dict:
     """:func:`calibrate` on a :class:`diagnostics.io.Recording` (the service's adapter entry).
 
     ``rpm`` / ``torque_nm`` default to the recording's sidecar, then to the gearbox's test bench.
-    ``baseline`` (a Recording or an array at the same fs, optional): see :func:`calibrate`.
+    ``baseline`` (a Recording or an array at the same fs, optional), ``track`` (a tachometer's
+    :class:`~diagnostics.tsa.AngleTrack`) and ``nominal_fit``: see :func:`calibrate`.
     """
     from simulator.params import reference_gearbox
 
     gb = gearbox if gearbox is not None else reference_gearbox()
     meta = getattr(recording, "meta", {}) or {}
+    if rpm is None and meta.get("rpm") is None and track is not None:
+        rpm = track.pinion_hz * 60.0 / train_lines(gb).input_ratio
     rpm = float(rpm if rpm is not None else meta.get("rpm", gb.operation.test_bench_speed_rpm))
     torque = float(torque_nm if torque_nm is not None
                    else meta.get("torque_nm", gb.operation.test_bench_torque_nm))
@@ -693,4 +761,5 @@ def calibrate_recording(recording, *, rpm: float | None = None, torque_nm: float
         baseline = baseline.signal
     return calibrate(np.asarray(recording.signal, float), float(recording.fs_hz), gb=gb, rpm=rpm,
                      torque_nm=torque, wear_mm=wear_mm, progress=cb,
-                     baseline=None if baseline is None else np.asarray(baseline, float))
+                     baseline=None if baseline is None else np.asarray(baseline, float),
+                     track=track, nominal_fit=nominal_fit)

@@ -20,7 +20,7 @@ import numpy as np
 import scipy.fft as sfft
 from numba import njit
 
-from diagnostics.spectrum import Spectrum, peak_near
+from diagnostics.spectrum import Spectrum, amplitude_spectrum, peak_near
 
 SEARCH_FRACTION = 0.06  # half-width of the mesh-line search around the declared mesh, relative
 EDGE_REVS = 1.5  # revolutions dropped at each end: the band-limited phase wraps circularly there
@@ -257,3 +257,33 @@ def gear_signals(avg: TSA, teeth: int) -> dict[str, np.ndarray]:
     residual = sfft.irfft(resid_spec, n=n)
     difference = sfft.irfft(np.where(side, 0, resid_spec), n=n)
     return {"regular": regular, "residual": residual, "difference": difference}
+
+
+def refine_operating_point(x: np.ndarray, fs_hz: float, rpm: float, teeth_pinion: int) -> float:
+    """Pinion speed (Hz) refined from the recording's mesh family around the declared speed.
+
+    The harmonic sum of :func:`diagnostics.tsa.refine_mesh_hz` finds the strongest mesh-family
+    line; under a speed fluctuation of modulation index ``beta = eps f_m / f_s > 1.2`` that is
+    a sideband ``f_m +- k f_s``, not the carrier. The carrier is the mean instantaneous
+    frequency of the band around it: the slope of the unwrapped phase of the analytic signal
+    of ``f_0 +- 0.6 f_p`` (periodic phase modulation and amplitude modulation by either shaft
+    average out of the slope), kept when it lies within ``0.3 f_p`` of ``f_0``.
+    """
+    x = np.asarray(x, float)
+    spec = amplitude_spectrum(x, fs_hz)
+    f0 = refine_mesh_hz(spec, rpm / 60.0 * teeth_pinion)
+    half = 0.6 * f0 / teeth_pinion
+    xf = np.fft.rfft(x - x.mean())
+    f = np.fft.rfftfreq(x.size, 1.0 / fs_hz)
+    xf[(f < f0 - half) | (f > f0 + half)] = 0.0
+    full = np.zeros(x.size, dtype=complex)
+    full[:xf.size] = 2.0 * xf
+    z = np.fft.ifft(full)
+    n_edge = int(round(2.0 / half * fs_hz))  # the band filter's ring-in at both ends
+    if x.size > 4 * n_edge:
+        z = z[n_edge:-n_edge]
+    t = np.arange(z.size) / fs_hz
+    phase = np.unwrap(np.angle(z))
+    fc = float(np.polyfit(t, phase, 1)[0] / (2 * np.pi))
+    f_mesh = fc if abs(fc - f0) < 0.5 * half else f0
+    return f_mesh / teeth_pinion

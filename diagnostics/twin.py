@@ -32,10 +32,9 @@ import numpy as np
 from scipy.optimize import minimize
 
 from diagnostics import residual as rs
-from diagnostics.calibration import refine_operating_point
 from diagnostics.tacho import order_track
 from diagnostics.train import train_lines
-from diagnostics.tsa import AngleTrack
+from diagnostics.tsa import AngleTrack, refine_operating_point
 from simulator.params import Gearbox, Twin
 from simulator.train import sensor_chain, simulate_train_raw
 
@@ -237,7 +236,7 @@ def fit_twin(x: np.ndarray, fs_hz: float, *, gb: Gearbox, rpm: float | None = No
         trials.append(("torque_nm", tq))
     trials += list(kp.items())
     cur_gb = gb0
-    for i, (name, v0) in enumerate(trials):
+    for i, (name, _v0) in enumerate(trials):
         report(0.25 + 0.55 * i / len(trials), f"fitting {name}")
         factors = TORQUE_FACTORS if name == "torque_nm" else KERNEL_FACTORS
         best_v, best_e = (tq if name == "torque_nm" else kp[name]), err

@@ -14,8 +14,8 @@ def register(app: typer.Typer) -> None:
     @app.command()
     def baseline(
         file: Annotated[Path, typer.Argument(help="healthy recording (CSV, .csv.gz, WAV, .npy)")],
-        gearbox: Path = typer.Option(..., "--gearbox", help="gearbox file (TOML)"),
-        out: Path = typer.Option(..., "--out", help="where to write the twin's gearbox file"),
+        gearbox: Path = typer.Option(..., "--gearbox", help="gearbox file (TOML)"),  # noqa: B008
+        out: Path = typer.Option(..., "--out", help="where to write the twin's gearbox file"),  # noqa: B008
         channel: str = typer.Option(None, "--channel", help="accelerometer channel"),
         fs: float = typer.Option(None, "--fs", help="sampling rate, Hz (no time column)"),
         rpm: float = typer.Option(None, "--rpm", help="input-shaft speed, r/min"),

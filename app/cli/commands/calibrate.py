@@ -18,18 +18,36 @@ def register(app: typer.Typer) -> None:
         torque_nm: float = typer.Option(None, "--torque-nm", help="pinion torque, N m"),
         fs: float = typer.Option(None, help="sampling rate, Hz (when the file has no time column)"),
         asset: str = typer.Option(None, help="asset id (reported; the model is the reference)"),
+        gearbox: Path = typer.Option(None, "--gearbox",  # noqa: B008
+                                     help="gearbox or twin file (TOML; default: the reference)"),
+        channel: str = typer.Option(None, "--channel", help="accelerometer channel"),
+        tach_channel: str = typer.Option(None, "--tach-channel", help="tachometer channel"),
+        tach_ppr: int = typer.Option(None, "--tach-ppr", help="tachometer pulses per revolution"),
+        nominal_fit: bool = typer.Option(False, "--nominal-fit",
+                                         help="fit the nominal parameters first (when the "
+                                              "gearbox file is not a twin)"),
         as_json: bool = typer.Option(False, "--json", help="print the result object as JSON"),
     ) -> None:
         """Residual against the model, effects traced and added, error before and after."""
         from diagnostics.calibration import calibrate_recording
         from diagnostics.io import read_recording
+        from diagnostics.tacho import recording_track
+        from diagnostics.train import channels_of, tach_ratio
+        from simulator.params import load_gearbox, reference_gearbox
 
-        rec = read_recording(file, fs_hz=fs)
+        gb = reference_gearbox() if gearbox is None else load_gearbox(gearbox)
+        ch, tc, ppr = channels_of(gb, channel, tach_channel, tach_ppr)
+        if rpm is not None and tach_channel is None:
+            tc = ppr = None  # a declared speed wins over the file's tachometer
+        rec = read_recording(file, fs_hz=fs, channel=ch)
+        track = None if tc is None else recording_track(
+            file, channel=tc, pulses_per_rev=ppr, fs_hz=rec.fs_hz, ratio=tach_ratio(gb))
 
         def progress(f: float) -> None:
             print(f"calibrate: {100 * f:5.1f} %", file=sys.stderr, flush=True)
 
-        out = calibrate_recording(rec, rpm=rpm, torque_nm=torque_nm, progress=progress)
+        out = calibrate_recording(rec, rpm=rpm, torque_nm=torque_nm, progress=progress,
+                                  gearbox=gb, track=track, nominal_fit=nominal_fit)
         if asset is not None:
             out["asset"] = asset
         if as_json:

@@ -22,7 +22,7 @@ def register(app: typer.Typer) -> None:
         teeth_wheel: int = typer.Option(None, "--teeth-wheel",
                                         help="wheel teeth Z2 (0 = unknown)"),
         asset: str = typer.Option(None, "--asset", help="asset id (overrides the sidecar)"),
-        gearbox: Path = typer.Option(None, "--gearbox", help="gearbox file (TOML; default: the"
+        gearbox: Path = typer.Option(None, "--gearbox", help="gearbox file (TOML; default: the"  # noqa: B008
                                      " reference train, or the asset's model)"),
         tach_channel: str = typer.Option(None, "--tach-channel",
                                          help="tachometer pulse channel (name or index)"),
