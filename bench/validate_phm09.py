@@ -1,0 +1,179 @@
+"""The PHM09 rows of docs/validation.md: seeded gear faults against the twin of a healthy file.
+
+Each faulty recording is calibrated against the twin (``gearwatch baseline``) of the healthy
+recording of its configuration at the same speed and load; each healthy recording is calibrated
+on its own second half against the twin of its first half (control: nothing should be added).
+Speed from the tachometer (10 pulses/rev), channel ``accel_input_V``. Prints a markdown section;
+``python bench/validate_phm09.py [--out FILE.md]``. Measured data is read from
+shared/data/measured at run time (never copied into the repo).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO))
+SHARED = Path(os.environ.get("GEARWATCH_SHARED_DIR", REPO.parent / "shared"))
+PHM = SHARED / "data" / "measured" / "phm09-gearbox"
+
+from diagnostics import residual as rs  # noqa: E402
+from diagnostics.calibration import calibrate  # noqa: E402
+from diagnostics.io import read_recording  # noqa: E402
+from diagnostics.tacho import order_track, recording_track  # noqa: E402
+from diagnostics.train import tach_ratio, train_lines  # noqa: E402
+from diagnostics.twin import fit_twin, model_signal  # noqa: E402
+from simulator.params import Twin, load_gearbox  # noqa: E402
+from simulator.train import simulate_train_raw  # noqa: E402
+
+FS = 200000.0 / 3.0
+GEARBOXES = REPO / "examples" / "gearboxes"
+# (faulty file, healthy file, configuration, expected effects -> target teeth, in order)
+ROWS = (
+    ("helical2", "helical1", "helical", (("local_tooth_defect", 24),)),
+    ("spur3", "spur1", "spur", (("eccentricity", 48),)),
+    ("spur2", "spur1", "spur", (("local_tooth_defect", 32), ("eccentricity", 48))),
+)
+CONTROLS = (("helical1", "helical"), ("spur1", "spur"))
+lines: list[str] = []
+
+
+def out(s: str = "") -> None:
+    lines.append(s)
+    print(s, flush=True)
+
+
+def load(name: str, gb):
+    path = PHM / f"{name}_30hz_High_1.csv.gz"
+    rec = read_recording(path, fs_hz=FS, channel="accel_input_V")
+    track = recording_track(path, channel="tach_V", pulses_per_rev=10, fs_hz=FS,
+                            ratio=tach_ratio(gb))
+    return rec.signal, track
+
+
+def half_track(track, lo_s: float, hi_s: float):
+    """The part of a tachometer track inside [lo_s, hi_s), re-timed from lo_s."""
+    sel = (track.t_s >= lo_s) & (track.t_s < hi_s)
+    t, r = track.t_s[sel] - lo_s, track.rev[sel]
+    return type(track)(t_s=t, rev=r, pinion_hz=float((r[-1] - r[0]) / (t[-1] - t[0])),
+                       tracked=True)
+
+
+def effects_text(o: dict) -> str:
+    if not o["effects_added"]:
+        return "none"
+    return ", ".join(f"`{e['name']}` ({e.get('stage', '')}, target {e.get('target_teeth', '-')}"
+                     f", -{100 * e['error_reduction']:.0f} %)" for e in o["effects_added"])
+
+
+def top_lines(res: dict, k: int = 4) -> str:
+    return "; ".join(f"{r['feature']} {r['difference_db']:+.1f} dB" for r in res["lines"][:k])
+
+
+def physics_choice(x: np.ndarray, track, gb) -> dict:
+    """Error of the untuned gearbox-file model on a healthy file: all stages superposed at the
+    sensor, against stage 1 alone (the single-pair model) and stage 2 alone."""
+    xo = order_track(x, FS, track)
+    fp = track.pinion_hz
+    lines_ = train_lines(gb)
+    zp, zw = gb.gear_pair.teeth_pinion, gb.gear_pair.teeth_wheel
+    space = rs.design(xo, FS, pinion_hz=fp, teeth_pinion=zp, teeth_wheel=zw, lines=lines_)
+    meas = rs.features(xo, space)
+    sec = xo.size / FS
+    rpm = fp * 60 / lines_.input_ratio
+    tq = gb.operation.test_bench_torque_nm
+    cache: dict = {}
+    raws = [simulate_train_raw(gb.replace(twin=Twin(stage_gains=tuple(
+        1.0 if j == k else 0.0 for j in range(2)))), rpm=rpm, torque_nm=tq, seconds=sec,
+        fs_hz=FS, cache=cache, effects={}) for k in range(2)]
+    res = {}
+    for label, g in (("superposed", (1.0, 1.0)), ("stage 1 only", (1.0, 0.0)),
+                     ("stage 2 only", (0.0, 1.0))):
+        m = model_signal(raws, Twin(stage_gains=g), FS, fp, sec)
+        res[label] = rs.compare(meas, rs.features(m, space), space).error
+    return res
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--out", type=Path, default=None)
+    args = ap.parse_args()
+    if not PHM.exists():
+        print(f"PHM09 data folder absent ({PHM}): nothing to validate", file=sys.stderr)
+        return
+    t_all = time.perf_counter()
+    gbs = {c: load_gearbox(GEARBOXES / f"phm09-{c}.toml") for c in ("spur", "helical")}
+    out("## PHM09 gearbox (measured, seeded faults) against the twin of its healthy file")
+    out()
+    out("Channel `accel_input_V`, 4 s at 66 667 Hz, speed and angle from the tachometer "
+        "(10 pulses/rev), order-tracked. Gearbox files `examples/gearboxes/phm09-*.toml` "
+        "(module, face width, helix angle, torque assumed). Twin: `gearwatch baseline` on the "
+        "healthy file of the configuration (torque fitted). Stages superposed at the sensor.")
+    out()
+    twins, base_rows = {}, []
+    for healthy, conf in (("helical1", "helical"), ("spur1", "spur")):
+        x, track = load(healthy, gbs[conf])
+        choice = physics_choice(x, track, gbs[conf])
+        t0 = time.perf_counter()
+        tw = fit_twin(x, FS, gb=gbs[conf], track=track, source=healthy)
+        twins[conf] = tw
+        base_rows.append((healthy, tw, time.perf_counter() - t0, choice))
+    out("| healthy file | error before -> after (dB) | after / before | bar <= 0.5 | "
+        "superposed / stage 1 only / stage 2 only (untuned, dB) | fitted torque (N m) | "
+        "time (s) |")
+    out("|---|---|---|---|---|---|---|")
+    for healthy, tw, sec, ch in base_rows:
+        r = tw["error_after"] / tw["error_before"]
+        out(f"| {healthy} | {tw['error_before']:.2f} -> {tw['error_after']:.2f} | {r:.2f} | "
+            f"{'met' if r <= 0.5 else 'MISSED'} | {ch['superposed']:.2f} / "
+            f"{ch['stage 1 only']:.2f} / {ch['stage 2 only']:.2f} | "
+            f"{tw['parameters']['torque_nm']:.3g} | {sec:.0f} |")
+    out()
+    out("| recording | against | expected | effects added (stage, target teeth, error cut) | "
+        "leading as expected | error before -> after (dB) | residual before | residual after "
+        "| time (s) |")
+    out("|---|---|---|---|---|---|---|---|---|")
+    for faulty, healthy, conf, expected in ROWS:
+        x, track = load(faulty, gbs[conf])
+        twin = twins[conf]["gearbox"]
+        t0 = time.perf_counter()
+        o = calibrate(x, FS, gb=twin, rpm=track.pinion_hz * 60,
+                      torque_nm=twin.operation.test_bench_torque_nm, track=track)
+        sec = time.perf_counter() - t0
+        got = [(e["name"], e.get("target_teeth")) for e in o["effects_added"]]
+        ok = got[:1] == list(expected[:1]) and all(e in got for e in expected)
+        exp = ", ".join(f"`{n}` -> {z}" for n, z in expected)
+        out(f"| {faulty} | twin of {healthy} | {exp} | {effects_text(o)} | "
+            f"{'yes' if ok else 'NO'} | {o['error_before']:.2f} -> {o['error_after']:.2f} | "
+            f"{top_lines(o['residual_before'])} | {top_lines(o['residual_after'])} | "
+            f"{sec:.0f} |")
+    for healthy, conf in CONTROLS:
+        x, track = load(healthy, gbs[conf])
+        h = x.size // 2
+        tr_a, tr_b = half_track(track, 0.0, h / FS), half_track(track, h / FS, x.size / FS)
+        tw = fit_twin(x[:h], FS, gb=gbs[conf], track=tr_a, source=f"{healthy} first half")
+        twin = tw["gearbox"]
+        t0 = time.perf_counter()
+        o = calibrate(x[h:], FS, gb=twin, rpm=tr_b.pinion_hz * 60,
+                      torque_nm=twin.operation.test_bench_torque_nm, track=tr_b)
+        sec = time.perf_counter() - t0
+        ok = not o["effects_added"]
+        out(f"| {healthy} 2nd half | twin of its 1st half ({tw['error_before']:.1f} -> "
+            f"{tw['error_after']:.1f} dB) | nothing | {effects_text(o)} | "
+            f"{'yes' if ok else 'NO'} | {o['error_before']:.2f} -> {o['error_after']:.2f} | "
+            f"{top_lines(o['residual_before'])} | {top_lines(o['residual_after'])} | "
+            f"{sec:.0f} |")
+    out()
+    out(f"_Run time {time.perf_counter() - t_all:.0f} s on the shared machine._")
+    if args.out is not None:
+        args.out.write_text("\n".join(lines) + "\n")
+
+
+if __name__ == "__main__":
+    main()

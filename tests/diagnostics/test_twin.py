@@ -1,0 +1,75 @@
+"""The baseline twin: superposition, target teeth, the twin file, and the fit on a known case."""
+
+from __future__ import annotations
+
+import tomllib
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from diagnostics.calibration import _target, calibrated_gearbox
+from diagnostics.train import channels_of
+from diagnostics.twin import fit_twin, model_signal
+from simulator.params import Twin, gearbox_from_dict, gearbox_toml, load_gearbox
+from simulator.train import simulate_train_raw, stage_operating_points
+from tests.conftest import REPO
+
+SPUR = REPO / "examples" / "gearboxes" / "phm09-spur.toml"
+
+
+def test_stage_operating_points_lossless():
+    gb = load_gearbox(SPUR)
+    (r1, t1), (r2, t2) = stage_operating_points(gb, 1800.0, 20.0)
+    assert_allclose([r1, t1, r2, t2], [1800.0, 20.0, 600.0, 60.0])
+
+
+def test_stages_superpose_with_their_gains():
+    a, b = np.sin(np.arange(5000) * 0.1), np.cos(np.arange(5000) * 0.037)
+    m = model_signal([a, b], Twin(stage_gains=(1.0, 2.5)), 10000.0, 30.0, 0.4)
+    assert_allclose(m, (a + 2.5 * b)[:4000])
+
+
+def test_target_teeth_of_each_stage():
+    gb = load_gearbox(SPUR)
+    assert _target(gb, "eccentricity", {"pinion_um": 5.0, "wheel_um": 1.0}, 1, True) == \
+        {"stage": "stage2", "target_teeth": 48}
+    assert _target(gb, "eccentricity", {"pinion_um": 1.0, "wheel_um": 5.0}, 1, True) == \
+        {"stage": "stage2", "target_teeth": 80}
+    assert _target(gb, "local_tooth_defect", {}, 0, True)["target_teeth"] == 32
+    assert "target_teeth" not in _target(gb, "bearing_defect", {}, 0, True)
+
+
+def test_twin_file_keeps_effect_stages_and_twin():
+    gb = load_gearbox(SPUR).replace(twin=Twin(stage_gains=(1.0, 0.4), noise_rms_m_s2=0.01))
+    cal = calibrated_gearbox(gb, {"model": {"effects": {"eccentricity": {"pinion_um": 3.0}},
+                                            "effect_stages": {"eccentricity": 1}}})
+    back = gearbox_from_dict(tomllib.loads(gearbox_toml(cal)), name=cal.name)
+    assert back == cal and back.train().effect_stages == {"eccentricity": 1}
+    assert back.twin.stage_gains == (1.0, 0.4)
+
+
+def test_tach_flags_need_each_other():
+    gb = gearbox_from_dict({"gear_pair": {"teeth_pinion": 23, "teeth_wheel": 57}})
+    with pytest.raises(ValueError, match="--tach-ppr"):
+        channels_of(gb, None, "tach", None)
+    with pytest.raises(ValueError, match="--tach-channel"):
+        channels_of(gb, None, None, 10)
+    assert channels_of(load_gearbox(SPUR), None, None, None) == ("accel_input_V", "tach_V", 10)
+
+
+def test_fit_twin_halves_the_error_on_a_known_twin():
+    """A recording made by the train model with other nominal parameters (stage-2 gain 0.25,
+    a housing mode, torque x 2.5, noise): the fit must at least halve the file model's error."""
+    gb = load_gearbox(SPUR)
+    fs, sec = 20000.0, 1.2
+    truth = Twin(stage_gains=(1.0, 0.25), transfer_freq_hz=2500.0, transfer_damping_ratio=0.05,
+                 transfer_gain=1.5)
+    raw = simulate_train_raw(gb.replace(twin=truth), rpm=1800.0, torque_nm=50.0, seconds=sec,
+                             fs_hz=fs, effects={})
+    x = model_signal([raw], Twin(transfer_freq_hz=2500.0, transfer_damping_ratio=0.05,
+                                 transfer_gain=1.5), fs, 30.0, sec)
+    x = x + 0.02 * x.std() * np.random.default_rng(3).standard_normal(x.size)
+    res = fit_twin(x, fs, gb=gb, rpm=1800.0)
+    assert res["error_after"] <= 0.5 * res["error_before"], res
+    assert res["parameters"]["torque_fitted"] is True
