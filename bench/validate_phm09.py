@@ -17,6 +17,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from scipy.signal import decimate
 
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
@@ -32,7 +33,10 @@ from diagnostics.twin import fit_twin, model_signal  # noqa: E402
 from simulator.params import Twin, load_gearbox  # noqa: E402
 from simulator.train import simulate_train_raw  # noqa: E402
 
-FS = 200000.0 / 3.0
+FS_FILE = 200000.0 / 3.0
+DECIMATE = int(os.environ.get("PHM09_DECIMATE", "4"))  # 66.7 -> 16.7 kHz: 3x stage-1 mesh
+# (2.9 kHz) and the 16 bands stay inside the band; the bearings' ringing above 7 kHz does not
+FS = FS_FILE / DECIMATE
 GEARBOXES = REPO / "examples" / "gearboxes"
 # (faulty file, healthy file, configuration, expected effects -> target teeth, in order)
 ROWS = (
@@ -51,10 +55,20 @@ def out(s: str = "") -> None:
 
 def load(name: str, gb):
     path = PHM / f"{name}_30hz_High_1.csv.gz"
-    rec = read_recording(path, fs_hz=FS, channel="accel_input_V")
-    track = recording_track(path, channel="tach_V", pulses_per_rev=10, fs_hz=FS,
+    rec = read_recording(path, fs_hz=FS_FILE, channel="accel_input_V")
+    track = recording_track(path, channel="tach_V", pulses_per_rev=10, fs_hz=FS_FILE,
                             ratio=tach_ratio(gb))
-    return rec.signal, track
+    x = rec.signal if DECIMATE == 1 else decimate(rec.signal, DECIMATE, ftype="fir",
+                                                  zero_phase=True)
+    return x, track
+
+
+T0 = time.perf_counter()
+
+
+def progress(f: float, msg: str) -> None:
+    print(f"[{time.perf_counter() - T0:6.0f} s] {100 * f:5.1f} % {msg}", file=sys.stderr,
+          flush=True)
 
 
 def half_track(track, lo_s: float, hi_s: float):
@@ -111,8 +125,8 @@ def main() -> None:
     gbs = {c: load_gearbox(GEARBOXES / f"phm09-{c}.toml") for c in ("spur", "helical")}
     out("## PHM09 gearbox (measured, seeded faults) against the twin of its healthy file")
     out()
-    out("Channel `accel_input_V`, 4 s at 66 667 Hz, speed and angle from the tachometer "
-        "(10 pulses/rev), order-tracked. Gearbox files `examples/gearboxes/phm09-*.toml` "
+    out(f"Channel `accel_input_V`, 4 s at 66 667 Hz decimated {DECIMATE}x to {FS:.0f} Hz, "
+        "speed and angle from the tachometer (10 pulses/rev), order-tracked. Gearbox files `examples/gearboxes/phm09-*.toml` "
         "(module, face width, helix angle, torque assumed). Twin: `gearwatch baseline` on the "
         "healthy file of the configuration (torque fitted). Stages superposed at the sensor.")
     out()
@@ -121,7 +135,7 @@ def main() -> None:
         x, track = load(healthy, gbs[conf])
         choice = physics_choice(x, track, gbs[conf])
         t0 = time.perf_counter()
-        tw = fit_twin(x, FS, gb=gbs[conf], track=track, source=healthy)
+        tw = fit_twin(x, FS, gb=gbs[conf], track=track, source=healthy, progress=progress)
         twins[conf] = tw
         base_rows.append((healthy, tw, time.perf_counter() - t0, choice))
     out("| healthy file | error before -> after (dB) | after / before | bar <= 0.5 | "
@@ -144,7 +158,8 @@ def main() -> None:
         twin = twins[conf]["gearbox"]
         t0 = time.perf_counter()
         o = calibrate(x, FS, gb=twin, rpm=track.pinion_hz * 60,
-                      torque_nm=twin.operation.test_bench_torque_nm, track=track)
+                      torque_nm=twin.operation.test_bench_torque_nm, track=track,
+                      progress=progress)
         sec = time.perf_counter() - t0
         got = [(e["name"], e.get("target_teeth")) for e in o["effects_added"]]
         ok = got[:1] == list(expected[:1]) and all(e in got for e in expected)
@@ -157,11 +172,13 @@ def main() -> None:
         x, track = load(healthy, gbs[conf])
         h = x.size // 2
         tr_a, tr_b = half_track(track, 0.0, h / FS), half_track(track, h / FS, x.size / FS)
-        tw = fit_twin(x[:h], FS, gb=gbs[conf], track=tr_a, source=f"{healthy} first half")
+        tw = fit_twin(x[:h], FS, gb=gbs[conf], track=tr_a, source=f"{healthy} first half",
+                      progress=progress)
         twin = tw["gearbox"]
         t0 = time.perf_counter()
         o = calibrate(x[h:], FS, gb=twin, rpm=tr_b.pinion_hz * 60,
-                      torque_nm=twin.operation.test_bench_torque_nm, track=tr_b)
+                      torque_nm=twin.operation.test_bench_torque_nm, track=tr_b,
+                      progress=progress)
         sec = time.perf_counter() - t0
         ok = not o["effects_added"]
         out(f"| {healthy} 2nd half | twin of its 1st half ({tw['error_before']:.1f} -> "
