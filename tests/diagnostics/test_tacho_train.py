@@ -131,4 +131,5 @@ def test_phm09_spur1_tach_and_stages():
     out = diagnose(rec, gearbox=gb, tach=tr)
     assert out["speed_source"] == "tachometer" and abs(out["rpm"] / 60 - 29.905) < 0.01
     (s1, s2) = out["stages"]
-    assert abs(s1["harmonics"][0]["hz"] - 957.0) < 0.5 and abs(s2["harmonics"][0]["hz"] - 478.5) < 0.5
+    assert abs(s1["harmonics"][0]["hz"] - 957.0) < 0.5
+    assert abs(s2["harmonics"][0]["hz"] - 478.5) < 0.5
