@@ -127,8 +127,9 @@ def main() -> None:
     out()
     out(f"Channel `accel_input_V`, 4 s at 66 667 Hz decimated {DECIMATE}x to {FS:.0f} Hz, "
         "speed and angle from the tachometer (10 pulses/rev), order-tracked. Gearbox files "
-        "`examples/gearboxes/phm09-*.toml` (module, face width, helix angle, torque assumed). "
-        "Twin: `gearwatch baseline` on the healthy file of the configuration (torque fitted). Stages superposed at the sensor.")
+        "`examples/gearboxes/phm09-*.toml` (module, face width, helix angle, torque "
+        "assumed). Twin: `gearwatch baseline` on the healthy file of the configuration "
+        "(torque fitted). Stages superposed at the sensor.")
     out()
     twins, base_rows = {}, []
     for healthy, conf in (("helical1", "helical"), ("spur1", "spur")):
