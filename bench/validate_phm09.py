@@ -34,9 +34,11 @@ from simulator.params import Twin, load_gearbox  # noqa: E402
 from simulator.train import simulate_train_raw  # noqa: E402
 
 FS_FILE = 200000.0 / 3.0
-DECIMATE = int(os.environ.get("PHM09_DECIMATE", "4"))  # 66.7 -> 16.7 kHz: 3x stage-1 mesh
-# (2.9 kHz) and the 16 bands stay inside the band; the bearings' ringing above 7 kHz does not
+DECIMATE = int(os.environ.get("PHM09_DECIMATE", "8"))  # 66.7 -> 8.3 kHz: 3x stage-1 mesh
+# (2.9 kHz) stays inside 0.45 fs; the bearings' ringing above it does not (gear faults here)
 FS = FS_FILE / DECIMATE
+SECONDS = float(os.environ.get("PHM09_SECONDS", "2"))  # of each file for the fault rows and
+# their twins (the controls use the two halves of the whole 4 s file)
 GEARBOXES = REPO / "examples" / "gearboxes"
 # (faulty file, healthy file, configuration, expected effects -> target teeth, in order)
 ROWS = (
@@ -53,13 +55,16 @@ def out(s: str = "") -> None:
     print(s, flush=True)
 
 
-def load(name: str, gb):
+def load(name: str, gb, seconds: float | None = None):
     path = PHM / f"{name}_30hz_High_1.csv.gz"
     rec = read_recording(path, fs_hz=FS_FILE, channel="accel_input_V")
     track = recording_track(path, channel="tach_V", pulses_per_rev=10, fs_hz=FS_FILE,
                             ratio=tach_ratio(gb))
     x = rec.signal if DECIMATE == 1 else decimate(rec.signal, DECIMATE, ftype="fir",
                                                   zero_phase=True)
+    if seconds is not None:
+        x = x[:int(round(seconds * FS))]
+        track = half_track(track, 0.0, seconds)
     return x, track
 
 
@@ -125,7 +130,8 @@ def main() -> None:
     gbs = {c: load_gearbox(GEARBOXES / f"phm09-{c}.toml") for c in ("spur", "helical")}
     out("## PHM09 gearbox (measured, seeded faults) against the twin of its healthy file")
     out()
-    out(f"Channel `accel_input_V`, 4 s at 66 667 Hz decimated {DECIMATE}x to {FS:.0f} Hz, "
+    out(f"Channel `accel_input_V`, the first {SECONDS:g} s (controls: both halves of the 4 s) "
+        f"at 66 667 Hz decimated {DECIMATE}x to {FS:.0f} Hz, "
         "speed and angle from the tachometer (10 pulses/rev), order-tracked. Gearbox files "
         "`examples/gearboxes/phm09-*.toml` (module, face width, helix angle, torque "
         "assumed). Twin: `gearwatch baseline` on the healthy file of the configuration "
@@ -133,7 +139,7 @@ def main() -> None:
     out()
     twins, base_rows = {}, []
     for healthy, conf in (("helical1", "helical"), ("spur1", "spur")):
-        x, track = load(healthy, gbs[conf])
+        x, track = load(healthy, gbs[conf], SECONDS)
         choice = physics_choice(x, track, gbs[conf])
         t0 = time.perf_counter()
         tw = fit_twin(x, FS, gb=gbs[conf], track=track, source=healthy, progress=progress)
@@ -155,7 +161,7 @@ def main() -> None:
         "| time (s) |")
     out("|---|---|---|---|---|---|---|---|---|")
     for faulty, healthy, conf, expected in ROWS:
-        x, track = load(faulty, gbs[conf])
+        x, track = load(faulty, gbs[conf], SECONDS)
         twin = twins[conf]["gearbox"]
         t0 = time.perf_counter()
         o = calibrate(x, FS, gb=twin, rpm=track.pinion_hz * 60,

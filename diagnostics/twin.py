@@ -16,7 +16,8 @@ sensor). Two groups of parameters, fitted in turn:
   the noise floor; Nelder-Mead in log coordinates;
 - *kernel side* (each value a simulation of every stage): torque (when not given), static TE
   amplitude, mesh damping ratio, stiffness scale (Young's modulus of the gears), bearing damping
-  ratio; a coordinate search over factors of each, keeping a value that lowers the error.
+  ratio; a coordinate search over factors of each and one verified parabolic step in log value
+  through the three points, keeping a value that lowers the error.
 
 The fit works on the first half of the recording (its own feature space) and the errors
 reported (``error_before`` / ``error_after``) are those of the whole recording.
@@ -130,10 +131,16 @@ def _sensor_fit(f: _Fit, raws: list[np.ndarray], twin: Twin, evals: int) -> tupl
         if sel.size:
             fr = float(f.space_fit.hz[sel[int(np.argmax(d[sel]))]])
             starts.append(np.array(g0 + [math.log(fr), math.log(0.03), math.log(1.0), nz0]))
+    # simplex steps in the log coordinates: a factor e on gains, 1.35 on the mode's frequency,
+    # 2 on its damping ratio, e on its gain and on the noise floor (scipy's default 5 % step,
+    # 0.00025 at a zero start, would leave a log gain of 0 where it starts)
+    steps = np.array([1.0] * (n - 1) + [0.3, 0.7, 1.0, 1.0])
     best = None
     for s0 in starts:
+        simplex = np.vstack([s0] + [s0 + np.eye(s0.size)[i] * steps[i] for i in range(s0.size)])
         r = minimize(cost, s0, method="Nelder-Mead",
-                     options={"maxfev": evals // len(starts), "xatol": 0.02, "fatol": 1e-3})
+                     options={"maxfev": evals // len(starts), "xatol": 0.02, "fatol": 1e-3,
+                              "initial_simplex": simplex})
         if best is None or r.fun < best.fun:
             best = r
     t = make(best.x)
@@ -237,20 +244,42 @@ def fit_twin(x: np.ndarray, fs_hz: float, *, gb: Gearbox, rpm: float | None = No
     trials += list(kp.items())
     cur_gb = gb0
     for i, (name, _v0) in enumerate(trials):
-        report(0.25 + 0.55 * i / len(trials), f"fitting {name}")
-        factors = TORQUE_FACTORS if name == "torque_nm" else KERNEL_FACTORS
-        best_v, best_e = (tq if name == "torque_nm" else kp[name]), err
-        for fac in factors:
-            v = best_v * fac if name == "torque_nm" else kp[name] * fac
+        report(0.25 + 0.55 * i / len(trials), f"fitting {name} (fit-half error {err:.2f} dB)")
+        v_cur = tq if name == "torque_nm" else kp[name]
+
+        def error_at(v: float, name: str = name, cur_gb: Gearbox = cur_gb,
+                     tq: float = tq) -> float:
             if name == "torque_nm":
-                lo, hi = gb.operation.service_torque_range_nm
-                v = float(np.clip(v, max(lo, 1e-3), hi))
                 g_try, t_try = cur_gb, v
             else:
                 g_try, t_try = _apply_kernel(gb0, kp | {name: v}), tq
-            e = f.error_fit(model_signal(f.stage_raws(g_try, t_try, sec), twin, fs_hz, fp, sec))
-            if e < best_e - 1e-3:
-                best_v, best_e = v, e
+            return f.error_fit(model_signal(f.stage_raws(g_try, t_try, sec), twin, fs_hz, fp,
+                                            sec))
+
+        factors = TORQUE_FACTORS if name == "torque_nm" else KERNEL_FACTORS
+        tried = [(err, v_cur)]
+        for fac in factors:
+            v = v_cur * fac
+            if name == "torque_nm":
+                lo, hi = gb.operation.service_torque_range_nm
+                v = float(np.clip(v, max(lo, 1e-3), hi))
+            tried.append((error_at(v), v))
+        report(0.25 + 0.55 * i / len(trials), f"{name}: " + ", ".join(
+            f"{v:.4g} -> {e_:.2f} dB" for e_, v in tried))
+        best_e, best_v = min(tried)
+        # one parabolic step in log(value) through the three points, verified
+        u = np.log([t[1] for t in tried])
+        e = np.array([t[0] for t in tried])
+        if np.unique(u).size == 3:
+            a2, a1, _ = np.polyfit(u, e, 2)
+            if a2 > 0:
+                uv = float(np.clip(-a1 / (2 * a2), u.min(), u.max()))
+                if np.min(np.abs(uv - u)) > 0.05:
+                    ev = error_at(float(np.exp(uv)))
+                    if ev < best_e:
+                        best_e, best_v = ev, float(np.exp(uv))
+        if best_e >= err - 1e-3:
+            best_e, best_v = err, v_cur
         if name == "torque_nm":
             tq = best_v
         else:
