@@ -119,12 +119,36 @@ def physics_choice(x: np.ndarray, track, gb) -> dict:
     return res
 
 
+def physics_twins(gbs: dict) -> None:
+    """The twin's error on each healthy file with every stage superposed against the twin of
+    stage 1 alone (the single-pair model at the input speed): what the second stage buys."""
+    out("| healthy file | twin, stages superposed: before -> after (dB) | twin, stage 1 only: "
+        "before -> after (dB) |")
+    out("|---|---|---|")
+    for healthy, conf in (("helical1", "helical"), ("spur1", "spur")):
+        gb = gbs[conf]
+        x, track = load(healthy, gb, SECONDS)
+        both = fit_twin(x, FS, gb=gb, track=track, progress=progress)
+        one = fit_twin(x, FS, gb=gb, track=track, progress=progress, only_first_stage=True)
+        out(f"| {healthy} | {both['error_before']:.2f} -> {both['error_after']:.2f} | "
+            f"{one['error_before']:.2f} -> {one['error_after']:.2f} |")
+    out()
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--out", type=Path, default=None)
+    ap.add_argument("--physics", action="store_true",
+                    help="only compare the superposed twin with a single-stage twin")
     args = ap.parse_args()
     if not PHM.exists():
         print(f"PHM09 data folder absent ({PHM}): nothing to validate", file=sys.stderr)
+        return
+    if args.physics:
+        gbs = {c: load_gearbox(GEARBOXES / f"phm09-{c}.toml") for c in ("spur", "helical")}
+        physics_twins(gbs)
+        if args.out is not None:
+            args.out.write_text("\n".join(lines) + "\n")
         return
     t_all = time.perf_counter()
     gbs = {c: load_gearbox(GEARBOXES / f"phm09-{c}.toml") for c in ("spur", "helical")}

@@ -60,6 +60,7 @@ class _Fit:
     meas_fit: np.ndarray
     cache: dict = dataclasses.field(default_factory=dict)
     sims: int = 0
+    only_first: bool = False  # the single-pair alternative: stages after the first silent
 
     @property
     def seconds_fit(self) -> float:
@@ -76,6 +77,9 @@ class _Fit:
         out = []
         n = len(gb.train().stages)
         for k in range(n):
+            if self.only_first and k > 0:
+                out.append(np.zeros_like(out[0]))
+                continue
             gains = tuple(1.0 if j == k else 0.0 for j in range(n))
             g = gb.replace(twin=dataclasses.replace(gb.twin, stage_gains=gains))
             before = len(self.cache)
@@ -105,7 +109,8 @@ def _sensor_fit(f: _Fit, raws: list[np.ndarray], twin: Twin, evals: int) -> tupl
     gains0 = twin.stage_gains or (1.0,) * n
 
     def make(v: np.ndarray) -> Twin:
-        g = (1.0,) + tuple(float(math.exp(np.clip(u, -7, 7))) for u in v[:n - 1])
+        g = (1.0,) + tuple(0.0 if f.only_first else float(math.exp(np.clip(u, -7, 7)))
+                           for u in v[:n - 1])
         fr, dz, tg, nz = v[n - 1:]
         return dataclasses.replace(
             twin, stage_gains=g if n > 1 else (),
@@ -172,7 +177,7 @@ def _apply_kernel(gb0: Gearbox, p: dict[str, float]) -> Gearbox:
 def fit_twin(x: np.ndarray, fs_hz: float, *, gb: Gearbox, rpm: float | None = None,
              torque_nm: float | None = None, track: AngleTrack | None = None,
              progress: Callable[[float, str], None] | None = None,
-             source: str = "") -> dict:
+             source: str = "", only_first_stage: bool = False) -> dict:
     """Fit the nominal parameters of ``gb`` to the healthy recording ``x``.
 
     Parameters
@@ -187,6 +192,8 @@ def fit_twin(x: np.ndarray, fs_hz: float, *, gb: Gearbox, rpm: float | None = No
         order-tracked with it and its mean speed is the speed
     progress : callable(fraction, message), optional
     source : str   what the twin was fitted on (written to ``[twin] fitted_from``)
+    only_first_stage : bool   the single-pair alternative: only stage 0 simulated (the other
+        stages' gains 0), in the same feature space (to compare the physics choices)
 
     Returns
     -------
@@ -222,7 +229,7 @@ def fit_twin(x: np.ndarray, fs_hz: float, *, gb: Gearbox, rpm: float | None = No
     space_fit = rs.design(x[:h], fs_hz, pinion_hz=fp, teeth_pinion=zp, teeth_wheel=zw,
                           lines=lines)
     f = _Fit(gb=gb, rpm=rpm_in, fs=fs_hz, pinion_hz=fp, h=h, space_fit=space_fit,
-             meas_fit=rs.features(x[:h], space_fit))
+             meas_fit=rs.features(x[:h], space_fit), only_first=only_first_stage)
     seconds = x.size / fs_hz
 
     def full_residual(g: Gearbox, torque: float) -> rs.Residual:
