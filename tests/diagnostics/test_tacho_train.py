@@ -96,6 +96,7 @@ def test_documented_lines_are_not_nonsynchronous():
     assert any(abs(f - 16 * fin) < 1 for f in ns)  # the single-pair space misses stage 2
     ns = [f for f, n in zip(full.hz, full.names, strict=True) if n.startswith("nonsync")]
     assert ns == [] and "s2_mesh_h1" in full.names and "sb_s2_h1_mid+1" in full.names
+    assert "s2_mesh_h2" not in full.names  # = stage-1 mesh: measured once
     assert "shaft_out_x1" in full.names and "env_b_bpfo" in full.names
 
 
