@@ -224,8 +224,13 @@ def design(x: np.ndarray, fs_hz: float, *, pinion_hz: float, teeth_pinion: int,
     def add(name: str, group: str, f: float) -> None:
         # a line of another stage that coincides with one already measured (stage-1 mesh =
         # 2 x stage-2 mesh on the PHM09 rig) is measured once, not counted twice
-        if (known or families) and any(abs(f - g) < 1.5 * spec.df for g in hz):
-            return
+        if known or families:
+            same = [i for i, g in enumerate(hz) if abs(f - g) < 1.5 * spec.df]
+            if same:
+                i = same[0]
+                if names[i].startswith("sub_"):  # a documented mesh, not a sub-harmonic
+                    names[i], groups[i] = name, GROUPS.index(group)
+                return
         if 0 < f < nyq:
             names.append(name)
             groups.append(GROUPS.index(group))
