@@ -24,6 +24,11 @@ def register(app: typer.Typer) -> None:
         teeth_wheel: int = typer.Option(None, "--teeth-wheel",
                                         help="wheel teeth Z2 (0 = unknown)"),
         asset: str = typer.Option(None, "--asset", help="asset id (overrides the sidecar)"),
+        gearbox: Path = typer.Option(None, "--gearbox", help="gearbox file (TOML; default: the"  # noqa: B008
+                                     " reference train, or the asset's model)"),
+        tach_channel: str = typer.Option(None, "--tach-channel",
+                                         help="tachometer pulse channel (name or index)"),
+        tach_ppr: int = typer.Option(None, "--tach-ppr", help="tachometer pulses per revolution"),
         as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
         refine: bool = typer.Option(True, "--refine/--no-refine",
                                     help="refine the wear estimate with signatures simulated "
@@ -34,11 +39,22 @@ def register(app: typer.Typer) -> None:
         from diagnostics.diagnose import diagnose as run
         from diagnostics.io import read_recording
         from diagnostics.refine import Refiner
+        from diagnostics.tacho import recording_track
+        from diagnostics.train import channels_of, tach_ratio
+        from simulator.params import load_gearbox
 
-        rec = read_recording(file, fs_hz=fs, channel=channel, units=units)
+        gb = load_gearbox(gearbox) if gearbox is not None else None
+        ch, tc, ppr = (channel, tach_channel, tach_ppr) if gb is None else \
+            channels_of(gb, channel, tach_channel, tach_ppr)
+        if gb is None and (tc is None) != (ppr is None):
+            raise ValueError("--tach-channel and --tach-ppr go together")
+        rec = read_recording(file, fs_hz=fs, channel=ch, units=units)
+        track = None if tc is None else recording_track(
+            file, channel=tc, pulses_per_rev=ppr, fs_hz=rec.fs_hz,
+            ratio=1.0 if gb is None else tach_ratio(gb))
         if asset is not None:
             rec.meta["asset"] = asset
-        matcher, evidence, gearbox, library = _wear_matcher(asset or rec.meta.get("asset"))
+        matcher, evidence, gearbox, library = _wear_matcher(asset or rec.meta.get("asset"), gb)
         refiner = None
         gp = gearbox.gear_pair
         if refine and ((teeth_pinion and teeth_pinion != gp.teeth_pinion)
@@ -50,7 +66,8 @@ def register(app: typer.Typer) -> None:
             # signatures at the recording's own speed and torque; works without a grid library
             refiner = _keep_evidence(Refiner.for_library(gearbox, library), evidence)
         out = run(rec, rpm=rpm, torque_nm=torque_nm, teeth_pinion=teeth_pinion,
-                  teeth_wheel=teeth_wheel, gearbox=gearbox, matcher=matcher, refiner=refiner)
+                  teeth_wheel=teeth_wheel, gearbox=gearbox, matcher=matcher, refiner=refiner,
+                  tach=track)
         if evidence:
             out["match"] = evidence[-1]
         if matcher is None and refiner is None:
@@ -70,22 +87,23 @@ def register(app: typer.Typer) -> None:
             typer.echo(f"  {k:20s} {v:.4g}" if isinstance(v, float) else f"  {k:20s} {v}")
 
 
-def _wear_matcher(asset: str | None):  # noqa: ANN202
-    """The stored library's matcher for the asset's model (the reference gearbox
-    when the asset is unknown), wrapped to keep its evidence, with the gearbox and the grid
-    library: ``(matcher, evidence, gearbox, library)``; matcher and library None when not
-    built."""
+def _wear_matcher(asset: str | None, model=None):  # noqa: ANN001, ANN202
+    """The stored library's matcher for ``model`` (a gearbox file's) or else the asset's model
+    (the reference gearbox when the asset is unknown), wrapped to keep its evidence, with the
+    gearbox and the grid library: ``(matcher, evidence, gearbox, library)``; matcher and
+    library None when not built."""
     # deferred: the numerics take seconds to import; other commands skip them
     from app.services import library_store as store
     from simulator.params import reference_gearbox
 
     settings = get_settings()
-    gearbox = reference_gearbox()
+    gearbox = reference_gearbox() if model is None else model
     try:
-        try:
-            gearbox = store.gearbox_of_asset(settings=settings, asset=asset)
-        except ValueError:  # an asset the service does not know: the reference model
-            gearbox = store.gearbox_of_asset(settings=settings, asset=None)
+        if model is None:
+            try:
+                gearbox = store.gearbox_of_asset(settings=settings, asset=asset)
+            except ValueError:  # an asset the service does not know: the reference model
+                gearbox = store.gearbox_of_asset(settings=settings, asset=None)
         hook = store.diagnosis_matcher(settings=settings, gearbox=gearbox)
     except Exception:  # noqa: BLE001 - no database yet: diagnose without a library
         hook = None
