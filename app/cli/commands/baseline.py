@@ -26,6 +26,7 @@ def register(app: typer.Typer) -> None:
         as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
     ) -> None:
         """Fit the gearbox's nominal parameters to a healthy recording; write the twin."""
+        # deferred: the numerics take seconds to import; other commands skip them
         from diagnostics.io import read_recording
         from diagnostics.tacho import recording_track
         from diagnostics.train import channels_of, tach_ratio
