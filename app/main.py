@@ -21,6 +21,7 @@ from app.api.routes import (
     batch,
     calibrations,
     dashboard,
+    docs_offline,
     health,
     jobs,
     library,
@@ -39,7 +40,7 @@ from app.services.worker import InboxScheduler, JobRunner
 
 FRONTEND_DIR = Path(__file__).resolve().parent.parent / "frontend"
 ROUTERS = (health, recordings, assets, calibrations, simulations, jobs, library, batch, apikeys,
-           analysis_routes, model, dashboard)
+           analysis_routes, model, dashboard, docs_offline)
 log = logging.getLogger("gearwatch")
 
 
@@ -69,6 +70,7 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
 def create_app(*, background: bool = True) -> FastAPI:
     """The GearWatch app; ``background=False`` skips the job runner and inbox scheduler."""
     app = FastAPI(title="GearWatch", version="0.1.0", lifespan=lifespan,
+                  docs_url=None, redoc_url=None,  # served offline by routes/docs_offline
                   description="Helical-gear wear monitoring. Authenticate with X-API-Key.")
     app.state.background = background
     install_error_handlers(app)

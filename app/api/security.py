@@ -11,7 +11,12 @@ CSP = ("default-src 'self'; img-src 'self' data:; style-src 'self' 'unsafe-inlin
        "object-src 'none'")
 HEADERS = [(b"x-content-type-options", b"nosniff"), (b"x-frame-options", b"DENY"),
            (b"referrer-policy", b"no-referrer"), (b"cross-origin-opener-policy", b"same-origin")]
-DOCS_PATHS = ("/docs", "/redoc")  # the OpenAPI UI needs inline scripts; no CSP there
+DOCS_PATHS = ("/docs", "/redoc")
+# The OpenAPI UI (routes/docs_offline) needs inline scripts and blob: workers; it still loads
+# nothing from outside (ReDoc's sidebar logo points at a CDN: refused here, so never fetched).
+DOCS_CSP = ("default-src 'self'; img-src 'self' data:; style-src 'self' 'unsafe-inline'; "
+            "script-src 'self' 'unsafe-inline'; worker-src 'self' blob:; connect-src 'self'; "
+            "frame-ancestors 'none'; base-uri 'none'; object-src 'none'")
 
 
 class SecurityHeaders:
@@ -22,13 +27,12 @@ class SecurityHeaders:
         if scope["type"] != "http":
             await self.app(scope, receive, send)
             return
-        csp = not scope.get("path", "").startswith(DOCS_PATHS)
+        csp = DOCS_CSP if scope.get("path", "").startswith(DOCS_PATHS) else CSP
 
         async def send_with_headers(msg: dict[str, Any]) -> None:
             if msg["type"] == "http.response.start":
                 headers = list(msg.get("headers", [])) + HEADERS
-                if csp:
-                    headers.append((b"content-security-policy", CSP.encode()))
+                headers.append((b"content-security-policy", csp.encode()))
                 msg = {**msg, "headers": headers}
             await send(msg)
 

@@ -23,7 +23,7 @@ REPO = Path(__file__).resolve().parents[2]
 CHROMIUM = Path("/usr/bin/chromium")
 CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking"]
 PAGES = ("/", "/signin.html", "/recording.html", "/context.html", "/fleet.html", "/model.html",
-         "/calibration.html")
+         "/calibration.html", "/gearbox.html", "/batch.html")
 
 
 def _free_port() -> int:
@@ -109,6 +109,7 @@ class Watched:
     page_errors: list[str] = field(default_factory=list)
     dialogs: list[str] = field(default_factory=list)
     failed: list[str] = field(default_factory=list)
+    aborted: list[str] = field(default_factory=list)  # requests that tried to leave 127.0.0.1
 
     def foreign_requests(self) -> list[str]:
         """Requests whose host is not 127.0.0.1 (data: and blob: URLs never leave the page)."""
@@ -131,6 +132,18 @@ def open_watched(browser, server: LiveServer, *, width: int = 1280, height: int 
     ctx.set_default_timeout(10_000)
     page = ctx.new_page()
     w = Watched(page=page)
+
+    def only_loopback(route) -> None:
+        """Requests to 127.0.0.1 go through; anything else is aborted (and noted), as on a
+        depot machine with no internet. A request the page's CSP refused never gets here."""
+        parts = urlsplit(route.request.url)
+        if parts.scheme in ("data", "blob") or parts.hostname == "127.0.0.1":
+            route.continue_()
+        else:
+            w.aborted.append(route.request.url)
+            route.abort("internetdisconnected")
+
+    ctx.route("**/*", only_loopback)
     page.on("request", lambda r: w.requests.append(r.url))
     page.on("console", lambda m: w.console_errors.append(m.text) if m.type == "error" else None)
     page.on("response",

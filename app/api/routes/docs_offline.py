@@ -1,0 +1,71 @@
+"""``/docs`` (Swagger UI) and ``/redoc`` (ReDoc) served from local assets, never a CDN.
+
+The JavaScript and CSS come from the installed ``fastapi-offline`` package
+(``fastapi_offline/static``: ``swagger-ui-bundle.js``, ``swagger-ui.css``,
+``redoc.standalone.js``, MIT), so the API documentation opens on a depot machine with no
+internet. The HTML pages are FastAPI's own (``fastapi.openapi.docs``) pointed at these files;
+``app.main`` builds the app with FastAPI's CDN pages switched off.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import fastapi_offline
+from fastapi import APIRouter, HTTPException, Request
+from fastapi.openapi.docs import (
+    get_redoc_html,
+    get_swagger_ui_html,
+    get_swagger_ui_oauth2_redirect_html,
+)
+from fastapi.responses import FileResponse, HTMLResponse
+
+# Swagger UI and ReDoc builds shipped inside the fastapi-offline wheel
+ASSETS = Path(fastapi_offline.__file__).resolve().parent / "static"
+ASSET_FILES = {"swagger-ui-bundle.js": "text/javascript; charset=utf-8",
+               "swagger-ui.css": "text/css; charset=utf-8",
+               "redoc.standalone.js": "text/javascript; charset=utf-8",
+               "favicon.png": "image/png"}
+PREFIX = "/static/vendor/docs"
+OPENAPI_URL = "/openapi.json"
+OAUTH2_REDIRECT = "/docs/oauth2-redirect"
+
+router = APIRouter(include_in_schema=False)
+
+
+@router.get(PREFIX + "/{name}")
+def docs_asset(name: str) -> FileResponse:
+    """One of the four Swagger UI / ReDoc files (cached a day by the browser)."""
+    if name not in ASSET_FILES:
+        raise HTTPException(404, f"no documentation asset `{name}`")
+    return FileResponse(ASSETS / name, media_type=ASSET_FILES[name],
+                        headers={"Cache-Control": "public, max-age=86400"})
+
+
+@router.get("/docs")
+def swagger_ui(request: Request) -> HTMLResponse:
+    """Swagger UI on ``/openapi.json``: the operations list, with "Try it out"."""
+    root = request.scope.get("root_path", "")
+    return get_swagger_ui_html(
+        openapi_url=root + OPENAPI_URL, title="GearWatch API",
+        oauth2_redirect_url=root + OAUTH2_REDIRECT,
+        swagger_js_url=f"{root}{PREFIX}/swagger-ui-bundle.js",
+        swagger_css_url=f"{root}{PREFIX}/swagger-ui.css",
+        swagger_favicon_url=f"{root}{PREFIX}/favicon.png",
+        # no validator badge: it would send the schema to an outside validator service
+        swagger_ui_parameters={"validatorUrl": None, "persistAuthorization": False})
+
+
+@router.get(OAUTH2_REDIRECT)
+def swagger_ui_redirect() -> HTMLResponse:
+    return get_swagger_ui_oauth2_redirect_html()
+
+
+@router.get("/redoc")
+def redoc(request: Request) -> HTMLResponse:
+    """ReDoc on ``/openapi.json`` (no web fonts fetched: the system's fonts are used)."""
+    root = request.scope.get("root_path", "")
+    return get_redoc_html(openapi_url=root + OPENAPI_URL, title="GearWatch API · ReDoc",
+                          redoc_js_url=f"{root}{PREFIX}/redoc.standalone.js",
+                          redoc_favicon_url=f"{root}{PREFIX}/favicon.png",
+                          with_google_fonts=False)
