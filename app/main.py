@@ -22,11 +22,13 @@ from app.api.routes import (
     calibrations,
     dashboard,
     docs_offline,
+    fleet,
     health,
     jobs,
     library,
     model,
     recordings,
+    reports,
     simulations,
 )
 from app.api.security import SecurityHeaders
@@ -40,7 +42,7 @@ from app.services.worker import InboxScheduler, JobRunner
 
 FRONTEND_DIR = Path(__file__).resolve().parent.parent / "frontend"
 ROUTERS = (health, recordings, assets, calibrations, simulations, jobs, library, batch, apikeys,
-           analysis_routes, model, dashboard, docs_offline)
+           analysis_routes, model, dashboard, docs_offline, reports, fleet)
 log = logging.getLogger("gearwatch")
 
 

@@ -243,3 +243,34 @@ class ReferenceLibrary(Base):
     meta: Mapped[dict[str, Any]] = mapped_column(default=dict)
     created_at: Mapped[dt.datetime] = mapped_column(default=utcnow)
     updated_at: Mapped[dt.datetime] = mapped_column(default=utcnow)
+
+
+class AssetThresholds(Base):
+    """An asset's own alarm thresholds (mm; rise and fall of each level: the hysteresis).
+    Without a row the defaults of ``app.services.trends`` hold."""
+
+    __tablename__ = "asset_thresholds"
+    gearbox_id: Mapped[int] = mapped_column(ForeignKey("gearboxes.id", ondelete="CASCADE"),
+                                            primary_key=True)
+    warning_rise_mm: Mapped[float] = mapped_column(Float)
+    warning_fall_mm: Mapped[float] = mapped_column(Float)
+    alarm_rise_mm: Mapped[float] = mapped_column(Float)
+    alarm_fall_mm: Mapped[float] = mapped_column(Float)
+    updated_by: Mapped[str] = mapped_column(String(100))
+    updated_at: Mapped[dt.datetime] = mapped_column(default=utcnow)
+
+
+class AssetAudit(Base):
+    """The audit trail of an asset: alarms acknowledged and thresholds changed, who and when."""
+
+    __tablename__ = "asset_audit"
+    __table_args__ = (Index("ix_asset_audit_asset_at", "asset_code", "at"),)
+    id: Mapped[int] = mapped_column(primary_key=True)
+    asset_code: Mapped[str] = mapped_column(String(100))
+    action: Mapped[str] = mapped_column(String(40))  # "acknowledge" | "thresholds"
+    level: Mapped[str | None] = mapped_column(String(20))  # alarm level acknowledged
+    recording_id: Mapped[int | None] = mapped_column(Integer)  # newest recording then
+    actor: Mapped[str] = mapped_column(String(100))  # name given, and the key's prefix
+    note: Mapped[str | None] = mapped_column(Text)
+    detail: Mapped[dict[str, Any]] = mapped_column(default=dict)
+    at: Mapped[dt.datetime] = mapped_column(default=utcnow)

@@ -8,7 +8,7 @@ from 0.1 mm, worn from 0.2 mm, severe from 0.3 mm): warning at "worn", alarm at 
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 WARNING_RISE_MM = 0.20  # worn (issue 5 classes)
 WARNING_FALL_MM = 0.17  # 0.03 mm hysteresis, about the spread of one wear estimate
@@ -19,20 +19,27 @@ THRESHOLDS = {"warning_rise_mm": WARNING_RISE_MM, "warning_fall_mm": WARNING_FAL
 LEVELS = ("normal", "warning", "alarm")
 
 
-def alarm_levels(wear_mm: Sequence[float | None]) -> list[str]:
-    """Alarm level after each wear estimate (oldest first); ``None`` keeps the level."""
+def alarm_levels(wear_mm: Sequence[float | None],
+                 thresholds: Mapping[str, float] | None = None) -> list[str]:
+    """Alarm level after each wear estimate (oldest first); ``None`` keeps the level.
+
+    ``thresholds`` (keys of ``THRESHOLDS``, mm) replaces the defaults, e.g. an asset's own.
+    """
+    th = {**THRESHOLDS, **(thresholds or {})}
+    warning_rise, warning_fall = th["warning_rise_mm"], th["warning_fall_mm"]
+    alarm_rise, alarm_fall = th["alarm_rise_mm"], th["alarm_fall_mm"]
     level = 0
     out: list[str] = []
     for w in wear_mm:
         if w is not None:
             if level == 2:
-                if w < ALARM_FALL_MM:
-                    level = 1 if w >= WARNING_FALL_MM else 0
-            elif w >= ALARM_RISE_MM:
+                if w < alarm_fall:
+                    level = 1 if w >= warning_fall else 0
+            elif w >= alarm_rise:
                 level = 2
             elif level == 1:
-                level = 0 if w < WARNING_FALL_MM else 1
-            elif w >= WARNING_RISE_MM:
+                level = 0 if w < warning_fall else 1
+            elif w >= warning_rise:
                 level = 1
         out.append(LEVELS[level])
     return out

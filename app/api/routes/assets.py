@@ -6,6 +6,7 @@ from fastapi import APIRouter, HTTPException, Path, Query, Response
 
 from app.api.deps import AdminKey, ReadKey, SessionDep, SettingsDep
 from app.crud import assets as assets_crud
+from app.crud import fleet as fleet_crud
 from app.crud import recordings as rec_crud
 from app.db.models import Gearbox
 from app.db.session import begin_write
@@ -139,7 +140,8 @@ def get_trend(session: SessionDep, _key: ReadKey,
     if assets_crud.get_gearbox(session=session, asset=asset) is None:
         raise HTTPException(404, f"no asset `{asset}`; list them with GET /api/v1/assets")
     history = rec_crud.wear_history(session=session, asset=asset)
-    levels = trends.alarm_levels([w for _, w in history])
+    own = fleet_crud.thresholds_of(session=session, asset=asset)
+    levels = trends.alarm_levels([w for _, w in history], thresholds=own)
     alarm_of = {rid: level for (rid, _), level in zip(history, levels, strict=True)}
     rows = rec_crud.trend_rows(session=session, asset=asset, features=TREND_FEATURES,
                                limit=limit)
@@ -147,5 +149,5 @@ def get_trend(session: SessionDep, _key: ReadKey,
     points = [TrendPoint(**row, alarm=alarm_of[row["recording_id"]]) for row in rows
               if row["recording_id"] in alarm_of]
     return TrendPublic(asset=asset, alarm=levels[-1] if levels else "normal",
-                       thresholds_mm=trends.THRESHOLDS, n_recordings=len(levels),
+                       thresholds_mm={**trends.THRESHOLDS, **(own or {})}, n_recordings=len(levels),
                        points=points)

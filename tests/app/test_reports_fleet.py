@@ -1,0 +1,115 @@
+"""Reports (PDF, CSV) and the fleet's alarm handling (thresholds with hysteresis, acknowledged
+alarms in the audit trail), on the service's stand-in analysis (wear = RMS / 100)."""
+
+from __future__ import annotations
+
+import csv
+import io
+
+import pytest
+from fastapi.testclient import TestClient
+from pypdf import PdfReader
+
+from app.services import reports, trends
+from tests.app.fake_analysis import amplitude_for_wear, sine_csv
+
+
+def _upload(client: TestClient, key: str, wear: float, asset: str, phase: float = 0.0,
+            **form: object) -> dict:
+    data = sine_csv(amplitude_for_wear(wear), phase=phase)
+    r = client.post("/api/v1/recordings", headers={"X-API-Key": key},
+                    files={"file": (f"{asset}-{wear}.csv", data, "text/csv")},
+                    data={"asset": asset, "rpm": "4380", "torque_nm": "100",
+                          **{k: str(v) for k, v in form.items()}})
+    assert r.status_code == 201, r.text
+    return r.json()
+
+
+def test_report_pdf_is_a_pdf_with_the_wear_in_its_text(client: TestClient, keys: dict) -> None:
+    _upload(client, keys["ingest"], 0.12, "GB-R")
+    rec = _upload(client, keys["ingest"], 0.234, "GB-R", phase=0.5)
+    r = client.get(f"/api/v1/recordings/{rec['id']}/report.pdf",
+                   headers={"X-API-Key": keys["read"]})
+    assert r.status_code == 200, r.text
+    assert r.headers["content-type"] == "application/pdf"
+    assert r.content.startswith(b"%PDF-")
+    reader = PdfReader(io.BytesIO(r.content))
+    text = "\n".join(p.extract_text() for p in reader.pages)
+    wear = rec["diagnosis"]["wear_mm"]
+    assert f"wear {wear:.2g} mm" in text, text[:500]
+    assert "worn" in text  # the condition of 0.23 mm
+    assert "Wear trend of asset GB-R" in text
+    assert client.get("/api/v1/recordings/999/report.pdf",
+                      headers={"X-API-Key": keys["read"]}).status_code == 404
+    assert client.get(f"/api/v1/recordings/{rec['id']}/report.pdf").status_code == 401
+
+
+def test_trend_csv_columns_and_rows(client: TestClient, keys: dict) -> None:
+    for i, w in enumerate((0.05, 0.25, 0.35)):
+        _upload(client, keys["ingest"], w, "GB-C", phase=0.1 * i)
+    r = client.get("/api/v1/assets/GB-C/trend.csv", headers={"X-API-Key": keys["read"]})
+    assert r.status_code == 200, r.text
+    assert r.headers["content-type"].startswith("text/csv")
+    rows = list(csv.DictReader(io.StringIO(r.text)))
+    assert tuple(rows[0]) == reports.CSV_COLUMNS
+    assert [float(x["wear_mm"]) for x in rows] == pytest.approx([0.05, 0.25, 0.35], abs=1e-4)
+    assert [x["alarm"] for x in rows] == ["normal", "warning", "alarm"]
+    assert float(rows[1]["wear_lo_mm"]) == pytest.approx(0.23, abs=1e-4)
+    assert rows[0]["recorded_at"].endswith("Z")
+    assert client.get("/api/v1/assets/NOPE/trend.csv",
+                      headers={"X-API-Key": keys["read"]}).status_code == 404
+
+
+def test_alarm_levels_take_an_assets_thresholds() -> None:
+    th = {"warning_rise_mm": 0.1, "warning_fall_mm": 0.08, "alarm_rise_mm": 0.15,
+          "alarm_fall_mm": 0.12}
+    wear = [0.05, 0.11, 0.09, 0.16, 0.13, 0.11, 0.07]
+    assert trends.alarm_levels(wear, thresholds=th) == [
+        "normal", "warning", "warning", "alarm", "alarm", "warning", "normal"]
+    assert trends.alarm_levels(wear) == ["normal"] * 7
+
+
+def test_fleet_orders_by_severity_and_alarms_are_acknowledged(client: TestClient,
+                                                              keys: dict) -> None:
+    admin = {"X-API-Key": keys["admin"]}
+    _upload(client, keys["ingest"], 0.05, "A-OK")
+    _upload(client, keys["ingest"], 0.35, "Z-ALARM")
+    _upload(client, keys["ingest"], 0.22, "M-WARN")
+    client.post("/api/v1/assets", headers=admin, json={"asset": "NEW"})
+    items = client.get("/api/v1/fleet", headers=admin).json()["items"]
+    assert [i["asset"] for i in items] == ["Z-ALARM", "M-WARN", "A-OK", "NEW"]
+    assert [i["severity"] for i in items] == ["alarm", "warning", "ok", "unknown"]
+    assert items[0]["spark_wear_mm"] == pytest.approx([0.35], abs=1e-4)
+    assert items[0]["acknowledged"] is None
+
+    # lower thresholds on A-OK: its 0.05 mm is now an alarm
+    bad = {"warning_rise_mm": 0.03, "warning_fall_mm": 0.04, "alarm_rise_mm": 0.05,
+           "alarm_fall_mm": 0.045, "by": "Ana"}
+    r = client.put("/api/v1/assets/A-OK/thresholds", headers=admin, json=bad)
+    assert r.status_code == 422 and "warning_fall_mm below warning_rise_mm" in r.text
+    good = {**bad, "warning_fall_mm": 0.02}
+    r = client.put("/api/v1/assets/A-OK/thresholds", headers={"X-API-Key": keys["ingest"]},
+                   json=good)
+    assert r.status_code == 403
+    r = client.put("/api/v1/assets/A-OK/thresholds", headers=admin, json=good)
+    assert r.status_code == 200, r.text
+    assert r.json()["severity"] == "alarm" and r.json()["own_thresholds"]
+    tr = client.get("/api/v1/assets/A-OK/trend", headers=admin).json()
+    assert tr["alarm"] == "alarm" and tr["thresholds_mm"]["alarm_rise_mm"] == 0.05
+
+    r = client.post("/api/v1/assets/Z-ALARM/acknowledge", headers={"X-API-Key": keys["ingest"]},
+                    json={"by": "Ben", "note": "inspection booked"})
+    assert r.status_code == 201, r.text
+    assert r.json()["actor"].startswith("Ben (key ")
+    z = next(i for i in client.get("/api/v1/fleet", headers=admin).json()["items"]
+             if i["asset"] == "Z-ALARM")
+    assert z["acknowledged"]["level"] == "alarm" and z["acknowledged"]["note"] == \
+        "inspection booked"
+    r = client.post("/api/v1/assets/NEW/acknowledge", headers=admin, json={"by": "Ben"})
+    assert r.status_code == 409
+    trail = client.get("/api/v1/assets/A-OK/audit", headers=admin).json()["items"]
+    assert [t["action"] for t in trail] == ["thresholds"]
+    assert trail[0]["detail"]["after"]["alarm_rise_mm"] == 0.05 and trail[0]["actor"].startswith(
+        "Ana")
+    r = client.delete("/api/v1/assets/A-OK/thresholds?by=Ana", headers=admin)
+    assert r.status_code == 200 and r.json()["severity"] == "ok"
