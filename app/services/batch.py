@@ -50,9 +50,26 @@ def candidate_files(directory: Path) -> list[Path]:
                   and not p.name.lower().endswith(SKIP_SUFFIXES))
 
 
+RECORDING_SUFFIXES = (".csv", ".wav", ".npy", ".txt")  # what NAME.json may stand beside
+
+
+def sidecar_of(path: Path) -> Path:
+    """The sidecar of a recording: ``NAME.csv.json`` when present, else ``NAME.json``
+    (``NAME`` without its recording suffix and any ``.gz``)."""
+    full = path.with_name(path.name + ".json")
+    if full.exists():
+        return full
+    stem = path.name[:-3] if path.name.lower().endswith(".gz") else path.name
+    dot = stem.rfind(".")
+    if dot > 0 and stem[dot:].lower() in RECORDING_SUFFIXES:
+        return path.with_name(stem[:dot] + ".json")
+    return full
+
+
 def sidecar_params(path: Path) -> IngestParams:
-    """Operating point from ``FILE.json`` next to ``FILE`` (all keys optional)."""
-    side = path.with_name(path.name + ".json")
+    """Operating point from the sidecar ``NAME.csv.json`` or ``NAME.json`` next to the file
+    (all keys optional)."""
+    side = sidecar_of(path)
     if not side.exists():
         return IngestParams()
     try:
@@ -95,7 +112,7 @@ class _Item:
 
 
 def _prepare(path: Path, max_bytes: int) -> _Item:
-    side = path.with_name(path.name + ".json")
+    side = sidecar_of(path)
     side_bytes = side.read_bytes() if side.exists() else b""
     size = path.stat().st_size
     if size > max_bytes:  # never read an oversized file into memory: hash it in chunks

@@ -17,7 +17,7 @@ from sqlalchemy import func, select
 from app.core.config import Settings
 from app.db.models import BatchLedger, BatchRun, Recording
 from app.db.session import session_scope
-from app.services.batch import run_batch
+from app.services.batch import run_batch, sidecar_of
 from tests.app.fake_analysis import amplitude_for_wear, sine_csv
 from tests.conftest import REPO
 
@@ -225,3 +225,22 @@ def test_batch_diagnoses_use_the_assets_healthy_baseline(settings: Settings, fak
         diags = {r.filename: r.diagnoses[-1].result for r in s.scalars(select(Recording))}
     assert diags["rec003.csv"]["baseline"] == {"recording_id": first_id, "used": True}
     assert "baseline" not in diags["rec004.csv"] and "baseline" not in diags["rec000.csv"]
+
+
+def test_name_json_is_a_sidecar_as_well_as_name_csv_json(settings: Settings, fake: None,
+                                                         tmp_path: Path) -> None:
+    inbox = tmp_path / "inbox"
+    inbox.mkdir()
+    body = sine_csv(1.0)
+    (inbox / "short.csv").write_bytes(body)
+    (inbox / "short.json").write_text('{"asset": "GB-S", "rpm": 3000}')
+    (inbox / "both.csv").write_bytes(sine_csv(2.0))
+    (inbox / "both.json").write_text('{"asset": "GB-X", "rpm": 1000}')
+    (inbox / "both.csv.json").write_text('{"asset": "GB-B", "rpm": 2000}')
+    assert sidecar_of(inbox / "gz.csv.gz").name == "gz.json"
+    assert sidecar_of(inbox / "data.bin").name == "data.bin.json"
+    r = run_batch(settings=settings, directory=inbox)
+    assert (r["processed"], r["rejected"]) == (2, 0), r
+    with session_scope(settings.database_url) as s:
+        got = {rec.filename: (rec.asset_code, rec.rpm) for rec in s.scalars(select(Recording))}
+    assert got == {"short.csv": ("GB-S", 3000.0), "both.csv": ("GB-B", 2000.0)}
