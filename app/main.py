@@ -23,6 +23,7 @@ from app.api.routes import (
     dashboard,
     docs_offline,
     fleet,
+    gearbox,
     health,
     jobs,
     library,
@@ -30,6 +31,7 @@ from app.api.routes import (
     recordings,
     reports,
     simulations,
+    whoami,
 )
 from app.api.security import SecurityHeaders
 from app.api.timing import ServerTiming
@@ -42,7 +44,8 @@ from app.services.worker import InboxScheduler, JobRunner
 
 FRONTEND_DIR = Path(__file__).resolve().parent.parent / "frontend"
 ROUTERS = (health, recordings, assets, calibrations, simulations, jobs, library, batch, apikeys,
-           analysis_routes, model, dashboard, docs_offline, reports, fleet)
+           analysis_routes, model, dashboard, docs_offline, reports, fleet,
+           gearbox, whoami)
 log = logging.getLogger("gearwatch")
 
 

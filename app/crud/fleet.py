@@ -87,6 +87,15 @@ def acknowledge(*, session: Session, asset: str, level: str, recording_id: int |
     return row
 
 
+def record(*, session: Session, asset: str, action: str, actor: str,
+           detail: Mapping[str, Any]) -> AssetAudit:
+    """One audit entry (e.g. ``gearbox``: the geometry before and after)."""
+    row = AssetAudit(asset_code=asset, action=action, actor=actor, detail=dict(detail))
+    session.add(row)
+    session.flush()
+    return row
+
+
 def audit_trail(*, session: Session, asset: str, limit: int = 100) -> list[AssetAudit]:
     """The asset's audit entries, newest first."""
     return list(session.scalars(select(AssetAudit).where(AssetAudit.asset_code == asset)

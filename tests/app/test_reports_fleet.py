@@ -113,3 +113,37 @@ def test_fleet_orders_by_severity_and_alarms_are_acknowledged(client: TestClient
         "Ana")
     r = client.delete("/api/v1/assets/A-OK/thresholds?by=Ana", headers=admin)
     assert r.status_code == 200 and r.json()["severity"] == "ok"
+
+
+def test_gearbox_is_checked_stored_and_its_history_kept(client: TestClient, keys: dict) -> None:
+    admin = {"X-API-Key": keys["admin"]}
+    client.post("/api/v1/assets", headers=admin, json={"asset": "GB-G", "train": "T1"})
+    g = client.get("/api/v1/assets/GB-G/gearbox", headers=admin).json()
+    assert g["values"]["gear_pair.teeth_pinion"] == 36 and g["history"] == []
+    r = client.put("/api/v1/assets/GB-G/gearbox", headers=admin,
+                   json={"geometry": {"gear_pair.teeth_pinion": 23.5}})
+    assert r.status_code == 422 and "whole number" in r.json()["detail"]
+    r = client.put("/api/v1/assets/GB-G/gearbox", headers=admin,
+                   json={"geometry": {"gear_pair.teeth_pinion": 3}})
+    assert r.status_code == 422 and "between 8 and 200" in r.json()["detail"]
+    r = client.put("/api/v1/assets/GB-G/gearbox", headers={"X-API-Key": keys["ingest"]},
+                   json={"geometry": {"gear_pair.teeth_pinion": 23}})
+    assert r.status_code == 403
+    r = client.put("/api/v1/assets/GB-G/gearbox", headers=admin,
+                   json={"geometry": {"gear_pair.teeth_pinion": 23,
+                                      "gear_pair.teeth_wheel": 37}, "by": "Cem"})
+    assert r.status_code == 200, r.text
+    g = r.json()
+    assert g["values"]["gear_pair.teeth_pinion"] == 23
+    assert g["overrides"] == {"gear_pair.teeth_pinion": 23, "gear_pair.teeth_wheel": 37}
+    assert len(g["history"]) == 1 and g["history"][0]["actor"].startswith("Cem")
+    assert g["history"][0]["detail"] == {"before": {}, "after": g["overrides"]}
+    a = client.get("/api/v1/assets/GB-G", headers=admin).json()
+    assert a["geometry"]["gear_pair.teeth_pinion"] == 23 and a["train"] == "T1"
+
+
+def test_whoami_names_the_keys_role(client: TestClient, keys: dict) -> None:
+    for role in ("read", "ingest", "admin"):
+        r = client.get("/api/v1/whoami", headers={"X-API-Key": keys[role]})
+        assert r.status_code == 200 and r.json()["role"] == role
+    assert client.get("/api/v1/whoami").status_code == 401

@@ -75,7 +75,7 @@ class AuditList(BaseModel):
     items: list[AuditPublic]
 
 
-def _actor(by: str | None, key: Principal) -> str:
+def actor_of(by: str | None, key: Principal) -> str:
     return f"{by.strip()} (key {key.key_prefix})" if by and by.strip() else f"key {key.key_prefix}"
 
 
@@ -109,7 +109,7 @@ def set_thresholds(body: ThresholdsSet, session: SessionDep, key: AdminKey,
     th = body.model_dump(exclude={"by"})
     try:
         fleet_crud.set_thresholds(session=session, asset=asset, thresholds=th,
-                                  actor=_actor(body.by, key))
+                                  actor=actor_of(body.by, key))
     except LookupError as exc:
         raise HTTPException(404, str(exc)) from exc
     except ValueError as exc:
@@ -124,7 +124,7 @@ def reset_thresholds(session: SessionDep, key: AdminKey, asset: AssetId,
     begin_write(session)
     try:
         fleet_crud.set_thresholds(session=session, asset=asset, thresholds=None,
-                                  actor=_actor(by, key))
+                                  actor=actor_of(by, key))
     except LookupError as exc:
         raise HTTPException(404, str(exc)) from exc
     return _item(session, asset)
@@ -143,7 +143,7 @@ def acknowledge(body: AcknowledgeIn, session: SessionDep, key: IngestKey,
         raise HTTPException(409, f"asset `{asset}` has no warning or alarm to acknowledge")
     row = fleet_crud.acknowledge(session=session, asset=asset, level=it.alarm,
                                  recording_id=it.last_recording_id,
-                                 actor=_actor(body.by, key), note=body.note)
+                                 actor=actor_of(body.by, key), note=body.note)
     return AuditPublic(**fleet_crud.as_dict(row))
 
 
