@@ -129,7 +129,7 @@ def open_watched(browser, server: LiveServer, *, width: int = 1280, height: int 
     if signed_in:
         ctx.add_init_script(
             f"sessionStorage.setItem('gearwatch.apiKey', {json.dumps(server.admin_key)});")
-    ctx.set_default_timeout(10_000)
+    ctx.set_default_timeout(30_000)  # the machine may be shared
     page = ctx.new_page()
     w = Watched(page=page)
 

@@ -17,6 +17,7 @@ pytestmark = pytest.mark.browser
 XSS = "<img src=x onerror=alert(1)>"
 # Chromium logs every non-2xx response as a console error: any failed request and any console
 # error fails the test (every analysis piece is in the build).
+NO_PLOTS = ("signin.html", "gearbox.html", "batch.html")  # pages that draw no plot
 RPM, FS, MESH = 4380.0, 25600.0, 4380.0 / 60 * 36  # seed Section 4 test bench: 2628 Hz mesh
 
 
@@ -74,8 +75,8 @@ def assert_clean(w: Watched, where: str) -> None:
     assert not w.failed, f"{where}: failed requests {w.failed}"
     assert not w.foreign_requests(), f"{where}: requests leaving 127.0.0.1: {w.foreign_requests()}"
     assert not w.dialogs, f"{where}: a dialog fired: {w.dialogs}"
-    assert any(u.endswith("/static/vendor/plotly.min.js") for u in w.requests) or where.endswith(
-        "signin.html"), f"{where}: plotly.js not loaded from this origin"
+    assert any(u.endswith("/static/vendor/plotly.min.js") for u in w.requests) or where.split(
+        "@")[0].endswith(NO_PLOTS), f"{where}: plotly.js not loaded from this origin"
 
 
 @pytest.mark.parametrize("path", PAGES)
@@ -98,12 +99,12 @@ def test_hostile_asset_names_render_as_text(browser, live_server, seeded) -> Non
     try:
         w.page.goto(live_server.url + "/fleet.html")
         settle(w)
-        tree = w.page.locator("#asset-tree")
+        tree = w.page.locator("#fleet-table")
         text = tree.inner_text()
         assert XSS in text, text
         assert "<script>alert(2)</script>" in text
         # no element was created from the stored strings, no handler ran
-        assert w.page.locator("#asset-tree img").count() == 0
+        assert w.page.locator("#fleet-table img").count() == 0
         assert w.page.locator("main script").count() == 0
         assert w.page.evaluate("document.querySelectorAll('img[src=\"x\"]').length") == 0
         assert not w.dialogs
@@ -136,7 +137,7 @@ def test_sign_in_with_a_key(browser, live_server) -> None:
         w.page.wait_for_url("**/fleet.html")
         stored = w.page.evaluate("sessionStorage.getItem('gearwatch.apiKey')")
         assert stored == live_server.admin_key
-        w.page.locator("#asset-tree").wait_for()
+        w.page.locator("#fleet-table").wait_for()
         # the key lives in sessionStorage only, never in localStorage or a cookie
         assert w.page.evaluate("localStorage.length") == 0
         assert w.page.context.cookies() == []

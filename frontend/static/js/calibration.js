@@ -4,7 +4,7 @@
 
 document.addEventListener("DOMContentLoaded", () => {
   const { h } = GW;
-  const main = GW.frame("Calibration");
+  const main = GW.frame("Calibration", { role: "ingest" });
   const field = (name, label, attrs = {}) => h("label", {}, label, h("input", Object.assign({ name, id: `c-${name}` }, attrs)));
   const form = h("form", { class: "fields card", id: "cal-form" },
     h("label", {}, "recording file (CSV, WAV, .npy)", h("input", { type: "file", name: "file", id: "c-file", accept: ".csv,.gz,.wav,.npy" })),
@@ -25,14 +25,56 @@ document.addEventListener("DOMContentLoaded", () => {
     GW.api(`/recordings/${encodeURIComponent(rid)}`).then((r) => {
       for (const k of ["asset", "rpm", "torque_nm", "units"]) if (r[k] !== null && r[k] !== undefined) form.elements[k].value = String(r[k]);
       msg.append(GW.note("info", "Operating point taken from recording ", h("strong", {}, r.filename), "; choose the same file to calibrate on it."));
+      showAssetState(r.asset);
     }).catch((err) => GW.showError(msg, err));
   }
+
+  const confirmBox = h("div", { id: "cal-confirm" });
+  form.after(confirmBox);
+  let confirmed = false;
+
+  // Undo: back to the asset's uncalibrated model (DELETE /assets/{asset}/calibration, admin).
+  function undoButton(asset) {
+    const b = h("button", { type: "button", id: "cal-undo" }, `Undo: back to the uncalibrated model of ${asset}`);
+    b.addEventListener("click", async () => {
+      b.disabled = true;
+      try {
+        await GW.api(`/assets/${encodeURIComponent(asset)}/calibration`, { method: "DELETE" });
+        b.replaceWith(GW.note("info", `Asset ${asset} uses its uncalibrated model again (the calibration stays stored).`));
+      } catch (err) { b.disabled = false; b.after(GW.note("error", err.message)); }
+    });
+    return b;
+  }
+
+  async function showAssetState(asset) {
+    if (!asset) return;
+    try {
+      const a = await GW.api(`/assets/${encodeURIComponent(asset)}`);
+      const eff = Object.keys(a.calibrated_effects || {});
+      if (eff.length) {
+        msg.append(GW.note("info", `Asset ${asset} is calibrated (${eff.join(", ")}). `, undoButton(asset)));
+      }
+    } catch (_) { /* an asset not registered yet has no calibration */ }
+  }
+  form.elements.asset.addEventListener("change", () => { confirmed = false; GW.clear(confirmBox); });
 
   form.addEventListener("submit", async (e) => {
     e.preventDefault();
     GW.clear(msg); GW.clear(out);
     const file = form.elements.file.files[0];
-    if (!file) { msg.append(GW.note("error", "choose the recording file to calibrate against")); return; }
+    if (!file) { msg.append(GW.note("error", "Choose the recording file to calibrate against.")); return; }
+    const asset = form.elements.asset.value.trim();
+    if (asset && !confirmed) {
+      // ask before an asset's model changes: the service applies accepted effects to the asset
+      GW.clear(confirmBox).append(GW.note("warn",
+        `Effects the loop accepts will become the model of asset ${asset}: its later diagnoses use them `,
+        "(you can undo this afterwards). ",
+        h("button", { type: "button", class: "primary", id: "cal-apply", onclick: () => { confirmed = true; GW.clear(confirmBox); form.requestSubmit(); } },
+          "Calibrate and apply"), " ",
+        h("button", { type: "button", id: "cal-cancel", onclick: () => GW.clear(confirmBox) }, "Cancel")));
+      return;
+    }
+    confirmed = false;
     const fd = new FormData();
     fd.append("file", file, file.name);
     for (const k of ["asset", "rpm", "torque_nm", "fs_hz", "units"]) {
@@ -49,8 +91,11 @@ document.addEventListener("DOMContentLoaded", () => {
         (p, j) => progress.set(p, `${j.status === "queued" ? "queued" : "calibrating"} ${Math.round(p * 100)} %`)) : { result: data };
       progress.set(1, "done");
       const r = Shapes.jobResult(job);
-      if (r.applied) msg.append(GW.note("info", "The effects added are now the calibrated model of asset ",
-        h("strong", {}, String(form.elements.asset.value)), "; its reference library is being rebuilt."));
+      const asset = form.elements.asset.value.trim();
+      if (asset && (r.applied || (r.effects_added || []).length)) {
+        msg.append(GW.note("info", "The effects added are now the calibrated model of asset ",
+          h("strong", {}, asset), "; its reference library is being rebuilt. ", undoButton(asset)));
+      }
       await render(r);
     } catch (err) { progress.hidden = true; GW.showError(msg, err); }
   });

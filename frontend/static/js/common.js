@@ -19,8 +19,6 @@ const GW = (() => {
     { from: 0.2, to: 0.3, condition: "worn" },
     { from: 0.3, to: 0.4, condition: "severe" },
   ];
-  // Reference gear pair (seed paper Table 1): 36-tooth pinion, 90-tooth wheel.
-  const TEETH = { pinion: 36, wheel: 90 };
 
   /** Build an element. Children that are strings or numbers become text nodes (never HTML). */
   function h(tag, attrs, ...children) {
@@ -52,33 +50,111 @@ const GW = (() => {
     return v.toPrecision(digits).replace(/\.?0+$/, (m) => (m.includes(".") ? "" : m));
   }
 
+  // The key lives in this tab's sessionStorage only (gone when the tab closes; never in
+  // localStorage or a cookie, so no other site and no later visitor of the machine sees it).
+  // A new tab of the same dashboard asks the open ones for it over a BroadcastChannel, which
+  // only pages of this origin can join; signing out in one tab signs out every tab.
+  const channel = typeof BroadcastChannel === "function" ? new BroadcastChannel("gearwatch.key") : null;
   function getKey() { return sessionStorage.getItem(KEY_STORE) || ""; }
   function setKey(k) { sessionStorage.setItem(KEY_STORE, k); }
-  function signOut() { sessionStorage.removeItem(KEY_STORE); }
+  function forgetKey() { sessionStorage.removeItem(KEY_STORE); }  // this tab only
+  function signOut() {
+    sessionStorage.removeItem(KEY_STORE);
+    if (channel) channel.postMessage({ type: "signed-out" });
+  }
+  let handoff = null;
+  if (channel) {
+    channel.onmessage = (ev) => {
+      const m = ev.data || {};
+      if (m.type === "need-key" && getKey()) channel.postMessage({ type: "key", key: getKey() });
+      else if (m.type === "signed-out") { sessionStorage.removeItem(KEY_STORE); }
+    };
+  }
+  /** Resolve once a key is here: this tab's, or one handed over by another open tab (waits
+   * at most `ms`). */
+  function keyReady(ms = 250) {
+    if (getKey() || !channel) return Promise.resolve(getKey());
+    if (!handoff) {
+      handoff = new Promise((resolve) => {
+        const done = () => { channel.removeEventListener("message", on); resolve(getKey()); };
+        const on = (ev) => { if (ev.data && ev.data.type === "key" && ev.data.key) { setKey(ev.data.key); done(); } };
+        channel.addEventListener("message", on);
+        channel.postMessage({ type: "need-key" });
+        setTimeout(done, ms);
+      });
+    }
+    return handoff;
+  }
+
+  // What the service (shared with the command line) says in flags, in the browser's words.
+  const FLAG_WORDS = [
+    [/pass --fs \(fs_hz\)/g, "enter the sampling rate (Hz) in the form"],
+    [/pass --rpm \(pinion r\/min\)/g, "enter the pinion speed (r/min) in the form"],
+    [/pass --channel( NAME)?/g, "choose the channel in the form"],
+    [/pass --units( [a-z/0-9]+)?/g, "choose the units in the form"],
+    [/pass --torque-nm( T)?/g, "enter the torque (N m) in the form"],
+    [/the sidecar FILE\.json/g, "a sidecar NAME.json dropped with the file"],
+    [/\(create one with `gearwatch apikey create --role (\w+)`\)/g, "(ask an administrator for a key with role $1)"],
+    [/`gearwatch [^`]*`/g, "an administrator's command"],
+    [/(^|\s)--([a-z][a-z-]*)/g, "$1the $2 field"],
+  ];
+  function words(msg) {
+    let out = String(msg);
+    for (const [re, rep] of FLAG_WORDS) out = out.replace(re, rep);
+    return out;
+  }
+
+  /** "2026-12-18 09:30" in the browser's time zone (an ISO time from the API). */
+  function fmtDate(iso, withTime = true) {
+    if (!iso) return "–";
+    const d = new Date(iso);
+    if (Number.isNaN(d.getTime())) return String(iso);
+    const p = (n) => String(n).padStart(2, "0");
+    const day = `${d.getFullYear()}-${p(d.getMonth() + 1)}-${p(d.getDate())}`;
+    return withTime ? `${day} ${p(d.getHours())}:${p(d.getMinutes())}` : day;
+  }
+  /** "5 min ago", "3 h ago", "12 days ago". */
+  function age(iso, now = Date.now()) {
+    if (!iso) return "never";
+    const s = Math.max(0, (now - new Date(iso).getTime()) / 1000);
+    if (s < 90) return "just now";
+    if (s < 5400) return `${Math.round(s / 60)} min ago`;
+    if (s < 129600) return `${Math.round(s / 3600)} h ago`;
+    return `${Math.round(s / 86400)} days ago`;
+  }
 
   class ApiError extends Error {
     constructor(status, message) { super(message); this.status = status; }
   }
 
   function reasonOf(status, body) {
+    let out = "";
     if (body && typeof body === "object") {
       const d = body.detail !== undefined ? body.detail : body.message;
-      if (typeof d === "string") return d;
-      if (Array.isArray(d)) return d.map((e) => (e && e.msg) || JSON.stringify(e)).join("; ");
-      if (d) return JSON.stringify(d);
+      if (typeof d === "string") out = d;
+      else if (Array.isArray(d)) {
+        out = d.map((e) => (e && e.msg ? `${(e.loc || []).slice(-1)[0] || "input"}: ${e.msg}` : JSON.stringify(e))).join("; ");
+      } else if (d) out = JSON.stringify(d);
     }
-    return `HTTP ${status}`;
+    if (!out) {
+      out = status === 0 ? "the service could not be reached: check the connection and try again"
+        : status >= 500 ? `the service failed (HTTP ${status}); try again, and tell an administrator if it persists`
+          : `the request was refused (HTTP ${status})`;
+    }
+    if (status === 403) out += ". Sign in with a key that has that role (an administrator can give you one).";
+    return words(out);
   }
 
-  function toSignIn() {
+  let pageRole = "read";
+  function toSignIn(role = pageRole) {
     const next = location.pathname + location.search;
-    location.assign("/signin.html?next=" + encodeURIComponent(next));
+    location.assign("/signin.html?next=" + encodeURIComponent(next) + "&role=" + encodeURIComponent(role));
   }
 
   /** JSON request to the REST API with the stored key; 401 sends the user to the sign-in page. */
   async function api(path, { method = "GET", body, form, redirect401 = true } = {}) {
     const headers = { Accept: "application/json" };
-    const key = getKey();
+    const key = await keyReady();
     if (key) headers["X-API-Key"] = key;
     let payload;
     if (form) payload = form;
@@ -91,6 +167,36 @@ const GW = (() => {
     if (!resp.ok) throw new ApiError(resp.status, reasonOf(resp.status, data));
     return data;
   }
+
+  /** Like `api` for a file (PDF, CSV): fetched with the key, then saved or opened. */
+  async function download(path, filename) {
+    const key = await keyReady();
+    const resp = await fetch(API + path, { headers: key ? { "X-API-Key": key } : {} });
+    if (resp.status === 401) { toSignIn(); throw new ApiError(401, "sign-in needed"); }
+    if (!resp.ok) {
+      let data = null;
+      try { data = await resp.json(); } catch (_) { data = null; }
+      throw new ApiError(resp.status, reasonOf(resp.status, data));
+    }
+    const url = URL.createObjectURL(await resp.blob());
+    const a = h("a", { href: url, download: filename });
+    document.body.append(a); a.click(); a.remove();
+    setTimeout(() => URL.revokeObjectURL(url), 10000);
+  }
+
+  let who = null;
+  /** The signed-in key's role ({role, key_prefix, auth}); null when not signed in. */
+  function whoami() {
+    if (!who) who = api("/whoami", { redirect401: false }).catch(() => null);
+    return who;
+  }
+  const ROLE_RANK = { read: 0, ingest: 1, admin: 2 };
+  async function can(role) {
+    const w = await whoami();
+    return !!w && ROLE_RANK[w.role] >= ROLE_RANK[role];
+  }
+
+
 
   /** Multipart upload with progress (XMLHttpRequest: fetch has no upload progress). */
   function upload(path, form, onProgress, headers = {}) {
@@ -131,22 +237,31 @@ const GW = (() => {
   }
 
   const NAV = [
-    ["/", "Upload"], ["/fleet.html", "Fleet"], ["/model.html", "Model explorer"],
-    ["/calibration.html", "Calibration"],
+    ["/fleet.html", "Fleet"], ["/", "Upload"], ["/gearbox.html", "Gearbox"], ["/batch.html", "Batch inbox"],
+    ["/model.html", "Model explorer"], ["/calibration.html", "Calibration"], ["/docs", "API"],
   ];
+  const ROLE_WORDS = { read: "read (view)", ingest: "ingest (upload and acknowledge)", admin: "admin (change settings)" };
 
-  /** Header with navigation and the sign-in state; returns the page's <main>. */
-  function frame(title) {
+  /** Header with navigation and the sign-in state; returns the page's <main>.
+   * `role`: the role the page needs (named on the sign-in page it sends you to). */
+  function frame(title, { role = "read" } = {}) {
+    pageRole = role;
     document.title = `GearWatch · ${title}`;
     const nav = h("nav", { class: "nav", "aria-label": "pages" },
       NAV.map(([href, label]) => h("a", {
         href, class: location.pathname === href || (href === "/" && location.pathname === "/index.html") ? "active" : "",
       }, label)));
-    const who = getKey()
-      ? h("button", { class: "link", type: "button", onclick: () => { signOut(); toSignIn(); } }, "Sign out")
-      : h("a", { href: "/signin.html" }, "Sign in");
+    const whoBox = h("div", { class: "who", id: "who" });
+    const showWho = (w) => {
+      clear(whoBox).append(getKey()
+        ? h("span", {}, w && w.role ? h("span", { class: "muted-inv", "data-role": w.role }, `key role ${w.role} · `) : "",
+          h("button", { class: "link", type: "button", onclick: () => { signOut(); toSignIn(); } }, "Sign out"))
+        : h("a", { href: `/signin.html?role=${encodeURIComponent(role)}` }, "Sign in"));
+    };
+    showWho(null);
+    if (!location.pathname.startsWith("/signin")) keyReady().then((k) => (k ? whoami() : null)).then(showWho);
     const header = h("header", { class: "top" },
-      h("a", { href: "/", class: "brand" }, "GearWatch"), nav, h("div", { class: "who" }, who));
+      h("a", { href: "/", class: "brand" }, "GearWatch"), nav, whoBox);
     document.body.prepend(header);
     const main = document.querySelector("main");
     main.prepend(h("h1", {}, title));
@@ -157,7 +272,7 @@ const GW = (() => {
   function note(kind, ...text) { return h("div", { class: `note ${kind}`, role: kind === "error" ? "alert" : "status" }, ...text); }
 
   function showError(where, err) {
-    clear(where).append(note("error", err && err.message ? err.message : String(err)));
+    clear(where).append(note("error", words(err && err.message ? err.message : String(err))));
   }
 
   /** Progress bar element with set(fraction | null for indeterminate, label). */
@@ -185,13 +300,9 @@ const GW = (() => {
 
   function param(name) { return new URLSearchParams(location.search).get(name); }
 
-  /** Shaft frequencies from the mesh frequency (Hz): f_mesh = z1 * f_pinion = z2 * f_wheel. */
-  function shaftsFromMesh(meshHz, teeth = TEETH) {
-    return { pinion: meshHz / teeth.pinion, wheel: meshHz / teeth.wheel };
-  }
-
   return {
-    h, clear, fmt, api, upload, pollJob, frame, note, showError, progressBar, conditionBadge,
-    param, getKey, setKey, signOut, ApiError, CONDITION_COLOURS, WEAR_BANDS_MM, TEETH, shaftsFromMesh,
+    h, clear, fmt, fmtDate, age, words, api, download, upload, pollJob, frame, note, showError, progressBar,
+    conditionBadge, param, getKey, setKey, forgetKey, signOut, keyReady, whoami, can, ROLE_WORDS, ApiError,
+    CONDITION_COLOURS, WEAR_BANDS_MM,
   };
 })();

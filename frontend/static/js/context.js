@@ -22,7 +22,7 @@ document.addEventListener("DOMContentLoaded", async () => {
   // the library this recording's diagnosis matches against: its asset's, or the reference one
   const which = rec && rec.asset ? `asset=${encodeURIComponent(rec.asset)}` : "reference=true";
   try { lib = Shapes.library(await GW.api(`/library?${which}&limit=10000`)); } catch (err) { GW.showError(head, err); return; }
-  if (!lib.signatures.length) { head.append(GW.note("warn", "The reference library is empty: build it with `gearwatch library build`.")); return; }
+  if (!lib.signatures.length) { head.append(GW.note("warn", "The reference library is empty: ask an administrator to build it. Until then every diagnosis says unknown.")); return; }
 
   // The library interpolated to the recording's operating point as the matcher does it
   // (diagnostics/matching.py): linear in shaft speed and in log torque between the bracketing

@@ -19,48 +19,62 @@ const Plots = (() => {
     return Plotly.newPlot(el, traces, layout(lay), CONFIG);
   }
 
-  /** Mesh harmonics k*f_m (k = 1..nHarm) and shaft sidebands k*f_m +- n*f_s (n = 1..nSide). */
-  function meshLines(meshHz, nHarm = 3, nSide = 3, teeth = GW.TEETH) {
-    const shafts = GW.shaftsFromMesh(meshHz, teeth);
+  /** Marker lines from the server's answer: the spectrum's located mesh harmonics and shaft
+   * sidebands (on the asset's gearbox), or only the diagnosis' 1x mesh when that is all there is.
+   * Never tooth counts assumed here. */
+  function markerLines(spec, meshHz) {
     const lines = [];
-    for (let k = 1; k <= nHarm; k++) {
-      lines.push({ hz: k * meshHz, kind: "mesh", label: `${k}× mesh`, harmonic: k, order: 0 });
-      for (const [name, fs] of [["fp", shafts.pinion], ["fw", shafts.wheel]]) {
-        for (let n = 1; n <= nSide; n++) {
-          for (const s of [-1, 1]) {
-            lines.push({ hz: k * meshHz + s * n * fs, kind: "sideband", shaft: name, harmonic: k,
-              order: s * n, label: `${s > 0 ? "+" : "−"}${n}${name}` });
-          }
-        }
-      }
+    const harm = (spec && spec.harmonics) || [];
+    if (harm.length) {
+      for (const m of harm) lines.push({ hz: Number(m.hz), kind: "mesh", label: `${m.harmonic}× mesh`, harmonic: m.harmonic });
+    } else if (meshHz) {
+      lines.push({ hz: Number(meshHz), kind: "mesh", label: "1× mesh", harmonic: 1 });
     }
-    return lines;
+    for (const sb of (spec && spec.sidebands) || []) {
+      const hz = Number(sb.predicted_hz !== undefined ? sb.predicted_hz : sb.hz);
+      const shaft = sb.shaft === "wheel" ? "fw" : "fp";
+      const n = Math.abs(Number(sb.order));
+      lines.push({ hz, kind: "sideband", shaft, harmonic: sb.harmonic, order: sb.order,
+        label: `${sb.order > 0 ? "+" : "−"}${n}${shaft === "fp" ? " fp" : " fw"}` });
+    }
+    return lines.filter((l) => Number.isFinite(l.hz));
   }
 
-  /** Shapes and annotations marking mesh harmonics (solid, labelled) and sidebands (dotted). */
-  function markers(meshHz, xmin, xmax, { labelSidebands = false, teeth = GW.TEETH } = {}) {
+  /** Shapes and annotations: mesh harmonics solid and labelled, sidebands dotted; sideband
+   * labels (zooms) horizontal on three staggered rows, one dropped where it would overlap. */
+  function markers(lines, xmin, xmax, { labelSidebands = false } = {}) {
     const shapes = []; const annotations = [];
-    for (const l of meshLines(meshHz, 3, 3, teeth)) {
-      if (l.hz < xmin || l.hz > xmax) continue;
+    const span = Math.max(1e-9, xmax - xmin);
+    const lastX = [-Infinity, -Infinity, -Infinity];
+    const visible = lines.filter((l) => l.hz >= xmin && l.hz <= xmax).sort((a, b) => a.hz - b.hz);
+    for (const l of visible) {
       const mesh = l.kind === "mesh";
       shapes.push({
         type: "line", xref: "x", yref: "paper", x0: l.hz, x1: l.hz, y0: 0, y1: 1,
         line: { color: mesh ? "#c62828" : (l.shaft === "fp" ? "#1565c0" : "#6a1b9a"),
           width: mesh ? 1.5 : 1, dash: mesh ? "solid" : "dot" },
-        name: l.kind === "mesh" ? "mesh" : "sideband",
+        name: mesh ? "mesh" : "sideband",
       });
-      if (mesh || labelSidebands) {
-        annotations.push({ x: l.hz, y: 1, xref: "x", yref: "paper", yanchor: "bottom",
-          text: l.label, showarrow: false, font: { size: mesh ? 11 : 9, color: mesh ? "#c62828" : "#1565c0" },
-          textangle: mesh ? 0 : -90 });
+      if (mesh) {
+        annotations.push({ x: l.hz, y: 1, xref: "x", yref: "paper", yanchor: "bottom", text: l.label,
+          showarrow: false, font: { size: 11, color: "#c62828" } });
+      } else if (labelSidebands) {
+        // a label is ~7 % of a zoom plot wide: take the first row where it does not touch the last one
+        const row = [0, 1, 2].find((r) => (l.hz - lastX[r]) / span > 0.075);
+        if (row === undefined) continue;
+        lastX[row] = l.hz;
+        annotations.push({ x: l.hz, y: 0.97 - 0.07 * row, xref: "x", yref: "paper", yanchor: "top", text: l.label,
+          showarrow: false, bgcolor: "rgba(255,255,255,0.85)",
+          font: { size: 10, color: l.shaft === "fp" ? "#1565c0" : "#6a1b9a" } });
       }
     }
     return { shapes, annotations };
   }
 
-  /** Amplitude spectrum with mesh harmonics and sidebands marked; measured sidebands as dots. */
+  /** Amplitude spectrum with the server's mesh harmonics and sidebands marked; measured
+   * sidebands as dots; a legend says which line is which. */
   function spectrum(el, spec, meshHz, { xmin = 0, xmax = null, title = "Amplitude spectrum", sidebands = [],
-    labelSidebands = false, unit = "m/s²", teeth = GW.TEETH } = {}) {
+    labelSidebands = false, unit = "m/s²" } = {}) {
     const f = spec.freq; const a = spec.amp;
     const hi = xmax === null ? f[f.length - 1] : xmax;
     const i0 = lowerBound(f, xmin); const i1 = Math.min(f.length, lowerBound(f, hi) + 1);
@@ -72,10 +86,16 @@ const Plots = (() => {
         marker: { color: "#1565c0", size: 7, symbol: "diamond" }, name: "measured sidebands",
         hovertemplate: "sideband %{x:.1f} Hz<br>%{y:.3g}<extra></extra>" });
     }
-    const m = meshHz ? markers(meshHz, xmin, hi, { labelSidebands, teeth }) : { shapes: [], annotations: [] };
-    return draw(el, traces, { title: { text: title, font: { size: 13 } }, shapes: m.shapes, annotations: m.annotations,
+    const lines = markerLines(spec, meshHz);
+    const m = markers(lines, xmin, hi, { labelSidebands });
+    // legend entries for the marker lines (shapes have none): empty traces with the same style
+    const legend = [["mesh harmonic k·f_m", "#c62828", "solid"], ["sideband ± n·f_p (pinion)", "#1565c0", "dot"],
+      ["sideband ± n·f_w (wheel)", "#6a1b9a", "dot"]]
+      .filter(([, , dash], i) => (i === 0 ? lines.some((l) => l.kind === "mesh") : lines.some((l) => l.kind === "sideband" && l.shaft === (i === 1 ? "fp" : "fw"))))
+      .map(([name, color, dash]) => ({ x: [null], y: [null], type: "scatter", mode: "lines", name, line: { color, dash, width: 1.5 }, hoverinfo: "skip" }));
+    return draw(el, traces.concat(legend), { title: { text: title, font: { size: 13 } }, shapes: m.shapes, annotations: m.annotations,
       xaxis: { title: { text: "frequency, Hz" }, range: [xmin, hi] }, yaxis: { title: { text: `amplitude, ${unit}` } },
-      margin: { t: 48 } });
+      margin: { t: 48, b: 80 }, showlegend: true, legend: { orientation: "h", y: -0.22, font: { size: 11 } } });
   }
 
   function lowerBound(arr, x) {
@@ -84,13 +104,69 @@ const Plots = (() => {
     return lo;
   }
 
-  /** Line plot of one or more (x, y) series. */
-  function lines(el, series, { title = "", xlabel = "", ylabel = "", shapes = [], showlegend = false } = {}) {
+  /** Line plot of one or more (x, y) series (`xaxis`: extra x-axis settings, e.g. `timeAxis`). */
+  function lines(el, series, { title = "", xlabel = "", ylabel = "", shapes = [], showlegend = false, xaxis = {} } = {}) {
     const traces = series.map((s) => ({ x: s.x, y: s.y, type: "scatter", mode: s.mode || "lines", name: s.name || "",
       line: { width: s.width || 1.2, color: s.color }, marker: { size: s.size || 4, color: s.color },
       fill: s.fill, fillcolor: s.fillcolor, showlegend: s.showlegend }));
-    return draw(el, traces, { title: { text: title, font: { size: 13 } }, xaxis: { title: { text: xlabel } },
+    return draw(el, traces, { title: { text: title, font: { size: 13 } }, xaxis: Object.assign({ title: { text: xlabel } }, xaxis),
       yaxis: { title: { text: ylabel } }, shapes, showlegend, legend: { orientation: "h", y: -0.25 } });
+  }
+
+  /** An API time (ISO 8601, UTC) as the local "YYYY-MM-DD HH:MM:SS" plotly reads as a date. */
+  function plotDate(iso) {
+    const d = new Date(iso);
+    const p = (n) => String(n).padStart(2, "0");
+    return `${d.getFullYear()}-${p(d.getMonth() + 1)}-${p(d.getDate())} ${p(d.getHours())}:${p(d.getMinutes())}:${p(d.getSeconds())}`;
+  }
+
+  /** A date x-axis for these API times: dates (not seconds) even for one point, which gets a
+   * day either side; tick labels by day, or by hour within a few days. */
+  function timeAxis(isoTimes) {
+    const ms = isoTimes.map((t) => new Date(t).getTime()).filter(Number.isFinite);
+    const lo = Math.min(...ms), hi = Math.max(...ms);
+    const span = hi - lo;
+    const DAY = 86400e3;
+    const axis = { type: "date", title: { text: "recorded (local time)" }, hoverformat: "%Y-%m-%d %H:%M" };
+    if (span < 3600e3) axis.range = [plotDate(lo - DAY), plotDate(hi + DAY)];
+    else { const pad = span * 0.04; axis.range = [plotDate(lo - pad), plotDate(hi + pad)]; }
+    axis.tickformat = span > 3 * DAY ? "%d %b %Y" : "%d %b %H:%M";
+    axis.nticks = 6;
+    return axis;
+  }
+
+  /** Wear over time: estimates with their intervals as error bars (never a band over the
+   * axis), the condition bands named at the left, and the alarm thresholds labelled (rise
+   * solid, clear dotted: the hysteresis) with a legend. */
+  function trend(el, pts, th) {
+    const x = pts.map((p) => plotDate(p.t));
+    const wear = pts.map((p) => p.wear);
+    const hasIv = pts.some((p) => p.lo !== null && p.lo !== undefined);
+    const traces = [{ x, y: wear, type: "scatter", mode: pts.length > 1 ? "lines+markers" : "markers", name: "wear estimate",
+      line: { color: "#1565c0", width: 1.5 }, marker: { color: "#1565c0", size: 7 },
+      error_y: hasIv ? { type: "data", symmetric: false, color: "rgba(21,101,192,0.55)", thickness: 1.2, width: 4,
+        array: pts.map((p) => (p.hi === null || p.hi === undefined || p.wear === null ? 0 : p.hi - p.wear)),
+        arrayminus: pts.map((p) => (p.lo === null || p.lo === undefined || p.wear === null ? 0 : p.wear - p.lo)) } : undefined,
+      hovertemplate: "%{x}<br>%{y:.3f} mm<extra></extra>" }];
+    const top = Math.max(0.42, ...pts.map((p) => (p.hi === null || p.hi === undefined ? 0 : Number(p.hi)))) * 1.02;
+    const shapes = wearBands("y");
+    const annotations = GW.WEAR_BANDS_MM.filter((b) => b.from < top).map((b) => ({
+      xref: "paper", yref: "y", x: 0.005, y: (b.from + Math.min(b.to, top)) / 2, xanchor: "left", showarrow: false,
+      text: b.condition.replace("_", " "), font: { size: 10, color: "#52606d" } }));
+    const TH = [["warning_rise_mm", "warning", "#ef6c00", "solid"], ["warning_fall_mm", "warning clears", "#ef6c00", "dot"],
+      ["alarm_rise_mm", "alarm", "#c62828", "solid"], ["alarm_fall_mm", "alarm clears", "#c62828", "dot"]];
+    for (const [k, label, color, dash] of TH) {
+      const v = Number((th || {})[k]);
+      if (!Number.isFinite(v)) continue;
+      shapes.push({ type: "line", xref: "paper", yref: "y", x0: 0, x1: 1, y0: v, y1: v, line: { color, width: 1.2, dash } });
+      annotations.push({ xref: "paper", yref: "y", x: 1, y: v, xanchor: "right", yanchor: dash === "dot" ? "top" : "bottom",
+        showarrow: false, text: `${label} ${GW.fmt(v, 2)} mm`, font: { size: 10, color } });
+    }
+    const legend = [["alarm / warning from", "#c62828", "solid"], ["clears below (hysteresis)", "#c62828", "dot"]]
+      .map(([name, color, dash]) => ({ x: [null], y: [null], type: "scatter", mode: "lines", name, line: { color, dash, width: 1.2 }, hoverinfo: "skip" }));
+    return draw(el, traces.concat(legend), { title: { text: "wear depth over time", font: { size: 13 } },
+      xaxis: timeAxis(pts.map((p) => p.t)), yaxis: { title: { text: "wear, mm" }, range: [0, top], zeroline: false },
+      shapes, annotations, showlegend: true, legend: { orientation: "h", y: -0.22, font: { size: 11 } }, margin: { b: 80 } });
   }
 
   /** Wear alarm bands (healthy / early / worn / severe) as horizontal or vertical rectangles. */
@@ -107,5 +183,5 @@ const Plots = (() => {
       { title: { text: title, font: { size: 13 } }, xaxis: { title: { text: xlabel } }, yaxis: { title: { text: ylabel } } });
   }
 
-  return { draw, spectrum, lines, heatmap, markers, meshLines, wearBands, layout, CONFIG };
+  return { draw, spectrum, lines, trend, plotDate, timeAxis, heatmap, markers, markerLines, wearBands, layout, CONFIG };
 })();

@@ -32,9 +32,11 @@ document.addEventListener("DOMContentLoaded", async () => {
     h("p", { class: "muted" }, "file ", h("strong", { "data-testid": "filename" }, rec.filename ?? "–"),
       " · asset ", h("strong", { "data-testid": "asset" }, rec.asset ?? "–"),
       rec.rpm ? ` · ${GW.fmt(rec.rpm, 5)} r/min` : "", rec.torque_nm ? ` · ${GW.fmt(rec.torque_nm, 4)} N m` : "",
-      rec.created ? ` · ${rec.created}` : ""),
-    Cards.diagnosis(d, rec.warnings),
+      rec.created ? ` · recorded ${GW.fmtDate(rec.created)}` : ""),
+    Cards.diagnosis(d, rec.warnings, await Cards.normalRange(rec.asset)),
     h("div", { class: "actions" },
+      h("button", { type: "button", id: "report-pdf", onclick: (e) => GW.download(`/recordings/${encodeURIComponent(id)}/report.pdf`,
+        `gearwatch-recording-${id}.pdf`).catch((err) => e.target.after(GW.note("error", err.message))) }, "Download the PDF report"),
       h("a", { href: `/context.html?id=${encodeURIComponent(id)}` }, "Diagnosis in context"),
       h("a", { href: `/calibration.html?id=${encodeURIComponent(id)}` }, "Calibrate on this recording")));
 
@@ -42,11 +44,14 @@ document.addEventListener("DOMContentLoaded", async () => {
   const sidebands = (d.features || {}).sidebands || [];
   try {
     const spec = Shapes.spectrum(await GW.api(`/recordings/${encodeURIComponent(id)}/spectrum`));
-    const m = mesh || spec.meshHz;
+    const m = spec.meshHz || mesh;
     const top = m ? Math.min(spec.freq[spec.freq.length - 1], 3.4 * m) : null;
     await Plots.spectrum(P.spectrum, spec, m, { xmax: top, sidebands, unit: spec.unit });
     if (m) {
-      const fw = 4.5 * GW.shaftsFromMesh(m).pinion; // +- 4.5 pinion orders shows the +-3 sideband families
+      // wide enough for the sideband families the server located around 1x mesh (+ a margin)
+      const offs = spec.sidebands.filter((x) => x.harmonic === 1)
+        .map((x) => Math.abs(Number(x.predicted_hz ?? x.hz) - m)).filter(Number.isFinite);
+      const fw = offs.length ? 1.3 * Math.max(...offs) : 0.1 * m;
       await Plots.spectrum(P.zoom1, spec, m, { xmin: m - fw, xmax: m + fw, title: "zoom around 1× mesh", sidebands,
         labelSidebands: true, unit: spec.unit });
       await Plots.spectrum(P.zoom2, spec, m, { xmin: 2 * m - fw, xmax: 2 * m + fw, title: "zoom around 2× mesh",

@@ -14,7 +14,9 @@ const Shapes = (() => {
     const freq = pick(s, "freq_hz", "frequency_hz", "frequencies_hz", "f_hz", "freq") || [];
     const amp = pick(s, "amplitude", "amplitude_m_s2", "amplitudes", "amp") || [];
     if (freq.length !== amp.length) throw new Error("spectrum: frequency and amplitude lengths differ");
-    return { freq, amp, meshHz: pick(s, "mesh_hz"), unit: pick(s, "unit", "units") || "m/s²" };
+    // mesh harmonics and shaft sidebands as the server located them on the asset's gearbox
+    return { freq, amp, meshHz: pick(s, "mesh_hz"), unit: pick(s, "unit", "units") || "m/s²",
+      harmonics: pick(s, "harmonics") || [], sidebands: pick(s, "sidebands") || [] };
   }
 
   /** Recording payload -> {id, asset, filename, rpm, torque_nm, fs_hz, created, diagnosis, warnings}. */
@@ -29,25 +31,32 @@ const Shapes = (() => {
     };
   }
 
-  /** Asset list payload (AssetList) -> [{id, train, car, gearbox, condition, wear_mm, teeth, updated}]. */
+  /** A place name, or null where none is given (the service stores a car-less train's car as "-"). */
+  function place(v) { return v === undefined || v === null || v === "" || v === "-" ? null : String(v); }
+
+  /** Asset list payload (AssetList) -> [{id, train, car, condition, wear_mm, n, updated, kmToLimit, geometry}];
+   * train and car are null where not given; kmToLimit from the prognosis when the service has it. */
   function assets(payload) {
     const list = Array.isArray(payload) ? payload : (pick(payload, "items", "assets") || []);
-    return list.map((a) => {
-      const id = String(pick(a, "asset", "id"));
-      const geo = pick(a, "geometry") || {};
-      return {
-        id,
-        train: String(pick(a, "train") ?? "no train"),
-        car: String(pick(a, "car") ?? "no car"),
-        gearbox: id,
-        condition: pick(a, "last_condition", "condition") || "unknown",
-        wear_mm: pick(a, "last_wear_mm", "wear_mm"),
-        n: pick(a, "n_recordings"),
-        teeth: { pinion: Number(geo["gear_pair.teeth_pinion"] || GW.TEETH.pinion),
-          wheel: Number(geo["gear_pair.teeth_wheel"] || GW.TEETH.wheel) },
-        updated: pick(a, "last_recorded_at"),
-      };
-    });
+    return list.map((a) => ({
+      id: String(pick(a, "asset", "id")),
+      train: place(pick(a, "train")), car: place(pick(a, "car")),
+      condition: pick(a, "last_condition", "condition") || "unknown",
+      wear_mm: pick(a, "last_wear_mm", "wear_mm"),
+      n: pick(a, "n_recordings"),
+      updated: pick(a, "last_recorded_at"),
+      kmToLimit: kmToLimit(pick(a, "km_to_limit")),
+      geometry: pick(a, "geometry") || {},
+      baseline: pick(a, "baseline_recording_id"),
+    }));
+  }
+
+  /** `km_to_limit` as a number, or the median of [lo, median, hi]; null when absent. */
+  function kmToLimit(v) {
+    if (v === undefined || v === null) return null;
+    if (Array.isArray(v)) return v.length >= 2 && Number.isFinite(Number(v[1])) ? Number(v[1]) : null;
+    if (typeof v === "object") return kmToLimit(pick(v, "median", "km"));
+    return Number.isFinite(Number(v)) ? Number(v) : null;
   }
 
   /** Trend payload (TrendPublic) -> {points: [{t, wear, lo, hi, alarm, condition, features}], alarm, thresholds}. */
@@ -79,5 +88,5 @@ const Shapes = (() => {
   /** Job payload -> result object (the finished job's result). */
   function jobResult(job) { return pick(job, "result", "output") || {}; }
 
-  return { pick, spectrum, recording, assets, trend, library, jobResult };
+  return { pick, place, spectrum, recording, assets, kmToLimit, trend, library, jobResult };
 })();

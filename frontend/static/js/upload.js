@@ -1,50 +1,135 @@
-// Upload: drop a CSV/WAV (and optionally its FILE.json sidecar), fill the operating point,
-// watch it upload and analyse, then read the diagnosis card and the spectrum with the mesh marked.
+// Upload: drop a recording (and optionally its sidecar NAME.json / NAME.csv.json), pick the
+// channel from the file's header with a preview of its first rows (read here, in the browser),
+// fill the operating point, watch it upload and analyse, then read the diagnosis card and the
+// spectrum with the mesh harmonics and sidebands the server located on the asset's gearbox.
 "use strict";
 
 document.addEventListener("DOMContentLoaded", () => {
   const { h } = GW;
-  const main = GW.frame("Upload a recording");
-  const ACCEPT = ".csv,.gz,.wav,.npy,.json";
+  const main = GW.frame("Upload a recording", { role: "ingest" });
+  const ACCEPT = ".csv,.gz,.wav,.npy,.json,.txt";
+  const TIME_NAMES = ["time", "time_s", "t"];
+  const PREVIEW_BYTES = 64 * 1024;
+  const PREVIEW_ROWS = 5;
   let recordingFile = null;
   let assets = [];
 
   const fileInput = h("input", { type: "file", accept: ACCEPT, multiple: true, id: "file", class: "visually-hidden",
     "aria-label": "recording file" });
   const fileLabel = h("span", { class: "file" }, "Drop a CSV or WAV recording here, or click to choose");
-  const sidecarLabel = h("div", { class: "muted small" }, "A FILE.json sidecar dropped with it fills the operating point.");
+  const sidecarLabel = h("div", { class: "muted small" },
+    "A sidecar NAME.json (or NAME.csv.json) dropped with it fills the operating point.");
   const drop = h("div", { class: "drop", id: "drop", tabindex: "0", role: "button" }, fileLabel, sidecarLabel);
+  const preview = h("div", { id: "preview" });
 
   const field = (name, label, attrs = {}) => h("label", {}, label, h("input", Object.assign({ name, id: `f-${name}` }, attrs)));
   const assetList = h("datalist", { id: "asset-list" });
+  const channel = h("select", { name: "channel", id: "f-channel", disabled: true }, h("option", { value: "" }, "first column"));
   const form = h("form", { class: "fields", id: "fields" },
-    field("asset", "asset (train/car/gearbox)", { list: "asset-list", autocomplete: "off" }),
-    field("rpm", "pinion speed, r/min", { type: "number", step: "any", min: "0" }),
-    field("torque_nm", "torque, N m", { type: "number", step: "any", min: "0" }),
-    field("fs_hz", "sampling rate, Hz (if no time column)", { type: "number", step: "any", min: "0" }),
+    field("asset", "asset (gearbox id)", { list: "asset-list", autocomplete: "off" }),
+    h("label", {}, "channel", channel),
     h("label", {}, "units", h("select", { name: "units", id: "f-units" },
       h("option", { value: "m/s2" }, "m/s²"), h("option", { value: "g" }, "g"))),
+    field("fs_hz", "sampling rate, Hz", { type: "number", step: "any", min: "0" }),
+    field("rpm", "pinion speed, r/min", { type: "number", step: "any", min: "0" }),
+    field("torque_nm", "torque, N m", { type: "number", step: "any", min: "0" }),
     assetList);
+  const gearboxLine = h("p", { class: "muted small", id: "gearbox-line" });
   const send = h("button", { class: "primary", type: "button", id: "send", disabled: true }, "Upload and diagnose");
   const progress = GW.progressBar();
   progress.hidden = true;
   const status = h("div", { id: "status", "aria-live": "polite" });
   const result = h("div", { id: "result" });
-  main.append(h("section", { class: "card" }, drop, fileInput, form, h("div", { class: "actions" }, send), progress, status), result);
+  main.append(h("section", { class: "card" }, drop, fileInput, preview, form, gearboxLine,
+    h("div", { class: "actions" }, send), progress, status), result);
 
   const setField = (name, v) => { if (v !== undefined && v !== null && v !== "") form.elements[name].value = String(v); };
 
-  // The asset's last recording gives its usual operating point.
+  // The asset's gearbox (from the server) and its last recording's usual operating point.
   async function prefillFromAsset(id) {
-    if (!assets.some((x) => x.id === id)) return;
+    GW.clear(gearboxLine);
+    if (!assets.some((x) => x.id === id)) {
+      if (id) gearboxLine.append(`A new asset ${id} gets the reference gearbox; `, h("a", { href: "/gearbox.html" }, "set its gearbox"), " first if it differs.");
+      return;
+    }
+    try {
+      const gb = await GW.api(`/assets/${encodeURIComponent(id)}/gearbox`);
+      const v = gb.values || {};
+      gearboxLine.append(`Gearbox of ${id}: ${v["gear_pair.teeth_pinion"]}-tooth pinion, ${v["gear_pair.teeth_wheel"]}-tooth wheel. `,
+        h("a", { href: `/gearbox.html?asset=${encodeURIComponent(id)}` }, "Edit the gearbox"));
+    } catch (_) { /* gearbox line is a convenience */ }
     try {
       const last = ((await GW.api(`/recordings?asset=${encodeURIComponent(id)}&limit=1`)).items || [])[0];
       if (!last) return;
       for (const k of ["rpm", "torque_nm"]) if (!form.elements[k].value) setField(k, last[k]);
-      if (!form.elements.units.value && last.units) setField("units", last.units);
-    } catch (err) { if (err.status !== 401) status.append(GW.note("warn", `asset history unavailable: ${err.message}`)); }
+    } catch (err) { if (err.status !== 401) status.append(GW.note("warn", `The asset's history is unavailable: ${err.message}`)); }
   }
-  form.elements.asset.addEventListener("change", () => prefillFromAsset(form.elements.asset.value));
+  form.elements.asset.addEventListener("change", () => prefillFromAsset(form.elements.asset.value.trim()));
+
+  /** The first bytes of the file as text (gzip undone in the browser for .gz). */
+  async function headText(file) {
+    if (file.name.toLowerCase().endsWith(".gz")) {
+      if (typeof DecompressionStream !== "function") return null;
+      const reader = file.stream().pipeThrough(new DecompressionStream("gzip")).getReader();
+      const chunks = []; let n = 0;
+      while (n < PREVIEW_BYTES) {
+        const { value, done } = await reader.read();
+        if (done) break;
+        chunks.push(value); n += value.length;
+      }
+      reader.cancel().catch(() => {});
+      return new TextDecoder().decode(await new Blob(chunks).arrayBuffer());
+    }
+    return file.slice(0, PREVIEW_BYTES).text();
+  }
+
+  /** Header, columns and first rows of a delimited text recording; null when it is not one. */
+  function parseHead(text) {
+    const lines = text.split(/\r?\n/).filter((l) => l.trim() && !l.startsWith("#"));
+    if (lines.length < 2) return null;
+    const delim = [",", ";", "\t"].find((d) => lines[0].includes(d)) || /\s+/;
+    const split = (l) => l.trim().split(delim).map((c) => c.trim());
+    const first = split(lines[0]);
+    const numeric = (c) => c !== "" && Number.isFinite(Number(c));
+    const header = first.some((c) => !numeric(c)) ? first : null;
+    const names = header || first.map((_, i) => `column ${i + 1}`);
+    const rows = lines.slice(header ? 1 : 0, (header ? 1 : 0) + 200).map(split).filter((r) => r.length === names.length);
+    const timeIdx = header ? names.findIndex((n) => TIME_NAMES.includes(n.toLowerCase())) : -1;
+    let fs = null;
+    if (timeIdx >= 0 && rows.length > 2) {
+      const t = rows.map((r) => Number(r[timeIdx]));
+      const dt = (t[t.length - 1] - t[0]) / (t.length - 1);
+      if (dt > 0) fs = 1 / dt;
+    }
+    return { header, names, rows: rows.slice(0, PREVIEW_ROWS), timeIdx, fs };
+  }
+
+  async function showPreview(file) {
+    GW.clear(preview); GW.clear(channel);
+    channel.append(h("option", { value: "" }, "first column"));
+    channel.disabled = true;
+    const lower = file.name.toLowerCase();
+    if (!/\.(csv|txt)(\.gz)?$/.test(lower)) {
+      preview.append(h("p", { class: "muted small" }, "WAV and .npy files are read by the service (first channel unless you name one)."));
+      return;
+    }
+    let head;
+    try { const text = await headText(file); head = text === null ? null : parseHead(text); } catch (_) { head = null; }
+    if (!head) { preview.append(GW.note("warn", "The start of this file does not look like a CSV recording; the service will say what is wrong.")); return; }
+    const chans = head.names.map((n, i) => [n, i]).filter(([, i]) => i !== head.timeIdx);
+    GW.clear(channel);
+    for (const [n] of chans) channel.append(h("option", { value: head.header ? n : "" }, n));
+    channel.disabled = !head.header || chans.length < 2;
+    if (head.fs) setField("fs_hz", Math.round(head.fs * 1000) / 1000);
+    const cols = head.names;
+    preview.append(
+      h("p", { class: "muted small" }, head.header ? `${cols.length} columns` : "No header line: columns are numbered.",
+        head.timeIdx >= 0 ? `; time column "${cols[head.timeIdx]}" gives ${GW.fmt(head.fs, 6)} Hz` : "; no time column: enter the sampling rate"),
+      h("div", { class: "table-wrap" }, h("table", { id: "preview-table", class: "preview" },
+        h("thead", {}, h("tr", {}, cols.map((c, i) => h("th", { class: i === head.timeIdx ? "time" : "" }, c)))),
+        h("tbody", {}, head.rows.map((r) => h("tr", {}, r.map((c) => h("td", { class: "num" }, c))))))));
+    if (head.timeIdx < 0 && !form.elements.fs_hz.value) form.elements.fs_hz.classList.add("needed");
+  }
 
   async function takeFiles(files) {
     const list = Array.from(files);
@@ -54,17 +139,18 @@ document.addEventListener("DOMContentLoaded", () => {
       recordingFile = rec;
       fileLabel.textContent = `${rec.name} (${(rec.size / 1024).toFixed(1)} kB)`;
       send.disabled = false;
+      await showPreview(rec);
     }
     if (sidecar) {
       try {
         const meta = JSON.parse(await sidecar.text());
-        for (const k of ["asset", "rpm", "torque_nm", "fs_hz", "units"]) setField(k, meta[k]);
+        for (const k of ["asset", "rpm", "torque_nm", "fs_hz", "units", "channel"]) setField(k, meta[k]);
         sidecarLabel.textContent = `operating point read from ${sidecar.name}`;
       } catch (err) {
-        GW.clear(status).append(GW.note("warn", `${sidecar.name} is not valid JSON: ${err.message}`));
+        GW.clear(status).append(GW.note("warn", `${sidecar.name} is not valid JSON (${err.message}); fill the fields by hand.`));
       }
     }
-    if (form.elements.asset.value) prefillFromAsset(form.elements.asset.value);
+    if (form.elements.asset.value) prefillFromAsset(form.elements.asset.value.trim());
   }
 
   drop.addEventListener("click", () => fileInput.click());
@@ -76,10 +162,15 @@ document.addEventListener("DOMContentLoaded", () => {
 
   send.addEventListener("click", async () => {
     if (!recordingFile) return;
+    if (!form.elements.rpm.value.trim()) {
+      GW.clear(status).append(GW.note("error", "Enter the pinion speed (r/min): the mesh frequency and the wear both need it."));
+      form.elements.rpm.focus();
+      return;
+    }
     const fd = new FormData();
     fd.append("file", recordingFile, recordingFile.name);
-    for (const k of ["asset", "rpm", "torque_nm", "fs_hz", "units"]) {
-      const v = form.elements[k].value.trim();
+    for (const k of ["asset", "rpm", "torque_nm", "fs_hz", "units", "channel"]) {
+      const v = String(form.elements[k].value || "").trim();
       if (v) fd.append(k, v);
     }
     send.disabled = true; progress.hidden = false; GW.clear(status); GW.clear(result);
@@ -103,9 +194,9 @@ document.addEventListener("DOMContentLoaded", () => {
   async function showResult(data) {
     const id = data.id;
     const { warnings } = Shapes.recording(data);
-    const asset = assets.find((a) => a.id === data.asset);
+    const normal = await Cards.normalRange(data.asset);
     result.append(
-      h("h2", {}, "Diagnosis"), Cards.diagnosis(data.diagnosis || {}, warnings),
+      h("h2", {}, "Diagnosis"), Cards.diagnosis(data.diagnosis || {}, warnings, normal),
       h("div", { class: "actions" },
         h("a", { href: `/recording.html?id=${encodeURIComponent(id)}`, id: "open-recording" }, "Open the recording"),
         h("a", { href: `/context.html?id=${encodeURIComponent(id)}` }, "Diagnosis in context"),
@@ -114,10 +205,10 @@ document.addEventListener("DOMContentLoaded", () => {
     result.append(h("h2", {}, "Spectrum"), plot);
     try {
       const spec = Shapes.spectrum(await GW.api(`/recordings/${encodeURIComponent(id)}/spectrum`));
-      const mesh = (data.diagnosis && data.diagnosis.mesh_hz) || spec.meshHz;
+      const mesh = spec.meshHz || (data.diagnosis && data.diagnosis.mesh_hz);
       const hi = mesh ? Math.min(spec.freq[spec.freq.length - 1], 3.4 * mesh) : null;
       await Plots.spectrum(plot, spec, mesh, { xmax: hi, sidebands: ((data.diagnosis || {}).features || {}).sidebands || [],
-        unit: spec.unit, teeth: asset ? asset.teeth : GW.TEETH });
+        unit: spec.unit });
     } catch (err) {
       GW.showError(plot, err);
     }
@@ -128,5 +219,5 @@ document.addEventListener("DOMContentLoaded", () => {
     for (const a of assets) assetList.append(h("option", { value: a.id }));
     const pre = GW.param("asset");
     if (pre) { setField("asset", pre); prefillFromAsset(pre); }
-  }).catch((err) => { if (err.status !== 401) status.append(GW.note("warn", `asset list unavailable: ${err.message}`)); });
+  }).catch((err) => { if (err.status !== 401) status.append(GW.note("warn", `The asset list is unavailable: ${err.message}`)); });
 });
