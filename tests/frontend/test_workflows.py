@@ -1,0 +1,226 @@
+"""Browser tests of a depot engineer's jobs (network to anything but 127.0.0.1 aborted, see
+conftest): set a gearbox and see the mesh where its teeth put it, the fleet ordered by severity,
+alarms acknowledged, the batch inbox's accepted and rejected files, the key kept across tabs,
+the sign-in hint naming the role, calibration asking before it applies."""
+
+from __future__ import annotations
+
+import io
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from sqlalchemy import text
+
+from tests.frontend.conftest import REPO, LiveServer, open_watched
+from tests.frontend.test_dashboard import assert_clean, settle, synthetic_csv
+
+pytestmark = pytest.mark.browser
+FS = 25600.0
+GEAR0_RPM, GEAR0_TEETH = 2000.0, 23
+GEAR0_MESH = GEAR0_RPM / 60 * GEAR0_TEETH  # 766.67 Hz, as the Gear0 rig's README gives
+
+
+def gear0_like_csv(seconds: float = 2.0) -> bytes:
+    """Like the Gear0 rig's export: header `chan1,chan13`, no time column, 25.6 kHz; chan1 has a
+    766.7 Hz mesh line with +-1 pinion-order sidebands (33.3 Hz), chan13 only noise."""
+    t = np.arange(int(seconds * FS)) / FS
+    fp = GEAR0_RPM / 60
+    rng = np.random.default_rng(1)
+    c1 = (3.0 * np.sin(2 * np.pi * GEAR0_MESH * t) * (1 + 0.3 * np.cos(2 * np.pi * fp * t))
+          + 0.3 * rng.standard_normal(t.size))
+    c13 = 0.5 * rng.standard_normal(t.size)
+    buf = io.StringIO()
+    buf.write("chan1,chan13\n")
+    np.savetxt(buf, np.column_stack([c1, c13]), fmt="%.6g", delimiter=",")
+    return buf.getvalue().encode()
+
+
+def _set_wear(server: LiveServer, recording_id: int, wear: float) -> None:
+    """Store a known wear on a recording's diagnosis (the browser tests' service has no reference
+    library, so its own diagnoses say `unknown`)."""
+    from app.db.session import dispose_engines, session_scope
+
+    with session_scope(server.env["GEARWATCH_DATABASE_URL"]) as s:
+        s.execute(text("UPDATE diagnoses SET wear_mm = :w, condition = 'worn' "
+                       "WHERE recording_id = :r"), {"w": wear, "r": recording_id})
+    dispose_engines()
+
+
+def test_gearbox_set_in_the_page_puts_the_mesh_marker_at_its_teeth(browser, live_server,
+                                                                   tmp_path) -> None:
+    csv = tmp_path / "gear0_like.csv"
+    csv.write_bytes(gear0_like_csv())
+    w = open_watched(browser, live_server)
+    try:
+        w.page.goto(live_server.url + "/gearbox.html")
+        settle(w)
+        w.page.fill("#gb-new", "GEAR0-RIG")
+        w.page.click("#gb-create")
+        w.page.locator("#gearbox-form").wait_for()
+        assert w.page.input_value("#gb-gear_pair-teeth_pinion") == "36"  # the reference
+        w.page.fill("#gb-gear_pair-teeth_pinion", "23.5")
+        w.page.click("#gb-save")
+        assert "whole number" in w.page.locator("#gb-saved .note.error").inner_text()
+        w.page.fill("#gb-gear_pair-teeth_pinion", str(GEAR0_TEETH))
+        w.page.fill("#gb-gear_pair-teeth_wheel", "47")
+        w.page.fill("#gb-by", "Dana")
+        w.page.click("#gb-save")
+        w.page.locator("#gb-saved .note.info").wait_for()
+        hist = w.page.locator("#gb-history-table").inner_text()
+        assert "Dana" in hist and "teeth_pinion: reference → 23" in hist, hist
+
+        w.page.goto(live_server.url + "/?asset=GEAR0-RIG")
+        settle(w)
+        w.page.set_input_files("#file", [str(csv)])
+        w.page.locator("#preview-table").wait_for()
+        heads = w.page.locator("#preview-table th").all_inner_texts()
+        assert heads == ["chan1", "chan13"]
+        assert w.page.locator("#preview-table tbody tr").count() == 5
+        assert w.page.locator("#f-channel option").all_inner_texts() == ["chan1", "chan13"]
+        assert "23-tooth pinion" in w.page.locator("#gearbox-line").inner_text()
+        w.page.select_option("#f-channel", "chan1")
+        w.page.fill("#f-fs_hz", str(int(FS)))
+        w.page.fill("#f-rpm", str(int(GEAR0_RPM)))
+        w.page.click("#send")
+        w.page.locator("#spectrum .main-svg").first.wait_for(timeout=90_000)
+        lay = w.page.evaluate("""() => { const l = document.querySelector('#spectrum').layout;
+            return {mesh: (l.annotations.find((a) => a.text === '1× mesh') || {}).x,
+                    lines: l.shapes.filter((s) => s.name === 'sideband').map((s) => s.x0)}; }""")
+        assert lay["mesh"] == pytest.approx(GEAR0_MESH, abs=2.0)
+        # sidebands at mesh -+ the 33.3 Hz pinion shaft of the 23-tooth pinion, not of 36 teeth
+        assert any(abs(x - (GEAR0_MESH - GEAR0_RPM / 60)) < 1.0 for x in lay["lines"]), lay
+        assert not any(abs(x - (GEAR0_MESH - GEAR0_MESH / 36)) < 1.0 for x in lay["lines"]), lay
+        # the wear card says unknown in words (no reference library in this service)
+        why = w.page.locator("[data-testid=why-unknown]").inner_text()
+        assert "no reference library" in why
+        assert w.page.locator("[data-testid=mesh-hz]").inner_text().startswith("766")
+        assert_clean(w, "gearbox and upload")
+    finally:
+        w.page.context.close()
+
+
+def test_fleet_orders_an_alarm_asset_above_an_ok_one_and_acknowledges(browser,
+                                                                      live_server) -> None:
+    with live_server.client() as c:
+        ids = {}
+        for asset, seconds in (("AAA-OK", 1.01), ("ZZZ-ALARM", 1.02)):
+            c.post("/api/v1/assets", json={"asset": asset, "train": "T7"})
+            r = c.post("/api/v1/recordings", files={"file": (f"{asset}.csv",
+                                                              synthetic_csv(seconds), "text/csv")},
+                       data={"rpm": "4380", "torque_nm": "100", "asset": asset})
+            assert r.status_code == 201, r.text
+            ids[asset] = r.json()["id"]
+    _set_wear(live_server, ids["AAA-OK"], 0.05)
+    _set_wear(live_server, ids["ZZZ-ALARM"], 0.35)
+    w = open_watched(browser, live_server)
+    try:
+        w.page.goto(live_server.url + "/fleet.html")
+        settle(w)
+        order = w.page.locator("#fleet-table tbody tr[data-asset]").evaluate_all(
+            "(rows) => rows.map((r) => [r.dataset.asset, r.dataset.severity])")
+        names = [a for a, _ in order]
+        assert names.index("ZZZ-ALARM") < names.index("AAA-OK"), order
+        assert dict(order)["ZZZ-ALARM"] == "alarm" and dict(order)["AAA-OK"] == "ok"
+        row = w.page.locator("#fleet-table tr[data-asset='ZZZ-ALARM']")
+        assert "0.35 mm" in row.inner_text() and "not acknowledged" in row.inner_text()
+        # km to limit: the service's prognosis, or a dash where it has none
+        km = row.locator("[data-testid=km-to-limit]").inner_text()
+        assert km == "—" or km.endswith(" km"), km
+        # grouping shows the train only where one is given
+        w.page.check("#group")
+        groups = w.page.locator("#fleet-table tr.group").all_inner_texts()
+        assert "train T7" in groups and not any("no train" in g for g in groups), groups
+        w.page.uncheck("#group")
+        w.page.locator("#fleet-table tr[data-asset='ZZZ-ALARM'] a.asset-name").click()
+        w.page.fill("#ack-by", "Eli")
+        w.page.fill("#ack-note", "inspection booked")
+        w.page.click("#ack-send")
+        w.page.locator("#ack-box .note.info").wait_for()
+        assert "acknowledged by Eli" in w.page.locator("#ack-box").inner_text()
+        w.page.locator("#audit-table").wait_for()
+        assert "acknowledged the alarm: inspection booked" in w.page.locator(
+            "#audit-table").inner_text()
+        # the trend's time axis is a date axis with labelled thresholds
+        w.page.locator("#trend-wear .main-svg").first.wait_for()
+        lay = w.page.evaluate("document.querySelector('#trend-wear').layout")
+        assert lay["xaxis"]["type"] == "date"
+        labels = [a["text"] for a in lay["annotations"]]
+        assert {"alarm 0.30 mm", "alarm clears 0.27 mm", "warning 0.20 mm",
+                "warning clears 0.17 mm"} <= set(labels), labels
+        assert_clean(w, "fleet")
+    finally:
+        w.page.context.close()
+
+
+def test_batch_page_lists_accepted_and_rejected_files(browser, live_server, tmp_path) -> None:
+    inbox = tmp_path / "inbox"
+    inbox.mkdir()
+    (inbox / "good.csv").write_bytes(synthetic_csv(1.03))
+    (inbox / "good.json").write_text(json.dumps({"rpm": 4380, "asset": "GB-BATCH"}))
+    (inbox / "broken.csv").write_bytes(b"time_s,accel\n0,1\n")
+    done = subprocess.run([sys.executable, "-m", "app", "batch", str(inbox), "--json"],
+                          env=live_server.env, cwd=REPO, capture_output=True, text=True,
+                          timeout=300)
+    assert done.returncode in (0, 2), done.stderr
+    w = open_watched(browser, live_server)
+    try:
+        w.page.goto(live_server.url + "/batch.html")
+        settle(w)
+        run = w.page.locator("section.run").first
+        text_ = run.inner_text()
+        assert "1 accepted" in text_ and "1 rejected" in text_, text_
+        rows = run.locator("table.run-files tbody tr").all_inner_texts()
+        assert any(r.startswith("good.csv\taccepted") for r in rows), rows
+        assert any(r.startswith("broken.csv\trejected") for r in rows), rows
+        assert_clean(w, "batch.html")
+    finally:
+        w.page.context.close()
+
+
+def test_key_is_kept_across_tabs_and_sign_in_names_the_role(browser, live_server) -> None:
+    ctx = browser.new_context(viewport={"width": 1280, "height": 800})
+    ctx.set_default_timeout(30_000)
+    try:
+        page = ctx.new_page()
+        page.goto(live_server.url + "/")  # the upload page needs an ingest key
+        page.wait_for_url("**/signin.html?*")
+        assert "role ingest" in page.locator("#role-hint").inner_text()
+        page.fill("#api-key", live_server.admin_key)
+        page.click("#signin button[type=submit]")
+        page.wait_for_url(live_server.url + "/")
+        other = ctx.new_page()  # a new tab: its sessionStorage starts empty
+        other.goto(live_server.url + "/fleet.html")
+        other.locator("#fleet-box").wait_for()
+        assert "signin" not in other.url
+        assert other.evaluate("sessionStorage.getItem('gearwatch.apiKey')") == live_server.admin_key
+        assert other.evaluate("localStorage.length") == 0 and ctx.cookies() == []
+        other.click("#who button")  # signing out in one tab signs out the others
+        other.wait_for_url("**/signin.html?*")
+        page.wait_for_function("sessionStorage.getItem('gearwatch.apiKey') === null")
+    finally:
+        ctx.close()
+
+
+def test_calibration_asks_before_applying_to_an_asset(browser, live_server, tmp_path) -> None:
+    csv = tmp_path / "cal.csv"
+    csv.write_bytes(synthetic_csv(1.0))
+    w = open_watched(browser, live_server)
+    try:
+        w.page.goto(live_server.url + "/calibration.html")
+        settle(w)
+        w.page.set_input_files("#c-file", [str(csv)])
+        w.page.fill("#c-asset", "GB-CAL")
+        w.page.fill("#c-rpm", "4380")
+        w.page.click("#cal-form button[type=submit]")
+        w.page.locator("#cal-apply").wait_for()
+        assert "will become the model of asset GB-CAL" in w.page.locator(
+            "#cal-confirm").inner_text()
+        w.page.click("#cal-cancel")
+        assert w.page.locator("#cal-apply").count() == 0
+        assert not any("/api/v1/calibrations" in u for u in w.requests), w.requests
+        assert_clean(w, "calibration")
+    finally:
+        w.page.context.close()
