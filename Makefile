@@ -35,7 +35,8 @@ bench: $(STAMP)
 
 # A screenshot of every dashboard page at 1280x800 and at 390 px width, under var/screenshots/.
 screenshots: $(STAMP) chromium
-	GEARWATCH_SCREENSHOT_DIR=var/screenshots $(BIN)/python -m pytest -q tests/frontend -k layout_fits
+	GEARWATCH_SCREENSHOT_DIR=var/screenshots $(BIN)/python -m pytest -q tests/frontend \
+	  -k "layout_fits or mesh_marker_at_its_teeth or alarm_asset_above or accepted_and_rejected"
 
 lint: $(STAMP)
 	$(BIN)/ruff check app simulator diagnostics tests bench

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import io
 import json
+import os
 import subprocess
 import sys
 
@@ -36,6 +37,14 @@ def gear0_like_csv(seconds: float = 2.0) -> bytes:
     buf.write("chan1,chan13\n")
     np.savetxt(buf, np.column_stack([c1, c13]), fmt="%.6g", delimiter=",")
     return buf.getvalue().encode()
+
+
+def shot(w, name: str) -> None:
+    """A full-page screenshot of a page in use, with ``make screenshots`` only."""
+    out = os.environ.get("GEARWATCH_SCREENSHOT_DIR")
+    if out:
+        os.makedirs(out, exist_ok=True)
+        w.page.screenshot(path=os.path.join(out, f"{name}.png"), full_page=True)
 
 
 def _set_wear(server: LiveServer, recording_id: int, wear: float) -> None:
@@ -97,6 +106,7 @@ def test_gearbox_set_in_the_page_puts_the_mesh_marker_at_its_teeth(browser, live
         why = w.page.locator("[data-testid=why-unknown]").inner_text()
         assert "no reference library" in why
         assert w.page.locator("[data-testid=mesh-hz]").inner_text().startswith("766")
+        shot(w, "upload-result-1280")
         assert_clean(w, "gearbox and upload")
     finally:
         w.page.context.close()
@@ -150,6 +160,10 @@ def test_fleet_orders_an_alarm_asset_above_an_ok_one_and_acknowledges(browser,
         labels = [a["text"] for a in lay["annotations"]]
         assert {"alarm 0.30 mm", "alarm clears 0.27 mm", "warning 0.20 mm",
                 "warning clears 0.17 mm"} <= set(labels), labels
+        shot(w, "fleet-alarm-1280")
+        w.page.set_viewport_size({"width": 390, "height": 844})
+        w.page.wait_for_timeout(500)
+        shot(w, "fleet-alarm-390")
         assert_clean(w, "fleet")
     finally:
         w.page.context.close()
@@ -175,6 +189,7 @@ def test_batch_page_lists_accepted_and_rejected_files(browser, live_server, tmp_
         rows = run.locator("table.run-files tbody tr").all_inner_texts()
         assert any(r.startswith("good.csv\taccepted") for r in rows), rows
         assert any(r.startswith("broken.csv\trejected") for r in rows), rows
+        shot(w, "batch-run-1280")
         assert_clean(w, "batch.html")
     finally:
         w.page.context.close()

@@ -30,7 +30,7 @@ document.addEventListener("DOMContentLoaded", async () => {
   const groupBox = h("input", { type: "checkbox", id: "group", disabled: !placed });
   const legend = h("div", { class: "legend small" }, ["alarm", "warning", "ok", "unknown"].map((s) =>
     h("span", {}, h("span", { class: `dot sev-${s}` }), ` ${SEVERITY_WORDS[s]}`)));
-  box.append(h("div", { class: "toolbar" }, h("h2", {}, `${items.length} assets`), legend,
+  box.append(h("div", { class: "toolbar" }, h("h2", {}, `${items.length} ${items.length === 1 ? "asset" : "assets"}`), legend,
     placed ? h("label", { class: "inline" }, groupBox, " group by train and car") : null));
   const wrap = h("div", { class: "table-wrap" });
   box.append(wrap);
@@ -77,12 +77,12 @@ document.addEventListener("DOMContentLoaded", async () => {
       h("td", {}, h("span", { class: `sev sev-${it.severity}` }, SEVERITY_WORDS[it.severity])),
       h("td", {}, h("a", { href: `/fleet.html?asset=${encodeURIComponent(it.asset)}`, class: "asset-name" }, it.asset),
         place ? h("div", { class: "muted small" }, place) : null),
-      h("td", { title: it.last_recorded_at ? GW.fmtDate(it.last_recorded_at) : "" },
+      h("td", { "data-label": "last recording", title: it.last_recorded_at ? GW.fmtDate(it.last_recorded_at) : "" },
         it.last_recorded_at ? GW.age(it.last_recorded_at) : "no recording"),
-      h("td", { class: "num" }, it.wear_mm === null || it.wear_mm === undefined ? "—" : `${GW.fmt(it.wear_mm, 2)} mm`,
+      h("td", { class: "num", "data-label": "wear" }, it.wear_mm === null || it.wear_mm === undefined ? "—" : `${GW.fmt(it.wear_mm, 2)} mm`,
         iv.length === 2 && iv[0] !== null ? h("div", { class: "muted small" }, `${GW.fmt(iv[0], 2)} – ${GW.fmt(iv[1], 2)}`) : null),
       h("td", {}, sparkline(it.spark_wear_mm || [], it.thresholds_mm)),
-      h("td", { class: "num", "data-testid": "km-to-limit" }, k === null || k === undefined ? "—" : `${Math.round(k).toLocaleString("en")} km`),
+      h("td", { class: "num", "data-testid": "km-to-limit", "data-label": "km to limit" }, k === null || k === undefined ? "—" : `${Math.round(k).toLocaleString("en")} km`),
       h("td", { class: "small" }, it.alarm === "normal" ? "" : ack
         ? h("span", { class: "acked" }, `acknowledged by ${ack.actor}, ${GW.fmtDate(ack.at)}`)
         : h("span", { class: "unacked" }, "not acknowledged")));
@@ -132,7 +132,8 @@ document.addEventListener("DOMContentLoaded", async () => {
     csv.addEventListener("click", () => GW.download(`/assets/${encodeURIComponent(it.asset)}/trend.csv`, `gearwatch-trend-${it.asset}.csv`)
       .catch((err) => csv.after(GW.note("error", err.message))));
     detail.append(h("h2", {}, "Gearbox ", h("span", { "data-testid": "asset-title" }, it.asset)),
-      h("p", {}, h("span", { class: `sev sev-${it.severity}` }, SEVERITY_WORDS[it.severity]), " ", GW.conditionBadge(it.condition), " ",
+      h("p", {}, "status ", h("span", { class: `sev sev-${it.severity}` }, SEVERITY_WORDS[it.severity]),
+        " · last condition ", GW.conditionBadge(it.condition), " · ",
         h("span", { id: "alarm-level" }, it.alarm === "normal" ? "no alarm" : `alarm level: ${it.alarm}`), " · ",
         h("a", { href: `/?asset=${encodeURIComponent(it.asset)}` }, "upload a recording for it"), " · ",
         h("a", { href: `/gearbox.html?asset=${encodeURIComponent(it.asset)}` }, "its gearbox"), " · ", csv),
@@ -145,10 +146,13 @@ document.addEventListener("DOMContentLoaded", async () => {
     const pts = tr.points.filter((p) => p.t);
     if (!pts.length) { GW.clear(wearPlot).append(GW.note("info", "No recordings for this gearbox yet.")); featPlot.remove(); return; }
     await Plots.trend(wearPlot, pts, tr.thresholds);
+    if (!pts.some((p) => p.wear !== null && p.wear !== undefined)) {
+      wearPlot.before(GW.note("info", "No wear estimate yet for this gearbox: its recordings say unknown (open one to see why)."));
+    }
     const t = pts.map((p) => Plots.plotDate(p.t));
     const feats = [["rms", "RMS, m/s²", "#37474f"], ["kurtosis", "kurtosis", "#6a1b9a"], ["peak_to_peak", "peak-to-peak, m/s²", "#ef6c00"]];
     await Plots.lines(featPlot, feats.map(([k, label, color]) => ({ x: t, y: pts.map((p) => p.features[k]),
-      mode: "lines+markers", name: label, color })), { title: "features over time", showlegend: true, xaxis: Plots.timeAxis(pts.map((p) => p.t)) });
+      mode: "lines+markers", name: label, color })), { title: "features over time", showlegend: true, xaxis: Plots.timeAxis(pts.map((p) => p.t), featPlot.clientWidth) });
     list.append(h("table", { id: "trend-table" },
       h("thead", {}, h("tr", {}, ["recorded", "wear, mm", "condition", "alarm", ""].map((c) => h("th", {}, c)))),
       h("tbody", {}, [...pts].reverse().map((p) => h("tr", {}, h("td", {}, GW.fmtDate(p.t)), h("td", { class: "num" }, GW.fmt(p.wear, 2)),
@@ -192,13 +196,13 @@ document.addEventListener("DOMContentLoaded", async () => {
     const form = h("form", { class: "fields", id: "th-form" }, LABELS.map(([k, label]) => h("label", {}, `${label}, mm`,
       h("input", { type: "number", name: k, step: "0.01", min: "0.01", max: "9.99", value: String(th[k]), disabled: !isAdmin, required: true }))));
     const out = h("div", { "aria-live": "polite" });
-    const save = h("button", { type: "submit", class: "primary", disabled: !isAdmin }, "Save thresholds");
+    const save = h("button", { type: "button", class: "primary", id: "th-save", disabled: !isAdmin }, "Save thresholds");
+    save.addEventListener("click", () => form.requestSubmit());
     const reset = h("button", { type: "button", disabled: !isAdmin || !it.own_thresholds }, "Back to the defaults");
-    form.append(h("div", { class: "actions" }, save, reset));
     el.append(h("section", { class: "card" }, h("h2", {}, "Alarm thresholds of this asset"),
       h("p", { class: "muted small" }, it.own_thresholds ? "This asset has its own thresholds. " : "The fleet's default thresholds. ",
         "A level rises at its threshold and clears only below the lower one (hysteresis), so a gearbox at a boundary does not flicker."),
-      form, out, isAdmin ? null : h("p", { class: "muted small" }, "Changing them needs a key with role admin.")));
+      form, h("div", { class: "actions" }, save, reset), out, isAdmin ? null : h("p", { class: "muted small" }, "Changing them needs a key with role admin.")));
     form.addEventListener("submit", async (e) => {
       e.preventDefault(); GW.clear(out);
       const body = {};

@@ -74,7 +74,7 @@ const Plots = (() => {
   /** Amplitude spectrum with the server's mesh harmonics and sidebands marked; measured
    * sidebands as dots; a legend says which line is which. */
   function spectrum(el, spec, meshHz, { xmin = 0, xmax = null, title = "Amplitude spectrum", sidebands = [],
-    labelSidebands = false, unit = "m/s²" } = {}) {
+    labelSidebands = false, unit = "m/s²", legend: withLegend = true } = {}) {
     const f = spec.freq; const a = spec.amp;
     const hi = xmax === null ? f[f.length - 1] : xmax;
     const i0 = lowerBound(f, xmin); const i1 = Math.min(f.length, lowerBound(f, hi) + 1);
@@ -95,7 +95,7 @@ const Plots = (() => {
       .map(([name, color, dash]) => ({ x: [null], y: [null], type: "scatter", mode: "lines", name, line: { color, dash, width: 1.5 }, hoverinfo: "skip" }));
     return draw(el, traces.concat(legend), { title: { text: title, font: { size: 13 } }, shapes: m.shapes, annotations: m.annotations,
       xaxis: { title: { text: "frequency, Hz" }, range: [xmin, hi] }, yaxis: { title: { text: `amplitude, ${unit}` } },
-      margin: { t: 48, b: 80 }, showlegend: true, legend: { orientation: "h", y: -0.22, font: { size: 11 } } });
+      margin: { t: 48, b: withLegend ? 80 : 46 }, showlegend: withLegend, legend: { orientation: "h", y: -0.22, font: { size: 11 } } });
   }
 
   function lowerBound(arr, x) {
@@ -122,16 +122,17 @@ const Plots = (() => {
 
   /** A date x-axis for these API times: dates (not seconds) even for one point, which gets a
    * day either side; tick labels by day, or by hour within a few days. */
-  function timeAxis(isoTimes) {
+  function timeAxis(isoTimes, widthPx = 800) {
     const ms = isoTimes.map((t) => new Date(t).getTime()).filter(Number.isFinite);
     const lo = Math.min(...ms), hi = Math.max(...ms);
     const span = hi - lo;
     const DAY = 86400e3;
-    const axis = { type: "date", title: { text: "recorded (local time)" }, hoverformat: "%Y-%m-%d %H:%M" };
+    const axis = { type: "date", title: { text: "" }, hoverformat: "%Y-%m-%d %H:%M (local time)" };
     if (span < 3600e3) axis.range = [plotDate(lo - DAY), plotDate(hi + DAY)];
     else { const pad = span * 0.04; axis.range = [plotDate(lo - pad), plotDate(hi + pad)]; }
-    axis.tickformat = span > 3 * DAY ? "%d %b %Y" : "%d %b %H:%M";
-    axis.nticks = 6;
+    // two-line labels ("18 Dec" over "12:00") within a few days, so narrow plots do not crowd them
+    axis.tickformat = span > 3 * DAY ? "%d %b<br>%Y" : "%H:%M<br>%d %b";
+    axis.nticks = Math.max(2, Math.min(8, Math.floor(widthPx / 120)));  // labels ~110 px wide
     return axis;
   }
 
@@ -165,7 +166,7 @@ const Plots = (() => {
     const legend = [["alarm / warning from", "#c62828", "solid"], ["clears below (hysteresis)", "#c62828", "dot"]]
       .map(([name, color, dash]) => ({ x: [null], y: [null], type: "scatter", mode: "lines", name, line: { color, dash, width: 1.2 }, hoverinfo: "skip" }));
     return draw(el, traces.concat(legend), { title: { text: "wear depth over time", font: { size: 13 } },
-      xaxis: timeAxis(pts.map((p) => p.t)), yaxis: { title: { text: "wear, mm" }, range: [0, top], zeroline: false },
+      xaxis: timeAxis(pts.map((p) => p.t), el.clientWidth), yaxis: { title: { text: "wear, mm" }, range: [0, top], zeroline: false },
       shapes, annotations, showlegend: true, legend: { orientation: "h", y: -0.22, font: { size: 11 } }, margin: { b: 80 } });
   }
 

@@ -53,9 +53,9 @@ document.addEventListener("DOMContentLoaded", async () => {
         .map((x) => Math.abs(Number(x.predicted_hz ?? x.hz) - m)).filter(Number.isFinite);
       const fw = offs.length ? 1.3 * Math.max(...offs) : 0.1 * m;
       await Plots.spectrum(P.zoom1, spec, m, { xmin: m - fw, xmax: m + fw, title: "zoom around 1× mesh", sidebands,
-        labelSidebands: true, unit: spec.unit });
+        labelSidebands: true, unit: spec.unit, legend: false });
       await Plots.spectrum(P.zoom2, spec, m, { xmin: 2 * m - fw, xmax: 2 * m + fw, title: "zoom around 2× mesh",
-        sidebands, labelSidebands: true, unit: spec.unit });
+        sidebands, labelSidebands: true, unit: spec.unit, legend: false });
     }
   } catch (err) { GW.showError(P.spectrum, err); }
 

@@ -65,6 +65,7 @@ document.addEventListener("DOMContentLoaded", () => {
     } catch (err) { if (err.status !== 401) status.append(GW.note("warn", `The asset's history is unavailable: ${err.message}`)); }
   }
   form.elements.asset.addEventListener("change", () => prefillFromAsset(form.elements.asset.value.trim()));
+  form.elements.fs_hz.addEventListener("input", () => form.elements.fs_hz.classList.remove("needed"));
 
   /** The first bytes of the file as text (gzip undone in the browser for .gz). */
   async function headText(file) {
