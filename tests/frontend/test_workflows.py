@@ -68,7 +68,7 @@ def test_gearbox_set_in_the_page_puts_the_mesh_marker_at_its_teeth(browser, live
         settle(w)
         w.page.fill("#gb-new", "GEAR0-RIG")
         w.page.click("#gb-create")
-        w.page.locator("#gearbox-form").wait_for()
+        w.page.locator("#gb-body[data-asset='GEAR0-RIG'] #gearbox-form").wait_for()
         assert w.page.input_value("#gb-gear_pair-teeth_pinion") == "36"  # the reference
         w.page.fill("#gb-gear_pair-teeth_pinion", "23.5")
         w.page.click("#gb-save")

@@ -45,6 +45,7 @@ document.addEventListener("DOMContentLoaded", async () => {
 
   async function show(id) {
     GW.clear(body);
+    delete body.dataset.asset;
     if (!id) { body.append(GW.note("info", "Register an asset to set its gearbox.")); return; }
     history.replaceState(null, "", `/gearbox.html?asset=${encodeURIComponent(id)}`);
     let gb, asset;
@@ -71,6 +72,7 @@ document.addEventListener("DOMContentLoaded", async () => {
       isAdmin ? null : GW.note("info", "Changing the gearbox needs a key with role admin; ",
         h("a", { href: `/signin.html?role=admin&next=${encodeURIComponent(location.pathname + location.search)}` }, "sign in with one"), ".")));
     body.append(historyCard(gb.history));
+    body.dataset.asset = id;  // the form shown is this asset's
 
     save.addEventListener("click", async () => {
       GW.clear(saved);

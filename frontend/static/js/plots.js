@@ -15,7 +15,26 @@ const Plots = (() => {
     return out;
   }
 
-  function draw(el, traces, lay) {
+  // Pages that draw only after an action (upload, calibration) do not load plotly.js up front:
+  // the first plot loads it, so their first load skips parsing it.
+  const PLOTLY_SRC = "/static/vendor/plotly-cartesian.min.js";
+  let loading = null;
+  function ready() {
+    if (typeof Plotly !== "undefined") return Promise.resolve();
+    if (!loading) {
+      loading = new Promise((resolve, reject) => {
+        const s = document.createElement("script");
+        s.src = PLOTLY_SRC;
+        s.onload = () => resolve();
+        s.onerror = () => { loading = null; reject(new Error("the plotting library could not be loaded: reload the page")); };
+        document.head.append(s);
+      });
+    }
+    return loading;
+  }
+
+  async function draw(el, traces, lay) {
+    await ready();
     return Plotly.newPlot(el, traces, layout(lay), CONFIG);
   }
 
@@ -184,5 +203,5 @@ const Plots = (() => {
       { title: { text: title, font: { size: 13 } }, xaxis: { title: { text: xlabel } }, yaxis: { title: { text: ylabel } } });
   }
 
-  return { draw, spectrum, lines, trend, plotDate, timeAxis, heatmap, markers, markerLines, wearBands, layout, CONFIG };
+  return { ready, draw, spectrum, lines, trend, plotDate, timeAxis, heatmap, markers, markerLines, wearBands, layout, CONFIG };
 })();
