@@ -61,9 +61,10 @@ const Plots = (() => {
 
   /** Shapes and annotations: mesh harmonics solid and labelled, sidebands dotted; sideband
    * labels (zooms) horizontal on three staggered rows, one dropped where it would overlap. */
-  function markers(lines, xmin, xmax, { labelSidebands = false } = {}) {
+  function markers(lines, xmin, xmax, { labelSidebands = false, widthPx = 600 } = {}) {
     const shapes = []; const annotations = [];
     const span = Math.max(1e-9, xmax - xmin);
+    const gap = 42 / Math.max(120, widthPx - 80);  // a label is ~40 px wide: fraction of the x axis
     const lastX = [-Infinity, -Infinity, -Infinity];
     const visible = lines.filter((l) => l.hz >= xmin && l.hz <= xmax).sort((a, b) => a.hz - b.hz);
     for (const l of visible) {
@@ -79,7 +80,7 @@ const Plots = (() => {
           showarrow: false, font: { size: 11, color: "#c62828" } });
       } else if (labelSidebands) {
         // a label is ~7 % of a zoom plot wide: take the first row where it does not touch the last one
-        const row = [0, 1, 2].find((r) => (l.hz - lastX[r]) / span > 0.075);
+        const row = [0, 1, 2].find((r) => (l.hz - lastX[r]) / span > gap);
         if (row === undefined) continue;
         lastX[row] = l.hz;
         annotations.push({ x: l.hz, y: 0.97 - 0.07 * row, xref: "x", yref: "paper", yanchor: "top", text: l.label,
@@ -106,7 +107,7 @@ const Plots = (() => {
         hovertemplate: "sideband %{x:.1f} Hz<br>%{y:.3g}<extra></extra>" });
     }
     const lines = markerLines(spec, meshHz);
-    const m = markers(lines, xmin, hi, { labelSidebands });
+    const m = markers(lines, xmin, hi, { labelSidebands, widthPx: el.clientWidth || 600 });
     // legend entries for the marker lines (shapes have none): empty traces with the same style
     const legend = [["mesh harmonic k·f_m", "#c62828", "solid"], ["sideband ± n·f_p (pinion)", "#1565c0", "dot"],
       ["sideband ± n·f_w (wheel)", "#6a1b9a", "dot"]]
@@ -129,7 +130,8 @@ const Plots = (() => {
       line: { width: s.width || 1.2, color: s.color }, marker: { size: s.size || 4, color: s.color },
       fill: s.fill, fillcolor: s.fillcolor, showlegend: s.showlegend }));
     return draw(el, traces, { title: { text: title, font: { size: 13 } }, xaxis: Object.assign({ title: { text: xlabel } }, xaxis),
-      yaxis: { title: { text: ylabel } }, shapes, showlegend, legend: { orientation: "h", y: -0.25 } });
+      yaxis: { title: { text: ylabel } }, shapes, showlegend, legend: { orientation: "h", y: -0.3, font: { size: 11 } },
+      margin: { b: showlegend ? 90 : 46 } });
   }
 
   /** An API time (ISO 8601, UTC) as the local "YYYY-MM-DD HH:MM:SS" plotly reads as a date. */
