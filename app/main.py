@@ -22,6 +22,9 @@ from app.api.routes import (
     batch,
     calibrations,
     dashboard,
+    docs_offline,
+    fleet,
+    gearbox,
     health,
     jobs,
     library,
@@ -29,7 +32,9 @@ from app.api.routes import (
     observability,
     prognosis,
     recordings,
+    reports,
     simulations,
+    whoami,
 )
 from app.api.security import SecurityHeaders
 from app.api.timing import ServerTiming
@@ -42,7 +47,8 @@ from app.services.worker import InboxScheduler, JobRunner
 
 FRONTEND_DIR = Path(__file__).resolve().parent.parent / "frontend"
 ROUTERS = (health, recordings, assets, prognosis, calibrations, simulations, jobs, library,
-           batch, apikeys, analysis_routes, model, observability, dashboard)
+           batch, apikeys, analysis_routes, model, observability, dashboard, docs_offline,
+           reports, fleet, gearbox, whoami)
 log = logging.getLogger("gearwatch")
 
 
@@ -72,6 +78,7 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
 def create_app(*, background: bool = True) -> FastAPI:
     """The GearWatch app; ``background=False`` skips the job runner and inbox scheduler."""
     app = FastAPI(title="GearWatch", version="0.1.0", lifespan=lifespan,
+                  docs_url=None, redoc_url=None,  # served offline by routes/docs_offline
                   description="Helical-gear wear monitoring. Authenticate with X-API-Key.")
     app.state.background = background
     install_error_handlers(app)
