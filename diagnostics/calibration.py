@@ -63,6 +63,11 @@ SCAN_VERIFY = 3  # best scanned values verified by whole-recording simulations
 WEAR_SCAN_UM = tuple(float(v) for v in range(2, 81, 2))  # Archard depths scanned, um (wells
 # about 1.5 um wide below 5 dB: a grid point in or next to the well, refined between neighbours)
 RESONANCE_MIN_MESH = 0.3  # housing modes searched above 0.3 x mesh frequency (structural modes)
+# Tooth friction acts on the mesh only through moments of a fraction of a percent of the torque
+# (docs/validation.md, section 2); its force lies off the line of action. A sensor within this
+# angle of the line of action reads less than sin(10 deg) = 17 % of that force: not fitted.
+FRICTION_MIN_SENSOR_DEG = 10.0
+FRICTION_NOT_OBSERVABLE = "tooth_friction: not observable with this sensor direction"
 
 
 @dataclass
@@ -352,6 +357,14 @@ def fit_speed_fluctuation(st: _State, res: rs.Residual) -> dict | None:
     return make(np.array([d]))
 
 
+def friction_observable(gb) -> bool:
+    """True when the sensor of gearbox ``gb`` is at least :data:`FRICTION_MIN_SENSOR_DEG` off
+    the line of action (``gb.measurement.sensor_direction_deg``, either side, modulo 180 deg):
+    then the friction force on the off-line-of-action bearing reaches it."""
+    a = math.radians(gb.measurement.sensor_direction_deg)
+    return abs(math.sin(a)) >= math.sin(math.radians(FRICTION_MIN_SENSOR_DEG))
+
+
 def fit_tooth_friction(st: _State, res: rs.Residual) -> dict:
     d = _delta(st, "tooth_friction", "mu", {"mu": TRIAL["tooth_friction"]})
     c = _fit_linear(st, [d], [(0.0, 3.0)], starts=[(1.0,)])
@@ -513,7 +526,13 @@ def _trial(st: _State, name: str, res0: rs.Residual, scores: dict, err_full: flo
            err_b: float, **fit_kw) -> tuple | None:
     """Fit candidate ``name`` (``fit_kw`` to its fitter) and score it: ``(held-out error,
     name, params, raw, signal, full error, held-out residual)``, or None when no residual line
-    is its to explain; its entry of ``scores`` is written either way."""
+    is its to explain; its entry of ``scores`` is written either way. Tooth friction is not
+    fitted when the sensor cannot see it (:func:`friction_observable`); its note says so."""
+    if name == "tooth_friction" and not friction_observable(st.gb):
+        scores[name] = {"name": name, "error_after": float(err_full), "accepted": False,
+                        "held_out_error": float(err_b), "parameters": {},
+                        "note": FRICTION_NOT_OBSERVABLE}
+        return None
     params = _clip(name, FITTERS[name](st, res0, **fit_kw))
     if params is None:
         scores[name] = {"name": name, "error_after": float(err_full), "accepted": False,
@@ -540,7 +559,10 @@ def calibrate(x: np.ndarray, fs_hz: float, *, gb, rpm: float, torque_nm: float,
     ----------
     x : ndarray, shape (n,)   recording, m/s^2 (any gain: the metric removes a common gain)
     fs_hz : float   sampling rate, Hz
-    gb : simulator.params.Gearbox   the asset's current model (teeth must match the recording)
+    gb : simulator.params.Gearbox   the asset's current model (teeth must match the recording);
+        its ``measurement.sensor_direction_deg`` is the sensor's direction, which the model's
+        signal follows and which decides whether tooth friction can be fitted
+        (:func:`friction_observable`)
     rpm, torque_nm, wear_mm : float   declared operating point and the model's wear depth
     candidates : sequence of str   effect names to try (default all seven)
     progress : callable(fraction 0..1, message), optional

@@ -56,13 +56,20 @@ def linear_matrices(m: GearPairModel) -> tuple[np.ndarray, np.ndarray, np.ndarra
 
 def linear_modes(m: GearPairModel) -> tuple[np.ndarray, np.ndarray]:
     """Natural frequencies (Hz) and decay rates (1/s) of the linearised system's elastic modes
-    (the free rigid-body rotation excluded), sorted by frequency."""
+    (the free rigid-body rotation excluded), sorted by frequency; with the off-line-of-action
+    translations (:attr:`~simulator.excitation.GearPairModel.off_loa`) their two bearing modes
+    ``sqrt(k_x / m)`` too."""
     mass, damp, stiff, _ = linear_matrices(m)
     minv = np.linalg.inv(mass)
     a = np.block([[np.zeros((6, 6)), np.eye(6)], [-minv @ stiff, -minv @ damp]])
     lam = np.linalg.eigvals(a)
     lam = lam[np.abs(lam) > 1e-6 * np.max(np.abs(lam))]
     lam = lam[np.imag(lam) >= 0]
+    if m.off_loa:  # x_p, x_g: two single-degree-of-freedom oscillators, uncoupled from the mesh
+        kpx, kgx, cpx, cgx = m.off_loa_bearings()
+        for k, c, mass in ((kpx, cpx, m.mass_pinion_kg), (kgx, cgx, m.mass_wheel_kg)):
+            r = np.roots([mass, c, k])
+            lam = np.append(lam, r[np.argmax(np.imag(r))])
     order = np.argsort(np.abs(lam))
     lam = lam[order]
     return np.abs(lam) / (2 * np.pi), -np.real(lam)
@@ -87,7 +94,10 @@ def steps_per_mesh(m: GearPairModel) -> int:
 
 
 def static_state(m: GearPairModel, model: int = kn.MODEL_DIM) -> np.ndarray:
-    """Static equilibrium under the mean stiffness (teeth in contact), velocities zero."""
+    """Static equilibrium under the mean stiffness (teeth in contact), velocities zero.
+
+    Dimensional: ``m.n_state`` entries (12, or 16 with the off-line-of-action translations).
+    """
     cb, sb = math.cos(m.helix_angle_rad), math.sin(m.helix_angle_rad)
     fn = m.torque_pinion_nm / (m.base_radius_pinion_m * cb)
     yp, yg = -fn * cb / m.k_py_n_m, fn * cb / m.k_gy_n_m
@@ -96,7 +106,7 @@ def static_state(m: GearPairModel, model: int = kn.MODEL_DIM) -> np.ndarray:
     dn = fn / m.k_mean_n_m + m.half_clearance_m
     rel = ((dn + e0 - sb * (zp - zg)) / cb) - (yp - yg)  # R_p theta_p - R_g theta_g
     if model == kn.MODEL_DIM:
-        x = np.zeros(12)
+        x = np.zeros(m.n_state)  # x_p = x_g = 0: the friction force table has zero mean
         x[:6] = [yp, yg, zp, zg, rel / m.base_radius_pinion_m, 0.0]
         return x
     bs = length_scale(m)
@@ -113,7 +123,9 @@ class SimulationResult:
     ----------
     t_s : ndarray, shape (n,)   sample times from the end of the transient, s
     accel_m_s2 : ndarray, shape (n,)   pinion-housing acceleration (the measured channel)
-    states : ndarray, shape (n, 12)   y_p, y_g, z_p, z_g (m), theta_p, theta_g (rad), velocities
+    states : ndarray, shape (n, 12) or (n, 16)   y_p, y_g, z_p, z_g (m), theta_p, theta_g (rad),
+        their velocities; with the off-line-of-action translations (``model.off_loa``) then
+        x_p, x_g (m) and their velocities
     mesh_deflection_m, mesh_velocity_m_s : ndarray, shape (n,)   the phase plane
     poincare : ndarray, shape (N,)   normal mesh deflection once per mesh period, m
     poincare_velocity : ndarray, shape (N,)   its rate at the same instants, m/s
@@ -162,7 +174,7 @@ def integrate(m: GearPairModel, *, n_transient: int, n_periods: int, t_out: np.n
     the same unit, counted from t = 0 (the start of the transient).
     """
     p = param_vector(m, model)
-    n = kn.N_STATE[model]
+    n = m.n_state if model == kn.MODEL_DIM else kn.N_STATE[model]
     x0 = static_state(m, model) if x0 is None else np.asarray(x0, dtype=float)
     tunit = 1.0 if model == kn.MODEL_DIM else p[kn.D_WN]  # tau per second
     period = tunit / m.mesh_hz
@@ -185,7 +197,7 @@ def integrate(m: GearPairModel, *, n_transient: int, n_periods: int, t_out: np.n
         if model == kn.MODEL_DIM:
             rp, rg = m.base_radius_pinion_m, m.base_radius_wheel_m
             atol = rtol * np.array([ls, ls, ls, ls, ls / rp, ls / rg, vs, vs, vs, vs,
-                                    vs / rp, vs / rg])
+                                    vs / rp, vs / rg] + [ls, ls, vs, vs] * m.off_loa)
         else:
             atol = np.full(n, rtol)
         t_p = (n_transient + np.arange(n_periods)) * period
@@ -231,7 +243,7 @@ def run(m: GearPairModel, *, seconds: float = 1.0, fs_hz: float = 25600.0,
     spp = steps_per_mesh(m)
     raw = integrate(m, n_transient=n_tr, n_periods=n_per, t_out=t_out, method=method,
                     spp=spp, rtol=rtol, x0=x0)
-    ns = 12
+    ns = m.n_state
     out = raw.out
     px, pv = raw.poinc[:, ns + ig.C_DN], raw.poinc[:, ns + ig.C_VN]
     if classify:

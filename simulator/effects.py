@@ -24,7 +24,9 @@ pinion's angle against time, or the path from the pinion bearing force to the se
                              (quasi-static: ``f_s`` well below the first mode)
 ``tooth_friction``           Coulomb sliding friction ``mu F`` of every contact, reversing at the
                              pitch point; its moments about both gear centres (arms ``rho_p``,
-                             ``rho_g``), averaged over contact lines of the helical face
+                             ``rho_g``), averaged over contact lines of the helical face, and its
+                             force perpendicular to the line of action on both gears (equal and
+                             opposite), on the off-line-of-action translations ``x_p``, ``x_g``
 ``wear_profile``             Archard wear ``h(s) = h_max |s - s_P| / max |s - s_P|`` (zero at the
                              pitch point P, growing with sliding): the stiffness of the mean
                              wear depth (sim's uniform-wear stiffness, Eq. 20-21) and the TE of
@@ -33,7 +35,9 @@ pinion's angle against time, or the path from the pinion bearing force to the se
                              material ``spall_um`` deep while it is in mesh (once per revolution)
 ===========================  =============================================================
 
-Only the dimensional model (``MODEL_DIM``) carries the ``ext`` table.
+Only the dimensional model (``MODEL_DIM``) carries the ``ext`` table. With ``tooth_friction``
+the table has 8 columns (forces on ``x_p``, ``x_g`` last) and the model 16 states
+(:mod:`simulator.kernel`); without it the paper's 12-state model runs unchanged.
 """
 
 from __future__ import annotations
@@ -46,6 +50,7 @@ import numpy as np
 
 from simulator import dynamics, excitation, geometry
 from simulator.excitation import spline_table, table_values
+from simulator.kernel import N_EXT, N_EXT_OFF_LOA
 
 EFFECT_NAMES = ("eccentricity", "transfer_path_resonance", "bearing_defect", "speed_fluctuation",
                 "tooth_friction", "wear_profile", "local_tooth_defect")
@@ -195,20 +200,44 @@ def friction_moments(geo, torque_nm: float, mu: float, u: np.ndarray) -> tuple[n
     return mp, mg
 
 
+def friction_forces(geo, torque_nm: float, mu: float, u: np.ndarray) -> np.ndarray:
+    """Friction force on the pinion perpendicular to the line of action (N) at mesh cycles ``u``.
+
+    The sum over the contacts of ``-mu F_i sign(s_i)`` (load sharing as in
+    :func:`friction_moments`), in the direction ``x`` in which a force on the pinion at the
+    contact has the moment ``+F rho_p``: the same forces whose moments
+    :func:`friction_moments` gives. The wheel carries the opposite force.
+    """
+    c = contact_points(geo, np.mod(u, 1.0))
+    present = ~np.isnan(c.s)
+    f_each = torque_nm / geo.base_radius_pinion_m / np.maximum(present.sum(axis=(1, 2)), 1)
+    sgn = np.where(present, np.sign(np.nan_to_num(c.s)), 0.0)
+    return -mu * f_each * sgn.sum(axis=(1, 2))
+
+
 def external_table(gb, m, effects, geo, torque_nm: float, t_total_s: float
                    ) -> tuple[np.ndarray, float]:
     """The ``ext`` table (rows uniform in time over ``t_total_s``) of friction and bearing
-    forces."""
+    forces; 8 columns with ``tooth_friction`` (its forces on ``x_p``, ``x_g``), else 6.
+
+    Friction moments and forces enter without their means: the mean moments are part of the
+    torque balance (a loss the constant torques do not carry), the mean force only deflects
+    the bearings statically, which the AC-coupled sensor does not see.
+    """
     fs = max(gb.measurement.sampling_rate_hz, 16 * m.mesh_hz)
     n = int(math.ceil(t_total_s * 2 * fs))
     t = np.arange(n) * (t_total_s / n)
-    ext = np.zeros((n, 6))
+    ext = np.zeros((n, N_EXT_OFF_LOA if "tooth_friction" in effects else N_EXT))
     if "tooth_friction" in effects:
         uc = np.arange(512) / 512
-        mp, mg = friction_moments(geo, m.torque_pinion_nm, effects["tooth_friction"]["mu"], uc)
+        mu = effects["tooth_friction"]["mu"]
+        mp, mg = friction_moments(geo, m.torque_pinion_nm, mu, uc)
+        fxp = friction_forces(geo, m.torque_pinion_nm, mu, uc)
         u = np.mod(m.mesh_hz * t, 1.0)
         ext[:, 4] += np.interp(u, uc, mp - mp.mean(), period=1.0)
         ext[:, 5] += np.interp(u, uc, mg - mg.mean(), period=1.0)
+        ext[:, 6] = np.interp(u, uc, fxp - fxp.mean(), period=1.0)
+        ext[:, 7] = -ext[:, 6]
     if "bearing_defect" in effects:
         p = effects["bearing_defect"]
         f_d = p["order"] * m.pinion_hz

@@ -19,6 +19,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from simulator import bodies, damping, geometry, stiffness, transmission_error, wear
+from simulator.kernel import MODEL_DIM, N_EXT_OFF_LOA, N_STATE, N_STATE_OFF_LOA
 
 
 def spline_table(k_n_m: np.ndarray, e_m: np.ndarray, periods: int = 1) -> np.ndarray:
@@ -72,6 +73,10 @@ class GearPairModel:
     frequency ``ext_hz`` (see :mod:`simulator.kernel`), None by default.
     ``nominal_half_clearance_m`` is the unworn normal half-clearance b, m (``half_clearance_m``
     is the worn one, the dead-zone threshold); None means the two are equal.
+    ``k_px_n_m``, ``k_gx_n_m``: bearing stiffnesses off the line of action in the transverse
+    plane (None: ``k_py_n_m``, ``k_gy_n_m``); they act only when ``ext`` has the two
+    off-line-of-action force columns (:attr:`off_loa`). ``sensor_direction_deg``: the sensor's
+    angle from the line of action (see :func:`simulator.kernel.measured`).
     """
 
     mass_pinion_kg: float
@@ -100,6 +105,29 @@ class GearPairModel:
     ext_hz: float = 1.0
     nominal_half_clearance_m: float | None = None
     mesh_damping: str = "paper"  # one of simulator.params.MESH_DAMPING_FORMS
+    k_px_n_m: float | None = None
+    k_gx_n_m: float | None = None
+    sensor_direction_deg: float = 0.0
+
+    @property
+    def off_loa(self) -> bool:
+        """True when the off-line-of-action translations x_p, x_g are coordinates of the model:
+        ``ext`` carries forces on them (16 states instead of the paper's 12)."""
+        return self.ext is not None and self.ext.shape[1] == N_EXT_OFF_LOA
+
+    @property
+    def n_state(self) -> int:
+        """Length of the dimensional state vector: 12 (Eq. 1-3) or 16 (with x_p, x_g)."""
+        return N_STATE_OFF_LOA if self.off_loa else N_STATE[MODEL_DIM]
+
+    def off_loa_bearings(self) -> tuple[float, float, float, float]:
+        """k_px, k_gx (N/m) and c_px, c_gx (N s/m) off the line of action: ``2 zeta sqrt(k m)``
+        with the transverse bearings' damping ratio."""
+        kp = self.k_py_n_m if self.k_px_n_m is None else self.k_px_n_m
+        kg = self.k_gy_n_m if self.k_gx_n_m is None else self.k_gx_n_m
+        z = self.bearing_damping_ratio
+        return (kp, kg, 2 * z * math.sqrt(kp * self.mass_pinion_kg),
+                2 * z * math.sqrt(kg * self.mass_wheel_kg))
 
     @property
     def mesh_hz(self) -> float:
@@ -188,4 +216,6 @@ def build(gb, *, wear_mm: float = 0.0, rpm: float, torque_nm: float,
         teeth_pinion=gb.gear_pair.teeth_pinion, teeth_wheel=gb.gear_pair.teeth_wheel,
         pinion_hz=rpm / 60.0, housing_mass_kg=gb.measurement.housing_modal_mass_kg,
         k_mean_n_m=k_mean, table=spline_table(k, e, 1), table_periods=1,
+        k_px_n_m=sup.bearing_stiffness_off_loa_n_m, k_gx_n_m=sup.bearing_stiffness_off_loa_n_m,
+        sensor_direction_deg=float(gb.measurement.sensor_direction_deg),
     )

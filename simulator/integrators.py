@@ -13,8 +13,9 @@
 
 Every kernel writes, per output sample, the state followed by three derived columns
 (:data:`C_ACCEL`, :data:`C_DN`, :data:`C_VN` offsets after the state): the measured
-pinion-housing acceleration, the normal mesh deflection and its rate. Kernels trust their
-inputs; :mod:`simulator.dynamics` validates them. ``nogil=True`` lets sweeps run kernels on
+pinion-housing acceleration, the normal mesh deflection and its rate. The state is 12 (or,
+with the off-line-of-action translations, 16; layout in :mod:`simulator.kernel`) or 10
+entries long; every kernel takes its length from ``x0``. Kernels trust their inputs; :mod:`simulator.dynamics` validates them. ``nogil=True`` lets sweeps run kernels on
 all cores from threads.
 """
 
@@ -306,6 +307,8 @@ def _reduced_dist(model, d, p, ls, vs):
         for c in range(4):
             s += (d[c] / ls) ** 2 + (d[6 + c] / vs) ** 2
         s += ((rp * d[4] - rg * d[5]) / ls) ** 2 + ((rp * d[10] - rg * d[11]) / vs) ** 2
+        if d.shape[0] > 12:  # the off-line-of-action translations x_p, x_g
+            s += (d[12] / ls) ** 2 + (d[13] / ls) ** 2 + (d[14] / vs) ** 2 + (d[15] / vs) ** 2
         return math.sqrt(s)
     s = 0.0
     for c in range(10):

@@ -14,6 +14,15 @@ Two forms of the same physics, selected by the integer ``model``:
     (``+ h`` with wear) applied to ``delta_n``; the transverse part is ``F_n cos(b)``, the axial
     part ``F_n sin(b)``.
 
+    With an off-line-of-action force table (``ext`` of 8 columns, the tooth friction of
+    :mod:`simulator.effects`) the dimensional model carries 16 states: the 12 above followed by
+    ``x_p, x_g, x_p', x_g'``, the translations of pinion and wheel perpendicular to the line of
+    action in the transverse plane (m, m/s), each on its bearing (``k_px``, ``c_px``, ``k_gx``,
+    ``c_gx``): ``m_p x_p'' + c_px x_p' + k_px x_p = F_xp(t)`` and likewise for the wheel. The
+    mesh force has no component along x (it acts on the normal, which lies in the plane of the
+    line of action and the axis), so x does not enter delta_n and Eq. (1)-(3) are unchanged; the
+    12-state layout is the paper's model exactly (the kernel tells the two by ``x.shape[0]``).
+
 Mesh damping (``p[P_DMODE]``, the gearbox's ``[mesh] damping``)
     ``"paper"`` (default): ``F_n = k f(delta_n) + c_m delta_n'`` as in Eq. (3), so the damping
     force acts across the backlash gap too (a tension while the teeth are apart).
@@ -42,7 +51,14 @@ External forces
     tabulated uniformly over one period of frequency ``p[P_EXTF]`` (Hz) and linearly
     interpolated; ``None`` means none and compiles a specialisation without that code (numba
     prunes the branch), so the paper's model pays nothing for the hook. Only the dimensional
-    model reads it.
+    model reads it. Two more columns (8 in all) are forces on ``x_p``, ``x_g`` (N); they
+    need the 16-state layout.
+
+Sensor direction (``p[P_SCOS]``, ``p[P_SSIN]``: cosine and sine of the gearbox's
+``[measurement] sensor_direction_deg``)
+    :func:`measured` reads ``cos(a) a_loa + sin(a) a_x``, ``a_loa`` the line-of-action housing
+    acceleration of the paper's channel and ``a_x`` the off-line-of-action pinion bearing force
+    over the housing modal mass. ``sin(a) = 0`` returns ``a_loa`` untouched.
 """
 
 from __future__ import annotations
@@ -55,6 +71,8 @@ from simulator.backlash import dead_zone  # Eq. (16)/(22), dimensional, normal c
 MODEL_DIM = 0
 MODEL_NONDIM = 1
 N_STATE = (12, 10)
+N_STATE_OFF_LOA = 16  # dimensional model with the off-line-of-action translations x_p, x_g
+N_EXT, N_EXT_OFF_LOA = 6, 8  # ext columns: the six coordinates (+ forces on x_p, x_g)
 
 # --- parameter vector layout, dimensional model (SI units) ---
 P_MP, P_MG, P_IP, P_IG, P_RP, P_RG = 0, 1, 2, 3, 4, 5
@@ -69,7 +87,9 @@ D_K11, D_K21, D_K12, D_K22, D_K10, D_K20, D_K0 = 34, 35, 36, 37, 38, 39, 40
 D_EPS10, D_EPS20, D_EPS0, D_THR, D_FK30B = 41, 42, 43, 44, 45
 D_CYC, D_BS, D_WN = 46, 47, 48  # mesh cycles per unit tau, length scale b_s (m), w_n (rad/s)
 P_DMODE = 49  # mesh damping form: DAMPING_PAPER or DAMPING_IN_CONTACT
-N_PARAM = 50
+P_KPX, P_KGX, P_CPX, P_CGX = 50, 51, 52, 53  # off-line-of-action bearings, N/m, N s/m
+P_SCOS, P_SSIN = 54, 55  # cosine, sine of the sensor direction from the line of action
+N_PARAM = 56
 DAMPING_PAPER, DAMPING_IN_CONTACT = 0.0, 1.0  # codes of params.MESH_DAMPING_FORMS, in order
 
 
@@ -161,6 +181,8 @@ def rhs_dim(t, x, p, tab, ext, dx):
     g3 = fz
     g4 = p[P_TP] - fy * rp
     g5 = -p[P_TG] + fy * rg
+    gxp = 0.0
+    gxg = 0.0
     if ext is not None:  # resolved at compile time: None compiles no external-force code
         m = ext.shape[0]
         s = t * p[P_EXTF]
@@ -176,6 +198,9 @@ def rhs_dim(t, x, p, tab, ext, dx):
         g3 += ext[i, 3] + a * (ext[j, 3] - ext[i, 3])
         g4 += ext[i, 4] + a * (ext[j, 4] - ext[i, 4])
         g5 += ext[i, 5] + a * (ext[j, 5] - ext[i, 5])
+        if ext.shape[1] > N_EXT:  # forces on the off-line-of-action translations
+            gxp = ext[i, 6] + a * (ext[j, 6] - ext[i, 6])
+            gxg = ext[i, 7] + a * (ext[j, 7] - ext[i, 7])
     dx[0] = x[6]
     dx[1] = x[7]
     dx[2] = x[8]
@@ -188,6 +213,11 @@ def rhs_dim(t, x, p, tab, ext, dx):
     dx[9] = (g3 - p[P_CGZ] * x[9] - p[P_KGZ] * x[3]) * p[P_IMG]
     dx[10] = g4 * p[P_IIP]
     dx[11] = g5 * p[P_IIG]
+    if x.shape[0] > N_STATE[MODEL_DIM]:  # x_p, x_g on their bearings (no mesh coupling)
+        dx[12] = x[14]
+        dx[13] = x[15]
+        dx[14] = (gxp - p[P_CPX] * x[14] - p[P_KPX] * x[12]) * p[P_IMP]
+        dx[15] = (gxg - p[P_CGX] * x[15] - p[P_KGX] * x[13]) * p[P_IMG]
 
 
 @njit(cache=True, inline="always")
@@ -229,16 +259,26 @@ def rhs(model, t, x, p, tab, ext, dx):
 
 @njit(cache=True, inline="always")
 def measured(model, x, p):
-    """Pinion-housing acceleration, m/s^2: dynamic pinion transverse bearing force / modal mass.
+    """Pinion-housing acceleration, m/s^2: dynamic pinion bearing force / modal mass, read in
+    the sensor's direction.
 
-    The bearing force is ``k_py y_p + c_py y_p'``; its static part ``T_p / R_p`` (the mean of the
-    transverse mesh force in any bounded steady motion, by the torque balance) is removed, as an
-    AC-coupled accelerometer does.
+    The line-of-action bearing force is ``k_py y_p + c_py y_p'``; its static part ``T_p / R_p``
+    (the mean of the transverse mesh force in any bounded steady motion, by the torque balance)
+    is removed, as an AC-coupled accelerometer does. A sensor at angle ``a`` from the line of
+    action reads ``cos(a)`` of that plus ``sin(a)`` of the off-line-of-action bearing force
+    ``k_px x_p + c_px x_p'`` over the modal mass (zero without the 16-state layout: then
+    nothing drives x). ``sin(a) = 0`` returns the line-of-action value unchanged.
     """
     if model == MODEL_DIM:
         f = p[P_KPY] * x[0] + p[P_CPY] * x[6]
     else:
         f = p[P_KPY] * p[D_BS] * x[0] + p[P_CPY] * p[D_BS] * p[D_WN] * x[5]
-    return (f + p[P_TP] / p[P_RP]) / p[P_MH]
+    a = (f + p[P_TP] / p[P_RP]) / p[P_MH]
+    if p[P_SSIN] == 0.0:
+        return a
+    a = p[P_SCOS] * a
+    if model == MODEL_DIM and x.shape[0] > N_STATE[MODEL_DIM]:
+        a += p[P_SSIN] * (p[P_KPX] * x[12] + p[P_CPX] * x[14]) / p[P_MH]
+    return a
 
 

@@ -44,7 +44,9 @@ def param_vector(m: GearPairModel, model: int = kn.MODEL_DIM) -> np.ndarray:
     For ``MODEL_NONDIM`` it also holds the Eq. (10) coefficients: ``eta`` bearing damping,
     ``K`` stiffness and ``epsilon`` mesh damping ratios over ``w_n = sqrt(k_mean / m_e)``
     (Eq. 7-8), the dead-zone threshold ``(b + h) / b_s`` and ``F K_30 / b_s``, F = T_p / R_p.
-    ``p[P_DMODE]`` codes the mesh-damping form (``kernel.DAMPING_PAPER`` / ``_IN_CONTACT``).
+    ``p[P_DMODE]`` codes the mesh-damping form (``kernel.DAMPING_PAPER`` / ``_IN_CONTACT``);
+    ``p[P_KPX..P_CGX]`` the off-line-of-action bearings, ``p[P_SCOS]``, ``p[P_SSIN]`` the sensor
+    direction (both read by the dimensional model only).
     """
     if m.mesh_damping not in MESH_DAMPING_FORMS:
         raise ValueError(f"`mesh_damping` must be one of {MESH_DAMPING_FORMS}, "
@@ -64,6 +66,10 @@ def param_vector(m: GearPairModel, model: int = kn.MODEL_DIM) -> np.ndarray:
             kn.P_IIP: 1 / m.inertia_pinion_kg_m2, kn.P_IIG: 1 / m.inertia_wheel_kg_m2,
             kn.P_DMODE: (kn.DAMPING_PAPER, kn.DAMPING_IN_CONTACT)[
                 MESH_DAMPING_FORMS.index(m.mesh_damping)]}
+    kpx, kgx, cpx, cgx = m.off_loa_bearings()
+    a = math.radians(m.sensor_direction_deg)
+    vals.update({kn.P_KPX: kpx, kn.P_KGX: kgx, kn.P_CPX: cpx, kn.P_CGX: cgx,
+                 kn.P_SCOS: math.cos(a), kn.P_SSIN: math.sin(a)})
     for i, v in vals.items():
         p[i] = v
     if model == kn.MODEL_NONDIM:

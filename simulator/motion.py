@@ -137,6 +137,8 @@ def lyapunov(m: GearPairModel, x_start: np.ndarray, t_start: float, spp: int,
     d_dir[5] /= m.base_radius_wheel_m
     d_dir[10] /= m.base_radius_pinion_m
     d_dir[11] /= m.base_radius_wheel_m
+    if m.off_loa:  # the off-line-of-action translations x_p, x_g and their velocities
+        d_dir = np.concatenate([d_dir, rng.normal(size=2) * ls, rng.normal(size=2) * vs])
     dt = 1.0 / m.mesh_hz / spp
     ext = None if m.ext is None else np.ascontiguousarray(m.ext, dtype=float)
     lam, logs = integrators.rk4_lyapunov(kernel.MODEL_DIM, np.asarray(x_start, dtype=float),

@@ -108,9 +108,13 @@ class Supports:
     bearing_stiffness_axial_n_m: float = 3.0e8
     bearing_damping_ratio: float = 0.04
     mesh_damping_ratio: float = 0.06
+    # off the line of action in the transverse plane; None: bearing_stiffness_transverse_n_m
+    bearing_stiffness_off_loa_n_m: float | None = None
 
     def __post_init__(self) -> None:
         _positive(self, "bearing_stiffness_transverse_n_m", "bearing_stiffness_axial_n_m")
+        if self.bearing_stiffness_off_loa_n_m is not None:
+            _positive(self, "bearing_stiffness_off_loa_n_m")
         _nonneg(self, "bearing_damping_ratio", "mesh_damping_ratio")
 
 
@@ -182,9 +186,13 @@ class Measurement:
     sampling_rate_hz: float = 25600.0
     housing_modal_mass_kg: float = 40.0
     channel: str = "pinion bearing housing, transverse (line-of-action) direction, m/s^2"
+    sensor_direction_deg: float = 0.0  # from the line of action, in the transverse plane
 
     def __post_init__(self) -> None:
         _positive(self, "sampling_rate_hz", "housing_modal_mass_kg")
+        v = self.sensor_direction_deg
+        _check(isinstance(v, int | float) and math.isfinite(v), "sensor_direction_deg",
+               f"must be a finite angle in degrees, got {v!r}")
 
 
 _SECTIONS: dict[str, type] = {
