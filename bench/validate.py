@@ -267,6 +267,15 @@ def study() -> None:
     out()
 
 
+def _mesh_levels(r) -> list[float]:
+    """Levels (dB re 1 m/s^2) of the mesh harmonics 1-4 of an effects run."""
+    y = r.accel_m_s2
+    a = np.abs(np.fft.rfft(y * np.hanning(y.size))) * 4 / y.size
+    df = FS / y.size
+    return [20 * np.log10(a[int(round(h * r.mesh_hz / df)) - 1:
+                            int(round(h * r.mesh_hz / df)) + 2].max()) for h in (1, 2, 3, 4)]
+
+
 def friction_visibility() -> None:
     """How much of the friction signature the line-of-action channel can see at all."""
     from simulator import geometry
@@ -275,17 +284,19 @@ def friction_visibility() -> None:
     out()
     gb = reference_gearbox()
     out("Sliding friction reversing at the pitch point acts *perpendicular* to the line of "
-        "action: its force on the pinion bearing lies off the line of action, and only its "
-        "moments about the gear centres (arms rho_p, rho_g) enter the line-of-action dynamics "
-        "(Eq. 1-3 carry y along the line of action, z axial, theta; there is no off-line "
-        "coordinate). The measured channel is the pinion bearing force along the line of "
-        "action (`measurement.channel`). The table gives the friction excitation against the "
-        "mesh excitation, and what it does to the measured mesh harmonics, mu = 0.1:")
+        "action: its force moves the off-line-of-action translations x_p, x_g (on their "
+        "bearings; not in the seed paper's Eq. 1-3, added with the friction), and only its "
+        "moments about the gear centres (arms rho_p, rho_g) enter the line-of-action dynamics. "
+        "A sensor at angle a from the line of action (`measurement.sensor_direction_deg`) "
+        "reads cos(a) of the line-of-action bearing force and sin(a) of the off-line one "
+        "(over the housing modal mass). The table gives the friction excitation against the "
+        "mesh excitation, and what it does to the measured mesh harmonics, mu = 0.1, for the "
+        "sensor along the line of action (0 deg) and 45 deg off it:")
     out()
     out("| helix | friction moment 1x / 2x mesh (N m per 1000 N m) | off-line force 1x / 2x "
         "(N per 1000 N m) | change of measured mesh h1 / h2 / h3 / h4 (dB), 3000 r/min, "
-        "1200 N m |")
-    out("|---|---|---|---|")
+        "1200 N m, sensor 0 deg | the same, sensor 45 deg |")
+    out("|---|---|---|---|---|")
     mus = [0.0, 0.03, 0.06, 0.1, 0.2, 0.3]
     curves = []
     for beta in (0.0, gb.gear_pair.helix_angle_deg):
@@ -303,16 +314,18 @@ def friction_visibility() -> None:
         for mu in mus:
             r = fx.simulate(g, rpm=3000, torque_nm=1200, seconds=1.0, fs_hz=FS,
                             effects={"tooth_friction": {"mu": mu}} if mu else {})
-            y = r.accel_m_s2
-            a = np.abs(np.fft.rfft(y * np.hanning(y.size))) * 4 / y.size
-            df = FS / r.accel_m_s2.size
-            levels.append([20 * np.log10(a[int(round(h * r.mesh_hz / df)) - 1:
-                                             int(round(h * r.mesh_hz / df)) + 2].max())
-                           for h in (1, 2, 3, 4)])
+            levels.append(_mesh_levels(r))
         lv = np.array(levels)
         d = lv[mus.index(0.1)] - lv[0]
+        g45 = g.replace(**{"measurement.sensor_direction_deg": 45.0})
+        d45 = np.array(_mesh_levels(fx.simulate(g45, rpm=3000, torque_nm=1200, seconds=1.0,
+                                                fs_hz=FS,
+                                                effects={"tooth_friction": {"mu": 0.1}}))) \
+            - np.array(_mesh_levels(fx.simulate(g45, rpm=3000, torque_nm=1200, seconds=1.0,
+                                                fs_hz=FS, effects={})))
         out(f"| {beta:.0f} deg | {hm[1]:.1f} / {hm[2]:.1f} | {hf[1]:.0f} / {hf[2]:.0f} | "
-            + " / ".join(f"{v:+.2f}" for v in d) + " |")
+            + " / ".join(f"{v:+.2f}" for v in d) + " | "
+            + " / ".join(f"{v:+.2f}" for v in d45) + " |")
         curves.append((f"helix {beta:.0f} deg, 2x mesh", np.array(mus), lv[:, 1] - lv[0, 1]))
         curves.append((f"helix {beta:.0f} deg, 1x mesh", np.array(mus), lv[:, 0] - lv[0, 0]))
     out()
@@ -322,10 +335,12 @@ def friction_visibility() -> None:
     out("Against that, the recording's own split-half scatter of a line level is of order "
         "1 dB and the unknown sensor gain removes any common change: a friction coefficient "
         "is not identifiable from the line-of-action channel (0 of the cases in section 3, "
-        "where error before is the control's). Identifying it needs a sensor with a component "
-        "off the line of action (the off-line force above is ~70 N at 1x, ~25 N at 2x mesh "
-        "per 1000 N m on the helical pair) and an off-line bearing coordinate in the model, "
-        "which the seed paper's 6-DOF model (Eq. 1-3) does not have.")
+        "where error before is the control's), and the calibration says so instead of "
+        "fitting it when the sensor is within 10 deg of the line of action "
+        "(`diagnostics.calibration.friction_observable`). Off the line of action the helical "
+        "pair's friction force nearly cancels over its contact lines (the off-line force "
+        "above) and reaches the housing through the off-line bearing mode, below the mesh "
+        "frequency, so even a sensor at 45 deg sees it well under the scatter (last column).")
     out()
 
 
