@@ -68,6 +68,9 @@ RESONANCE_MIN_MESH = 0.3  # housing modes searched above 0.3 x mesh frequency (s
 # angle of the line of action reads less than sin(10 deg) = 17 % of that force: not fitted.
 FRICTION_MIN_SENSOR_DEG = 10.0
 FRICTION_NOT_OBSERVABLE = "tooth_friction: not observable with this sensor direction"
+# Off the line of action it is fitted only when, at its largest coefficient, it moves some
+# feature by more than a line level's split-half scatter (docs/validation.md, section 2).
+FRICTION_MIN_SIGNATURE_DB = 1.0
 
 
 @dataclass
@@ -365,6 +368,28 @@ def friction_observable(gb) -> bool:
     return abs(math.sin(a)) >= math.sin(math.radians(FRICTION_MIN_SENSOR_DEG))
 
 
+def friction_unseen(st: _State) -> str | None:
+    """Why tooth friction cannot be fitted on this recording, or None.
+
+    Not with the sensor along the line of action (:func:`friction_observable`); nor when the
+    model's own friction signature at the largest coefficient of :data:`simulator.effects.
+    PARAMETERS` (the trial simulation scaled, the response being linear in mu) changes no
+    feature by :data:`FRICTION_MIN_SIGNATURE_DB` after the common gain.
+    """
+    if not friction_observable(st.gb):
+        return FRICTION_NOT_OBSERVABLE
+    mu_max = fx.PARAMETERS["tooth_friction"]["mu"][2]
+    d = _delta(st, "tooth_friction", "mu", {"mu": TRIAL["tooth_friction"]})
+    f0 = rs.features(st.signal(st.raw, st.effects), st.space)
+    f1 = rs.features(st.signal(st.raw + mu_max / TRIAL["tooth_friction"] * d, st.effects),
+                     st.space)
+    change = float(np.max(np.abs(rs.compare(f1, f0, st.space).centred())))
+    if change < FRICTION_MIN_SIGNATURE_DB:
+        return (f"tooth_friction: signature below {FRICTION_MIN_SIGNATURE_DB:g} dB with this "
+                f"sensor direction (largest feature change {change:.2f} dB at mu = {mu_max:g})")
+    return None
+
+
 def fit_tooth_friction(st: _State, res: rs.Residual) -> dict:
     d = _delta(st, "tooth_friction", "mu", {"mu": TRIAL["tooth_friction"]})
     c = _fit_linear(st, [d], [(0.0, 3.0)], starts=[(1.0,)])
@@ -527,11 +552,11 @@ def _trial(st: _State, name: str, res0: rs.Residual, scores: dict, err_full: flo
     """Fit candidate ``name`` (``fit_kw`` to its fitter) and score it: ``(held-out error,
     name, params, raw, signal, full error, held-out residual)``, or None when no residual line
     is its to explain; its entry of ``scores`` is written either way. Tooth friction is not
-    fitted when the sensor cannot see it (:func:`friction_observable`); its note says so."""
-    if name == "tooth_friction" and not friction_observable(st.gb):
+    fitted when the sensor cannot see it (:func:`friction_unseen`); its note says why."""
+    unseen = friction_unseen(st) if name == "tooth_friction" else None
+    if unseen:
         scores[name] = {"name": name, "error_after": float(err_full), "accepted": False,
-                        "held_out_error": float(err_b), "parameters": {},
-                        "note": FRICTION_NOT_OBSERVABLE}
+                        "held_out_error": float(err_b), "parameters": {}, "note": unseen}
         return None
     params = _clip(name, FITTERS[name](st, res0, **fit_kw))
     if params is None:
