@@ -15,8 +15,9 @@ Every kernel writes, per output sample, the state followed by three derived colu
 (:data:`C_ACCEL`, :data:`C_DN`, :data:`C_VN` offsets after the state): the measured
 pinion-housing acceleration, the normal mesh deflection and its rate. The state is 12 (or,
 with the off-line-of-action translations, 16; layout in :mod:`simulator.kernel`) or 10
-entries long; every kernel takes its length from ``x0``. Kernels trust their inputs; :mod:`simulator.dynamics` validates them. ``nogil=True`` lets sweeps run kernels on
-all cores from threads.
+entries long; every kernel takes its length from ``x0``. Kernels trust their inputs;
+:mod:`simulator.dynamics` validates them. ``nogil=True`` lets sweeps run kernels on all cores
+from threads.
 """
 
 from __future__ import annotations
