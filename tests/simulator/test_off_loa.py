@@ -140,3 +140,20 @@ def test_new_gearbox_keys_are_validated():
         gearbox_from_dict(d)
     with pytest.raises(ValueError, match="bearing_stiffness_off_loa_n_m"):
         GB.replace(**{"supports.bearing_stiffness_off_loa_n_m": -1.0})
+
+
+def test_sixteen_states_through_dp45_and_the_lyapunov_classifier():
+    """DP45 (error control over all 16 states) agrees with RK4 on the sensor at 45 deg, and
+    the motion classifier (Lyapunov exponent with the x coordinates in the distance) runs
+    on a friction model in the chaotic regime of the paper's model."""
+    gb = GB.replace(**{"measurement.sensor_direction_deg": 45.0})
+    m, _ = fx.build_model(gb, rpm=RPM, torque_nm=TORQUE, effects={"tooth_friction": {"mu": 0.1}},
+                          seconds=0.02)
+    a = dynamics.run(m, seconds=0.02, classify=False).accel_m_s2
+    b = dynamics.run(m, seconds=0.02, method="dp45", rtol=1e-9, classify=False).accel_m_s2
+    assert np.sqrt(np.mean((a - b) ** 2)) < 1e-3 * np.std(a)
+    mc, _ = fx.build_model(GB, rpm=4380.0, torque_nm=100.0,
+                           effects={"tooth_friction": {"mu": 0.1}}, seconds=0.05)
+    r = dynamics.run(mc, seconds=0.05)
+    assert r.states.shape[1] == 16
+    assert r.motion == "chaotic" and r.motion_evidence["lyapunov_per_s"] > 0
