@@ -75,6 +75,14 @@ SPEED_FLUCTUATION_MAX_HZ = fx.PARAMETERS["speed_fluctuation"]["freq_hz"][2]  # i
 SLOW_MIN_DEPTH = 2e-3  # a slow speed wander read from the mesh phase counts from 0.2 %
 KURTOGRAM_MIN_HZ = 1000.0  # structural modes rung by bearing impacts are searched above this
 RESONANCE_MIN_MESH = 0.3  # housing modes searched above 0.3 x mesh frequency (structural modes)
+# Tooth friction acts on the mesh only through moments of a fraction of a percent of the torque
+# (docs/validation.md, section 2); its force lies off the line of action. A sensor within this
+# angle of the line of action reads less than sin(10 deg) = 17 % of that force: not fitted.
+FRICTION_MIN_SENSOR_DEG = 10.0
+FRICTION_NOT_OBSERVABLE = "tooth_friction: not observable with this sensor direction"
+# Off the line of action it is fitted only when, at its largest coefficient, it moves some
+# feature by more than a line level's split-half scatter (docs/validation.md, section 2).
+FRICTION_MIN_SIGNATURE_DB = 1.0
 
 
 @dataclass
@@ -522,6 +530,36 @@ def fit_speed_fluctuation(st: _State, res: rs.Residual) -> dict | None:
     return make(np.array([d]))
 
 
+def friction_observable(gb) -> bool:
+    """True when the sensor of gearbox ``gb`` is at least :data:`FRICTION_MIN_SENSOR_DEG` off
+    the line of action (``gb.measurement.sensor_direction_deg``, either side, modulo 180 deg):
+    then the friction force on the off-line-of-action bearing reaches it."""
+    a = math.radians(gb.measurement.sensor_direction_deg)
+    return abs(math.sin(a)) >= math.sin(math.radians(FRICTION_MIN_SENSOR_DEG))
+
+
+def friction_unseen(st: _State) -> str | None:
+    """Why tooth friction cannot be fitted on this recording, or None.
+
+    Not with the sensor along the line of action (:func:`friction_observable`); nor when the
+    model's own friction signature at the largest coefficient of :data:`simulator.effects.
+    PARAMETERS` (the trial simulation scaled, the response being linear in mu) changes no
+    feature by :data:`FRICTION_MIN_SIGNATURE_DB` after the common gain.
+    """
+    if not friction_observable(st.gb):
+        return FRICTION_NOT_OBSERVABLE
+    mu_max = fx.PARAMETERS["tooth_friction"]["mu"][2]
+    d = _delta(st, "tooth_friction", "mu", {"mu": TRIAL["tooth_friction"]})
+    f0 = rs.features(st.signal(st.raw, st.effects), st.space)
+    f1 = rs.features(st.signal(st.raw + mu_max / TRIAL["tooth_friction"] * d, st.effects),
+                     st.space)
+    change = float(np.max(np.abs(rs.compare(f1, f0, st.space).centred())))
+    if change < FRICTION_MIN_SIGNATURE_DB:
+        return (f"tooth_friction: signature below {FRICTION_MIN_SIGNATURE_DB:g} dB with this "
+                f"sensor direction (largest feature change {change:.2f} dB at mu = {mu_max:g})")
+    return None
+
+
 def fit_tooth_friction(st: _State, res: rs.Residual) -> dict:
     d = _delta(st, "tooth_friction", "mu", {"mu": TRIAL["tooth_friction"]})
     c = _fit_linear(st, [d], [(0.0, 3.0)], starts=[(1.0,)])
@@ -695,11 +733,16 @@ def _trial(st: _State, name: str, res0: rs.Residual, scores: dict, err_full: flo
            err_b: float, **fit_kw) -> tuple | None:
     """Fit candidate ``name`` (``fit_kw`` to its fitter) and score it: ``(held-out error,
     name, params, raw, signal, full error, held-out residual)``, or None when no residual line
-    is its to explain; its entry of ``scores`` is written either way."""
+    is its to explain; its entry of ``scores`` is written either way. Tooth friction is not
+    fitted when the sensor cannot see it (:func:`friction_unseen`); its note says why."""
     def dropped(note: str) -> None:
         scores[name] = {"name": name, "error_after": float(err_full), "accepted": False,
                         "held_out_error": float(err_b), "parameters": {}, "note": note}
 
+    unseen = friction_unseen(st) if name == "tooth_friction" else None
+    if unseen:
+        dropped(unseen)
+        return None
     try:
         params = _clip(name, FITTERS[name](st, res0, **fit_kw))
         if params is None:
@@ -734,7 +777,10 @@ def calibrate(x: np.ndarray, fs_hz: float, *, gb, rpm: float, torque_nm: float,
     ----------
     x : ndarray, shape (n,)   recording, m/s^2 (any gain: the metric removes a common gain)
     fs_hz : float   sampling rate, Hz
-    gb : simulator.params.Gearbox   the asset's current model (teeth must match the recording)
+    gb : simulator.params.Gearbox   the asset's current model (teeth must match the recording);
+        its ``measurement.sensor_direction_deg`` is the sensor's direction, which the model's
+        signal follows and which decides whether tooth friction can be fitted
+        (:func:`friction_observable`)
     rpm, torque_nm, wear_mm : float   declared operating point and the model's wear depth
     candidates : sequence of str   effect names to try (default all seven)
     progress : callable(fraction 0..1, message), optional

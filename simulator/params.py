@@ -110,9 +110,13 @@ class Supports:
     bearing_stiffness_axial_n_m: float = 3.0e8
     bearing_damping_ratio: float = 0.04
     mesh_damping_ratio: float = 0.06
+    # off the line of action in the transverse plane; None: bearing_stiffness_transverse_n_m
+    bearing_stiffness_off_loa_n_m: float | None = None
 
     def __post_init__(self) -> None:
         _positive(self, "bearing_stiffness_transverse_n_m", "bearing_stiffness_axial_n_m")
+        if self.bearing_stiffness_off_loa_n_m is not None:
+            _positive(self, "bearing_stiffness_off_loa_n_m")
         _nonneg(self, "bearing_damping_ratio", "mesh_damping_ratio")
 
 
@@ -185,9 +189,13 @@ class Measurement:
     sampling_rate_hz: float = 25600.0
     housing_modal_mass_kg: float = 40.0
     channel: str = "pinion bearing housing, transverse (line-of-action) direction, m/s^2"
+    sensor_direction_deg: float = 0.0  # from the line of action, in the transverse plane
 
     def __post_init__(self) -> None:
         _positive(self, "sampling_rate_hz", "housing_modal_mass_kg")
+        v = self.sensor_direction_deg
+        _check(isinstance(v, int | float) and math.isfinite(v), "sensor_direction_deg",
+               f"must be a finite angle in degrees, got {v!r}")
 
 
 @dataclass(frozen=True)
@@ -354,6 +362,11 @@ def gearbox_from_dict(data: Mapping[str, Any], name: str = "custom") -> Gearbox:
         gp = kwargs.get("gear_pair", GearPair())
         kwargs["gear_pair"] = dataclasses.replace(gp, teeth_pinion=s0.teeth_pinion,
                                                   teeth_wheel=s0.teeth_wheel)
+        if layout.sensor is not None and "sensor_direction_deg" not in data.get(
+                "measurement", {}):  # the layout's sensor direction is the model's
+            ms = kwargs.get("measurement", Measurement())
+            kwargs["measurement"] = dataclasses.replace(
+                ms, sensor_direction_deg=float(layout.sensor.direction_deg))
     return Gearbox(**kwargs, effects=effects, name=str(data.get("name", name)), layout=layout)
 
 
@@ -395,10 +408,10 @@ def gearbox_toml(gb: Gearbox, header: str = "") -> str:
         if isinstance(vals, list):  # arrays of tables: stages, bearings
             for item in vals:
                 lines.append(f"\n[[{sec}]]")
-                lines += [f"{k} = {_toml_value(v)}" for k, v in item.items()]
+                lines += [f"{k} = {_toml_value(v)}" for k, v in item.items() if v is not None]
             continue
-        lines.append(f"\n[{sec}]")
-        lines += [f"{k} = {_toml_value(v)}" for k, v in vals.items()]
+        lines.append(f"\n[{sec}]")  # an unset optional key (None) is left out: its default
+        lines += [f"{k} = {_toml_value(v)}" for k, v in vals.items() if v is not None]
     for name, params in effects.items():
         lines.append(f"\n[effects.{name}]")
         lines += [f"{k} = {_toml_value(float(v))}" for k, v in params.items()]
