@@ -14,7 +14,7 @@ from app.api.ratelimit import PRINCIPAL
 from app.core.config import Settings, get_settings
 from app.crud import apikeys
 from app.crud import recordings as rec_crud
-from app.db.models import Recording
+from app.db.models import RecordingRow
 from app.db.session import session_factory, session_scope
 from app.schemas import DB_INT_MAX
 
@@ -35,7 +35,7 @@ SessionDep = Annotated[Session, Depends(get_session, scope="function")]
 RecordingId = Annotated[int, Path(ge=1, le=DB_INT_MAX)]
 
 
-def recording_or_404(session: Session, recording_id: int) -> Recording:
+def recording_or_404(session: Session, recording_id: int) -> RecordingRow:
     """The stored recording ``recording_id``; 404 when there is none."""
     rec = rec_crud.get_recording(session=session, recording_id=recording_id)
     if rec is None:

@@ -14,7 +14,7 @@ from simulator.params import Gearbox, reference_gearbox
 
 
 class StoredModel(Protocol):
-    """What a stored asset row holds of its model (``app.db.models.Gearbox``)."""
+    """What a stored asset row holds of its model (``app.db.models.GearboxRow``)."""
 
     geometry: Mapping[str, Any] | None
     effects: Mapping[str, Any] | None

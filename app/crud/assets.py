@@ -11,10 +11,10 @@ from sqlalchemy.orm import Session
 
 from app.core import asset_model
 from app.crud import recordings as rec_crud
-from app.db.models import Car, Diagnosis, Gearbox, Recording, Train
+from app.db.models import Car, Diagnosis, GearboxRow, RecordingRow, Train
 
 
-def baseline_of(*, session: Session, gb: Gearbox | None) -> dict[str, Any] | None:
+def baseline_of(*, session: Session, gb: GearboxRow | None) -> dict[str, Any] | None:
     """The asset's healthy baseline for matching: ``{"recording_id", "features", "rpm",
     "torque_nm"}`` from the marked recording's latest diagnosis; None when none is marked."""
     if gb is None or gb.baseline_recording_id is None:
@@ -28,7 +28,7 @@ def baseline_of(*, session: Session, gb: Gearbox | None) -> dict[str, Any] | Non
             "rpm": res.get("rpm") or rec.rpm, "torque_nm": res.get("torque_nm") or rec.torque_nm}
 
 
-def set_baseline(*, session: Session, gb: Gearbox, recording_id: int | None) -> Gearbox:
+def set_baseline(*, session: Session, gb: GearboxRow, recording_id: int | None) -> GearboxRow:
     """Mark ``recording_id`` (one of this asset's recordings, diagnosed with a known speed) as
     the healthy baseline, or clear it with None; ``ValueError`` says why a recording cannot be
     the baseline."""
@@ -47,8 +47,8 @@ def set_baseline(*, session: Session, gb: Gearbox, recording_id: int | None) -> 
     return gb
 
 
-def set_calibrated_model(*, session: Session, gb: Gearbox, effects: Mapping[str, Any],
-                         calibration_id: int | None) -> Gearbox:
+def set_calibrated_model(*, session: Session, gb: GearboxRow, effects: Mapping[str, Any],
+                         calibration_id: int | None) -> GearboxRow:
     """Make ``effects`` the asset's calibrated model ({} and None: back to the uncalibrated
     model); the model hash follows."""
     gb.effects = {k: dict(v) for k, v in effects.items()}
@@ -85,13 +85,13 @@ def _car(*, session: Session, train: str, car: str) -> Car:
     return c
 
 
-def get_gearbox(*, session: Session, asset: str) -> Gearbox | None:
-    return session.scalar(select(Gearbox).where(Gearbox.code == asset))
+def get_gearbox(*, session: Session, asset: str) -> GearboxRow | None:
+    return session.scalar(select(GearboxRow).where(GearboxRow.code == asset))
 
 
 def upsert_gearbox(*, session: Session, asset: str, train: str | None = None,
                    car: str | None = None,
-                   geometry: Mapping[str, Any] | None = None) -> tuple[Gearbox, bool]:
+                   geometry: Mapping[str, Any] | None = None) -> tuple[GearboxRow, bool]:
     """Create the gearbox ``asset`` (and its train and car), or update its place/geometry.
 
     ``geometry`` holds dotted overrides of the reference gearbox; a bad key raises
@@ -104,8 +104,8 @@ def upsert_gearbox(*, session: Session, asset: str, train: str | None = None,
     mhash = asset_model.model_hash(geometry)  # validates the overrides
     car_row = _car(session=session, train=train, car=car or "-") if train else None
     gb, created = _get_or_insert(
-        session, select(Gearbox).where(Gearbox.code == asset),
-        lambda: Gearbox(code=asset, car_id=car_row.id if car_row else None, geometry=geometry,
+        session, select(GearboxRow).where(GearboxRow.code == asset),
+        lambda: GearboxRow(code=asset, car_id=car_row.id if car_row else None, geometry=geometry,
                         model_hash=mhash))
     if created:
         return gb, True
@@ -117,7 +117,7 @@ def upsert_gearbox(*, session: Session, asset: str, train: str | None = None,
     return gb, False
 
 
-def ensure_gearbox(*, session: Session, asset: str) -> Gearbox:
+def ensure_gearbox(*, session: Session, asset: str) -> GearboxRow:
     """The gearbox ``asset``; an unknown id is registered with the reference geometry."""
     gb = get_gearbox(session=session, asset=asset)
     if gb is None:
@@ -125,7 +125,7 @@ def ensure_gearbox(*, session: Session, asset: str) -> Gearbox:
     return gb
 
 
-def asset_place(gb: Gearbox) -> tuple[str | None, str | None]:
+def asset_place(gb: GearboxRow) -> tuple[str | None, str | None]:
     if gb.car is None:
         return None, None
     return gb.car.train.code, gb.car.code
@@ -134,21 +134,21 @@ def asset_place(gb: Gearbox) -> tuple[str | None, str | None]:
 def list_assets(*, session: Session) -> list[dict[str, Any]]:
     """Every gearbox with its place and its latest diagnosis (one query each, no N+1)."""
     counts = dict(session.execute(
-        select(Recording.gearbox_id, func.count()).group_by(Recording.gearbox_id)).all())
-    last_rec = (select(Recording.gearbox_id, func.max(Recording.recorded_at).label("t"))
-                .group_by(Recording.gearbox_id).subquery())
+        select(RecordingRow.gearbox_id, func.count()).group_by(RecordingRow.gearbox_id)).all())
+    last_rec = (select(RecordingRow.gearbox_id, func.max(RecordingRow.recorded_at).label("t"))
+                .group_by(RecordingRow.gearbox_id).subquery())
     latest: dict[int, tuple[Any, Any, Any]] = {}
     rows = session.execute(
-        select(Recording.gearbox_id, Recording.recorded_at, Diagnosis.condition,
+        select(RecordingRow.gearbox_id, RecordingRow.recorded_at, Diagnosis.condition,
                Diagnosis.wear_mm)
-        .join(last_rec, (last_rec.c.gearbox_id == Recording.gearbox_id)
-              & (last_rec.c.t == Recording.recorded_at))
-        .join(Diagnosis, Diagnosis.recording_id == Recording.id)
+        .join(last_rec, (last_rec.c.gearbox_id == RecordingRow.gearbox_id)
+              & (last_rec.c.t == RecordingRow.recorded_at))
+        .join(Diagnosis, Diagnosis.recording_id == RecordingRow.id)
         .order_by(Diagnosis.id)).all()
     for gid, t, cond, wear in rows:
         latest[gid] = (t, cond, wear)
     out = []
-    for gb in session.scalars(select(Gearbox).order_by(Gearbox.code)):
+    for gb in session.scalars(select(GearboxRow).order_by(GearboxRow.code)):
         train, car = asset_place(gb)
         t, cond, wear = latest.get(gb.id, (None, None, None))
         out.append({"asset": gb.code, "train": train, "car": car, "geometry": gb.geometry,

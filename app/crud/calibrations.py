@@ -8,7 +8,7 @@ from typing import Any
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
-from app.db.models import Calibration, CalibrationInput, Gearbox, Job, utcnow
+from app.db.models import Calibration, CalibrationInput, GearboxRow, Job, utcnow
 
 ZLIB_LEVEL = 1
 
@@ -76,5 +76,5 @@ def status_of(session: Session, row: Calibration) -> tuple[str, str | None, floa
 def gearbox_code(session: Session, row: Calibration) -> str | None:
     if row.gearbox_id is None:
         return None
-    gb = session.get(Gearbox, row.gearbox_id)
+    gb = session.get(GearboxRow, row.gearbox_id)
     return gb.code if gb else None

@@ -9,7 +9,7 @@ from typing import Any
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
-from app.db.models import AssetAudit, AssetThresholds, Gearbox
+from app.db.models import AssetAudit, AssetThresholds, GearboxRow
 from app.services import trends
 
 THRESHOLD_KEYS = tuple(trends.THRESHOLDS)
@@ -36,20 +36,20 @@ def check_thresholds(th: Mapping[str, float]) -> None:
 
 
 def _gearbox_id(session: Session, asset: str) -> int | None:
-    return session.scalar(select(Gearbox.id).where(Gearbox.code == asset))
+    return session.scalar(select(GearboxRow.id).where(GearboxRow.code == asset))
 
 
 def thresholds_of(*, session: Session, asset: str) -> dict[str, float] | None:
     """The asset's own thresholds (mm), or None when it uses the defaults."""
     row = session.scalar(select(AssetThresholds).join(
-        Gearbox, Gearbox.id == AssetThresholds.gearbox_id).where(Gearbox.code == asset))
+        GearboxRow, GearboxRow.id == AssetThresholds.gearbox_id).where(GearboxRow.code == asset))
     return None if row is None else {k: float(getattr(row, k)) for k in THRESHOLD_KEYS}
 
 
 def all_thresholds(*, session: Session) -> dict[str, dict[str, float]]:
     """Asset id -> its own thresholds, for every asset that has some."""
-    rows = session.execute(select(Gearbox.code, AssetThresholds).join(
-        AssetThresholds, AssetThresholds.gearbox_id == Gearbox.id)).all()
+    rows = session.execute(select(GearboxRow.code, AssetThresholds).join(
+        AssetThresholds, AssetThresholds.gearbox_id == GearboxRow.id)).all()
     return {code: {k: float(getattr(r, k)) for k in THRESHOLD_KEYS} for code, r in rows}
 
 

@@ -12,29 +12,30 @@ from sqlalchemy import func, select
 from sqlalchemy.orm import Session, selectinload
 
 from app.crud import blobfiles
-from app.db.models import Diagnosis, Recording, RecordingBlob, as_utc
+from app.db.models import Diagnosis, RecordingBlob, RecordingRow, as_utc
 
 # zlib level 1: ~3x on CSV text for a few ms; the bytes come back identical (lossless).
 BLOB_ZLIB_LEVEL = 1
 
 
-def find_recording(*, session: Session, content_hash: str, asset: str | None) -> Recording | None:
-    return session.scalar(select(Recording).where(Recording.content_hash == content_hash,
-                                                  Recording.asset_code == (asset or ""))
-                          .options(selectinload(Recording.diagnoses)))
+def find_recording(*, session: Session, content_hash: str, asset: str | None
+                   ) -> RecordingRow | None:
+    return session.scalar(select(RecordingRow).where(RecordingRow.content_hash == content_hash,
+                                                  RecordingRow.asset_code == (asset or ""))
+                          .options(selectinload(RecordingRow.diagnoses)))
 
 
-def get_recording(*, session: Session, recording_id: int) -> Recording | None:
-    return session.scalar(select(Recording).where(Recording.id == recording_id)
-                          .options(selectinload(Recording.diagnoses)))
+def get_recording(*, session: Session, recording_id: int) -> RecordingRow | None:
+    return session.scalar(select(RecordingRow).where(RecordingRow.id == recording_id)
+                          .options(selectinload(RecordingRow.diagnoses)))
 
 
 def list_recordings(*, session: Session, asset: str | None = None, limit: int = 100,
-                    offset: int = 0) -> list[Recording]:
-    q = select(Recording).options(selectinload(Recording.diagnoses))
+                    offset: int = 0) -> list[RecordingRow]:
+    q = select(RecordingRow).options(selectinload(RecordingRow.diagnoses))
     if asset is not None:
-        q = q.where(Recording.asset_code == asset)
-    return list(session.scalars(q.order_by(Recording.recorded_at.desc(), Recording.id.desc())
+        q = q.where(RecordingRow.asset_code == asset)
+    return list(session.scalars(q.order_by(RecordingRow.recorded_at.desc(), RecordingRow.id.desc())
                                 .limit(limit).offset(offset)))
 
 
@@ -45,14 +46,14 @@ def create_recording(*, session: Session, content_hash: str, data: bytes, asset:
                      source: str, warnings: list[str], meta: dict[str, Any],
                      diagnosis: dict[str, Any], compression: str = "none",
                      blob_file: str | None = None,
-                     odometer_km: float | None = None) -> Recording:
+                     odometer_km: float | None = None) -> RecordingRow:
     """Insert a recording, its raw bytes (as sent, or zlib: lossless either way) and its
     diagnosis (flush, no commit: the caller's transaction makes the three one unit).
 
     ``blob_file`` names the file :func:`app.crud.blobfiles.put` stored the bytes in
     (compressed as ``compression`` says); then the row holds the name, not the bytes.
     """
-    rec = Recording(content_hash=content_hash, asset_code=asset or "", gearbox_id=gearbox_id,
+    rec = RecordingRow(content_hash=content_hash, asset_code=asset or "", gearbox_id=gearbox_id,
                     filename=filename[:255], size_bytes=len(data), fs_hz=float(fs_hz),
                     n_samples=int(n_samples), channel=channel, units=units, rpm=rpm,
                     torque_nm=torque_nm, source=source, warnings=list(warnings), meta=meta,
@@ -104,15 +105,15 @@ def recording_bytes(*, session: Session, recording_id: int, blob_root: Path) -> 
     return zlib.decompress(blob.data) if blob.compression == "zlib" else bytes(blob.data)
 
 
-def latest_diagnosis(rec: Recording) -> Diagnosis | None:
+def latest_diagnosis(rec: RecordingRow) -> Diagnosis | None:
     return rec.diagnoses[-1] if rec.diagnoses else None
 
 
 def _latest_diagnoses(asset: str):  # noqa: ANN202 - a SQLAlchemy subquery
     """The newest diagnosis id of each of the asset's recordings."""
     return (select(func.max(Diagnosis.id).label("id"))
-            .join(Recording, Diagnosis.recording_id == Recording.id)
-            .where(Recording.asset_code == asset)
+            .join(RecordingRow, Diagnosis.recording_id == RecordingRow.id)
+            .where(RecordingRow.asset_code == asset)
             .group_by(Diagnosis.recording_id).subquery())
 
 
@@ -122,9 +123,9 @@ def wear_history(*, session: Session, asset: str) -> list[tuple[int, float | Non
     history."""
     last = _latest_diagnoses(asset)
     return [tuple(r) for r in session.execute(
-        select(Recording.id, Diagnosis.wear_mm).join(last, last.c.id == Diagnosis.id)
-        .join(Recording, Diagnosis.recording_id == Recording.id)
-        .order_by(Recording.recorded_at, Recording.id))]
+        select(RecordingRow.id, Diagnosis.wear_mm).join(last, last.c.id == Diagnosis.id)
+        .join(RecordingRow, Diagnosis.recording_id == RecordingRow.id)
+        .order_by(RecordingRow.recorded_at, RecordingRow.id))]
 
 
 def trend_rows(*, session: Session, asset: str, features: tuple[str, ...],
@@ -137,13 +138,13 @@ def trend_rows(*, session: Session, asset: str, features: tuple[str, ...],
     every stored recording under load (``bench/bench_load.py``, docs/reliability.md).
     """
     last = _latest_diagnoses(asset)
-    cols = [Recording.id, Recording.recorded_at, Diagnosis.wear_mm, Diagnosis.condition,
+    cols = [RecordingRow.id, RecordingRow.recorded_at, Diagnosis.wear_mm, Diagnosis.condition,
             Diagnosis.motion, Diagnosis.result["wear_interval_mm"]]
     cols += [Diagnosis.result[("features", k)].as_float() for k in features]
     rows = session.execute(
         select(*cols).join(last, last.c.id == Diagnosis.id)
-        .join(Recording, Diagnosis.recording_id == Recording.id)
-        .order_by(Recording.recorded_at.desc(), Recording.id.desc()).limit(limit)).all()
+        .join(RecordingRow, Diagnosis.recording_id == RecordingRow.id)
+        .order_by(RecordingRow.recorded_at.desc(), RecordingRow.id.desc()).limit(limit)).all()
     out = []
     for r in reversed(rows):
         rid, t, wear, cond, motion, interval, *vals = r
@@ -154,22 +155,22 @@ def trend_rows(*, session: Session, asset: str, features: tuple[str, ...],
 
 
 def odometer_conflict(*, session: Session, asset: str, recorded_at: dt.datetime,
-                      odometer_km: float) -> Recording | None:
+                      odometer_km: float) -> RecordingRow | None:
     """A recording of ``asset`` whose odometer reading contradicts ``odometer_km`` at
     ``recorded_at``: recorded earlier with more km, or later with fewer; None when the
     readings agree (the odometer never runs backwards)."""
     return session.scalar(
-        select(Recording).where(
-            Recording.asset_code == asset, Recording.odometer_km.is_not(None),
-            ((Recording.recorded_at < recorded_at) & (Recording.odometer_km > odometer_km))
-            | ((Recording.recorded_at > recorded_at) & (Recording.odometer_km < odometer_km)))
-        .order_by(Recording.recorded_at).limit(1))
+        select(RecordingRow).where(
+            RecordingRow.asset_code == asset, RecordingRow.odometer_km.is_not(None),
+            ((RecordingRow.recorded_at < recorded_at) & (RecordingRow.odometer_km > odometer_km))
+            | ((RecordingRow.recorded_at > recorded_at) & (RecordingRow.odometer_km < odometer_km)))
+        .order_by(RecordingRow.recorded_at).limit(1))
 
 
 def assets_with_odometer(*, session: Session) -> set[str]:
     """The assets with at least one odometer reading."""
-    return set(session.scalars(select(Recording.asset_code).where(
-        Recording.odometer_km.is_not(None), Recording.asset_code != "").distinct()))
+    return set(session.scalars(select(RecordingRow.asset_code).where(
+        RecordingRow.odometer_km.is_not(None), RecordingRow.asset_code != "").distinct()))
 
 
 def prognosis_histories(*, session: Session, assets: Collection[str]
@@ -180,17 +181,18 @@ def prognosis_histories(*, session: Session, assets: Collection[str]
     if not assets:
         return {}
     last = (select(func.max(Diagnosis.id).label("id"))
-            .join(Recording, Diagnosis.recording_id == Recording.id)
-            .where(Recording.asset_code.in_(sorted(assets)))
+            .join(RecordingRow, Diagnosis.recording_id == RecordingRow.id)
+            .where(RecordingRow.asset_code.in_(sorted(assets)))
             .group_by(Diagnosis.recording_id).subquery())
     rows = session.execute(
-        select(Recording.asset_code, Recording.id, Recording.recorded_at,
-               Recording.odometer_km, Recording.rpm, Recording.torque_nm, Diagnosis.wear_mm,
+        select(RecordingRow.asset_code, RecordingRow.id, RecordingRow.recorded_at,
+               RecordingRow.odometer_km, RecordingRow.rpm, RecordingRow.torque_nm,
+               Diagnosis.wear_mm,
                Diagnosis.condition, Diagnosis.result["wear_interval_mm"],
                Diagnosis.result["torque_nm"].as_float())
         .join(last, last.c.id == Diagnosis.id)
-        .join(Recording, Diagnosis.recording_id == Recording.id)
-        .order_by(Recording.recorded_at, Recording.id)).all()
+        .join(RecordingRow, Diagnosis.recording_id == RecordingRow.id)
+        .order_by(RecordingRow.recorded_at, RecordingRow.id)).all()
     out: dict[str, list[dict[str, Any]]] = {}
     for code, rid, t, km, rpm, tq, wear, cond, interval, diag_tq in rows:
         out.setdefault(code, []).append(

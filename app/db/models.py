@@ -75,17 +75,17 @@ class Car(Base):
     train_id: Mapped[int] = mapped_column(ForeignKey("trains.id", ondelete="CASCADE"))
     code: Mapped[str] = mapped_column(String(100))
     train: Mapped[Train] = relationship(back_populates="cars")
-    gearboxes: Mapped[list[Gearbox]] = relationship(back_populates="car")
+    gearboxes: Mapped[list[GearboxRow]] = relationship(back_populates="car")
 
 
-class Gearbox(Base):
+class GearboxRow(Base):
     """A monitored gearbox: the asset id of the API, with its gear geometry."""
 
     __tablename__ = "gearboxes"
     id: Mapped[int] = mapped_column(primary_key=True)
     code: Mapped[str] = mapped_column(String(100), unique=True)  # the public asset id
     car_id: Mapped[int | None] = mapped_column(ForeignKey("cars.id", ondelete="SET NULL"))
-    # dotted overrides of simulator.params.Gearbox, e.g. {"gear_pair.teeth_pinion": 36}
+    # dotted overrides of simulator.params.GearboxRow, e.g. {"gear_pair.teeth_pinion": 36}
     geometry: Mapped[dict[str, Any]] = mapped_column(default=dict)
     model_hash: Mapped[str] = mapped_column(String(64))  # of geometry and calibrated effects
     # the calibrated model (closed loop): effect name -> parameters, and the
@@ -98,7 +98,7 @@ class Gearbox(Base):
     car: Mapped[Car | None] = relationship(back_populates="gearboxes")
 
 
-class Recording(Base):
+class RecordingRow(Base):
     """Metadata of one ingested recording; the raw bytes live in :class:`RecordingBlob`."""
 
     __tablename__ = "recordings"
@@ -152,7 +152,7 @@ class Diagnosis(Base):
     mesh_hz: Mapped[float | None] = mapped_column(Float)
     result: Mapped[dict[str, Any]] = mapped_column()  # the full `diagnose --json` object
     created_at: Mapped[dt.datetime] = mapped_column(default=utcnow)
-    recording: Mapped[Recording] = relationship(back_populates="diagnoses")
+    recording: Mapped[RecordingRow] = relationship(back_populates="diagnoses")
 
 
 class Calibration(Base):

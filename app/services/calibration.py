@@ -23,7 +23,7 @@ from app.core.config import get_settings
 from app.crud import assets as assets_crud
 from app.crud import calibrations as cal_crud
 from app.crud import jobs as jobs_crud
-from app.db.models import Calibration, Gearbox, Job
+from app.db.models import Calibration, GearboxRow, Job
 from app.db.session import session_scope
 from app.services import analysis
 from app.services.ingest import content_hash
@@ -105,7 +105,7 @@ def run_job(params: Mapping[str, Any], progress: ProgressFn) -> dict[str, Any]:
         if cal.result is not None:
             return dict(cal.result)
         data = cal_crud.load_input(session=s, content_hash=cal.content_hash)
-        gb = s.get(Gearbox, cal.gearbox_id) if cal.gearbox_id else None
+        gb = s.get(GearboxRow, cal.gearbox_id) if cal.gearbox_id else None
         overrides = asset_model.model_overrides(gb)
         current = dict(gb.effects or {}) if gb else {}
         p, filename = dict(cal.params), cal.filename or "calibration"
@@ -125,7 +125,7 @@ def run_job(params: Mapping[str, Any], progress: ProgressFn) -> dict[str, Any]:
         if cal is None:
             raise ValueError(f"calibration {cal_id} was deleted while it ran")
         applied, lib_job = False, None
-        gb = s.get(Gearbox, cal.gearbox_id) if cal.gearbox_id else None
+        gb = s.get(GearboxRow, cal.gearbox_id) if cal.gearbox_id else None
         if gb is not None and out["effects_added"]:
             effects = merged_effects(current, out)
             assets_crud.set_calibrated_model(session=s, gb=gb, effects=effects,
@@ -140,7 +140,7 @@ def run_job(params: Mapping[str, Any], progress: ProgressFn) -> dict[str, Any]:
     return out
 
 
-def revert(*, session: Session, asset: str) -> Gearbox:
+def revert(*, session: Session, asset: str) -> GearboxRow:
     """Back to the uncalibrated model of ``asset`` (``LookupError`` for an unknown asset)."""
     gb = assets_crud.get_gearbox(session=session, asset=asset)
     if gb is None:

@@ -27,7 +27,7 @@ from app.core.memory import trim, tune_malloc
 from app.crud import assets as assets_crud
 from app.crud import blobfiles
 from app.crud import recordings as rec_crud
-from app.db.models import Recording, as_utc
+from app.db.models import RecordingRow, as_utc
 from app.db.session import begin_write, end_read
 from app.schemas import ASSET_PATTERN
 from app.services import analysis
@@ -90,7 +90,7 @@ def check_odometer(*, session: Session, params: IngestParams) -> None:
             "and `recorded_at`")
 
 
-def _same_or_conflict(existing: Recording, params: IngestParams) -> Recording:
+def _same_or_conflict(existing: RecordingRow, params: IngestParams) -> RecordingRow:
     """``existing`` if the request asks nothing that contradicts it, else RecordingConflict:
     a re-sent file must not silently get the first upload's operating point or channel."""
     differ = []
@@ -114,7 +114,7 @@ def _same_or_conflict(existing: Recording, params: IngestParams) -> Recording:
 
 @dataclass(frozen=True)
 class IngestResult:
-    recording: Recording
+    recording: RecordingRow
     created: bool  # False: the same file for the same asset was already stored
 
 

@@ -12,7 +12,7 @@ from sqlalchemy import func, select
 
 from app.api.ratelimit import caller_identity
 from app.core.config import Settings, get_settings
-from app.db.models import Recording
+from app.db.models import RecordingRow
 from app.db.session import session_scope
 from tests.app.fake_analysis import sine_csv
 
@@ -45,7 +45,7 @@ def _post(client: TestClient, body: Body, key: str | None) -> int:
 
 def _recordings(settings: Settings) -> int:
     with session_scope(settings.database_url) as s:
-        return int(s.scalar(select(func.count()).select_from(Recording)))
+        return int(s.scalar(select(func.count()).select_from(RecordingRow)))
 
 
 @pytest.mark.parametrize("who", ["anonymous", "bogus", "read-role"])

@@ -15,7 +15,7 @@ import pytest
 from sqlalchemy import func, select
 
 from app.core.config import Settings
-from app.db.models import BatchLedger, BatchRun, Recording
+from app.db.models import BatchLedger, BatchRun, RecordingRow
 from app.db.session import session_scope
 from app.services.batch import run_batch, sidecar_of
 from tests.app.fake_analysis import amplitude_for_wear, sine_csv
@@ -33,8 +33,8 @@ def _write(inbox: Path, n: int, start: int = 0) -> None:
 
 def _counts(url: str) -> tuple[int, int, int]:
     with session_scope(url) as s:
-        recs = s.scalar(select(func.count()).select_from(Recording))
-        distinct = s.scalar(select(func.count(func.distinct(Recording.content_hash))))
+        recs = s.scalar(select(func.count()).select_from(RecordingRow))
+        distinct = s.scalar(select(func.count(func.distinct(RecordingRow.content_hash))))
         ledger = s.scalar(select(func.count()).select_from(BatchLedger))
     return int(recs), int(distinct), int(ledger)
 
@@ -58,7 +58,7 @@ def test_each_file_once_with_sidecars_and_rejections(settings: Settings, fake: N
     assert (r2["processed"], r2["skipped"], r2["rejected"]) == (2, 7, 0)
     assert _counts(settings.database_url) == (7, 7, 8)  # 7 recordings + 1 rejected in ledger
     with session_scope(settings.database_url) as s:
-        rec = s.scalar(select(Recording).where(Recording.filename == "rec004.csv"))
+        rec = s.scalar(select(RecordingRow).where(RecordingRow.filename == "rec004.csv"))
         assert (rec.asset_code, rec.rpm, rec.source) == ("GB1", 4380.0, "batch")
         assert rec.meta["operator"] == "night shift"
         runs = list(s.scalars(select(BatchRun).order_by(BatchRun.id)))
@@ -203,7 +203,7 @@ def test_sidecar_added_later_oversized_and_young_files(settings: Settings, fake:
     assert {f["file"]: f["status"] for f in r2["files"]} == {"rec000.csv": "processed",
                                                              "huge.csv": "skipped"}
     with session_scope(settings.database_url) as s:
-        assets = sorted(r.asset_code for r in s.scalars(select(Recording)))
+        assets = sorted(r.asset_code for r in s.scalars(select(RecordingRow)))
     assert assets == ["", "GB0"]  # the second run stored it under the sidecar's asset
     (inbox / "fresh.csv").write_bytes(sine_csv(1.0))
     r3 = run_batch(settings=settings, directory=inbox, min_age_s=60)
@@ -218,7 +218,7 @@ def test_batch_diagnoses_use_the_assets_healthy_baseline(settings: Settings, fak
     _write(inbox, 1)  # rec000 -> GB0
     assert run_batch(settings=settings, directory=inbox)["processed"] == 1
     with session_scope(settings.database_url) as s:
-        first = s.scalars(select(Recording)).one()
+        first = s.scalars(select(RecordingRow)).one()
         gb = assets_crud.get_gearbox(session=s, asset="GB0")
         assets_crud.set_baseline(session=s, gb=gb, recording_id=first.id)
         first_id = first.id
@@ -226,7 +226,7 @@ def test_batch_diagnoses_use_the_assets_healthy_baseline(settings: Settings, fak
     rep = run_batch(settings=settings, directory=inbox)
     assert rep["processed"] == 3
     with session_scope(settings.database_url) as s:
-        diags = {r.filename: r.diagnoses[-1].result for r in s.scalars(select(Recording))}
+        diags = {r.filename: r.diagnoses[-1].result for r in s.scalars(select(RecordingRow))}
     assert diags["rec003.csv"]["baseline"] == {"recording_id": first_id, "used": True}
     assert "baseline" not in diags["rec004.csv"] and "baseline" not in diags["rec000.csv"]
 
@@ -246,5 +246,5 @@ def test_name_json_is_a_sidecar_as_well_as_name_csv_json(settings: Settings, fak
     r = run_batch(settings=settings, directory=inbox)
     assert (r["processed"], r["rejected"]) == (2, 0), r
     with session_scope(settings.database_url) as s:
-        got = {rec.filename: (rec.asset_code, rec.rpm) for rec in s.scalars(select(Recording))}
+        got = {rec.filename: (rec.asset_code, rec.rpm) for rec in s.scalars(select(RecordingRow))}
     assert got == {"short.csv": ("GB-S", 3000.0), "both.csv": ("GB-B", 2000.0)}

@@ -302,7 +302,7 @@ def _upload(client: TestClient, key: str, phase: float):  # noqa: ANN202
 
 def _n_recordings(settings: Settings) -> int:
     with session_scope(settings.database_url) as s:
-        return int(s.scalar(select(func.count()).select_from(models.Recording)))
+        return int(s.scalar(select(func.count()).select_from(models.RecordingRow)))
 
 
 def test_read_only_database_is_503_and_stores_nothing(client: TestClient, keys: dict[str, str],

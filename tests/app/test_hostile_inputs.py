@@ -35,7 +35,7 @@ HOSTILE_FULL = len(hc.CATEGORIES) * 420  # >= 10 000, a whole number of category
 REFUSAL_SECONDS = 0.100  # a refusal costs at most this, s (best of 3 runs)
 REFUSAL_RSS = 50e6  # ... and adds at most this to the peak RSS, bytes
 REFUSAL_MAX_BYTES = 50 * 2**20  # the reader's size limit as the service sets it (50 MB)
-STORED_TABLES = (models.Recording, models.RecordingBlob, models.Diagnosis, models.Gearbox,
+STORED_TABLES = (models.RecordingRow, models.RecordingBlob, models.Diagnosis, models.GearboxRow,
                  models.Car, models.Train, models.Calibration, models.Job, models.BatchLedger,
                  models.LibrarySignature)
 BAD_KEYS = {"garbage": "not-a-key", "revoked-like": "gw_000000000000_" + "A" * 32,

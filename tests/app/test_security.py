@@ -72,7 +72,7 @@ def _url(path: str) -> str:
 
 
 def _stored(url: str) -> dict[str, int]:
-    tables = (models.Recording, models.Job, models.ApiKey, models.Gearbox, models.Calibration)
+    tables = (models.RecordingRow, models.Job, models.ApiKey, models.GearboxRow, models.Calibration)
     with session_scope(url) as s:
         return {t.__tablename__: int(s.scalar(select(func.count()).select_from(t)))
                 for t in tables}

@@ -13,7 +13,7 @@ from app.core.config import Settings
 from app.crud import apikeys, jobs
 from app.crud import recordings as rec_crud
 from app.crud.library import list_signatures, replace_signatures
-from app.db.models import ApiKey, Diagnosis, Job, Recording, RecordingBlob
+from app.db.models import ApiKey, Diagnosis, Job, RecordingBlob, RecordingRow
 from app.db.session import get_engine, session_scope
 from app.services.ingest import IngestParams, ingest_recording
 from simulator.errors import InputError
@@ -63,7 +63,7 @@ def test_ingest_is_idempotent_and_lossless(db_url: str, fake: None, tmp_path: Pa
         other = ingest_recording(session=s, data=data, filename="a.csv",
                                  params=IngestParams(asset="T1-C1-GB2"), **kw)
         assert other.created and other.recording.id != rid
-    assert _count(db_url, Recording) == 2
+    assert _count(db_url, RecordingRow) == 2
     assert _count(db_url, Diagnosis) == 2
     stored = _files(root) if in_files else []
     assert len(stored) == in_files  # one file for both recordings; no temporary left
@@ -103,7 +103,7 @@ def test_a_second_ingest_before_the_first_is_committed_is_refused_not_lost(
             ingest_recording(session=s, data=sine_csv(2.0), filename="b.csv",
                              params=IngestParams())
         s.commit()
-    assert _count(db_url, Recording) == 1
+    assert _count(db_url, RecordingRow) == 1
 
 
 def test_a_damaged_or_missing_blob_file_is_an_error_not_wrong_data(tmp_path: Path) -> None:
@@ -129,7 +129,7 @@ def test_failed_ingest_stores_nothing(db_url: str, fake: None, tmp_path: Path) -
                              params=IngestParams(asset="NEW-ASSET"), blob_dir=tmp_path / "b")
     # staged during the analysis, removed when it refused the file: no file, no temporary
     assert _files(tmp_path / "b") == []
-    assert _count(db_url, Recording) == 0
+    assert _count(db_url, RecordingRow) == 0
     assert _count(db_url, RecordingBlob) == 0
     with session_scope(db_url) as s:  # not even the asset it would have auto-registered
         assert s.execute(text("SELECT count(*) FROM gearboxes")).scalar() == 0
@@ -187,7 +187,7 @@ def test_a_bad_file_is_refused_as_bad_even_when_its_bytes_cannot_be_written(
             ingest_recording(session=s, data=sine_csv(1.0), filename="a.csv",
                              params=IngestParams(), blob_dir=tmp_path / "b")
     assert _files(tmp_path / "b") == []
-    assert _count(db_url, Recording) == 0
+    assert _count(db_url, RecordingRow) == 0
 
 
 def test_service_start_removes_only_stale_upload_temporaries(settings: Settings) -> None:
@@ -290,7 +290,7 @@ def test_concurrent_uploads_of_one_file_store_one_recording(db_url: str, fake: N
     with ThreadPoolExecutor(8) as pool:
         ids = list(pool.map(one, range(8)))
     assert len(set(ids)) == 1
-    assert _count(db_url, Recording) == 1
+    assert _count(db_url, RecordingRow) == 1
 
 
 def test_trend_reads_the_newest_window_and_the_latest_diagnosis(db_url: str, fake: None) -> None:
@@ -301,7 +301,7 @@ def test_trend_reads_the_newest_window_and_the_latest_diagnosis(db_url: str, fak
                              params=IngestParams(asset="TR-1", recorded_at=dt.datetime(
                                  2026, 1, 5 - i, tzinfo=dt.UTC)))  # stored newest first
     with session_scope(db_url) as s:  # a re-diagnosis of the oldest: the trend shows it
-        oldest = max(s.scalars(select(Recording)), key=lambda r: -r.recorded_at.timestamp())
+        oldest = max(s.scalars(select(RecordingRow)), key=lambda r: -r.recorded_at.timestamp())
         s.add(Diagnosis(recording_id=oldest.id, model_version="v2", wear_mm=0.07,
                         condition="healthy", result={"wear_interval_mm": [0.0, 0.1],
                                                      "features": {"rms": 2.5, "fm4": None}}))

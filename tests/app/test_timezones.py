@@ -13,7 +13,7 @@ from fastapi.testclient import TestClient
 
 from app.core.config import Settings
 from app.crud import apikeys
-from app.db.models import BatchRun, Recording
+from app.db.models import BatchRun, RecordingRow
 from app.db.session import session_scope
 from app.services.batch import run_batch
 from tests.app.fake_analysis import amplitude_for_wear, sine_csv
@@ -63,7 +63,7 @@ def test_stored_times_are_aware_utc_on_read(db_settings: Settings, fake: None,
     (inbox / "r.csv.json").write_text(json.dumps({"recorded_at": "2026-03-01T08:00:00-05:00"}))
     assert run_batch(settings=db_settings, directory=inbox)["processed"] == 1
     with session_scope(db_settings.database_url) as s:
-        rec = s.query(Recording).one()
+        rec = s.query(RecordingRow).one()
         run = s.query(BatchRun).one()
         assert rec.recorded_at == dt.datetime(2026, 3, 1, 13, 0, tzinfo=dt.UTC)
         assert rec.recorded_at.utcoffset() == dt.timedelta(0)

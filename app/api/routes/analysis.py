@@ -21,7 +21,7 @@ from pydantic import BaseModel, Field
 
 from app.api.deps import ReadKey, RecordingId, SessionDep, SettingsDep, recording_or_404
 from app.crud import recordings as rec_crud
-from app.db.models import Gearbox
+from app.db.models import GearboxRow
 from app.db.session import end_read, session_scope
 from app.schemas import ErrorPublic
 from app.services import analysis as svc
@@ -109,7 +109,7 @@ def get_analysis(recording_id: RecordingId, session: SessionDep, settings: Setti
     if not mesh_hz:
         raise HTTPException(409, f"recording {recording_id} has no mesh frequency in its "
                                  "diagnosis: upload it with `rpm` so the mesh line is known")
-    gb_row = session.get(Gearbox, rec.gearbox_id) if rec.gearbox_id else None
+    gb_row = session.get(GearboxRow, rec.gearbox_id) if rec.gearbox_id else None
     gb = svc.gearbox_for(gb_row.geometry if gb_row else None)
     teeth = [gb.gear_pair.teeth_pinion, gb.gear_pair.teeth_wheel]
     max_samples = settings.ANALYSIS_MAX_SAMPLES
@@ -135,7 +135,7 @@ def get_analysis(recording_id: RecordingId, session: SessionDep, settings: Setti
         url=url, recording_id=rec.id, key=key, keep=fmax_hz is None, compute=compute))
 
 
-def _compute(data: bytes, *, reading: dict, mesh_hz: float, gb: svc.Gearbox,
+def _compute(data: bytes, *, reading: dict, mesh_hz: float, gb: svc.GearboxRow,
              fmax_hz: float | None, max_samples: int, max_bytes: int) -> AnalysisPublic:
     parsed = svc.read_recording(data, filename=reading["filename"], fs_hz=reading["fs_hz"],
                                 channel=reading["channel"], units=reading["units"],

@@ -9,7 +9,7 @@ from app.core import asset_model
 from app.crud import assets as assets_crud
 from app.crud import fleet as fleet_crud
 from app.crud import recordings as rec_crud
-from app.db.models import Gearbox
+from app.db.models import GearboxRow
 from app.db.session import begin_write
 from app.schemas import (
     ASSET_PATTERN,
@@ -40,7 +40,7 @@ def _one(session: SessionDep, asset: str) -> AssetPublic:
     raise HTTPException(404, f"no asset `{asset}`; list them with GET /api/v1/assets")
 
 
-def _gearbox(session: SessionDep, asset: str) -> Gearbox:
+def _gearbox(session: SessionDep, asset: str) -> GearboxRow:
     gb = assets_crud.get_gearbox(session=session, asset=asset)
     if gb is None:
         raise HTTPException(404, f"no asset `{asset}`; list them with GET /api/v1/assets")

@@ -17,7 +17,7 @@ from app.api.deps import (
 )
 from app.api.uploads import check_upload_filename, read_upload
 from app.crud import recordings as rec_crud
-from app.db.models import Gearbox, Recording
+from app.db.models import GearboxRow, RecordingRow
 from app.schemas import (
     ASSET_PATTERN,
     DB_INT_MAX,
@@ -35,7 +35,7 @@ BUSY_BACKLOG = 2  # other uploads of this process waiting for analysis: ask to r
 ERRORS = {401: {"model": ErrorPublic}, 403: {"model": ErrorPublic}}
 
 
-def to_public(rec: Recording) -> RecordingPublic:
+def to_public(rec: RecordingRow) -> RecordingPublic:
     diag = rec_crud.latest_diagnosis(rec)
     return RecordingPublic(
         id=rec.id, asset=rec.asset_code or None, filename=rec.filename,
@@ -124,7 +124,7 @@ def get_spectrum(recording_id: RecordingId, session: SessionDep, settings: Setti
     rec = recording_or_404(session, recording_id)
     data = rec_crud.recording_bytes(session=session, recording_id=rec.id,
                                     blob_root=settings.blob_root)
-    gb = session.get(Gearbox, rec.gearbox_id) if rec.gearbox_id else None
+    gb = session.get(GearboxRow, rec.gearbox_id) if rec.gearbox_id else None
     gearbox = analysis.gearbox_for(gb.geometry if gb else None)
     parsed = analysis.read_recording(data, filename=rec.filename,
                                      fs_hz=(rec.meta or {}).get("fs_hz_given"),

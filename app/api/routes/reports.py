@@ -11,7 +11,7 @@ from app.api.deps import ReadKey, SessionDep, SettingsDep
 from app.crud import assets as assets_crud
 from app.crud import fleet as fleet_crud
 from app.crud import recordings as rec_crud
-from app.db.models import Gearbox
+from app.db.models import GearboxRow
 from app.schemas import ASSET_PATTERN, DB_INT_MAX, ErrorPublic
 from app.services import analysis, reports
 from simulator.errors import InputError
@@ -40,7 +40,7 @@ def recording_report(session: SessionDep, settings: SettingsDep, _key: ReadKey,
     if rec.rpm:
         data = rec_crud.recording_bytes(session=session, recording_id=rec.id,
                                         blob_root=settings.blob_root)
-        gb = session.get(Gearbox, rec.gearbox_id) if rec.gearbox_id else None
+        gb = session.get(GearboxRow, rec.gearbox_id) if rec.gearbox_id else None
         try:
             parsed = analysis.read_recording(data, filename=rec.filename,
                                              fs_hz=(rec.meta or {}).get("fs_hz_given"),
