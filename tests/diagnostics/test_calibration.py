@@ -76,11 +76,9 @@ def test_independent_signal_model_am_is_traced_to_a_shaft_effect():
     assert out["error_after"] < 0.7 * out["error_before"]
 
 
-@pytest.mark.xfail(strict=True, reason="known failure: impacts ringing a 6-8 kHz resonance; "
-                   "bearing_defect finds the right order but the model's bearing-force path to "
-                   "the sensor carries no 7 kHz content (fits ~100 N, no gain), and a housing mode "
-                   "has only mesh harmonics there to ring, alone or fitted as a pair")
 def test_independent_signal_model_impacts_traced_to_bearing():
+    """Impacts ringing a 6-8 kHz resonance: the ringing (sensor-side) form of the bearing
+    defect, found in the kurtogram's band, explains them."""
     x, rpm, tq = independent_case("impacts", np.random.default_rng(22))
     out = _run(x, rpm, tq)
     assert "bearing_defect" in [e["name"] for e in out["effects_added"]]

@@ -84,7 +84,8 @@ def test_quasi_periodic_when_no_period_and_no_positive_exponent():
 # the paper-fit values of bench/paper_comparison.py's first search (the file it writes may
 # change when the search is rerun; this orbit is pinned to these values)
 FIT_66 = {"supports.mesh_damping_ratio": 0.0597, "mesh.half_backlash_um": 25.94,
-          "mesh.static_te_mesh_harmonic_1_um": 1.0, "mesh.static_te_mesh_harmonic_2_um": 0.3}
+          "mesh.static_te_mesh_harmonic_1_um": 1.0, "mesh.static_te_mesh_harmonic_2_um": 0.3,
+          "wear.shape": "uniform"}  # the paper's wear: a rigid shift of the orbit
 
 
 @pytest.mark.parametrize("shape", ["uniform", "archard"])
