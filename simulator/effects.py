@@ -346,9 +346,12 @@ def build_model(gb, *, rpm: float, torque_nm: float, wear_mm: float = 0.0, effec
     eff = check_effects(gb.effects if effects is None else effects)
     gb0 = gb.replace(effects={})
     extra_wear = 0.0
+    gb_mesh = gb0
     if "wear_profile" in eff:  # mean depth of the Archard profile through sim's wear code
         extra_wear = 0.5 * eff["wear_profile"]["max_depth_um"] * 1e-3
-    m = excitation.build(gb0, wear_mm=wear_mm + extra_wear, rpm=rpm, torque_nm=torque_nm)
+        if wear_mm == 0.0:  # the effect's own profile gives the TE: its mean depth is uniform
+            gb_mesh = gb0.replace(**{"wear.shape": "uniform"})
+    m = excitation.build(gb_mesh, wear_mm=wear_mm + extra_wear, rpm=rpm, torque_nm=torque_nm)
     geo = geometry.GearGeometry.from_gearbox(gb0)
     if {"eccentricity", "wear_profile", "local_tooth_defect"} & set(eff):
         k, e, span = excitation_tables(gb0, m, eff, geo)
