@@ -57,30 +57,19 @@ class BifurcationResult:
     extra: dict[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready dict (the CLI's ``--json`` object)."""
+        """Plain-Python dict (the CLI's ``--json`` object once ``diagnostics.jsonsafe.json_safe``
+        has turned the evidence's numpy numbers and NaN into JSON)."""
         return {
             "over": self.over,
             "points": [
                 {"value": float(v), "mesh_hz": float(f), "motion": c,
                  "poincare_m": [float(x) for x in p], "rms": float(r), "kurtosis": float(k),
-                 "peak_to_peak": float(pp), "evidence": _jsonable(ev)}
+                 "peak_to_peak": float(pp), "evidence": dict(ev)}
                 for v, f, c, p, r, k, pp, ev in zip(self.values, self.mesh_hz, self.motion,
                                                     self.poincare, self.rms, self.kurtosis,
                                                     self.peak_to_peak, self.evidence,
                                                     strict=True)],
         }
-
-
-def _jsonable(d: dict[str, Any]) -> dict[str, Any]:
-    out = {}
-    for k, v in d.items():
-        if isinstance(v, float | np.floating):
-            out[k] = float(v) if math.isfinite(v) else None
-        elif isinstance(v, np.integer):
-            out[k] = int(v)
-        else:
-            out[k] = v
-    return out
 
 
 def stats_features(stats: np.ndarray) -> tuple[float, float, float]:

@@ -31,6 +31,7 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         """Per value: the Poincaré samples of the mesh deflection and the motion class."""
         # deferred: the numerics take seconds to import; other commands skip them
+        from diagnostics.jsonsafe import json_safe
         from simulator.sweeps import bifurcation as sweep
 
         if points < 1:
@@ -43,7 +44,7 @@ def register(app: typer.Typer) -> None:
 
         res = sweep(gb, over=over, values=np.linspace(start, stop, points), torque_nm=torque,
                     rpm=rpm, wear_mm=wear_mm, periods=periods, progress=progress)
-        d = res.to_dict()
+        d = json_safe(res.to_dict())  # NaN/inf (a classifier's missing figure) -> null
         d.update({"torque_nm": torque, "rpm": rpm, "wear_mm": wear_mm, "periods": periods})
         if out is not None:
             out.write_text(json.dumps(d))
