@@ -1,4 +1,4 @@
-"""The ``diagnose --json`` object of shared/docs/interfaces.md for one recording.
+"""The ``diagnose --json`` object of docs/interfaces.md for one recording.
 
 The wear match is delegated to an optional ``matcher`` (the grid library's,
 :class:`diagnostics.matching.LibraryMatcher`) and refined by an optional ``refiner``

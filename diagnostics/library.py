@@ -37,7 +37,7 @@ from simulator.params import Gearbox
 # Schema of a stored signature; bump when the content of a Signature changes meaning.
 SIGNATURE_SCHEMA = 1
 
-# The scalar features of ``diagnose --json`` (shared/docs/interfaces.md) used for matching.
+# The scalar features of ``diagnose --json`` (docs/interfaces.md) used for matching.
 # plus the amplitudes of the first three mesh harmonics (``FeatureSet.harmonics``), the features
 # the worn mesh stiffness of Eq. (20)-(21) moves most directly.
 MATCH_FEATURES: tuple[str, ...] = (
@@ -296,6 +296,8 @@ def compute_signature(job: SignatureJob) -> Signature:
     with the calibrated effects), and ``diagnostics.features.compute_features`` (the
     diagnostic features) and nothing else physical.
     """
+    # imported here: the job runs in worker processes (spawn, Dask) that import this module
+    # for its data classes before any simulation; the numerics load with the first job
     from diagnostics.features import compute_features
     from simulator import dynamics, excitation
     from simulator.effects import simulate as simulate_effects

@@ -5,8 +5,8 @@ Two forms of the same physics, selected by the integer ``model``:
 ``MODEL_DIM`` (0)
     Eq. (1)-(3) of the seed paper, dimensional, 12 states
     ``x = [y_p, y_g, z_p, z_g, theta_p, theta_g, and their 6 velocities]`` (m, rad, m/s, rad/s).
-    The angles are the vibratory parts about the nominal rotation. Typos corrected per
-    ``shared/docs/model-notes.md``: third line an acceleration, last line ``-T_g + F_y R_g``,
+    The angles are the vibratory parts about the nominal rotation. OCR typos of the paper
+    corrected: third line an acceleration, last line ``-T_g + F_y R_g``,
     one transmission-error displacement ``e(t)`` and its derivative in the damping bracket, the
     same combination in both brackets. The mesh force acts along the tooth normal on the normal
     mesh deflection ``delta_n = cos(b) (y_p - y_g + R_p theta_p - R_g theta_g)

@@ -1,8 +1,9 @@
 """Frozen, validated parameter objects of a gearbox, loaded from TOML.
 
 The reference gearbox is the high-speed-train helical pair of the seed paper (Table 1),
-completed with the values the paper leaves out (``simulator/data/reference_gearbox.toml``, a
-copy of ``shared/gearbox/reference-gearbox.toml``). Every simulation, test and benchmark uses
+completed with the values the paper leaves out (``simulator/data/reference_gearbox.toml``, the
+project's reference gearbox file, test-pinned to the shared one). Every simulation, test and
+benchmark uses
 it unless a caller overrides a value with :meth:`Gearbox.replace`.
 
 Units are SI unless the field name says otherwise (``_mm``, ``_um``, ``_deg``, ``_hz``, ``_nm``).

@@ -1,7 +1,7 @@
 """The ``gearwatch`` command line (typer).
 
 Each module in :mod:`app.cli.commands` defines ``register(app)`` and is discovered here, so
-commands are added without touching this file. Conventions of ``shared/docs/interfaces.md``:
+commands are added without touching this file. Conventions of ``docs/interfaces.md``:
 ``--json`` prints exactly one JSON object on stdout; progress and logs go to stderr; exit 0 on
 success, 2 on bad input (one-line reason on stderr), 1 on an internal failure.
 """

@@ -1,6 +1,6 @@
 """Service settings: one :class:`Settings` read from ``GEARWATCH_*`` environment variables.
 
-Names and defaults follow ``shared/docs/interfaces.md`` (Settings table). Read them through the
+Names and defaults follow ``docs/interfaces.md`` (Settings table). Read them through the
 cached :func:`get_settings`; tests call ``get_settings.cache_clear()`` after changing the
 environment, or override the FastAPI dependency.
 """

@@ -9,6 +9,8 @@ from typing import Annotated
 
 import typer
 
+from app.core.config import get_settings
+
 
 def register(app: typer.Typer) -> None:
     @app.command()
@@ -17,7 +19,8 @@ def register(app: typer.Typer) -> None:
         rpm: float = typer.Option(None, help="pinion speed, r/min (default: sidecar or bench)"),
         torque_nm: float = typer.Option(None, "--torque-nm", help="pinion torque, N m"),
         fs: float = typer.Option(None, help="sampling rate, Hz (when the file has no time column)"),
-        asset: str = typer.Option(None, help="asset id (reported; the model is the reference)"),
+        asset: str = typer.Option(None, help="asset id: its stored model is calibrated (unless "
+                                  "--gearbox is given)"),
         gearbox: Path = typer.Option(None, "--gearbox",  # noqa: B008
                                      help="gearbox or twin file (TOML; default: the reference)"),
         channel: str = typer.Option(None, "--channel", help="accelerometer channel"),
@@ -36,7 +39,13 @@ def register(app: typer.Typer) -> None:
         from diagnostics.train import channels_of, tach_ratio
         from simulator.params import load_gearbox, reference_gearbox
 
-        gb = reference_gearbox() if gearbox is None else load_gearbox(gearbox)
+        notes: list[str] = []
+        if gearbox is not None:
+            gb = load_gearbox(gearbox)
+        elif asset is not None:
+            gb = _asset_model(asset, notes)
+        else:
+            gb = reference_gearbox()
         ch, tc, ppr = channels_of(gb, channel, tach_channel, tach_ppr)
         if rpm is not None and tach_channel is None:
             tc = ppr = None  # a declared speed wins over the file's tachometer
@@ -51,6 +60,10 @@ def register(app: typer.Typer) -> None:
                                   gearbox=gb, track=track, nominal_fit=nominal_fit)
         if asset is not None:
             out["asset"] = asset
+        if notes:
+            out.setdefault("warnings", []).extend(notes)
+        for w in notes:
+            typer.echo(f"warning: {w}", err=True)
         if as_json:
             typer.echo(json.dumps(out))
             return
@@ -60,3 +73,19 @@ def register(app: typer.Typer) -> None:
                        f": {e['evidence']}")
         if not out["effects_added"]:
             typer.echo("  no candidate effect earned its place")
+
+
+
+def _asset_model(asset: str, notes: list[str]):  # noqa: ANN202
+    """The asset's stored model (geometry overrides and calibrated effects); the reference
+    gearbox, with a note, when the service does not know the asset or has no database yet."""
+    # deferred: the numerics take seconds to import; other commands skip them
+    from app.services import library_store as store
+    from simulator.params import reference_gearbox
+
+    try:
+        return store.gearbox_of_asset(settings=get_settings(), asset=asset)
+    except Exception as exc:  # noqa: BLE001 - unknown asset or no database: the reference
+        notes.append(f"asset `{asset}` not found in the service's database ({exc}): the "
+                     "reference gearbox is calibrated")
+        return reference_gearbox()

@@ -16,9 +16,11 @@ def register(app: typer.Typer) -> None:
         asset: str = typer.Argument(..., help="asset id (the gearbox)"),
         as_json: bool = typer.Option(False, "--json", help="print the prognosis object"),
     ) -> None:
-        """Archard wear-growth fit of the asset's stored wear estimates and the 90 % interval
-        of the km and date at which it reaches the severe threshold (exit 2 with the reason
-        when the history does not support one)."""
+        """Km and date at which the asset's wear reaches its severe threshold.
+
+        An Archard wear-growth fit of the asset's stored wear estimates, with the 90 %
+        interval; exits 2 with the reason when the history does not support one.
+        """
         # deferred: the numerics take seconds to import; other commands skip them
         from app.services.prognosis import asset_prognosis
 

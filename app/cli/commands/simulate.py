@@ -31,8 +31,8 @@ def register(app: typer.Typer) -> None:
                                             "(default: the reference gearbox)"),
         as_json: bool = typer.Option(False, "--json", help="print a JSON summary on stdout"),
     ) -> None:
-        """Simulate the 6-DOF gear pair (with the gearbox file's `[effects]`) and output the
-        pinion-housing acceleration."""
+        """Simulate the 6-DOF gear pair (with the effects the gearbox file declares) and output
+        the pinion-housing acceleration."""
         # deferred: the numerics take seconds to import; other commands skip them
         from app.services import analysis
         from simulator.sweeps import stats_features
