@@ -9,10 +9,10 @@ from typing import Any
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
+from app.core.alarms import THRESHOLDS
 from app.db.models import AssetAudit, AssetThresholds, GearboxRow
-from app.services import trends
 
-THRESHOLD_KEYS = tuple(trends.THRESHOLDS)
+THRESHOLD_KEYS = tuple(THRESHOLDS)
 
 
 def check_thresholds(th: Mapping[str, float]) -> None:

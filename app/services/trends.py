@@ -10,12 +10,14 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 
-WARNING_RISE_MM = 0.20  # worn (the wear matcher's classes)
-WARNING_FALL_MM = 0.17  # 0.03 mm hysteresis, about the spread of one wear estimate
-ALARM_RISE_MM = 0.30  # severe
-ALARM_FALL_MM = 0.27
-THRESHOLDS = {"warning_rise_mm": WARNING_RISE_MM, "warning_fall_mm": WARNING_FALL_MM,
-              "alarm_rise_mm": ALARM_RISE_MM, "alarm_fall_mm": ALARM_FALL_MM}
+from app.core.alarms import (  # noqa: F401 - the defaults, re-exported for the services
+    ALARM_FALL_MM,
+    ALARM_RISE_MM,
+    THRESHOLDS,
+    WARNING_FALL_MM,
+    WARNING_RISE_MM,
+)
+
 LEVELS = ("normal", "warning", "alarm")
 
 
