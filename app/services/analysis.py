@@ -82,7 +82,10 @@ def diagnose(recording: Recording, *, rpm: float | None, torque_nm: float | None
         grid_lib = matcher.matcher.library if matcher is not None else None
         refiner = Refiner.for_library(gb, grid_lib)
         if grid_lib is not None:
-            obs_map = interval_width_map(grid_lib)
+            try:
+                obs_map = interval_width_map(grid_lib)
+            except ValueError:  # a library too small to predict interval widths: no advice
+                obs_map = None
     out = dict(diagnose_recording(recording, rpm=rpm, torque_nm=torque_nm, gearbox=gearbox,
                                   teeth_pinion=teeth[0], teeth_wheel=teeth[1], matcher=matcher,
                                   refiner=refiner, observability_map=obs_map))

@@ -16,6 +16,7 @@ from app.core.config import Settings, get_settings
 from app.crud import recordings as rec_crud
 from app.db.models import RecordingAnalysis
 from app.db.session import session_scope
+from app.services import analysis as adapter
 
 FS_HZ, MESH_HZ = 25600.0, 2628.0  # 36-tooth pinion at 4380 rpm
 
@@ -53,9 +54,9 @@ def test_analysis_is_bounded_gated_and_computed_once(settings: Settings, keys: d
     monkeypatch.setenv("GEARWATCH_MAX_UPLOAD_MB", "5")  # the file is 2.2 MB
     get_settings.cache_clear()
     seen: list[tuple[int, str]] = []
-    real_track, real_compute = analysis_route.track_angle, analysis_route._compute
+    real_track, real_compute = adapter.tsa.track_angle, analysis_route._compute
     computed = []
-    monkeypatch.setattr(analysis_route, "track_angle", lambda x, *a, **kw: (
+    monkeypatch.setattr(adapter.tsa, "track_angle", lambda x, *a, **kw: (
         seen.append((x.size, threading.current_thread().name)), real_track(x, *a, **kw))[1])
     monkeypatch.setattr(analysis_route, "_compute", lambda *a, **kw: (
         computed.append(1), real_compute(*a, **kw))[1])

@@ -362,7 +362,9 @@ def test_compose_topology_on_loopback(pg_database: str, topology: Topology,
     assert ledger == [("broken.csv", "rejected", None), ("inbox-1.csv", "done", "TOPO-1"),
                       ("inbox-2.csv", "done", "TOPO-2"), ("inbox-3.csv", "done", "TOPO-3")]
     assert _sql(url, "SELECT count(*) FROM batch_runs WHERE finished_at IS NOT NULL")[0][0] >= 1
-    assert _sql(url, "SELECT kind, status FROM jobs") == [("library_build", "done")]
+    jobs = _sql(url, "SELECT kind, status, error FROM jobs")
+    assert [(k, st) for k, st, _ in jobs if k == "library_build"] == [("library_build", "done")]
+    assert not [j for j in jobs if j[1] == "failed"], jobs  # the uploads' refine jobs too
     topology.check_alive()
     print(f"\ntopology: up {t_up - t_start:.1f} s, library {t_lib - t_up:.1f} s, "
           f"ingest + batch {t_batch - t_lib:.1f} s, total {time.monotonic() - t_start:.1f} s "
