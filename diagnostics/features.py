@@ -19,7 +19,7 @@ from diagnostics import phase as ph
 from diagnostics import tsa as ts
 from diagnostics.jsonsafe import json_safe
 from diagnostics.sidebands import find_sidebands, mesh_harmonics, sideband_index
-from diagnostics.spectrum import amplitude_spectrum, compact, peak_near, zoom
+from diagnostics.spectrum import Spectrum, amplitude_spectrum, compact, peak_near, zoom
 from diagnostics.train import TrainLines, stage_report
 from diagnostics.validate import check_operating_point, check_signal, speed_warning
 
@@ -150,6 +150,56 @@ def compute_features(signal: np.ndarray, fs_hz: float, *, pinion_hz: float, teet
     warnings: list[str] = []
     spec = amplitude_spectrum(x, fs_hz)
     xf = sfft.rfft(x - x.mean())  # the unwindowed DFT, shared by five of the steps below
+    track, pin = _track_speed(x, fs_hz, pinion_hz, teeth_pinion, teeth_wheel, spec, xf,
+                              refine_speed, angle_track, warnings)
+    mesh = pin * teeth_pinion
+    wheel = mesh / teeth_wheel if teeth_wheel else None
+    shafts = {"pinion": pin} | ({"wheel": wheel} if wheel else {})
+
+    g = ind.global_stats(x)
+    vel = ind.velocity_rms_mm_s(x, fs_hz, xf=xf)
+    if vel is None:
+        warnings.append("sampling rate does not cover 10-1000 Hz: no velocity RMS / ISO zone")
+    harm = mesh_harmonics(spec, mesh, pin)
+    centers = {hh["harmonic"]: hh["hz"] for hh in harm if hh["is_peak"]}
+    sbs = find_sidebands(spec, mesh, shafts, centers)
+
+    tsas = _tsa_block(x, fs_hz, track, teeth_pinion, teeth_wheel, baseline, warnings)
+    top = tsas.get("pinion", {})
+    nan = float("nan")
+
+    band, es, env_f_max = _envelope_spectrum(x, fs_hz, mesh, pin, envelope_band_hz, xf)
+    env_lines = _envelope_lines(es, shafts, pin, env_f_max, train)
+    stages = stage_report(spec, train, pin) if train is not None and train.multi else []
+
+    sec = ph.section(x, fs_hz, track, teeth_pinion, spec=spec, xf=xf)
+    pv, pa, velsig = sec.v, sec.a, sec.velocity
+    motion, period = ph.motion_class(pv, pa, sec.a_std, sec.v_std,
+                                     periods=tuple(z for z in (teeth_pinion, teeth_wheel) if z),
+                                     noise_var=sec.noise_var)
+    return FeatureSet(
+        rms=g["rms"], kurtosis=g["kurtosis"], peak_to_peak=g["peak_to_peak"],
+        crest_factor=g["crest_factor"], velocity_rms_mm_s=vel, iso_zone=ind.iso_zone(vel),
+        sideband_index=top.get("sideband_index", nan),
+        sideband_level_factor=top.get("sideband_level_factor", nan),
+        fm0=top.get("fm0", nan), fm4=top.get("fm4", nan), na4=top.get("na4", nan),
+        m6a=top.get("m6a", nan), m8a=top.get("m8a", nan), er=top.get("er", nan),
+        nb4=top.get("nb4", nan), declared_pinion_hz=pinion_hz, refined_pinion_hz=pin,
+        mesh_hz=mesh, wheel_hz=wheel, fs_hz=fs_hz, n_samples=int(x.size),
+        speed_tracked=track.tracked, motion=motion, motion_period=period, harmonics=harm,
+        sidebands=sbs, tsa=tsas,
+        envelope={"band_hz": list(band), "lines": env_lines,
+                  "compact": compact(es, env_f_max, 600)},
+        poincare={"velocity_m_s": pv[:1000].tolist(), "accel_m_s2": pa[:1000].tolist(),
+                  "phase_plane": _phase_plane(velsig, x, fs_hz, mesh)},
+        spectrum=_spectrum_views(spec, mesh, pin, fs_hz), warnings=warnings, stages=stages)
+
+
+def _track_speed(x: np.ndarray, fs_hz: float, pinion_hz: float, teeth_pinion: int,
+                 teeth_wheel: int | None, spec: Spectrum, xf: np.ndarray, refine_speed: bool,
+                 angle_track: ts.AngleTrack | None,
+                 warnings: list[str]) -> tuple[ts.AngleTrack, float]:
+    """The pinion angle track and speed (Hz): tachometer, mesh-phase or declared constant."""
     if angle_track is not None:
         track = angle_track
         pin = track.pinion_hz
@@ -174,20 +224,14 @@ def compute_features(signal: np.ndarray, fs_hz: float, *, pinion_hz: float, teet
     else:
         track = ts._constant_speed(x.size, fs_hz, pinion_hz)
         pin = pinion_hz
-    mesh = pin * teeth_pinion
-    wheel = mesh / teeth_wheel if teeth_wheel else None
-    shafts = {"pinion": pin} | ({"wheel": wheel} if wheel else {})
+    return track, pin
 
-    g = ind.global_stats(x)
-    vel = ind.velocity_rms_mm_s(x, fs_hz, xf=xf)
-    if vel is None:
-        warnings.append("sampling rate does not cover 10-1000 Hz: no velocity RMS / ISO zone")
-    harm = mesh_harmonics(spec, mesh, pin)
-    centers = {hh["harmonic"]: hh["hz"] for hh in harm if hh["is_peak"]}
-    sbs = find_sidebands(spec, mesh, shafts, centers)
 
+def _tsa_block(x: np.ndarray, fs_hz: float, track: ts.AngleTrack, teeth_pinion: int,
+               teeth_wheel: int | None, baseline: dict | None,
+               warnings: list[str]) -> dict[str, dict]:
+    """The TSA metrics of the pinion (and the wheel when its teeth are known), by gear name."""
     tsas: dict[str, dict] = {}
-    top: dict[str, float] = {}
     for name, ratio, z in (("pinion", 1.0, teeth_pinion),
                            ("wheel", teeth_pinion / teeth_wheel if teeth_wheel else None,
                             teeth_wheel)):
@@ -205,51 +249,41 @@ def compute_features(signal: np.ndarray, fs_hz: float, *, pinion_hz: float, teet
         m |= {"sideband_index": si, "sideband_level_factor": slf,
               "revolutions": avg.revolutions, "samples_per_rev": avg.signal.size}
         tsas[name] = m
-        if name == "pinion":
-            top = m
-    nan = float("nan")
+    return tsas
 
+
+def _envelope_spectrum(x: np.ndarray, fs_hz: float, mesh: float, pin: float,
+                       envelope_band_hz: tuple[float, float] | None,
+                       xf: np.ndarray) -> tuple[tuple[float, float], Spectrum, float]:
+    """The demodulation band (Hz), the envelope spectrum and its upper frequency (Hz)."""
     band = env.default_band(fs_hz, mesh) if envelope_band_hz is None else tuple(envelope_band_hz)
     env_f_max = min(fs_hz / 2, ENVELOPE_ORDERS * pin)  # what env_lines and the compact read
     es = env.envelope_spectrum(x, fs_hz, band, xf=xf, f_max_hz=env_f_max)
+    return band, es, env_f_max
+
+
+def _envelope_lines(es: Spectrum, shafts: dict[str, float], pin: float, env_f_max: float,
+                    train: TrainLines | None) -> list[dict]:
+    """The envelope lines at 1-3x every shaft speed and at a multi-stage train's bearings."""
     env_lines = []
     for name, f in shafts.items():
         for k in (1, 2, 3):
             fk, ak, ok = peak_near(es, k * f, max(1.5 * es.df, 0.02 * f))
             env_lines.append({"shaft": name, "order": k, "hz": fk, "amplitude": ak,
                               "is_peak": ok})
-    stages: list[dict] = []
     if train is not None and train.multi:
-        stages = stage_report(spec, train, pin)
         for name, o in train.bearings.items():
             if o * pin < env_f_max:
                 fk, ak, ok = peak_near(es, o * pin, max(1.5 * es.df, 0.02 * o * pin))
                 env_lines.append({"shaft": name, "order": 1, "hz": fk, "amplitude": ak,
                                   "is_peak": ok})
+    return env_lines
 
-    sec = ph.section(x, fs_hz, track, teeth_pinion, spec=spec, xf=xf)
-    pv, pa, velsig = sec.v, sec.a, sec.velocity
-    motion, period = ph.motion_class(pv, pa, sec.a_std, sec.v_std,
-                                     periods=tuple(z for z in (teeth_pinion, teeth_wheel) if z),
-                                     noise_var=sec.noise_var)
+
+def _spectrum_views(spec: Spectrum, mesh: float, pin: float, fs_hz: float) -> dict[str, Any]:
+    """The compact spectrum up to 3.5x mesh and the zooms around the 1st and 2nd mesh lines."""
     nyq = fs_hz / 2
     half = ZOOM_HALF_WIDTH_ORDERS * pin
-    spectrum = {"compact": compact(spec, min(nyq, 3.5 * mesh)), "df_hz": spec.df,
-                "zoom": [{"harmonic": h, **zoom(spec, h * mesh, half)} for h in (1, 2)
-                         if h * mesh + half < nyq]}
-    return FeatureSet(
-        rms=g["rms"], kurtosis=g["kurtosis"], peak_to_peak=g["peak_to_peak"],
-        crest_factor=g["crest_factor"], velocity_rms_mm_s=vel, iso_zone=ind.iso_zone(vel),
-        sideband_index=top.get("sideband_index", nan),
-        sideband_level_factor=top.get("sideband_level_factor", nan),
-        fm0=top.get("fm0", nan), fm4=top.get("fm4", nan), na4=top.get("na4", nan),
-        m6a=top.get("m6a", nan), m8a=top.get("m8a", nan), er=top.get("er", nan),
-        nb4=top.get("nb4", nan), declared_pinion_hz=pinion_hz, refined_pinion_hz=pin,
-        mesh_hz=mesh, wheel_hz=wheel, fs_hz=fs_hz, n_samples=int(x.size),
-        speed_tracked=track.tracked, motion=motion, motion_period=period, harmonics=harm,
-        sidebands=sbs, tsa=tsas,
-        envelope={"band_hz": list(band), "lines": env_lines,
-                  "compact": compact(es, env_f_max, 600)},
-        poincare={"velocity_m_s": pv[:1000].tolist(), "accel_m_s2": pa[:1000].tolist(),
-                  "phase_plane": _phase_plane(velsig, x, fs_hz, mesh)},
-        spectrum=spectrum, warnings=warnings, stages=stages)
+    return {"compact": compact(spec, min(nyq, 3.5 * mesh)), "df_hz": spec.df,
+            "zoom": [{"harmonic": h, **zoom(spec, h * mesh, half)} for h in (1, 2)
+                     if h * mesh + half < nyq]}
