@@ -43,7 +43,7 @@ from diagnostics import residual as rs
 from diagnostics.envelope import envelope_spectrum
 from diagnostics.kurtogram import impulsive_band
 from diagnostics.tacho import order_track
-from diagnostics.train import train_lines
+from diagnostics.train import TrainLines, train_lines
 from diagnostics.tsa import AngleTrack, refine_operating_point
 from diagnostics.twin import fit_twin
 from simulator import effects as fx
@@ -808,24 +808,12 @@ def calibrate(x: np.ndarray, fs_hz: float, *, gb, rpm: float, torque_nm: float,
     dict   the ``calibrate --json`` object of ``shared/docs/interfaces.md`` plus ``residual_before``
         / ``residual_after`` breakdowns, ``model`` (calibrated effects), ``operating_point``
     """
-    x = np.asarray(x, dtype=float)
-    if x.ndim != 1 or x.size < 1024 or not np.all(np.isfinite(x)):
-        raise ValueError("`x` must be a finite 1-D signal of at least 1024 samples")
-    if not (math.isfinite(fs_hz) and fs_hz > 0):
-        raise ValueError(f"`fs_hz` must be a positive finite number, got {fs_hz!r}")
-    bad = [c for c in candidates if c not in fx.EFFECT_NAMES]
-    if bad:
-        raise ValueError(f"`candidates`: unknown effect(s) {bad}; expected {fx.EFFECT_NAMES}")
+    x = _checked_inputs(x, fs_hz, candidates)
     report = progress or (lambda f, m: None)
     zp, zw = gb.gear_pair.teeth_pinion, gb.gear_pair.teeth_wheel
     lines = train_lines(gb)
     nominal = None
-    if track is not None:
-        x = order_track(x, fs_hz, track)
-        fp = track.pinion_hz
-    else:
-        fp = refine_operating_point(x, fs_hz, rpm * lines.input_ratio, zp) if refine_speed \
-            else rpm * lines.input_ratio / 60.0
+    x, fp = _pinion_speed(x, fs_hz, rpm, zp, lines, track, refine_speed)
     if nominal_fit and gb.twin == Twin():
         report(0.01, "fitting the nominal parameters")
         nominal = fit_twin(x, fs_hz, gb=gb.replace(effects={}), rpm=fp * 60 / lines.input_ratio,
@@ -833,24 +821,14 @@ def calibrate(x: np.ndarray, fs_hz: float, *, gb, rpm: float, torque_nm: float,
         gb = nominal["gearbox"].replace(effects=gb.effects)
         torque_nm = nominal["operating_point"]["torque_nm"]
     train = gb.layout is not None or gb.twin != Twin()
-    seconds = x.size / fs_hz
     space = rs.design(x, fs_hz, pinion_hz=fp, teeth_pinion=zp, teeth_wheel=zw, lines=lines)
-    h = x.size // 2
     st = _State(gb=gb.replace(effects={}), rpm=fp * 60.0 / lines.input_ratio,
-                torque_nm=torque_nm, wear_mm=wear_mm, fs=fs_hz, seconds=seconds, pinion_hz=fp,
-                space=space, effects=fx.check_effects(gb.effects), rec=x, train=train,
-                where=dict(gb.train().effect_stages))
+                torque_nm=torque_nm, wear_mm=wear_mm, fs=fs_hz, seconds=x.size / fs_hz,
+                pinion_hz=fp, space=space, effects=fx.check_effects(gb.effects), rec=x,
+                train=train, where=dict(gb.train().effect_stages))
     n_stages = len(gb.train().stages) if train else 1
     report(0.02, "simulating the current model")
-    st.raw = st.raw_sim(st.effects)
-    model_x = st.signal(st.raw, st.effects)
-    if baseline is not None:
-        b = np.asarray(baseline, dtype=float)
-        if b.ndim != 1 or b.size < x.size or not np.all(np.isfinite(b)):
-            raise ValueError("`baseline` must be a finite 1-D signal at least as long as `x`")
-        st.base, st.model0 = b[:x.size], model_x
-    st.meas_a, st.meas_b, st.meas_full = (
-        st.target(space, sl) for sl in (slice(0, h), slice(h, 2 * h), slice(0, x.size)))
+    model_x = _start_model(st, x, baseline)
     res0 = st.residual(model_x)
     _, err_b, err_full, res_b = st.errors(model_x)
     before, before_full = res0, err_full
@@ -863,59 +841,134 @@ def calibrate(x: np.ndarray, fs_hz: float, *, gb, rpm: float, torque_nm: float,
     for _round in range(MAX_ROUNDS):
         if not todo:
             break
-        trials = []
-        for name in todo:
-            step += 1
-            report(0.05 + 0.9 * step / n_steps, f"fitting {name}")
-            trial = _trial_stages(st, name, res0, scores, err_full, err_b, n_stages)
-            if trial is not None:
-                trials.append(trial)
-        best = min((t[0] for t in trials), default=np.inf)
-        if best > SCAN_MIN_DB and not scanned and any(n in todo for n in SCANNED):
-            # no candidate fits well: let the non-linear ones scan their amplitude by full
-            # simulations (costly, so only then, and once per calibration)
-            scanned = True
-            report(0.05 + 0.9 * step / n_steps, "scanning non-linear candidates")
-            for name in [n for n in SCANNED if n in todo]:
-                trials = [t for t in trials if t[1] != name]
-                trial = _trial_stages(st, name, res0, scores, err_full, err_b, n_stages,
-                                      scan=True)
-                if trial is not None:
-                    trials.append(trial)
+        trials, step, scanned = _round_trials(st, todo, res0, scores, err_full, err_b, n_stages,
+                                              step, n_steps, scanned, report)
         if not trials:
             break
-        trials.sort(key=lambda t: t[0])
-        why, chosen = None, None
-        for t in trials:  # best held-out error first
-            why = accepts(err_b, t[0], res_b, t[6])
-            if why:
-                chosen = t
-                break
+        why, chosen = _first_accepted(trials, err_b, res_b)
         if chosen is None:
             break
-        eb, name, params, raw, xs, ef, rb = chosen
-        if name in st.where_trial:
-            st.where[name] = st.where_trial[name]
-        names, params = (name,), {name: params}
-        res1 = st.residual(xs)
-        for name in names:
-            added.append({"name": name,
-                          "parameters": fx.check_effects({name: params[name]})[name],
-                          "error_reduction": float((err_full - ef) / err_full) if err_full else 0.0,
-                          "held_out_error_before": float(err_b),
-                          "held_out_error_after": float(eb),
-                          "accepted_by": why, "evidence": _evidence(res0, res1)}
-                         | _target(gb, name, params[name], st.where.get(name, 0), train))
-            scores[name]["accepted"] = True
-            scores[name]["parameters"] = fx.check_effects({name: params[name]})[name]
-            st.effects = _with(st.effects, name, params[name])
-            todo.remove(name)
-        if raw is not st.raw:
-            st.raw = raw
-            st.basis.clear()
-        res0, err_b, err_full, res_b = res1, eb, ef, rb
+        res0, err_b, err_full, res_b = _add_effect(st, gb, chosen, why, res0, err_full, err_b,
+                                                   scores, added, todo, train)
         step = max(step, 0)
     report(1.0, "done")
+    return _result(st, gb, candidates, scores, added, before, before_full, res0, err_full,
+                   baseline is not None, fp, zp, rpm, torque_nm, fs_hz, wear_mm, nominal)
+
+
+def _checked_inputs(x: np.ndarray, fs_hz: float, candidates: Sequence[str]) -> np.ndarray:
+    """The recording as a float array, after the refusals of :func:`calibrate`'s arguments."""
+    x = np.asarray(x, dtype=float)
+    if x.ndim != 1 or x.size < 1024 or not np.all(np.isfinite(x)):
+        raise ValueError("`x` must be a finite 1-D signal of at least 1024 samples")
+    if not (math.isfinite(fs_hz) and fs_hz > 0):
+        raise ValueError(f"`fs_hz` must be a positive finite number, got {fs_hz!r}")
+    bad = [c for c in candidates if c not in fx.EFFECT_NAMES]
+    if bad:
+        raise ValueError(f"`candidates`: unknown effect(s) {bad}; expected {fx.EFFECT_NAMES}")
+    return x
+
+
+def _pinion_speed(x: np.ndarray, fs_hz: float, rpm: float, zp: int, lines: TrainLines,
+                  track: AngleTrack | None, refine_speed: bool) -> tuple[np.ndarray, float]:
+    """The recording (order-tracked with a tachometer ``track``) and stage 0's pinion speed, Hz."""
+    if track is not None:
+        x = order_track(x, fs_hz, track)
+        fp = track.pinion_hz
+    else:
+        fp = refine_operating_point(x, fs_hz, rpm * lines.input_ratio, zp) if refine_speed \
+            else rpm * lines.input_ratio / 60.0
+    return x, fp
+
+
+def _start_model(st: _State, x: np.ndarray, baseline: np.ndarray | None) -> np.ndarray:
+    """Simulate the starting model into ``st``, set its targets (and baseline); its signal."""
+    h = x.size // 2
+    st.raw = st.raw_sim(st.effects)
+    model_x = st.signal(st.raw, st.effects)
+    if baseline is not None:
+        b = np.asarray(baseline, dtype=float)
+        if b.ndim != 1 or b.size < x.size or not np.all(np.isfinite(b)):
+            raise ValueError("`baseline` must be a finite 1-D signal at least as long as `x`")
+        st.base, st.model0 = b[:x.size], model_x
+    st.meas_a, st.meas_b, st.meas_full = (
+        st.target(st.space, sl) for sl in (slice(0, h), slice(h, 2 * h), slice(0, x.size)))
+    return model_x
+
+
+def _round_trials(st: _State, todo: list[str], res0: rs.Residual, scores: dict,
+                  err_full: float, err_b: float, n_stages: int, step: int, n_steps: int,
+                  scanned: bool, report: Callable[[float, str], None]
+                  ) -> tuple[list[tuple], int, bool]:
+    """One round's trials of every candidate left (scanned once when none fits well), with
+    the progress step and whether the scan has been spent."""
+    trials = []
+    for name in todo:
+        step += 1
+        report(0.05 + 0.9 * step / n_steps, f"fitting {name}")
+        trial = _trial_stages(st, name, res0, scores, err_full, err_b, n_stages)
+        if trial is not None:
+            trials.append(trial)
+    best = min((t[0] for t in trials), default=np.inf)
+    if best > SCAN_MIN_DB and not scanned and any(n in todo for n in SCANNED):
+        # no candidate fits well: let the non-linear ones scan their amplitude by full
+        # simulations (costly, so only then, and once per calibration)
+        scanned = True
+        report(0.05 + 0.9 * step / n_steps, "scanning non-linear candidates")
+        for name in [n for n in SCANNED if n in todo]:
+            trials = [t for t in trials if t[1] != name]
+            trial = _trial_stages(st, name, res0, scores, err_full, err_b, n_stages,
+                                  scan=True)
+            if trial is not None:
+                trials.append(trial)
+    return trials, step, scanned
+
+
+def _first_accepted(trials: list[tuple], err_b: float, res_b: rs.Residual
+                    ) -> tuple[str | None, tuple | None]:
+    """The reason and trial of the best held-out error that :func:`accepts` takes, or None."""
+    trials.sort(key=lambda t: t[0])
+    why, chosen = None, None
+    for t in trials:  # best held-out error first
+        why = accepts(err_b, t[0], res_b, t[6])
+        if why:
+            chosen = t
+            break
+    return why, chosen
+
+
+def _add_effect(st: _State, gb, chosen: tuple, why: str, res0: rs.Residual, err_full: float,
+                err_b: float, scores: dict, added: list[dict], todo: list[str], train: bool
+                ) -> tuple[rs.Residual, float, float, rs.Residual]:
+    """Add the chosen trial's effect to the model; the new residual and errors."""
+    eb, name, params, raw, xs, ef, rb = chosen
+    if name in st.where_trial:
+        st.where[name] = st.where_trial[name]
+    names, params = (name,), {name: params}
+    res1 = st.residual(xs)
+    for name in names:
+        added.append({"name": name,
+                      "parameters": fx.check_effects({name: params[name]})[name],
+                      "error_reduction": float((err_full - ef) / err_full) if err_full else 0.0,
+                      "held_out_error_before": float(err_b),
+                      "held_out_error_after": float(eb),
+                      "accepted_by": why, "evidence": _evidence(res0, res1)}
+                     | _target(gb, name, params[name], st.where.get(name, 0), train))
+        scores[name]["accepted"] = True
+        scores[name]["parameters"] = fx.check_effects({name: params[name]})[name]
+        st.effects = _with(st.effects, name, params[name])
+        todo.remove(name)
+    if raw is not st.raw:
+        st.raw = raw
+        st.basis.clear()
+    return res1, eb, ef, rb
+
+
+def _result(st: _State, gb, candidates: Sequence[str], scores: dict, added: list[dict],
+            before: rs.Residual, before_full: float, res0: rs.Residual, err_full: float,
+            has_baseline: bool, fp: float, zp: int, rpm: float, torque_nm: float, fs_hz: float,
+            wear_mm: float, nominal: dict | None) -> dict:
+    """The result dict of :func:`calibrate`."""
     calibrated = calibrated_gearbox(gb, {"model": {"effects": st.effects, "effect_stages": {
         k: v for k, v in st.where.items() if k in st.effects}}})
     return {
@@ -928,7 +981,7 @@ def calibrate(x: np.ndarray, fs_hz: float, *, gb, rpm: float, torque_nm: float,
                        for c in candidates],
         "residual_before": {"by_group": before.by_group(), "lines": before.breakdown(12)},
         "residual_after": {"by_group": res0.by_group(), "lines": res0.breakdown(12)},
-        "baseline": baseline is not None,
+        "baseline": has_baseline,
         "operating_point": {"rpm": float(fp * 60.0), "declared_rpm": float(rpm),
                             "torque_nm": float(torque_nm), "fs_hz": float(fs_hz),
                             "mesh_hz": float(fp * zp), "wear_mm": float(wear_mm)},
