@@ -292,6 +292,49 @@ def _cell_range(levels: np.ndarray, values: np.ndarray, x: float, axis: int, wei
     return weight * 4 * t * (1 - t) * d / math.sqrt(12.0)
 
 
+def _usable_features(lib: Library, only: Sequence[str] | None) -> tuple[list[int], list[bool]]:
+    """Indices of the library features to match on (in ``only``, interpolable everywhere, not
+    constant) and whether each is matched in log."""
+    s = lib.samples
+    keep, logs = [], []
+    for f, name in enumerate(lib.feature_names):
+        if only is not None and name not in only:
+            continue
+        v = s[..., f]
+        if not np.all(np.isfinite(v).sum(axis=3) >= 2):
+            continue  # undefined somewhere: cannot be interpolated
+        is_log = bool(np.all(v[np.isfinite(v)] > 0))
+        tv = np.log(v) if is_log else v
+        if np.nanstd(tv) < 1e-12:
+            continue  # constant over the whole library: no information
+        keep.append(f)
+        logs.append(is_log)
+    if not keep:
+        raise ValueError("`library` has no feature defined at every grid point")
+    return keep, logs
+
+
+def _shrunk_correlation(z: np.ndarray, n_feat: int, lam: float) -> np.ndarray:
+    """Feature correlation of the standardised realisations ``z``, shrunk by ``lam`` toward
+    the identity."""
+    z = z.reshape(-1, n_feat)
+    z = z[np.all(np.isfinite(z), axis=1)]
+    corr = np.corrcoef(z, rowvar=False) if len(z) > n_feat else np.eye(n_feat)
+    corr = np.nan_to_num(np.atleast_2d(corr))
+    np.fill_diagonal(corr, 1.0)
+    return (1 - lam) * corr + lam * np.eye(n_feat)
+
+
+def _condition_probabilities(p: np.ndarray, wf: np.ndarray,
+                             th: ConditionThresholds) -> dict[str, float]:
+    """Posterior mass ``p`` on the wear grid ``wf`` (mm) in each condition class."""
+    edges = th.edges(float(wf[0]), float(wf[-1]) + 1e-12)
+    probs = {}
+    for c, (a, b) in zip(CONDITIONS, zip(edges[:-1], edges[1:], strict=False), strict=False):
+        probs[c] = float(p[(wf >= a) & (wf < b)].sum())
+    return probs
+
+
 class LibraryMatcher:
     """Wear estimation against one :class:`~diagnostics.library.Library`.
 
@@ -329,33 +372,13 @@ class LibraryMatcher:
     def _prepare(self, only: Sequence[str] | None) -> None:
         lib = self.library
         s = lib.samples  # (nw, ns, nt, nr, nf)
-        keep, logs = [], []
-        for f, name in enumerate(lib.feature_names):
-            if only is not None and name not in only:
-                continue
-            v = s[..., f]
-            if not np.all(np.isfinite(v).sum(axis=3) >= 2):
-                continue  # undefined somewhere: cannot be interpolated
-            is_log = bool(np.all(v[np.isfinite(v)] > 0))
-            tv = np.log(v) if is_log else v
-            if np.nanstd(tv) < 1e-12:
-                continue  # constant over the whole library: no information
-            keep.append(f)
-            logs.append(is_log)
-        if not keep:
-            raise ValueError("`library` has no feature defined at every grid point")
+        keep, logs = _usable_features(lib, only)
         self.feature_names = tuple(lib.feature_names[f] for f in keep)
         self._is_log = np.array(logs)
         tv = s[..., keep].copy()
         tv[..., self._is_log] = np.log(tv[..., self._is_log])
         self._mu, self._sd, z = _trend_and_spread(tv, self._wear, self.settings)
-        z = z.reshape(-1, len(keep))
-        z = z[np.all(np.isfinite(z), axis=1)]
-        corr = np.corrcoef(z, rowvar=False) if len(z) > len(keep) else np.eye(len(keep))
-        corr = np.nan_to_num(np.atleast_2d(corr))
-        np.fill_diagonal(corr, 1.0)
-        lam = self.settings.correlation_shrinkage
-        self._corr = (1 - lam) * corr + lam * np.eye(len(keep))
+        self._corr = _shrunk_correlation(z, len(keep), self.settings.correlation_shrinkage)
 
     # ---- interpolation to an operating point ---------------------------------------------
 
@@ -650,25 +673,17 @@ class LibraryMatcher:
         step = wf[1] - wf[0]
         lo, hi = self._hpd(ll)
         wear = float(wf[i_map])
-        edges = th.edges(float(wf[0]), float(wf[-1]) + 1e-12)
-        probs = {}
-        for c, (a, b) in zip(CONDITIONS, zip(edges[:-1], edges[1:], strict=False), strict=False):
-            probs[c] = float(p[(wf >= a) & (wf < b)].sum())
+        probs = _condition_probabilities(p, wf, th)
         n_span = CONDITIONS.index(th.classify(max(lo, hi - 1e-9))) - CONDITIONS.index(
             th.classify(lo)) + 1
         condition = th.classify(wear) if n_span <= st.max_classes else "unknown"
-        # motion class of the nearest library point at the estimate
-        i_w = int(np.argmin(np.abs(self._wear - wear)))
-        j_s = int(np.argmin(np.abs(self._speed - op.shaft_hz)))
-        k_t = (int(np.argmin(np.abs(self._logtq - math.log(op.torque_nm))))
-               if op.torque_nm is not None else 0)
         return {
             "wear_mm": round(wear, 4),
             "wear_interval_mm": [round(lo, 4), round(hi, 4)],
             "condition": condition,
             "condition_probabilities": _round_summing_to_one(probs),
             "interval_level": st.interval_level,
-            "motion_library": str(self.library.motion[i_w, j_s, k_t]),
+            "motion_library": self._motion_near(wear, op),
             "features_used": [n for n, u in zip(self.feature_names, use, strict=True) if u],
             "relative_to_baseline": self.baseline is not None,
             "extrapolated": bool(extrapolated),
@@ -676,6 +691,14 @@ class LibraryMatcher:
             "posterior": {"wear_mm": [round(float(w), 5) for w in wf[::4]],
                           "density": [float(v) for v in (p / step)[::4]]},
         }
+
+    def _motion_near(self, wear: float, op: OperatingPoint) -> str:
+        """Motion class of the library point nearest the estimate ``wear`` (mm) and ``op``."""
+        i_w = int(np.argmin(np.abs(self._wear - wear)))
+        j_s = int(np.argmin(np.abs(self._speed - op.shaft_hz)))
+        k_t = (int(np.argmin(np.abs(self._logtq - math.log(op.torque_nm))))
+               if op.torque_nm is not None else 0)
+        return str(self.library.motion[i_w, j_s, k_t])
 
 
 def _round_summing_to_one(probs: Mapping[str, float], digits: int = 4) -> dict[str, float]:
