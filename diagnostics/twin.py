@@ -34,7 +34,7 @@ from scipy.optimize import minimize
 
 from diagnostics import residual as rs
 from diagnostics.tacho import order_track
-from diagnostics.train import train_lines
+from diagnostics.train import TrainLines, train_lines
 from diagnostics.tsa import AngleTrack, refine_operating_point
 from simulator.params import Gearbox, Twin
 from simulator.train import sensor_chain, simulate_train_raw
@@ -174,6 +174,61 @@ def _apply_kernel(gb0: Gearbox, p: dict[str, float]) -> Gearbox:
         "gear_pair.youngs_modulus_pa": gb0.gear_pair.youngs_modulus_pa * p["stiffness_scale"]})
 
 
+def _pinion_speed(x: np.ndarray, fs_hz: float, rpm: float | None, zp: int, lines: TrainLines,
+                  track: AngleTrack | None) -> tuple[np.ndarray, float]:
+    """The recording (order-tracked with a tachometer ``track``) and stage 0's pinion speed, Hz."""
+    if track is not None:
+        x = order_track(x, fs_hz, track)
+        fp = track.pinion_hz
+    else:
+        if rpm is None or not (math.isfinite(rpm) and rpm > 0):
+            raise ValueError("give the input speed (--rpm R) or a tachometer "
+                             "(--tach-channel T --tach-ppr N)")
+        fp = refine_operating_point(x, fs_hz, rpm * lines.input_ratio, zp)
+    return x, fp
+
+
+def _fit_parameter(f: _Fit, name: str, v_cur: float, err: float, gb: Gearbox, gb0: Gearbox,
+                   kp: dict[str, float], cur_gb: Gearbox, tq: float, twin: Twin, sec: float,
+                   frac: float, report: Callable[[float, str], None]) -> tuple[float, float]:
+    """Fit-half error and value of parameter ``name`` (torque or a kernel parameter): its
+    factor grid, one verified parabolic step in log(value), the current value unless better."""
+    fs_hz, fp = f.fs, f.pinion_hz
+
+    def error_at(v: float) -> float:
+        if name == "torque_nm":
+            g_try, t_try = cur_gb, v
+        else:
+            g_try, t_try = _apply_kernel(gb0, kp | {name: v}), tq
+        return f.error_fit(model_signal(f.stage_raws(g_try, t_try, sec), twin, fs_hz, fp,
+                                        sec))
+
+    factors = TORQUE_FACTORS if name == "torque_nm" else KERNEL_FACTORS
+    tried = [(err, v_cur)]
+    for fac in factors:
+        v = v_cur * fac
+        if name == "torque_nm":
+            lo, hi = gb.operation.service_torque_range_nm
+            v = float(np.clip(v, max(lo, 1e-3), hi))
+        tried.append((error_at(v), v))
+    report(frac, f"{name}: " + ", ".join(f"{v:.4g} -> {e_:.2f} dB" for e_, v in tried))
+    best_e, best_v = min(tried)
+    # one parabolic step in log(value) through the three points, verified
+    u = np.log([t[1] for t in tried])
+    e = np.array([t[0] for t in tried])
+    if np.unique(u).size == 3:
+        a2, a1, _ = np.polyfit(u, e, 2)
+        if a2 > 0:
+            uv = float(np.clip(-a1 / (2 * a2), u.min(), u.max()))
+            if np.min(np.abs(uv - u)) > 0.05:
+                ev = error_at(float(np.exp(uv)))
+                if ev < best_e:
+                    best_e, best_v = ev, float(np.exp(uv))
+    if best_e >= err - 1e-3:
+        best_e, best_v = err, v_cur
+    return best_e, best_v
+
+
 def fit_twin(x: np.ndarray, fs_hz: float, *, gb: Gearbox, rpm: float | None = None,
              torque_nm: float | None = None, track: AngleTrack | None = None,
              progress: Callable[[float, str], None] | None = None,
@@ -210,14 +265,7 @@ def fit_twin(x: np.ndarray, fs_hz: float, *, gb: Gearbox, rpm: float | None = No
     report = progress or (lambda f_, m: None)
     lines = train_lines(gb)
     zp, zw = gb.gear_pair.teeth_pinion, gb.gear_pair.teeth_wheel
-    if track is not None:
-        x = order_track(x, fs_hz, track)
-        fp = track.pinion_hz
-    else:
-        if rpm is None or not (math.isfinite(rpm) and rpm > 0):
-            raise ValueError("give the input speed (--rpm R) or a tachometer "
-                             "(--tach-channel T --tach-ppr N)")
-        fp = refine_operating_point(x, fs_hz, rpm * lines.input_ratio, zp)
+    x, fp = _pinion_speed(x, fs_hz, rpm, zp, lines, track)
     rpm_in = fp * 60.0 / lines.input_ratio
     fit_torque = torque_nm is None
     tq = float(gb.operation.test_bench_torque_nm if torque_nm is None else torque_nm)
@@ -253,40 +301,8 @@ def fit_twin(x: np.ndarray, fs_hz: float, *, gb: Gearbox, rpm: float | None = No
     for i, (name, _v0) in enumerate(trials):
         report(0.25 + 0.55 * i / len(trials), f"fitting {name} (fit-half error {err:.2f} dB)")
         v_cur = tq if name == "torque_nm" else kp[name]
-
-        def error_at(v: float, name: str = name, cur_gb: Gearbox = cur_gb,
-                     tq: float = tq) -> float:
-            if name == "torque_nm":
-                g_try, t_try = cur_gb, v
-            else:
-                g_try, t_try = _apply_kernel(gb0, kp | {name: v}), tq
-            return f.error_fit(model_signal(f.stage_raws(g_try, t_try, sec), twin, fs_hz, fp,
-                                            sec))
-
-        factors = TORQUE_FACTORS if name == "torque_nm" else KERNEL_FACTORS
-        tried = [(err, v_cur)]
-        for fac in factors:
-            v = v_cur * fac
-            if name == "torque_nm":
-                lo, hi = gb.operation.service_torque_range_nm
-                v = float(np.clip(v, max(lo, 1e-3), hi))
-            tried.append((error_at(v), v))
-        report(0.25 + 0.55 * i / len(trials), f"{name}: " + ", ".join(
-            f"{v:.4g} -> {e_:.2f} dB" for e_, v in tried))
-        best_e, best_v = min(tried)
-        # one parabolic step in log(value) through the three points, verified
-        u = np.log([t[1] for t in tried])
-        e = np.array([t[0] for t in tried])
-        if np.unique(u).size == 3:
-            a2, a1, _ = np.polyfit(u, e, 2)
-            if a2 > 0:
-                uv = float(np.clip(-a1 / (2 * a2), u.min(), u.max()))
-                if np.min(np.abs(uv - u)) > 0.05:
-                    ev = error_at(float(np.exp(uv)))
-                    if ev < best_e:
-                        best_e, best_v = ev, float(np.exp(uv))
-        if best_e >= err - 1e-3:
-            best_e, best_v = err, v_cur
+        best_e, best_v = _fit_parameter(f, name, v_cur, err, gb, gb0, kp, cur_gb, tq, twin, sec,
+                                        0.25 + 0.55 * i / len(trials), report)
         if name == "torque_nm":
             tq = best_v
         else:
