@@ -35,7 +35,7 @@ import numpy as np
 import scipy.fft as sfft
 
 from diagnostics.envelope import default_band
-from diagnostics.spectrum import amplitude_spectrum
+from diagnostics.spectrum import Spectrum, amplitude_spectrum
 from diagnostics.train import TrainLines
 from diagnostics.tsa import AngleTrack, cubic_at, gear_signals, tsa
 
@@ -200,6 +200,95 @@ def _envelope(x: np.ndarray, fs: float, band: tuple[float, float]) -> tuple[np.n
     return amplitude_spectrum(env, fs).amplitude, float(np.sqrt(np.mean(env**2)) + 1e-30)
 
 
+@dataclass
+class _Lines:
+    """The line features chosen so far: names, groups and frequencies (Hz), in order."""
+
+    nyq: float  # highest frequency measured, Hz
+    df: float  # spectral resolution, Hz
+    merge: bool  # a multi-stage file: coinciding lines of two stages are measured once
+    names: list[str] = field(default_factory=list)
+    groups: list[int] = field(default_factory=list)
+    hz: list[float] = field(default_factory=list)
+
+    def add(self, name: str, group: str, f: float) -> None:
+        """Add line ``name`` of ``group`` at ``f`` Hz when it lies below ``nyq``."""
+        # a line of another stage that coincides with one already measured (stage-1 mesh =
+        # 2 x stage-2 mesh on the PHM09 rig) is measured once, not counted twice
+        if self.merge:
+            same = [i for i, g in enumerate(self.hz) if abs(f - g) < 1.5 * self.df]
+            if same:
+                i = same[0]
+                if self.names[i].startswith("sub_"):  # a documented mesh, not a sub-harmonic
+                    self.names[i], self.groups[i] = name, GROUPS.index(group)
+                return
+        if 0 < f < self.nyq:
+            self.names.append(name)
+            self.groups.append(GROUPS.index(group))
+            self.hz.append(f)
+
+
+def _add_mesh_lines(ls: _Lines, fm: float, fp: float, fw: float) -> None:
+    """Stage 0's mesh harmonics, their shaft sidebands and the half-mesh sub-harmonics."""
+    for h in (1, 2, 3):
+        ls.add(f"mesh_h{h}", "mesh", h * fm)
+        for shaft, fs_ in (("pinion", fp), ("wheel", fw)):
+            for k in (1, 2, 3):
+                ls.add(f"sb_h{h}_{shaft}-{k}", "sideband", h * fm - k * fs_)
+                ls.add(f"sb_h{h}_{shaft}+{k}", "sideband", h * fm + k * fs_)
+        ls.add(f"sub_h{h - 0.5:g}", "shaft", (h - 0.5) * fm)
+
+
+def _add_train_lines(ls: _Lines, lines: TrainLines, fp: float) -> None:
+    """The other stages' mesh harmonics and sidebands, and the other shafts' harmonics."""
+    for i, s in enumerate(lines.stages[1:], start=2):
+        fmx = s.mesh_order * fp
+        for h in (1, 2, 3):
+            ls.add(f"s{i}_mesh_h{h}", "mesh", h * fmx)
+            for shaft in (s.pinion_shaft, s.wheel_shaft):
+                for k in (1, 2, 3):
+                    fsx = lines.shafts[shaft] * fp
+                    ls.add(f"sb_s{i}_h{h}_{shaft}-{k}", "sideband", h * fmx - k * fsx)
+                    ls.add(f"sb_s{i}_h{h}_{shaft}+{k}", "sideband", h * fmx + k * fsx)
+    for shaft, fsx in lines.other_shafts_hz(fp).items():
+        for k in (1, 2, 3):
+            ls.add(f"shaft_{shaft}_x{k}", "shaft", k * fsx)
+
+
+def _envelope_lines(ea: np.ndarray, df: float, fp: float, fw: float, fm: float, nyq: float,
+                    lines: TrainLines | None, known: tuple[float, ...], families: tuple
+                    ) -> tuple[list[str], list[float]]:
+    """Names and frequencies (Hz) of the envelope features: shaft orders, a train's bearing
+    lines and the envelope spectrum ``ea``'s strongest non-synchronous lines."""
+    env_hz = [k * fp for k in (1, 2, 3)] + [fw]
+    env_names = ["env_pinion_x1", "env_pinion_x2", "env_pinion_x3", "env_wheel_x1"]
+    if known or families:
+        for nm, o in lines.bearings.items():
+            if 0 < o * fp < min(20 * fp, nyq):
+                env_hz.append(o * fp)
+                env_names.append(f"env_{nm}")
+    for f in _nonsync_peaks(ea, df, fp, fw, 0.5 * fw, min(20 * fp, nyq), N_ENV_NONSYNC,
+                            fm, known, families):
+        env_hz.append(f)
+        env_names.append(f"env_{f:.1f}Hz")
+    return env_names, env_hz
+
+
+def _add_bands(ls: _Lines, floor: list[float], spec: Spectrum, fw: float, nyq: float
+               ) -> np.ndarray:
+    """The ``N_BANDS`` log-spaced band energies with their noise floors; the band edges, Hz."""
+    edges = np.geomspace(max(0.5 * fw, 2 * spec.df), nyq, N_BANDS + 1)
+    a2 = spec.amplitude**2
+    for i in range(N_BANDS):
+        sel = (spec.hz >= edges[i]) & (spec.hz < edges[i + 1])
+        ls.names.append(f"band_{edges[i]:.0f}-{edges[i + 1]:.0f}Hz")
+        ls.groups.append(GROUPS.index("band"))
+        ls.hz.append(math.sqrt(edges[i] * edges[i + 1]))
+        floor.append(float(np.median(a2[sel])) / math.log(2.0) * int(sel.sum()) + 1e-30
+                     if sel.any() else 1e-30)  # chi^2_2 median = ln 2 x mean
+    return edges
+
+
 def design(x: np.ndarray, fs_hz: float, *, pinion_hz: float, teeth_pinion: int,
            teeth_wheel: int, lines: TrainLines | None = None) -> FeatureSpace:
     """Choose the features from the recording ``x`` (shape (n,), m/s^2) at a known speed.
@@ -217,67 +306,23 @@ def design(x: np.ndarray, fs_hz: float, *, pinion_hz: float, teeth_pinion: int,
         families = tuple((f, tuple(o)) for f, o in lines.families_hz(fp))
     nyq = 0.45 * fs_hz
     spec = amplitude_spectrum(x, fs_hz)
-    names: list[str] = []
-    groups: list[int] = []
-    hz: list[float] = []
-
-    def add(name: str, group: str, f: float) -> None:
-        # a line of another stage that coincides with one already measured (stage-1 mesh =
-        # 2 x stage-2 mesh on the PHM09 rig) is measured once, not counted twice
-        if known or families:
-            same = [i for i, g in enumerate(hz) if abs(f - g) < 1.5 * spec.df]
-            if same:
-                i = same[0]
-                if names[i].startswith("sub_"):  # a documented mesh, not a sub-harmonic
-                    names[i], groups[i] = name, GROUPS.index(group)
-                return
-        if 0 < f < nyq:
-            names.append(name)
-            groups.append(GROUPS.index(group))
-            hz.append(f)
-
-    for h in (1, 2, 3):
-        add(f"mesh_h{h}", "mesh", h * fm)
-        for shaft, fs_ in (("pinion", fp), ("wheel", fw)):
-            for k in (1, 2, 3):
-                add(f"sb_h{h}_{shaft}-{k}", "sideband", h * fm - k * fs_)
-                add(f"sb_h{h}_{shaft}+{k}", "sideband", h * fm + k * fs_)
-        add(f"sub_h{h - 0.5:g}", "shaft", (h - 0.5) * fm)
+    ls = _Lines(nyq=nyq, df=spec.df, merge=bool(known or families))
+    _add_mesh_lines(ls, fm, fp, fw)
     if known or families:
-        for i, s in enumerate(lines.stages[1:], start=2):
-            fmx = s.mesh_order * fp
-            for h in (1, 2, 3):
-                add(f"s{i}_mesh_h{h}", "mesh", h * fmx)
-                for shaft in (s.pinion_shaft, s.wheel_shaft):
-                    for k in (1, 2, 3):
-                        fsx = lines.shafts[shaft] * fp
-                        add(f"sb_s{i}_h{h}_{shaft}-{k}", "sideband", h * fmx - k * fsx)
-                        add(f"sb_s{i}_h{h}_{shaft}+{k}", "sideband", h * fmx + k * fsx)
-        for shaft, fsx in lines.other_shafts_hz(fp).items():
-            for k in (1, 2, 3):
-                add(f"shaft_{shaft}_x{k}", "shaft", k * fsx)
+        _add_train_lines(ls, lines, fp)
     for k in range(1, 6):
-        add(f"pinion_x{k}", "shaft", k * fp)
+        ls.add(f"pinion_x{k}", "shaft", k * fp)
     for k in range(1, 4):
-        add(f"wheel_x{k}", "shaft", k * fw)
+        ls.add(f"wheel_x{k}", "shaft", k * fw)
     for f in _nonsync_peaks(spec.amplitude, spec.df, fp, fw, 0.5 * fw, nyq, N_NONSYNC, fm,
                             known, families):
-        add(f"nonsync_{f:.1f}Hz", "nonsync", f)
+        ls.add(f"nonsync_{f:.1f}Hz", "nonsync", f)
+    names, groups, hz = ls.names, ls.groups, ls.hz
     line_hz = np.array(hz)
     floor = list(NOISE_MAX3 * _local_floor(spec.amplitude, spec.df, line_hz))
     band = default_band(fs_hz, fm)
     ea, _ = _envelope(x, fs_hz, band)
-    env_hz = [k * fp for k in (1, 2, 3)] + [fw]
-    env_names = ["env_pinion_x1", "env_pinion_x2", "env_pinion_x3", "env_wheel_x1"]
-    if known or families:
-        for nm, o in lines.bearings.items():
-            if 0 < o * fp < min(20 * fp, nyq):
-                env_hz.append(o * fp)
-                env_names.append(f"env_{nm}")
-    for f in _nonsync_peaks(ea, spec.df, fp, fw, 0.5 * fw, min(20 * fp, nyq), N_ENV_NONSYNC,
-                            fm, known, families):
-        env_hz.append(f)
-        env_names.append(f"env_{f:.1f}Hz")
+    env_names, env_hz = _envelope_lines(ea, spec.df, fp, fw, fm, nyq, lines, known, families)
     env_hz_a = np.array(env_hz)
     erms = 1.0  # absolute envelope levels (they share the common gain)
     env_floor = NOISE_MAX3 * _local_floor(ea, spec.df, env_hz_a)
@@ -286,15 +331,7 @@ def design(x: np.ndarray, fs_hz: float, *, pinion_hz: float, teeth_pinion: int,
         groups.append(GROUPS.index("envelope"))
         hz.append(f)
         floor.append(fl / erms)
-    edges = np.geomspace(max(0.5 * fw, 2 * spec.df), nyq, N_BANDS + 1)
-    a2 = spec.amplitude**2
-    for i in range(N_BANDS):
-        sel = (spec.hz >= edges[i]) & (spec.hz < edges[i + 1])
-        names.append(f"band_{edges[i]:.0f}-{edges[i + 1]:.0f}Hz")
-        groups.append(GROUPS.index("band"))
-        hz.append(math.sqrt(edges[i] * edges[i + 1]))
-        floor.append(float(np.median(a2[sel])) / math.log(2.0) * int(sel.sum()) + 1e-30
-                     if sel.any() else 1e-30)  # chi^2_2 median = ln 2 x mean
+    edges = _add_bands(ls, floor, spec, fw, nyq)
     noise_var = _tsa(x, fs_hz, fp, teeth_pinion)[2]
     for nm in ("tsa_residual_kurtosis", "tsa_residual_energy"):
         names.append(nm)
