@@ -229,6 +229,31 @@ def _fit_parameter(f: _Fit, name: str, v_cur: float, err: float, gb: Gearbox, gb
     return best_e, best_v
 
 
+def _fit_kernel_side(f: _Fit, gb: Gearbox, gb0: Gearbox, tq: float, fit_torque: bool,
+                     twin: Twin, err: float, sec: float, report: Callable[[float, str], None]
+                     ) -> tuple[Gearbox, dict[str, float], float, float]:
+    """The torque (when fitted) and the kernel parameters, one after the other: the model,
+    its kernel parameters, the torque (N m) and the fit-half error."""
+    kp = _kernel_params(gb0)
+    trials: list[tuple[str, float]] = []
+    if fit_torque:
+        trials.append(("torque_nm", tq))
+    trials += list(kp.items())
+    cur_gb = gb0
+    for i, (name, _v0) in enumerate(trials):
+        report(0.25 + 0.55 * i / len(trials), f"fitting {name} (fit-half error {err:.2f} dB)")
+        v_cur = tq if name == "torque_nm" else kp[name]
+        best_e, best_v = _fit_parameter(f, name, v_cur, err, gb, gb0, kp, cur_gb, tq, twin, sec,
+                                        0.25 + 0.55 * i / len(trials), report)
+        if name == "torque_nm":
+            tq = best_v
+        else:
+            kp[name] = best_v
+            cur_gb = _apply_kernel(gb0, kp)
+        err = best_e
+    return cur_gb, kp, tq, err
+
+
 def fit_twin(x: np.ndarray, fs_hz: float, *, gb: Gearbox, rpm: float | None = None,
              torque_nm: float | None = None, track: AngleTrack | None = None,
              progress: Callable[[float, str], None] | None = None,
@@ -292,23 +317,7 @@ def fit_twin(x: np.ndarray, fs_hz: float, *, gb: Gearbox, rpm: float | None = No
     report(0.15, "fitting the sensor side")
     raws = f.stage_raws(gb0, tq, sec)
     twin, err = _sensor_fit(f, raws, Twin(), SENSOR_EVALS)
-    kp = _kernel_params(gb0)
-    trials: list[tuple[str, float]] = []
-    if fit_torque:
-        trials.append(("torque_nm", tq))
-    trials += list(kp.items())
-    cur_gb = gb0
-    for i, (name, _v0) in enumerate(trials):
-        report(0.25 + 0.55 * i / len(trials), f"fitting {name} (fit-half error {err:.2f} dB)")
-        v_cur = tq if name == "torque_nm" else kp[name]
-        best_e, best_v = _fit_parameter(f, name, v_cur, err, gb, gb0, kp, cur_gb, tq, twin, sec,
-                                        0.25 + 0.55 * i / len(trials), report)
-        if name == "torque_nm":
-            tq = best_v
-        else:
-            kp[name] = best_v
-            cur_gb = _apply_kernel(gb0, kp)
-        err = best_e
+    cur_gb, kp, tq, err = _fit_kernel_side(f, gb, gb0, tq, fit_torque, twin, err, sec, report)
     report(0.85, "refitting the sensor side")
     raws = f.stage_raws(cur_gb, tq, sec)
     twin, err = _sensor_fit(f, raws, twin, SENSOR_EVALS_FINAL)
@@ -321,18 +330,25 @@ def fit_twin(x: np.ndarray, fs_hz: float, *, gb: Gearbox, rpm: float | None = No
                                   twin_gb.operation, test_bench_torque_nm=float(tq),
                                   test_bench_speed_rpm=float(rpm_in)))
     report(1.0, "done")
+    return _twin_result(twin_gb, twin, before, after, kp, tq, fit_torque, float(gain), rpm_in,
+                        fp, fs_hz, "tachometer" if track is not None else "mesh phase", f.sims)
+
+
+def _twin_result(twin_gb: Gearbox, twin: Twin, before: rs.Residual, after: rs.Residual,
+                 kp: dict[str, float], tq: float, fit_torque: bool, gain: float, rpm_in: float,
+                 fp: float, fs_hz: float, speed_source: str, sims: int) -> dict:
+    """The result dict of :func:`fit_twin`."""
     params = {"torque_nm": float(tq), "torque_fitted": fit_torque, **{k: float(v) for k, v in
                                                                        kp.items()},
               "te_harmonic_2_um": twin_gb.mesh.static_te_mesh_harmonic_2_um,
               "stage_gains": list(twin.stage_gains) or [1.0],
-              "sensor_gain": float(gain), "transfer_freq_hz": twin.transfer_freq_hz,
+              "sensor_gain": gain, "transfer_freq_hz": twin.transfer_freq_hz,
               "transfer_damping_ratio": twin.transfer_damping_ratio,
               "transfer_gain": twin.transfer_gain, "noise_rms_m_s2": twin.noise_rms_m_s2}
     return {"metric": rs.METRIC, "error_before": float(before.error),
             "error_after": float(after.error), "parameters": params, "gearbox": twin_gb,
             "operating_point": {"rpm": float(rpm_in), "pinion_hz": float(fp),
                                 "torque_nm": float(tq), "fs_hz": float(fs_hz),
-                                "speed_source": "tachometer" if track is not None
-                                else "mesh phase"},
-            "simulations": f.sims, "by_group_before": before.by_group(),
+                                "speed_source": speed_source},
+            "simulations": sims, "by_group_before": before.by_group(),
             "by_group_after": after.by_group()}
