@@ -34,7 +34,7 @@ from scipy.optimize import minimize
 
 from diagnostics import residual as rs
 from diagnostics.tacho import order_track
-from diagnostics.train import train_lines
+from diagnostics.train import TrainLines, train_lines
 from diagnostics.tsa import AngleTrack, refine_operating_point
 from simulator.params import Gearbox, Twin
 from simulator.train import sensor_chain, simulate_train_raw
@@ -174,6 +174,86 @@ def _apply_kernel(gb0: Gearbox, p: dict[str, float]) -> Gearbox:
         "gear_pair.youngs_modulus_pa": gb0.gear_pair.youngs_modulus_pa * p["stiffness_scale"]})
 
 
+def _pinion_speed(x: np.ndarray, fs_hz: float, rpm: float | None, zp: int, lines: TrainLines,
+                  track: AngleTrack | None) -> tuple[np.ndarray, float]:
+    """The recording (order-tracked with a tachometer ``track``) and stage 0's pinion speed, Hz."""
+    if track is not None:
+        x = order_track(x, fs_hz, track)
+        fp = track.pinion_hz
+    else:
+        if rpm is None or not (math.isfinite(rpm) and rpm > 0):
+            raise ValueError("give the input speed (--rpm R) or a tachometer "
+                             "(--tach-channel T --tach-ppr N)")
+        fp = refine_operating_point(x, fs_hz, rpm * lines.input_ratio, zp)
+    return x, fp
+
+
+def _fit_parameter(f: _Fit, name: str, v_cur: float, err: float, gb: Gearbox, gb0: Gearbox,
+                   kp: dict[str, float], cur_gb: Gearbox, tq: float, twin: Twin, sec: float,
+                   frac: float, report: Callable[[float, str], None]) -> tuple[float, float]:
+    """Fit-half error and value of parameter ``name`` (torque or a kernel parameter): its
+    factor grid, one verified parabolic step in log(value), the current value unless better."""
+    fs_hz, fp = f.fs, f.pinion_hz
+
+    def error_at(v: float) -> float:
+        if name == "torque_nm":
+            g_try, t_try = cur_gb, v
+        else:
+            g_try, t_try = _apply_kernel(gb0, kp | {name: v}), tq
+        return f.error_fit(model_signal(f.stage_raws(g_try, t_try, sec), twin, fs_hz, fp,
+                                        sec))
+
+    factors = TORQUE_FACTORS if name == "torque_nm" else KERNEL_FACTORS
+    tried = [(err, v_cur)]
+    for fac in factors:
+        v = v_cur * fac
+        if name == "torque_nm":
+            lo, hi = gb.operation.service_torque_range_nm
+            v = float(np.clip(v, max(lo, 1e-3), hi))
+        tried.append((error_at(v), v))
+    report(frac, f"{name}: " + ", ".join(f"{v:.4g} -> {e_:.2f} dB" for e_, v in tried))
+    best_e, best_v = min(tried)
+    # one parabolic step in log(value) through the three points, verified
+    u = np.log([t[1] for t in tried])
+    e = np.array([t[0] for t in tried])
+    if np.unique(u).size == 3:
+        a2, a1, _ = np.polyfit(u, e, 2)
+        if a2 > 0:
+            uv = float(np.clip(-a1 / (2 * a2), u.min(), u.max()))
+            if np.min(np.abs(uv - u)) > 0.05:
+                ev = error_at(float(np.exp(uv)))
+                if ev < best_e:
+                    best_e, best_v = ev, float(np.exp(uv))
+    if best_e >= err - 1e-3:
+        best_e, best_v = err, v_cur
+    return best_e, best_v
+
+
+def _fit_kernel_side(f: _Fit, gb: Gearbox, gb0: Gearbox, tq: float, fit_torque: bool,
+                     twin: Twin, err: float, sec: float, report: Callable[[float, str], None]
+                     ) -> tuple[Gearbox, dict[str, float], float, float]:
+    """The torque (when fitted) and the kernel parameters, one after the other: the model,
+    its kernel parameters, the torque (N m) and the fit-half error."""
+    kp = _kernel_params(gb0)
+    trials: list[tuple[str, float]] = []
+    if fit_torque:
+        trials.append(("torque_nm", tq))
+    trials += list(kp.items())
+    cur_gb = gb0
+    for i, (name, _v0) in enumerate(trials):
+        report(0.25 + 0.55 * i / len(trials), f"fitting {name} (fit-half error {err:.2f} dB)")
+        v_cur = tq if name == "torque_nm" else kp[name]
+        best_e, best_v = _fit_parameter(f, name, v_cur, err, gb, gb0, kp, cur_gb, tq, twin, sec,
+                                        0.25 + 0.55 * i / len(trials), report)
+        if name == "torque_nm":
+            tq = best_v
+        else:
+            kp[name] = best_v
+            cur_gb = _apply_kernel(gb0, kp)
+        err = best_e
+    return cur_gb, kp, tq, err
+
+
 def fit_twin(x: np.ndarray, fs_hz: float, *, gb: Gearbox, rpm: float | None = None,
              torque_nm: float | None = None, track: AngleTrack | None = None,
              progress: Callable[[float, str], None] | None = None,
@@ -210,14 +290,7 @@ def fit_twin(x: np.ndarray, fs_hz: float, *, gb: Gearbox, rpm: float | None = No
     report = progress or (lambda f_, m: None)
     lines = train_lines(gb)
     zp, zw = gb.gear_pair.teeth_pinion, gb.gear_pair.teeth_wheel
-    if track is not None:
-        x = order_track(x, fs_hz, track)
-        fp = track.pinion_hz
-    else:
-        if rpm is None or not (math.isfinite(rpm) and rpm > 0):
-            raise ValueError("give the input speed (--rpm R) or a tachometer "
-                             "(--tach-channel T --tach-ppr N)")
-        fp = refine_operating_point(x, fs_hz, rpm * lines.input_ratio, zp)
+    x, fp = _pinion_speed(x, fs_hz, rpm, zp, lines, track)
     rpm_in = fp * 60.0 / lines.input_ratio
     fit_torque = torque_nm is None
     tq = float(gb.operation.test_bench_torque_nm if torque_nm is None else torque_nm)
@@ -244,55 +317,7 @@ def fit_twin(x: np.ndarray, fs_hz: float, *, gb: Gearbox, rpm: float | None = No
     report(0.15, "fitting the sensor side")
     raws = f.stage_raws(gb0, tq, sec)
     twin, err = _sensor_fit(f, raws, Twin(), SENSOR_EVALS)
-    kp = _kernel_params(gb0)
-    trials: list[tuple[str, float]] = []
-    if fit_torque:
-        trials.append(("torque_nm", tq))
-    trials += list(kp.items())
-    cur_gb = gb0
-    for i, (name, _v0) in enumerate(trials):
-        report(0.25 + 0.55 * i / len(trials), f"fitting {name} (fit-half error {err:.2f} dB)")
-        v_cur = tq if name == "torque_nm" else kp[name]
-
-        def error_at(v: float, name: str = name, cur_gb: Gearbox = cur_gb,
-                     tq: float = tq) -> float:
-            if name == "torque_nm":
-                g_try, t_try = cur_gb, v
-            else:
-                g_try, t_try = _apply_kernel(gb0, kp | {name: v}), tq
-            return f.error_fit(model_signal(f.stage_raws(g_try, t_try, sec), twin, fs_hz, fp,
-                                            sec))
-
-        factors = TORQUE_FACTORS if name == "torque_nm" else KERNEL_FACTORS
-        tried = [(err, v_cur)]
-        for fac in factors:
-            v = v_cur * fac
-            if name == "torque_nm":
-                lo, hi = gb.operation.service_torque_range_nm
-                v = float(np.clip(v, max(lo, 1e-3), hi))
-            tried.append((error_at(v), v))
-        report(0.25 + 0.55 * i / len(trials), f"{name}: " + ", ".join(
-            f"{v:.4g} -> {e_:.2f} dB" for e_, v in tried))
-        best_e, best_v = min(tried)
-        # one parabolic step in log(value) through the three points, verified
-        u = np.log([t[1] for t in tried])
-        e = np.array([t[0] for t in tried])
-        if np.unique(u).size == 3:
-            a2, a1, _ = np.polyfit(u, e, 2)
-            if a2 > 0:
-                uv = float(np.clip(-a1 / (2 * a2), u.min(), u.max()))
-                if np.min(np.abs(uv - u)) > 0.05:
-                    ev = error_at(float(np.exp(uv)))
-                    if ev < best_e:
-                        best_e, best_v = ev, float(np.exp(uv))
-        if best_e >= err - 1e-3:
-            best_e, best_v = err, v_cur
-        if name == "torque_nm":
-            tq = best_v
-        else:
-            kp[name] = best_v
-            cur_gb = _apply_kernel(gb0, kp)
-        err = best_e
+    cur_gb, kp, tq, err = _fit_kernel_side(f, gb, gb0, tq, fit_torque, twin, err, sec, report)
     report(0.85, "refitting the sensor side")
     raws = f.stage_raws(cur_gb, tq, sec)
     twin, err = _sensor_fit(f, raws, twin, SENSOR_EVALS_FINAL)
@@ -305,18 +330,25 @@ def fit_twin(x: np.ndarray, fs_hz: float, *, gb: Gearbox, rpm: float | None = No
                                   twin_gb.operation, test_bench_torque_nm=float(tq),
                                   test_bench_speed_rpm=float(rpm_in)))
     report(1.0, "done")
+    return _twin_result(twin_gb, twin, before, after, kp, tq, fit_torque, float(gain), rpm_in,
+                        fp, fs_hz, "tachometer" if track is not None else "mesh phase", f.sims)
+
+
+def _twin_result(twin_gb: Gearbox, twin: Twin, before: rs.Residual, after: rs.Residual,
+                 kp: dict[str, float], tq: float, fit_torque: bool, gain: float, rpm_in: float,
+                 fp: float, fs_hz: float, speed_source: str, sims: int) -> dict:
+    """The result dict of :func:`fit_twin`."""
     params = {"torque_nm": float(tq), "torque_fitted": fit_torque, **{k: float(v) for k, v in
                                                                        kp.items()},
               "te_harmonic_2_um": twin_gb.mesh.static_te_mesh_harmonic_2_um,
               "stage_gains": list(twin.stage_gains) or [1.0],
-              "sensor_gain": float(gain), "transfer_freq_hz": twin.transfer_freq_hz,
+              "sensor_gain": gain, "transfer_freq_hz": twin.transfer_freq_hz,
               "transfer_damping_ratio": twin.transfer_damping_ratio,
               "transfer_gain": twin.transfer_gain, "noise_rms_m_s2": twin.noise_rms_m_s2}
     return {"metric": rs.METRIC, "error_before": float(before.error),
             "error_after": float(after.error), "parameters": params, "gearbox": twin_gb,
             "operating_point": {"rpm": float(rpm_in), "pinion_hz": float(fp),
                                 "torque_nm": float(tq), "fs_hz": float(fs_hz),
-                                "speed_source": "tachometer" if track is not None
-                                else "mesh phase"},
-            "simulations": f.sims, "by_group_before": before.by_group(),
+                                "speed_source": speed_source},
+            "simulations": sims, "by_group_before": before.by_group(),
             "by_group_after": after.by_group()}
