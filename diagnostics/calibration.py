@@ -805,7 +805,7 @@ def calibrate(x: np.ndarray, fs_hz: float, *, gb, rpm: float, torque_nm: float,
 
     Returns
     -------
-    dict   the ``calibrate --json`` object of ``shared/docs/interfaces.md`` plus ``residual_before``
+    dict   the ``calibrate --json`` object of ``docs/interfaces.md`` plus ``residual_before``
         / ``residual_after`` breakdowns, ``model`` (calibrated effects), ``operating_point``
     """
     x = _checked_inputs(x, fs_hz, candidates)

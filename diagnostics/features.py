@@ -68,7 +68,7 @@ class FeatureSet:
     stages: list[dict] = field(default_factory=list)  # every stage of a multi-stage gearbox
 
     def features_block(self) -> dict[str, Any]:
-        """The ``features`` object of ``diagnose --json`` (shared/docs/interfaces.md)."""
+        """The ``features`` object of ``diagnose --json`` (docs/interfaces.md)."""
         d = {k: json_safe(getattr(self, k)) for k in FEATURE_KEYS}
         d["iso_zone"] = self.iso_zone
         d["sidebands"] = [{k: json_safe(s[k]) for k in ("harmonic", "order", "shaft", "hz",

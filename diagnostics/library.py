@@ -315,7 +315,7 @@ def compute_signature(job: SignatureJob) -> Signature:
         seed = _realisation_seed(job, r)
         rng = np.random.default_rng(seed)
         gb_r = gb if r == 0 or st.perturbation == 0 else perturbed_gearbox(gb, rng, st.perturbation)
-        if gb_r.effects:  # a calibrated model: the simulator's effects (issue 6) take part
+        if gb_r.effects:  # a calibrated model: the simulator's effects take part
             res = simulate_effects(gb_r, rpm=job.rpm, torque_nm=job.torque_nm,
                                    wear_mm=job.wear_mm, seconds=seconds, fs_hz=fs, seed=seed)
         else:

@@ -12,7 +12,7 @@ const GW = (() => {
     healthy: "#2e7d32", early_wear: "#f9a825", worn: "#ef6c00", severe: "#c62828",
     unknown: "#757575",
   };
-  // Wear thresholds of the condition classes (issue 5 defaults, mm): healthy < 0.1 <= early < 0.2 ...
+  // Wear thresholds of the condition classes (the matcher's defaults, mm): healthy < 0.1 <= early < 0.2 ...
   const WEAR_BANDS_MM = [
     { from: 0.0, to: 0.1, condition: "healthy" },
     { from: 0.1, to: 0.2, condition: "early_wear" },
