@@ -184,22 +184,7 @@ def read_recording(source: str | Path | bytes, *, filename: str | None = None,
         raise ValueError(f"`fs_hz` must be a positive finite number, got {fs_hz!r}")
     lim = Limits(DEFAULT_MAX_BYTES if max_bytes is None else int(max_bytes), max_columns,
                  max_line_bytes, max_samples)
-    meta: dict[str, Any] = {}
-    if isinstance(source, bytes | bytearray | memoryview):
-        raw = bytes(source)
-        name = filename or "upload.csv"
-    else:
-        path = Path(source)
-        name = filename or path.name
-        fd, size = _open_file(path)
-        try:
-            meta = _read_sidecar(path)
-            if size > lim.max_bytes:
-                raise RecordingError(f"recording `{quote(name)}` is {size} bytes, above the"
-                                     f" {lim.max_bytes}-byte limit")
-            raw = _read_all(fd, size, lim.max_bytes)
-        finally:
-            os.close(fd)
+    raw, name, meta = _source(source, filename, lim.max_bytes)
     lname = name.lower()
     if lname.endswith(".gz"):
         raw = _gunzip(raw, lim.max_bytes, quote(name))
@@ -241,6 +226,25 @@ def _open_file(path: Path) -> tuple[int, int]:
         os.close(fd)
         raise RecordingError(f"recording `{path}` not found: check the path")
     return fd, st.st_size
+
+
+def _source(source: str | os.PathLike | bytes, filename: str | None, max_bytes: int
+            ) -> tuple[bytes, str, dict[str, Any]]:
+    """``(bytes, name, sidecar meta)`` of a path or of bytes; a file above ``max_bytes`` is
+    refused before it is read."""
+    if isinstance(source, bytes | bytearray | memoryview):
+        return bytes(source), filename or "upload.csv", {}
+    path = Path(source)
+    name = filename or path.name
+    fd, size = _open_file(path)
+    try:
+        meta = _read_sidecar(path)
+        if size > max_bytes:
+            raise RecordingError(f"recording `{quote(name)}` is {size} bytes, above the"
+                                 f" {max_bytes}-byte limit")
+        return _read_all(fd, size, max_bytes), name, meta
+    finally:
+        os.close(fd)
 
 
 def _read_all(fd: int, size: int, limit: int) -> bytes:
@@ -625,18 +629,7 @@ def read_pulse_channel(source: str | Path | bytes, *, channel: str | int,
     for :func:`diagnostics.tacho.tach_track`, which judges whether the pulses are readable.
     """
     limit = DEFAULT_MAX_BYTES if max_bytes is None else int(max_bytes)
-    meta: dict[str, Any] = {}
-    if isinstance(source, bytes | bytearray | memoryview):
-        raw, name = bytes(source), filename or "upload.csv"
-    else:
-        path = Path(source)
-        name = filename or path.name
-        fd, size = _open_file(path)
-        try:
-            meta = _read_sidecar(path)
-            raw = _read_all(fd, size, limit)
-        finally:
-            os.close(fd)
+    raw, name, meta = _source(source, filename, limit)
     lname = name.lower()
     if lname.endswith(".gz"):
         raw, lname = _gunzip(raw, limit, name), lname[:-3]

@@ -11,12 +11,15 @@ from fastapi.security import APIKeyHeader
 from sqlalchemy.orm import Session
 
 from app.api.ratelimit import PRINCIPAL
+from app.core import asset_model
 from app.core.config import Settings, get_settings
 from app.crud import apikeys
+from app.crud import assets as assets_crud
 from app.crud import recordings as rec_crud
 from app.db.models import RecordingRow
 from app.db.session import session_factory, session_scope
-from app.schemas import DB_INT_MAX
+from app.schemas import ASSET_PATTERN, DB_INT_MAX, ErrorPublic
+from app.services import analysis
 
 SettingsDep = Annotated[Settings, Depends(get_settings)]
 _header = APIKeyHeader(name="X-API-Key", auto_error=False,
@@ -33,6 +36,23 @@ def get_session(settings: SettingsDep) -> Iterator[Session]:
 # commits after it, so a crash in between lost writes the client had seen acknowledged.
 SessionDep = Annotated[Session, Depends(get_session, scope="function")]
 RecordingId = Annotated[int, Path(ge=1, le=DB_INT_MAX)]
+AssetId = Annotated[str, Path(pattern=ASSET_PATTERN)]
+# the error answers of a route on one asset
+ASSET_ERRORS = {401: {"model": ErrorPublic}, 403: {"model": ErrorPublic},
+                404: {"model": ErrorPublic}}
+
+
+def asset_model_or_404(session: Session, asset: str | None) -> analysis.Gearbox:
+    """The model a diagnosis of ``asset`` uses (its geometry, and its calibration once that
+    library is built; ``analysis.diagnosis_model``), the reference gearbox's for None; 404 for
+    an unknown asset."""
+    gearbox = analysis.gearbox_for(None)
+    if asset is not None:
+        gb = assets_crud.get_gearbox(session=session, asset=asset)
+        if gb is None:
+            raise HTTPException(404, f"no asset `{asset}`; list them with GET /api/v1/assets")
+        gearbox = analysis.gearbox_for(asset_model.model_overrides(gb))
+    return analysis.diagnosis_model(gearbox)[0]
 
 
 def recording_or_404(session: Session, recording_id: int) -> RecordingRow:

@@ -5,21 +5,19 @@ from __future__ import annotations
 import datetime as dt
 from typing import Annotated, Any
 
-from fastapi import APIRouter, HTTPException, Path, Query
+from fastapi import APIRouter, HTTPException, Query
 from pydantic import BaseModel, Field
 
-from app.api.deps import AdminKey, IngestKey, Principal, ReadKey, SessionDep
+from app.api.deps import ASSET_ERRORS, AdminKey, AssetId, IngestKey, Principal, ReadKey, SessionDep
 from app.crud import assets as assets_crud
 from app.crud import fleet as fleet_crud
 from app.db.session import begin_write
-from app.schemas import ASSET_PATTERN, ErrorPublic
+from app.schemas import ErrorPublic
 from app.services import fleet as fleet_service
 from app.services import trends
 
 router = APIRouter(prefix="/api/v1", tags=["fleet"])
-ERRORS = {401: {"model": ErrorPublic}, 403: {"model": ErrorPublic},
-          404: {"model": ErrorPublic}}
-AssetId = Annotated[str, Path(pattern=ASSET_PATTERN)]
+ERRORS = ASSET_ERRORS
 
 
 class AuditPublic(BaseModel):

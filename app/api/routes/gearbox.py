@@ -3,23 +3,21 @@ edited with checks, and its history of changes (who, when, before and after)."""
 
 from __future__ import annotations
 
-from typing import Annotated, Any
+from typing import Any
 
-from fastapi import APIRouter, HTTPException, Path
+from fastapi import APIRouter, HTTPException
 from pydantic import BaseModel, Field
 
-from app.api.deps import AdminKey, ReadKey, SessionDep
+from app.api.deps import ASSET_ERRORS, AdminKey, AssetId, ReadKey, SessionDep
 from app.api.routes.fleet import AuditPublic, actor_of
 from app.crud import assets as assets_crud
 from app.crud import fleet as fleet_crud
 from app.db.session import begin_write
-from app.schemas import ASSET_PATTERN, ErrorPublic
+from app.schemas import ErrorPublic
 from app.services import analysis
 
 router = APIRouter(prefix="/api/v1/assets", tags=["gearbox"])
-ERRORS = {401: {"model": ErrorPublic}, 403: {"model": ErrorPublic},
-          404: {"model": ErrorPublic}}
-AssetId = Annotated[str, Path(pattern=ASSET_PATTERN)]
+ERRORS = ASSET_ERRORS
 
 
 class GearboxField(BaseModel):

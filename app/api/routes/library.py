@@ -7,10 +7,8 @@ from typing import Annotated
 from fastapi import APIRouter, HTTPException, Query
 from pydantic import BaseModel, Field
 
-from app.api.deps import AdminKey, ReadKey, SessionDep, SettingsDep
+from app.api.deps import AdminKey, ReadKey, SessionDep, SettingsDep, asset_model_or_404
 from app.api.routes.jobs import to_public
-from app.core import asset_model
-from app.crud import assets as assets_crud
 from app.crud import jobs as jobs_crud
 from app.crud import library as lib_crud
 from app.schemas import (
@@ -21,7 +19,6 @@ from app.schemas import (
     LibraryPublic,
     SignaturePublic,
 )
-from app.services import analysis
 from app.services.library_store import library_state
 
 router = APIRouter(prefix="/api/v1/library", tags=["library"])
@@ -44,13 +41,7 @@ def list_library(session: SessionDep, settings: SettingsDep, _key: ReadKey,
     if sum((model_hash is not None, asset is not None, reference)) > 1:
         raise HTTPException(422, "give at most one of `model_hash`, `asset` and `reference`")
     if asset is not None or reference:
-        gearbox = analysis.gearbox_for(None)
-        if asset is not None:
-            gb = assets_crud.get_gearbox(session=session, asset=asset)
-            if gb is None:
-                raise HTTPException(404, f"no asset `{asset}`; list them with GET /api/v1/assets")
-            gearbox = analysis.gearbox_for(asset_model.model_overrides(gb))
-        gearbox, _info, _warn = analysis.diagnosis_model(gearbox)
+        gearbox = asset_model_or_404(session, asset)
         model_hash = library_state(settings=settings, gearbox=gearbox)["key"]
     total, hashes, rows = lib_crud.list_signatures(session=session, model_hash=model_hash,
                                                    limit=limit, offset=offset)

@@ -7,9 +7,7 @@ from typing import Annotated, Any
 from fastapi import APIRouter, HTTPException, Query
 from pydantic import BaseModel, Field
 
-from app.api.deps import ReadKey, SessionDep
-from app.core import asset_model
-from app.crud import assets as assets_crud
+from app.api.deps import ReadKey, SessionDep, asset_model_or_404
 from app.schemas import ASSET_PATTERN, ErrorPublic
 from app.services import analysis
 
@@ -40,13 +38,7 @@ def get_observability(session: SessionDep, _key: ReadKey,
                       ) -> ObservabilityPublic:
     """Where to record: the predicted interval width over speed and torque, and the advice
     "record at ... for the narrowest interval"."""
-    gearbox = analysis.gearbox_for(None)
-    if asset is not None:
-        gb = assets_crud.get_gearbox(session=session, asset=asset)
-        if gb is None:
-            raise HTTPException(404, f"no asset `{asset}`; list them with GET /api/v1/assets")
-        gearbox = analysis.gearbox_for(asset_model.model_overrides(gb))
-    gearbox, _info, _warn = analysis.diagnosis_model(gearbox)
+    gearbox = asset_model_or_404(session, asset)
     out = analysis.observability(gearbox, wear_mm)
     if out is None:
         raise HTTPException(409, "the reference library of this model is not built yet: "
