@@ -9,7 +9,10 @@ nothing is added; one row with two effects at once. ``--markdown FILE`` writes t
 With ``--baseline`` the loop also gets the healthy recording of the same gearbox instance at
 the same operating point (``calibrate(baseline=)``: it explains the change from it).
 
-Usage: python bench/validate_independent.py [--cases N] [--jobs J] [--baseline]
+``--nominal`` fits the model's nominal parameters to the recording first (the baseline twin's
+fit) when no baseline is given.
+
+Usage: python bench/validate_independent.py [--cases N] [--jobs J] [--baseline | --nominal]
        [--families a,b] [--markdown FILE]
 """
 
@@ -32,14 +35,15 @@ from tests.independent_gearbox import EXPECTED, FAMILIES, FS, baseline_of, gener
 PAIRS = (("runout", "bearing"),)
 
 
-def run_case(family: str, extra: tuple[str, ...], i: int, baseline: bool) -> dict:
+def run_case(family: str, extra: tuple[str, ...], i: int, baseline: bool,
+             nominal: bool = False) -> dict:
     rng = np.random.default_rng(7000 + 97 * i + 13 * FAMILIES.index(family))
     case = generate(family, rng, extra=extra)
     gb = reference_gearbox()
     t0 = time.perf_counter()
     base = baseline_of(case, seed=i).x if baseline else None
     out = calibrate(case.x, FS, gb=gb, rpm=case.rpm * 1.001, torque_nm=case.torque_nm,
-                    baseline=base)
+                    baseline=base, nominal_fit=nominal)
     return {"family": family, "extra": extra, "i": i, "truth": case.truth,
             "added": [e["name"] for e in out["effects_added"]],
             "before": out["error_before"], "after": out["error_after"],
@@ -78,10 +82,12 @@ def main() -> None:
     ap.add_argument("--markdown", type=Path)
     ap.add_argument("--baseline", action="store_true",
                     help="give the loop the healthy recording of the same gearbox instance")
+    ap.add_argument("--nominal", action="store_true",
+                    help="fit the nominal parameters first (calibrate(nominal_fit=True))")
     a = ap.parse_args()
     fams = [f for f in a.families.split(",") if f]
-    tasks = [(f, (), i, a.baseline) for f in fams for i in range(a.cases)]
-    tasks += [(p[0], p[1:], i, a.baseline) for p in PAIRS for i in range(a.cases)]
+    tasks = [(f, (), i, a.baseline, a.nominal) for f in fams for i in range(a.cases)]
+    tasks += [(p[0], p[1:], i, a.baseline, a.nominal) for p in PAIRS for i in range(a.cases)]
     t0 = time.perf_counter()
     with ProcessPoolExecutor(a.jobs) as ex:
         rows = list(ex.map(run_case, *zip(*tasks, strict=True)))
