@@ -36,6 +36,18 @@ SETTLE_S = 2.0  # inbox files younger than this may still be being copied: next 
 JOB_MODULES = (calibration, library_store, model_jobs, refine_job)
 
 
+JOB_NICENESS = 10  # background jobs (refinements, library builds, calibrations) yield the
+# CPU to the uploads and reads the service answers while they run
+
+
+def _background_priority() -> None:
+    """Initializer of the job processes: a lower scheduling priority than the service's."""
+    try:
+        os.nice(JOB_NICENESS)
+    except OSError:  # not permitted on this platform: run at the service's priority
+        pass
+
+
 def execute_job(job_id: str, database_url: str) -> None:
     """Run one claimed job to completion in this (worker) process, persisting progress."""
     with session_scope(database_url) as s:
@@ -104,7 +116,8 @@ class JobRunner:
             return self._pool.submit(execute_job, job_id, url, pure=False)
         if self._pool is None:
             self._pool = ProcessPoolExecutor(max_workers=self.settings.JOB_WORKERS,
-                                             mp_context=mp.get_context("spawn"))
+                                             mp_context=mp.get_context("spawn"),
+                                             initializer=_background_priority)
         return self._pool.submit(execute_job, job_id, url)
 
     def step(self) -> bool:
