@@ -640,5 +640,7 @@ def read_pulse_channel(source: str | Path | bytes, *, channel: str | int,
         data, fs_t = _read_wav(raw, 1.0) if lname.endswith(".wav") else (_read_npy(raw), None)
         x = data[:, _choose_channel(channel, [f"ch{i}" for i in range(data.shape[1])])]
     else:
-        x, _, _, fs_t = _read_csv(raw, warnings, None, channel)
+        x, _, _, fs_t = _read_csv(raw, warnings, channel,
+                                  Limits(limit, DEFAULT_MAX_COLUMNS, DEFAULT_MAX_LINE_BYTES,
+                                         DEFAULT_MAX_SAMPLES))
     return np.ascontiguousarray(x, dtype=np.float64), _choose_fs(fs_hz, fs_t, warnings)

@@ -343,7 +343,8 @@ def test_compose_topology_on_loopback(pg_database: str, topology: Topology,
     assert _sql(url, "SELECT count(*) FROM library_signatures WHERE model_hash = %s",
                 lib_key) == [(N_POINTS,)]
     recs = _sql(url, "SELECT r.asset_code, r.source, d.condition, d.result "
-                     "FROM recordings r JOIN diagnoses d ON d.recording_id = r.id "
+                     "FROM recordings r JOIN diagnoses d ON d.id = (SELECT max(id) FROM "
+                     "diagnoses WHERE recording_id = r.id) "  # the newest: refined or not
                      "ORDER BY r.asset_code")
     assert [(a, s) for a, s, _, _ in recs] == [("TOPO-1", "batch"), ("TOPO-2", "batch"),
                                                ("TOPO-3", "batch"), ("TOPO-API", "api")]
