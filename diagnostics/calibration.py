@@ -36,7 +36,6 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.fft as sfft
 from scipy.optimize import minimize, minimize_scalar
 
 from diagnostics import residual as rs
@@ -44,7 +43,7 @@ from diagnostics.envelope import envelope_spectrum
 from diagnostics.kurtogram import impulsive_band
 from diagnostics.tacho import order_track
 from diagnostics.train import TrainLines, train_lines
-from diagnostics.tsa import AngleTrack, refine_operating_point
+from diagnostics.tsa import AngleTrack, band_phase, refine_operating_point
 from diagnostics.twin import fit_twin
 from simulator import effects as fx
 from simulator import train as tr
@@ -434,14 +433,11 @@ def _slow_fluctuation(x: np.ndarray, fs: float, mesh_hz: float, pinion_hz: float
     k1 = int((mesh_hz + 0.9 * pinion_hz) / df) + 1
     if k1 - k0 < 8 or k1 >= n // 2:
         return None
-    band = sfft.rfft(x - x.mean())[k0:k1 + 1]
-    m = 1 << int(np.ceil(np.log2(8 * band.size)))
-    z = sfft.ifft(band, n=m)
-    t = np.arange(m) * (n / fs / m)
+    t, cycles, mag = band_phase(x, fs, k0, k1)
     keep = (t > 0.05 * t[-1]) & (t < 0.95 * t[-1])
-    if np.abs(z[keep]).min() < 0.2 * np.median(np.abs(z)):
+    if mag[keep].min() < 0.2 * np.median(mag):
         return None  # the mesh line does not dominate its band: its phase is not the angle
-    rev = (np.unwrap(np.angle(z)) / (2 * np.pi) + k0 * df * t) * pinion_hz / mesh_hz
+    rev = cycles * pinion_hz / mesh_hz
     t, rev = t[keep], rev[keep]
     dur = t[-1] - t[0]
     best = None

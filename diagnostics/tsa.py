@@ -93,14 +93,8 @@ def track_angle(x: np.ndarray, fs_hz: float, mesh_hz: float, teeth_pinion: int, 
     ramp = _constant_speed(n, fs_hz, pin)
     if k1 - k0 < 4 or k1 >= n // 2:
         return ramp
-    if xf is None:
-        xf = sfft.rfft(x - x.mean())
-    band = xf[k0:k1 + 1]
-    m = 1 << int(np.ceil(np.log2(8 * band.size)))
-    z = sfft.ifft(band, n=m)
-    t = np.arange(m) * (dur / m)
-    mag = np.abs(z)
-    ph = np.unwrap(np.angle(z)) / (2 * np.pi) + k0 * df * t  # mesh cycles
+    t, ph, mag = band_phase(x, fs_hz, k0, k1, xf=xf)  # ph: mesh cycles
+    m = t.size
     keep = (t >= EDGE_REVS / pin) & (t <= dur - EDGE_REVS / pin)
     if keep.sum() < 8:
         return ramp
@@ -114,6 +108,45 @@ def track_angle(x: np.ndarray, fs_hz: float, mesh_hz: float, teeth_pinion: int, 
     tc = t - t.mean()  # least-squares slope, closed form (no BLAS call)
     pinion = float(np.sum(tc * (rev - rev.mean())) / np.sum(tc * tc))
     return AngleTrack(t_s=t, rev=rev, pinion_hz=pinion, tracked=True)
+
+
+def band_phase(x: np.ndarray, fs_hz: float, k0: int, k1: int, *,
+               xf: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The band of rfft bins ``k0..k1`` of ``x`` shifted to base band: ``(t_s, cycles, mag)``.
+
+    The band is inverted on ``m`` points (a power of two, >= 8 x the bins) spanning the
+    record: ``t_s`` their times, s, ``cycles`` the unwrapped phase of the band's line plus
+    ``k0 df t`` (cycles of the line itself: for the mesh line, mesh periods) and ``mag`` its
+    magnitude. The phase is the line's only where the line dominates the band (``mag`` well
+    above zero); it wraps circularly at the record's ends.
+
+    Parameters
+    ----------
+    x : ndarray, shape (n,)
+        Signal (any unit).
+    fs_hz : float
+        Sampling rate, Hz.
+    k0, k1 : int
+        First and last rfft bin of the band (``1 <= k0 < k1 < n // 2``).
+    xf : ndarray, optional
+        ``scipy.fft.rfft(x - x.mean())`` when the caller already has it.
+
+    Examples
+    --------
+    >>> fs, f0 = 1000.0, 100.0
+    >>> x = np.cos(2 * np.pi * f0 * np.arange(1000) / fs)
+    >>> t, cycles, mag = band_phase(x, fs, 95, 105)
+    >>> bool(abs((cycles[-1] - cycles[0]) / (t[-1] - t[0]) - f0) < 1e-6)
+    True
+    """
+    n = x.size
+    if xf is None:
+        xf = sfft.rfft(x - x.mean())
+    band = xf[k0:k1 + 1]
+    m = 1 << int(np.ceil(np.log2(8 * band.size)))
+    z = sfft.ifft(band, n=m)
+    t = np.arange(m) * (n / fs_hz / m)
+    return t, np.unwrap(np.angle(z)) / (2 * np.pi) + k0 * (fs_hz / n) * t, np.abs(z)
 
 
 def _constant_speed(n: int, fs_hz: float, pinion_hz: float) -> AngleTrack:
