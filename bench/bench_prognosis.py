@@ -80,6 +80,27 @@ def recording_csv(gb: Any, hz: float, torque: float, wear: float, seed: int) -> 
     return ("time_s,accel_m_s2\n" + body + "\n").encode()
 
 
+def recordings(gb: Any, points: list[tuple[float, float, float, float]], seed: int
+               ) -> list[dict[str, Any]]:
+    """The simulated recordings at ``(km, pinion Hz, torque N m, true wear mm)``, seeded
+    ``seed``, ``seed + 1``, ..."""
+    return [{"km": km, "hz": hz, "torque_nm": tq, "true_mm": h,
+             "data": recording_csv(gb, hz, tq, h, seed + i)}
+            for i, (km, hz, tq, h) in enumerate(points)]
+
+
+def against_truth(limit_at_km: list[float | None]) -> dict[str, Any]:
+    """The median's error against the true limit km, % and whether the interval holds it."""
+    lo, med, hi = limit_at_km
+    return {"median_error_pct": round(100 * (med - KM[-1]) / KM[-1], 1),
+            "truth_inside": bool(lo is not None and hi is not None and lo <= KM[-1] <= hi)}
+
+
+def kms(values: list[float | None]) -> list[int | None]:
+    """Limit km rounded for printing (None kept)."""
+    return [None if v is None else round(v) for v in values]
+
+
 def run(grid_shape: tuple[int, int, int] = (9, 5, 3), seed: int = 0,
         data_dir: Path | None = None, log=print) -> dict[str, Any]:  # noqa: ANN001
     """Build the library, ingest both histories, return the figures."""
@@ -109,15 +130,10 @@ def run(grid_shape: tuple[int, int, int] = (9, 5, 3), seed: int = 0,
     log(f"library {grid_shape[0]}x{grid_shape[1]}x{grid_shape[2]} (archard): {build_s:.0f} s "
         f"wall, load average {load0:.1f} at the start")
     depths, k_true = true_history(gb)
-    recs: list[dict[str, Any]] = []
-    for i, (km, (hz, tq), h) in enumerate(zip(KM, OPS, depths, strict=True)):
-        recs.append({"km": km, "hz": hz, "torque_nm": tq, "true_mm": float(h),
-                     "data": recording_csv(gb, hz, tq, float(h), seed + i)})
-    extra = []
-    for j, (km, hz, tq) in enumerate(EXTRA):
-        h = float(np.interp(km, KM, depths))
-        extra.append({"km": km, "hz": hz, "torque_nm": tq, "true_mm": h,
-                      "data": recording_csv(gb, hz, tq, h, seed + 100 + j)})
+    recs = recordings(gb, [(km, hz, tq, float(h))
+                           for km, (hz, tq), h in zip(KM, OPS, depths, strict=True)], seed)
+    extra = recordings(gb, [(km, hz, tq, float(np.interp(km, KM, depths)))
+                            for km, hz, tq in EXTRA], seed + 100)
     t1 = time.perf_counter()
     out: dict[str, Any] = {"grid": list(grid_shape), "library_build_s": round(build_s, 1),
                            "load_average_start": round(load0, 2),
@@ -152,19 +168,14 @@ def run(grid_shape: tuple[int, int, int] = (9, 5, 3), seed: int = 0,
                        for x in rows]
         case: dict[str, Any] = {"recordings": rows, "prognosis": p}
         if "limit_at_km" in p:
-            lo, med, hi = p["limit_at_km"]
-            case["median_error_pct"] = round(100 * (med - KM[-1]) / KM[-1], 1)
-            case["truth_inside"] = bool(lo is not None and hi is not None and lo <= KM[-1] <= hi)
+            case.update(against_truth(p["limit_at_km"]))
         # the same estimates, every one used and weighted by its interval (no leave-out rule)
         try:
             w = prognose(history, gb, leave_out_unknown=False, max_interval_mm=1.0)
-            lo, med, hi = w["limit_at_km"]
             case["weights_only"] = {
                 "limit_at_km": w["limit_at_km"], "based_on": w["based_on"],
                 "left_out": w["left_out"], "wear_coefficient": w["wear_coefficient"],
-                "median_error_pct": round(100 * (med - KM[-1]) / KM[-1], 1),
-                "truth_inside": bool(lo is not None and hi is not None
-                                     and lo <= KM[-1] <= hi),
+                **against_truth(w["limit_at_km"]),
                 "check_limit_at_km": w["check"]["limit_at_km"]}
         except ValueError as exc:
             case["weights_only"] = {"refused": str(exc)}
@@ -200,10 +211,10 @@ def report(out: dict[str, Any], log=print) -> None:  # noqa: ANN001
         if "limit_at_km" in wo:
             log(f"  every estimate used, weighted by its interval ({wo['based_on']} used, "
                 f"{wo['left_out']} left out): limit_at_km "
-                f"{[None if v is None else round(v) for v in wo['limit_at_km']]}: median "
+                f"{kms(wo['limit_at_km'])}: median "
                 f"{wo['median_error_pct']:+.1f} %, truth inside: {wo['truth_inside']}; wear "
                 f"coefficient {wo['wear_coefficient']:.3g} m^2/N; linear check limit_at_km "
-                f"{[None if v is None else round(v) for v in wo['check_limit_at_km']]}")
+                f"{kms(wo['check_limit_at_km'])}")
         elif wo:
             log(f"  every estimate used: refused: {wo['refused']}")
         p = c["prognosis"]
@@ -219,11 +230,11 @@ def report(out: dict[str, Any], log=print) -> None:  # noqa: ANN001
         log(f"  wear coefficient {p['wear_coefficient']:.3g} m^2/N, rate "
             f"{p['wear_rate_mm_per_1000km']:.4g} mm/1000 km; linear check: rate "
             f"{p['check']['wear_rate_mm_per_1000km']:.4g} mm/1000 km, limit_at_km "
-            f"{[None if v is None else round(v) for v in p['check']['limit_at_km']]}")
+            f"{kms(p['check']['limit_at_km'])}")
         q = c.get("limit_0_35", {})
         if "limit_at_km" in q:
             log(f"  against 0.35 mm: limit_at_km "
-                f"{[None if v is None else round(v) for v in q['limit_at_km']]}, true "
+                f"{kms(q['limit_at_km'])}, true "
                 f"{q['true_km']:,.0f}, inside: {q['truth_inside']}")
         elif q:
             log(f"  against 0.35 mm: refused: {q['refused']}")
