@@ -628,19 +628,18 @@ def read_pulse_channel(source: str | Path | bytes, *, channel: str | int,
     clipped acceleration; this reads the same file formats and returns ``(samples, fs_hz)``
     for :func:`diagnostics.tacho.tach_track`, which judges whether the pulses are readable.
     """
-    limit = DEFAULT_MAX_BYTES if max_bytes is None else int(max_bytes)
-    raw, name, meta = _source(source, filename, limit)
+    lim = Limits(DEFAULT_MAX_BYTES if max_bytes is None else int(max_bytes))
+    raw, name, meta = _source(source, filename, lim.max_bytes)
     lname = name.lower()
     if lname.endswith(".gz"):
-        raw, lname = _gunzip(raw, limit, name), lname[:-3]
+        raw, lname = _gunzip(raw, lim.max_bytes, name), lname[:-3]
     if fs_hz is None and meta.get("fs_hz") is not None:
         fs_hz = float(meta["fs_hz"])
     warnings: list[str] = []
     if lname.endswith((".wav", ".npy")):
-        data, fs_t = _read_wav(raw, 1.0) if lname.endswith(".wav") else (_read_npy(raw), None)
+        data, fs_t = _read_wav(raw, 1.0, lim) if lname.endswith(".wav") else \
+            (_read_npy(raw, lim), None)
         x = data[:, _choose_channel(channel, [f"ch{i}" for i in range(data.shape[1])])]
     else:
-        x, _, _, fs_t = _read_csv(raw, warnings, channel,
-                                  Limits(limit, DEFAULT_MAX_COLUMNS, DEFAULT_MAX_LINE_BYTES,
-                                         DEFAULT_MAX_SAMPLES))
+        x, _, _, fs_t = _read_csv(raw, warnings, channel, lim)
     return np.ascontiguousarray(x, dtype=np.float64), _choose_fs(fs_hz, fs_t, warnings)

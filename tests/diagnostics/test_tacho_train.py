@@ -68,6 +68,24 @@ def test_unreadable_pulses_refused(kind):
         tach_track(p, FS, 10)
 
 
+@pytest.mark.parametrize("ext", [".wav", ".npy"])
+def test_tach_channel_of_a_wav_or_npy_file(tmp_path, ext):
+    """The pulse channel is read from the binary formats as from a CSV: the samples as
+    stored (no acceleration checks), the sampling rate from the WAV header or ``fs_hz``."""
+    from scipy.io import wavfile
+
+    t, rev, p = _ramp_pulses()
+    data = np.column_stack([np.sin(2 * np.pi * 7 * rev), p]).astype(np.float32)
+    path = tmp_path / f"r{ext}"
+    if ext == ".wav":
+        wavfile.write(path, int(FS), data)
+    else:
+        np.save(path, data)
+    tr = recording_track(path, channel=1, pulses_per_rev=10, fs_hz=FS)
+    truth = np.interp(tr.t_s, t, rev)
+    assert_allclose(tr.rev - tr.rev[0], truth - truth[0], atol=2e-3)
+
+
 TWO = {
     "input": {"shaft": "in"},
     "stages": [
