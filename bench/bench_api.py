@@ -16,8 +16,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import signal
-import socket
 import statistics
 import subprocess
 import sys
@@ -28,8 +26,8 @@ from pathlib import Path
 
 import httpx
 import numpy as np
+from _server import REPO, free_port, start_server, stop_server
 
-REPO = Path(__file__).resolve().parent.parent
 FS_HZ, SECONDS, RPM, TORQUE = 25600.0, 2.0, 4380.0, 100.0
 TEETH_PINION, TEETH_WHEEL = 36, 90
 
@@ -63,25 +61,9 @@ def pct(xs: list[float], q: float) -> float:
     return float(np.percentile(np.asarray(xs), q))
 
 
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
 def start(env: dict[str, str], port: int, workers: int) -> subprocess.Popen:
-    p = subprocess.Popen([str(REPO / ".venv/bin/gearwatch"), "serve", "--port", str(port),
-                          "--workers", str(workers)], env=env, cwd=REPO,
-                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                         start_new_session=True)
-    for _ in range(600):
-        try:
-            if httpx.get(f"http://127.0.0.1:{port}/healthz", timeout=1).status_code == 200:
-                return p
-        except httpx.HTTPError:
-            time.sleep(0.1)
-    p.kill()
-    raise SystemExit("server did not start")
+    return start_server([str(REPO / ".venv/bin/gearwatch"), "serve", "--port", str(port),
+                         "--workers", str(workers)], env, port)
 
 
 SERVER_MS: list[float] = []
@@ -227,8 +209,7 @@ def main() -> int:
             print("   first error:", errs_c[0])
         ok &= rate >= 40 and p99 <= 0.3 and not errs_c
     finally:
-        os.killpg(srv.pid, signal.SIGTERM)
-        srv.wait(timeout=30)
+        stop_server(srv)
 
     inbox = tmp / "inbox"
     inbox.mkdir()

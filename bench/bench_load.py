@@ -22,8 +22,6 @@ import collections
 import json
 import os
 import random
-import signal
-import socket
 import subprocess
 import sys
 import tempfile
@@ -34,16 +32,11 @@ from pathlib import Path
 import httpx
 import numpy as np
 import psutil
+from _server import free_port, stop_server
 
 REPO = Path(__file__).resolve().parents[1]
 FS = 25_600.0
 RPM = 4380.0
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 def base_lines() -> list[str]:
@@ -188,12 +181,7 @@ def main() -> int:
         th.join()
         samples.append((time.perf_counter(), rss_mb(proc)))
     finally:
-        if server.poll() is None:
-            os.killpg(server.pid, signal.SIGTERM)
-            try:
-                server.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                os.killpg(server.pid, signal.SIGKILL)
+        stop_server(server)
     n_err = sum(load.errors.values())
     done = np.array(load.done_at) - t0
     first = int(np.sum(done < 10.0)) / 10.0

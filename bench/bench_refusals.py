@@ -25,29 +25,13 @@ import time
 from pathlib import Path
 
 import httpx
+from _server import REPO, free_port, start_server, stop_server
 
-REPO = Path(__file__).resolve().parent.parent
 BOUNDARY = "gearwatch-bench-refusal"
 
 
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
 def start(env: dict[str, str], port: int) -> subprocess.Popen:
-    p = subprocess.Popen([sys.executable, "-m", "app", "serve", "--port", str(port)], env=env,
-                         cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                         start_new_session=True)
-    for _ in range(600):
-        try:
-            if httpx.get(f"http://127.0.0.1:{port}/healthz", timeout=1).status_code == 200:
-                return p
-        except httpx.HTTPError:
-            time.sleep(0.1)
-    p.kill()
-    raise SystemExit("server did not start")
+    return start_server([sys.executable, "-m", "app", "serve", "--port", str(port)], env, port)
 
 
 def upload_body(mb: float) -> bytes:
@@ -185,13 +169,11 @@ def main() -> int:
         if a.analysis_mb > 0:
             key = (tmp / "data" / "admin.key").read_text().strip()
             ids = upload_long(port, srv.pid, key, a.analysis_mb)
-            srv.terminate()
-            srv.wait(timeout=30)
+            stop_server(srv)
             srv = start(env, port)
             analysis_reads(port, srv.pid, key, ids)
     finally:
-        srv.terminate()
-        srv.wait(timeout=30)
+        stop_server(srv)
     print(f"verdict: {'PASS' if worst <= 50 else 'FAIL'} (worst {worst:.1f} ms; bar 50 ms)")
     return 0
 

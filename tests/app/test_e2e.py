@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import os
-import signal
-import socket
 import subprocess
 import sys
 import time
@@ -14,43 +12,17 @@ from pathlib import Path
 import httpx
 import pytest
 
+from bench._server import free_port, stop_server
+from bench._server import start_server as start_server_argv
 from tests.app.fake_analysis import amplitude_for_wear, sine_csv
 from tests.conftest import REPO
 
 
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
 def start_server(env: dict[str, str], port: int, *args: str,
                  launcher: str = "tests.app.fake_launch") -> subprocess.Popen:
-    proc = subprocess.Popen([sys.executable, "-m", launcher, "serve", "--host", "127.0.0.1",
-                             "--port", str(port), *args], cwd=REPO, env=env,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            start_new_session=True)
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline:
-        if proc.poll() is not None:
-            raise RuntimeError(f"server exited: {proc.stderr.read().decode()[-2000:]}")
-        try:
-            if httpx.get(f"http://127.0.0.1:{port}/healthz", timeout=1).status_code == 200:
-                return proc
-        except httpx.HTTPError:
-            time.sleep(0.1)
-    proc.kill()
-    raise RuntimeError("server did not answer /healthz within 60 s")
-
-
-def stop_server(proc: subprocess.Popen) -> None:
-    if proc.poll() is None:
-        os.killpg(proc.pid, signal.SIGTERM)
-        try:
-            proc.wait(timeout=15)
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
+    """``python -m LAUNCHER serve`` on 127.0.0.1:``port`` (the fake analysis by default)."""
+    return start_server_argv([sys.executable, "-m", launcher, "serve", "--host", "127.0.0.1",
+                              "--port", str(port), *args], env, port, stderr=subprocess.PIPE)
 
 
 @pytest.fixture
