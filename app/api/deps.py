@@ -11,15 +11,14 @@ from fastapi.security import APIKeyHeader
 from sqlalchemy.orm import Session
 
 from app.api.ratelimit import PRINCIPAL
-from app.core import asset_model
 from app.core.config import Settings, get_settings
 from app.crud import apikeys
-from app.crud import assets as assets_crud
 from app.crud import recordings as rec_crud
 from app.db.models import RecordingRow
 from app.db.session import session_factory, session_scope
 from app.schemas import ASSET_PATTERN, DB_INT_MAX, ErrorPublic
 from app.services import analysis
+from app.services.library_store import stored_gearbox
 
 SettingsDep = Annotated[Settings, Depends(get_settings)]
 _header = APIKeyHeader(name="X-API-Key", auto_error=False,
@@ -48,10 +47,9 @@ def asset_model_or_404(session: Session, asset: str | None) -> analysis.Gearbox:
     an unknown asset."""
     gearbox = analysis.gearbox_for(None)
     if asset is not None:
-        gb = assets_crud.get_gearbox(session=session, asset=asset)
-        if gb is None:
+        gearbox = stored_gearbox(session=session, asset=asset)
+        if gearbox is None:
             raise HTTPException(404, f"no asset `{asset}`; list them with GET /api/v1/assets")
-        gearbox = analysis.gearbox_for(asset_model.model_overrides(gb))
     return analysis.diagnosis_model(gearbox)[0]
 
 

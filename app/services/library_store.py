@@ -218,19 +218,36 @@ def library_state(*, settings: Settings, gearbox: Gearbox,
     return {"key": key, "status": status}
 
 
+def stored_gearbox(*, session: Session, asset: str) -> Gearbox | None:
+    """The model of a stored asset: the reference gearbox with the asset's stored overrides
+    (geometry, and calibrated ``effects`` once the closed loop has added some); None when the
+    service does not know the asset."""
+    row = assets_crud.get_gearbox(session=session, asset=asset)
+    return None if row is None else gearbox_for(model_overrides(row))
+
+
 def gearbox_of_asset(*, settings: Settings, asset: str | None) -> Gearbox:
-    """The model of an asset: the reference gearbox with the asset's stored overrides
-    (geometry, and calibrated ``effects`` once the closed loop has added some); without an
-    asset, the reference gearbox."""
+    """The model of an asset (:func:`stored_gearbox`); without an asset, the reference
+    gearbox; ``ValueError`` for an asset the service does not know."""
     if not asset:
         return gearbox_for(None)
     with session_scope(settings.database_url) as s:
-        row = assets_crud.get_gearbox(session=s, asset=asset)
-        if row is None:
-            raise ValueError(f"`--asset` {asset!r} is not a known gearbox; register it by "
-                             "uploading a recording with that asset id")
-        model = model_overrides(row)
-    return gearbox_for(model)
+        gearbox = stored_gearbox(session=s, asset=asset)
+    if gearbox is None:
+        raise ValueError(f"`--asset` {asset!r} is not a known gearbox; register it by "
+                         "uploading a recording with that asset id")
+    return gearbox
+
+
+def gearbox_of_asset_or_reference(*, settings: Settings, asset: str | None
+                                  ) -> tuple[Gearbox, str | None]:
+    """``(gearbox_of_asset, None)``, or ``(the reference gearbox, why)`` when the service
+    does not know the asset or has no database yet: the CLI's commands also run on a machine
+    without the service."""
+    try:
+        return gearbox_of_asset(settings=settings, asset=asset), None
+    except Exception as exc:  # noqa: BLE001 - unknown asset or no database: the reference
+        return gearbox_for(None), str(exc)
 
 
 def thresholds_from(settings: Settings) -> ConditionThresholds:

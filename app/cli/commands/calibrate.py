@@ -33,6 +33,7 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         """Residual against the model, effects traced and added, error before and after."""
         # deferred: the numerics take seconds to import; other commands skip them
+        from app.services import library_store as store
         from diagnostics.calibration import calibrate_recording
         from diagnostics.io import read_recording
         from diagnostics.tacho import recording_track
@@ -43,7 +44,10 @@ def register(app: typer.Typer) -> None:
         if gearbox is not None:
             gb = load_gearbox(gearbox)
         elif asset is not None:
-            gb = _asset_model(asset, notes)
+            gb, why = store.gearbox_of_asset_or_reference(settings=get_settings(), asset=asset)
+            if why is not None:
+                notes.append(f"asset `{asset}` not found in the service's database ({why}): "
+                             "the reference gearbox is calibrated")
         else:
             gb = reference_gearbox()
         ch, tc, ppr = channels_of(gb, channel, tach_channel, tach_ppr)
@@ -73,19 +77,3 @@ def register(app: typer.Typer) -> None:
                        f": {e['evidence']}")
         if not out["effects_added"]:
             typer.echo("  no candidate effect earned its place")
-
-
-
-def _asset_model(asset: str, notes: list[str]):  # noqa: ANN202
-    """The asset's stored model (geometry overrides and calibrated effects); the reference
-    gearbox, with a note, when the service does not know the asset or has no database yet."""
-    # deferred: the numerics take seconds to import; other commands skip them
-    from app.services import library_store as store
-    from simulator.params import reference_gearbox
-
-    try:
-        return store.gearbox_of_asset(settings=get_settings(), asset=asset)
-    except Exception as exc:  # noqa: BLE001 - unknown asset or no database: the reference
-        notes.append(f"asset `{asset}` not found in the service's database ({exc}): the "
-                     "reference gearbox is calibrated")
-        return reference_gearbox()

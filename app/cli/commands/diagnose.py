@@ -94,16 +94,11 @@ def _wear_matcher(asset: str | None, model=None):  # noqa: ANN001, ANN202
     library None when not built."""
     # deferred: the numerics take seconds to import; other commands skip them
     from app.services import library_store as store
-    from simulator.params import reference_gearbox
 
     settings = get_settings()
-    gearbox = reference_gearbox() if model is None else model
+    gearbox = model if model is not None else \
+        store.gearbox_of_asset_or_reference(settings=settings, asset=asset)[0]
     try:
-        if model is None:
-            try:
-                gearbox = store.gearbox_of_asset(settings=settings, asset=asset)
-            except ValueError:  # an asset the service does not know: the reference model
-                gearbox = store.gearbox_of_asset(settings=settings, asset=None)
         hook = store.diagnosis_matcher(settings=settings, gearbox=gearbox)
     except Exception:  # noqa: BLE001 - no database yet: diagnose without a library
         hook = None
