@@ -18,6 +18,7 @@ from fastapi.testclient import TestClient
 from sqlalchemy import func, select
 
 from app.api import deps
+from app.api.auth_gate import api_routes
 from app.api.ratelimit import TokenBuckets, caller_identity
 from app.core.config import Settings, get_settings
 from app.crud import apikeys
@@ -45,21 +46,10 @@ def _required_role(route: APIRoute) -> str | None:
     return found[0] if found else None
 
 
-def _api_routes(routes: list) -> list[APIRoute]:
-    """Every APIRoute, also inside FastAPI's lazily included routers."""
-    out: list[APIRoute] = []
-    for r in routes:
-        if isinstance(r, APIRoute):
-            out.append(r)
-        elif hasattr(r, "original_router"):
-            out.extend(_api_routes(r.original_router.routes))
-    return out
-
-
 def _operations(client: TestClient) -> list[tuple[str, str, str | None]]:
     """(method, path, required role) of every operation of the OpenAPI schema."""
     spec = client.get("/openapi.json").json()
-    by_key = {(m, r.path): r for r in _api_routes(client.app.routes) for m in r.methods}
+    by_key = {(m, r.path): r for r in api_routes(client.app.routes) for m in r.methods}
     ops = []
     for path, methods in spec["paths"].items():
         for m in methods:
