@@ -196,6 +196,15 @@ def run(grid_shape: tuple[int, int, int] = (9, 5, 3), seed: int = 0,
     return out
 
 
+def log_fit(log, fit: dict[str, Any], label: str, line) -> None:  # noqa: ANN001
+    """``line(fit)`` for a fit with a ``limit_at_km``, its refusal under ``label``, or
+    nothing for no fit."""
+    if "limit_at_km" in fit:
+        log(line(fit))
+    elif fit:
+        log(f"  {label}: refused: {fit['refused']}")
+
+
 def report(out: dict[str, Any], log=print) -> None:  # noqa: ANN001
     log(f"true wear coefficient {out['true_wear_coefficient_m2_per_n']:.3g} m^2/N; true km "
         f"at the 0.30 mm severe threshold {out['true_limit_km']:,.0f}")
@@ -207,16 +216,12 @@ def report(out: dict[str, Any], log=print) -> None:  # noqa: ANN001
             log(f"  {r['km']:7.0f}  {r['hz']:4.0f}  {r['torque_nm']:4.0f}  {r['true_mm']:7.3f}"
                 f"  {r['wear_mm'] if r['wear_mm'] is not None else float('nan'):8.3f}"
                 f"  [{iv[0]:.3f}, {iv[1]:.3f}]  {r['condition']}")
-        wo = c.get("weights_only", {})
-        if "limit_at_km" in wo:
-            log(f"  every estimate used, weighted by its interval ({wo['based_on']} used, "
-                f"{wo['left_out']} left out): limit_at_km "
-                f"{kms(wo['limit_at_km'])}: median "
-                f"{wo['median_error_pct']:+.1f} %, truth inside: {wo['truth_inside']}; wear "
-                f"coefficient {wo['wear_coefficient']:.3g} m^2/N; linear check limit_at_km "
-                f"{kms(wo['check_limit_at_km'])}")
-        elif wo:
-            log(f"  every estimate used: refused: {wo['refused']}")
+        log_fit(log, c.get("weights_only", {}), "every estimate used", lambda wo: (
+            f"  every estimate used, weighted by its interval ({wo['based_on']} used, "
+            f"{wo['left_out']} left out): limit_at_km {kms(wo['limit_at_km'])}: median "
+            f"{wo['median_error_pct']:+.1f} %, truth inside: {wo['truth_inside']}; wear "
+            f"coefficient {wo['wear_coefficient']:.3g} m^2/N; linear check limit_at_km "
+            f"{kms(wo['check_limit_at_km'])}"))
         p = c["prognosis"]
         if "refused" in p:
             log(f"  service prognosis (as specified) refused: {p['refused']}")
@@ -231,13 +236,9 @@ def report(out: dict[str, Any], log=print) -> None:  # noqa: ANN001
             f"{p['wear_rate_mm_per_1000km']:.4g} mm/1000 km; linear check: rate "
             f"{p['check']['wear_rate_mm_per_1000km']:.4g} mm/1000 km, limit_at_km "
             f"{kms(p['check']['limit_at_km'])}")
-        q = c.get("limit_0_35", {})
-        if "limit_at_km" in q:
-            log(f"  against 0.35 mm: limit_at_km "
-                f"{kms(q['limit_at_km'])}, true "
-                f"{q['true_km']:,.0f}, inside: {q['truth_inside']}")
-        elif q:
-            log(f"  against 0.35 mm: refused: {q['refused']}")
+        log_fit(log, c.get("limit_0_35", {}), "against 0.35 mm", lambda q: (
+            f"  against 0.35 mm: limit_at_km {kms(q['limit_at_km'])}, true "
+            f"{q['true_km']:,.0f}, inside: {q['truth_inside']}"))
     log(f"\nlibrary build {out['library_build_s']} s; simulation excluded, ingest + prognosis "
         f"{out['ingest_and_prognosis_s']} s (shared machine: timings inflated)")
 
