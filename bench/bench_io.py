@@ -7,7 +7,8 @@ least 3x as fast as ``numpy.loadtxt`` on the same file. All three are timed in t
 in alternating rounds (best of N each), so a slow spell of a shared machine falls on all
 alike; the same ratios in CPU time follow (a shared machine moves them less). Three more
 layouts are printed for information (17-digit cells, six channels without a time column, the
-.csv.gz of the main file). The CPU and the load average are printed too.
+.csv.gz of the main file), and the well-kept library readers (``pyarrow.csv``, ``pandas``) on
+the main file where they are installed. The CPU and the load average are printed too.
 
 Run: ``python bench/bench_io.py`` (``--rounds N`` for more rounds on a noisy machine).
 """
@@ -27,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from diagnostics.diagnose import diagnose
-from diagnostics.io import read_recording
+from diagnostics.io import Recording, read_recording
 
 FS = 25600.0  # sampling rate, Hz
 N = int(2 * FS)  # 2 s of samples
@@ -79,6 +80,43 @@ def info_line(label: str, p: Path, kwargs: dict, rounds: int) -> None:
     print(f"  {label:34s} {p.stat().st_size / 1e6:5.2f} MB  read_recording"
           f" {b['read'] * 1e3:6.2f} ms  numpy.loadtxt {b['loadtxt'] * 1e3:6.2f} ms"
           f"  ({b['loadtxt'] / b['read']:.1f}x)")
+
+
+def library_readers() -> dict[str, Callable[[Path], np.ndarray]]:
+    """The well-kept CSV readers that are installed (neither is a dependency), each giving the
+    file's columns as a float64 array of shape (rows, columns)."""
+    out: dict[str, Callable[[Path], np.ndarray]] = {}
+    try:  # optional: compared only where installed
+        import pyarrow.csv as pacsv
+    except ImportError:
+        pass
+    else:
+        out["pyarrow.csv.read_csv"] = lambda p: np.column_stack(
+            [c.to_numpy() for c in pacsv.read_csv(p).columns])
+    try:  # optional, as above
+        import pandas as pd
+    except ImportError:
+        pass
+    else:
+        out["pandas.read_csv (C engine)"] = lambda p: pd.read_csv(
+            p, engine="c", dtype=np.float64).to_numpy()
+    return out
+
+
+def library_lines(p: Path, ref: np.ndarray, rec: Recording, rounds: int) -> None:
+    """Each installed library reader against ``read_recording`` and ``diagnose()``, CPU time,
+    alternating rounds; whether it gives the doubles ``float()`` gives."""
+    libs = library_readers()
+    if not libs:
+        print("  no library CSV reader installed (pyarrow, pandas): none compared")
+    for label, fn in libs.items():
+        same = np.array_equal(fn(p).view(np.int64), ref.view(np.int64))
+        b = best_of({"lib": lambda fn=fn: fn(p), "read": lambda: read_recording(p),
+                     "diagnose": lambda: diagnose(rec, rpm=RPM)}, rounds, clock=time.process_time)
+        print(f"  {label:34s} CPU {b['lib'] * 1e3:6.2f} ms = {b['lib'] / b['diagnose'] * 100:5.1f}"
+              f" % of diagnose() (read_recording {b['read'] * 1e3:.2f} ms ="
+              f" {b['read'] / b['diagnose'] * 100:.1f} %); the doubles of float():"
+              f" {'yes' if same else 'NO'}")
 
 
 def main() -> None:
@@ -135,6 +173,7 @@ def main() -> None:
         gz = Path(d) / "rec.csv.gz"
         gz.write_bytes(gzip.compress(p.read_bytes()))
         info_line("the main file as .csv.gz", gz, {}, args.rounds // 3 + 1)
+        library_lines(p, ref, rec, args.rounds // 3 + 1)
     def word(ok: bool) -> str:
         return "met" if ok else "NOT MET"
 
