@@ -45,11 +45,10 @@ def asset_model_or_404(session: Session, asset: str | None) -> analysis.Gearbox:
     """The model a diagnosis of ``asset`` uses (its geometry, and its calibration once that
     library is built; ``analysis.diagnosis_model``), the reference gearbox's for None; 404 for
     an unknown asset."""
-    gearbox = analysis.gearbox_for(None)
-    if asset is not None:
-        gearbox = stored_gearbox(session=session, asset=asset)
-        if gearbox is None:
-            raise HTTPException(404, f"no asset `{asset}`; list them with GET /api/v1/assets")
+    gearbox = analysis.gearbox_for(None) if asset is None else \
+        stored_gearbox(session=session, asset=asset)
+    if gearbox is None:
+        raise HTTPException(404, f"no asset `{asset}`; list them with GET /api/v1/assets")
     return analysis.diagnosis_model(gearbox)[0]
 
 
