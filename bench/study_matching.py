@@ -11,7 +11,11 @@ matcher), with 20 dB sensor noise. Every recording is diagnosed as the product d
 the torque not given. Reports the acceptance bars.
 
 Usage: python bench/study_matching.py [--cases 48] [--unknown-every 2] [--library FILE]
-       [--out docs/matching.md]
+       [--out docs/matching.md] [--dump FILE]
+
+``--dump FILE`` pickles every case's matching features and refined operating point and the
+local signatures simulated for it (to study the matcher on the same recordings without
+simulating them again).
 """
 
 from __future__ import annotations
@@ -19,6 +23,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import pickle
 import sys
 import time
 from pathlib import Path
@@ -38,6 +43,7 @@ from diagnostics.library import (  # noqa: E402
     default_grid,
     library_key,
     perturbed_gearbox,
+    scalar_features,
 )
 from diagnostics.matching import ConditionThresholds, LibraryMatcher  # noqa: E402
 from diagnostics.refine import LocalSignatureCache, Refiner  # noqa: E402
@@ -89,6 +95,19 @@ def library_for(gb, path: str | None) -> tuple[Library, float, float]:  # noqa: 
     return lib, lib.meta["study_build_s"], load0
 
 
+class _Recorder:
+    """The refiner, remembering the features and operating point it was called with."""
+
+    def __init__(self, refiner: Refiner) -> None:
+        self.refiner = refiner
+        self.calls: list[dict] = []
+
+    def __call__(self, features, operating_point):  # noqa: ANN001, ANN204
+        self.calls.append({"features": scalar_features(features),
+                           "operating_point": dict(operating_point)})
+        return self.refiner(features, operating_point)
+
+
 def bars(rows: list[dict], th: ConditionThresholds) -> dict:
     a = np.array([[r["wear"], r["torque"], r["est"], r["lo"], r["hi"]] for r in rows])
     light = a[:, 1] <= LIGHT_NM
@@ -121,6 +140,8 @@ def main() -> None:
     ap.add_argument("--library", default=None, help="library JSON cache (read if its key "
                     "matches, written after a build)")
     ap.add_argument("--out", default=str(ROOT / "docs" / "matching.md"))
+    ap.add_argument("--dump", default=None, help="pickle the cases' features and local "
+                    "signatures to this file")
     args = ap.parse_args()
     gb = reference_gearbox()
     th = ConditionThresholds()
@@ -137,11 +158,12 @@ def main() -> None:
     with LocalExecutor(max_workers=2) as ex:
         refiner = Refiner.for_library(gb, lib, thresholds=th, executor=ex,
                                       cache=LocalSignatureCache())
+        rec_refiner = _Recorder(refiner)
         for n, (w, hz, tq) in enumerate(cases):
             rec = recording(gb, w, hz, tq, seed=SEED + 1000 + n)
             t1 = time.perf_counter()
             out = diagnose(rec, rpm=60 * hz, torque_nm=tq, gearbox=gb, matcher=grid_matcher,
-                           refiner=refiner)
+                           refiner=rec_refiner)
             t_local.append(time.perf_counter() - t1)
             g = out["grid_estimate"]
             base = {"wear": w, "hz": hz, "torque": tq}
@@ -154,7 +176,7 @@ def main() -> None:
                                      "condition": g["condition"]})
             if args.unknown_every and n % args.unknown_every == 0:
                 u = diagnose(rec, rpm=60 * hz, torque_nm=None, gearbox=gb,
-                             matcher=grid_matcher, refiner=refiner)
+                             matcher=grid_matcher, refiner=rec_refiner)
                 rows_unknown.append(base | {"est": u["wear_mm"], "lo": u["wear_interval_mm"][0],
                                             "hi": u["wear_interval_mm"][1],
                                             "condition": u["condition"]})
@@ -163,6 +185,13 @@ def main() -> None:
                   f"{row['est']:.3f} [{row['lo']:.3f}, {row['hi']:.3f}] {row['condition']} "
                   f"({t_local[-1]:.1f} s)", flush=True)
     total_s = time.perf_counter() - t_all
+    if args.dump:
+        entries = [{"shaft_hz": e.shaft_hz, "torque_nm": e.torque_nm,
+                    "library": e.library.to_dict()}
+                   for e in refiner.cache._entries.values()]
+        Path(args.dump).write_bytes(pickle.dumps({
+            "cases": cases, "calls": rec_refiner.calls, "rows": rows,
+            "rows_unknown": rows_unknown, "local": entries, "library_key": lib.key}))
     b, bg = bars(rows, th), bars(rows_grid, th)
     bu = bars(rows_unknown, th) if rows_unknown else None
     bk = bars(rows_unknown_known, th) if rows_unknown_known else None
