@@ -8,7 +8,10 @@ at 20 dB SNR. The true wear grows by Archard from 0.05 mm to 0.30 mm (the severe
 recordings show, so the true limit km is 250 000. Every recording is uploaded the way the
 service ingests one (``app.services.ingest.ingest_recording``: the real reader, diagnose and
 wear matcher against the asset's archard reference library, built first into a temporary
-sqlite database), and the prognosis is asked of the service
+sqlite database), then refined as the upload's ``refine`` job does it
+(``app.services.refine_job.run_job``: signatures simulated at the recording's operating point,
+stored as its newest diagnosis; ``--no-refine`` keeps the upload's grid estimate), and the
+prognosis is asked of the service
 (``app.services.prognosis.asset_prognosis``, what ``GET /api/v1/assets/{id}/prognosis``
 answers). A second asset has the same six recordings plus two at a light-load operating point
 where wear is not observable; those should be left out.
@@ -19,7 +22,7 @@ service's answer under the specified leave-out rule (condition ``unknown`` or an
 wider than the condition class).
 
 Usage: nice -n 10 python bench/bench_prognosis.py [--grid 9x5x3] [--seed 0] [--data-dir D]
-       [--json]   (``--data-dir`` of an earlier run reuses its library)
+       [--no-refine] [--json]   (``--data-dir`` of an earlier run reuses its library)
 
 The library grid defaults to the product's 9 x 5 x 3; a smaller one (``--grid 7x3x3``) builds
 faster; the slow test (``tests/app/test_prognosis_simulated.py``) runs the same path.
@@ -81,15 +84,19 @@ def recording_csv(gb: Any, hz: float, torque: float, wear: float, seed: int) -> 
 
 
 def run(grid_shape: tuple[int, int, int] = (9, 5, 3), seed: int = 0,
-        data_dir: Path | None = None, log=print) -> dict[str, Any]:  # noqa: ANN001
-    """Build the library, ingest both histories, return the figures."""
+        data_dir: Path | None = None, log=print, refine: bool = True  # noqa: ANN001
+        ) -> dict[str, Any]:
+    """Build the library, ingest (and refine) both histories, return the figures."""
     tmp = Path(data_dir or tempfile.mkdtemp(prefix="gw-prognosis-"))
     os.environ["GEARWATCH_DATA_DIR"] = str(tmp)
     os.environ["GEARWATCH_DATABASE_URL"] = f"sqlite:///{tmp / 'gw.db'}"
+    from sqlalchemy import select
+
     from app.core.config import get_settings
     from app.crud import assets as assets_crud
+    from app.db.models import Diagnosis
     from app.db.session import migrate, session_scope
-    from app.services import analysis
+    from app.services import analysis, refine_job
     from app.services.ingest import IngestParams, ingest_recording
     from app.services.library_store import clear_cache, ensure_library
     from app.services.prognosis import asset_prognosis
@@ -120,6 +127,7 @@ def run(grid_shape: tuple[int, int, int] = (9, 5, 3), seed: int = 0,
                       "data": recording_csv(gb, hz, tq, h, seed + 100 + j)})
     t1 = time.perf_counter()
     out: dict[str, Any] = {"grid": list(grid_shape), "library_build_s": round(build_s, 1),
+                           "refined": refine,
                            "load_average_start": round(load0, 2),
                            "true_wear_coefficient_m2_per_n": k_true * 1e-3,
                            "true_limit_km": KM[-1], "cases": {}}
@@ -135,11 +143,21 @@ def run(grid_shape: tuple[int, int, int] = (9, 5, 3), seed: int = 0,
             with session_scope(settings.database_url) as s:
                 res = ingest_recording(session=s, data=r["data"], filename=f"{asset}-{n}.csv",
                                        params=params)
-                diag = res.recording.diagnoses[-1].result
+                rid = res.recording.id
+                grid_diag = res.recording.diagnoses[-1].result
+            diag = grid_diag
+            if refine:  # what the upload's refine job stores as the newest diagnosis
+                refine_job.run_job({"recording_id": rid}, lambda _f: None)
+                with session_scope(settings.database_url, write=False) as s:
+                    diag = s.scalars(select(Diagnosis).where(Diagnosis.recording_id == rid)
+                                     .order_by(Diagnosis.id.desc()).limit(1)).one().result
             rows.append({"km": r["km"], "hz": r["hz"], "torque_nm": r["torque_nm"],
                          "true_mm": round(r["true_mm"], 4), "wear_mm": diag["wear_mm"],
                          "interval_mm": diag["wear_interval_mm"],
-                         "condition": diag["condition"]})
+                         "condition": diag["condition"], "estimate": diag.get("estimate"),
+                         "grid_wear_mm": grid_diag["wear_mm"],
+                         "grid_interval_mm": grid_diag["wear_interval_mm"],
+                         "grid_condition": grid_diag["condition"]})
         with session_scope(settings.database_url, write=False) as s:
             try:
                 p = asset_prognosis(session=s, settings=settings, asset=asset)
@@ -190,12 +208,16 @@ def report(out: dict[str, Any], log=print) -> None:  # noqa: ANN001
         f"at the 0.30 mm severe threshold {out['true_limit_km']:,.0f}")
     for asset, c in out["cases"].items():
         log(f"\n{asset}: {len(c['recordings'])} recordings")
-        log("       km    Hz   N m  true mm  estimate  interval          condition")
+        log("       km    Hz   N m  true mm  estimate  interval          condition     "
+            "(grid estimate  interval  condition)")
         for r in c["recordings"]:
             iv = r["interval_mm"] or [float("nan")] * 2
+            gv = r["grid_interval_mm"] or [float("nan")] * 2
+            gw = r["grid_wear_mm"] if r["grid_wear_mm"] is not None else float("nan")
             log(f"  {r['km']:7.0f}  {r['hz']:4.0f}  {r['torque_nm']:4.0f}  {r['true_mm']:7.3f}"
                 f"  {r['wear_mm'] if r['wear_mm'] is not None else float('nan'):8.3f}"
-                f"  [{iv[0]:.3f}, {iv[1]:.3f}]  {r['condition']}")
+                f"  [{iv[0]:.3f}, {iv[1]:.3f}]  {r['condition']:<12s}  ({gw:.3f}  "
+                f"[{gv[0]:.3f}, {gv[1]:.3f}]  {r['grid_condition']})")
         wo = c.get("weights_only", {})
         if "limit_at_km" in wo:
             log(f"  every estimate used, weighted by its interval ({wo['based_on']} used, "
@@ -236,13 +258,16 @@ def main() -> None:
     ap.add_argument("--grid", default="9x5x3", help="library wear x speed x torque levels")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", action="store_true", help="print the figures as JSON too")
+    ap.add_argument("--no-refine", action="store_true",
+                    help="keep the upload's grid estimates (no refine job)")
     ap.add_argument("--data-dir", type=Path, default=None,
                     help="sqlite database and data folder (default: a new temporary one)")
     a = ap.parse_args()
     shape = tuple(int(v) for v in a.grid.lower().split("x"))
     if len(shape) != 3:
         raise SystemExit("--grid is WEARxSPEEDxTORQUE, e.g. 9x5x3")
-    out = run(shape, a.seed, data_dir=a.data_dir)  # type: ignore[arg-type]
+    out = run(shape, a.seed, data_dir=a.data_dir,  # type: ignore[arg-type]
+              refine=not a.no_refine)
     report(out)
     if a.json:
         print(json.dumps(out, default=str))

@@ -54,7 +54,7 @@ def main() -> None:
     diagnose(warm, rpm=60 * 79.0, torque_nm=2900.0, gearbox=gb, refiner=ref)
     first = time.perf_counter() - t0
     load0 = os.getloadavg()[0]
-    new, new_cpu, cached, match_only, feats = [], [], [], [], []
+    new, new_cpu, cached, cached_cpu, match_only, feats, feats_cpu = [], [], [], [], [], [], []
     for r, (hz, tq, _) in zip(recs, points, strict=True):
         t0, c0 = time.perf_counter(), time.process_time()
         diagnose(r, rpm=60 * hz, torque_nm=tq, gearbox=gb, refiner=ref)
@@ -62,28 +62,34 @@ def main() -> None:
         new_cpu.append(time.process_time() - c0)
         fs = compute_features(r.signal, r.fs_hz, pinion_hz=hz, teeth_pinion=36, teeth_wheel=90)
         for _ in range(5):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             out = diagnose(r, rpm=60 * hz * 1.002, torque_nm=tq * 1.01, gearbox=gb, refiner=ref)
             cached.append(time.perf_counter() - t0)
+            cached_cpu.append(time.process_time() - c0)
             assert out["local_signatures"]["cached"]
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             compute_features(r.signal, r.fs_hz, pinion_hz=hz, teeth_pinion=36, teeth_wheel=90)
             feats.append(time.perf_counter() - t0)
+            feats_cpu.append(time.process_time() - c0)
             t0 = time.perf_counter()
             ref(fs, {"pinion_hz": fs.refined_pinion_hz * 1.002, "torque_nm": tq * 1.01})
             match_only.append(time.perf_counter() - t0)
     ex.close()
-    print(f"workers {args.workers or 'in-process'}; load average {load0:.1f} (shared machine: "
-          "times inflated)")
+    load1 = os.getloadavg()[0]
+    print(f"workers {args.workers or 'in-process'}; load average {load0:.1f} at the start, "
+          f"{load1:.1f} at the end on {os.cpu_count()} cores (shared machine: wall times "
+          "inflated; the CPU times of this process are what a quiet machine's wall would be "
+          "with the simulations in-process)")
     print(f"first diagnosis in a fresh process (incl. compile/caches): {first:.2f} s")
     print(f"new operating point, diagnosis incl. local signatures: median {np.median(new):.2f} s,"
           f" max {np.max(new):.2f} s over {len(new)} (budget 10 s); CPU of this process "
           f"median {np.median(new_cpu):.2f} s" + (" (the simulations run here)"
                                                   if not args.workers else ""))
     print(f"cached operating point, diagnosis in-process: median {1e3 * np.median(cached):.1f} ms,"
-          f" max {1e3 * np.max(cached):.1f} ms over {len(cached)} (budget 50 ms); of which "
-          f"features median {1e3 * np.median(feats):.1f} ms, cached local match median "
-          f"{1e3 * np.median(match_only):.1f} ms")
+          f" max {1e3 * np.max(cached):.1f} ms over {len(cached)} (budget 50 ms), CPU median "
+          f"{1e3 * np.median(cached_cpu):.1f} ms; of which features median "
+          f"{1e3 * np.median(feats):.1f} ms (CPU {1e3 * np.median(feats_cpu):.1f} ms), cached "
+          f"local match median {1e3 * np.median(match_only):.1f} ms")
 
 
 if __name__ == "__main__":

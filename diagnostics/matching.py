@@ -24,11 +24,16 @@ The method
    never on test recordings. A flat prior over the library's wear range gives the posterior;
    the point estimate is its maximum, the interval the hull of the highest-posterior-density
    region of ``interval_level`` mass.
-5. Condition class of the estimate (:class:`ConditionThresholds`); when the interval spans more
-   than ``max_classes`` classes the evidence does not decide and the condition is ``unknown``
-   (so healthy is never called severe nor the reverse unless the interval excludes the truth).
-   Where wear barely changes the features the likelihood is flat, the interval wide and the
-   condition ``unknown`` - by construction, not by a rule on torque.
+5. Condition class of the point estimate (:class:`ConditionThresholds`), with the posterior
+   probability of every class reported beside it. The condition is ``unknown`` when the
+   interval is wide relative to the classes: wider than ``max_classes`` class widths (the
+   narrowest bounded class), or reaching from healthy to severe. The rule is on the interval's
+   width, not on where it happens to fall: a 0.12 mm interval that straddles two thresholds
+   is as informative as one that straddles one, and its estimate's class is the most likely
+   reading (its probability says how sure). Healthy is then never called severe nor the
+   reverse unless the interval excludes the truth. Where wear barely changes the features the
+   likelihood is flat, the interval wide and the condition ``unknown`` - by construction, not
+   by a rule on torque.
 
 Per-asset baseline: with a healthy recording of the asset (:class:`Baseline`), the amplitude
 features (which carry the unknown transfer-path gain) are matched as differences of logs against
@@ -82,6 +87,12 @@ class ConditionThresholds:
             return "worn"
         return "severe"
 
+    def class_width(self) -> float:
+        """Width of the narrowest bounded condition class (healthy from 0, early_wear,
+        worn), mm."""
+        return min(self.healthy_below, self.early_wear_below - self.healthy_below,
+                   self.worn_below - self.early_wear_below)
+
     def edges(self, lo: float, hi: float) -> list[float]:
         return [lo, self.healthy_below, self.early_wear_below, self.worn_below, hi]
 
@@ -102,7 +113,8 @@ class MatchSettings:
     wear_step_mm : float
         Resolution of the posterior's wear grid, mm.
     max_classes : int
-        An interval spanning more condition classes than this gives condition ``unknown``.
+        An interval wider than this many condition-class widths (of the narrowest bounded
+        class, :meth:`ConditionThresholds.class_width`) gives condition ``unknown``.
     trend_degree : int
         Degree of the polynomial in wear fitted to each feature at each (speed, torque) node.
     cell_range_weight : float
@@ -118,6 +130,10 @@ class MatchSettings:
     temperature : float or None
         A fixed likelihood temperature (calibrated elsewhere, e.g. pooled over a grid
         library's nodes for local signatures: ``diagnostics.refine``); None: calibrate.
+    unknown_torque_temperature : float or None
+        The temperature of a match with the torque not given, when it is calibrated apart
+        (:meth:`LibraryMatcher.unknown_torque_calibration`); the larger of it and the
+        temperature above is used. None: the temperature above.
     """
 
     interval_level: float = 0.95
@@ -132,6 +148,7 @@ class MatchSettings:
     calibration_levels: tuple[float, ...] = (1.0, 1.25, 1.5, 1.75, 2.0, 2.5, 3.0, 4.0, 5.0,
                                              6.0, 8.0)
     temperature: float | None = None
+    unknown_torque_temperature: float | None = None
 
     def __post_init__(self) -> None:
         if not 0.5 <= self.interval_level < 1:
@@ -159,6 +176,9 @@ class MatchSettings:
         if self.temperature is not None and not (math.isfinite(self.temperature)
                                                  and self.temperature > 0):
             raise ValueError(f"`temperature` must be positive, got {self.temperature!r}")
+        ut = self.unknown_torque_temperature
+        if ut is not None and not (math.isfinite(ut) and ut > 0):
+            raise ValueError(f"`unknown_torque_temperature` must be positive, got {ut!r}")
 
 
 @dataclass(frozen=True)
@@ -517,6 +537,8 @@ class LibraryMatcher:
                              f"{list(self.feature_names)}")
         parts, red_chi2, extrapolated = self._evidence(x, use, op)
         temperature = self.calibration()["temperature"]
+        if op.torque_nm is None and self.settings.unknown_torque_temperature is not None:
+            temperature = max(temperature, self.settings.unknown_torque_temperature)
         ll = self._log_posterior(parts, red_chi2, temperature)
         if extrapolated:
             g = self.library.grid
@@ -528,7 +550,22 @@ class LibraryMatcher:
         result = self._summarise(ll, op, use, extrapolated)
         result["fit_reduced_chi2"] = round(red_chi2, 3)
         result["temperature"] = temperature
+        if op.torque_nm is None:
+            result["torque_posterior"] = self._torque_posterior(parts, red_chi2, temperature)
         return result
+
+    def _torque_posterior(self, parts: list[tuple[np.ndarray, np.ndarray]], red_chi2: float,
+                          temperature: float) -> dict[str, Any]:
+        """Posterior over the torque sub-steps of a torque-unknown match (flat in log torque,
+        the wear marginalised): the torques, their probabilities and the most probable one."""
+        tq = np.exp(np.linspace(self._logtq[0], self._logtq[-1], len(parts)))
+        lml = np.array([np.logaddexp.reduce(self._log_posterior([pt], red_chi2, temperature))
+                        for pt in parts])
+        p = np.exp(lml - lml.max())
+        p /= p.sum()
+        return {"torque_nm": [round(float(t), 1) for t in tq],
+                "probability": [round(float(v), 4) for v in p],
+                "most_probable_nm": round(float(tq[int(np.argmax(p))]), 1)}
 
     # ---- calibration on held-out realisations ------------------------------------------
 
@@ -611,6 +648,59 @@ class LibraryMatcher:
                 "coverage": {f"{t:g}": round(float(c), 4) for t, c in zip(lv, cover,
                                                                          strict=True)}}
 
+    def unknown_torque_calibration(self) -> dict[str, Any]:
+        """Likelihood temperature for matching with the torque not given, calibrated on the
+        library's own realisations at held-out torque levels.
+
+        Every realisation of every wear level at an interior torque level is matched *with
+        the torque not given* against the library without that torque level (the likelihood
+        averaged over log torque, :meth:`_evidence`): what the marginalisation over torque
+        errs by, over twice the library's torque spacing (conservative). The smallest of
+        ``settings.calibration_levels`` whose ``interval_level`` HPD interval covers the
+        held-out truth at least at that rate is taken (the last if none does). Needs at least
+        three torque levels; cached like :meth:`calibration`.
+        """
+        g, st = self.library.grid, self.settings
+        nt = len(g.torque_nm)
+        if nt < 3:
+            raise ValueError(f"a torque-unknown calibration needs >= 3 torque levels, got {nt}")
+        ck = ("unknown-torque", self.library.key, hashlib.sha256(np.ascontiguousarray(
+            self.library.samples).tobytes()).hexdigest(), repr(st), self.feature_names)
+        hit = _CALIBRATION_CACHE.get(ck)
+        if hit is not None:
+            return hit
+        names = self.library.feature_names
+        sub = dataclass_replace(st, calibrate=False)
+        lv = np.asarray(st.calibration_levels, dtype=float)
+        hits = np.zeros(lv.size)
+        n = 0
+        for k in range(1, nt - 1):
+            red = _sub_library(self.library, 2, np.arange(nt) != k)
+            m = LibraryMatcher(red, thresholds=self.thresholds, settings=sub,
+                               features=self.feature_names)
+            for i, w in enumerate(g.wear_mm):
+                for j, hz in enumerate(g.shaft_hz):
+                    for vec in self.library.samples[i, j, k]:
+                        feats = {nm: float(v) for nm, v in zip(names, vec, strict=True)
+                                 if np.isfinite(v)}
+                        x, use = m._observed(feats)
+                        if use.sum() == 0:
+                            continue
+                        parts, red_chi2, _ = m._evidence(x, use, OperatingPoint(float(hz)))
+                        for t_i, temp in enumerate(lv):
+                            lo, hi = m._hpd(m._log_posterior(parts, red_chi2, float(temp)))
+                            hits[t_i] += lo - 1e-9 <= w <= hi + 1e-9
+                        n += 1
+        cover = hits / max(n, 1)
+        ok = np.nonzero(cover >= st.interval_level)[0]
+        hit = {"temperature": float(lv[ok[0]] if ok.size else lv[-1]), "held_out": n,
+               "coverage": {f"{t:g}": round(float(c), 4) for t, c in zip(lv, cover,
+                                                                        strict=True)}}
+        _CALIBRATION_CACHE[ck] = hit
+        while len(_CALIBRATION_CACHE) > 32:
+            _CALIBRATION_CACHE.pop(next(iter(_CALIBRATION_CACHE)))
+        return hit
+
     def _hpd(self, ll: np.ndarray) -> tuple[float, float]:
         """Hull of the highest-posterior-density region of ``interval_level`` mass, mm."""
         wf = self._fine
@@ -676,7 +766,8 @@ class LibraryMatcher:
         probs = _condition_probabilities(p, wf, th)
         n_span = CONDITIONS.index(th.classify(max(lo, hi - 1e-9))) - CONDITIONS.index(
             th.classify(lo)) + 1
-        condition = th.classify(wear) if n_span <= st.max_classes else "unknown"
+        too_wide = hi - lo > st.max_classes * th.class_width() + 1e-9
+        condition = "unknown" if too_wide or n_span >= len(CONDITIONS) else th.classify(wear)
         return {
             "wear_mm": round(wear, 4),
             "wear_interval_mm": [round(lo, 4), round(hi, 4)],

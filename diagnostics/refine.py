@@ -10,9 +10,14 @@ recording's refined speed and torque - same :class:`~diagnostics.library.Signatu
 (:class:`~diagnostics.matching.LibraryMatcher`, its temperature calibrated on the local
 signatures' own held-out wear levels) - and matches the recording against them.
 
-Unknown torque is marginalised as the grid matcher does it: the local signatures are simulated
-at the refined speed and every torque level of the default grid, and the likelihood is
-averaged over log torque between them.
+Unknown torque is marginalised: the local signatures are simulated at the refined speed and
+:data:`UNKNOWN_TORQUE_LEVELS` torques spaced geometrically over the grid's torque range (a
+finer torque axis than the grid's three levels: the response changes regime between those),
+and the likelihood is averaged over log torque between them (a flat prior in log torque; the
+posterior over torque is reported). Its temperature is the larger of the torque-known one and
+one calibrated on the local signatures' own held-out torque levels, each matched with the
+torque not given (:meth:`~diagnostics.matching.LibraryMatcher.unknown_torque_calibration`):
+the spread between torque hypotheses the marginal leaves out is then in the interval.
 
 The likelihood temperature of the local match: with a grid library, the one calibrated on
 the library's nodes taken as local signatures (every interior wear level of every node held
@@ -57,6 +62,18 @@ from simulator.params import Gearbox
 # refined speed is known to far better than 0.5 %; torque from a drive's current to ~2 %).
 SPEED_TOLERANCE = 0.005
 TORQUE_TOLERANCE = 0.02
+# torques simulated at a recording's speed when its torque is not given (geometric over the
+# grid's torque range: 100-3000 N m in steps of x1.76 for the reference gearbox)
+UNKNOWN_TORQUE_LEVELS = 7
+
+
+def unknown_torque_levels(torque_nm: Sequence[float], n: int = UNKNOWN_TORQUE_LEVELS
+                          ) -> tuple[float, ...]:
+    """``n`` torques spaced geometrically between the smallest and largest of ``torque_nm``."""
+    lo, hi = float(min(torque_nm)), float(max(torque_nm))
+    if lo == hi:
+        return (lo,)
+    return tuple(float(t) for t in np.round(np.geomspace(lo, hi, n), 3))
 
 
 _NODE_TEMPERATURES: dict[tuple, dict[str, Any]] = {}
@@ -174,7 +191,8 @@ class Refiner:
     wear_mm : sequence of float, optional
         Wear axis; default that of :func:`~diagnostics.library.default_grid`.
     torque_levels_nm : sequence of float, optional
-        Torques simulated when the recording's torque is unknown; default the default grid's.
+        Torques simulated when the recording's torque is unknown; default
+        :func:`unknown_torque_levels` over the default grid's torque range.
     match_settings, thresholds :
         Of the :class:`~diagnostics.matching.LibraryMatcher`.
     executor : Executor, optional
@@ -201,9 +219,9 @@ class Refiner:
         grid = default_grid(gearbox)
         self.wear_mm = tuple(float(w) for w in (wear_mm if wear_mm is not None
                                                  else grid.wear_mm))
-        self.torque_levels_nm = tuple(float(t) for t in (torque_levels_nm
-                                                         if torque_levels_nm is not None
-                                                         else grid.torque_nm))
+        self.torque_levels_nm = tuple(float(t) for t in (
+            torque_levels_nm if torque_levels_nm is not None
+            else unknown_torque_levels(grid.torque_nm)))
         LibraryGrid(self.wear_mm, (1.0,), self.torque_levels_nm)  # validates both axes
         self.match_settings = match_settings
         self.thresholds = thresholds
@@ -221,7 +239,7 @@ class Refiner:
             if st:
                 kwargs.setdefault("settings", SignatureSettings(**st))
             kwargs.setdefault("wear_mm", library.grid.wear_mm)
-            kwargs.setdefault("torque_levels_nm", library.grid.torque_nm)
+            kwargs.setdefault("torque_levels_nm", unknown_torque_levels(library.grid.torque_nm))
             kwargs.setdefault("library", library)
         return cls(gearbox, **kwargs)
 
@@ -242,6 +260,10 @@ class Refiner:
             temp = node_temperature(self.library, ms, self.thresholds)["temperature"]
             ms = replace(ms, temperature=temp)
         m = LibraryMatcher(lib, settings=ms, thresholds=self.thresholds)
+        if tq is None and len(torques) >= 3:
+            cal = m.unknown_torque_calibration()
+            ms = replace(ms, unknown_torque_temperature=cal["temperature"])
+            m = LibraryMatcher(lib, settings=ms, thresholds=self.thresholds)
         m.calibration()  # once, here: a cached point then costs one likelihood evaluation
         entry = _Entry(hz, tq, lib, m, time.perf_counter() - t0)
         self.cache.put(self.key, entry)
