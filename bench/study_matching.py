@@ -15,7 +15,11 @@ Usage: python bench/study_matching.py [--cases 48] [--unknown-every 2] [--librar
 
 ``--dump FILE`` pickles every case's matching features and refined operating point and the
 local signatures simulated for it (to study the matcher on the same recordings without
-simulating them again).
+simulating them again). ``--reuse FILE`` (an earlier ``--dump`` against the same library)
+loads its torque-given local signatures into the refiner's cache instead of simulating them
+again: they are the same signatures (same model, settings, seeds and operating point; the
+matchers are rebuilt by the current code); the per-diagnosis times then come from the
+earlier run.
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ import os
 import pickle
 import sys
 import time
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -46,7 +51,7 @@ from diagnostics.library import (  # noqa: E402
     scalar_features,
 )
 from diagnostics.matching import ConditionThresholds, LibraryMatcher  # noqa: E402
-from diagnostics.refine import LocalSignatureCache, Refiner  # noqa: E402
+from diagnostics.refine import LocalSignatureCache, Refiner, _Entry  # noqa: E402
 from simulator.dynamics import simulate  # noqa: E402
 from simulator.params import reference_gearbox  # noqa: E402
 
@@ -93,6 +98,27 @@ def library_for(gb, path: str | None) -> tuple[Library, float, float]:  # noqa: 
     if path:
         Path(path).write_text(json.dumps(lib.to_dict()))
     return lib, lib.meta["study_build_s"], load0
+
+
+def _reuse(path: str, refiner: Refiner, library_key_: str) -> dict:
+    """Load the torque-given local signatures of an earlier ``--dump`` into the refiner's
+    cache (matchers built by the current code); the earlier run's per-diagnosis times."""
+    d = pickle.loads(Path(path).read_bytes())
+    if d["library_key"] != library_key_:
+        raise SystemExit(f"--reuse {path}: made against another library")
+    n = 0
+    for e in d["local"]:
+        if e["torque_nm"] is None:
+            continue
+        lib = Library.from_dict(e["library"])
+        if lib.meta.get("settings") != asdict(refiner.settings) or \
+                tuple(lib.grid.wear_mm) != refiner.wear_mm:
+            raise SystemExit(f"--reuse {path}: other signature settings or wear axis")
+        refiner.cache.put(refiner.key, _Entry(e["shaft_hz"], e["torque_nm"], lib,
+                                              refiner.matcher_for(lib, e["torque_nm"]),
+                                              float(lib.meta.get("build_s", 0.0))))
+        n += 1
+    return {"entries": n, "t_local": d.get("t_local"), "path": path}
 
 
 class _Recorder:
@@ -142,6 +168,8 @@ def main() -> None:
     ap.add_argument("--out", default=str(ROOT / "docs" / "matching.md"))
     ap.add_argument("--dump", default=None, help="pickle the cases' features and local "
                     "signatures to this file")
+    ap.add_argument("--reuse", default=None, help="an earlier --dump: its torque-given local "
+                    "signatures are loaded instead of simulated")
     args = ap.parse_args()
     gb = reference_gearbox()
     th = ConditionThresholds()
@@ -159,6 +187,7 @@ def main() -> None:
         refiner = Refiner.for_library(gb, lib, thresholds=th, executor=ex,
                                       cache=LocalSignatureCache())
         rec_refiner = _Recorder(refiner)
+        reused = _reuse(args.reuse, refiner, lib.key) if args.reuse else None
         for n, (w, hz, tq) in enumerate(cases):
             rec = recording(gb, w, hz, tq, seed=SEED + 1000 + n)
             t1 = time.perf_counter()
@@ -191,7 +220,14 @@ def main() -> None:
                    for e in refiner.cache._entries.values()]
         Path(args.dump).write_bytes(pickle.dumps({
             "cases": cases, "calls": rec_refiner.calls, "rows": rows,
-            "rows_unknown": rows_unknown, "local": entries, "library_key": lib.key}))
+            "rows_unknown": rows_unknown, "local": entries, "library_key": lib.key,
+            "t_local": t_local}))
+    times_from = "this run"
+    if reused is not None:
+        if reused["t_local"]:
+            t_local, times_from = reused["t_local"], "the earlier run"
+        else:
+            times_from = "this run, at cached points (the earlier run kept no times)"
     b, bg = bars(rows, th), bars(rows_grid, th)
     bu = bars(rows_unknown, th) if rows_unknown else None
     bk = bars(rows_unknown_known, th) if rows_unknown_known else None
@@ -257,6 +293,11 @@ def main() -> None:
             f"{100 * bu['close_all']:.0f} % (with torque {100 * bk['close_all']:.0f} %); "
             f"condition right {100 * bu['right']:.0f} %, healthy <-> severe {bu['gross']}.",
         ]
+    if reused is not None:
+        lines += ["", f"The {reused['entries']} torque-given local signature sets were loaded "
+                  f"from an earlier run of the same code against the same library (`--reuse`), "
+                  f"not simulated again; the per-diagnosis times above are from {times_from}, "
+                  "the wall time is of this run."]
     lines += [
         "",
         f"Grid estimate alone (no local signatures), same cases: within +-0.05 mm "

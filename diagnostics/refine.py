@@ -255,19 +255,24 @@ class Refiner:
         t0 = time.perf_counter()
         lib = build_library(self.gearbox, grid, settings=self.settings,
                             executor=self.executor or SerialExecutor())
+        entry = _Entry(hz, tq, lib, self.matcher_for(lib, tq), time.perf_counter() - t0)
+        self.cache.put(self.key, entry)
+        return entry, False
+
+    def matcher_for(self, lib: Library, torque_nm: float | None) -> LibraryMatcher:
+        """The calibrated matcher of local signatures ``lib`` (simulated at ``torque_nm``, or
+        at :attr:`torque_levels_nm` when it is None)."""
         ms = self.match_settings or MatchSettings()
         if self.library is not None and ms.temperature is None:
             temp = node_temperature(self.library, ms, self.thresholds)["temperature"]
             ms = replace(ms, temperature=temp)
         m = LibraryMatcher(lib, settings=ms, thresholds=self.thresholds)
-        if tq is None and len(torques) >= 3:
+        if torque_nm is None and len(lib.grid.torque_nm) >= 3:
             cal = m.unknown_torque_calibration()
             ms = replace(ms, unknown_torque_temperature=cal["temperature"])
             m = LibraryMatcher(lib, settings=ms, thresholds=self.thresholds)
         m.calibration()  # once, here: a cached point then costs one likelihood evaluation
-        entry = _Entry(hz, tq, lib, m, time.perf_counter() - t0)
-        self.cache.put(self.key, entry)
-        return entry, False
+        return m
 
     def __call__(self, features: Mapping[str, Any] | Any, operating_point: Any
                  ) -> dict[str, Any]:

@@ -266,3 +266,70 @@ def test_features_that_ignore_wear_give_a_wide_interval_and_unknown():
         conds.append(res["condition"])
     assert min(widths) > 0.3
     assert set(conds) == {"unknown"}
+
+
+def _gaussian_ll(matcher, centre, sd):
+    w = matcher._fine
+    return -0.5 * ((w - centre) / sd) ** 2
+
+
+def test_condition_is_the_estimates_class_unless_the_interval_is_wider_than_two_classes(
+        matcher):
+    op = OperatingPoint(60.0, 300.0)
+    use = np.ones(len(matcher.feature_names), bool)
+    # a 0.14 mm interval centred at 0.25 mm reaches from early_wear to severe: the width says
+    # the wear is known to within 1.4 class widths, so the estimate's class stands (with the
+    # probability of every class beside it)
+    res = matcher._summarise(_gaussian_ll(matcher, 0.25, 0.036), op, use, False)
+    lo, hi = res["wear_interval_mm"]
+    assert lo < 0.2 and hi > 0.3 and hi - lo < 0.2
+    assert res["condition"] == "worn"
+    probs = res["condition_probabilities"]
+    assert max(probs, key=probs.get) == "worn" and probs["early_wear"] > 0.01
+    # wider than two classes: unknown, wherever it falls
+    res = matcher._summarise(_gaussian_ll(matcher, 0.15, 0.06), op, use, False)
+    assert np.diff(res["wear_interval_mm"])[0] > 0.2 and res["condition"] == "unknown"
+    # healthy <-> severe in one interval (two modes): unknown
+    w = matcher._fine
+    two = np.logaddexp(-0.5 * ((w - 0.05) / 0.01) ** 2, -0.5 * ((w - 0.35) / 0.01) ** 2)
+    assert matcher._summarise(two, op, use, False)["condition"] == "unknown"
+
+
+def test_class_width_is_the_narrowest_bounded_class():
+    assert ConditionThresholds().class_width() == pytest.approx(0.1)
+    assert ConditionThresholds(0.05, 0.2, 0.3).class_width() == pytest.approx(0.05)
+
+
+def test_unknown_torque_calibration_holds_out_the_interior_torque_levels(lib):
+    m = LibraryMatcher(lib)
+    cal = m.unknown_torque_calibration()
+    nw, ns, nt = lib.grid.shape
+    assert cal["held_out"] == nw * ns * (nt - 2) * lib.samples.shape[3]
+    assert cal["temperature"] in MatchSettings().calibration_levels
+    # the taken temperature is the first whose held-out coverage reaches the interval level
+    cover = cal["coverage"]
+    below = [t for t in MatchSettings().calibration_levels if t < cal["temperature"]]
+    assert cover[f"{cal['temperature']:g}"] >= 0.95 or cal["temperature"] == 8.0
+    assert all(cover[f"{t:g}"] < 0.95 for t in below)
+    # the temperature of a torque-unknown match is the larger one; a torque-known one is not
+    # affected
+    hot = LibraryMatcher(lib, settings=MatchSettings(temperature=1.0,
+                                                     unknown_torque_temperature=3.0))
+    obs = syn.draw(0.17, 47.0, 150.0, np.random.default_rng(5))
+    assert hot(obs, {"pinion_hz": 47.0})["temperature"] == 3.0
+    assert hot(obs, {"pinion_hz": 47.0, "torque_nm": 150.0})["temperature"] == 1.0
+    two = LibraryMatcher(syn.make_library(LibraryGrid((0.0, 0.2, 0.4), (50.0,),
+                                                      (100.0, 3000.0)), realisations=3))
+    with pytest.raises(ValueError, match="3 torque levels"):
+        two.unknown_torque_calibration()
+
+
+def test_torque_unknown_match_reports_a_posterior_over_torque(matcher):
+    rng = np.random.default_rng(8)
+    obs = syn.draw(0.2, 55.0, 300.0, rng)
+    res = matcher(obs, {"pinion_hz": 55.0})
+    tp = res["torque_posterior"]
+    assert len(tp["torque_nm"]) == len(tp["probability"]) == 10  # 3 sub-steps x 3 cells + 1
+    assert sum(tp["probability"]) == pytest.approx(1.0, abs=1e-3)
+    assert tp["most_probable_nm"] in tp["torque_nm"]
+    assert "torque_posterior" not in matcher(obs, {"pinion_hz": 55.0, "torque_nm": 300.0})

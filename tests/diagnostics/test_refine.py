@@ -11,7 +11,13 @@ from diagnostics.diagnose import diagnose
 from diagnostics.features import compute_features
 from diagnostics.io import Recording
 from diagnostics.library import SignatureSettings, add_sensor_noise
-from diagnostics.refine import SPEED_TOLERANCE, LocalSignatureCache, Refiner
+from diagnostics.refine import (
+    SPEED_TOLERANCE,
+    UNKNOWN_TORQUE_LEVELS,
+    LocalSignatureCache,
+    Refiner,
+    unknown_torque_levels,
+)
 from simulator.dynamics import simulate
 from simulator.params import reference_gearbox
 
@@ -36,8 +42,8 @@ def recording(gb):
 @pytest.fixture(scope="module")
 def refined(gb, recording):
     cache = LocalSignatureCache()
-    ref = Refiner(gb, settings=SETTINGS, wear_mm=WEAR, torque_levels_nm=(300.0, 600.0),
-                  cache=cache)
+    ref = Refiner(gb, settings=SETTINGS, wear_mm=WEAR,
+                  torque_levels_nm=(300.0, 425.0, 600.0), cache=cache)
     out = diagnose(recording, rpm=60 * HZ, torque_nm=TQ, gearbox=gb, refiner=ref)
     return ref, cache, out
 
@@ -72,9 +78,21 @@ def test_unknown_torque_is_marginalised_over_the_torque_levels(refined, recordin
     ref, _, known = refined
     out = diagnose(recording, rpm=60 * HZ, torque_nm=None, gearbox=gb, refiner=ref)
     assert out["estimate"] == "local"
-    assert out["local_signatures"]["torques_simulated_nm"] == [300.0, 600.0]
+    assert out["local_signatures"]["torques_simulated_nm"] == [300.0, 425.0, 600.0]
     lo, hi = out["wear_interval_mm"]
     assert lo <= 0.3 <= hi
+    # the temperature: at least the torque-known one, calibrated on the held-out torque level
+    entry = ref.cache.get(ref.key, out["rpm"] / 60, None)
+    cal = entry.matcher.unknown_torque_calibration()
+    assert cal["held_out"] == len(WEAR) * SETTINGS.realisations
+    assert entry.matcher.settings.unknown_torque_temperature == cal["temperature"]
+
+
+def test_unknown_torque_levels_span_the_grid_torque_range(gb):
+    lv = unknown_torque_levels((100.0, 547.723, 3000.0))
+    assert len(lv) == UNKNOWN_TORQUE_LEVELS and lv[0] == 100.0 and lv[-1] == 3000.0
+    assert np.allclose(np.diff(np.log(lv)), np.log(30.0) / (UNKNOWN_TORQUE_LEVELS - 1))
+    assert Refiner(gb).torque_levels_nm == lv
 
 
 def test_grid_estimate_is_kept_when_a_refiner_answers(recording, gb):
