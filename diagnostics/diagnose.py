@@ -5,7 +5,9 @@ The wear match is delegated to an optional ``matcher`` (the grid library's,
 (signatures simulated at the recording's operating point, :class:`diagnostics.refine.Refiner`);
 without either, ``wear_mm`` and ``wear_interval_mm`` are None and ``condition`` is
 ``"unknown"``. ``estimate`` says which answered (``"grid"`` or ``"local"``), ``wear_shape``
-the gearbox's ``[wear] shape``.
+the gearbox's ``[wear] shape``; the answer's posterior probability of every condition class
+(``condition_probabilities``) and, with the torque not given, its posterior over torque
+(``torque_posterior``) are passed on.
 """
 
 from __future__ import annotations
@@ -111,7 +113,7 @@ def diagnose(recording: Recording, *, rpm: float | None = None, torque_nm: float
     extra: dict[str, Any] = {}
     if grid is not None:
         extra["grid_estimate"] = grid
-    for k in ("advice", "local_signatures"):
+    for k in ("condition_probabilities", "torque_posterior", "advice", "local_signatures"):
         if match.get(k) is not None:
             extra[k] = match[k]
     return {

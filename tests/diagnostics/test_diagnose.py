@@ -42,6 +42,20 @@ def test_matcher_fills_the_wear_state(rec_file):
     out = diagnose(read_recording(rec_file), rpm=1500, torque_nm=200, matcher=matcher)
     assert out["wear_mm"] == 0.2 and out["condition"] == "early_wear"
     assert seen["torque_nm"] == 200 and seen["rpm"] == pytest.approx(1500, rel=1e-4)
+    assert "condition_probabilities" not in out and "torque_posterior" not in out
+
+
+def test_condition_probabilities_and_torque_posterior_are_passed_on(rec_file):
+    probs = {"healthy": 0.0, "early_wear": 0.3, "worn": 0.6, "severe": 0.1}
+    post = {"torque_nm": [100.0, 3000.0], "probability": [0.2, 0.8], "most_probable_nm": 3000.0}
+
+    def matcher(features, op):
+        return {"wear_mm": 0.25, "wear_interval_mm": [0.18, 0.32], "condition": "worn",
+                "condition_probabilities": probs, "torque_posterior": post, "other": 1}
+
+    out = diagnose(read_recording(rec_file), rpm=1500, matcher=matcher)
+    assert out["condition_probabilities"] == probs and out["torque_posterior"] == post
+    assert "other" not in out
 
 
 def test_rpm_from_sidecar_and_missing_rpm_refused(rec_file):
