@@ -55,8 +55,12 @@ KM = tuple(float(k) for k in np.linspace(0.0, 250_000.0, 6))
 # torque levels of the default grid's loaded half
 OPS = ((60.0, 548.0), (70.0, 3000.0), (50.0, 548.0), (80.0, 3000.0), (40.0, 3000.0),
        (70.0, 548.0))
-# two more, at light load between the grid's speeds: wear is not observable there
-EXTRA = ((75_000.0, 45.0, 100.0), (175_000.0, 75.0, 100.0))
+# two more, at 75 000 and 175 000 km, each at the operating point where the product's
+# observability map (``analysis.observability``: the predicted 95 % interval width of the
+# refined diagnosis at every node of the grid library, for the wear depth of that km) predicts
+# the widest interval: where wear is not observable. (With grid estimates light load was used;
+# a refined diagnosis sees wear best there, at 100 N m its intervals are 0.04 mm wide.)
+EXTRA_KM = (75_000.0, 175_000.0)
 H_START, H_END = 0.05, 0.30
 SNR_DB = 20.0
 KM_PER_DAY = 700.0
@@ -71,6 +75,16 @@ def true_history(gb: Any) -> tuple[np.ndarray, float]:
                             m.meshes_per_km)
     k = (H_END - H_START) / x[-1]
     return H_START + k * x, k
+
+
+def unobservable_point(obs: dict[str, Any] | None) -> tuple[float, float, float]:
+    """(pinion Hz, torque N m, predicted width mm) of the widest node of an observability map
+    (``gearwatch observability --json``)."""
+    if obs is None:
+        raise RuntimeError("no grid library: no observability map")
+    w = np.asarray(obs["interval_width_mm"], dtype=float)  # rows torque, columns speed
+    k, j = np.unravel_index(int(np.nanargmax(w)), w.shape)
+    return float(obs["rpm"][j]) / 60.0, float(obs["torque_nm"][k]), float(w[k, j])
 
 
 def recording_csv(gb: Any, hz: float, torque: float, wear: float, seed: int) -> bytes:
@@ -121,9 +135,13 @@ def run(grid_shape: tuple[int, int, int] = (9, 5, 3), seed: int = 0,
         recs.append({"km": km, "hz": hz, "torque_nm": tq, "true_mm": float(h),
                      "data": recording_csv(gb, hz, tq, float(h), seed + i)})
     extra = []
-    for j, (km, hz, tq) in enumerate(EXTRA):
+    for j, km in enumerate(EXTRA_KM):
         h = float(np.interp(km, KM, depths))
-        extra.append({"km": km, "hz": hz, "torque_nm": tq, "true_mm": h,
+        hz, tq, width = unobservable_point(analysis.observability(gb, wear_mm=h))
+        log(f"extra recording at {km:,.0f} km ({h:.3f} mm): {hz:.0f} Hz, {tq:.0f} N m, "
+            f"predicted interval {width:.3f} mm (the widest of the map)")
+        extra.append({"km": km, "hz": hz, "torque_nm": tq, "true_mm": h, "extra": True,
+                      "predicted_width_mm": width,
                       "data": recording_csv(gb, hz, tq, h, seed + 100 + j)})
     t1 = time.perf_counter()
     out: dict[str, Any] = {"grid": list(grid_shape), "library_build_s": round(build_s, 1),
@@ -152,6 +170,7 @@ def run(grid_shape: tuple[int, int, int] = (9, 5, 3), seed: int = 0,
                     diag = s.scalars(select(Diagnosis).where(Diagnosis.recording_id == rid)
                                      .order_by(Diagnosis.id.desc()).limit(1)).one().result
             rows.append({"km": r["km"], "hz": r["hz"], "torque_nm": r["torque_nm"],
+                         "extra": bool(r.get("extra")),
                          "true_mm": round(r["true_mm"], 4), "wear_mm": diag["wear_mm"],
                          "interval_mm": diag["wear_interval_mm"],
                          "condition": diag["condition"], "estimate": diag.get("estimate"),

@@ -51,7 +51,12 @@ from diagnostics.library import (  # noqa: E402
     scalar_features,
 )
 from diagnostics.matching import ConditionThresholds, LibraryMatcher  # noqa: E402
-from diagnostics.refine import LocalSignatureCache, Refiner, _Entry  # noqa: E402
+from diagnostics.refine import (  # noqa: E402
+    LocalSignatureCache,
+    Refiner,
+    _Entry,
+    node_temperature,
+)
 from simulator.dynamics import simulate  # noqa: E402
 from simulator.params import reference_gearbox  # noqa: E402
 
@@ -101,24 +106,27 @@ def library_for(gb, path: str | None) -> tuple[Library, float, float]:  # noqa: 
 
 
 def _reuse(path: str, refiner: Refiner, library_key_: str) -> dict:
-    """Load the torque-given local signatures of an earlier ``--dump`` into the refiner's
-    cache (matchers built by the current code); the earlier run's per-diagnosis times."""
+    """Load the local signatures of an earlier ``--dump`` into the refiner's cache (matchers
+    built by the current code): the torque-given ones, and the torque-unknown ones simulated
+    at the refiner's torque levels; the earlier run's per-diagnosis times."""
     d = pickle.loads(Path(path).read_bytes())
     if d["library_key"] != library_key_:
         raise SystemExit(f"--reuse {path}: made against another library")
-    n = 0
+    n = n_unknown = 0
     for e in d["local"]:
-        if e["torque_nm"] is None:
-            continue
         lib = Library.from_dict(e["library"])
+        if e["torque_nm"] is None and tuple(lib.grid.torque_nm) != refiner.torque_levels_nm:
+            continue
         if lib.meta.get("settings") != asdict(refiner.settings) or \
                 tuple(lib.grid.wear_mm) != refiner.wear_mm:
             raise SystemExit(f"--reuse {path}: other signature settings or wear axis")
         refiner.cache.put(refiner.key, _Entry(e["shaft_hz"], e["torque_nm"], lib,
                                               refiner.matcher_for(lib, e["torque_nm"]),
                                               float(lib.meta.get("build_s", 0.0))))
-        n += 1
-    return {"entries": n, "t_local": d.get("t_local"), "path": path}
+        n += e["torque_nm"] is not None
+        n_unknown += e["torque_nm"] is None
+    return {"entries": n, "unknown_entries": n_unknown, "t_local": d.get("t_local"),
+            "path": path}
 
 
 class _Recorder:
@@ -178,9 +186,11 @@ def main() -> None:
     grid_matcher = LibraryMatcher(lib, thresholds=th)
     cal = grid_matcher.calibration()
     cal_s = time.perf_counter() - t0
+    node_t = node_temperature(lib, grid_matcher.settings, th)["temperature"]
     cases = draw_cases(args.cases, np.random.default_rng(SEED))
     rows, rows_grid, rows_unknown, rows_unknown_known = [], [], [], []
-    t_local = []
+    temps_unknown: list[float | None] = []
+    t_local, t_sim, t_sim_unknown = [], [], []
     load_study = os.getloadavg()[0]
     t_all = time.perf_counter()
     with LocalExecutor(max_workers=2) as ex:
@@ -194,6 +204,7 @@ def main() -> None:
             out = diagnose(rec, rpm=60 * hz, torque_nm=tq, gearbox=gb, matcher=grid_matcher,
                            refiner=rec_refiner)
             t_local.append(time.perf_counter() - t1)
+            t_sim.append(out["local_signatures"]["simulated_s"])
             g = out["grid_estimate"]
             base = {"wear": w, "hz": hz, "torque": tq}
             row = base | {"est": out["wear_mm"], "lo": out["wear_interval_mm"][0],
@@ -206,9 +217,17 @@ def main() -> None:
             if args.unknown_every and n % args.unknown_every == 0:
                 u = diagnose(rec, rpm=60 * hz, torque_nm=None, gearbox=gb,
                              matcher=grid_matcher, refiner=rec_refiner)
+                tp = u.get("torque_posterior") or {}
                 rows_unknown.append(base | {"est": u["wear_mm"], "lo": u["wear_interval_mm"][0],
                                             "hi": u["wear_interval_mm"][1],
-                                            "condition": u["condition"]})
+                                            "condition": u["condition"],
+                                            "torque_mp": tp.get("most_probable_nm"),
+                                            "p_class": (u.get("condition_probabilities") or {})
+                                            .get(u["condition"])})
+                t_sim_unknown.append(u["local_signatures"]["simulated_s"])
+                u_temp = refiner.local(u["local_signatures"]["shaft_hz"], None)[0] \
+                    .matcher.settings.unknown_torque_temperature
+                temps_unknown.append(u_temp)
                 rows_unknown_known.append(row)
             print(f"{n + 1}/{len(cases)} {w:.3f} mm {hz:.1f} Hz {tq:.0f} N m -> "
                   f"{row['est']:.3f} [{row['lo']:.3f}, {row['hi']:.3f}] {row['condition']} "
@@ -229,6 +248,11 @@ def main() -> None:
         else:
             times_from = "this run, at cached points (the earlier run kept no times)"
     b, bg = bars(rows, th), bars(rows_grid, th)
+    ts = [t for t in temps_unknown if t is not None]
+    t_unknown_median = float(np.median(ts)) if ts else float("nan")
+    torque_hit = float(np.mean([r["torque_mp"] is not None
+                                and abs(np.log(r["torque_mp"] / r["torque"])) <= np.log(1.5)
+                                for r in rows_unknown])) if rows_unknown else float("nan")
     bu = bars(rows_unknown, th) if rows_unknown else None
     bk = bars(rows_unknown_known, th) if rows_unknown_known else None
     lines = [
@@ -256,45 +280,63 @@ def main() -> None:
         "(`diagnostics/refine.py`: the library's wear levels, settings, realisations and "
         "matcher). Torque not given: every "
         f"{args.unknown_every}-th case again without the torque (local signatures at the "
-        f"refined speed and the library's {len(lib.grid.torque_nm)} torque levels, "
-        "likelihood averaged over log torque).",
+        f"refined speed and {len(refiner.torque_levels_nm)} torques "
+        f"{', '.join(f'{t:.0f}' for t in refiner.torque_levels_nm)} N m, likelihood averaged "
+        "over log torque; temperature the larger of the torque-known one "
+        f"({node_t:g}, "
+        "pooled over the grid nodes) and one calibrated on the local signatures' held-out "
+        "torque levels matched with the torque not given: median "
+        f"{t_unknown_median:g}).",
+        "",
+        "Condition: the class of the point estimate; `unknown` when the 95 % interval is wider "
+        f"than {grid_matcher.settings.max_classes} class widths "
+        f"({grid_matcher.settings.max_classes * th.class_width():.2f} mm) or reaches from "
+        "healthy to severe (the probability of every class is reported beside it).",
         "",
         f"Wall time: {total_s:.0f} s for all diagnoses incl. local signatures (2 worker "
         f"processes, load average {load_study:.1f} at the start: the machine is shared, so "
         f"times are inflated); per diagnosis with torque given median "
-        f"{np.median(t_local):.1f} s, max {np.max(t_local):.1f} s.",
+        f"{np.median(t_local):.1f} s, max {np.max(t_local):.1f} s; local signatures simulated "
+        f"(wall, in the run that simulated them) median {np.median(t_sim):.1f} s with the "
+        f"torque given" + (f", {np.median(t_sim_unknown):.1f} s with it not given"
+                           if t_sim_unknown else "") + ".",
         "",
         "## Acceptance bars",
         "",
         "| bar | target | result | |",
         "|---|---|---:|---|",
         f"| point estimate within +-0.05 mm, <= 500 N m | >= 90 % | "
-        f"{100 * b['close_light']:.0f} % of {b['n_light']} | "
+        f"{100 * b['close_light']:.1f} % of {b['n_light']} | "
         f"{verdict(b['close_light'] >= 0.9)} |",
-        f"| point estimate within +-0.05 mm, all | >= 85 % | {100 * b['close_all']:.0f} % of "
+        f"| point estimate within +-0.05 mm, all | >= 85 % | {100 * b['close_all']:.1f} % of "
         f"{b['n']} | {verdict(b['close_all'] >= 0.85)} |",
-        f"| 95 % interval covers the truth | 90-99 % | {100 * b['coverage']:.0f} % | "
+        f"| 95 % interval covers the truth | 90-99 % | {100 * b['coverage']:.1f} % | "
         f"{verdict(0.9 <= b['coverage'] <= 0.99)} |",
         f"| median interval width | goal <= 0.12 mm | {b['median_width']:.3f} mm (light "
         f"{b['median_width_light']:.3f}, heavy {b['median_width_heavy']:.3f}) | "
         f"{verdict(b['median_width'] <= 0.12)} |",
-        f"| condition class right | >= 90 % | {100 * b['right']:.0f} % ({b['unknown']} "
+        f"| condition class right | >= 90 % | {100 * b['right']:.1f} % ({b['unknown']} "
         f"`unknown`) | {verdict(b['right'] >= 0.9)} |",
         f"| healthy <-> severe | never | {b['gross']} | {verdict(b['gross'] == 0)} |",
     ]
     if bu is not None and bk is not None:
         lines += [
-            f"| torque not given: coverage | >= 90 % | {100 * bu['coverage']:.0f} % of "
+            f"| torque not given: coverage | >= 90 % | {100 * bu['coverage']:.1f} % of "
             f"{bu['n']} | {verdict(bu['coverage'] >= 0.9)} |",
             "",
             f"Torque not given ({bu['n']} cases): median width {bu['median_width']:.3f} mm "
             f"against {bk['median_width']:.3f} mm for the same cases with the torque "
             f"(x{bu['median_width'] / max(bk['median_width'], 1e-9):.2f}); within +-0.05 mm "
             f"{100 * bu['close_all']:.0f} % (with torque {100 * bk['close_all']:.0f} %); "
-            f"condition right {100 * bu['right']:.0f} %, healthy <-> severe {bu['gross']}.",
+            f"condition right {100 * bu['right']:.0f} % ({bu['unknown']} `unknown`), "
+            f"healthy <-> severe {bu['gross']}; most probable torque of the posterior within "
+            f"a factor 1.5 of the hidden one in "
+            f"{100 * torque_hit:.0f} % (one torque "
+            "step of the local axis is x1.76).",
         ]
     if reused is not None:
-        lines += ["", f"The {reused['entries']} torque-given local signature sets were loaded "
+        lines += ["", f"The {reused['entries']} torque-given and {reused['unknown_entries']} "
+                  "torque-unknown local signature sets were loaded "
                   f"from an earlier run of the same code against the same library (`--reuse`), "
                   f"not simulated again; the per-diagnosis times above are from {times_from}, "
                   "the wall time is of this run."]
@@ -319,10 +361,14 @@ def main() -> None:
     if rows_unknown:
         lines += ["", "### Torque not given", "",
                   "| wear mm | speed Hz | torque N m (hidden) | estimate mm | interval mm | "
-                  "condition |", "|---:|---:|---:|---:|---|---|"]
+                  "condition (its probability) | most probable torque N m |",
+                  "|---:|---:|---:|---:|---|---|---:|"]
         for r in rows_unknown:
+            pc = "" if r["p_class"] is None else f" ({r['p_class']:.2f})"
+            tmp = "-" if r["torque_mp"] is None else f"{r['torque_mp']:.0f}"
             lines.append(f"| {r['wear']:.3f} | {r['hz']:.1f} | {r['torque']:.0f} | "
-                         f"{r['est']:.3f} | [{r['lo']:.3f}, {r['hi']:.3f}] | {r['condition']} |")
+                         f"{r['est']:.3f} | [{r['lo']:.3f}, {r['hi']:.3f}] | {r['condition']}"
+                         f"{pc} | {tmp} |")
     Path(args.out).write_text("\n".join(lines) + "\n")
     print("\n".join(lines[lines.index("## Acceptance bars"):lines.index("## Every case")]))
 

@@ -72,5 +72,5 @@ def test_acceptance_with_every_estimate_weighted(figures: dict[str, Any]) -> Non
     # the two unobservable recordings have the widest intervals of the history
     rows = figures["cases"]["GB-P8"]["recordings"]
     width = {r["km"]: r["interval_mm"][1] - r["interval_mm"][0] for r in rows}
-    extra = [r["km"] for r in rows if r["torque_nm"] == 100.0]
+    extra = [r["km"] for r in rows if r["extra"]]
     assert sorted(width, key=width.get)[-2:] == sorted(extra, key=width.get)
