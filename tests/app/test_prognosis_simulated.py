@@ -1,11 +1,13 @@
 """Acceptance of the prognosis on a simulated service history through the product's path
-(slow: builds the archard reference library 9 x 5 x 3 and simulates eight recordings; the
-same run as ``bench/bench_prognosis.py``, which prints the figures).
+(slow: builds the archard reference library 9 x 5 x 3, simulates eight recordings and refines
+each at its operating point as the upload's refine job does; the same run as
+``bench/bench_prognosis.py``, which prints the figures).
 
-Measured: the wear matcher's 95 % intervals at these recordings are 0.12-0.37 mm wide and 7
-of 8 estimates are condition ``unknown`` (interval over more than two classes), so under the
-specified leave-out rule nothing is left to fit and the service refuses: the acceptance as
-specified fails (xfail, strict). Fitting every estimate, weighted by its interval, meets it.
+Measured (docs/prognosis.md): with the refined diagnoses the intervals are 0.03-0.07 mm wide
+at 548 N m and 0.07-0.20 mm at 3000 N m; the specified leave-out rule keeps 5 of the 6
+recordings and the answer holds. The two extra recordings sit where the observability map
+predicts the widest interval (50 Hz, 3000 N m); they come out ``unknown`` and are left out.
+(With the grid estimates alone 7 of 8 were ``unknown`` and the service refused.)
 """
 
 from __future__ import annotations
@@ -47,8 +49,6 @@ def _holds(limit_at_km: list[float | None]) -> bool:
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="the matcher's intervals are wider than the condition "
-                   "class at every recording: the specified leave-out rule leaves nothing")
 def test_acceptance_as_specified(figures: dict[str, Any]) -> None:
     for asset in ("GB-P6", "GB-P8"):
         p = figures["cases"][asset]["prognosis"]
@@ -56,6 +56,10 @@ def test_acceptance_as_specified(figures: dict[str, Any]) -> None:
         assert _holds(p["limit_at_km"]), (asset, p["limit_at_km"])
     assert (figures["cases"]["GB-P8"]["prognosis"]["left_out"]
             == figures["cases"]["GB-P6"]["prognosis"]["left_out"] + 2)
+    rows = figures["cases"]["GB-P8"]["recordings"]
+    assert all(r["estimate"] == "local" for r in rows)  # the refine job's diagnoses
+    for r in (r for r in rows if r["extra"]):  # the unobservable ones are the left-out ones
+        assert r["condition"] == "unknown" or r["interval_mm"][1] - r["interval_mm"][0] > 0.1
 
 
 @pytest.mark.slow
