@@ -243,10 +243,7 @@ def main() -> None:
             "t_local": t_local}))
     times_from = "this run"
     if reused is not None:
-        if reused["t_local"]:
-            t_local, times_from = reused["t_local"], "the earlier run"
-        else:
-            times_from = "this run, at cached points (the earlier run kept no times)"
+        times_from = "this run, at points whose local signatures were loaded (cached points)"
     b, bg = bars(rows, th), bars(rows_grid, th)
     ts = [t for t in temps_unknown if t is not None]
     t_unknown_median = float(np.median(ts)) if ts else float("nan")
