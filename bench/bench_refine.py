@@ -78,8 +78,8 @@ def main() -> None:
     load1 = os.getloadavg()[0]
     print(f"workers {args.workers or 'in-process'}; load average {load0:.1f} at the start, "
           f"{load1:.1f} at the end on {os.cpu_count()} cores (shared machine: wall times "
-          "inflated; the CPU times of this process are what a quiet machine's wall would be "
-          "with the simulations in-process)")
+          "inflated" + ("; with the simulations in this process its CPU time is about the "
+                        "wall time on a quiet machine)" if not args.workers else ")"))
     print(f"first diagnosis in a fresh process (incl. compile/caches): {first:.2f} s")
     print(f"new operating point, diagnosis incl. local signatures: median {np.median(new):.2f} s,"
           f" max {np.max(new):.2f} s over {len(new)} (budget 10 s); CPU of this process "
