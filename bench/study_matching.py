@@ -51,12 +51,7 @@ from diagnostics.library import (  # noqa: E402
     scalar_features,
 )
 from diagnostics.matching import ConditionThresholds, LibraryMatcher  # noqa: E402
-from diagnostics.refine import (  # noqa: E402
-    LocalSignatureCache,
-    Refiner,
-    _Entry,
-    node_temperature,
-)
+from diagnostics.refine import LocalSignatureCache, Refiner, node_temperature  # noqa: E402
 from simulator.dynamics import simulate  # noqa: E402
 from simulator.params import reference_gearbox  # noqa: E402
 
@@ -120,9 +115,7 @@ def _reuse(path: str, refiner: Refiner, library_key_: str) -> dict:
         if lib.meta.get("settings") != asdict(refiner.settings) or \
                 tuple(lib.grid.wear_mm) != refiner.wear_mm:
             raise SystemExit(f"--reuse {path}: other signature settings or wear axis")
-        refiner.cache.put(refiner.key, _Entry(e["shaft_hz"], e["torque_nm"], lib,
-                                              refiner.matcher_for(lib, e["torque_nm"]),
-                                              float(lib.meta.get("build_s", 0.0))))
+        refiner.add_local(lib, e["shaft_hz"], e["torque_nm"], lib.meta.get("build_s", 0.0))
         n += e["torque_nm"] is not None
         n_unknown += e["torque_nm"] is None
     return {"entries": n, "unknown_entries": n_unknown, "t_local": d.get("t_local"),

@@ -259,6 +259,14 @@ class Refiner:
         self.cache.put(self.key, entry)
         return entry, False
 
+    def add_local(self, lib: Library, shaft_hz: float, torque_nm: float | None,
+                  simulated_s: float = 0.0) -> None:
+        """Put local signatures simulated elsewhere (same model, settings and wear axis, at
+        ``shaft_hz`` and ``torque_nm`` or, None, at :attr:`torque_levels_nm`) in the cache,
+        with their matcher built here."""
+        self.cache.put(self.key, _Entry(float(shaft_hz), torque_nm, lib,
+                                        self.matcher_for(lib, torque_nm), float(simulated_s)))
+
     def matcher_for(self, lib: Library, torque_nm: float | None) -> LibraryMatcher:
         """The calibrated matcher of local signatures ``lib`` (simulated at ``torque_nm``, or
         at :attr:`torque_levels_nm` when it is None)."""

@@ -74,6 +74,21 @@ def test_a_nearby_point_reuses_the_cache_a_farther_one_does_not(refined, recordi
     assert cache.get(ref.key, hz, None) is None  # unknown torque is another entry
 
 
+def test_local_signatures_simulated_elsewhere_are_reused(refined, recording, gb):
+    ref, _, out = refined
+    loc = out["local_signatures"]
+    entry = ref.cache.get(ref.key, loc["shaft_hz"], TQ)
+    other = Refiner(gb, settings=SETTINGS, wear_mm=WEAR,
+                    torque_levels_nm=(300.0, 425.0, 600.0), cache=LocalSignatureCache())
+    other.add_local(entry.library, entry.shaft_hz, entry.torque_nm, 1.5)
+    fs = compute_features(recording.signal, recording.fs_hz, pinion_hz=HZ, teeth_pinion=36,
+                          teeth_wheel=90)
+    res = other(fs, {"pinion_hz": loc["shaft_hz"], "torque_nm": TQ})
+    assert res["local_signatures"]["cached"] is True
+    assert res["local_signatures"]["simulated_s"] == 1.5
+    assert res["wear_interval_mm"] == pytest.approx(out["wear_interval_mm"], abs=0.02)
+
+
 def test_unknown_torque_is_marginalised_over_the_torque_levels(refined, recording, gb):
     ref, _, known = refined
     out = diagnose(recording, rpm=60 * HZ, torque_nm=None, gearbox=gb, refiner=ref)
