@@ -11,7 +11,13 @@ from diagnostics.diagnose import diagnose
 from diagnostics.features import compute_features
 from diagnostics.io import Recording
 from diagnostics.library import SignatureSettings, add_sensor_noise
-from diagnostics.refine import SPEED_TOLERANCE, LocalSignatureCache, Refiner
+from diagnostics.refine import (
+    SPEED_TOLERANCE,
+    UNKNOWN_TORQUE_LEVELS,
+    LocalSignatureCache,
+    Refiner,
+    unknown_torque_levels,
+)
 from simulator.dynamics import simulate
 from simulator.params import reference_gearbox
 
@@ -36,8 +42,8 @@ def recording(gb):
 @pytest.fixture(scope="module")
 def refined(gb, recording):
     cache = LocalSignatureCache()
-    ref = Refiner(gb, settings=SETTINGS, wear_mm=WEAR, torque_levels_nm=(300.0, 600.0),
-                  cache=cache)
+    ref = Refiner(gb, settings=SETTINGS, wear_mm=WEAR,
+                  torque_levels_nm=(300.0, 425.0, 600.0), cache=cache)
     out = diagnose(recording, rpm=60 * HZ, torque_nm=TQ, gearbox=gb, refiner=ref)
     return ref, cache, out
 
@@ -68,13 +74,40 @@ def test_a_nearby_point_reuses_the_cache_a_farther_one_does_not(refined, recordi
     assert cache.get(ref.key, hz, None) is None  # unknown torque is another entry
 
 
+def test_local_signatures_simulated_elsewhere_are_reused(refined, recording, gb):
+    ref, _, out = refined
+    loc = out["local_signatures"]
+    entry = ref.cache.get(ref.key, loc["shaft_hz"], TQ)
+    other = Refiner(gb, settings=SETTINGS, wear_mm=WEAR,
+                    torque_levels_nm=(300.0, 425.0, 600.0), cache=LocalSignatureCache())
+    other.add_local(entry.library, entry.shaft_hz, entry.torque_nm, 1.5)
+    fs = compute_features(recording.signal, recording.fs_hz, pinion_hz=HZ, teeth_pinion=36,
+                          teeth_wheel=90)
+    res = other(fs, {"pinion_hz": loc["shaft_hz"], "torque_nm": TQ})
+    assert res["local_signatures"]["cached"] is True
+    assert res["local_signatures"]["simulated_s"] == 1.5
+    assert res["wear_interval_mm"] == pytest.approx(out["wear_interval_mm"], abs=0.02)
+
+
 def test_unknown_torque_is_marginalised_over_the_torque_levels(refined, recording, gb):
     ref, _, known = refined
     out = diagnose(recording, rpm=60 * HZ, torque_nm=None, gearbox=gb, refiner=ref)
     assert out["estimate"] == "local"
-    assert out["local_signatures"]["torques_simulated_nm"] == [300.0, 600.0]
+    assert out["local_signatures"]["torques_simulated_nm"] == [300.0, 425.0, 600.0]
     lo, hi = out["wear_interval_mm"]
     assert lo <= 0.3 <= hi
+    # the temperature: at least the torque-known one, calibrated on the held-out torque level
+    entry = ref.cache.get(ref.key, out["rpm"] / 60, None)
+    cal = entry.matcher.unknown_torque_calibration()
+    assert cal["held_out"] == len(WEAR) * SETTINGS.realisations
+    assert entry.matcher.settings.unknown_torque_temperature == cal["temperature"]
+
+
+def test_unknown_torque_levels_span_the_grid_torque_range(gb):
+    lv = unknown_torque_levels((100.0, 547.723, 3000.0))
+    assert len(lv) == UNKNOWN_TORQUE_LEVELS and lv[0] == 100.0 and lv[-1] == 3000.0
+    assert np.allclose(np.diff(np.log(lv)), np.log(30.0) / (UNKNOWN_TORQUE_LEVELS - 1))
+    assert Refiner(gb).torque_levels_nm == lv
 
 
 def test_grid_estimate_is_kept_when_a_refiner_answers(recording, gb):
