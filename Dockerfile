@@ -23,7 +23,7 @@ COPY simulator ./simulator
 COPY diagnostics ./diagnostics
 COPY app ./app
 COPY frontend ./frontend
-# editable install: app/main.py serves ../frontend next to the packages
+# editable install: app/api/routes/pages.py serves ../frontend next to the packages
 RUN pip install --no-cache-dir -e . \
     && chown -R gearwatch:gearwatch /srv/gearwatch
 

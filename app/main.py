@@ -1,4 +1,4 @@
-"""Build the FastAPI application: mount routers and the static dashboard, nothing else."""
+"""Build the FastAPI application: mount routers and the dashboard, nothing else."""
 
 from __future__ import annotations
 
@@ -30,6 +30,7 @@ from app.api.routes import (
     library,
     model,
     observability,
+    pages,
     prognosis,
     recordings,
     reports,
@@ -45,7 +46,6 @@ from app.services import analysis as analysis_service
 from app.services.bootstrap import prepare_blob_store
 from app.services.worker import InboxScheduler, JobRunner
 
-FRONTEND_DIR = Path(__file__).resolve().parent.parent / "frontend"
 ROUTERS = (health, recordings, assets, prognosis, calibrations, simulations, jobs, library,
            batch, apikeys, analysis_routes, model, observability, dashboard, docs_offline,
            reports, fleet, gearbox, whoami)
@@ -89,6 +89,8 @@ def create_app(*, background: bool = True) -> FastAPI:
     app.add_middleware(AuthGate)  # outside RateLimit: the limiter keys on the verified key
     app.add_middleware(SecurityHeaders)
     app.add_middleware(ServerTiming)
-    if FRONTEND_DIR.is_dir():
-        app.mount("/", StaticFiles(directory=FRONTEND_DIR, html=True), name="frontend")
+    if pages.FRONTEND_DIR.is_dir():  # the dashboard: rendered pages, static scripts
+        app.include_router(pages.router)
+        app.mount("/static", StaticFiles(directory=pages.FRONTEND_DIR / "static"),
+                  name="static")
     return app

@@ -19,6 +19,7 @@ from sqlalchemy import func, select
 
 from app.api import deps
 from app.api.ratelimit import TokenBuckets, caller_identity
+from app.api.routes.pages import PAGES
 from app.core.config import Settings, get_settings
 from app.crud import apikeys
 from app.db import models
@@ -300,12 +301,13 @@ def test_default_rate_limit_is_on_and_generous() -> None:
 # --- headers ----------------------------------------------------------------------------------
 
 def _pages() -> list[str]:
-    return sorted(p.name for p in (REPO / "frontend").glob("*.html"))
+    """Every dashboard page's address (the table of app/api/routes/pages.py)."""
+    return [f"{name}.html" for name in PAGES]
 
 
 def test_security_headers_on_every_dashboard_page(client: TestClient) -> None:
     pages = _pages()
-    assert "index.html" in pages
+    assert "index.html" in pages and "fleet.html" in pages
     for url in ["/", *[f"/{p}" for p in pages], "/static/vendor/plotly.min.js", "/healthz",
                 "/api/v1/assets", "/no-such-page.html"]:
         r = client.get(url)
@@ -319,10 +321,17 @@ def test_security_headers_on_every_dashboard_page(client: TestClient) -> None:
         assert r.headers["referrer-policy"] == "no-referrer", url
 
 
-def test_dashboard_pages_have_no_inline_script() -> None:
+def test_dashboard_pages_have_no_inline_script(client: TestClient) -> None:
     """With ``script-src 'self'`` an inline script would be blocked: none may be relied on."""
-    for p in _pages():
-        html = (REPO / "frontend" / p).read_text()
+    for p in ["", *_pages()]:
+        r = client.get(f"/{p}")
+        assert r.status_code == 200 and r.headers["content-type"].startswith("text/html"), p
+        html = r.text
+        assert "<header" in html and 'href="/fleet.html"' in html, p  # the shared frame
+        for src in re.findall(r'<(?:script|link)\b[^>]*(?:src|href)="([^"]+)"', html):
+            assert src.startswith("/") or src.startswith("data:"), (p, src)  # no CDN
+            if src.startswith("/static/"):
+                assert client.get(src).status_code == 200, (p, src)
         for m in re.finditer(r"<script\b([^>]*)>(.*?)</script>", html, re.S | re.I):
             assert "src=" in m.group(1) and not m.group(2).strip(), (p, m.group(0)[:80])
         assert not re.search(r"\son[a-z]+\s*=", html, re.I), f"inline event handler in {p}"

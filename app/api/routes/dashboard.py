@@ -1,7 +1,7 @@
 """The dashboard's copy of plotly.js, served from the installed ``plotly`` Python package.
 
-The pages, scripts and stylesheet of ``frontend/`` are served by the static mount of
-``app.main``; this route adds ``/static/vendor/plotly.min.js`` from
+The pages are rendered by ``routes/pages``, scripts and stylesheet served by the ``/static``
+mount of ``app.main``; this route adds ``/static/vendor/plotly.min.js`` from
 ``plotly/package_data/plotly.min.js`` so the dashboard needs no CDN and works with no internet.
 Security headers (CSP ``script-src 'self'`` and friends) come from ``app.api.security``.
 """

@@ -236,23 +236,15 @@ const GW = (() => {
     }
   }
 
-  const NAV = [
-    ["/fleet.html", "Fleet"], ["/", "Upload"], ["/gearbox.html", "Gearbox"], ["/batch.html", "Batch inbox"],
-    ["/model.html", "Model explorer"], ["/calibration.html", "Calibration"],
-    ["/observability.html", "Where to record"], ["/docs", "API"],
-  ];
   const ROLE_WORDS = { read: "read (view)", ingest: "ingest (upload and acknowledge)", admin: "admin (change settings)" };
 
-  /** Header with navigation and the sign-in state; returns the page's <main>.
+  /** Fill the page's header (rendered by the server with the navigation, app/api/routes/pages.py)
+   * with the sign-in state; returns the page's <main> with its heading.
    * `role`: the role the page needs (named on the sign-in page it sends you to). */
   function frame(title, { role = "read" } = {}) {
     pageRole = role;
     document.title = `GearWatch · ${title}`;
-    const nav = h("nav", { class: "nav", "aria-label": "pages" },
-      NAV.map(([href, label]) => h("a", {
-        href, class: location.pathname === href || (href === "/" && location.pathname === "/index.html") ? "active" : "",
-      }, label)));
-    const whoBox = h("div", { class: "who", id: "who" });
+    const whoBox = document.getElementById("who");
     const showWho = (w) => {
       clear(whoBox).append(getKey()
         ? h("span", {}, w && w.role ? h("span", { class: "muted-inv", "data-role": w.role }, `key role ${w.role} · `) : "",
@@ -261,9 +253,6 @@ const GW = (() => {
     };
     showWho(null);
     if (!location.pathname.startsWith("/signin")) keyReady().then((k) => (k ? whoami() : null)).then(showWho);
-    const header = h("header", { class: "top" },
-      h("a", { href: "/", class: "brand" }, "GearWatch"), nav, whoBox);
-    document.body.prepend(header);
     const main = document.querySelector("main");
     main.prepend(h("h1", {}, title));
     return main;
