@@ -159,10 +159,26 @@ class JobRunner:
         if self._thread is not None:
             self._thread.join(timeout=5)
         if self._pool is not None:
-            if hasattr(self._pool, "shutdown"):
-                self._pool.shutdown(wait=False, cancel_futures=True)
+            if isinstance(self._pool, ProcessPoolExecutor):
+                self._end_local_workers()
             else:
                 self._pool.close()
+
+    def _end_local_workers(self) -> None:
+        """Stop the local job processes with the service. A job cut short stays ``running``
+        until its lease expires and the next runner re-queues it (module docstring); left alive,
+        it would outlive the service, hold its stdout and keep a core busy for nobody."""
+        pool = self._pool
+        procs = list((getattr(pool, "_processes", None) or {}).values())  # before shutdown
+        pool.shutdown(wait=False, cancel_futures=True)
+        for p in procs:
+            if p.is_alive():
+                p.terminate()
+        for p in procs:
+            p.join(timeout=5)
+            if p.is_alive():
+                p.kill()
+                p.join(timeout=5)
 
 
 class InboxScheduler:
