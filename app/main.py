@@ -63,6 +63,8 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
     runner, inbox = JobRunner(settings), InboxScheduler(settings)
     checkpointer = Checkpointer(settings.database_url)
     checkpointer.start()
+    # the OpenAPI schema (about half a second of CPU) is built now, not on the first /docs
+    await asyncio.to_thread(app.openapi)
     if app.state.background:
         await asyncio.to_thread(analysis_service.warm_up)
         runner.start()

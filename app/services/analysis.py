@@ -8,6 +8,7 @@ depend on those packages' internals. The service does no signal processing of it
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -401,8 +402,15 @@ def stiffness_curves(wear_mm: Sequence[float], *, points: int = 256,
                      gearbox: Gearbox | None = None) -> list[StiffnessCurve]:
     """The mesh stiffness over one mesh period (Eq. 11-14, wear Eq. 20-21) per wear depth, mm,
     of the gearbox (default the reference pair)."""
-    gb = gearbox if gearbox is not None else gearbox_for(None)
-    return [mesh_stiffness(gb, wear_mm=w, points=points) for w in wear_mm]
+    if gearbox is None:  # the model page's curves: the same for every visitor
+        return [_reference_stiffness(float(w), points) for w in wear_mm]
+    return [mesh_stiffness(gearbox, wear_mm=w, points=points) for w in wear_mm]
+
+
+@functools.lru_cache(maxsize=64)
+def _reference_stiffness(wear_mm: float, points: int) -> StiffnessCurve:
+    """One stiffness curve of the reference pair, computed once per process (read only)."""
+    return mesh_stiffness(gearbox_for(None), wear_mm=wear_mm, points=points)
 
 
 def half_clearances_m(wear_mm: Sequence[float], *, gearbox: Gearbox | None = None

@@ -5,7 +5,6 @@ from __future__ import annotations
 import os
 import time
 
-
 from app.core.config import Settings
 from app.db.session import migrate
 from app.services import worker

@@ -53,7 +53,10 @@ def swagger_ui(request: Request) -> HTMLResponse:
         swagger_css_url=f"{root}{PREFIX}/swagger-ui.css",
         swagger_favicon_url=f"{root}{PREFIX}/favicon.png",
         # no validator badge: it would send the schema to an outside validator service
-        swagger_ui_parameters={"validatorUrl": None, "persistAuthorization": False})
+        swagger_ui_parameters={"validatorUrl": None, "persistAuthorization": False,
+                               # the schemas are shown with each operation; the separate list
+                               # of every model at the foot of the page is not rendered
+                               "defaultModelsExpandDepth": -1})
 
 
 @router.get(OAUTH2_REDIRECT)

@@ -24,9 +24,10 @@ TEMPLATES = FRONTEND_DIR / "templates"
 # script groups, in load order (all `defer`, so they run in this order after parsing)
 BASE = ("js/common.js", "js/shapes.js")
 PLOTS = (*BASE, "js/plots.js", "js/cards.js")
-# pages that draw a plot on their first load fetch plotly.js with the page; the others load it
-# with their first plot (static/js/plots.js)
-PLOTLY = ("vendor/plotly-cartesian.min.js",)
+# plotly.js (1.5 MB) is never a blocking script: pages that draw on their first load
+# (`plotly=True`) preload it with the page and static/js/plots.js runs it as soon as it is here,
+# while the page's own requests are already out; the other pages load it with their first plot.
+PLOTLY_SRC = "/static/vendor/plotly-cartesian.min.js"
 
 
 @dataclass(frozen=True)
@@ -34,6 +35,7 @@ class Page:
     name: str  # NAME of /NAME.html, and the page's script NAME.js unless `script` says
     title: str
     scripts: tuple[str, ...]
+    plotly: bool = False  # draws a plot on its first load
 
     @property
     def href(self) -> str:
@@ -43,14 +45,14 @@ class Page:
 PAGES = {p.name: p for p in (
     Page("index", "Upload", (*PLOTS, "js/upload.js")),
     Page("signin", "Sign in", (*BASE, "js/signin.js")),
-    Page("fleet", "Fleet", (*PLOTLY, *PLOTS, "js/fleet.js")),
-    Page("recording", "Recording", (*PLOTLY, *PLOTS, "js/recording.js")),
-    Page("context", "Diagnosis in context", (*PLOTLY, *PLOTS, "js/context.js")),
+    Page("fleet", "Fleet", (*PLOTS, "js/fleet.js"), plotly=True),
+    Page("recording", "Recording", (*PLOTS, "js/recording.js"), plotly=True),
+    Page("context", "Diagnosis in context", (*PLOTS, "js/context.js"), plotly=True),
     Page("gearbox", "Gearbox", (*BASE, "js/gearbox.js")),
     Page("batch", "Batch", (*BASE, "js/batch.js")),
-    Page("model", "Model explorer", (*PLOTLY, *PLOTS, "js/model.js")),
+    Page("model", "Model explorer", (*PLOTS, "js/model.js"), plotly=True),
     Page("calibration", "Calibration", (*PLOTS, "js/calibration.js")),
-    Page("observability", "Where to record", (*PLOTLY, *PLOTS, "js/observability.js")),
+    Page("observability", "Where to record", (*PLOTS, "js/observability.js"), plotly=True),
 )}
 # the header's links, in order (pages not listed here are reached from other pages)
 NAV = (("/fleet.html", "Fleet"), ("/", "Upload"), ("/gearbox.html", "Gearbox"),
@@ -70,7 +72,8 @@ def _environment() -> jinja2.Environment:
 @functools.cache
 def render(name: str) -> str:
     """The HTML of page ``name`` (a key of ``PAGES``), rendered once per process."""
-    return _environment().get_template("page.html").render(page=PAGES[name], nav=NAV)
+    return _environment().get_template("page.html").render(page=PAGES[name], nav=NAV,
+                                                           plotly_src=PLOTLY_SRC)
 
 
 def _response(name: str) -> HTMLResponse:

@@ -27,15 +27,17 @@ document.addEventListener("DOMContentLoaded", () => {
       staticMsg.append(GW.note("error", "wear depths must be non-negative numbers in mm, e.g. 0, 0.2, 0.4")); return;
     }
     const q = wears.map((w) => `wear_mm=${encodeURIComponent(w)}`).join("&");
+    const kP = GW.api(`/model/stiffness?points=256&${q}`), bP = GW.api(`/model/backlash?points=401&${q}`);
+    bP.catch(() => {});  // awaited below (both requests are out at once)
     try {
-      const k = await GW.api(`/model/stiffness?points=256&${q}`);
+      const k = await kP;
       await Plots.lines(kPlot, k.curves.map((c, i) => ({ x: c.angle_deg, y: c.stiffness_n_m.map((v) => v / 1e9),
         name: `h = ${GW.fmt(c.wear_mm, 2)} mm (mean ${GW.fmt(c.mean_n_m / 1e9, 3)} GN/m)`, color: PALETTE[i % PALETTE.length] })),
       { title: "mesh stiffness over one mesh period", xlabel: "pinion angle within the mesh period, deg",
         ylabel: "stiffness, GN/m", showlegend: true });
     } catch (err) { GW.showError(kPlot, err); }
     try {
-      const b = await GW.api(`/model/backlash?points=401&${q}`);
+      const b = await bP;
       await Plots.lines(bPlot, b.curves.map((c, i) => ({ x: c.displacement_m.map((v) => v * 1e6),
         y: c.function_m.map((v) => v * 1e6), name: `h = ${GW.fmt(c.wear_mm, 2)} mm (b = ${GW.fmt(c.half_backlash_m * 1e6, 3)} µm)`,
         color: PALETTE[i % PALETTE.length] })),

@@ -15,8 +15,10 @@ const Plots = (() => {
     return out;
   }
 
-  // Pages that draw only after an action (upload, calibration) do not load plotly.js up front:
-  // the first plot loads it, so their first load skips parsing it.
+  // plotly.js is never a blocking script. Pages that draw on their first load
+  // (<body data-plotly="eager">, app/api/routes/pages.py) preload it with the page and start it
+  // here, before their own requests go out, so it is parsed while the service answers; the
+  // others (upload, calibration) load it with their first plot.
   const PLOTLY_SRC = "/static/vendor/plotly-cartesian.min.js";
   let loading = null;
   function ready() {
@@ -32,6 +34,7 @@ const Plots = (() => {
     }
     return loading;
   }
+  if (document.body && document.body.dataset.plotly === "eager") ready().catch(() => {});
 
   async function draw(el, traces, lay) {
     await ready();

@@ -23,9 +23,16 @@ document.addEventListener("DOMContentLoaded", async () => {
     h("h2", {}, "Time signal and its transforms"),
     h("div", { class: "grid" }, P.wave, P.sgram, P.env, P.tsa, P.phase));
 
+  // every request goes out at once (the service computes the spectrum and the transforms
+  // while the browser draws what came first); each is awaited where it is drawn
+  const rid = encodeURIComponent(id);
+  const pending = (p) => { p.catch(() => {}); return p; };  // awaited below, maybe not at all
+  const recP = GW.api(`/recordings/${rid}`);
+  const specP = pending(GW.api(`/recordings/${rid}/spectrum`));
+  const anP = pending(GW.api(`/recordings/${rid}/analysis`));
   let rec;
   try {
-    rec = Shapes.recording(await GW.api(`/recordings/${encodeURIComponent(id)}`));
+    rec = Shapes.recording(await recP);
   } catch (err) { GW.showError(head, err); return; }
   const d = rec.diagnosis;
   head.append(
@@ -43,7 +50,7 @@ document.addEventListener("DOMContentLoaded", async () => {
   const mesh = d.mesh_hz;
   const sidebands = (d.features || {}).sidebands || [];
   try {
-    const spec = Shapes.spectrum(await GW.api(`/recordings/${encodeURIComponent(id)}/spectrum`));
+    const spec = Shapes.spectrum(await specP);
     const m = spec.meshHz || mesh;
     const top = m ? Math.min(spec.freq[spec.freq.length - 1], 3.4 * m) : null;
     await Plots.spectrum(P.spectrum, spec, m, { xmax: top, sidebands, unit: spec.unit });
@@ -61,7 +68,7 @@ document.addEventListener("DOMContentLoaded", async () => {
 
   let an;
   try {
-    an = await GW.api(`/recordings/${encodeURIComponent(id)}/analysis`);
+    an = await anP;
   } catch (err) {
     for (const k of ["wave", "sgram", "env", "tsa", "phase"]) GW.showError(P[k], err);
     return;
