@@ -30,7 +30,9 @@ from app.services import analysis_reads
 router = APIRouter(prefix="/api/v1/recordings", tags=["recordings"])
 WAVEFORM_S = 0.1  # seconds of waveform shown at full rate (about 260 mesh periods at 2628 Hz)
 FRAMES = 48  # spectrogram time frames
-MAX_PHASE = 6000  # phase-plane points sent to the browser
+MAX_PHASE = 2000  # phase-plane points sent to the browser (about 200 mesh periods at 2628 Hz)
+MAX_POINCARE = 1500  # once-per-mesh points sent (the first; enough to show the motion's cloud)
+LEVEL_DB_DECIMALS = 1  # spectrogram levels to 0.1 dB: finer than a colour scale shows
 
 
 class Waveform(BaseModel):
@@ -156,11 +158,12 @@ def _compute(data: bytes, *, reading: dict, mesh_hz: float, gb: svc.GearboxRow,
         motion=reading["motion"], samples_total=n_total, samples_analysed=int(x.size),
         waveform=Waveform(time_s=(np.arange(n_wave) / fs).tolist(), accel=x[:n_wave].tolist()),
         spectrogram=Spectrogram(time_s=sg.time_s.tolist(), freq_hz=sg.hz[::stride].tolist(),
-                                level_db=sg.level_db[:, ::stride].T.tolist()),
+                                level_db=np.round(sg.level_db[:, ::stride].T,
+                                                  LEVEL_DB_DECIMALS).tolist()),
         envelope=Envelope(band_hz=list(p.envelope_band_hz), freq_hz=p.envelope.hz.tolist(),
                           amplitude=p.envelope.amplitude.tolist()),
         tsa=Tsa(pinion=_tsa_curve(p.tsa_pinion.signal, p.tsa_pinion.revolutions),
                 wheel=_tsa_curve(p.tsa_wheel.signal, p.tsa_wheel.revolutions)),
         phase=Phase(velocity=p.velocity[:n_ph].tolist(), accel=x[:n_ph].tolist(),
-                    poincare_velocity=p.poincare_velocity.tolist(),
-                    poincare_accel=p.poincare_accel.tolist()))
+                    poincare_velocity=p.poincare_velocity[:MAX_POINCARE].tolist(),
+                    poincare_accel=p.poincare_accel[:MAX_POINCARE].tolist()))
