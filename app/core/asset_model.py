@@ -1,8 +1,11 @@
 """An asset's model: the reference gearbox with the asset's stored overrides.
 
 Below both storage (``app.crud``) and the services: the stored row keeps dotted geometry
-overrides (``{"gear_pair.teeth_pinion": 23}``) and the calibrated ``effects``; this module turns
-them into the :class:`simulator.params.Gearbox` every analysis uses, and into its model hash.
+overrides (``{"gear_pair.teeth_pinion": 23}``), optionally the gearbox's bearings and
+tachometer under ``"layout"`` (``{"layout": {"bearings": [...], "tachometer": {...}}}``, the
+``[[bearings]]`` and ``[tachometer]`` tables of a gearbox file, ``simulator.gearbox_file``), and
+the calibrated ``effects``; this module turns them into the :class:`simulator.params.Gearbox`
+every analysis uses, and into its model hash.
 """
 
 from __future__ import annotations
@@ -10,7 +13,10 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any, Protocol
 
-from simulator.params import Gearbox, reference_gearbox
+from simulator.params import Gearbox, gearbox_from_dict, reference_gearbox
+
+LAYOUT_KEY = "layout"  # the stored bearings and tachometer of a one-pair gearbox
+LAYOUT_PARTS = ("bearings", "tachometer")
 
 
 class StoredModel(Protocol):
@@ -43,7 +49,34 @@ def gearbox_for(model: Mapping[str, Any] | None) -> Gearbox:
     asset's dotted overrides and, under ``"effects"``, its calibrated effects (see
     :func:`overrides`); ``ValueError`` names a bad key."""
     gb = reference_gearbox()
-    return gb.replace(**dict(model)) if model else gb
+    if not model:
+        return gb
+    changes = dict(model)
+    layout = changes.pop(LAYOUT_KEY, None)
+    gb = gb.replace(**changes)
+    return with_layout(gb, layout) if layout else gb
+
+
+def with_layout(gb: Gearbox, layout: Mapping[str, Any]) -> Gearbox:
+    """``gb`` (one gear pair, shafts ``pinion`` and ``wheel``) with the bearings and the
+    tachometer of ``layout``, checked as a gearbox file's tables are (``ValueError`` in words:
+    ``simulator.gearbox_file.GearboxFileError``)."""
+    unknown = sorted(set(layout) - set(LAYOUT_PARTS))
+    if unknown:
+        raise ValueError(f"`layout` has unknown part(s) {unknown}; expected some of "
+                         f"{list(LAYOUT_PARTS)}")
+    train = gb.train()
+    data = gb.to_dict()
+    data["input"] = {"shaft": train.input_shaft,
+                     "speed_range_hz": list(gb.operation.shaft_speed_range_hz)}
+    data["stages"] = [{"name": s.name, "pinion_shaft": s.pinion_shaft,
+                       "wheel_shaft": s.wheel_shaft, "teeth_pinion": s.teeth_pinion,
+                       "teeth_wheel": s.teeth_wheel} for s in train.stages]
+    if layout.get("bearings"):
+        data["bearings"] = [dict(b) for b in layout["bearings"]]
+    if layout.get("tachometer"):
+        data["tachometer"] = dict(layout["tachometer"])
+    return gearbox_from_dict(data, name=gb.name)
 
 
 def model_hash(geometry: Mapping[str, Any] | None,

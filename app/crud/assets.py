@@ -91,16 +91,18 @@ def get_gearbox(*, session: Session, asset: str) -> GearboxRow | None:
 
 def upsert_gearbox(*, session: Session, asset: str, train: str | None = None,
                    car: str | None = None,
-                   geometry: Mapping[str, Any] | None = None) -> tuple[GearboxRow, bool]:
+                   geometry: Mapping[str, Any] | None = None,
+                   replace: bool = False) -> tuple[GearboxRow, bool]:
     """Create the gearbox ``asset`` (and its train and car), or update its place/geometry.
 
-    ``geometry`` holds dotted overrides of the reference gearbox; a bad key raises
-    ``ValueError`` naming it. Returns ``(gearbox, created)``.
+    ``geometry`` holds dotted overrides of the reference gearbox (and the bearings and
+    tachometer under ``asset_model.LAYOUT_KEY``); a bad key raises ``ValueError`` naming it. An
+    empty ``geometry`` leaves the stored one unless ``replace``. Returns ``(gearbox, created)``.
     """
     geometry = dict(geometry or {})
-    if any("." not in k for k in geometry):
-        raise ValueError(f"geometry keys are dotted `section.field` names, got "
-                         f"{sorted(k for k in geometry if '.' not in k)}")
+    bad = sorted(k for k in geometry if "." not in k and k != asset_model.LAYOUT_KEY)
+    if bad:
+        raise ValueError(f"geometry keys are dotted `section.field` names, got {bad}")
     mhash = asset_model.model_hash(geometry)  # validates the overrides
     car_row = _car(session=session, train=train, car=car or "-") if train else None
     gb, created = _get_or_insert(
@@ -111,7 +113,7 @@ def upsert_gearbox(*, session: Session, asset: str, train: str | None = None,
         return gb, True
     if car_row is not None:
         gb.car_id = car_row.id
-    if geometry:
+    if geometry or replace:
         gb.geometry, gb.model_hash = geometry, asset_model.model_hash(geometry, gb.effects)
     session.flush()
     return gb, False

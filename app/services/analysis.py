@@ -32,6 +32,9 @@ from diagnostics.matching import Baseline, ConditionThresholds
 from diagnostics.observability import interval_width_map
 from diagnostics.prognosis import prognose
 from diagnostics.refine import Refiner
+from diagnostics.tacho import recording_track
+from diagnostics.train import tach_ratio
+from diagnostics.tsa import AngleTrack
 from simulator import dynamics as sim_dynamics
 from simulator import effects as sim_effects
 from simulator.backlash import dead_zone_array
@@ -59,8 +62,8 @@ def read_recording(data: bytes, *, filename: str, fs_hz: float | None = None,
 
 def diagnose(recording: Recording, *, rpm: float | None, torque_nm: float | None,
              gearbox: Gearbox | None = None,
-             baseline: Mapping[str, Any] | None = None, refine: bool = False
-             ) -> dict[str, Any]:
+             baseline: Mapping[str, Any] | None = None, refine: bool = False,
+             tach: AngleTrack | None = None) -> dict[str, Any]:
     """The ``diagnose --json`` object of a parsed recording (keys of interfaces.md).
 
     ``baseline`` — the asset's healthy recording, ``{"recording_id", "features", "rpm",
@@ -68,7 +71,9 @@ def diagnose(recording: Recording, *, rpm: float | None, torque_nm: float | None
     (``diagnostics.matching.Baseline``) and the result says so under ``baseline``.
     ``refine`` — also simulate signatures at the recording's operating point
     (``diagnostics.refine``, seconds: the ``refine`` job, not an upload) and report that
-    estimate (``estimate: "local"``), with the observability advice of an ``unknown`` one."""
+    estimate (``estimate: "local"``), with the observability advice of an ``unknown`` one.
+    ``tach`` — the pinion angle from a tachometer channel (:func:`tach_track`): the speed and
+    the order tracking then come from it (``speed_source: "tachometer"``)."""
     matcher = library_matcher(gearbox)
     used = None
     if matcher is not None and baseline is not None and baseline.get("rpm"):
@@ -89,7 +94,7 @@ def diagnose(recording: Recording, *, rpm: float | None, torque_nm: float | None
                 obs_map = None
     out = dict(diagnose_recording(recording, rpm=rpm, torque_nm=torque_nm, gearbox=gearbox,
                                   teeth_pinion=teeth[0], teeth_wheel=teeth[1], matcher=matcher,
-                                  refiner=refiner, observability_map=obs_map))
+                                  refiner=refiner, observability_map=obs_map, tach=tach))
     if baseline is not None:
         out["baseline"] = {"recording_id": int(baseline["recording_id"]),
                            "used": used is not None}
@@ -455,6 +460,47 @@ def warm_up() -> bool:
     except ValueError:
         return False
     return True
+
+
+def gearbox_layout(gearbox: Gearbox) -> dict[str, Any]:
+    """The gear train of ``gearbox`` as the gearbox page shows it: ``input_shaft``, ``stages``
+    (shafts, teeth, speed ratio of each shaft to the input), ``bearings`` (geometry and the
+    defect orders per revolution of their shaft, ``simulator.gearbox_file.Bearing``), ``sensor``
+    (``direction_deg`` from the line of action, the model's ``measurement``) and ``tachometer``
+    (None when there is none)."""
+    train = gearbox.train()
+    ratio = train.ratios
+    return {
+        "input_shaft": train.input_shaft,
+        "shaft_ratios": {k: float(v) for k, v in ratio.items()},
+        "stages": [{"name": st.name, "pinion_shaft": st.pinion_shaft,
+                    "wheel_shaft": st.wheel_shaft, "teeth_pinion": st.teeth_pinion,
+                    "teeth_wheel": st.teeth_wheel,
+                    "mesh_order": float(ratio[st.pinion_shaft] * st.teeth_pinion)}
+                   for st in train.stages],
+        "bearings": [{"name": b.name, "shaft": b.shaft, "rolling_elements": b.rolling_elements,
+                      "element_diameter_mm": b.element_diameter_mm,
+                      "pitch_diameter_mm": b.pitch_diameter_mm,
+                      "contact_angle_deg": b.contact_angle_deg,
+                      "orders": {k: float(v) for k, v in b.defect_orders().items()}}
+                     for b in train.bearings],
+        "sensor": {"location": gearbox.measurement.channel if train.sensor.shaft is None
+                   else train.sensor.location, "shaft": train.sensor.shaft,
+                   "direction_deg": float(gearbox.measurement.sensor_direction_deg),
+                   "channel": train.sensor.channel},
+        "tachometer": None if train.tachometer is None else {
+            "shaft": train.tachometer.shaft, "pulses_per_rev": train.tachometer.pulses_per_rev,
+            "channel": train.tachometer.channel},
+    }
+
+
+def tach_track(data: bytes, *, filename: str, channel: str, pulses_per_rev: int,
+               fs_hz: float, gearbox: Gearbox) -> AngleTrack:
+    """The pinion angle of stage 0 from the tachometer pulses in column ``channel`` of a
+    recording file (``diagnostics.tacho.recording_track``, on the shaft of the gearbox's
+    ``[tachometer]``, else its input shaft); ``ValueError`` in words for a bad channel."""
+    return recording_track(data, channel=channel, pulses_per_rev=int(pulses_per_rev),
+                           ratio=tach_ratio(gearbox), fs_hz=fs_hz, filename=filename)
 
 
 def model_version(gearbox: Gearbox | None = None) -> str:

@@ -48,6 +48,8 @@ class IngestParams:
     channel: str | None = None
     recorded_at: dt.datetime | None = None
     odometer_km: float | None = None  # the train's odometer when recorded, km
+    tach_channel: str | None = None  # the file's tachometer pulse column (name or index)
+    tach_ppr: int | None = None  # its pulses per revolution (default: the gearbox's tachometer)
     meta: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -62,6 +64,12 @@ class IngestParams:
             raise InputError(f"`asset` must match {ASSET_PATTERN}, got {self.asset[:60]!r}")
         if self.channel is not None and len(self.channel) > 100:
             raise InputError("`channel` is longer than 100 characters")
+        if self.tach_channel is not None and len(self.tach_channel) > 100:
+            raise InputError("`tach_channel` is longer than 100 characters")
+        if self.tach_ppr is not None and self.tach_channel is None:
+            raise InputError("`tach_ppr` goes with `tach_channel`: name the tachometer's column")
+        if self.tach_ppr is not None and not 1 <= self.tach_ppr <= 10000:
+            raise InputError(f"`tach_ppr` must lie in [1, 10000], got {self.tach_ppr!r}")
         if self.recorded_at is not None:  # stored in UTC (app.db.models.UTCDateTime)
             try:
                 object.__setattr__(self, "recorded_at", as_utc(self.recorded_at))
@@ -229,7 +237,7 @@ def analyse(data: bytes, *, filename: str, params: IngestParams,
         analysis.gearbox_for(geometry))
     kw = {"baseline": baseline} if baseline is not None else {}  # the asset's healthy recording
     diag = analysis.diagnose(rec, rpm=params.rpm, torque_nm=params.torque_nm, gearbox=gearbox,
-                             **kw)
+                             tach=_tach(data, filename, params, float(rec.fs_hz), gearbox), **kw)
     diag.setdefault("model_version", analysis.model_version(gearbox))
     if params.asset:  # the form field, not only a sidecar's, names the asset diagnosed
         diag["asset"] = params.asset
@@ -241,6 +249,28 @@ def analyse(data: bytes, *, filename: str, params: IngestParams,
     return Analysed(fs_hz=float(rec.fs_hz), n_samples=int(len(rec.signal)),
                     channel=getattr(rec, "channel", None), warnings=warnings,
                     diagnosis=analysis.json_safe(diag))
+
+
+def _tach(data: bytes, filename: str, params: IngestParams, fs_hz: float,
+          gearbox: Any) -> Any:
+    """The angle track of the file's tachometer column, or None when none is named; pulses per
+    revolution from the form, else the asset's gearbox's tachometer."""
+    if params.tach_channel is None:
+        return None
+    ppr = params.tach_ppr
+    if ppr is None:
+        tach = analysis.gearbox_layout(gearbox)["tachometer"]
+        if tach is None:
+            raise InputError("`tach_channel` needs `tach_ppr` (pulses per revolution): the "
+                             "asset's gearbox has no tachometer to take it from")
+        ppr = int(tach["pulses_per_rev"])
+    try:
+        return analysis.tach_track(data, filename=filename, channel=params.tach_channel,
+                                   pulses_per_rev=ppr, fs_hz=fs_hz, gearbox=gearbox)
+    except InputError:
+        raise
+    except ValueError as exc:
+        raise InputError(f"tachometer channel `{params.tach_channel}`: {exc}") from exc
 
 
 def ingest_recording(*, session: Session, data: bytes, filename: str, params: IngestParams,
@@ -313,5 +343,7 @@ def _meta(params: IngestParams) -> dict[str, Any]:
     meta = dict(params.meta)
     if params.fs_hz is not None:  # re-reading the stored file needs the rate it was read with
         meta["fs_hz_given"] = params.fs_hz
+    if params.tach_channel is not None:
+        meta["tach"] = {"channel": params.tach_channel, "pulses_per_rev": params.tach_ppr}
     return meta
 

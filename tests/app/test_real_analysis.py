@@ -195,3 +195,41 @@ def test_the_model_views(real_client: TestClient, keys: dict) -> None:
     half = cur["half_backlash_m"]
     np.testing.assert_allclose(fx, np.where(np.abs(x) > half, x - np.sign(x) * half, 0.0),
                                atol=1e-15)
+
+
+def tach_csv(seconds: float = 2.0, rpm: float = RPM, ppr: int = 4) -> bytes:
+    """``mesh_csv``'s tone at ``rpm`` with a tachometer column: ``ppr`` square pulses (0/5 V)
+    per pinion revolution."""
+    rng = np.random.default_rng(1)
+    t = np.arange(int(FS * seconds)) / FS
+    fp = rpm / 60
+    x = 10 * np.sin(2 * np.pi * fp * Z1 * t) + rng.normal(0, 0.5, t.size)
+    tach = np.where((t * fp * ppr) % 1.0 < 0.5, 5.0, 0.0)
+    return ("time_s,accel_m_s2,tach_V\n" + "\n".join(
+        f"{a:.7f},{b:.6f},{c:.1f}" for a, b, c in zip(t, x, tach, strict=True)) + "\n").encode()
+
+
+def test_upload_with_a_tachometer_channel(real_client: TestClient, keys: dict) -> None:
+    """The form's tach channel and pulses/rev reach the diagnosis: the speed comes from the
+    pulses (no rpm sent); a column that is not in the file is refused in words."""
+    h = {"X-API-Key": keys["ingest"]}
+    csv = tach_csv(seconds=1.0, rpm=3900.0)  # under the tests' 1 MB upload limit
+    r = real_client.post("/api/v1/recordings", headers=h,
+                         data={"channel": "accel_m_s2", "tach_channel": "tach_V",
+                               "tach_ppr": "4", "torque_nm": "100"},
+                         files={"file": ("tach.csv", csv, "text/csv")})
+    assert r.status_code == 201, r.text
+    d = r.json()["diagnosis"]
+    assert d["speed_source"] == "tachometer"
+    assert d["rpm"] == pytest.approx(3900.0, rel=2e-3)
+    assert d["mesh_hz"] == pytest.approx(3900.0 / 60 * Z1, rel=2e-3)
+    r = real_client.post("/api/v1/recordings", headers=h,
+                         data={"channel": "accel_m_s2", "tach_channel": "no_such",
+                               "tach_ppr": "4", "asset": "GB-T2"},
+                         files={"file": ("tach.csv", csv, "text/csv")})
+    assert r.status_code == 422 and "no_such" in r.text
+    r = real_client.post("/api/v1/recordings", headers=h,
+                         data={"channel": "accel_m_s2", "tach_channel": "tach_V",
+                               "asset": "GB-T3"},
+                         files={"file": ("tach.csv", csv, "text/csv")})
+    assert r.status_code == 422 and "tach_ppr" in r.text

@@ -142,6 +142,39 @@ def test_gearbox_is_checked_stored_and_its_history_kept(client: TestClient, keys
     assert a["geometry"]["gear_pair.teeth_pinion"] == 23 and a["train"] == "T1"
 
 
+def test_gearbox_train_bearings_and_tachometer(client: TestClient, keys: dict) -> None:
+    """The page's gear train: the reference's one stage, a bearing with its defect orders
+    (Harris: BPFO = n/2 (1 - d/D cos a)), a tachometer on a shaft of the train, the sensor
+    direction as a field; a bearing on an unknown shaft is refused in words."""
+    admin = {"X-API-Key": keys["admin"]}
+    client.post("/api/v1/assets", headers=admin, json={"asset": "GB-L"})
+    g = client.get("/api/v1/assets/GB-L/gearbox", headers=admin).json()
+    assert [(s["teeth_pinion"], s["teeth_wheel"]) for s in g["stages"]] == [(36, 90)]
+    assert g["bearings"] == [] and g["tachometer"] is None and g["sensor"]["direction_deg"] == 0
+    bearing = {"name": "pinion-DE", "shaft": "pinion", "rolling_elements": 12,
+               "element_diameter_mm": 20.0, "pitch_diameter_mm": 110.0, "contact_angle_deg": 0}
+    r = client.put("/api/v1/assets/GB-L/gearbox", headers=admin, json={
+        "geometry": {"measurement.sensor_direction_deg": 30},
+        "layout": {"bearings": [{**bearing, "shaft": "motor"}]}})
+    assert r.status_code == 422 and "motor" in r.json()["detail"]
+    r = client.put("/api/v1/assets/GB-L/gearbox", headers=admin, json={
+        "geometry": {"measurement.sensor_direction_deg": 30}, "by": "Cem",
+        "layout": {"bearings": [bearing],
+                   "tachometer": {"shaft": "wheel", "pulses_per_rev": 60, "channel": "tach"}}})
+    assert r.status_code == 200, r.text
+    g = r.json()
+    assert g["sensor"]["direction_deg"] == 30 and g["values"][
+        "measurement.sensor_direction_deg"] == 30
+    (b,) = g["bearings"]
+    assert b["orders"]["bpfo"] == pytest.approx(6 * (1 - 20 / 110))
+    assert b["orders"]["bpfi"] == pytest.approx(6 * (1 + 20 / 110))
+    assert g["tachometer"] == {"shaft": "wheel", "pulses_per_rev": 60, "channel": "tach"}
+    assert "layout" not in g["overrides"]
+    r = client.put("/api/v1/assets/GB-L/gearbox", headers=admin, json={"layout": {}})
+    assert r.status_code == 200 and r.json()["bearings"] == [] and r.json()["tachometer"] is None
+    assert r.json()["sensor"]["direction_deg"] == 30  # the geometry kept
+
+
 def test_whoami_names_the_keys_role(client: TestClient, keys: dict) -> None:
     for role in ("read", "ingest", "admin"):
         r = client.get("/api/v1/whoami", headers={"X-API-Key": keys[role]})

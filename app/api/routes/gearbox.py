@@ -1,5 +1,7 @@
-"""The gearbox of an asset: its geometry (dotted overrides of the reference gearbox) read,
-edited with checks, and its history of changes (who, when, before and after)."""
+"""The gearbox of an asset: its geometry (dotted overrides of the reference gearbox), sensor
+direction, bearings and tachometer read, edited with checks, and its history of changes (who,
+when, before and after). The gear train (stages, shaft speeds, bearing defect orders) is the
+model's own (``app.services.analysis.gearbox_layout``)."""
 
 from __future__ import annotations
 
@@ -10,6 +12,7 @@ from pydantic import BaseModel, Field
 
 from app.api.deps import ASSET_ERRORS, AdminKey, AssetId, ReadKey, SessionDep
 from app.api.routes.fleet import AuditPublic, actor_of
+from app.core.asset_model import LAYOUT_KEY
 from app.crud import assets as assets_crud
 from app.crud import fleet as fleet_crud
 from app.db.session import begin_write
@@ -44,7 +47,53 @@ FIELDS = (
                  min=10, max=35, integer=False),
     GearboxField(key="gear_pair.face_width_mm", label="face width", unit="mm", min=5, max=500,
                  integer=False),
+    GearboxField(key="measurement.sensor_direction_deg",
+                 label="sensor direction from the line of action", unit="deg", min=-180,
+                 max=180, integer=False),
 )
+MAX_BEARINGS = 20
+
+
+class StagePublic(BaseModel):
+    name: str
+    pinion_shaft: str
+    wheel_shaft: str
+    teeth_pinion: int
+    teeth_wheel: int
+    mesh_order: float = Field(description="mesh frequency per input-shaft revolution")
+
+
+class BearingSet(BaseModel):
+    name: str = Field(min_length=1, max_length=60)
+    shaft: str = Field(min_length=1, max_length=60)
+    rolling_elements: int = Field(ge=3, le=200)
+    element_diameter_mm: float = Field(gt=0, le=500)
+    pitch_diameter_mm: float = Field(gt=0, le=5000)
+    contact_angle_deg: float = Field(default=0.0, ge=0, lt=90)
+
+
+class BearingPublic(BearingSet):
+    orders: dict[str, float] = Field(description="defect orders per revolution of the "
+                                     "bearing's shaft: bpfo, bpfi, bsf, ftf")
+
+
+class SensorPublic(BaseModel):
+    location: str
+    shaft: str | None
+    direction_deg: float = Field(description="from the line of action, transverse plane")
+    channel: str | None
+
+
+class TachometerSet(BaseModel):
+    shaft: str = Field(min_length=1, max_length=60)
+    pulses_per_rev: int = Field(ge=1, le=10000)
+    channel: str | None = Field(default=None, max_length=100,
+                                description="the pulse column of the asset's files")
+
+
+class LayoutSet(BaseModel):
+    bearings: list[BearingSet] = Field(default_factory=list, max_length=MAX_BEARINGS)
+    tachometer: TachometerSet | None = None
 
 
 class GearboxPublic(BaseModel):
@@ -52,12 +101,21 @@ class GearboxPublic(BaseModel):
     overrides: dict[str, float | int] = Field(description="the asset's dotted overrides")
     values: dict[str, float | int] = Field(description="the effective value of each field")
     fields: list[GearboxField]
+    input_shaft: str
+    shaft_ratios: dict[str, float] = Field(description="shaft speed per input revolution")
+    stages: list[StagePublic]
+    bearings: list[BearingPublic]
+    sensor: SensorPublic
+    tachometer: TachometerSet | None
     history: list[AuditPublic] = Field(description="changes, newest first")
 
 
 class GearboxSet(BaseModel):
     geometry: dict[str, float | int] = Field(
+        default_factory=dict,
         description="values of the fields (dotted keys); fields left out keep the reference")
+    layout: LayoutSet | None = Field(
+        default=None, description="bearings and tachometer; given, it replaces the stored ones")
     by: str | None = Field(default=None, max_length=60)
 
 
@@ -74,9 +132,10 @@ def _public(session: SessionDep, asset: str) -> GearboxPublic:
     history = [AuditPublic(**fleet_crud.as_dict(r)) for r in
                fleet_crud.audit_trail(session=session, asset=asset, limit=200)
                if r.action == "gearbox"]
-    return GearboxPublic(asset=asset, overrides=dict(row.geometry or {}),
+    geometry = {k: v for k, v in (row.geometry or {}).items() if k != LAYOUT_KEY}
+    return GearboxPublic(asset=asset, overrides=geometry,
                          values={f.key: _value(gb, f.key) for f in FIELDS}, fields=list(FIELDS),
-                         history=history)
+                         **analysis.gearbox_layout(gb), history=history)
 
 
 def check_geometry(geometry: dict[str, float | int]) -> dict[str, float | int]:
@@ -114,19 +173,31 @@ def set_gearbox(body: GearboxSet, session: SessionDep, key: AdminKey,
     row = assets_crud.get_gearbox(session=session, asset=asset)
     if row is None:
         raise HTTPException(404, f"no asset `{asset}`; list them with GET /api/v1/assets")
-    if not body.geometry:
+    if not body.geometry and body.layout is None:
         raise HTTPException(422, "gearbox not saved: give at least one field")
     try:
         geometry = check_geometry(body.geometry)
     except (ValueError, TypeError) as exc:
         raise HTTPException(422, f"gearbox not saved: {exc}") from exc
     before = dict(row.geometry or {})
-    # the keys outside FIELDS (set through POST /api/v1/assets) are kept
+    # the keys outside FIELDS (set through POST /api/v1/assets) are kept; with no geometry
+    # given (only the layout) the stored fields are too
     merged = {**{k: v for k, v in before.items() if k not in {f.key for f in FIELDS}},
-              **geometry}
+              **geometry} if geometry else dict(before)
+    if body.layout is not None:
+        layout = body.layout.model_dump(exclude_none=True)
+        layout = {k: v for k, v in layout.items() if v}  # no bearings, no tachometer: dropped
+        merged.pop(LAYOUT_KEY, None)
+        if layout:
+            merged[LAYOUT_KEY] = layout
+        try:
+            analysis.gearbox_for(merged)  # shafts named, tachometer on a shaft, ...
+        except (ValueError, TypeError) as exc:
+            raise HTTPException(422, f"gearbox not saved: {exc}") from exc
     if merged != before:
         try:
-            assets_crud.upsert_gearbox(session=session, asset=asset, geometry=merged)
+            assets_crud.upsert_gearbox(session=session, asset=asset, geometry=merged,
+                                       replace=True)
         except (ValueError, TypeError) as exc:
             raise HTTPException(422, f"gearbox not saved: {exc}") from exc
         fleet_crud.record(session=session, asset=asset, action="gearbox",

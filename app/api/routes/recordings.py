@@ -65,6 +65,11 @@ def upload_recording(
     recorded_at: Annotated[dt.datetime | None, Form()] = None,
     odometer_km: Annotated[float | None, Form(ge=0, le=1e8,
                                               description="odometer reading, km")] = None,
+    tach_channel: Annotated[str | None, Form(max_length=100, description=(
+        "the file's tachometer pulse column (name or 0-based index): speed and order "
+        "tracking from it"))] = None,
+    tach_ppr: Annotated[int | None, Form(ge=1, le=10000, description=(
+        "tachometer pulses per revolution (default: the asset's gearbox's tachometer)"))] = None,
 ) -> RecordingPublic:
     """Upload a recording; it is diagnosed and stored in one transaction.
 
@@ -78,7 +83,8 @@ def upload_recording(
         recorded_at = recorded_at.replace(tzinfo=dt.UTC)
     params = IngestParams(rpm=rpm, torque_nm=torque_nm, fs_hz=fs_hz, asset=asset or None,
                           units=units, channel=channel or None, recorded_at=recorded_at,
-                          odometer_km=odometer_km)
+                          odometer_km=odometer_km, tach_channel=tach_channel or None,
+                          tach_ppr=tach_ppr)
     res = ingest_recording(session=session, data=data, filename=filename, params=params,
                            max_bytes=settings.max_upload_bytes,
                            compression=settings.BLOB_COMPRESSION, blob_dir=settings.blob_dir)
