@@ -47,6 +47,81 @@ def shot(w, name: str) -> None:
         w.page.screenshot(path=os.path.join(out, f"{name}.png"), full_page=True)
 
 
+
+def tach_csv(seconds: float = 1.0, rpm: float = 3900.0, ppr: int = 4) -> bytes:
+    """`time_s,accel_m_s2,tach_V`: a 36-tooth mesh tone at ``rpm`` and ``ppr`` square pulses per
+    pinion revolution."""
+    t = np.arange(int(seconds * FS)) / FS
+    fp = rpm / 60
+    noise = np.random.default_rng(2).standard_normal(t.size)
+    x = 3.0 * np.sin(2 * np.pi * fp * 36 * t) + 0.2 * noise
+    tach = np.where((t * fp * ppr) % 1.0 < 0.5, 5.0, 0.0)
+    buf = io.StringIO()
+    buf.write("time_s,accel_m_s2,tach_V\n")
+    np.savetxt(buf, np.column_stack([t, x, tach]), fmt="%.7g", delimiter=",")
+    return buf.getvalue().encode()
+
+
+def test_gearbox_page_sets_sensor_bearings_and_tachometer_and_the_upload_uses_it(
+        browser, live_server, tmp_path) -> None:
+    """The gearbox page shows the gear train, takes the sensor direction, a bearing (its defect
+    orders come back from the service) and a tachometer; the upload form then offers the
+    file's pulse column with the gearbox's pulses per revolution, and the speed comes from it."""
+    csv = tmp_path / "tach.csv"
+    csv.write_bytes(tach_csv())
+    w = open_watched(browser, live_server)
+    try:
+        w.page.goto(live_server.url + "/gearbox.html")
+        settle(w)
+        w.page.fill("#gb-new", "GB-TACH")
+        w.page.click("#gb-create")
+        w.page.locator("#gb-body[data-asset='GB-TACH'] #gearbox-form").wait_for()
+        stages = w.page.locator("#gb-stages tbody tr").all_inner_texts()
+        assert len(stages) == 1 and "pinion, 36" in stages[0] and "wheel, 90" in stages[0]
+        assert w.page.input_value("#gb-measurement-sensor_direction_deg") == "0"
+        w.page.fill("#gb-measurement-sensor_direction_deg", "30")
+        w.page.click("#gb-add-bearing")
+        row = w.page.locator("#gb-bearings tbody tr").first
+        row.locator("[name=name]").fill("pinion-DE")
+        row.locator("[name=rolling_elements]").fill("12")
+        row.locator("[name=element_diameter_mm]").fill("20")
+        row.locator("[name=pitch_diameter_mm]").fill("10")  # smaller than the element: refused
+        w.page.click("#gb-save")
+        assert "pitch diameter" in w.page.locator("#gb-saved .note.error").inner_text()
+        row.locator("[name=pitch_diameter_mm]").fill("110")
+        w.page.select_option("#gb-tach-shaft", "pinion")
+        w.page.fill("#gb-tach-ppr", "4")
+        w.page.fill("#gb-tach-channel", "tach_V")
+        w.page.click("#gb-save")
+        w.page.locator("#gb-saved .note.info").wait_for()
+        bpfo = w.page.locator("#gb-bearings tbody tr [data-order=bpfo]").inner_text()
+        assert float(bpfo) == pytest.approx(6 * (1 - 20 / 110), rel=1e-3)  # n/2 (1 - d/D)
+        assert w.page.input_value("#gb-measurement-sensor_direction_deg") == "30"
+        assert w.page.input_value("#gb-tach-ppr") == "4"
+        assert "bearings or tachometer changed" in w.page.locator("#gb-history-table").inner_text()
+        shot(w, "gearbox-train-1280")
+
+        w.page.goto(live_server.url + "/?asset=GB-TACH")
+        settle(w)
+        w.page.set_input_files("#file", [str(csv)])
+        w.page.locator("#preview-table").wait_for()
+        assert "tachometer on shaft pinion" in w.page.locator("#gearbox-line").inner_text()
+        opts = w.page.locator("#f-tach_channel option").all_inner_texts()
+        assert "tach_V" in opts, opts
+        w.page.select_option("#f-channel", "accel_m_s2")
+        assert w.page.input_value("#f-tach_channel") == "tach_V"  # the gearbox's pulse column
+        assert w.page.input_value("#f-tach_ppr") == "4"
+        w.page.fill("#f-torque_nm", "100")
+        w.page.click("#send")  # no speed typed: it comes from the pulses
+        speed = w.page.locator("[data-testid=speed]")
+        speed.wait_for(timeout=90_000)
+        assert "from the tachometer" in speed.inner_text()
+        mesh = float(w.page.locator("[data-testid=mesh-hz]").inner_text().split()[0])
+        assert mesh == pytest.approx(3900.0 / 60 * 36, rel=2e-3)
+        assert_clean(w, "gearbox train and tach upload")
+    finally:
+        w.page.context.close()
+
 def _set_wear(server: LiveServer, recording_id: int, wear: float) -> None:
     """Store a known wear on a recording's diagnosis (the browser tests' service has no reference
     library, so its own diagnoses say `unknown`)."""

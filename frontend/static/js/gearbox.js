@@ -1,5 +1,6 @@
-// Gearbox of an asset: its place (train, car) and geometry (teeth, module, helix, ...), read from
-// and saved to the service (checked there), with the history of its changes (who, when, what).
+// Gearbox of an asset: its place (train, car), geometry (teeth, module, helix, ...), sensor
+// direction, gear train (stages, shaft speeds), bearings with their defect orders and tachometer,
+// read from and saved to the service (checked there), with the history of its changes.
 // Every diagnosis and spectrum of the asset then uses this gearbox: the mesh and sideband
 // markers come from the server's answer, never from tooth counts assumed in the browser.
 "use strict";
@@ -43,7 +44,51 @@ document.addEventListener("DOMContentLoaded", async () => {
   });
   pick.addEventListener("change", () => show(pick.value));
 
-  async function show(id) {
+  const n = (v) => (v === "" || v === null || v === undefined ? NaN : Number(v));
+  const cell = (attrs) => h("td", {}, h("input", Object.assign({ disabled: !isAdmin }, attrs)));
+
+  /** One editable bearing row; its defect orders are the server's (shown once saved). */
+  function bearingRow(b, shafts) {
+    const shaft = h("select", { name: "shaft", disabled: !isAdmin, "aria-label": "shaft" },
+      shafts.map((s) => h("option", { value: s, selected: s === b.shaft }, s)));
+    const o = b.orders || {};
+    const tr = h("tr", { class: "bearing-row" },
+      cell({ name: "name", value: b.name || "", maxlength: "60", "aria-label": "bearing name", size: "12" }),
+      h("td", {}, shaft),
+      cell({ name: "rolling_elements", type: "number", min: "3", max: "200", step: "1", value: b.rolling_elements ?? "", "aria-label": "rolling elements" }),
+      cell({ name: "element_diameter_mm", type: "number", min: "0", step: "any", value: b.element_diameter_mm ?? "", "aria-label": "element diameter, mm" }),
+      cell({ name: "pitch_diameter_mm", type: "number", min: "0", step: "any", value: b.pitch_diameter_mm ?? "", "aria-label": "pitch diameter, mm" }),
+      cell({ name: "contact_angle_deg", type: "number", min: "0", max: "89", step: "any", value: b.contact_angle_deg ?? 0, "aria-label": "contact angle, deg" }),
+      ["bpfo", "bpfi", "bsf", "ftf"].map((k) => h("td", { class: "num", "data-order": k }, o[k] === undefined ? "–" : GW.fmt(o[k], 4))),
+      h("td", {}, isAdmin ? h("button", { type: "button", class: "link", onclick: () => tr.remove() }, "remove") : null));
+    return tr;
+  }
+
+  /** The layout the form holds ({bearings, tachometer}), or a message naming what is missing. */
+  function readLayout(bearingBody, tachForm) {
+    const bearings = [];
+    for (const [i, tr] of [...bearingBody.querySelectorAll("tr")].entries()) {
+      const v = (name) => tr.querySelector(`[name=${name}]`).value;
+      const b = { name: v("name").trim(), shaft: v("shaft"), rolling_elements: n(v("rolling_elements")),
+        element_diameter_mm: n(v("element_diameter_mm")), pitch_diameter_mm: n(v("pitch_diameter_mm")),
+        contact_angle_deg: n(v("contact_angle_deg") || 0) };
+      if (!b.name) return `Give bearing ${i + 1} a name.`;
+      if (!Number.isInteger(b.rolling_elements) || b.rolling_elements < 3) return `Bearing ${b.name}: the number of rolling elements must be a whole number of at least 3.`;
+      if (!(b.element_diameter_mm > 0) || !(b.pitch_diameter_mm > b.element_diameter_mm)) return `Bearing ${b.name}: the pitch diameter must be larger than the rolling-element diameter (both in mm).`;
+      if (!(b.contact_angle_deg >= 0 && b.contact_angle_deg < 90)) return `Bearing ${b.name}: the contact angle must be between 0 and 90 degrees.`;
+      bearings.push(b);
+    }
+    const shaft = tachForm.elements.shaft.value;
+    let tachometer = null;
+    if (shaft) {
+      const ppr = n(tachForm.elements.pulses_per_rev.value);
+      if (!Number.isInteger(ppr) || ppr < 1) return "Give the tachometer's pulses per revolution (a whole number of at least 1), or choose “no tachometer”.";
+      tachometer = { shaft, pulses_per_rev: ppr, channel: tachForm.elements.channel.value.trim() || null };
+    }
+    return { bearings, tachometer };
+  }
+
+  async function show(id, savedNote) {
     GW.clear(body);
     delete body.dataset.asset;
     if (!id) { body.append(GW.note("info", "Register an asset to set its gearbox.")); return; }
@@ -55,11 +100,41 @@ document.addEventListener("DOMContentLoaded", async () => {
     const place = h("form", { class: "fields", id: "place-form" },
       h("label", {}, "train (optional)", h("input", { name: "train", value: Shapes.place(asset.train) || "", maxlength: "100", disabled: !isAdmin })),
       h("label", {}, "car (optional)", h("input", { name: "car", value: Shapes.place(asset.car) || "", maxlength: "100", disabled: !isAdmin })));
-    const form = h("form", { class: "fields", id: "gearbox-form", novalidate: true },
-      gb.fields.map((f) => h("label", {}, `${f.label}${f.unit ? `, ${f.unit}` : ""}`,
-        h("input", { type: "number", name: f.key, id: `gb-${f.key.replace(/\W/g, "-")}`, value: String(gb.values[f.key]),
-          min: String(f.min), max: String(f.max), step: f.integer ? "1" : "any", required: true, disabled: !isAdmin,
-          "data-label": f.label, "data-integer": f.integer ? "1" : "" }))));
+    const fieldInput = (f) => h("label", {}, `${f.label}${f.unit ? `, ${f.unit}` : ""}`,
+      h("input", { type: "number", name: f.key, id: `gb-${f.key.replace(/\W/g, "-")}`, value: String(gb.values[f.key]),
+        min: String(f.min), max: String(f.max), step: f.integer ? "1" : "any", required: true, disabled: !isAdmin,
+        "data-label": f.label, "data-integer": f.integer ? "1" : "" }));
+    const pairFields = gb.fields.filter((f) => f.key.startsWith("gear_pair."));
+    const sensorFields = gb.fields.filter((f) => !f.key.startsWith("gear_pair."));
+    const form = h("form", { id: "gearbox-form", novalidate: true },
+      h("div", { class: "fields" }, pairFields.map(fieldInput)),
+      h("h3", {}, "Sensor"),
+      h("p", { class: "muted small", id: "gb-sensor" }, `${gb.sensor.location}${gb.sensor.shaft ? ` (shaft ${gb.sensor.shaft})` : ""}. `,
+        "The direction is measured in the transverse plane from the line of action of the first stage."),
+      h("div", { class: "fields" }, sensorFields.map(fieldInput)));
+    const shafts = Object.keys(gb.shaft_ratios);
+    const stages = h("div", { class: "table-wrap" }, h("table", { id: "gb-stages" },
+      h("thead", {}, h("tr", {}, ["stage", "pinion (shaft, teeth)", "wheel (shaft, teeth)", "mesh order"].map((c) => h("th", {}, c)))),
+      h("tbody", {}, gb.stages.map((st) => h("tr", {}, h("td", {}, st.name),
+        h("td", {}, `${st.pinion_shaft}, ${st.teeth_pinion}`), h("td", {}, `${st.wheel_shaft}, ${st.teeth_wheel}`),
+        h("td", { class: "num" }, `${GW.fmt(st.mesh_order, 4)} × input`))))));
+    const ratios = h("p", { class: "muted small" }, `Input shaft ${gb.input_shaft}; shaft speeds per input revolution: `,
+      shafts.map((s) => `${s} ${GW.fmt(gb.shaft_ratios[s], 4)}`).join(", "), ".");
+    const bearingBody = h("tbody", {}, gb.bearings.map((b) => bearingRow(b, shafts)));
+    const bearings = h("div", { class: "table-wrap" }, h("table", { id: "gb-bearings" },
+      h("thead", {}, h("tr", {}, ["name", "shaft", "rolling elements", "element Ø, mm", "pitch Ø, mm", "contact angle, deg",
+        "BPFO", "BPFI", "BSF", "FTF", ""].map((c) => h("th", {}, c)))), bearingBody));
+    const addBearing = isAdmin ? h("button", { type: "button", id: "gb-add-bearing",
+      onclick: () => bearingBody.append(bearingRow({ shaft: shafts[0], contact_angle_deg: 0 }, shafts)) }, "Add a bearing") : null;
+    const t = gb.tachometer || {};
+    const tachForm = h("form", { class: "fields", id: "tach-form", novalidate: true },
+      h("label", {}, "shaft", h("select", { name: "shaft", id: "gb-tach-shaft", disabled: !isAdmin },
+        h("option", { value: "", selected: !gb.tachometer }, "no tachometer"),
+        shafts.map((s) => h("option", { value: s, selected: s === t.shaft }, s)))),
+      h("label", {}, "pulses per revolution", h("input", { name: "pulses_per_rev", id: "gb-tach-ppr", type: "number", min: "1", max: "10000", step: "1",
+        value: t.pulses_per_rev ?? "", disabled: !isAdmin })),
+      h("label", {}, "pulse column in the files (optional)", h("input", { name: "channel", id: "gb-tach-channel", maxlength: "100",
+        value: t.channel || "", placeholder: "e.g. tach_V", disabled: !isAdmin })));
     const by = h("input", { name: "by", id: "gb-by", placeholder: "your name (for the history)", maxlength: "60", disabled: !isAdmin });
     const save = h("button", { type: "button", class: "primary", id: "gb-save", disabled: !isAdmin }, "Save the gearbox");
     const saved = h("div", { "aria-live": "polite", id: "gb-saved" });
@@ -68,9 +143,19 @@ document.addEventListener("DOMContentLoaded", async () => {
       h("h2", {}, "Gear pair"),
       h("p", { class: "muted small" }, "Values not set here are those of the reference gearbox (the seed paper's 36/90 helical pair). ",
         "The mesh frequency of a recording is its pinion speed times the pinion's teeth."),
-      form, h("div", { class: "actions" }, h("label", {}, "changed by", by), save), saved,
+      form,
+      h("h2", {}, "Gear train"), stages, ratios,
+      h("h2", {}, "Bearings"),
+      h("p", { class: "muted small" }, "Defect orders per revolution of the bearing's shaft (outer race fixed), computed by the service when the gearbox is saved: ",
+        "BPFO and BPFI the outer- and inner-race ball-pass orders, BSF the rolling-element spin, FTF the cage."),
+      gb.bearings.length || isAdmin ? bearings : h("p", { class: "muted", id: "gb-no-bearings" }, "No bearings given."), addBearing,
+      h("h2", {}, "Tachometer"),
+      h("p", { class: "muted small" }, "With a tachometer, an upload can take the speed from its pulse column (the upload form's tachometer fields)."),
+      tachForm,
+      h("div", { class: "actions" }, h("label", {}, "changed by", by), save), saved,
       isAdmin ? null : GW.note("info", "Changing the gearbox needs a key with role admin; ",
         h("a", { href: `/signin.html?role=admin&next=${encodeURIComponent(location.pathname + location.search)}` }, "sign in with one"), ".")));
+    if (savedNote) saved.append(savedNote);
     body.append(historyCard(gb.history));
     body.dataset.asset = id;  // the form shown is this asset's
 
@@ -87,6 +172,8 @@ document.addEventListener("DOMContentLoaded", async () => {
         }
         geometry[input.name] = v;
       }
+      const layout = readLayout(bearingBody, tachForm);
+      if (typeof layout === "string") { saved.append(GW.note("error", layout)); return; }
       save.disabled = true;
       try {
         const train = place.elements.train.value.trim(); const car = place.elements.car.value.trim();
@@ -94,9 +181,8 @@ document.addEventListener("DOMContentLoaded", async () => {
           if (!train && car) { saved.append(GW.note("error", "A car belongs to a train: give the train too.")); return; }
           if (train) await GW.api("/assets", { method: "POST", body: { asset: id, train, car: car || undefined } });
         }
-        const out = await GW.api(`/assets/${encodeURIComponent(id)}/gearbox`, { method: "PUT", body: { geometry, by: by.value.trim() || undefined } });
-        saved.append(GW.note("info", "Saved. Recordings uploaded from now on are diagnosed with this gearbox."));
-        body.querySelector("#gb-history").replaceWith(historyCard(out.history));
+        await GW.api(`/assets/${encodeURIComponent(id)}/gearbox`, { method: "PUT", body: { geometry, layout, by: by.value.trim() || undefined } });
+        await show(id, GW.note("info", "Saved. Recordings uploaded from now on are diagnosed with this gearbox."));
       } catch (err) { GW.showError(saved, err); } finally { save.disabled = false; }
     });
   }
@@ -104,9 +190,11 @@ document.addEventListener("DOMContentLoaded", async () => {
   function historyCard(items) {
     const rows = (items || []).map((it) => {
       const before = (it.detail || {}).before || {}; const after = (it.detail || {}).after || {};
-      const keys = [...new Set([...Object.keys(before), ...Object.keys(after)])].filter((k) => before[k] !== after[k]);
+      const same = (a, b) => JSON.stringify(a) === JSON.stringify(b);
+      const keys = [...new Set([...Object.keys(before), ...Object.keys(after)])].filter((k) => !same(before[k], after[k]));
       return h("tr", {}, h("td", {}, GW.fmtDate(it.at)), h("td", {}, it.actor),
-        h("td", {}, keys.length ? keys.map((k) => `${k.replace("gear_pair.", "")}: ${before[k] ?? "reference"} → ${after[k] ?? "reference"}`).join("; ") : "no change"));
+        h("td", {}, keys.length ? keys.map((k) => (k === "layout" ? "bearings or tachometer changed"
+          : `${k.replace(/^(gear_pair|measurement)\./, "")}: ${before[k] ?? "reference"} → ${after[k] ?? "reference"}`)).join("; ") : "no change"));
     });
     return h("section", { class: "card", id: "gb-history" }, h("h2", {}, "History"),
       rows.length ? h("div", { class: "table-wrap" }, h("table", { id: "gb-history-table" },

@@ -25,6 +25,9 @@ document.addEventListener("DOMContentLoaded", () => {
   const field = (name, label, attrs = {}) => h("label", {}, label, h("input", Object.assign({ name, id: `f-${name}` }, attrs)));
   const assetList = h("datalist", { id: "asset-list" });
   const channel = h("select", { name: "channel", id: "f-channel", disabled: true }, h("option", { value: "" }, "first column"));
+  const NO_TACH = () => h("option", { value: "" }, "none (give the speed)");
+  const tachChannel = h("select", { name: "tach_channel", id: "f-tach_channel", disabled: true }, NO_TACH());
+  let gearboxTach = null;  // the asset's gearbox's tachometer, when it has one
   const form = h("form", { class: "fields", id: "fields" },
     field("asset", "asset (gearbox id)", { list: "asset-list", autocomplete: "off" }),
     h("label", {}, "channel", channel),
@@ -33,6 +36,8 @@ document.addEventListener("DOMContentLoaded", () => {
     field("fs_hz", "sampling rate, Hz", { type: "number", step: "any", min: "0" }),
     field("rpm", "pinion speed, r/min", { type: "number", step: "any", min: "0" }),
     field("torque_nm", "torque, N m", { type: "number", step: "any", min: "0" }),
+    h("label", {}, "tachometer column (speed from its pulses)", tachChannel),
+    field("tach_ppr", "tachometer pulses per revolution", { type: "number", step: "1", min: "1" }),
     assetList);
   const gearboxLine = h("p", { class: "muted small", id: "gearbox-line" });
   const send = h("button", { class: "primary", type: "button", id: "send", disabled: true }, "Upload and diagnose");
@@ -43,10 +48,16 @@ document.addEventListener("DOMContentLoaded", () => {
   main.append(h("section", { class: "card" }, drop, fileInput, preview, form, gearboxLine,
     h("div", { class: "actions" }, send), progress, status), result);
 
+  /** The gearbox's tachometer column, when the file has it. */
+  function pickTach() {
+    const name = gearboxTach && gearboxTach.channel;
+    if (name && [...tachChannel.options].some((o) => o.value === name)) tachChannel.value = name;
+  }
   const setField = (name, v) => { if (v !== undefined && v !== null && v !== "") form.elements[name].value = String(v); };
 
   // The asset's gearbox (from the server) and its last recording's usual operating point.
   async function prefillFromAsset(id) {
+    gearboxTach = null;
     GW.clear(gearboxLine);
     if (!assets.some((x) => x.id === id)) {
       if (id) gearboxLine.append(`A new asset ${id} gets the reference gearbox; `, h("a", { href: "/gearbox.html" }, "set its gearbox"), " first if it differs.");
@@ -55,8 +66,14 @@ document.addEventListener("DOMContentLoaded", () => {
     try {
       const gb = await GW.api(`/assets/${encodeURIComponent(id)}/gearbox`);
       const v = gb.values || {};
-      gearboxLine.append(`Gearbox of ${id}: ${v["gear_pair.teeth_pinion"]}-tooth pinion, ${v["gear_pair.teeth_wheel"]}-tooth wheel. `,
+      gearboxTach = gb.tachometer || null;
+      gearboxLine.append(`Gearbox of ${id}: ${v["gear_pair.teeth_pinion"]}-tooth pinion, ${v["gear_pair.teeth_wheel"]}-tooth wheel`,
+        gearboxTach ? `, tachometer on shaft ${gearboxTach.shaft} (${gearboxTach.pulses_per_rev} pulses per revolution). ` : ". ",
         h("a", { href: `/gearbox.html?asset=${encodeURIComponent(id)}` }, "Edit the gearbox"));
+      if (gearboxTach) {
+        if (!form.elements.tach_ppr.value) setField("tach_ppr", gearboxTach.pulses_per_rev);
+        pickTach();
+      }
     } catch (_) { /* gearbox line is a convenience */ }
     try {
       const last = ((await GW.api(`/recordings?asset=${encodeURIComponent(id)}&limit=1`)).items || [])[0];
@@ -106,9 +123,9 @@ document.addEventListener("DOMContentLoaded", () => {
   }
 
   async function showPreview(file) {
-    GW.clear(preview); GW.clear(channel);
+    GW.clear(preview); GW.clear(channel); GW.clear(tachChannel).append(NO_TACH());
     channel.append(h("option", { value: "" }, "first column"));
-    channel.disabled = true;
+    channel.disabled = true; tachChannel.disabled = true;
     const lower = file.name.toLowerCase();
     if (!/\.(csv|txt)(\.gz)?$/.test(lower)) {
       preview.append(h("p", { class: "muted small" }, "WAV and .npy files are read by the service (first channel unless you name one)."));
@@ -121,6 +138,9 @@ document.addEventListener("DOMContentLoaded", () => {
     GW.clear(channel);
     for (const [n] of chans) channel.append(h("option", { value: head.header ? n : "" }, n));
     channel.disabled = !head.header || chans.length < 2;
+    for (const [n] of chans) tachChannel.append(h("option", { value: n }, n));
+    tachChannel.disabled = !head.header || chans.length < 2;
+    pickTach();
     if (head.fs) setField("fs_hz", Math.round(head.fs * 1000) / 1000);
     const cols = head.names;
     preview.append(
@@ -163,14 +183,21 @@ document.addEventListener("DOMContentLoaded", () => {
 
   send.addEventListener("click", async () => {
     if (!recordingFile) return;
-    if (!form.elements.rpm.value.trim()) {
-      GW.clear(status).append(GW.note("error", "Enter the pinion speed (r/min): the mesh frequency and the wear both need it."));
+    const tach = tachChannel.value;
+    if (!form.elements.rpm.value.trim() && !tach) {
+      GW.clear(status).append(GW.note("error", "Enter the pinion speed (r/min), or choose the tachometer column: the mesh frequency and the wear both need the speed."));
       form.elements.rpm.focus();
+      return;
+    }
+    const ppr = form.elements.tach_ppr.value.trim();
+    if (tach && !(Number.isInteger(Number(ppr)) && Number(ppr) >= 1) && !gearboxTach) {
+      GW.clear(status).append(GW.note("error", "Enter the tachometer's pulses per revolution (a whole number, e.g. 1 or 60)."));
+      form.elements.tach_ppr.focus();
       return;
     }
     const fd = new FormData();
     fd.append("file", recordingFile, recordingFile.name);
-    for (const k of ["asset", "rpm", "torque_nm", "fs_hz", "units", "channel"]) {
+    for (const k of ["asset", "rpm", "torque_nm", "fs_hz", "units", "channel", ...(tach ? ["tach_channel", "tach_ppr"] : [])]) {
       const v = String(form.elements[k].value || "").trim();
       if (v) fd.append(k, v);
     }
