@@ -484,8 +484,7 @@ def gearbox_layout(gearbox: Gearbox) -> dict[str, Any]:
                       "contact_angle_deg": b.contact_angle_deg,
                       "orders": {k: float(v) for k, v in b.defect_orders().items()}}
                      for b in train.bearings],
-        "sensor": {"location": gearbox.measurement.channel if train.sensor.shaft is None
-                   else train.sensor.location, "shaft": train.sensor.shaft,
+        "sensor": {"location": train.sensor.location, "shaft": train.sensor.shaft,
                    "direction_deg": float(gearbox.measurement.sensor_direction_deg),
                    "channel": train.sensor.channel},
         "tachometer": None if train.tachometer is None else {

@@ -105,7 +105,8 @@ def test_gearbox_page_sets_sensor_bearings_and_tachometer_and_the_upload_uses_it
         settle(w)
         w.page.set_input_files("#file", [str(csv)])
         w.page.locator("#preview-table").wait_for()
-        assert "tachometer on shaft pinion" in w.page.locator("#gearbox-line").inner_text()
+        # the asset's gearbox line comes with its own request: wait for it
+        w.page.locator("#gearbox-line", has_text="tachometer on shaft pinion").wait_for()
         opts = w.page.locator("#f-tach_channel option").all_inner_texts()
         assert "tach_V" in opts, opts
         w.page.select_option("#f-channel", "accel_m_s2")

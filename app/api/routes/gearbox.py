@@ -180,10 +180,13 @@ def set_gearbox(body: GearboxSet, session: SessionDep, key: AdminKey,
     except (ValueError, TypeError) as exc:
         raise HTTPException(422, f"gearbox not saved: {exc}") from exc
     before = dict(row.geometry or {})
-    # the keys outside FIELDS (set through POST /api/v1/assets) are kept; with no geometry
-    # given (only the layout) the stored fields are too
+    # a value equal to the reference gearbox's is no override (the history then shows what
+    # differs); the keys outside FIELDS (set through POST /api/v1/assets) are kept; with no
+    # geometry given (only the layout) the stored fields are too
+    reference = analysis.gearbox_for(None)
+    geometry = {k: v for k, v in geometry.items() if v != _value(reference, k)}
     merged = {**{k: v for k, v in before.items() if k not in {f.key for f in FIELDS}},
-              **geometry} if geometry else dict(before)
+              **geometry} if body.geometry else dict(before)
     if body.layout is not None:
         layout = body.layout.model_dump(exclude_none=True)
         layout = {k: v for k, v in layout.items() if v}  # no bearings, no tachometer: dropped

@@ -10,19 +10,25 @@ document.addEventListener("DOMContentLoaded", async () => {
   const FEATURES = [["rms", "RMS", "m/s²"], ["kurtosis", "kurtosis", ""], ["peak_to_peak", "peak-to-peak", "m/s²"],
     ["sideband_index", "sideband index", ""]];
   const plots = FEATURES.map(([k]) => h("div", { class: "plot", id: `ctx-${k}` }));
-  main.append(head, h("div", { class: "grid" }, plots));
+  const grid = h("div", { class: "grid" }, plots);
+  main.append(head, grid);
 
   let rec = null;
   if (id) {
-    try { rec = Shapes.recording(await GW.api(`/recordings/${encodeURIComponent(id)}`)); } catch (err) { GW.showError(head, err); return; }
+    try { rec = Shapes.recording(await GW.api(`/recordings/${encodeURIComponent(id)}`)); } catch (err) { grid.remove(); GW.showError(head, err); return; }
   } else {
     head.append(GW.note("info", "No recording chosen: showing the library alone. Open this page from a recording to place it on the curves."));
   }
   let lib;
   // the library this recording's diagnosis matches against: its asset's, or the reference one
   const which = rec && rec.asset ? `asset=${encodeURIComponent(rec.asset)}` : "reference=true";
-  try { lib = Shapes.library(await GW.api(`/library?${which}&limit=10000`)); } catch (err) { GW.showError(head, err); return; }
-  if (!lib.signatures.length) { head.append(GW.note("warn", "The reference library is empty: ask an administrator to build it. Until then every diagnosis says unknown.")); return; }
+  try { lib = Shapes.library(await GW.api(`/library?${which}&limit=10000`)); } catch (err) { grid.remove(); GW.showError(head, err); return; }
+  if (!lib.signatures.length) {
+    grid.remove();  // no curves to draw: no empty plot boxes either
+    head.append(GW.note("warn", "The reference library is empty: ask an administrator to build it. Until then every diagnosis says unknown."),
+      id ? h("p", {}, h("a", { href: `/recording.html?id=${encodeURIComponent(id)}` }, "Back to the recording")) : null);
+    return;
+  }
 
   // The library interpolated to the recording's operating point as the matcher does it
   // (diagnostics/matching.py): linear in shaft speed and in log torque between the bracketing

@@ -109,7 +109,7 @@ document.addEventListener("DOMContentLoaded", async () => {
     const form = h("form", { id: "gearbox-form", novalidate: true },
       h("div", { class: "fields" }, pairFields.map(fieldInput)),
       h("h3", {}, "Sensor"),
-      h("p", { class: "muted small", id: "gb-sensor" }, `${gb.sensor.location}${gb.sensor.shaft ? ` (shaft ${gb.sensor.shaft})` : ""}. `,
+      h("p", { class: "muted small", id: "gb-sensor" }, `Where it sits: ${gb.sensor.location}. `,
         "The direction is measured in the transverse plane from the line of action of the first stage."),
       h("div", { class: "fields" }, sensorFields.map(fieldInput)));
     const shafts = Object.keys(gb.shaft_ratios);
@@ -124,8 +124,13 @@ document.addEventListener("DOMContentLoaded", async () => {
     const bearings = h("div", { class: "table-wrap" }, h("table", { id: "gb-bearings" },
       h("thead", {}, h("tr", {}, ["name", "shaft", "rolling elements", "element Ø, mm", "pitch Ø, mm", "contact angle, deg",
         "BPFO", "BPFI", "BSF", "FTF", ""].map((c) => h("th", {}, c)))), bearingBody));
+    const noBearings = h("p", { class: "muted", id: "gb-no-bearings", hidden: gb.bearings.length > 0 }, "No bearings given.");
+    bearings.hidden = !gb.bearings.length;  // an empty table is only a header: shown with its first row
     const addBearing = isAdmin ? h("button", { type: "button", id: "gb-add-bearing",
-      onclick: () => bearingBody.append(bearingRow({ shaft: shafts[0], contact_angle_deg: 0 }, shafts)) }, "Add a bearing") : null;
+      onclick: () => {
+        bearingBody.append(bearingRow({ shaft: shafts[0], contact_angle_deg: 0 }, shafts));
+        bearings.hidden = false; noBearings.hidden = true;
+      } }, "Add a bearing") : null;
     const t = gb.tachometer || {};
     const tachForm = h("form", { class: "fields", id: "tach-form", novalidate: true },
       h("label", {}, "shaft", h("select", { name: "shaft", id: "gb-tach-shaft", disabled: !isAdmin },
@@ -148,7 +153,7 @@ document.addEventListener("DOMContentLoaded", async () => {
       h("h2", {}, "Bearings"),
       h("p", { class: "muted small" }, "Defect orders per revolution of the bearing's shaft (outer race fixed), computed by the service when the gearbox is saved: ",
         "BPFO and BPFI the outer- and inner-race ball-pass orders, BSF the rolling-element spin, FTF the cage."),
-      gb.bearings.length || isAdmin ? bearings : h("p", { class: "muted", id: "gb-no-bearings" }, "No bearings given."), addBearing,
+      bearings, noBearings, addBearing,
       h("h2", {}, "Tachometer"),
       h("p", { class: "muted small" }, "With a tachometer, an upload can take the speed from its pulse column (the upload form's tachometer fields)."),
       tachForm,

@@ -9,6 +9,18 @@ const Plots = (() => {
     paper_bgcolor: "#fff", plot_bgcolor: "#fff", showlegend: false,
   };
 
+  // a legend under the plot, anchored to the foot of the figure (not to the plot area, whose
+  // height changes with the screen), so it never runs into the x-axis title on a phone
+  const LEGEND_BELOW = { orientation: "h", yref: "container", y: 0, yanchor: "bottom", x: 0, font: { size: 11 } };
+
+  /** Bottom margin (px) that holds the x-axis title and a legend of `entries` under the plot
+   * `el`: on a narrow screen the legend wraps to more rows, and the margin grows with it. */
+  function legendMargin(el, entries, longest = 24) {
+    const width = (el && el.clientWidth) || 600;
+    const perRow = Math.max(1, Math.floor(width / (40 + 6.5 * longest)));
+    return 62 + 19 * Math.ceil(entries / perRow);
+  }
+
   function layout(extra) {
     const out = Object.assign({}, BASE, extra);
     out.margin = Object.assign({}, BASE.margin, extra && extra.margin);
@@ -38,7 +50,10 @@ const Plots = (() => {
 
   async function draw(el, traces, lay) {
     await ready();
-    return Plotly.newPlot(el, traces, layout(lay), CONFIG);
+    const full = layout(lay);
+    // a legend of many rows (a phone) takes its room below the plot, not out of the plot
+    if (full.margin.b > 110) full.height = (parseFloat(getComputedStyle(el).minHeight) || 300) + full.margin.b - 90;
+    return Plotly.newPlot(el, traces, full, CONFIG);
   }
 
   /** Marker lines from the server's answer: the spectrum's located mesh harmonics and shaft
@@ -118,7 +133,7 @@ const Plots = (() => {
       .map(([name, color, dash]) => ({ x: [null], y: [null], type: "scatter", mode: "lines", name, line: { color, dash, width: 1.5 }, hoverinfo: "skip" }));
     return draw(el, traces.concat(legend), { title: { text: title, font: { size: 13 } }, shapes: m.shapes, annotations: m.annotations,
       xaxis: { title: { text: "frequency, Hz" }, range: [xmin, hi] }, yaxis: { title: { text: `amplitude, ${unit}` } },
-      margin: { t: 48, b: withLegend ? 80 : 46 }, showlegend: withLegend, legend: { orientation: "h", y: -0.22, font: { size: 11 } } });
+      margin: { t: 48, b: withLegend ? legendMargin(el, traces.length + legend.length) : 46 }, showlegend: withLegend, legend: LEGEND_BELOW });
   }
 
   function lowerBound(arr, x) {
@@ -129,12 +144,14 @@ const Plots = (() => {
 
   /** Line plot of one or more (x, y) series (`xaxis`: extra x-axis settings, e.g. `timeAxis`). */
   function lines(el, series, { title = "", xlabel = "", ylabel = "", shapes = [], showlegend = false, xaxis = {} } = {}) {
+    const named = series.filter((s) => s.name && s.showlegend !== false);
+    const longest = Math.max(8, ...named.map((s) => String(s.name).length));
     const traces = series.map((s) => ({ x: s.x, y: s.y, type: "scatter", mode: s.mode || "lines", name: s.name || "",
       line: { width: s.width || 1.2, color: s.color }, marker: { size: s.size || 4, color: s.color },
       fill: s.fill, fillcolor: s.fillcolor, showlegend: s.showlegend }));
     return draw(el, traces, { title: { text: title, font: { size: 13 } }, xaxis: Object.assign({ title: { text: xlabel } }, xaxis),
-      yaxis: { title: { text: ylabel } }, shapes, showlegend, legend: { orientation: "h", y: -0.3, font: { size: 11 } },
-      margin: { b: showlegend ? 90 : 46 } });
+      yaxis: { title: { text: ylabel } }, shapes, showlegend, legend: LEGEND_BELOW,
+      margin: { b: showlegend ? legendMargin(el, named.length, longest) : 46 } });
   }
 
   /** An API time (ISO 8601, UTC) as the local "YYYY-MM-DD HH:MM:SS" plotly reads as a date. */
@@ -191,7 +208,7 @@ const Plots = (() => {
       .map(([name, color, dash]) => ({ x: [null], y: [null], type: "scatter", mode: "lines", name, line: { color, dash, width: 1.2 }, hoverinfo: "skip" }));
     return draw(el, traces.concat(legend), { title: { text: "wear depth over time", font: { size: 13 } },
       xaxis: timeAxis(pts.map((p) => p.t), el.clientWidth), yaxis: { title: { text: "wear, mm" }, range: [0, top], zeroline: false },
-      shapes, annotations, showlegend: true, legend: { orientation: "h", y: -0.22, font: { size: 11 } }, margin: { b: 80 } });
+      shapes, annotations, showlegend: true, legend: LEGEND_BELOW, margin: { b: legendMargin(el, traces.length + legend.length) } });
   }
 
   /** Wear alarm bands (healthy / early / worn / severe) as horizontal or vertical rectangles. */
