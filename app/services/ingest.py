@@ -235,9 +235,12 @@ def analyse(data: bytes, *, filename: str, params: IngestParams,
     # a calibrated asset is diagnosed with its calibrated model once that library is built
     gearbox, model_info, model_warnings = analysis.diagnosis_model(
         analysis.gearbox_for(geometry))
-    kw = {"baseline": baseline} if baseline is not None else {}  # the asset's healthy recording
+    kw: dict[str, Any] = {"baseline": baseline} if baseline is not None else {}  # healthy rec.
+    tach = _tach(data, filename, params, float(rec.fs_hz), gearbox)
+    if tach is not None:  # the tachometer's angle track: speed and order tracking from it
+        kw["tach"] = tach
     diag = analysis.diagnose(rec, rpm=params.rpm, torque_nm=params.torque_nm, gearbox=gearbox,
-                             tach=_tach(data, filename, params, float(rec.fs_hz), gearbox), **kw)
+                             **kw)
     diag.setdefault("model_version", analysis.model_version(gearbox))
     if params.asset:  # the form field, not only a sidecar's, names the asset diagnosed
         diag["asset"] = params.asset
