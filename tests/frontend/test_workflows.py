@@ -48,6 +48,15 @@ def shot(w, name: str) -> None:
 
 
 
+
+def register_in_gearbox_page(w, server: LiveServer, asset: str) -> None:
+    """Register ``asset`` on the gearbox page and wait for its gearbox form."""
+    w.page.goto(server.url + "/gearbox.html")
+    settle(w)
+    w.page.fill("#gb-new", asset)
+    w.page.click("#gb-create")
+    w.page.locator(f"#gb-body[data-asset='{asset}'] #gearbox-form").wait_for()
+
 def tach_csv(seconds: float = 1.0, rpm: float = 3900.0, ppr: int = 4) -> bytes:
     """`time_s,accel_m_s2,tach_V`: a 36-tooth mesh tone at ``rpm`` and ``ppr`` square pulses per
     pinion revolution."""
@@ -71,11 +80,7 @@ def test_gearbox_page_sets_sensor_bearings_and_tachometer_and_the_upload_uses_it
     csv.write_bytes(tach_csv())
     w = open_watched(browser, live_server)
     try:
-        w.page.goto(live_server.url + "/gearbox.html")
-        settle(w)
-        w.page.fill("#gb-new", "GB-TACH")
-        w.page.click("#gb-create")
-        w.page.locator("#gb-body[data-asset='GB-TACH'] #gearbox-form").wait_for()
+        register_in_gearbox_page(w, live_server, "GB-TACH")
         stages = w.page.locator("#gb-stages tbody tr").all_inner_texts()
         assert len(stages) == 1 and "pinion, 36" in stages[0] and "wheel, 90" in stages[0]
         assert w.page.input_value("#gb-measurement-sensor_direction_deg") == "0"
@@ -140,11 +145,7 @@ def test_gearbox_set_in_the_page_puts_the_mesh_marker_at_its_teeth(browser, live
     csv.write_bytes(gear0_like_csv())
     w = open_watched(browser, live_server)
     try:
-        w.page.goto(live_server.url + "/gearbox.html")
-        settle(w)
-        w.page.fill("#gb-new", "GEAR0-RIG")
-        w.page.click("#gb-create")
-        w.page.locator("#gb-body[data-asset='GEAR0-RIG'] #gearbox-form").wait_for()
+        register_in_gearbox_page(w, live_server, "GEAR0-RIG")
         assert w.page.input_value("#gb-gear_pair-teeth_pinion") == "36"  # the reference
         w.page.fill("#gb-gear_pair-teeth_pinion", "23.5")
         w.page.click("#gb-save")
