@@ -19,6 +19,7 @@ Usage: python bench/validate_independent.py [--cases N] [--jobs J] [--baseline |
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -39,7 +40,9 @@ def run_case(family: str, extra: tuple[str, ...], i: int, baseline: bool,
              nominal: bool = False) -> dict:
     rng = np.random.default_rng(7000 + 97 * i + 13 * FAMILIES.index(family))
     case = generate(family, rng, extra=extra)
-    gb = reference_gearbox()
+    gb = reference_gearbox()  # the sensor's direction is declared, as in a gearbox file
+    gb = gb.replace(measurement=dataclasses.replace(gb.measurement,
+                                                    sensor_direction_deg=case.sensor_deg))
     t0 = time.perf_counter()
     base = baseline_of(case, seed=i).x if baseline else None
     out = calibrate(case.x, FS, gb=gb, rpm=case.rpm * 1.001, torque_nm=case.torque_nm,

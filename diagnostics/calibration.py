@@ -817,7 +817,7 @@ def calibrate(x: np.ndarray, fs_hz: float, *, gb, rpm: float, torque_nm: float,
     if nominal_fit and gb.twin == Twin():
         report(0.01, "fitting the nominal parameters")
         nominal = fit_twin(x, fs_hz, gb=gb.replace(effects={}), rpm=fp * 60 / lines.input_ratio,
-                           torque_nm=torque_nm, track=None)
+                           torque_nm=torque_nm, track=track or _wander_track(x, fs_hz, fp, zp))
         gb = nominal["gearbox"].replace(effects=gb.effects)
         torque_nm = nominal["operating_point"]["torque_nm"]
     train = gb.layout is not None or gb.twin != Twin()
@@ -854,6 +854,23 @@ def calibrate(x: np.ndarray, fs_hz: float, *, gb, rpm: float, torque_nm: float,
     report(1.0, "done")
     return _result(st, gb, candidates, scores, added, before, before_full, res0, err_full,
                    baseline is not None, fp, zp, rpm, torque_nm, fs_hz, wear_mm, nominal)
+
+
+def _wander_track(x: np.ndarray, fs_hz: float, fp: float, zp: int) -> AngleTrack | None:
+    """The pinion angle of a slow speed wander read from the mesh phase
+    (:func:`_slow_fluctuation` of the whole recording, depth >= :data:`SLOW_MIN_DEPTH`), or
+    None. The nominal fit runs on the recording order-tracked with it (tacho-less computed
+    order tracking from the mesh phase, Bonnardot et al. 2005): nominal parameters are those
+    of a steady-speed model, and a wander left in the recording would smear every line into
+    what that fit can only read as a low sensor gain and a high noise floor. The loop itself
+    still sees the recording as it is, so the speed fluctuation has to earn its place there."""
+    slow = _slow_fluctuation(x, fs_hz, fp * zp, fp)
+    if slow is None or slow[0] < SLOW_MIN_DEPTH:
+        return None
+    depth, f, ph = slow
+    t = np.arange(x.size) / fs_hz
+    rev = fp * (t + depth / (2 * np.pi * f) * np.sin(2 * np.pi * f * t + ph))
+    return AngleTrack(t_s=t, rev=rev, pinion_hz=fp, tracked=True)
 
 
 def _checked_inputs(x: np.ndarray, fs_hz: float, candidates: Sequence[str]) -> np.ndarray:

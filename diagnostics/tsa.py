@@ -266,24 +266,65 @@ def refine_operating_point(x: np.ndarray, fs_hz: float, rpm: float, teeth_pinion
     line; under a speed fluctuation of modulation index ``beta = eps f_m / f_s > 1.2`` that is
     a sideband ``f_m +- k f_s``, not the carrier. The carrier is the mean instantaneous
     frequency of the band around it: the slope of the unwrapped phase of the analytic signal
-    of ``f_0 +- 0.6 f_p`` (periodic phase modulation and amplitude modulation by either shaft
-    average out of the slope), kept when it lies within ``0.3 f_p`` of ``f_0``.
+    of ``f_c +- 0.85 f_p`` (periodic phase modulation and amplitude modulation by either shaft
+    average out of the slope). The band is re-centred on that slope until it stops moving
+    (a band centred on a sideband of a wide sweep sees only part of it, so one step lands
+    between the sideband and the carrier), and the slope is fitted together with one slow
+    sinusoid of the phase (:func:`_phase_slope`): over a record of a few cycles of a slow
+    wander, a straight line alone tilts with the wander's unfinished cycle. Kept when it lies
+    within ``0.9 f_p`` of ``f_0`` (closer than the shaft sidebands), else ``f_0``.
     """
     x = np.asarray(x, float)
     spec = amplitude_spectrum(x, fs_hz)
     f0 = refine_mesh_hz(spec, rpm / 60.0 * teeth_pinion)
-    half = 0.6 * f0 / teeth_pinion
-    xf = np.fft.rfft(x - x.mean())
+    half = 0.85 * f0 / teeth_pinion
+    xf0 = np.fft.rfft(x - x.mean())
     f = np.fft.rfftfreq(x.size, 1.0 / fs_hz)
-    xf[(f < f0 - half) | (f > f0 + half)] = 0.0
-    full = np.zeros(x.size, dtype=complex)
-    full[:xf.size] = 2.0 * xf
+    fc = f0
+    for _ in range(REFINE_STEPS):
+        new = _phase_slope(xf0, f, fs_hz, x.size, fc, half, f0 / teeth_pinion)
+        if abs(new - fc) > 0.9 * f0 / teeth_pinion:
+            break
+        moved, fc = abs(new - fc), new
+        if moved < 1e-4 * half:
+            break
+    f_mesh = fc if abs(fc - f0) < 0.9 * f0 / teeth_pinion else f0
+    return f_mesh / teeth_pinion
+
+
+REFINE_STEPS = 8  # re-centring steps of the mesh band in refine_operating_point
+
+
+def _phase_slope(xf: np.ndarray, f: np.ndarray, fs_hz: float, n: int, fc: float, half: float,
+                 fp: float) -> float:
+    """Mean frequency (Hz) of the band ``fc +- half`` of a spectrum ``xf`` (rfft of ``n``
+    samples): the slope of its analytic signal's unwrapped phase, fitted with a line plus the
+    best single sinusoid of rate between one cycle per record and ``0.1 fp`` when that
+    sinusoid takes at least half of the line's residual (a slow speed wander), else the line."""
+    xb = np.where((f < fc - half) | (f > fc + half), 0.0, xf)
+    full = np.zeros(n, dtype=complex)
+    full[:xb.size] = 2.0 * xb
     z = np.fft.ifft(full)
     n_edge = int(round(2.0 / half * fs_hz))  # the band filter's ring-in at both ends
-    if x.size > 4 * n_edge:
+    if n > 4 * n_edge:
         z = z[n_edge:-n_edge]
-    t = np.arange(z.size) / fs_hz
-    phase = np.unwrap(np.angle(z))
-    fc = float(np.polyfit(t, phase, 1)[0] / (2 * np.pi))
-    f_mesh = fc if abs(fc - f0) < 0.5 * half else f0
-    return f_mesh / teeth_pinion
+    z = z * np.exp(-2j * np.pi * fc * np.arange(z.size) / fs_hz)  # the band about fc at 0
+    step = max(1, int(fs_hz / (8 * half)))  # its phase is band-limited to +- half
+    t = np.arange(0, z.size, step) / fs_hz
+    phase = np.unwrap(np.angle(z[::step]))
+    line = np.polyfit(t, phase, 1)
+    total = float(np.sum((phase - np.polyval(line, t)) ** 2))
+    slope = float(line[0])
+    dur = t[-1] - t[0] if t.size > 1 else 0.0
+    if dur > 0 and total > 0 and 0.1 * fp > 1.0 / dur:
+        best = None
+        for fw in np.geomspace(1.0 / dur, 0.1 * fp, 40):
+            a = np.column_stack([np.ones_like(t), t, np.sin(2 * np.pi * fw * t),
+                                 np.cos(2 * np.pi * fw * t)])
+            c, *_ = np.linalg.lstsq(a, phase, rcond=None)
+            err = float(np.sum((phase - a @ c) ** 2))
+            if best is None or err < best[0]:
+                best = (err, float(c[1]))
+        if best[0] < 0.5 * total:
+            slope = best[1]
+    return fc + slope / (2 * np.pi)

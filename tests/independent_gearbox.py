@@ -150,6 +150,13 @@ def _archard_depth(s: np.ndarray) -> np.ndarray:
     return h / max(float(np.max(h)), 1e-30)
 
 
+def _band_limited(tab: np.ndarray, h_max: int) -> np.ndarray:
+    """One period tabulated on a uniform grid, its Fourier series cut after harmonic ``h_max``."""
+    c = np.fft.rfft(tab)
+    c[h_max + 1:] = 0.0
+    return np.fft.irfft(c, n=tab.size)
+
+
 def _housing_mode(fs: float, fn: float, zeta: float):
     """Digital base-excited oscillator (relative response) by the bilinear transform."""
     wn = 2 * fs * math.tan(math.pi * fn / fs)
@@ -237,13 +244,19 @@ def generate(family: str, rng: np.random.Generator, seconds: float = 2.0,
     i0 = np.floor(frac).astype(int) % grid.size
     wgt = frac - np.floor(frac)
 
+    # harmonics of the mesh kept below 0.4 x the internal rate (the mesh rate at its fastest):
+    # a worn profile's or the friction sign's steps have harmonics far above it, and read at
+    # discrete times they would alias into the band (a continuous gearbox makes no such lines)
+    h_max = int(0.4 * fs / (Z1 * fp * 1.03))
+
     def read(tab: np.ndarray) -> np.ndarray:
+        tab = _band_limited(tab, h_max)
         return tab[i0] * (1 - wgt) + tab[(i0 + 1) % grid.size] * wgt
 
     w_static = torque / p.rb1  # transverse load along the line of action, N
     a1, a2 = inst.uniform(2.0, 5.0) * 1e-6, inst.uniform(0.5, 1.5) * 1e-6
     ph1, ph2 = inst.uniform(-math.pi, math.pi, 2)
-    te = w_static / read(k_tab) + read(wear_te)
+    te = read(w_static / k_tab + wear_te)
     te += a1 * np.cos(2 * math.pi * u + ph1) + a2 * np.cos(4 * math.pi * u + ph2)
     if "runout" in kinds:
         e_r, phr = rng.uniform(10, 30) * 1e-6, rng.uniform(-math.pi, math.pi)

@@ -167,6 +167,20 @@ def test_carrier_not_a_sideband_under_strong_speed_fluctuation():
     assert refine_operating_point(x, FS, fp * 60 * 1.002, z) * z == pytest.approx(fm, abs=0.05)
 
 
+def test_carrier_under_a_slow_wide_speed_wander():
+    """A 1.5 % wander at 1.3 Hz sweeps a 1800 Hz mesh line by +- 27 Hz (beta ~ 21): the
+    strongest line is a Bessel sideband far from the carrier and a 2 s record holds 2.6 cycles
+    of the wander; the refined mesh must still be the mean speed's (within 0.02 %)."""
+    from diagnostics.calibration import refine_operating_point
+
+    t = np.arange(int(2 * FS)) / FS
+    fp, z, fw, d = 50.0, 36, 1.3, 0.015
+    rev = fp * (t + d / (2 * np.pi * fw) * np.sin(2 * np.pi * fw * t + 0.7))
+    x = np.cos(2 * np.pi * z * rev) + 0.3 * np.cos(4 * np.pi * z * rev)
+    x += np.random.default_rng(1).normal(scale=0.1 * x.std(), size=x.size)
+    assert refine_operating_point(x, FS, fp * 60 * 1.001, z) == pytest.approx(fp, rel=2e-4)
+
+
 def test_bearing_order_between_shaft_harmonics_is_non_synchronous():
     """4.4 x f_p = 4 f_p + f_w for a 36/90 pair: a bearing line, not a gear line."""
     from diagnostics.residual import _synchronous
