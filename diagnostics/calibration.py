@@ -266,14 +266,38 @@ def fit_transfer_path(st: _State, res: rs.Residual) -> dict:
         x = fx.housing_mode(base, st.fs, p["freq_hz"], p["damping_ratio"], p["gain"])
         return st.fit_error(x)
 
+    starts = [[0.0, math.log(0.05), math.log(1.0)], [0.0, math.log(0.02), math.log(3.0)],
+              [math.log(0.7), math.log(0.05), math.log(1.0)]]
+    starts += _resonance_scan(st, f0, cost)
     best = None
-    for s in ([0.0, math.log(0.05), math.log(1.0)], [0.0, math.log(0.02), math.log(3.0)],
-              [math.log(0.7), math.log(0.05), math.log(1.0)]):
+    for s in starts:
         r = minimize(cost, np.array(s), method="Nelder-Mead",
                      options={"maxfev": 50, "xatol": 0.01, "fatol": 1e-3})
         if best is None or r.fun < best.fun:
             best = r
     return make(best.x)
+
+
+RESONANCE_SCAN = 32  # mode frequencies scanned (log-spaced from 0.3 f_m to 0.45 fs) ...
+RESONANCE_SCAN_DAMPING = (0.01, 0.03, 0.08)  # ... at these damping ratios, unit gain
+RESONANCE_SCAN_KEEP = 2  # best scanned points that start a Nelder-Mead search too
+
+
+def _resonance_scan(st: _State, f0: float, cost: Callable[[np.ndarray], float]
+                    ) -> list[list[float]]:
+    """Starting points (log coordinates of :func:`fit_transfer_path`) from a scan of the fit
+    half's error over mode frequency and damping: a lightly damped mode is a narrow well in
+    frequency, which a search started from the residual's most under-predicted band misses
+    when that band is the mode's skirt or another line's (a mode that lifts one mesh harmonic
+    by 15 dB moves one line feature, not a band)."""
+    lo = RESONANCE_MIN_MESH * st.pinion_hz * st.space.teeth_pinion
+    pts = []
+    for f in np.geomspace(lo, 0.45 * st.fs, RESONANCE_SCAN):
+        for z in RESONANCE_SCAN_DAMPING:
+            v = [math.log(f / f0), math.log(z), 0.0]
+            pts.append((cost(np.array(v)), v))
+    pts.sort(key=lambda p: p[0])
+    return [v for _, v in pts[:RESONANCE_SCAN_KEEP]]
 
 
 def _defect_rate(env: np.ndarray, df: float, fp: float) -> float | None:
