@@ -93,7 +93,12 @@ def main() -> None:
     tasks += [(p[0], p[1:], i, a.baseline, a.nominal) for p in PAIRS for i in range(a.cases)]
     t0 = time.perf_counter()
     with ProcessPoolExecutor(a.jobs) as ex:
-        rows = list(ex.map(run_case, *zip(*tasks, strict=True)))
+        rows = []
+        for r in ex.map(run_case, *zip(*tasks, strict=True)):
+            rows.append(r)  # one line a case as it ends: a long run can be read while it runs
+            print(f"{'+'.join((r['family'], *r['extra']))} {r['i']}: "
+                  f"{','.join(r['added']) or '-'} {r['before']:.2f} -> {r['after']:.2f} dB "
+                  f"({r['seconds']:.0f} s)", flush=True)
     lines = summarise(rows)
     lines.append("")
     lines.append(f"{len(rows)} calibrations in {time.perf_counter() - t0:.0f} s wall "
