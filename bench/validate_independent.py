@@ -13,13 +13,14 @@ the same operating point (``calibrate(baseline=)``: it explains the change from 
 fit) when no baseline is given.
 
 Usage: python bench/validate_independent.py [--cases N] [--jobs J] [--baseline | --nominal]
-       [--families a,b] [--markdown FILE]
+       [--families a,b] [--markdown FILE] [--rows FILE] [--from-rows FILE]
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -87,15 +88,33 @@ def main() -> None:
                     help="give the loop the healthy recording of the same gearbox instance")
     ap.add_argument("--nominal", action="store_true",
                     help="fit the nominal parameters first (calibrate(nominal_fit=True))")
+    ap.add_argument("--rows", type=Path, help="append each case's row (JSON) to this file")
+    ap.add_argument("--from-rows", type=Path,
+                    help="only print (and --markdown) the table of the rows in this file")
     a = ap.parse_args()
     fams = [f for f in a.families.split(",") if f]
-    tasks = [(f, (), i, a.baseline, a.nominal) for f in fams for i in range(a.cases)]
-    tasks += [(p[0], p[1:], i, a.baseline, a.nominal) for p in PAIRS for i in range(a.cases)]
+    if a.from_rows:  # the table of a run's rows (``--rows``), finished or not
+        rows = [json.loads(line) for line in a.from_rows.read_text().splitlines() if line]
+        for r in rows:
+            r["extra"] = tuple(r["extra"])
+        lines = summarise(rows)
+        print("\n".join(lines))
+        if a.markdown:
+            a.markdown.write_text("\n".join(lines) + "\n")
+        return
+    # case i of every row before case i + 1 of any: a run stopped early still fills each row
+    tasks = []
+    for i in range(a.cases):
+        tasks += [(f, (), i, a.baseline, a.nominal) for f in fams]
+        tasks += [(p[0], p[1:], i, a.baseline, a.nominal) for p in PAIRS]
     t0 = time.perf_counter()
     with ProcessPoolExecutor(a.jobs) as ex:
         rows = []
         for r in ex.map(run_case, *zip(*tasks, strict=True)):
             rows.append(r)  # one line a case as it ends: a long run can be read while it runs
+            if a.rows:
+                with a.rows.open("a") as fh:
+                    fh.write(json.dumps(r, default=float) + "\n")
             print(f"{'+'.join((r['family'], *r['extra']))} {r['i']}: "
                   f"{','.join(r['added']) or '-'} {r['before']:.2f} -> {r['after']:.2f} dB "
                   f"({r['seconds']:.0f} s)", flush=True)
