@@ -60,6 +60,25 @@ def test_each_family_has_its_mesh_line_and_noise(family):
     assert (family == "clean") == (c.truth == {})
 
 
+@pytest.mark.parametrize("family", ["wear", "friction"])
+def test_mesh_periodic_excitation_makes_no_aliased_lines(family):
+    """A worn profile's and the friction sign's steps have mesh harmonics far above the
+    synthesis rate; read at discrete times they would fold into the band as lines that are no
+    order of either shaft (at 3100 r/min, harmonic 56 of the 1860 Hz mesh folds to 1760 Hz of
+    the 102.4 kHz internal rate). Between the mesh line and its second harmonic, away from the
+    shaft orders, nothing may stand 20 dB above the floor (the noise's largest bin stands
+    ~11 dB above it)."""
+    c = generate(family, np.random.default_rng(3), rpm=3100.0, torque_nm=1500.0, seconds=2.0)
+    spec = np.abs(np.fft.rfft(c.x * np.hanning(c.x.size)))
+    f = np.fft.rfftfreq(c.x.size, 1 / FS)
+    fp, fw = 3100.0 / 60, 3100.0 / 60 * 36 / 90
+    sync = np.zeros(f.size, bool)
+    for r in (fp, fw):
+        sync |= np.abs(f / r - np.round(f / r)) * r < 1.5
+    sel = (f > 1500.0) & (f < 3500.0) & ~sync
+    assert spec[sel].max() < 10 ** (20 / 20) * np.median(spec[sel])
+
+
 def test_runout_raises_the_once_per_revolution_line_and_its_sidebands():
     kw = {"rpm": 3000.0, "torque_nm": 1500.0, "seconds": 2.0}
     clean = generate("clean", np.random.default_rng(4), **kw)
