@@ -820,7 +820,13 @@ def calibrate(x: np.ndarray, fs_hz: float, *, gb, rpm: float, torque_nm: float,
         speed (no refinement from the mesh lines)
     nominal_fit : bool   when ``gb`` carries no twin (``[twin]`` at its defaults), fit its
         nominal parameters to the recording first (:func:`diagnostics.twin.fit_twin`, the
-        baseline twin's fit) and calibrate the effects against that
+        baseline twin's fit; on the recording order-tracked by a slow speed wander read from
+        the mesh phase, :func:`_wander_track`) and calibrate the effects against that. Off by
+        default: the nominal parameters include a housing mode and the TE harmonics, so a
+        resonance or a uniform wear that is in the recording is taken into the nominal model
+        and no effect is left to name it (GearWatch's own transfer_path_resonance recordings:
+        0 of 2 named with it on, docs/validation-independent.md); a fault is a change, which
+        a baseline (``baseline``, or a twin fitted on a healthy recording) separates
 
     A multi-stage gearbox (or a twin) is simulated stage by stage and superposed at the sensor
     (:mod:`simulator.train`); ``rpm`` is then the input shaft's, every kernel-side candidate is
