@@ -113,3 +113,25 @@ def test_loop_names_an_independent_bearing_defect_at_its_order():
     assert p["race"] == c.truth["bearing"]["race"]
     assert p["ring_hz"] > 0  # the ringing form (its frequency is only roughly estimated)
     assert out["error_after"] < 0.7 * out["error_before"]
+
+
+def test_nominal_fit_tracks_a_slow_speed_wander_and_only_that():
+    """The nominal fit's angle track (``_wander_track``): a 1-2 % wander at 1-3 Hz of the
+    independent speed family is read from the mesh phase (depth and rate within 5 %), on the
+    refined mean speed; a clean recording gets none (it is fitted as it is)."""
+    from diagnostics.calibration import _wander_track
+    from diagnostics.tsa import refine_operating_point
+
+    for seed in (0, 1):
+        c = generate("speed", np.random.default_rng(seed))
+        fp = refine_operating_point(c.x, FS, c.rpm * 1.001, 36)
+        assert fp == pytest.approx(c.rpm / 60, rel=5e-4)
+        tr = _wander_track(c.x, FS, fp, 36)
+        assert tr is not None
+        wander = tr.rev - fp * tr.t_s
+        d, f = c.truth["speed"]["depth"], c.truth["speed"]["freq_hz"]
+        amp = 0.5 * (wander.max() - wander.min())  # fp d / (2 pi f) when a cycle is in
+        assert amp == pytest.approx(fp * d / (2 * math.pi * f), rel=0.05)
+    clean = generate("clean", np.random.default_rng(0))
+    assert _wander_track(clean.x, FS, refine_operating_point(clean.x, FS, clean.rpm, 36),
+                         36) is None
