@@ -265,14 +265,38 @@ def fit_transfer_path(st: _State, res: rs.Residual) -> dict:
         x = fx.housing_mode(base, st.fs, p["freq_hz"], p["damping_ratio"], p["gain"])
         return st.fit_error(x)
 
+    starts = [[0.0, math.log(0.05), math.log(1.0)], [0.0, math.log(0.02), math.log(3.0)],
+              [math.log(0.7), math.log(0.05), math.log(1.0)]]
+    starts += _resonance_scan(st, f0, cost)
     best = None
-    for s in ([0.0, math.log(0.05), math.log(1.0)], [0.0, math.log(0.02), math.log(3.0)],
-              [math.log(0.7), math.log(0.05), math.log(1.0)]):
+    for s in starts:
         r = minimize(cost, np.array(s), method="Nelder-Mead",
                      options={"maxfev": 50, "xatol": 0.01, "fatol": 1e-3})
         if best is None or r.fun < best.fun:
             best = r
     return make(best.x)
+
+
+RESONANCE_SCAN = 32  # mode frequencies scanned (log-spaced from 0.3 f_m to 0.45 fs) ...
+RESONANCE_SCAN_DAMPING = (0.01, 0.03, 0.08)  # ... at these damping ratios, unit gain
+RESONANCE_SCAN_KEEP = 2  # best scanned points that start a Nelder-Mead search too
+
+
+def _resonance_scan(st: _State, f0: float, cost: Callable[[np.ndarray], float]
+                    ) -> list[list[float]]:
+    """Starting points (log coordinates of :func:`fit_transfer_path`) from a scan of the fit
+    half's error over mode frequency and damping: a lightly damped mode is a narrow well in
+    frequency, which a search started from the residual's most under-predicted band misses
+    when that band is the mode's skirt or another line's (a mode that lifts one mesh harmonic
+    by 15 dB moves one line feature, not a band)."""
+    lo = RESONANCE_MIN_MESH * st.pinion_hz * st.space.teeth_pinion
+    pts = []
+    for f in np.geomspace(lo, 0.45 * st.fs, RESONANCE_SCAN):
+        for z in RESONANCE_SCAN_DAMPING:
+            v = [math.log(f / f0), math.log(z), 0.0]
+            pts.append((cost(np.array(v)), v))
+    pts.sort(key=lambda p: p[0])
+    return [v for _, v in pts[:RESONANCE_SCAN_KEEP]]
 
 
 def _defect_rate(env: np.ndarray, df: float, fp: float) -> float | None:
@@ -792,7 +816,13 @@ def calibrate(x: np.ndarray, fs_hz: float, *, gb, rpm: float, torque_nm: float,
         speed (no refinement from the mesh lines)
     nominal_fit : bool   when ``gb`` carries no twin (``[twin]`` at its defaults), fit its
         nominal parameters to the recording first (:func:`diagnostics.twin.fit_twin`, the
-        baseline twin's fit) and calibrate the effects against that
+        baseline twin's fit; on the recording order-tracked by a slow speed wander read from
+        the mesh phase, :func:`_wander_track`) and calibrate the effects against that. Off by
+        default: the nominal parameters include a housing mode and the TE harmonics, so a
+        resonance or a uniform wear that is in the recording is taken into the nominal model
+        and no effect is left to name it (GearWatch's own transfer_path_resonance recordings:
+        0 of 2 named with it on, docs/validation-independent.md); a fault is a change, which
+        a baseline (``baseline``, or a twin fitted on a healthy recording) separates
 
     A multi-stage gearbox (or a twin) is simulated stage by stage and superposed at the sensor
     (:mod:`simulator.train`); ``rpm`` is then the input shaft's, every kernel-side candidate is
@@ -813,7 +843,7 @@ def calibrate(x: np.ndarray, fs_hz: float, *, gb, rpm: float, torque_nm: float,
     if nominal_fit and gb.twin == Twin():
         report(0.01, "fitting the nominal parameters")
         nominal = fit_twin(x, fs_hz, gb=gb.replace(effects={}), rpm=fp * 60 / lines.input_ratio,
-                           torque_nm=torque_nm, track=None)
+                           torque_nm=torque_nm, track=track or _wander_track(x, fs_hz, fp, zp))
         gb = nominal["gearbox"].replace(effects=gb.effects)
         torque_nm = nominal["operating_point"]["torque_nm"]
     train = gb.layout is not None or gb.twin != Twin()
@@ -850,6 +880,23 @@ def calibrate(x: np.ndarray, fs_hz: float, *, gb, rpm: float, torque_nm: float,
     report(1.0, "done")
     return _result(st, gb, candidates, scores, added, before, before_full, res0, err_full,
                    baseline is not None, fp, zp, rpm, torque_nm, fs_hz, wear_mm, nominal)
+
+
+def _wander_track(x: np.ndarray, fs_hz: float, fp: float, zp: int) -> AngleTrack | None:
+    """The pinion angle of a slow speed wander read from the mesh phase
+    (:func:`_slow_fluctuation` of the whole recording, depth >= :data:`SLOW_MIN_DEPTH`), or
+    None. The nominal fit runs on the recording order-tracked with it (tacho-less computed
+    order tracking from the mesh phase, Bonnardot et al. 2005): nominal parameters are those
+    of a steady-speed model, and a wander left in the recording would smear every line into
+    what that fit can only read as a low sensor gain and a high noise floor. The loop itself
+    still sees the recording as it is, so the speed fluctuation has to earn its place there."""
+    slow = _slow_fluctuation(x, fs_hz, fp * zp, fp)
+    if slow is None or slow[0] < SLOW_MIN_DEPTH:
+        return None
+    depth, f, ph = slow
+    t = np.arange(x.size) / fs_hz
+    rev = fp * (t + depth / (2 * np.pi * f) * np.sin(2 * np.pi * f * t + ph))
+    return AngleTrack(t_s=t, rev=rev, pinion_hz=fp, tracked=True)
 
 
 def _checked_inputs(x: np.ndarray, fs_hz: float, candidates: Sequence[str]) -> np.ndarray:

@@ -60,6 +60,25 @@ def test_each_family_has_its_mesh_line_and_noise(family):
     assert (family == "clean") == (c.truth == {})
 
 
+@pytest.mark.parametrize("family", ["wear", "friction"])
+def test_mesh_periodic_excitation_makes_no_aliased_lines(family):
+    """A worn profile's and the friction sign's steps have mesh harmonics far above the
+    synthesis rate; read at discrete times they would fold into the band as lines that are no
+    order of either shaft (at 3100 r/min, harmonic 56 of the 1860 Hz mesh folds to 1760 Hz of
+    the 102.4 kHz internal rate). Between the mesh line and its second harmonic, away from the
+    shaft orders, nothing may stand 20 dB above the floor (the noise's largest bin stands
+    ~11 dB above it)."""
+    c = generate(family, np.random.default_rng(3), rpm=3100.0, torque_nm=1500.0, seconds=2.0)
+    spec = np.abs(np.fft.rfft(c.x * np.hanning(c.x.size)))
+    f = np.fft.rfftfreq(c.x.size, 1 / FS)
+    fp, fw = 3100.0 / 60, 3100.0 / 60 * 36 / 90
+    sync = np.zeros(f.size, bool)
+    for r in (fp, fw):
+        sync |= np.abs(f / r - np.round(f / r)) * r < 1.5
+    sel = (f > 1500.0) & (f < 3500.0) & ~sync
+    assert spec[sel].max() < 10 ** (20 / 20) * np.median(spec[sel])
+
+
 def test_runout_raises_the_once_per_revolution_line_and_its_sidebands():
     kw = {"rpm": 3000.0, "torque_nm": 1500.0, "seconds": 2.0}
     clean = generate("clean", np.random.default_rng(4), **kw)
@@ -94,3 +113,25 @@ def test_loop_names_an_independent_bearing_defect_at_its_order():
     assert p["race"] == c.truth["bearing"]["race"]
     assert p["ring_hz"] > 0  # the ringing form (its frequency is only roughly estimated)
     assert out["error_after"] < 0.7 * out["error_before"]
+
+
+def test_nominal_fit_tracks_a_slow_speed_wander_and_only_that():
+    """The nominal fit's angle track (``_wander_track``): a 1-2 % wander at 1-3 Hz of the
+    independent speed family is read from the mesh phase (depth and rate within 5 %), on the
+    refined mean speed; a clean recording gets none (it is fitted as it is)."""
+    from diagnostics.calibration import _wander_track
+    from diagnostics.tsa import refine_operating_point
+
+    for seed in (0, 1):
+        c = generate("speed", np.random.default_rng(seed))
+        fp = refine_operating_point(c.x, FS, c.rpm * 1.001, 36)
+        assert fp == pytest.approx(c.rpm / 60, rel=5e-4)
+        tr = _wander_track(c.x, FS, fp, 36)
+        assert tr is not None
+        wander = tr.rev - fp * tr.t_s
+        d, f = c.truth["speed"]["depth"], c.truth["speed"]["freq_hz"]
+        amp = 0.5 * (wander.max() - wander.min())  # fp d / (2 pi f) when a cycle is in
+        assert amp == pytest.approx(fp * d / (2 * math.pi * f), rel=0.05)
+    clean = generate("clean", np.random.default_rng(0))
+    assert _wander_track(clean.x, FS, refine_operating_point(clean.x, FS, clean.rpm, 36),
+                         36) is None
