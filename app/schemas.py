@@ -101,6 +101,10 @@ class AssetPublic(BaseModel):
     baseline_recording_id: int | None = Field(
         default=None, description="the recording marked healthy: wear is matched on features "
         "relative to it (PUT /api/v1/assets/{asset}/baseline)")
+    twin_version: int | None = Field(
+        default=None, description="the version of the asset's twin its analyses use (POST "
+        "/api/v1/assets/{asset}/baseline); null = the gearbox file model (reference and "
+        "geometry)")
     library: dict[str, Any] | None = Field(
         default=None, description="the current model's reference library: key and status "
         "(complete | building | absent); shown by GET /api/v1/assets/{asset}")
@@ -302,6 +306,53 @@ class BaselineSet(BaseModel):
     """The recording of this asset to use as its healthy baseline."""
 
     recording_id: int = Field(ge=1, le=DB_INT_MAX)
+
+
+MAX_GEARBOX_FILE_CHARS = 200_000  # a gearbox file is a few kB; more is not one
+
+
+class TwinCreate(BaseModel):
+    """Make the asset's twin: fit the nominal parameters of its gearbox file to one of its
+    healthy recordings (``gearwatch baseline``)."""
+
+    recording_id: int = Field(ge=1, le=DB_INT_MAX, description="a healthy recording of "
+                              "this asset")
+    gearbox: str | None = Field(
+        default=None, min_length=1, max_length=MAX_GEARBOX_FILE_CHARS,
+        description="the gearbox file (TOML text: stages, shafts, bearings, sensor, "
+        "tachometer) to fit; default the file the asset's current twin was fitted from, else "
+        "the reference gearbox with the asset's geometry")
+    rpm: float | None = Field(default=None, gt=0, le=30000, description="input-shaft speed, "
+                              "r/min (default the recording's, or the tachometer's)")
+    torque_nm: float | None = Field(default=None, gt=0, le=1e5,
+                                    description="input torque, N m (fitted when not given)")
+    tach_channel: str | None = Field(default=None, min_length=1, max_length=100,
+                                     description="tachometer pulse channel of the recording "
+                                     "(default the gearbox file's [tachometer])")
+    tach_ppr: int | None = Field(default=None, ge=1, le=100000,
+                                 description="tachometer pulses per revolution")
+
+
+class TwinPublic(BaseModel):
+    """One version of an asset's twin."""
+
+    asset: str
+    version: int
+    current: bool = Field(description="the version the asset's analyses use now")
+    recording_id: int = Field(description="the healthy recording it was fitted on")
+    job_id: str | None
+    model_hash: str
+    error_before: float | None = Field(description="the gearbox file's error on the "
+                                       "recording, dB")
+    error_after: float | None = Field(description="the twin's error on it, dB")
+    parameters: dict[str, Any] = Field(description="the fitted nominal parameters")
+    created_at: dt.datetime
+    gearbox: str | None = Field(default=None, description="the twin's gearbox file (TOML); "
+                                "given by GET .../twins/{version}")
+
+
+class TwinList(BaseModel):
+    items: list[TwinPublic]
 
 
 class PrognosisPublic(BaseModel):

@@ -1,16 +1,30 @@
-"""An asset's model: the reference gearbox with the asset's stored overrides.
+"""An asset's model: the reference gearbox with the asset's stored overrides, or its twin.
 
 Below both storage (``app.crud``) and the services: the stored row keeps dotted geometry
-overrides (``{"gear_pair.teeth_pinion": 23}``) and the calibrated ``effects``; this module turns
-them into the :class:`simulator.params.Gearbox` every analysis uses, and into its model hash.
+overrides (``{"gear_pair.teeth_pinion": 23}``), the calibrated ``effects`` and, once
+``POST /api/v1/assets/{id}/baseline`` has fitted one, its current twin (a gearbox file, any
+number of stages, ``app.db.models.AssetTwin``); this module turns them into the
+:class:`simulator.params.Gearbox` every analysis uses, and into its model hash.
 """
 
 from __future__ import annotations
 
+import tomllib
 from collections.abc import Mapping
+from functools import lru_cache
 from typing import Any, Protocol
 
-from simulator.params import Gearbox, reference_gearbox
+from simulator.params import Gearbox, gearbox_from_dict, reference_gearbox
+
+TWIN_KEY = "twin"  # the overrides' key of the twin: {"id", "version", "gearbox_toml"}
+
+
+class StoredTwin(Protocol):
+    """What a stored twin row holds (``app.db.models.AssetTwin``)."""
+
+    id: int
+    version: int
+    gearbox_toml: str
 
 
 class StoredModel(Protocol):
@@ -18,35 +32,67 @@ class StoredModel(Protocol):
 
     geometry: Mapping[str, Any] | None
     effects: Mapping[str, Any] | None
+    twin: StoredTwin | None
 
 
 def overrides(geometry: Mapping[str, Any] | None,
-              effects: Mapping[str, Any] | None = None) -> dict[str, Any]:
+              effects: Mapping[str, Any] | None = None,
+              twin: StoredTwin | None = None) -> dict[str, Any]:
     """The :func:`gearbox_for` overrides of a model: dotted geometry keys, plus ``effects``
-    (the calibrated extra effects) when there are any."""
+    (the calibrated extra effects) when there are any, plus the twin (under ``"twin"``:
+    its id, version and gearbox file) when the asset has one."""
     out = dict(geometry or {})
     if effects:
         out["effects"] = {k: dict(v) for k, v in effects.items()}
+    if twin is not None:
+        out[TWIN_KEY] = {"id": int(twin.id), "version": int(twin.version),
+                         "gearbox_toml": str(twin.gearbox_toml)}
     return out
 
 
 def model_overrides(row: StoredModel | None) -> dict[str, Any] | None:
-    """The overrides of an asset's current model (geometry and calibrated effects); None for
-    no asset (the reference gearbox)."""
+    """The overrides of an asset's current model (geometry, calibrated effects and current
+    twin); None for no asset (the reference gearbox)."""
     if row is None:
         return None
-    return overrides(row.geometry, row.effects)
+    return overrides(row.geometry, row.effects, getattr(row, "twin", None))
+
+
+@lru_cache(maxsize=64)
+def gearbox_from_toml(text: str, name: str = "twin") -> Gearbox:
+    """The :class:`simulator.params.Gearbox` of a gearbox file's text (cached: a twin is read
+    by every diagnosis of its asset); ``ValueError`` says what is wrong with it."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"the gearbox file is not valid TOML: {exc}") from None
+    return gearbox_from_dict(data, name=str(data.get("name", name)))
+
+
+def twin_of(model: Mapping[str, Any] | None) -> dict[str, Any] | None:
+    """``{"id", "version"}`` of the twin a model's overrides name, or None."""
+    tw = (model or {}).get(TWIN_KEY)
+    return None if not tw else {"id": int(tw["id"]), "version": int(tw["version"])}
 
 
 def gearbox_for(model: Mapping[str, Any] | None) -> Gearbox:
-    """The :class:`simulator.params.Gearbox` of an asset: the reference gearbox with the
-    asset's dotted overrides and, under ``"effects"``, its calibrated effects (see
-    :func:`overrides`); ``ValueError`` names a bad key."""
-    gb = reference_gearbox()
-    return gb.replace(**dict(model)) if model else gb
+    """The :class:`simulator.params.Gearbox` of an asset: its twin's gearbox file when it has
+    one (the twin supersedes the geometry overrides: it was fitted from them), else the
+    reference gearbox with the asset's dotted overrides; and, under ``"effects"``, its
+    calibrated effects (see :func:`overrides`). ``ValueError`` names a bad key."""
+    if not model:
+        return reference_gearbox()
+    model = dict(model)
+    tw = model.pop(TWIN_KEY, None)
+    if tw:
+        gb = gearbox_from_toml(str(tw["gearbox_toml"]))
+        effects = model.get("effects")
+        return gb.replace(effects={k: dict(v) for k, v in effects.items()}) if effects else gb
+    return reference_gearbox().replace(**model)
 
 
 def model_hash(geometry: Mapping[str, Any] | None,
-               effects: Mapping[str, Any] | None = None) -> str:
-    """The model hash of geometry overrides and calibrated effects (validates both)."""
-    return gearbox_for(overrides(geometry, effects)).model_hash()
+               effects: Mapping[str, Any] | None = None,
+               twin: StoredTwin | None = None) -> str:
+    """The model hash of geometry overrides, calibrated effects and twin (validates them)."""
+    return gearbox_for(overrides(geometry, effects, twin)).model_hash()

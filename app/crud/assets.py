@@ -11,7 +11,7 @@ from sqlalchemy.orm import Session
 
 from app.core import asset_model
 from app.crud import recordings as rec_crud
-from app.db.models import Car, Diagnosis, GearboxRow, RecordingRow, Train
+from app.db.models import AssetTwin, Car, Diagnosis, GearboxRow, RecordingRow, Train
 
 
 def baseline_of(*, session: Session, gb: GearboxRow | None) -> dict[str, Any] | None:
@@ -53,9 +53,40 @@ def set_calibrated_model(*, session: Session, gb: GearboxRow, effects: Mapping[s
     model); the model hash follows."""
     gb.effects = {k: dict(v) for k, v in effects.items()}
     gb.calibration_id = calibration_id if gb.effects else None
-    gb.model_hash = asset_model.model_hash(gb.geometry, gb.effects)
+    gb.model_hash = asset_model.model_hash(gb.geometry, gb.effects, gb.twin)
     session.flush()
     return gb
+
+
+def twins_of(*, session: Session, gb: GearboxRow) -> list[AssetTwin]:
+    """The asset's twins, newest version first."""
+    return list(session.scalars(select(AssetTwin).where(AssetTwin.gearbox_id == gb.id)
+                                .order_by(AssetTwin.version.desc())))
+
+
+def get_twin(*, session: Session, gb: GearboxRow, version: int) -> AssetTwin | None:
+    return session.scalar(select(AssetTwin).where(AssetTwin.gearbox_id == gb.id,
+                                                  AssetTwin.version == version))
+
+
+def add_twin(*, session: Session, gb: GearboxRow, recording_id: int, job_id: str | None,
+             gearbox_toml: str, design_toml: str, result: Mapping[str, Any]) -> AssetTwin:
+    """Store a new version of the asset's twin and make it the asset's model: later
+    diagnoses and calibrations use it. The calibrated effects are dropped (they were found
+    against the older model); the model hash follows."""
+    last = session.scalar(select(func.max(AssetTwin.version))
+                          .where(AssetTwin.gearbox_id == gb.id))
+    tw = AssetTwin(gearbox_id=gb.id, version=int(last or 0) + 1, recording_id=recording_id,
+                   job_id=job_id, gearbox_toml=gearbox_toml, design_toml=design_toml,
+                   model_hash=asset_model.gearbox_from_toml(gearbox_toml).model_hash(),
+                   result=dict(result))
+    session.add(tw)
+    session.flush()
+    gb.twin_id = tw.id
+    session.flush()
+    session.refresh(gb, ["twin"])
+    set_calibrated_model(session=session, gb=gb, effects={}, calibration_id=None)
+    return tw
 
 
 def _get_or_insert(session: Session, query: Any, make: Callable[[], Any]) -> tuple[Any, bool]:
@@ -112,7 +143,8 @@ def upsert_gearbox(*, session: Session, asset: str, train: str | None = None,
     if car_row is not None:
         gb.car_id = car_row.id
     if geometry:
-        gb.geometry, gb.model_hash = geometry, asset_model.model_hash(geometry, gb.effects)
+        gb.geometry = geometry
+        gb.model_hash = asset_model.model_hash(geometry, gb.effects, gb.twin)
     session.flush()
     return gb, False
 
@@ -156,6 +188,8 @@ def list_assets(*, session: Session) -> list[dict[str, Any]]:
                     "calibrated_effects": dict(gb.effects or {}),
                     "calibration_id": gb.calibration_id,
                     "baseline_recording_id": gb.baseline_recording_id,
+                    "twin_version": gb.twin.version if gb.twin_id is not None and gb.twin
+                    else None,
                     "n_recordings": counts.get(gb.id, 0), "last_condition": cond,
                     "last_wear_mm": wear, "last_recorded_at": t})
     return out

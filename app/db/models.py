@@ -94,8 +94,34 @@ class GearboxRow(Base):
     calibration_id: Mapped[int | None] = mapped_column(Integer)
     # the recording marked healthy: diagnoses match features relative to it
     baseline_recording_id: Mapped[int | None] = mapped_column(Integer)
+    # the asset's current twin (the newest :class:`AssetTwin`); None = the file model above
+    twin_id: Mapped[int | None] = mapped_column(Integer)
     created_at: Mapped[dt.datetime] = mapped_column(default=utcnow)
     car: Mapped[Car | None] = relationship(back_populates="gearboxes")
+    twin: Mapped[AssetTwin | None] = relationship(
+        primaryjoin="foreign(GearboxRow.twin_id) == AssetTwin.id", viewonly=True,
+        lazy="select")
+
+
+class AssetTwin(Base):
+    """One version of an asset's twin (``POST /api/v1/assets/{id}/baseline``): the gearbox
+    file (TOML) fitted on a healthy recording, and the file it was fitted from. Versions
+    count 1, 2, ... per asset; the asset's ``twin_id`` names the one its analyses use."""
+
+    __tablename__ = "asset_twins"
+    __table_args__ = (UniqueConstraint("gearbox_id", "version", name="uq_twin_version"),)
+    id: Mapped[int] = mapped_column(primary_key=True)
+    gearbox_id: Mapped[int] = mapped_column(ForeignKey("gearboxes.id", ondelete="CASCADE"),
+                                            index=True)
+    version: Mapped[int] = mapped_column(Integer)
+    recording_id: Mapped[int] = mapped_column(Integer)  # the healthy recording fitted
+    job_id: Mapped[str | None] = mapped_column(String(36))
+    gearbox_toml: Mapped[str] = mapped_column(Text)  # the twin's gearbox file
+    design_toml: Mapped[str] = mapped_column(Text)  # the gearbox file it was fitted from
+    model_hash: Mapped[str] = mapped_column(String(64))  # of the twin (no calibrated effects)
+    # error before/after, fitted parameters, operating point (the `baseline --json` keys)
+    result: Mapped[dict[str, Any]] = mapped_column(default=dict)
+    created_at: Mapped[dt.datetime] = mapped_column(default=utcnow)
 
 
 class RecordingRow(Base):

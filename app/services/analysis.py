@@ -31,10 +31,13 @@ from diagnostics.matching import Baseline, ConditionThresholds
 from diagnostics.observability import interval_width_map
 from diagnostics.prognosis import prognose
 from diagnostics.refine import Refiner
+from diagnostics.tacho import recording_track
+from diagnostics.train import channels_of, tach_ratio
+from diagnostics.twin import fit_twin
 from simulator import dynamics as sim_dynamics
 from simulator import effects as sim_effects
 from simulator.backlash import dead_zone_array
-from simulator.params import Gearbox
+from simulator.params import Gearbox, gearbox_toml
 from simulator.stiffness import StiffnessCurve, mesh_stiffness
 from simulator.sweeps import bifurcation as sweep_bifurcation
 from simulator.wear import half_clearance_m
@@ -395,6 +398,59 @@ def calibrate(recording: Recording, *, rpm: float | None, torque_nm: float | Non
     (``diagnostics.calibration.calibrate_recording``)."""
     return dict(calibrate_recording(recording, rpm=rpm, torque_nm=torque_nm, gearbox=gearbox,
                                     progress=progress))
+
+
+def gearbox_file(gb: Gearbox, header: str = "") -> str:
+    """The gearbox file (TOML text) of ``gb`` (``simulator.params.gearbox_toml``)."""
+    return gearbox_toml(gb, header=header)
+
+
+def speed_channels(gearbox: Gearbox, channel: str | None, tach_channel: str | None,
+                   tach_ppr: int | None) -> tuple[str | None, str | None, int | None]:
+    """(accelerometer channel, tachometer channel, pulses/rev) of a recording of ``gearbox``:
+    the ones given, else the gearbox file's; ``ValueError`` for a tachometer channel without
+    pulses per revolution (``diagnostics.train.channels_of``)."""
+    return channels_of(gearbox, channel, tach_channel, tach_ppr)
+
+
+def baseline_twin(data: bytes, *, filename: str, gearbox: Gearbox, fs_hz: float | None,
+                  channel: str | None, units: str, rpm: float | None, torque_nm: float | None,
+                  tach_channel: str | None = None, tach_ppr: int | None = None,
+                  max_bytes: int | None = None,
+                  progress: ProgressFn | None = None) -> dict[str, Any]:
+    """The twin of ``gearbox`` fitted on a healthy recording (``gearwatch baseline``,
+    ``diagnostics.twin.fit_twin``): its nominal parameters (damping, TE amplitude, stiffness
+    scale, stage and sensor gains, transfer path, noise floor; the torque when not given).
+
+    Speed: ``rpm``, else the tachometer (``tach_channel``/``tach_ppr``, else the gearbox
+    file's ``[tachometer]``) when the file has that channel, else the recording's sidecar.
+    Returns the ``baseline --json`` keys (``error_before``, ``error_after``, ``parameters``,
+    ``operating_point``, ``simulations``) and ``gearbox_toml``, the twin's gearbox file; a
+    recording the fit refuses raises ``ValueError`` / ``InputError``."""
+    ch, tc, ppr = speed_channels(gearbox, channel, tach_channel, tach_ppr)
+    if rpm is not None and tach_channel is None:
+        tc = ppr = None  # a declared speed wins over the file's tachometer
+    rec = read_recording(data, filename=filename, fs_hz=fs_hz, channel=ch, units=units,
+                         max_bytes=max_bytes)
+    track = None if tc is None else recording_track(
+        data, channel=tc, pulses_per_rev=int(ppr), fs_hz=rec.fs_hz, ratio=tach_ratio(gearbox),
+        filename=filename)
+    if track is None and rpm is None:
+        rpm = rec.meta.get("rpm")
+    if track is None and rpm is None:
+        raise ValueError("the twin needs the shaft speed: give `rpm`, or a tachometer channel "
+                         "(`tach_channel`, `tach_ppr`, or the gearbox file's [tachometer])")
+    cb = None if progress is None else (lambda f, _msg: progress(f))
+    res = fit_twin(np.asarray(rec.signal, dtype=float), float(rec.fs_hz), gb=gearbox, rpm=rpm,
+                   torque_nm=torque_nm, track=track, progress=cb,
+                   source=f"{filename} channel {rec.channel}")
+    header = (f"Twin of {gearbox.name}: nominal parameters fitted to {filename} (channel "
+              f"{rec.channel}) by the service;\nerror {res['error_before']:.2f} -> "
+              f"{res['error_after']:.2f} dB")
+    out = {k: res[k] for k in ("error_before", "error_after", "parameters", "operating_point",
+                               "simulations")}
+    out["speed_from"] = "tachometer" if track is not None else "rpm"
+    return json_safe(out) | {"gearbox_toml": gearbox_toml(res["gearbox"], header=header)}
 
 
 def stiffness_curves(wear_mm: Sequence[float], *, points: int = 256,

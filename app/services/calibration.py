@@ -117,6 +117,9 @@ def run_job(params: Mapping[str, Any], progress: ProgressFn) -> dict[str, Any]:
     result = analysis.calibrate(rec, rpm=p.get("rpm"), torque_nm=p.get("torque_nm"),
                                 gearbox=gearbox, progress=lambda f: progress(0.01 + 0.97 * f))
     out = analysis.json_safe(dict(result))
+    twin = asset_model.twin_of(overrides)
+    if twin is not None:  # calibrated against this version of the asset's twin
+        out["twin"] = twin
     for key in ("metric", "error_before", "error_after", "effects_added", "candidates"):
         if key not in out:
             raise ValueError(f"the calibration returned no `{key}`")

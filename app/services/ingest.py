@@ -235,6 +235,9 @@ def analyse(data: bytes, *, filename: str, params: IngestParams,
         diag["asset"] = params.asset
     if model_info is not None:
         diag["model"] = model_info
+    twin = asset_model.twin_of(geometry)
+    if twin is not None:  # the twin version this diagnosis used (its model_version: the hash)
+        diag["twin"] = twin
     if model_warnings:
         diag["warnings"] = [*(diag.get("warnings") or []), *model_warnings]
     warnings = [str(w) for w in (getattr(rec, "warnings", None) or [])] + model_warnings

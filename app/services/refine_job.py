@@ -60,6 +60,10 @@ def run_job(params: Mapping[str, Any], progress: Callable[[float], None]) -> dic
     gearbox, _model_info, _warn = analysis.diagnosis_model(analysis.gearbox_for(geometry))
     diag = analysis.diagnose(parsed, rpm=info["rpm"], torque_nm=info["torque_nm"],
                              gearbox=gearbox, refine=True)
+    diag.setdefault("model_version", analysis.model_version(gearbox))
+    twin = asset_model.twin_of(geometry)
+    if twin is not None:  # the twin version this diagnosis used
+        diag["twin"] = twin
     progress(0.95)
     wear = diag.get("wear_mm")
     with session_scope(settings.database_url) as s:

@@ -24,7 +24,7 @@ from app.core.config import Settings
 from app.crud import jobs as jobs_crud
 from app.db.models import Job
 from app.db.session import session_scope
-from app.services import calibration, library_store, model_jobs, refine_job
+from app.services import calibration, library_store, model_jobs, refine_job, twin_job
 from app.services.batch import run_batch, scan_lock
 from app.services.job_kinds import JOB_KINDS
 
@@ -33,7 +33,7 @@ POLL_S = 0.5  # how often an idle runner looks for queued jobs
 SETTLE_S = 2.0  # inbox files younger than this may still be being copied: next scan
 
 # the modules whose job kinds this runner serves (each registers its kinds on import)
-JOB_MODULES = (calibration, library_store, model_jobs, refine_job)
+JOB_MODULES = (calibration, library_store, model_jobs, refine_job, twin_job)
 
 
 JOB_NICENESS = 10  # background jobs (refinements, library builds, calibrations) yield the

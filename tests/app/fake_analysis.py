@@ -118,12 +118,38 @@ def calibrate(recording: FakeRecording, *, rpm: float | None = None,
             "model": {"effects": effects}, "operating_point": {"rpm": rpm}}
 
 
+def baseline_twin(data: bytes, *, filename: str, gearbox: Any, fs_hz: float | None,
+                  channel: str | None, units: str, rpm: float | None, torque_nm: float | None,
+                  tach_channel: str | None = None, tach_ppr: int | None = None,
+                  max_bytes: int | None = None, progress: Any = None) -> dict[str, Any]:
+    """A stand-in twin fit: the gearbox's ``[twin] sensor_gain`` becomes the recording's RMS
+    (a real gearbox file, written by the simulator's writer); ``GEARWATCH_FAKE_TWIN_FAIL``
+    makes it raise. It reports progress like the real one."""
+    from simulator.params import Twin, gearbox_toml
+
+    if os.environ.get("GEARWATCH_FAKE_TWIN_FAIL"):
+        raise ValueError("the stand-in twin fit was told to fail")
+    if rpm is None:
+        raise ValueError("the twin needs the shaft speed: give `rpm`")
+    rec = read_recording(data, filename=filename, fs_hz=fs_hz, units=units)
+    rms = round(float(np.sqrt(np.mean(rec.signal ** 2))), 6)
+    for f in (0.25, 0.5, 0.75):
+        if progress is not None:
+            progress(f)
+    twin = gearbox.replace(twin=Twin(sensor_gain=rms, fitted_from=filename))
+    return {"error_before": 20.0, "error_after": 8.0,
+            "parameters": {"sensor_gain": rms, "torque_nm": torque_nm or 100.0},
+            "operating_point": {"rpm": rpm}, "simulations": 1, "speed_from": "rpm",
+            "gearbox_toml": gearbox_toml(twin, header="stand-in twin")}
+
+
 def install(monkeypatch: Any = None) -> None:
     """Route the service's analysis adapter to this stand-in."""
     from app.services import analysis
 
     for name, fn in (("read_recording", read_recording), ("diagnose", diagnose),
                      ("spectrum", spectrum), ("calibrate", calibrate),
+                     ("baseline_twin", baseline_twin),
                      ("model_version", lambda gearbox=None: MODEL_VERSION)):
         if monkeypatch is not None:
             monkeypatch.setattr(analysis, name, fn)

@@ -4,24 +4,30 @@ from __future__ import annotations
 
 from fastapi import APIRouter, HTTPException, Path, Query, Response
 
-from app.api.deps import AdminKey, ReadKey, SessionDep, SettingsDep
+from app.api.deps import AdminKey, IngestKey, ReadKey, SessionDep, SettingsDep
+from app.api.routes.jobs import to_public as job_public
 from app.core import asset_model
 from app.crud import assets as assets_crud
 from app.crud import fleet as fleet_crud
 from app.crud import recordings as rec_crud
-from app.db.models import GearboxRow
+from app.db.models import AssetTwin, GearboxRow
 from app.db.session import begin_write
 from app.schemas import (
     ASSET_PATTERN,
+    DB_INT_MAX,
     AssetCreate,
     AssetList,
     AssetPublic,
     BaselineSet,
     ErrorPublic,
+    JobPublic,
     TrendPoint,
     TrendPublic,
+    TwinCreate,
+    TwinList,
+    TwinPublic,
 )
-from app.services import analysis, prognosis, trends
+from app.services import analysis, prognosis, trends, twin_job
 from app.services import calibration as cal_service
 from app.services.library_store import library_state
 
@@ -128,6 +134,73 @@ def clear_baseline(session: SessionDep, settings: SettingsDep, _key: AdminKey,
     gb = _gearbox(session, asset)
     assets_crud.set_baseline(session=session, gb=gb, recording_id=None)
     return _with_library(session, settings, _one(session, asset))
+
+
+@router.post("/{asset}/baseline", response_model=JobPublic, status_code=202,
+             responses={404: {"model": ErrorPublic}, 409: {"model": ErrorPublic},
+                        422: {"model": ErrorPublic}, **ERRORS})
+def make_twin(body: TwinCreate, response: Response, session: SessionDep, _key: IngestKey,
+              asset: str = Path(pattern=ASSET_PATTERN)) -> JobPublic:
+    """Make the asset's twin from one of its healthy recordings: the nominal parameters of
+    its gearbox file (``gearbox``, else the one its current twin was fitted from, else the
+    reference gearbox with its geometry) are fitted to the recording (``gearwatch
+    baseline``; tens of seconds), as a ``twin`` job: 202 with the job (progress at
+    ``GET /api/v1/jobs/{id}``, ``Location``). When it is done the twin is the asset's next
+    version (``GET /api/v1/assets/{asset}/twins``), its diagnoses and calibrations use it
+    from then on (each diagnosis names the version it used under ``twin``), its calibrated
+    effects are dropped, and the library of the new model is queued. Diagnoses made before
+    keep their model and say so.
+
+    404: no such asset or recording; 409: a twin of this asset is being made; 422: the
+    recording is another asset's or too short, or the gearbox file is refused."""
+    begin_write(session)
+    try:
+        sub = twin_job.submit(session=session, asset=asset, recording_id=body.recording_id,
+                              gearbox_text=body.gearbox, rpm=body.rpm,
+                              torque_nm=body.torque_nm, tach_channel=body.tach_channel,
+                              tach_ppr=body.tach_ppr)
+    except LookupError as exc:
+        raise HTTPException(404, str(exc)) from exc
+    except twin_job.TwinConflict as exc:
+        raise HTTPException(409, str(exc)) from exc
+    except ValueError as exc:
+        raise HTTPException(422, str(exc)) from exc
+    session.commit()  # the job is durable before any work starts
+    response.headers["Location"] = f"/api/v1/jobs/{sub.job.id}"
+    return job_public(sub.job)
+
+
+def _twin_public(tw: AssetTwin, gb: GearboxRow, *, with_file: bool) -> TwinPublic:
+    res = dict(tw.result or {})
+    return TwinPublic(asset=gb.code, version=tw.version, current=gb.twin_id == tw.id,
+                      recording_id=tw.recording_id, job_id=tw.job_id,
+                      model_hash=tw.model_hash, error_before=res.get("error_before"),
+                      error_after=res.get("error_after"),
+                      parameters=dict(res.get("parameters") or {}), created_at=tw.created_at,
+                      gearbox=tw.gearbox_toml if with_file else None)
+
+
+@router.get("/{asset}/twins", response_model=TwinList,
+            responses={404: {"model": ErrorPublic}, **ERRORS})
+def list_twins(session: SessionDep, _key: ReadKey,
+               asset: str = Path(pattern=ASSET_PATTERN)) -> TwinList:
+    """The asset's twins, newest version first (``current``: the one its analyses use)."""
+    gb = _gearbox(session, asset)
+    return TwinList(items=[_twin_public(t, gb, with_file=False)
+                           for t in assets_crud.twins_of(session=session, gb=gb)])
+
+
+@router.get("/{asset}/twins/{version}", response_model=TwinPublic,
+            responses={404: {"model": ErrorPublic}, **ERRORS})
+def get_twin(session: SessionDep, _key: ReadKey, asset: str = Path(pattern=ASSET_PATTERN),
+             version: int = Path(ge=1, le=DB_INT_MAX)) -> TwinPublic:
+    """One version of the asset's twin, with its gearbox file (``gearbox``, TOML)."""
+    gb = _gearbox(session, asset)
+    tw = assets_crud.get_twin(session=session, gb=gb, version=version)
+    if tw is None:
+        raise HTTPException(404, f"asset `{asset}` has no twin version {version}; list them "
+                            f"with GET /api/v1/assets/{asset}/twins")
+    return _twin_public(tw, gb, with_file=True)
 
 
 @router.get("/{asset}/trend", response_model=TrendPublic,

@@ -6,6 +6,7 @@ import datetime as dt
 from typing import Annotated
 
 from fastapi import APIRouter, File, Form, Query, Response, UploadFile, status
+from sqlalchemy.orm import object_session
 
 from app.api.deps import (
     IngestKey,
@@ -35,6 +36,31 @@ BUSY_BACKLOG = 2  # other uploads of this process waiting for analysis: ask to r
 ERRORS = {401: {"model": ErrorPublic}, 403: {"model": ErrorPublic}}
 
 
+def _model_of(desc: dict | None) -> str:
+    return (f"twin version {desc['version']}" if desc else
+            "the gearbox file model (before any twin)")
+
+
+def with_model_status(rec: RecordingRow, result: dict) -> dict:
+    """The stored diagnosis ``result``, and, for an asset that has a twin or a diagnosis
+    made with one, whether it used the asset's current model (``model_current``) and, when
+    not, a ``model_note`` saying which model it used and which one the asset has now."""
+    session = object_session(rec)
+    gb = session.get(GearboxRow, rec.gearbox_id) if session and rec.gearbox_id else None
+    used = result.get("twin")
+    now = ({"id": gb.twin.id, "version": gb.twin.version}
+           if gb is not None and gb.twin_id is not None and gb.twin is not None else None)
+    if used is None and now is None:
+        return result
+    out = dict(result)
+    out["model_current"] = (used or {}).get("id") == (now or {}).get("id")
+    if not out["model_current"]:
+        out["model_note"] = (f"diagnosed with {_model_of(used)} (model "
+                             f"{result.get('model_version', '-')}); the asset's model is now "
+                             f"{_model_of(now)}: later diagnoses use it")
+    return out
+
+
 def to_public(rec: RecordingRow) -> RecordingPublic:
     diag = rec_crud.latest_diagnosis(rec)
     return RecordingPublic(
@@ -44,7 +70,8 @@ def to_public(rec: RecordingRow) -> RecordingPublic:
         torque_nm=rec.torque_nm, recorded_at=rec.recorded_at, odometer_km=rec.odometer_km,
         created_at=rec.created_at,
         source=rec.source, warnings=list(rec.warnings or []),
-        diagnosis=DiagnosisPublic.model_validate(diag.result) if diag else None)
+        diagnosis=DiagnosisPublic.model_validate(with_model_status(rec, diag.result))
+        if diag else None)
 
 
 @router.post("", response_model=RecordingPublic, status_code=201,
