@@ -770,7 +770,8 @@ def calibrate(x: np.ndarray, fs_hz: float, *, gb, rpm: float, torque_nm: float,
               wear_mm: float = 0.0, candidates: Sequence[str] = fx.EFFECT_NAMES,
               progress: Callable[[float, str], None] | None = None,
               refine_speed: bool = True, baseline: np.ndarray | None = None,
-              track: AngleTrack | None = None, nominal_fit: bool = False) -> dict:
+              track: AngleTrack | None = None, nominal_fit: bool = False,
+              baseline_track: AngleTrack | None = None) -> dict:
     """Calibrate the model ``gb`` (with its ``effects``) against recording ``x``.
 
     Parameters
@@ -790,7 +791,14 @@ def calibrate(x: np.ndarray, fs_hz: float, *, gb, rpm: float, torque_nm: float,
         *change* from the baseline: its targets are the model's own features plus the
         recording-minus-baseline feature differences, so the part of the asset the catalogue
         cannot represent (rig geometry, an unknown transfer function), which is common to both
-        recordings, is carried by the baseline instead of swamping the residual
+        recordings, is carried by the baseline instead of swamping the residual. Against a
+        twin, its healthy recording is that baseline: what the twin's parameters could not
+        fit of it (the shared mismatch) is then carried by it, and effects are judged on the
+        change beyond it
+    baseline_track : AngleTrack, optional   the baseline's own tachometer track (with
+        ``track``): the baseline is order-tracked with it and resampled to the recording's
+        speed (:func:`baseline_at_speed`), so both are compared at the same lines; the
+        recording is cut to the baseline's length when that is shorter
     track : AngleTrack, optional   stage 0's pinion angle from a tachometer: the recording is
         order-tracked with it (:func:`diagnostics.tacho.order_track`) and its mean speed is the
         speed (no refinement from the mesh lines)
@@ -814,6 +822,9 @@ def calibrate(x: np.ndarray, fs_hz: float, *, gb, rpm: float, torque_nm: float,
     lines = train_lines(gb)
     nominal = None
     x, fp = _pinion_speed(x, fs_hz, rpm, zp, lines, track, refine_speed)
+    if baseline is not None and baseline_track is not None:
+        baseline = baseline_at_speed(baseline, fs_hz, baseline_track, fp)
+        x = x[:min(x.size, baseline.size)]
     if nominal_fit and gb.twin == Twin():
         report(0.01, "fitting the nominal parameters")
         nominal = fit_twin(x, fs_hz, gb=gb.replace(effects={}), rpm=fp * 60 / lines.input_ratio,
@@ -854,6 +865,17 @@ def calibrate(x: np.ndarray, fs_hz: float, *, gb, rpm: float, torque_nm: float,
     report(1.0, "done")
     return _result(st, gb, candidates, scores, added, before, before_full, res0, err_full,
                    baseline is not None, fp, zp, rpm, torque_nm, fs_hz, wear_mm, nominal)
+
+
+def baseline_at_speed(b: np.ndarray, fs_hz: float, track: AngleTrack, pinion_hz: float
+                      ) -> np.ndarray:
+    """The baseline ``b`` order-tracked with its own ``track`` and resampled so that its
+    pinion turns at ``pinion_hz`` (the recording's speed): sample j is ``b`` at the angle
+    ``rev[0] + pinion_hz j / fs_hz`` (:func:`diagnostics.tacho.order_track` with the
+    recording's mean speed), so every order sits at the recording's line frequencies. The
+    amplitude change of a 0.1 % speed difference is left alone."""
+    return order_track(np.asarray(b, dtype=float), fs_hz,
+                       dataclasses.replace(track, pinion_hz=float(pinion_hz)))
 
 
 def _checked_inputs(x: np.ndarray, fs_hz: float, candidates: Sequence[str]) -> np.ndarray:
