@@ -1,8 +1,11 @@
 """The PHM09 rows of docs/validation.md: seeded gear faults against the twin of a healthy file.
 
 Each faulty recording is calibrated against the twin (``gearwatch baseline``) of the healthy
-recording of its configuration at the same speed and load; each healthy recording is calibrated
-on its own second half against the twin of its first half (control: nothing should be added).
+recording of its configuration at the same speed and load, with that healthy recording as the
+calibration's baseline (what the twin could not fit of it is common to both and carried by
+it; ``--no-baseline``: the twin alone); each healthy recording is calibrated on its own second
+half against the twin of its first half, that first half the baseline (control: nothing
+should be added).
 Speed from the tachometer (10 pulses/rev), channel ``accel_input_V``. Prints a markdown section;
 ``python bench/validate_phm09.py [--out FILE.md]``. Measured data is read from
 shared/data/measured at run time (never copied into the repo).
@@ -138,6 +141,9 @@ def physics_twins(gbs: dict) -> None:
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--out", type=Path, default=None)
+    ap.add_argument("--no-baseline", action="store_true",
+                    help="calibrate against the twin alone (without its healthy recording as "
+                         "the baseline): the rows as run before")
     ap.add_argument("--physics", action="store_true",
                     help="only compare the superposed twin with a single-stage twin")
     args = ap.parse_args()
@@ -151,6 +157,7 @@ def main() -> None:
             args.out.write_text("\n".join(lines) + "\n")
         return
     t_all = time.perf_counter()
+    use_base = not args.no_baseline
     gbs = {c: load_gearbox(GEARBOXES / f"phm09-{c}.toml") for c in ("spur", "helical")}
     out("## PHM09 gearbox (measured, seeded faults) against the twin of its healthy file")
     out()
@@ -159,11 +166,15 @@ def main() -> None:
         "speed and angle from the tachometer (10 pulses/rev), order-tracked. Gearbox files "
         "`examples/gearboxes/phm09-*.toml` (module, face width, helix angle, torque "
         "assumed). Twin: `gearwatch baseline` on the healthy file of the configuration "
-        "(torque fitted). Stages superposed at the sensor.")
+        "(torque fitted). Stages superposed at the sensor. "
+        + ("Each calibration against the twin takes the twin's healthy recording as its "
+           "baseline (order-tracked to the recording's speed): effects are judged on the "
+           "change from it." if use_base else "Calibrated against the twin alone."))
     out()
-    twins, base_rows = {}, []
+    twins, base_rows, healthy_rec = {}, [], {}
     for healthy, conf in (("helical1", "helical"), ("spur1", "spur")):
         x, track = load(healthy, gbs[conf], SECONDS)
+        healthy_rec[conf] = (x, track)
         choice = physics_choice(x, track, gbs[conf])
         t0 = time.perf_counter()
         tw = fit_twin(x, FS, gb=gbs[conf], track=track, source=healthy, progress=progress)
@@ -188,9 +199,11 @@ def main() -> None:
         x, track = load(faulty, gbs[conf], SECONDS)
         twin = twins[conf]["gearbox"]
         t0 = time.perf_counter()
+        hx, htr = healthy_rec[conf]
+        kw = {"baseline": hx, "baseline_track": htr} if use_base else {}
         o = calibrate(x, FS, gb=twin, rpm=track.pinion_hz * 60,
                       torque_nm=twin.operation.test_bench_torque_nm, track=track,
-                      progress=progress)
+                      progress=progress, **kw)
         sec = time.perf_counter() - t0
         got = [(e["name"], e.get("target_teeth")) for e in o["effects_added"]]
         ok = got[:1] == list(expected[:1]) and all(e in got for e in expected)
@@ -207,9 +220,10 @@ def main() -> None:
                       progress=progress)
         twin = tw["gearbox"]
         t0 = time.perf_counter()
+        kw = {"baseline": x[:h], "baseline_track": tr_a} if use_base else {}
         o = calibrate(x[h:], FS, gb=twin, rpm=tr_b.pinion_hz * 60,
                       torque_nm=twin.operation.test_bench_torque_nm, track=tr_b,
-                      progress=progress)
+                      progress=progress, **kw)
         sec = time.perf_counter() - t0
         ok = not o["effects_added"]
         out(f"| {healthy} 2nd half | twin of its 1st half ({tw['error_before']:.1f} -> "
