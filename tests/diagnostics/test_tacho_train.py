@@ -134,3 +134,19 @@ def test_phm09_spur1_tach_and_stages():
     (s1, s2) = out["stages"]
     assert abs(s1["harmonics"][0]["hz"] - 957.0) < 0.5
     assert abs(s2["harmonics"][0]["hz"] - 478.5) < 0.5
+
+
+def test_baseline_is_resampled_to_the_recordings_speed():
+    """A baseline run at another (ramping) speed, order-tracked with its own pulses, has its
+    orders at the recording's line frequencies (``calibration.baseline_at_speed``)."""
+    from diagnostics.calibration import baseline_at_speed
+
+    t, rev, p = _ramp_pulses(f0=20.0, slope=2.0)
+    x = np.sin(2 * np.pi * 9 * rev)  # order 9 of the baseline's shaft
+    tr = tach_track(p, FS, 10)
+    fp = 23.0  # the recording's pinion speed, Hz: not the baseline's (20-24 Hz ramp)
+    y = baseline_at_speed(x, FS, tr, fp)
+    spec = np.abs(np.fft.rfft(y * np.hanning(y.size)))
+    f = np.fft.rfftfreq(y.size, 1 / FS)
+    assert abs(f[np.argmax(spec)] - 9 * fp) < 1.0
+    assert abs(y.size - (tr.rev[-1] - tr.rev[0]) / fp * FS) < 2  # the tracked span, at fp
