@@ -94,6 +94,13 @@ def effects_text(o: dict) -> str:
                      f", -{100 * e['error_reduction']:.0f} %)" for e in o["effects_added"])
 
 
+def candidates_text(o: dict) -> str:
+    """Each candidate's held-out error (and stage): printed to stderr, for the reading."""
+    return "; ".join(f"{c['name']} {c.get('held_out_error', float('nan')):.2f}"
+                     f"{' s' + str(c['stage'] + 1) if 'stage' in c else ''}"
+                     f"{' ACCEPTED' if c.get('accepted') else ''}" for c in o["candidates"])
+
+
 def top_lines(res: dict, k: int = 4) -> str:
     return "; ".join(f"{r['feature']} {r['difference_db']:+.1f} dB" for r in res["lines"][:k])
 
@@ -205,6 +212,7 @@ def main() -> None:
                       torque_nm=twin.operation.test_bench_torque_nm, track=track,
                       progress=progress, **kw)
         sec = time.perf_counter() - t0
+        print(f"{faulty}: candidates (held-out dB): {candidates_text(o)}", file=sys.stderr)
         got = [(e["name"], e.get("target_teeth")) for e in o["effects_added"]]
         ok = got[:1] == list(expected[:1]) and all(e in got for e in expected)
         exp = ", ".join(f"`{n}` -> {z}" for n, z in expected)
@@ -225,6 +233,8 @@ def main() -> None:
                       torque_nm=twin.operation.test_bench_torque_nm, track=tr_b,
                       progress=progress, **kw)
         sec = time.perf_counter() - t0
+        print(f"{healthy} control: candidates (held-out dB): {candidates_text(o)}",
+              file=sys.stderr)
         ok = not o["effects_added"]
         out(f"| {healthy} 2nd half | twin of its 1st half ({tw['error_before']:.1f} -> "
             f"{tw['error_after']:.1f} dB) | nothing | {effects_text(o)} | "

@@ -1029,12 +1029,15 @@ def calibrated_gearbox(gb, result: dict):
 def calibrate_recording(recording, *, rpm: float | None = None, torque_nm: float | None = None,
                         gearbox=None, progress: Callable[[float], None] | None = None,
                         wear_mm: float = 0.0, baseline=None, track: AngleTrack | None = None,
-                        nominal_fit: bool = False) -> dict:
+                        nominal_fit: bool = False, baseline_rpm: float | None = None) -> dict:
     """:func:`calibrate` on a :class:`diagnostics.io.Recording` (the service's adapter entry).
 
     ``rpm`` / ``torque_nm`` default to the recording's sidecar, then to the gearbox's test bench.
     ``baseline`` (a Recording or an array at the same fs, optional), ``track`` (a tachometer's
     :class:`~diagnostics.tsa.AngleTrack`) and ``nominal_fit``: see :func:`calibrate`.
+    ``baseline_rpm`` (the baseline's declared input speed, r/min): the baseline's speed is
+    refined from its own mesh lines and it is resampled to the recording's speed
+    (:func:`baseline_at_speed` with a constant-speed track), as a tachometer would.
     """
     from simulator.params import reference_gearbox
 
@@ -1047,10 +1050,18 @@ def calibrate_recording(recording, *, rpm: float | None = None, torque_nm: float
                    else meta.get("torque_nm", gb.operation.test_bench_torque_nm))
     cb = None if progress is None else (lambda f, _msg: progress(f))
     if baseline is not None and hasattr(baseline, "signal"):
-        if float(baseline.fs_hz) != float(recording.fs_hz):
+        if not math.isclose(float(baseline.fs_hz), float(recording.fs_hz), rel_tol=1e-6):
             raise ValueError("`baseline` must have the recording's sampling rate")
         baseline = baseline.signal
-    return calibrate(np.asarray(recording.signal, float), float(recording.fs_hz), gb=gb, rpm=rpm,
+    fs = float(recording.fs_hz)
+    b_track = None
+    if baseline is not None and baseline_rpm is not None:
+        b = np.asarray(baseline, float)
+        fb = refine_operating_point(b, fs, float(baseline_rpm) * train_lines(gb).input_ratio,
+                                    gb.gear_pair.teeth_pinion)
+        t = np.arange(b.size) / fs
+        b_track = AngleTrack(t_s=t, rev=fb * t, pinion_hz=float(fb), tracked=False)
+    return calibrate(np.asarray(recording.signal, float), fs, gb=gb, rpm=rpm,
                      torque_nm=torque, wear_mm=wear_mm, progress=cb,
                      baseline=None if baseline is None else np.asarray(baseline, float),
-                     track=track, nominal_fit=nominal_fit)
+                     track=track, nominal_fit=nominal_fit, baseline_track=b_track)

@@ -392,12 +392,16 @@ def bifurcation(*, geometry: Mapping[str, Any] | None, over: str, start: float, 
 
 
 def calibrate(recording: Recording, *, rpm: float | None, torque_nm: float | None,
-              gearbox: Gearbox | None = None,
-              progress: ProgressFn | None = None) -> dict[str, Any]:
+              gearbox: Gearbox | None = None, progress: ProgressFn | None = None,
+              baseline: Recording | None = None,
+              baseline_rpm: float | None = None) -> dict[str, Any]:
     """The ``calibrate --json`` object of the closed-loop calibration
-    (``diagnostics.calibration.calibrate_recording``)."""
+    (``diagnostics.calibration.calibrate_recording``). ``baseline``: the healthy recording
+    of the twin ``gearbox`` (its input speed ``baseline_rpm``): effects are then judged on the
+    change from it, resampled to the recording's speed."""
     return dict(calibrate_recording(recording, rpm=rpm, torque_nm=torque_nm, gearbox=gearbox,
-                                    progress=progress))
+                                    progress=progress, baseline=baseline,
+                                    baseline_rpm=baseline_rpm))
 
 
 def gearbox_file(gb: Gearbox, header: str = "") -> str:

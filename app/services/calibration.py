@@ -11,6 +11,7 @@ say so (:func:`app.services.analysis.diagnosis_model`).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -23,6 +24,7 @@ from app.core.config import get_settings
 from app.crud import assets as assets_crud
 from app.crud import calibrations as cal_crud
 from app.crud import jobs as jobs_crud
+from app.crud import recordings as rec_crud
 from app.db.models import Calibration, GearboxRow, Job
 from app.db.session import session_scope
 from app.services import analysis
@@ -109,14 +111,32 @@ def run_job(params: Mapping[str, Any], progress: ProgressFn) -> dict[str, Any]:
         overrides = asset_model.model_overrides(gb)
         current = dict(gb.effects or {}) if gb else {}
         p, filename = dict(cal.params), cal.filename or "calibration"
+        twin_rec = _twin_recording(s, settings, gb)
     progress(0.01)
     rec = analysis.read_recording(data, filename=filename, fs_hz=p.get("fs_hz"),
                                   units=p.get("units") or "m/s2",
                                   max_bytes=settings.max_upload_bytes)
     gearbox = analysis.gearbox_for(overrides)
+    kw: dict[str, Any] = {}
+    notes: list[str] = []
+    if twin_rec is not None:
+        base = analysis.read_recording(twin_rec["data"], filename=twin_rec["filename"],
+                                       fs_hz=twin_rec["fs_hz"], channel=twin_rec["channel"],
+                                       units=twin_rec["units"],
+                                       max_bytes=settings.max_upload_bytes)
+        if math.isclose(float(base.fs_hz), float(rec.fs_hz), rel_tol=1e-6) and twin_rec["rpm"]:
+            kw = {"baseline": base, "baseline_rpm": twin_rec["rpm"]}
+        else:
+            notes.append(f"the twin's healthy recording {twin_rec['id']} was not used as the "
+                         "baseline: it needs the recording's sampling rate and a known speed")
     result = analysis.calibrate(rec, rpm=p.get("rpm"), torque_nm=p.get("torque_nm"),
-                                gearbox=gearbox, progress=lambda f: progress(0.01 + 0.97 * f))
+                                gearbox=gearbox, progress=lambda f: progress(0.01 + 0.97 * f),
+                                **kw)
     out = analysis.json_safe(dict(result))
+    if kw:  # judged on the change from the twin's healthy recording
+        out["baseline_recording_id"] = twin_rec["id"]
+    if notes:
+        out["warnings"] = [*(out.get("warnings") or []), *notes]
     twin = asset_model.twin_of(overrides)
     if twin is not None:  # calibrated against this version of the asset's twin
         out["twin"] = twin
@@ -141,6 +161,25 @@ def run_job(params: Mapping[str, Any], progress: ProgressFn) -> dict[str, Any]:
         cal_crud.finish_calibration(session=s, calibration_id=cal.id, result=out,
                                     applied=applied)
     return out
+
+
+def _twin_recording(session: Session, settings: Any, gb: GearboxRow | None
+                    ) -> dict[str, Any] | None:
+    """The healthy recording the asset's current twin was fitted on (bytes and reader
+    options), the calibration's baseline: what the twin could not fit of it is common to the
+    healthy and the calibrated recording, and effects are judged on the change beyond it.
+    None without a twin, or when that recording was deleted."""
+    twin = gb.twin if gb is not None and gb.twin_id is not None else None
+    if twin is None:
+        return None
+    rec = rec_crud.get_recording(session=session, recording_id=twin.recording_id)
+    if rec is None:
+        return None
+    data = rec_crud.recording_bytes(session=session, recording_id=rec.id,
+                                    blob_root=settings.blob_root)
+    return {"id": rec.id, "data": data, "filename": rec.filename,
+            "fs_hz": (rec.meta or {}).get("fs_hz_given"), "channel": rec.channel,
+            "units": rec.units, "rpm": rec.rpm}
 
 
 def revert(*, session: Session, asset: str) -> GearboxRow:

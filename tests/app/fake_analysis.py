@@ -95,7 +95,8 @@ ECCENTRIC_RMS = 5.0  # the stand-in calibration "finds" eccentricity above this 
 
 def calibrate(recording: FakeRecording, *, rpm: float | None = None,
               torque_nm: float | None = None, gearbox: Any = None,
-              progress: Any = None) -> dict[str, Any]:
+              progress: Any = None, baseline: FakeRecording | None = None,
+              baseline_rpm: float | None = None) -> dict[str, Any]:
     """A stand-in closed loop: ``eccentricity`` (``pinion_um`` = RMS) is "added" when the RMS
     exceeds :data:`ECCENTRIC_RMS` and the model lacks it; ``GEARWATCH_FAKE_CAL_FAIL`` makes it
     raise. It reports progress like the real one and returns the interfaces.md keys."""
@@ -115,7 +116,8 @@ def calibrate(recording: FakeRecording, *, rpm: float | None = None,
             "error_after": 0.4 if added else 1.0, "effects_added": added,
             "candidates": [{"name": "eccentricity", "error_after": 0.4 if added else 1.0,
                             "accepted": bool(added)}],
-            "model": {"effects": effects}, "operating_point": {"rpm": rpm}}
+            "model": {"effects": effects}, "operating_point": {"rpm": rpm},
+            "baseline": baseline is not None}
 
 
 def baseline_twin(data: bytes, *, filename: str, gearbox: Any, fs_hz: float | None,

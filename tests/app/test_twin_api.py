@@ -124,6 +124,9 @@ def test_twin_versions_are_used_by_later_diagnoses_and_calibrations(
     cid = int(r.headers["location"].rsplit("/", 1)[1])
     cal = client.get(f"/api/v1/calibrations/{cid}", headers=h).json()
     assert cal["result"]["twin"]["version"] == 1
+    # ... with the twin's healthy recording as its baseline (the change from it is judged)
+    assert cal["result"]["baseline"] is True
+    assert cal["result"]["baseline_recording_id"] == first["id"]
 
     # version 2 from another gearbox file (two stages), on another healthy recording
     other = _upload(client, keys["ingest"], 4.0, "GB-T", phase=1.0)  # RMS 2.828
