@@ -112,6 +112,8 @@ class _State:
     where: dict = field(default_factory=dict)  # effect -> stage it acts on (train only)
     stage_cache: dict = field(default_factory=dict)  # stage runs (simulator.train cache)
     where_trial: dict = field(default_factory=dict)  # effect -> stage of its best trial
+    focus: np.ndarray | None = None  # features a gear effect's amplitudes are fitted on
+    noise: np.ndarray | None = None  # the twin's noise draw at the sensor (train), m/s^2
 
     def raw_sim(self, effects: dict, seconds: float | None = None) -> np.ndarray:
         """Raw run of the model with ``effects`` over the recording (or ``seconds``)."""
@@ -145,9 +147,9 @@ class _State:
         """(fit-half, held-out-half, full-record) errors of model signal ``x``, and its
         held-out residual."""
         h = x.size // 2
-        fa = rs.features(x[:h], self.space)
-        fb = rs.features(x[h:2 * h], self.space)
-        ff = rs.features(x, self.space)
+        fa = self.model_features(x[:h])
+        fb = self.model_features(x[h:2 * h], start=h)
+        ff = self.model_features(x)
         rb = rs.compare(self.meas_b, fb, self.space)
         return (rs.compare(self.meas_a, fa, self.space).error, rb.error,
                 rs.compare(self.meas_full, ff, self.space).error, rb)
@@ -157,18 +159,44 @@ class _State:
         return self.half_error(x[:x.size // 2])
 
     def half_error(self, x_half: np.ndarray) -> float:
-        """Error of a model signal of the fit half's length against the fit half."""
-        return rs.compare(self.meas_a, rs.features(x_half, self.space), self.space).error
+        """Error of a model signal of the fit half's length against the fit half (over the
+        ``focus`` features when set: the weighted RMS of their centred differences)."""
+        r = rs.compare(self.meas_a, self.model_features(x_half), self.space)
+        if self.focus is None:
+            return r.error
+        w = rs.weights(self.space)[self.focus]
+        d = r.centred()[self.focus]
+        return float(np.sqrt(np.sum(w * d * d) / np.sum(w)))
 
     def residual(self, x: np.ndarray) -> rs.Residual:
-        return rs.compare(self.meas_full, rs.features(x, self.space), self.space)
+        return rs.compare(self.meas_full, self.model_features(x), self.space)
+
+    def model_features(self, x: np.ndarray, space: rs.FeatureSpace | None = None,
+                       start: int = 0) -> np.ndarray:
+        """Features of a model signal ``x`` (samples ``start`` on of a run): with a twin's
+        noise floor, its line features (mesh, sidebands, shaft, non-synchronous, envelope
+        lines) are measured on the signal without the noise draw. A line's level already
+        carries the recording's own floor (``10 log10(A^2 + F^2)``, see
+        :mod:`diagnostics.residual`); the twin's white noise stands for that floor in the
+        band energies and averages, and left in the lines one fixed draw of it would mask
+        (or fake) the lines an effect makes there."""
+        space = self.space if space is None else space
+        f = rs.features(x, space)
+        if self.noise is None:
+            return f
+        clean = rs.features(x - self.noise[start:start + x.size], space)
+        lines = np.isin(space.groups, [rs.GROUPS.index(g) for g in LINE_GROUPS])
+        f[lines] = clean[lines]
+        return f
+
 
     def target(self, space: rs.FeatureSpace, sl: slice) -> np.ndarray:
         """Target features of the recording's samples ``sl`` in ``space``: the recording's,
         or with a baseline the starting model's plus the recording-minus-baseline change."""
         t = rs.features(self.rec[sl], space)
         if self.base is not None:
-            t = t - rs.features(self.base[sl], space) + rs.features(self.model0[sl], space)
+            t = t - rs.features(self.base[sl], space) + self.model_features(
+                self.model0[sl], space, start=sl.start or 0)
         return t
 
 
@@ -397,7 +425,7 @@ def _choose_variant(st: _State, fits: list[tuple[dict, np.ndarray]]) -> dict:
     h = st.rec.size // 2
     space = rs.with_predicted_lines(st.space, st.rec, [x for _, x in fits])
     target = st.target(space, slice(0, h))
-    errs = [rs.compare(target, rs.features(x[:h], space), space).error for _, x in fits]
+    errs = [rs.compare(target, st.model_features(x[:h], space), space).error for _, x in fits]
     return fits[int(np.argmin(errs))][0]
 
 
@@ -550,8 +578,8 @@ def friction_unseen(st: _State) -> str | None:
         return FRICTION_NOT_OBSERVABLE
     mu_max = fx.PARAMETERS["tooth_friction"]["mu"][2]
     d = _delta(st, "tooth_friction", "mu", {"mu": TRIAL["tooth_friction"]})
-    f0 = rs.features(st.signal(st.raw, st.effects), st.space)
-    f1 = rs.features(st.signal(st.raw + mu_max / TRIAL["tooth_friction"] * d, st.effects),
+    f0 = st.model_features(st.signal(st.raw, st.effects))
+    f1 = st.model_features(st.signal(st.raw + mu_max / TRIAL["tooth_friction"] * d, st.effects),
                      st.space)
     change = float(np.max(np.abs(rs.compare(f1, f0, st.space).centred())))
     if change < FRICTION_MIN_SIGNATURE_DB:
@@ -696,6 +724,42 @@ def accepts(err_b: float, eb: float, res_b: rs.Residual, res_b_new: rs.Residual)
 
 
 GEAR_EFFECTS = ("eccentricity", "local_tooth_defect", "wear_profile")
+FOCUSED = ("eccentricity", "local_tooth_defect")  # effects of one gear's runout or tooth
+LINE_GROUPS = ("mesh", "sideband", "shaft", "nonsync", "envelope")  # measured as lines
+SIGNATURE_SIDEBANDS = (1, 2, 3)  # sideband orders k of a gear's shaft in its signature
+
+
+def gear_signature(st: _State, stage: int) -> np.ndarray:
+    """The features an eccentric or locally defective gear of stage ``stage`` shows itself
+    in: the sidebands ``h f_m +- k f_s`` (h = 1..3, k = 1..3) of its stage's mesh at the rates
+    ``f_s`` of that stage's two shafts (a runout modulates its mesh once per turn of its shaft,
+    a local defect impulsively once per turn), wherever the feature space measures them
+    (a line two stages share is measured once, under either name), and the time-synchronous
+    averages of those two shafts (``tsa`` features of the shaft, or of the reference pinion
+    for its own shaft).
+
+    In a train the other stages' lines outnumber these, so the group-weighted error over all
+    features moves little when one gear's sidebands are explained; its amplitudes are fitted
+    on its own signature and the candidate is then judged on every feature as the others are
+    (:func:`accepts`). Returns a boolean mask over ``st.space.names``."""
+    lines = train_lines(st.gb)
+    s = lines.stages[stage]
+    fp, sp = st.pinion_hz, st.space
+    fm = s.mesh_order * fp
+    rates = [lines.shafts[s.pinion_shaft] * fp, lines.shafts[s.wheel_shaft] * fp]
+    df = sp.fs_hz / sp.n_samples
+    targets = np.array([h * fm + sgn * k * r for h in (1, 2, 3) for r in rates
+                        for k in SIGNATURE_SIDEBANDS for sgn in (-1, 1)])
+    sb = sp.groups == rs.GROUPS.index("sideband")
+    near = np.array([np.any(np.abs(targets - f) < 1.5 * df) if np.isfinite(f) else False
+                     for f in sp.hz])
+    tsa_names = set()
+    for shaft in (s.pinion_shaft, s.wheel_shaft):
+        tsa_names |= ({"tsa_residual_kurtosis", "tsa_residual_energy"}
+                      if shaft == lines.reference_shaft else
+                      {f"tsa_{shaft}_residual_kurtosis", f"tsa_{shaft}_residual_energy"})
+    tsa = np.array([n in tsa_names for n in sp.names])
+    return (sb & near) | tsa
 
 
 def _target(gb, name: str, params: dict, stage: int, train: bool) -> dict:
@@ -744,7 +808,14 @@ def _trial(st: _State, name: str, res0: rs.Residual, scores: dict, err_full: flo
         dropped(unseen)
         return None
     try:
-        params = _clip(name, FITTERS[name](st, res0, **fit_kw))
+        # a gear's effect in a train is fitted on its signature (its stage's shaft sidebands
+        # and shaft averages), scored on everything as every candidate is
+        st.focus = gear_signature(st, st.where.get(name, 0)) \
+            if st.train and name in FOCUSED else None
+        try:
+            params = _clip(name, FITTERS[name](st, res0, **fit_kw))
+        finally:
+            st.focus = None
         if params is None:
             dropped("no residual line this effect could explain")
             return None
@@ -838,6 +909,8 @@ def calibrate(x: np.ndarray, fs_hz: float, *, gb, rpm: float, torque_nm: float,
                 pinion_hz=fp, space=space, effects=fx.check_effects(gb.effects), rec=x,
                 train=train, where=dict(gb.train().effect_stages))
     n_stages = len(gb.train().stages) if train else 1
+    if train and gb.twin.noise_rms_m_s2 > 0:  # the twin's fixed draw (simulator.train)
+        st.noise = tr.noise_draw(x.size + int(fs_hz), gb.twin)
     report(0.02, "simulating the current model")
     model_x = _start_model(st, x, baseline)
     res0 = st.residual(model_x)

@@ -9,7 +9,12 @@ Features (all in dB, so a ratio of amplitudes is a difference):
 ``envelope``  envelope-spectrum lines (shaft orders, and the recording's strongest non-synchronous
               envelope lines), relative to the RMS of the demodulated band
 ``band``      energy in 16 logarithmic bands from half the wheel speed to 0.45 fs
-``tsa``       TSA (pinion) residual kurtosis and residual-to-TSA energy ratio (Lebold residual)
+``tsa``       TSA (pinion) residual kurtosis and residual-to-TSA energy ratio (Lebold residual);
+              with a multi-stage file the same two of every other shaft that carries a gear
+              (``tsa_idler_residual_kurtosis``), its gears' mesh orders removed: a local
+              defect of a gear repeats once per turn of *its* shaft, which the pinion's
+              average dilutes (a 24-tooth gear on an idler at 1/3 the input speed shows in
+              one input revolution of three)
 
 With a multi-stage gearbox file (:class:`diagnostics.train.TrainLines`) the other stages'
 mesh harmonics (``s2_mesh_h1``) and their sidebands of every shaft of the stage
@@ -72,6 +77,8 @@ class FeatureSpace:
     n_samples: int
     known_hz: tuple[float, ...] = ()  # further documented lines (other shafts, bearings)
     families: tuple[tuple[float, tuple[float, ...]], ...] = ()  # other stages' mesh families
+    # other shafts' TSA: (shaft, speed / pinion speed, teeth of the gears it carries)
+    tsa_shafts: tuple[tuple[str, float, tuple[int, ...]], ...] = ()
 
     @property
     def mesh_hz(self) -> float:
@@ -338,11 +345,30 @@ def design(x: np.ndarray, fs_hz: float, *, pinion_hz: float, teeth_pinion: int,
         groups.append(GROUPS.index("tsa"))
         hz.append(float("nan"))
         floor.append(noise_var)
+    tsa_shafts = _tsa_shafts(lines) if (known or families) else ()
+    for shaft, order, teeth in tsa_shafts:
+        nv = _tsa(x, fs_hz, fp * order, teeth)[2]
+        for what in ("residual_kurtosis", "residual_energy"):
+            names.append(f"tsa_{shaft}_{what}")
+            groups.append(GROUPS.index("tsa"))
+            hz.append(float("nan"))
+            floor.append(nv)
     return FeatureSpace(fs_hz=float(fs_hz), pinion_hz=float(fp), wheel_hz=float(fw),
                         teeth_pinion=int(teeth_pinion), names=names,
                         groups=np.array(groups), hz=np.array(hz), floor=np.array(floor),
                         band_edges=edges, env_band=band, n_samples=n, known_hz=known,
-                        families=families)
+                        families=families, tsa_shafts=tsa_shafts)
+
+
+def _tsa_shafts(lines: TrainLines) -> tuple[tuple[str, float, tuple[int, ...]], ...]:
+    """Every shaft but the reference pinion's that carries a gear: (name, speed / pinion
+    speed, teeth of its gears), in the layout's stage order."""
+    teeth: dict[str, list[int]] = {}
+    for s in lines.stages:
+        teeth.setdefault(s.pinion_shaft, []).append(s.teeth_pinion)
+        teeth.setdefault(s.wheel_shaft, []).append(s.teeth_wheel)
+    return tuple((k, float(lines.shafts[k]), tuple(v)) for k, v in teeth.items()
+                 if k != lines.reference_shaft)
 
 
 def with_predicted_lines(space: FeatureSpace, recording: np.ndarray,
@@ -422,29 +448,49 @@ def features(x: np.ndarray, space: FeatureSpace) -> np.ndarray:
                          minlength=N_BANDS)
     out[sel] = 10 * np.log10(energy + space.floor[sel])
     sel = np.nonzero(g == GROUPS.index("tsa"))[0]
-    rc, tot, _ = _tsa(x, fs, space.pinion_hz, space.teeth_pinion)
-    s2 = space.floor[sel[0]] * space.n_samples / x.size  # recording's noise left in the average
-    m2 = float(np.mean(rc**2))
-    m4 = float(np.mean(rc**4))
-    kurt = (m4 + 6 * m2 * s2 + 3 * s2 * s2) / (m2 + s2) ** 2  # residual plus Gaussian floor
-    out[sel[0]] = 10 * math.log10(max(kurt, 1e-6))
-    out[sel[1]] = 10 * math.log10((m2 + s2) / (tot + s2))
+    shafts = [(space.pinion_hz, space.teeth_pinion)] + [
+        (space.pinion_hz * order, teeth) for _s, order, teeth in space.tsa_shafts]
+    for j, (f_shaft, teeth) in enumerate(shafts):
+        k_sel, e_sel = sel[2 * j], sel[2 * j + 1]
+        rc, tot, _ = _tsa(x, fs, f_shaft, teeth)
+        s2 = space.floor[k_sel] * space.n_samples / x.size  # recording's noise left in it
+        m2 = float(np.mean(rc**2))
+        m4 = float(np.mean(rc**4))
+        kurt = (m4 + 6 * m2 * s2 + 3 * s2 * s2) / (m2 + s2) ** 2  # residual + Gaussian floor
+        out[k_sel] = 10 * math.log10(max(kurt, 1e-6))
+        out[e_sel] = 10 * math.log10((m2 + s2) / (tot + s2))
     return out
 
 
-def _tsa(x: np.ndarray, fs: float, fp: float, teeth: int) -> tuple[np.ndarray, float, float]:
-    """TSA (constant speed) residual (mean removed), TSA energy, and the noise variance left in
-    the average (variance about the average over revolutions / revolutions)."""
+def _tsa(x: np.ndarray, fs: float, fp: float, teeth: int | tuple[int, ...]
+         ) -> tuple[np.ndarray, float, float]:
+    """TSA (constant speed) over revolutions of a shaft at ``fp`` Hz: its residual (mean
+    removed; the mesh orders of every gear of ``teeth`` and shaft orders 1-3 removed), TSA
+    energy, and the noise variance left in the average (variance about the average over
+    revolutions / revolutions)."""
     t = np.arange(x.size) / fs
     track = AngleTrack(t_s=t, rev=fp * t, pinion_hz=fp, tracked=False)
     avg = tsa(x, fs, track)
-    res = gear_signals(avg, teeth)["residual"]
+    if isinstance(teeth, int):
+        res = gear_signals(avg, teeth)["residual"]
+    else:
+        res = _residual_of(avg.signal, teeth)
     npr = avg.signal.size
     theta = np.arange(avg.revolutions * npr) / npr
     y = cubic_at(x, theta / fp * fs).reshape(avg.revolutions, npr)
     noise = float(np.mean((y - avg.signal) ** 2)) / max(avg.revolutions, 1)
     tot = float(np.mean((avg.signal - avg.signal.mean()) ** 2))
     return res - res.mean(), tot, noise
+
+
+def _residual_of(y: np.ndarray, teeth: tuple[int, ...]) -> np.ndarray:
+    """The Lebold residual of a shaft's average ``y`` carrying gears of ``teeth``: ``y``
+    without its mean, the mesh orders of each gear and shaft orders 1-3
+    (:func:`diagnostics.tsa.gear_signals` for several gears on one shaft)."""
+    spec = sfft.rfft(y)
+    orders = np.arange(spec.size)
+    drop = (orders <= 3) | np.any([(orders % z == 0) for z in teeth], axis=0)
+    return sfft.irfft(np.where(drop, 0, spec), n=y.size)
 
 
 def weights(space: FeatureSpace) -> np.ndarray:

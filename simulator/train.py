@@ -100,6 +100,14 @@ def sensor_chain(raw: np.ndarray, fs_hz: float, pinion_hz: float, effects, secon
     return a
 
 
+def noise_draw(n: int, twin, seed: int = 0) -> np.ndarray:
+    """The noise :func:`sensor_chain` adds to a signal of ``n`` samples (or to its first
+    ``n``: the draw is sequential), as it reaches the output (sensor gain applied), m/s^2."""
+    if twin.noise_rms_m_s2 <= 0:
+        return np.zeros(n)
+    return twin.sensor_gain * twin.noise_rms_m_s2 * np.random.default_rng(seed).standard_normal(n)
+
+
 def check_stage_gains(gains, n_stages: int) -> None:
     if len(gains) not in (0, n_stages) or not all(math.isfinite(g) and g >= 0 for g in gains):
         raise ValueError(f"`twin.stage_gains` must be {n_stages} non-negative numbers, "

@@ -150,3 +150,54 @@ def test_baseline_is_resampled_to_the_recordings_speed():
     f = np.fft.rfftfreq(y.size, 1 / FS)
     assert abs(f[np.argmax(spec)] - 9 * fp) < 1.0
     assert abs(y.size - (tr.rev[-1] - tr.rev[0]) / fp * FS) < 2  # the tracked span, at fp
+
+
+def _two_stage_signal(fs, fin, seconds, defect):
+    """Both meshes of TWO at input speed ``fin``, and, with ``defect``, a short ring once per
+    turn of the middle shaft (a local defect of its 48-tooth gear)."""
+    t = np.arange(int(seconds * fs)) / fs
+    x = np.sin(2 * np.pi * 32 * fin * t) + 0.5 * np.sin(2 * np.pi * 16 * fin * t)
+    x = x + 0.05 * np.random.default_rng(3).standard_normal(t.size)
+    if defect:
+        phase = np.mod(t * fin / 3, 1.0)  # the middle shaft turns at fin / 3
+        x = x + 2.0 * np.exp(-phase * 60.0) * np.sin(2 * np.pi * 16 * fin * t)
+    return x
+
+
+def test_each_geared_shaft_has_its_tsa_features():
+    fs, fin = 8000.0, 30.0
+    lines = train_lines(gearbox_from_dict(TWO))
+    kw = {"pinion_hz": fin, "teeth_pinion": 32, "teeth_wheel": 96, "lines": lines}
+    healthy = _two_stage_signal(fs, fin, 2.0, defect=False)
+    sp = rs.design(healthy, fs, **kw)
+    assert [n for n in sp.names if n.startswith("tsa_")] == [
+        "tsa_residual_kurtosis", "tsa_residual_energy", "tsa_mid_residual_kurtosis",
+        "tsa_mid_residual_energy", "tsa_out_residual_kurtosis", "tsa_out_residual_energy"]
+    single = rs.design(healthy, fs, pinion_hz=fin, teeth_pinion=32, teeth_wheel=96)
+    assert [n for n in single.names if n.startswith("tsa_")] == [
+        "tsa_residual_kurtosis", "tsa_residual_energy"]  # one pair: as before
+    a = dict(zip(sp.names, rs.features(healthy, sp), strict=True))
+    b = dict(zip(sp.names, rs.features(_two_stage_signal(fs, fin, 2.0, True), sp), strict=True))
+    # the defect once per middle-shaft turn: plain in that shaft's average
+    assert b["tsa_mid_residual_kurtosis"] - a["tsa_mid_residual_kurtosis"] > 3.0
+    assert b["tsa_mid_residual_energy"] - a["tsa_mid_residual_energy"] > 3.0
+
+
+def test_gear_signature_is_its_stages_shaft_sidebands_and_averages():
+    from diagnostics.calibration import _State, gear_signature
+
+    fs, fin = 8000.0, 30.0
+    gb = gearbox_from_dict(TWO)
+    x = _two_stage_signal(fs, fin, 2.0, defect=False)
+    sp = rs.design(x, fs, pinion_hz=fin, teeth_pinion=32, teeth_wheel=96, lines=train_lines(gb))
+    st = _State(gb=gb, rpm=fin * 60, torque_nm=10.0, wear_mm=0.0, fs=fs, seconds=2.0,
+                pinion_hz=fin, space=sp, train=True)
+    names = [n for n, m in zip(sp.names, gear_signature(st, 1), strict=True) if m]
+    assert "sb_s2_h1_mid-1" in names and "sb_s2_h1_out+2" in names
+    assert "tsa_mid_residual_kurtosis" in names and "tsa_out_residual_energy" in names
+    assert "tsa_residual_kurtosis" not in names  # the input shaft is not stage 2's
+    assert "sb_h1_wheel-1" in names  # stage 1's mesh = 2 x stage 2's: the shared line
+    assert not any(n.startswith(("mesh_", "band_", "env_", "pinion_x")) for n in names)
+    # (sb_h1_pinion-1 = sb_s2_h2_mid-3 here: 3 middle-shaft turns are one input turn)
+    first = [n for n, m in zip(sp.names, gear_signature(st, 0), strict=True) if m]
+    assert "sb_h1_pinion+1" in first and "tsa_residual_kurtosis" in first
