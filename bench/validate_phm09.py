@@ -17,6 +17,7 @@ import argparse
 import os
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -28,13 +29,13 @@ SHARED = Path(os.environ.get("GEARWATCH_SHARED_DIR", REPO.parent / "shared"))
 PHM = SHARED / "data" / "measured" / "phm09-gearbox"
 
 from diagnostics import residual as rs  # noqa: E402
-from diagnostics.calibration import calibrate  # noqa: E402
+from diagnostics.calibration import baseline_at_speed, calibrate  # noqa: E402
 from diagnostics.io import read_recording  # noqa: E402
 from diagnostics.tacho import order_track, recording_track  # noqa: E402
 from diagnostics.train import tach_ratio, train_lines  # noqa: E402
 from diagnostics.twin import fit_twin, model_signal  # noqa: E402
 from simulator.params import Twin, load_gearbox  # noqa: E402
-from simulator.train import simulate_train_raw  # noqa: E402
+from simulator.train import sensor_chain, simulate_train_raw  # noqa: E402
 
 FS_FILE = 200000.0 / 3.0
 DECIMATE = int(os.environ.get("PHM09_DECIMATE", "8"))  # 66.7 -> 8.3 kHz: 3x stage-1 mesh
@@ -145,17 +146,70 @@ def physics_twins(gbs: dict) -> None:
     out()
 
 
+# (configuration, healthy file, faulty file, effect, stage index, parameters, lines to show)
+PROBES = (
+    ("helical", "helical1", "helical2", "local_tooth_defect", 1,
+     {"stiffness_loss": 0.9, "spall_um": 60.0},
+     ("sb_s2_h3_idler-2", "sb_s2_h3_idler-1", "sb_h1_wheel+1", "tsa_idler_residual_kurtosis",
+      "tsa_idler_residual_energy")),
+    ("spur", "spur1", "spur3", "eccentricity", 1, {"pinion_um": 50.0, "pinion_phase_rad": 0.0},
+     ("sb_h1_wheel+1", "sb_h1_wheel+2", "wheel_x1", "wheel_x2", "mesh_h1")),
+)
+
+
+def probe_effects(gbs: dict) -> None:
+    """What the catalogue's effect on the faulty gear does to the lines where the recording
+    shows its fault: the twin of the healthy file without and with the effect on the stage
+    of the faulty gear, its lines measured without the noise draw (as the calibration
+    measures them), against the change from the healthy to the faulty recording."""
+    out("| effect (twin of) | line | healthy recording | faulty recording | twin | twin with "
+        "the effect |")
+    out("|---|---|---|---|---|---|")
+    for conf, healthy, faulty, name, stage, params, show in PROBES:
+        gb = gbs[conf]
+        hx, htr = load(healthy, gb, SECONDS)
+        twin = fit_twin(hx, FS, gb=gb, track=htr, source=healthy)["gearbox"]
+        x, track = load(faulty, gb, SECONDS)
+        x = order_track(x, FS, track)
+        hx = baseline_at_speed(hx, FS, htr, track.pinion_hz)[:x.size]
+        x = x[:hx.size]
+        fp, lines_ = track.pinion_hz, train_lines(twin)
+        space = rs.design(x, FS, pinion_hz=fp, teeth_pinion=twin.gear_pair.teeth_pinion,
+                          teeth_wheel=twin.gear_pair.teeth_wheel, lines=lines_)
+        sec, rpm = x.size / FS, fp * 60 / lines_.input_ratio
+        tq, clean = twin.operation.test_bench_torque_nm, replace(twin.twin, noise_rms_m_s2=0.0)
+        feats = []
+        for eff in ({}, {name: params}):
+            raw = simulate_train_raw(twin, rpm=rpm, torque_nm=tq, seconds=sec, fs_hz=FS,
+                                     effects=eff, effect_stages={name: stage})
+            feats.append(rs.features(sensor_chain(raw, FS, fp, {}, sec, clean), space))
+        fh, ff = rs.features(hx, space), rs.features(x, space)
+        for ln in show:
+            i = space.names.index(ln)
+            out(f"| `{name}` {params} on stage {stage + 1} (twin of {healthy}) | {ln} | "
+                f"{fh[i]:.1f} | {ff[i]:.1f} | {feats[0][i]:.1f} | {feats[1][i]:.1f} |")
+    out()
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--out", type=Path, default=None)
     ap.add_argument("--no-baseline", action="store_true",
                     help="calibrate against the twin alone (without its healthy recording as "
                          "the baseline): the rows as run before")
+    ap.add_argument("--probe", action="store_true",
+                    help="only show what the effect on each faulty gear does to its lines")
     ap.add_argument("--physics", action="store_true",
                     help="only compare the superposed twin with a single-stage twin")
     args = ap.parse_args()
     if not PHM.exists():
         print(f"PHM09 data folder absent ({PHM}): nothing to validate", file=sys.stderr)
+        return
+    if args.probe:
+        probe_effects({c: load_gearbox(GEARBOXES / f"phm09-{c}.toml") for c in ("spur",
+                                                                                 "helical")})
+        if args.out is not None:
+            args.out.write_text("\n".join(lines) + "\n")
         return
     if args.physics:
         gbs = {c: load_gearbox(GEARBOXES / f"phm09-{c}.toml") for c in ("spur", "helical")}
