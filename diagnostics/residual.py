@@ -11,7 +11,8 @@ Features (all in dB, so a ratio of amplitudes is a difference):
 ``band``      energy in 16 logarithmic bands from half the wheel speed to 0.45 fs
 ``tsa``       TSA (pinion) residual kurtosis and residual-to-TSA energy ratio (Lebold residual);
               with a multi-stage file the same two of every other shaft that carries a gear
-              (``tsa_idler_residual_kurtosis``), its gears' mesh orders removed: a local
+              (``tsa_idler_residual_kurtosis``), its gears' mesh orders removed, when the
+              record holds :data:`MIN_TSA_REVOLUTIONS` of its turns: a local
               defect of a gear repeats once per turn of *its* shaft, which the pinion's
               average dilutes (a 24-tooth gear on an idler at 1/3 the input speed shows in
               one input revolution of three)
@@ -58,6 +59,8 @@ N_NONSYNC = 8
 N_ENV_NONSYNC = 4
 N_BANDS = 16
 LINE_PROMINENCE = 10.0  # a non-synchronous line must stand 10x (20 dB) above the local median
+MIN_TSA_REVOLUTIONS = 16  # another shaft's average needs >= 8 turns in each half compared:
+# fewer leave its asynchronous content above 1/sqrt(8) (-9 dB) of itself
 
 
 @dataclass(frozen=True)
@@ -345,7 +348,8 @@ def design(x: np.ndarray, fs_hz: float, *, pinion_hz: float, teeth_pinion: int,
         groups.append(GROUPS.index("tsa"))
         hz.append(float("nan"))
         floor.append(noise_var)
-    tsa_shafts = _tsa_shafts(lines) if (known or families) else ()
+    tsa_shafts = tuple(t for t in (_tsa_shafts(lines) if (known or families) else ())
+                       if n / fs_hz * fp * t[1] >= MIN_TSA_REVOLUTIONS)
     for shaft, order, teeth in tsa_shafts:
         nv = _tsa(x, fs_hz, fp * order, teeth)[2]
         for what in ("residual_kurtosis", "residual_energy"):

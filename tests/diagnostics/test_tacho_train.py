@@ -170,9 +170,12 @@ def test_each_geared_shaft_has_its_tsa_features():
     kw = {"pinion_hz": fin, "teeth_pinion": 32, "teeth_wheel": 96, "lines": lines}
     healthy = _two_stage_signal(fs, fin, 2.0, defect=False)
     sp = rs.design(healthy, fs, **kw)
+    # 2 s: the middle shaft turns 20 times, the output 12 (< MIN_TSA_REVOLUTIONS: no average)
     assert [n for n in sp.names if n.startswith("tsa_")] == [
         "tsa_residual_kurtosis", "tsa_residual_energy", "tsa_mid_residual_kurtosis",
-        "tsa_mid_residual_energy", "tsa_out_residual_kurtosis", "tsa_out_residual_energy"]
+        "tsa_mid_residual_energy"]
+    longer = rs.design(_two_stage_signal(fs, fin, 3.0, defect=False), fs, **kw)
+    assert "tsa_out_residual_energy" in longer.names  # 18 output turns in 3 s
     single = rs.design(healthy, fs, pinion_hz=fin, teeth_pinion=32, teeth_wheel=96)
     assert [n for n in single.names if n.startswith("tsa_")] == [
         "tsa_residual_kurtosis", "tsa_residual_energy"]  # one pair: as before
@@ -194,7 +197,7 @@ def test_gear_signature_is_its_stages_shaft_sidebands_and_averages():
                 pinion_hz=fin, space=sp, train=True)
     names = [n for n, m in zip(sp.names, gear_signature(st, 1), strict=True) if m]
     assert "sb_s2_h1_mid-1" in names and "sb_s2_h1_out+2" in names
-    assert "tsa_mid_residual_kurtosis" in names and "tsa_out_residual_energy" in names
+    assert "tsa_mid_residual_kurtosis" in names and "tsa_mid_residual_energy" in names
     assert "tsa_residual_kurtosis" not in names  # the input shaft is not stage 2's
     assert "sb_h1_wheel-1" in names  # stage 1's mesh = 2 x stage 2's: the shared line
     assert not any(n.startswith(("mesh_", "band_", "env_", "pinion_x")) for n in names)
