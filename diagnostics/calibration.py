@@ -111,6 +111,8 @@ class _State:
     where: dict = field(default_factory=dict)  # effect -> stage it acts on (train only)
     stage_cache: dict = field(default_factory=dict)  # stage runs (simulator.train cache)
     where_trial: dict = field(default_factory=dict)  # effect -> stage of its best trial
+    focus: np.ndarray | None = None  # features a gear effect's amplitudes are fitted on
+    noise: np.ndarray | None = None  # the twin's noise draw at the sensor (train), m/s^2
 
     def raw_sim(self, effects: dict, seconds: float | None = None) -> np.ndarray:
         """Raw run of the model with ``effects`` over the recording (or ``seconds``)."""
@@ -144,9 +146,9 @@ class _State:
         """(fit-half, held-out-half, full-record) errors of model signal ``x``, and its
         held-out residual."""
         h = x.size // 2
-        fa = rs.features(x[:h], self.space)
-        fb = rs.features(x[h:2 * h], self.space)
-        ff = rs.features(x, self.space)
+        fa = self.model_features(x[:h])
+        fb = self.model_features(x[h:2 * h], start=h)
+        ff = self.model_features(x)
         rb = rs.compare(self.meas_b, fb, self.space)
         return (rs.compare(self.meas_a, fa, self.space).error, rb.error,
                 rs.compare(self.meas_full, ff, self.space).error, rb)
@@ -156,18 +158,44 @@ class _State:
         return self.half_error(x[:x.size // 2])
 
     def half_error(self, x_half: np.ndarray) -> float:
-        """Error of a model signal of the fit half's length against the fit half."""
-        return rs.compare(self.meas_a, rs.features(x_half, self.space), self.space).error
+        """Error of a model signal of the fit half's length against the fit half (over the
+        ``focus`` features when set: the weighted RMS of their centred differences)."""
+        r = rs.compare(self.meas_a, self.model_features(x_half), self.space)
+        if self.focus is None:
+            return r.error
+        w = rs.weights(self.space)[self.focus]
+        d = r.centred()[self.focus]
+        return float(np.sqrt(np.sum(w * d * d) / np.sum(w)))
 
     def residual(self, x: np.ndarray) -> rs.Residual:
-        return rs.compare(self.meas_full, rs.features(x, self.space), self.space)
+        return rs.compare(self.meas_full, self.model_features(x), self.space)
+
+    def model_features(self, x: np.ndarray, space: rs.FeatureSpace | None = None,
+                       start: int = 0) -> np.ndarray:
+        """Features of a model signal ``x`` (samples ``start`` on of a run): with a twin's
+        noise floor, its line features (mesh, sidebands, shaft, non-synchronous, envelope
+        lines) are measured on the signal without the noise draw. A line's level already
+        carries the recording's own floor (``10 log10(A^2 + F^2)``, see
+        :mod:`diagnostics.residual`); the twin's white noise stands for that floor in the
+        band energies and averages, and left in the lines one fixed draw of it would mask
+        (or fake) the lines an effect makes there."""
+        space = self.space if space is None else space
+        f = rs.features(x, space)
+        if self.noise is None:
+            return f
+        clean = rs.features(x - self.noise[start:start + x.size], space)
+        lines = np.isin(space.groups, [rs.GROUPS.index(g) for g in LINE_GROUPS])
+        f[lines] = clean[lines]
+        return f
+
 
     def target(self, space: rs.FeatureSpace, sl: slice) -> np.ndarray:
         """Target features of the recording's samples ``sl`` in ``space``: the recording's,
         or with a baseline the starting model's plus the recording-minus-baseline change."""
         t = rs.features(self.rec[sl], space)
         if self.base is not None:
-            t = t - rs.features(self.base[sl], space) + rs.features(self.model0[sl], space)
+            t = t - rs.features(self.base[sl], space) + self.model_features(
+                self.model0[sl], space, start=sl.start or 0)
         return t
 
 
@@ -420,7 +448,7 @@ def _choose_variant(st: _State, fits: list[tuple[dict, np.ndarray]]) -> dict:
     h = st.rec.size // 2
     space = rs.with_predicted_lines(st.space, st.rec, [x for _, x in fits])
     target = st.target(space, slice(0, h))
-    errs = [rs.compare(target, rs.features(x[:h], space), space).error for _, x in fits]
+    errs = [rs.compare(target, st.model_features(x[:h], space), space).error for _, x in fits]
     return fits[int(np.argmin(errs))][0]
 
 
@@ -570,8 +598,8 @@ def friction_unseen(st: _State) -> str | None:
         return FRICTION_NOT_OBSERVABLE
     mu_max = fx.PARAMETERS["tooth_friction"]["mu"][2]
     d = _delta(st, "tooth_friction", "mu", {"mu": TRIAL["tooth_friction"]})
-    f0 = rs.features(st.signal(st.raw, st.effects), st.space)
-    f1 = rs.features(st.signal(st.raw + mu_max / TRIAL["tooth_friction"] * d, st.effects),
+    f0 = st.model_features(st.signal(st.raw, st.effects))
+    f1 = st.model_features(st.signal(st.raw + mu_max / TRIAL["tooth_friction"] * d, st.effects),
                      st.space)
     change = float(np.max(np.abs(rs.compare(f1, f0, st.space).centred())))
     if change < FRICTION_MIN_SIGNATURE_DB:
@@ -716,6 +744,42 @@ def accepts(err_b: float, eb: float, res_b: rs.Residual, res_b_new: rs.Residual)
 
 
 GEAR_EFFECTS = ("eccentricity", "local_tooth_defect", "wear_profile")
+FOCUSED = ("eccentricity", "local_tooth_defect")  # effects of one gear's runout or tooth
+LINE_GROUPS = ("mesh", "sideband", "shaft", "nonsync", "envelope")  # measured as lines
+SIGNATURE_SIDEBANDS = (1, 2, 3)  # sideband orders k of a gear's shaft in its signature
+
+
+def gear_signature(st: _State, stage: int) -> np.ndarray:
+    """The features an eccentric or locally defective gear of stage ``stage`` shows itself
+    in: the sidebands ``h f_m +- k f_s`` (h = 1..3, k = 1..3) of its stage's mesh at the rates
+    ``f_s`` of that stage's two shafts (a runout modulates its mesh once per turn of its shaft,
+    a local defect impulsively once per turn), wherever the feature space measures them
+    (a line two stages share is measured once, under either name), and the time-synchronous
+    averages of those two shafts (``tsa`` features of the shaft, or of the reference pinion
+    for its own shaft).
+
+    In a train the other stages' lines outnumber these, so the group-weighted error over all
+    features moves little when one gear's sidebands are explained; its amplitudes are fitted
+    on its own signature and the candidate is then judged on every feature as the others are
+    (:func:`accepts`). Returns a boolean mask over ``st.space.names``."""
+    lines = train_lines(st.gb)
+    s = lines.stages[stage]
+    fp, sp = st.pinion_hz, st.space
+    fm = s.mesh_order * fp
+    rates = [lines.shafts[s.pinion_shaft] * fp, lines.shafts[s.wheel_shaft] * fp]
+    df = sp.fs_hz / sp.n_samples
+    targets = np.array([h * fm + sgn * k * r for h in (1, 2, 3) for r in rates
+                        for k in SIGNATURE_SIDEBANDS for sgn in (-1, 1)])
+    sb = sp.groups == rs.GROUPS.index("sideband")
+    near = np.array([np.any(np.abs(targets - f) < 1.5 * df) if np.isfinite(f) else False
+                     for f in sp.hz])
+    tsa_names = set()
+    for shaft in (s.pinion_shaft, s.wheel_shaft):
+        tsa_names |= ({"tsa_residual_kurtosis", "tsa_residual_energy"}
+                      if shaft == lines.reference_shaft else
+                      {f"tsa_{shaft}_residual_kurtosis", f"tsa_{shaft}_residual_energy"})
+    tsa = np.array([n in tsa_names for n in sp.names])
+    return (sb & near) | tsa
 
 
 def _target(gb, name: str, params: dict, stage: int, train: bool) -> dict:
@@ -764,7 +828,14 @@ def _trial(st: _State, name: str, res0: rs.Residual, scores: dict, err_full: flo
         dropped(unseen)
         return None
     try:
-        params = _clip(name, FITTERS[name](st, res0, **fit_kw))
+        # a gear's effect in a train is fitted on its signature (its stage's shaft sidebands
+        # and shaft averages), scored on everything as every candidate is
+        st.focus = gear_signature(st, st.where.get(name, 0)) \
+            if st.train and name in FOCUSED else None
+        try:
+            params = _clip(name, FITTERS[name](st, res0, **fit_kw))
+        finally:
+            st.focus = None
         if params is None:
             dropped("no residual line this effect could explain")
             return None
@@ -790,7 +861,8 @@ def calibrate(x: np.ndarray, fs_hz: float, *, gb, rpm: float, torque_nm: float,
               wear_mm: float = 0.0, candidates: Sequence[str] = fx.EFFECT_NAMES,
               progress: Callable[[float, str], None] | None = None,
               refine_speed: bool = True, baseline: np.ndarray | None = None,
-              track: AngleTrack | None = None, nominal_fit: bool = False) -> dict:
+              track: AngleTrack | None = None, nominal_fit: bool = False,
+              baseline_track: AngleTrack | None = None) -> dict:
     """Calibrate the model ``gb`` (with its ``effects``) against recording ``x``.
 
     Parameters
@@ -810,7 +882,14 @@ def calibrate(x: np.ndarray, fs_hz: float, *, gb, rpm: float, torque_nm: float,
         *change* from the baseline: its targets are the model's own features plus the
         recording-minus-baseline feature differences, so the part of the asset the catalogue
         cannot represent (rig geometry, an unknown transfer function), which is common to both
-        recordings, is carried by the baseline instead of swamping the residual
+        recordings, is carried by the baseline instead of swamping the residual. Against a
+        twin, its healthy recording is that baseline: what the twin's parameters could not
+        fit of it (the shared mismatch) is then carried by it, and effects are judged on the
+        change beyond it
+    baseline_track : AngleTrack, optional   the baseline's own tachometer track (with
+        ``track``): the baseline is order-tracked with it and resampled to the recording's
+        speed (:func:`baseline_at_speed`), so both are compared at the same lines; the
+        recording is cut to the baseline's length when that is shorter
     track : AngleTrack, optional   stage 0's pinion angle from a tachometer: the recording is
         order-tracked with it (:func:`diagnostics.tacho.order_track`) and its mean speed is the
         speed (no refinement from the mesh lines)
@@ -840,6 +919,9 @@ def calibrate(x: np.ndarray, fs_hz: float, *, gb, rpm: float, torque_nm: float,
     lines = train_lines(gb)
     nominal = None
     x, fp = _pinion_speed(x, fs_hz, rpm, zp, lines, track, refine_speed)
+    if baseline is not None and baseline_track is not None:
+        baseline = baseline_at_speed(baseline, fs_hz, baseline_track, fp)
+        x = x[:min(x.size, baseline.size)]
     if nominal_fit and gb.twin == Twin():
         report(0.01, "fitting the nominal parameters")
         nominal = fit_twin(x, fs_hz, gb=gb.replace(effects={}), rpm=fp * 60 / lines.input_ratio,
@@ -853,6 +935,8 @@ def calibrate(x: np.ndarray, fs_hz: float, *, gb, rpm: float, torque_nm: float,
                 pinion_hz=fp, space=space, effects=fx.check_effects(gb.effects), rec=x,
                 train=train, where=dict(gb.train().effect_stages))
     n_stages = len(gb.train().stages) if train else 1
+    if train and gb.twin.noise_rms_m_s2 > 0:  # the twin's fixed draw (simulator.train)
+        st.noise = tr.noise_draw(x.size + int(fs_hz), gb.twin)
     report(0.02, "simulating the current model")
     model_x = _start_model(st, x, baseline)
     res0 = st.residual(model_x)
@@ -897,6 +981,17 @@ def _wander_track(x: np.ndarray, fs_hz: float, fp: float, zp: int) -> AngleTrack
     t = np.arange(x.size) / fs_hz
     rev = fp * (t + depth / (2 * np.pi * f) * np.sin(2 * np.pi * f * t + ph))
     return AngleTrack(t_s=t, rev=rev, pinion_hz=fp, tracked=True)
+
+
+def baseline_at_speed(b: np.ndarray, fs_hz: float, track: AngleTrack, pinion_hz: float
+                      ) -> np.ndarray:
+    """The baseline ``b`` order-tracked with its own ``track`` and resampled so that its
+    pinion turns at ``pinion_hz`` (the recording's speed): sample j is ``b`` at the angle
+    ``rev[0] + pinion_hz j / fs_hz`` (:func:`diagnostics.tacho.order_track` with the
+    recording's mean speed), so every order sits at the recording's line frequencies. The
+    amplitude change of a 0.1 % speed difference is left alone."""
+    return order_track(np.asarray(b, dtype=float), fs_hz,
+                       dataclasses.replace(track, pinion_hz=float(pinion_hz)))
 
 
 def _checked_inputs(x: np.ndarray, fs_hz: float, candidates: Sequence[str]) -> np.ndarray:
@@ -1050,12 +1145,15 @@ def calibrated_gearbox(gb, result: dict):
 def calibrate_recording(recording, *, rpm: float | None = None, torque_nm: float | None = None,
                         gearbox=None, progress: Callable[[float], None] | None = None,
                         wear_mm: float = 0.0, baseline=None, track: AngleTrack | None = None,
-                        nominal_fit: bool = False) -> dict:
+                        nominal_fit: bool = False, baseline_rpm: float | None = None) -> dict:
     """:func:`calibrate` on a :class:`diagnostics.io.Recording` (the service's adapter entry).
 
     ``rpm`` / ``torque_nm`` default to the recording's sidecar, then to the gearbox's test bench.
     ``baseline`` (a Recording or an array at the same fs, optional), ``track`` (a tachometer's
     :class:`~diagnostics.tsa.AngleTrack`) and ``nominal_fit``: see :func:`calibrate`.
+    ``baseline_rpm`` (the baseline's declared input speed, r/min): the baseline's speed is
+    refined from its own mesh lines and it is resampled to the recording's speed
+    (:func:`baseline_at_speed` with a constant-speed track), as a tachometer would.
     """
     from simulator.params import reference_gearbox
 
@@ -1068,10 +1166,18 @@ def calibrate_recording(recording, *, rpm: float | None = None, torque_nm: float
                    else meta.get("torque_nm", gb.operation.test_bench_torque_nm))
     cb = None if progress is None else (lambda f, _msg: progress(f))
     if baseline is not None and hasattr(baseline, "signal"):
-        if float(baseline.fs_hz) != float(recording.fs_hz):
+        if not math.isclose(float(baseline.fs_hz), float(recording.fs_hz), rel_tol=1e-6):
             raise ValueError("`baseline` must have the recording's sampling rate")
         baseline = baseline.signal
-    return calibrate(np.asarray(recording.signal, float), float(recording.fs_hz), gb=gb, rpm=rpm,
+    fs = float(recording.fs_hz)
+    b_track = None
+    if baseline is not None and baseline_rpm is not None:
+        b = np.asarray(baseline, float)
+        fb = refine_operating_point(b, fs, float(baseline_rpm) * train_lines(gb).input_ratio,
+                                    gb.gear_pair.teeth_pinion)
+        t = np.arange(b.size) / fs
+        b_track = AngleTrack(t_s=t, rev=fb * t, pinion_hz=float(fb), tracked=False)
+    return calibrate(np.asarray(recording.signal, float), fs, gb=gb, rpm=rpm,
                      torque_nm=torque, wear_mm=wear_mm, progress=cb,
                      baseline=None if baseline is None else np.asarray(baseline, float),
-                     track=track, nominal_fit=nominal_fit)
+                     track=track, nominal_fit=nominal_fit, baseline_track=b_track)

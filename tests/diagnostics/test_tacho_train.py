@@ -152,3 +152,73 @@ def test_phm09_spur1_tach_and_stages():
     (s1, s2) = out["stages"]
     assert abs(s1["harmonics"][0]["hz"] - 957.0) < 0.5
     assert abs(s2["harmonics"][0]["hz"] - 478.5) < 0.5
+
+
+def test_baseline_is_resampled_to_the_recordings_speed():
+    """A baseline run at another (ramping) speed, order-tracked with its own pulses, has its
+    orders at the recording's line frequencies (``calibration.baseline_at_speed``)."""
+    from diagnostics.calibration import baseline_at_speed
+
+    t, rev, p = _ramp_pulses(f0=20.0, slope=2.0)
+    x = np.sin(2 * np.pi * 9 * rev)  # order 9 of the baseline's shaft
+    tr = tach_track(p, FS, 10)
+    fp = 23.0  # the recording's pinion speed, Hz: not the baseline's (20-24 Hz ramp)
+    y = baseline_at_speed(x, FS, tr, fp)
+    spec = np.abs(np.fft.rfft(y * np.hanning(y.size)))
+    f = np.fft.rfftfreq(y.size, 1 / FS)
+    assert abs(f[np.argmax(spec)] - 9 * fp) < 1.0
+    assert abs(y.size - (tr.rev[-1] - tr.rev[0]) / fp * FS) < 2  # the tracked span, at fp
+
+
+def _two_stage_signal(fs, fin, seconds, defect):
+    """Both meshes of TWO at input speed ``fin``, and, with ``defect``, a short ring once per
+    turn of the middle shaft (a local defect of its 48-tooth gear)."""
+    t = np.arange(int(seconds * fs)) / fs
+    x = np.sin(2 * np.pi * 32 * fin * t) + 0.5 * np.sin(2 * np.pi * 16 * fin * t)
+    x = x + 0.05 * np.random.default_rng(3).standard_normal(t.size)
+    if defect:
+        phase = np.mod(t * fin / 3, 1.0)  # the middle shaft turns at fin / 3
+        x = x + 2.0 * np.exp(-phase * 60.0) * np.sin(2 * np.pi * 16 * fin * t)
+    return x
+
+
+def test_each_geared_shaft_has_its_tsa_features():
+    fs, fin = 8000.0, 30.0
+    lines = train_lines(gearbox_from_dict(TWO))
+    kw = {"pinion_hz": fin, "teeth_pinion": 32, "teeth_wheel": 96, "lines": lines}
+    healthy = _two_stage_signal(fs, fin, 2.0, defect=False)
+    sp = rs.design(healthy, fs, **kw)
+    # 2 s: the middle shaft turns 20 times, the output 12 (< MIN_TSA_REVOLUTIONS: no average)
+    assert [n for n in sp.names if n.startswith("tsa_")] == [
+        "tsa_residual_kurtosis", "tsa_residual_energy", "tsa_mid_residual_kurtosis",
+        "tsa_mid_residual_energy"]
+    longer = rs.design(_two_stage_signal(fs, fin, 3.0, defect=False), fs, **kw)
+    assert "tsa_out_residual_energy" in longer.names  # 18 output turns in 3 s
+    single = rs.design(healthy, fs, pinion_hz=fin, teeth_pinion=32, teeth_wheel=96)
+    assert [n for n in single.names if n.startswith("tsa_")] == [
+        "tsa_residual_kurtosis", "tsa_residual_energy"]  # one pair: as before
+    a = dict(zip(sp.names, rs.features(healthy, sp), strict=True))
+    b = dict(zip(sp.names, rs.features(_two_stage_signal(fs, fin, 2.0, True), sp), strict=True))
+    # the defect once per middle-shaft turn: plain in that shaft's average
+    assert b["tsa_mid_residual_kurtosis"] - a["tsa_mid_residual_kurtosis"] > 3.0
+    assert b["tsa_mid_residual_energy"] - a["tsa_mid_residual_energy"] > 3.0
+
+
+def test_gear_signature_is_its_stages_shaft_sidebands_and_averages():
+    from diagnostics.calibration import _State, gear_signature
+
+    fs, fin = 8000.0, 30.0
+    gb = gearbox_from_dict(TWO)
+    x = _two_stage_signal(fs, fin, 2.0, defect=False)
+    sp = rs.design(x, fs, pinion_hz=fin, teeth_pinion=32, teeth_wheel=96, lines=train_lines(gb))
+    st = _State(gb=gb, rpm=fin * 60, torque_nm=10.0, wear_mm=0.0, fs=fs, seconds=2.0,
+                pinion_hz=fin, space=sp, train=True)
+    names = [n for n, m in zip(sp.names, gear_signature(st, 1), strict=True) if m]
+    assert "sb_s2_h1_mid-1" in names and "sb_s2_h1_out+2" in names
+    assert "tsa_mid_residual_kurtosis" in names and "tsa_mid_residual_energy" in names
+    assert "tsa_residual_kurtosis" not in names  # the input shaft is not stage 2's
+    assert "sb_h1_wheel-1" in names  # stage 1's mesh = 2 x stage 2's: the shared line
+    assert not any(n.startswith(("mesh_", "band_", "env_", "pinion_x")) for n in names)
+    # (sb_h1_pinion-1 = sb_s2_h2_mid-3 here: 3 middle-shaft turns are one input turn)
+    first = [n for n, m in zip(sp.names, gear_signature(st, 0), strict=True) if m]
+    assert "sb_h1_pinion+1" in first and "tsa_residual_kurtosis" in first
