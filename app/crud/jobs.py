@@ -35,6 +35,14 @@ def list_jobs(*, session: Session, limit: int = 100) -> list[Job]:
     return list(session.scalars(select(Job).order_by(Job.created_at.desc()).limit(limit)))
 
 
+def has_queued_job(*, session: Session, kinds: list[str] | None = None) -> bool:
+    """Whether a job (of one of ``kinds``) waits in the queue (a read, no lock)."""
+    q = select(Job.id).where(Job.status == "queued").limit(1)
+    if kinds:
+        q = q.where(Job.kind.in_(kinds))
+    return session.scalar(q) is not None
+
+
 def claim_next_job(*, session: Session, owner: str, kinds: list[str] | None = None) -> Job | None:
     """Atomically move the oldest queued job to running for ``owner``; None when none."""
     q = select(Job.id).where(Job.status == "queued").order_by(Job.created_at).limit(5)

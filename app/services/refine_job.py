@@ -9,6 +9,7 @@ show from then on.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Mapping
 from typing import Any
 
@@ -22,9 +23,10 @@ from app.crud import recordings as rec_crud
 from app.db.models import Diagnosis
 from app.db.session import session_scope
 from app.services import analysis
-from app.services.job_kinds import job_kind
+from app.services.job_kinds import JobOutcome, job_kind
 
 KIND = "refine"
+PROGRESS_AFTER_S = 1.0  # a refinement that took longer (it simulated its point) reports it
 
 
 def enqueue(*, session: Session, recording_id: int) -> str:
@@ -34,8 +36,15 @@ def enqueue(*, session: Session, recording_id: int) -> str:
 
 
 @job_kind(KIND)
-def run_job(params: Mapping[str, Any], progress: Callable[[float], None]) -> dict[str, Any]:
-    """Refine recording ``params["recording_id"]``; returns the new diagnosis' answer."""
+def run_job(params: Mapping[str, Any], progress: Callable[[float], None]) -> JobOutcome:
+    """Refine recording ``params["recording_id"]``; returns the new diagnosis' answer, the
+    diagnosis stored with the job's ``done`` status (one commit).
+
+    Every upload queues one, so its database writes are kept to that commit: progress is
+    stored only when the refinement took more than :data:`PROGRESS_AFTER_S` (it simulated
+    signatures at a new operating point, seconds); at a cached point it is tens of ms, and
+    each stored progress was one more fsynced commit in the writers' queue the uploads wait
+    in (docs/reliability.md)."""
     settings = get_settings()
     rid = int(params["recording_id"])
     with session_scope(settings.database_url, write=False) as s:
@@ -52,7 +61,7 @@ def run_job(params: Mapping[str, Any], progress: Callable[[float], None]) -> dic
                 "units": rec.units, "channel": rec.channel, "rpm": rec.rpm,
                 "torque_nm": rec.torque_nm,
                 "asset": rec.asset_code or None}
-    progress(0.05)
+    t0 = time.monotonic()
     parsed = analysis.read_recording(data, filename=info["filename"], fs_hz=info["fs_hz"],
                                      channel=info["channel"], units=info["units"])
     if info["asset"]:
@@ -60,14 +69,16 @@ def run_job(params: Mapping[str, Any], progress: Callable[[float], None]) -> dic
     gearbox, _model_info, _warn = analysis.diagnosis_model(analysis.gearbox_for(geometry))
     diag = analysis.diagnose(parsed, rpm=info["rpm"], torque_nm=info["torque_nm"],
                              gearbox=gearbox, refine=True)
-    progress(0.95)
+    if time.monotonic() - t0 > PROGRESS_AFTER_S:
+        progress(0.95)
     wear = diag.get("wear_mm")
-    with session_scope(settings.database_url) as s:
-        s.add(Diagnosis(recording_id=rid, model_version=str(diag.get("model_version", "")),
-                        wear_mm=float(wear) if wear is not None else None,
-                        condition=str(diag.get("condition", "unknown")),
-                        motion=diag.get("motion"), mesh_hz=diag.get("mesh_hz"),
-                        result=analysis.json_safe(diag)))
-    return {"recording_id": rid, "estimate": diag.get("estimate"), "wear_mm": wear,
-            "wear_interval_mm": diag.get("wear_interval_mm"),
-            "condition": diag.get("condition")}
+    row = Diagnosis(recording_id=rid, model_version=str(diag.get("model_version", "")),
+                    wear_mm=float(wear) if wear is not None else None,
+                    condition=str(diag.get("condition", "unknown")),
+                    motion=diag.get("motion"), mesh_hz=diag.get("mesh_hz"),
+                    result=analysis.json_safe(diag))
+    return JobOutcome(
+        result={"recording_id": rid, "estimate": diag.get("estimate"), "wear_mm": wear,
+                "wear_interval_mm": diag.get("wear_interval_mm"),
+                "condition": diag.get("condition")},
+        store=lambda s: s.add(row))

@@ -26,10 +26,15 @@ from app.db.models import Job
 from app.db.session import session_scope
 from app.services import calibration, library_store, model_jobs, refine_job
 from app.services.batch import run_batch, scan_lock
-from app.services.job_kinds import JOB_KINDS
+from app.services.job_kinds import JOB_KINDS, JobOutcome
 
 log = logging.getLogger("gearwatch.worker")
 POLL_S = 0.5  # how often an idle runner looks for queued jobs
+# how often the runner heartbeats its running jobs and re-queues others' stale ones (the
+# lease is jobs_crud.LEASE_S, 60 s). Each round was a write transaction, and with a job
+# running an fsynced commit: at every 50 ms step that was 2-3 commits per upload in the
+# writers' queue the uploads wait in (docs/reliability.md)
+HEARTBEAT_S = 5.0
 SETTLE_S = 2.0  # inbox files younger than this may still be being copied: next scan
 
 # the modules whose job kinds this runner serves (each registers its kinds on import)
@@ -50,7 +55,7 @@ def _background_priority() -> None:
 
 def execute_job(job_id: str, database_url: str) -> None:
     """Run one claimed job to completion in this (worker) process, persisting progress."""
-    with session_scope(database_url) as s:
+    with session_scope(database_url, write=False) as s:  # a read: no writers' gate
         job = jobs_crud.get_job(session=s, job_id=job_id)
         if job is None or job.status != "running":
             return
@@ -71,7 +76,10 @@ def execute_job(job_id: str, database_url: str) -> None:
         with session_scope(database_url) as s:
             jobs_crud.fail_job(session=s, job_id=job_id, error=msg)
         return
-    with session_scope(database_url) as s:
+    with session_scope(database_url) as s:  # the job's rows and its status: one commit
+        if isinstance(result, JobOutcome):
+            result.store(s)
+            result = result.result
         jobs_crud.finish_job(session=s, job_id=job_id, result=result)
 
 
@@ -105,6 +113,7 @@ class JobRunner:
         self._thread: threading.Thread | None = None
         self._running: dict[str, Future[Any]] = {}
         self._pool: Any = None
+        self._last_heartbeat = float("-inf")
 
     def _submit(self, job_id: str) -> Future[Any]:
         url = self.settings.database_url
@@ -129,11 +138,16 @@ class JobRunner:
                 with session_scope(url) as s:
                     jobs_crud.fail_job(session=s, job_id=jid,
                                        error=f"worker process failed: {fut.exception()}")
-        with session_scope(url) as s:
-            jobs_crud.recover_stale_jobs(session=s)
-            jobs_crud.heartbeat(session=s, job_ids=list(self._running))
+        if time.monotonic() - self._last_heartbeat >= HEARTBEAT_S:
+            with session_scope(url) as s:
+                jobs_crud.recover_stale_jobs(session=s)
+                jobs_crud.heartbeat(session=s, job_ids=list(self._running))
+            self._last_heartbeat = time.monotonic()
         if len(self._running) >= self.settings.JOB_WORKERS:
             return False
+        with session_scope(url, write=False) as s:  # a read: the writers' gate only to claim
+            if not jobs_crud.has_queued_job(session=s, kinds=list(JOB_KINDS)):
+                return False
         with session_scope(url) as s:
             job = jobs_crud.claim_next_job(session=s, owner=self.owner, kinds=list(JOB_KINDS))
         if job is None:
