@@ -88,7 +88,7 @@ def main() -> int:
                     help="seconds to wait for the queued jobs after the uploads")
     ap.add_argument("--strace", action="store_true", help="count fsyncs instead of CPU")
     ap.add_argument("--py-spy", type=Path, default=None, metavar="DIR",
-                    help="also record py-spy profiles of the threads holding the GIL (raw) into DIR")
+                    help="also record py-spy profiles (raw) of the threads holding the GIL")
     ap.add_argument("--env", action="append", default=[], help="KEY=VALUE for the server")
     a = ap.parse_args()
 
@@ -128,10 +128,10 @@ def main() -> int:
             for role, pids in role_pids(srv.pid).items():
                 for pid in pids:
                     tracers.append(subprocess.Popen(
-                        [str(Path(sys.executable).parent / "py-spy"), "record", "--nonblocking", "--gil",
-                         "-r", "200", "-f", "raw", "-o", str(a.py_spy / f"{role}-{pid}.txt"),
-                         "-p", str(pid)], stdout=subprocess.DEVNULL,
-                        stderr=subprocess.DEVNULL))
+                        [str(Path(sys.executable).parent / "py-spy"), "record", "--nonblocking",
+                         "--gil", "-r", "200", "-f", "raw",
+                         "-o", str(a.py_spy / f"{role}-{pid}.txt"), "-p", str(pid)],
+                        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
             time.sleep(2.0)
         cpu0, t0 = tree_cpu(srv.pid), time.perf_counter()
         lat: list[float] = []
