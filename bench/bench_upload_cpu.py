@@ -89,6 +89,8 @@ def main() -> int:
     ap.add_argument("--strace", action="store_true", help="count fsyncs instead of CPU")
     ap.add_argument("--py-spy", type=Path, default=None, metavar="DIR",
                     help="also record py-spy profiles (raw) of the threads holding the GIL")
+    ap.add_argument("--py-spy-idle", action="store_true",
+                    help="with --py-spy: every thread, waiting ones too (wall time)")
     ap.add_argument("--env", action="append", default=[], help="KEY=VALUE for the server")
     a = ap.parse_args()
 
@@ -129,7 +131,7 @@ def main() -> int:
                 for pid in pids:
                     tracers.append(subprocess.Popen(
                         [str(Path(sys.executable).parent / "py-spy"), "record", "--nonblocking",
-                         "--gil", "-r", "200", "-f", "raw",
+                         "--idle" if a.py_spy_idle else "--gil", "-r", "200", "-f", "raw",
                          "-o", str(a.py_spy / f"{role}-{pid}.txt"), "-p", str(pid)],
                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
             time.sleep(2.0)
