@@ -266,6 +266,7 @@ def ingest_recording(*, session: Session, data: bytes, filename: str, params: In
             else None
         geometry = asset_model.model_overrides(gb_row)
         baseline = assets_crud.baseline_of(session=session, gb=gb_row)
+        gb_id = gb_row.id if gb_row is not None else None  # gearboxes are never deleted
         end_read(session)
         analysed, staged = _analyse_in_pool(
             data, filename=filename, params=params, geometry=geometry, max_bytes=max_bytes,
@@ -274,20 +275,20 @@ def ingest_recording(*, session: Session, data: bytes, filename: str, params: In
                 compression=compression))
         # named now, outside the write lock: an existing name is always a whole file
         blob_file = None if staged is None else blobfiles.finish(staged)
+        # inside the writers' queue only the writes: the same file stored by someone else
+        # meanwhile fails the insert on the unique key (the IntegrityError below), and the
+        # asset's gearbox found before the analysis still exists
         begin_write(session)
-        existing = rec_crud.find_recording(session=session, content_hash=digest,
-                                           asset=params.asset)
-        if existing is not None:  # stored by someone else meanwhile
-            return IngestResult(_same_or_conflict(existing, params), False)
     else:
         blob_file = _put_file(blob_dir, digest, data, compression)
-    gb_row = (assets_crud.ensure_gearbox(session=session, asset=params.asset)
-              if params.asset else None)
+        gb_id = None
+    if gb_id is None and params.asset:
+        gb_id = assets_crud.ensure_gearbox(session=session, asset=params.asset).id
     try:
         with session.begin_nested():
             row = rec_crud.create_recording(
                 session=session, content_hash=digest, data=data, asset=params.asset,
-                gearbox_id=gb_row.id if gb_row else None, filename=filename,
+                gearbox_id=gb_id, filename=filename,
                 fs_hz=analysed.fs_hz, n_samples=analysed.n_samples, channel=analysed.channel,
                 units=params.units, rpm=params.rpm, torque_nm=params.torque_nm,
                 recorded_at=params.recorded_at, source=source, warnings=analysed.warnings,

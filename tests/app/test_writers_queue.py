@@ -1,9 +1,10 @@
-"""Background jobs keep out of the writers' queue the uploads wait in (issue 26).
+"""Uploads and background jobs keep the writers' queue short (issue 26).
 
 On sqlite every writing transaction passes one gate (``app.db.writegate``) and, with
 ``synchronous=FULL``, each commit that wrote is an fsync. The job runner used to open two
 writing transactions every scheduling round (heartbeats and the claim) and the ``refine`` job
-queued by every upload four more, so an upload's own commit queued behind them.
+queued by every upload four more, so an upload's own commit queued behind them; an upload
+also read (the recording again, its gearbox) while it held the gate.
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ from __future__ import annotations
 from collections.abc import Iterator
 
 import pytest
+from fastapi.testclient import TestClient
 from sqlalchemy import event
 
 from app.core.config import Settings
@@ -19,6 +21,7 @@ from app.db.models import ApiKey, Job
 from app.db.session import get_engine, migrate, session_scope
 from app.services import worker
 from app.services.job_kinds import JOB_KINDS, JobOutcome
+from tests.app.fake_analysis import amplitude_for_wear, sine_csv
 
 
 @pytest.fixture
@@ -103,3 +106,40 @@ def test_a_job_outcome_whose_store_fails_fails_the_job_and_stores_nothing(
     with session_scope(settings.database_url, write=False) as s:
         assert s.get(Job, job_id).status == "running"  # not done: its lease runs out, re-run
         assert s.query(ApiKey).filter_by(prefix="outcome00002").first() is None
+
+
+def test_an_upload_only_writes_while_it_holds_the_writers_gate(
+        client: TestClient, keys: dict, settings: Settings) -> None:
+    eng = get_engine(settings.database_url)
+    inside: list[list[str]] = []
+
+    def spy(_conn, _cur, stmt, *_a) -> None:  # noqa: ANN001 - SQLAlchemy hook
+        word = stmt.split()[0].upper()
+        if stmt.strip().upper().startswith("BEGIN IMMEDIATE"):
+            inside.append([])
+        elif inside and inside[-1] is not None:
+            inside[-1].append(word)
+
+    def end(_conn) -> None:  # noqa: ANN001
+        if inside:
+            inside.append(None)  # type: ignore[arg-type]
+
+    def upload(asset: str, phase: float) -> int:
+        r = client.post("/api/v1/recordings", headers={"X-API-Key": keys["ingest"]},
+                        data={"rpm": "4380", "asset": asset},
+                        files={"file": ("a.csv", sine_csv(amplitude_for_wear(0.1),
+                                                          phase=phase), "text/csv")})
+        return r.status_code
+
+    assert upload("Q-1", 0.0) == 201  # registers the asset
+    event.listen(eng, "before_cursor_execute", spy)
+    event.listen(eng, "commit", end)
+    try:
+        assert upload("Q-1", 0.5) == 201
+    finally:
+        event.remove(eng, "before_cursor_execute", spy)
+        event.remove(eng, "commit", end)
+    writing = [w for w in inside if w]
+    assert len(writing) == 1, inside
+    assert "SELECT" not in writing[0], writing[0]
+    assert writing[0].count("INSERT") == 4  # recording, blob, diagnosis, refine job
