@@ -113,9 +113,10 @@ def main() -> int:
         with httpx.Client(base_url=url, timeout=60) as c:
             for i in range(2 * a.workers):  # warm every worker
                 post(c, key, variant(base, 900000 + i), i)
-        t_w = time.monotonic()
+        t_w, cpu_w = time.monotonic(), tree_cpu(srv.pid)
         while pending_jobs(url, key) and time.monotonic() - t_w < a.job_wait:
             time.sleep(0.5)  # the warm-up's refinements (the first simulates its point)
+        warm = (time.monotonic() - t_w, tree_cpu(srv.pid)["jobs"] - cpu_w["jobs"])
         tracers = []
         if a.strace:
             for role, pids in role_pids(srv.pid).items():
@@ -174,6 +175,8 @@ def main() -> int:
     print(f"load average at start {la0[0]:.1f}, at end {la1[0]:.1f}; {n} uploads from "
           f"{a.clients} client(s) in {wall:.1f} s ({n / wall:.1f}/s), p50 "
           f"{lat[n // 2] * 1e3:.1f} ms, errors {len(errs)} {errs[:1]}")
+    print(f"warm-up: its {2 * a.workers} refine jobs took {warm[0]:.1f} s and {warm[1]:.1f} "
+          "CPU-s in the job processes (the first job of each simulates the operating point)")
     if a.strace:
         for role in ("workers", "jobs"):
             print(f"--- {role}:", (tmp / f"strace-{role}.txt").read_text())
