@@ -184,7 +184,9 @@ def run(grid_shape: tuple[int, int, int] = (9, 5, 3), seed: int = 0,
                 grid_diag = res.recording.diagnoses[-1].result
             diag = grid_diag
             if refine:  # what the upload's refine job stores as the newest diagnosis
-                refine_job.run_job({"recording_id": rid}, lambda _f: None)
+                outcome = refine_job.run_job({"recording_id": rid}, lambda _f: None)
+                with session_scope(settings.database_url) as s:  # as the worker stores it
+                    outcome.store(s)
                 with session_scope(settings.database_url, write=False) as s:
                     diag = s.scalars(select(Diagnosis).where(Diagnosis.recording_id == rid)
                                      .order_by(Diagnosis.id.desc()).limit(1)).one().result
