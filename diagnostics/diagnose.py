@@ -25,6 +25,7 @@ from diagnostics.validate import RecordingError
 from simulator.params import Gearbox, reference_gearbox
 
 Matcher = Callable[[Any, dict[str, Any]], dict[str, Any]]
+Refine = Callable[[Any, dict[str, Any]], dict[str, Any] | None]  # None: no local answer
 CONDITIONS = ("healthy", "early_wear", "worn", "severe", "unknown")
 
 
@@ -43,7 +44,7 @@ def _number(name: str, v: Any) -> float | None:
 def diagnose(recording: Recording, *, rpm: float | None = None, torque_nm: float | None = None,
              gearbox: Gearbox | None = None, teeth_pinion: int | None = None,
              teeth_wheel: int | None = None, matcher: Matcher | None = None,
-             refiner: Matcher | None = None,
+             refiner: Refine | None = None,
              observability_map: ObservabilityMap | None = None,
              tach: AngleTrack | None = None) -> dict[str, Any]:
     """Features and (when a matcher is given) the wear state of one recording.
@@ -64,8 +65,9 @@ def diagnose(recording: Recording, *, rpm: float | None = None, torque_nm: float
         ``matcher(features, operating_point) -> {"wear_mm", "wear_interval_mm", "condition"}``:
         the grid estimate.
     refiner : callable, optional
-        The same call against signatures at the recording's operating point; when given its
-        answer replaces the grid estimate (kept under ``grid_estimate``).
+        The same call against signatures at the recording's operating point; its answer
+        replaces the grid estimate (kept under ``grid_estimate``), unless it is None (a
+        refiner that only reads cached signatures, at a point not cached).
     observability_map : ObservabilityMap, optional
         Of the gearbox's grid library (:func:`diagnostics.observability.interval_width_map`):
         a diagnosis that comes out ``unknown`` then names the nearest operating point with a
@@ -101,10 +103,11 @@ def diagnose(recording: Recording, *, rpm: float | None = None, torque_nm: float
     if matcher is not None:
         match |= matcher(fs, op)
         estimate = "grid"
-    if refiner is not None:
+    local = refiner(fs, op) if refiner is not None else None
+    if local is not None:  # None: a refiner that only reads its cache, at a point not in it
         if estimate == "grid":
             grid = {k: match.get(k) for k in ("wear_mm", "wear_interval_mm", "condition")}
-        match |= refiner(fs, op)
+        match |= local
         estimate = "local"
     if match["condition"] not in CONDITIONS:
         raise ValueError(f"`matcher` returned unknown condition {match['condition']!r}")

@@ -24,19 +24,27 @@ the library's nodes taken as local signatures (every interior wear level of ever
 out in turn and matched against its node: :func:`node_temperature`, pooled over the nodes);
 without one, calibrated on the local signatures' own held-out wear levels.
 
-Local signatures are cached in process by library key and operating point: a recording within
+Local signatures are cached by library key and operating point: a recording within
 :data:`SPEED_TOLERANCE` of the speed and :data:`TORQUE_TOLERANCE` of the torque of a cached
-point reuses it (with its calibrated matcher).
+point reuses it (with its calibrated matcher). The cache lives in process and, given a
+directory, also on disk (one JSON file per point), so that signatures one process simulated
+(the service's ``refine`` job) serve every other process (its uploads). A refiner made with
+``simulate=False`` only reads the cache: at a point nobody simulated yet it gives no answer
+(None) and the grid estimate stands.
 """
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
+import os
 import threading
 import time
 from collections import OrderedDict
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -134,13 +142,19 @@ class _Entry:
 
 
 class LocalSignatureCache:
-    """In-process cache of local signatures (and their calibrated matchers), by library key
-    and operating point; least recently used entries are dropped beyond ``max_entries``."""
+    """Cache of local signatures (and their calibrated matchers), by library key and operating
+    point; least recently used entries are dropped from memory beyond ``max_entries``.
 
-    def __init__(self, max_entries: int = 128) -> None:
+    With a ``directory`` every entry put is also written there (``<sha1 of key>/<Hz>_<N m or
+    any>.json``, written to a temporary and renamed into place), and :meth:`load` finds an
+    entry another process wrote; the disk copy holds the signatures, not the matcher (each
+    process calibrates its own once)."""
+
+    def __init__(self, max_entries: int = 128, directory: str | Path | None = None) -> None:
         if not isinstance(max_entries, int) or max_entries < 1:
             raise ValueError(f"`max_entries` must be a positive integer, got {max_entries!r}")
         self.max_entries = max_entries
+        self.directory = None if directory is None else Path(directory)
         self._entries: OrderedDict[tuple, _Entry] = OrderedDict()
         self._lock = threading.Lock()
 
@@ -148,29 +162,78 @@ class LocalSignatureCache:
         return len(self._entries)
 
     def get(self, key: str, shaft_hz: float, torque_nm: float | None) -> _Entry | None:
-        """The cached entry of ``key`` whose operating point is within the tolerances."""
+        """The entry of ``key`` in memory whose operating point is within the tolerances."""
         with self._lock:
             for k, e in self._entries.items():
-                if k[0] != key or (e.torque_nm is None) != (torque_nm is None):
-                    continue
-                if abs(e.shaft_hz - shaft_hz) > SPEED_TOLERANCE * shaft_hz:
-                    continue
-                if torque_nm is not None and e.torque_nm is not None \
-                        and abs(e.torque_nm - torque_nm) > TORQUE_TOLERANCE * torque_nm:
-                    continue
-                self._entries.move_to_end(k)
-                return e
+                if k[0] == key and _near(e.shaft_hz, e.torque_nm, shaft_hz, torque_nm):
+                    self._entries.move_to_end(k)
+                    return e
         return None
 
-    def put(self, key: str, entry: _Entry) -> None:
+    def put(self, key: str, entry: _Entry, *, persist: bool = True) -> None:
+        """Keep ``entry`` in memory and, with a directory and ``persist``, on disk."""
         with self._lock:
             self._entries[(key, entry.shaft_hz, entry.torque_nm)] = entry
             while len(self._entries) > self.max_entries:
                 self._entries.popitem(last=False)
+        if persist and self.directory is not None:
+            folder = self._folder(key)
+            folder.mkdir(parents=True, exist_ok=True)
+            tq = "any" if entry.torque_nm is None else f"{entry.torque_nm:.3f}"
+            path = folder / f"{entry.shaft_hz:.4f}_{tq}.json"
+            tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+            tmp.write_text(json.dumps({"shaft_hz": entry.shaft_hz, "torque_nm": entry.torque_nm,
+                                       "simulated_s": entry.simulated_s,
+                                       "library": entry.library.to_dict()}))
+            os.replace(tmp, path)
+
+    def load(self, key: str, shaft_hz: float, torque_nm: float | None
+             ) -> tuple[float, float | None, Library, float] | None:
+        """``(shaft_hz, torque_nm, library, simulated_s)`` of a point of ``key`` on disk within
+        the tolerances, or None (no directory, none there, or an unreadable file)."""
+        if self.directory is None:
+            return None
+        folder = self._folder(key)
+        try:
+            names = sorted(p.name for p in folder.iterdir() if p.suffix == ".json"
+                           and not p.name.startswith("."))
+        except OSError:
+            return None
+        for name in names:
+            hz_s, _, tq_s = name[:-5].partition("_")
+            try:
+                hz, tq = float(hz_s), (None if tq_s == "any" else float(tq_s))
+            except ValueError:
+                continue
+            if not _near(hz, tq, shaft_hz, torque_nm):
+                continue
+            try:
+                d = json.loads((folder / name).read_text())
+                return (float(d["shaft_hz"]), d["torque_nm"], Library.from_dict(d["library"]),
+                        float(d.get("simulated_s", 0.0)))
+            except (OSError, ValueError, KeyError, TypeError):
+                continue  # a damaged file: as if absent (the job simulates the point again)
+        return None
+
+    def _folder(self, key: str) -> Path:
+        assert self.directory is not None
+        return self.directory / hashlib.sha1(key.encode()).hexdigest()[:20]
 
     def clear(self) -> None:
+        """Forget the entries in memory (the disk copies stay)."""
         with self._lock:
             self._entries.clear()
+
+
+def _near(hz: float, tq: float | None, shaft_hz: float, torque_nm: float | None) -> bool:
+    """Whether a cached point ``(hz, tq)`` serves a recording at ``(shaft_hz, torque_nm)``: both
+    with or both without a torque, within :data:`SPEED_TOLERANCE` and
+    :data:`TORQUE_TOLERANCE`."""
+    if (tq is None) != (torque_nm is None):
+        return False
+    if abs(hz - shaft_hz) > SPEED_TOLERANCE * shaft_hz:
+        return False
+    return tq is None or abs(tq - torque_nm) <= TORQUE_TOLERANCE * torque_nm
 
 
 LOCAL_CACHE = LocalSignatureCache()
@@ -201,6 +264,9 @@ class Refiner:
         Default the module's :data:`LOCAL_CACHE`.
     library : Library, optional
         The grid library: the local match then uses its :func:`node_temperature`.
+    simulate : bool
+        False: only cached signatures are used; at a point not cached the refiner answers
+        None (no refinement). Default True.
     """
 
     def __init__(self, gearbox: Gearbox, *, settings: SignatureSettings | None = None,
@@ -210,7 +276,7 @@ class Refiner:
                  thresholds: ConditionThresholds | None = None,
                  executor: Executor | None = None,
                  cache: LocalSignatureCache | None = None,
-                 library: Library | None = None) -> None:
+                 library: Library | None = None, simulate: bool = True) -> None:
         if not isinstance(gearbox, Gearbox):
             raise ValueError(f"`gearbox` must be a simulator.params.Gearbox, got "
                              f"{type(gearbox).__name__}")
@@ -228,6 +294,7 @@ class Refiner:
         self.executor = executor
         self.cache = LOCAL_CACHE if cache is None else cache
         self.library = library
+        self.simulate = bool(simulate)
         self.key = f"{library_key(gearbox, self.settings)}|{self.wear_mm}|" \
                    f"{self.torque_levels_nm}|{library.key if library is not None else ''}"
 
@@ -243,11 +310,20 @@ class Refiner:
             kwargs.setdefault("library", library)
         return cls(gearbox, **kwargs)
 
-    def local(self, shaft_hz: float, torque_nm: float | None) -> tuple[_Entry, bool]:
-        """The local signatures (and matcher) at an operating point; ``(entry, cached)``."""
+    def local(self, shaft_hz: float, torque_nm: float | None) -> tuple[_Entry | None, bool]:
+        """The local signatures (and matcher) at an operating point; ``(entry, cached)``.
+        ``(None, False)`` when they are not cached and the refiner does not simulate."""
         hit = self.cache.get(self.key, shaft_hz, torque_nm)
         if hit is not None:
             return hit, True
+        stored = self.cache.load(self.key, shaft_hz, torque_nm)
+        if stored is not None:  # simulated by another process
+            hz, tq, lib, simulated_s = stored
+            entry = _Entry(hz, tq, lib, self.matcher_for(lib, tq), simulated_s)
+            self.cache.put(self.key, entry, persist=False)
+            return entry, True
+        if not self.simulate:
+            return None, False
         hz = round(float(shaft_hz), 4)
         tq = None if torque_nm is None else round(float(torque_nm), 3)
         torques = self.torque_levels_nm if tq is None else (tq,)
@@ -283,13 +359,16 @@ class Refiner:
         return m
 
     def __call__(self, features: Mapping[str, Any] | Any, operating_point: Any
-                 ) -> dict[str, Any]:
+                 ) -> dict[str, Any] | None:
         """Match ``features`` (a ``FeatureSet`` or its dict) at ``operating_point`` (mapping
         with ``rpm``/``pinion_hz`` and ``torque_nm`` or None) against local signatures;
-        the matcher's answer plus ``estimate = "local"`` and ``local_signatures``."""
+        the matcher's answer plus ``estimate = "local"`` and ``local_signatures``; None when
+        the refiner does not simulate and the point is not cached."""
         op = OperatingPoint.parse(operating_point)
         t0 = time.perf_counter()
         entry, cached = self.local(op.shaft_hz, op.torque_nm)
+        if entry is None:
+            return None
         # at the cached point itself (within the tolerances of the recording's)
         res = entry.matcher(features, {"pinion_hz": entry.shaft_hz,
                                        "torque_nm": entry.torque_nm})

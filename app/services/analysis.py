@@ -11,7 +11,8 @@ from __future__ import annotations
 import functools
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from pathlib import Path
+from typing import Any, Literal
 
 import numpy as np
 
@@ -31,7 +32,7 @@ from diagnostics.jsonsafe import json_safe
 from diagnostics.matching import Baseline, ConditionThresholds
 from diagnostics.observability import interval_width_map
 from diagnostics.prognosis import prognose
-from diagnostics.refine import Refiner
+from diagnostics.refine import LocalSignatureCache, Refiner
 from diagnostics.tacho import recording_track
 from diagnostics.train import channels_of, tach_ratio
 from diagnostics.tsa import AngleTrack
@@ -63,7 +64,8 @@ def read_recording(data: bytes, *, filename: str, fs_hz: float | None = None,
 
 def diagnose(recording: Recording, *, rpm: float | None, torque_nm: float | None,
              gearbox: Gearbox | None = None,
-             baseline: Mapping[str, Any] | None = None, refine: bool = False,
+             baseline: Mapping[str, Any] | None = None,
+             refine: bool | Literal["cached"] = False,
              tach: AngleTrack | None = None) -> dict[str, Any]:
     """The ``diagnose --json`` object of a parsed recording (keys of interfaces.md).
 
@@ -72,7 +74,10 @@ def diagnose(recording: Recording, *, rpm: float | None, torque_nm: float | None
     (``diagnostics.matching.Baseline``) and the result says so under ``baseline``.
     ``refine`` — also simulate signatures at the recording's operating point
     (``diagnostics.refine``, seconds: the ``refine`` job, not an upload) and report that
-    estimate (``estimate: "local"``), with the observability advice of an ``unknown`` one.
+    estimate (``estimate: "local"``), with the observability advice of an ``unknown`` one;
+    ``"cached"`` — refine only where signatures at the point are already cached (by any
+    process of this data directory: :func:`local_signature_cache`), a millisecond match
+    an upload can afford; elsewhere the grid estimate stands (``estimate: "grid"``).
     ``tach`` — the pinion angle from a tachometer channel (:func:`tach_track`): the speed and
     the order tracking then come from it (``speed_source: "tachometer"``)."""
     matcher = library_matcher(gearbox)
@@ -87,8 +92,9 @@ def diagnose(recording: Recording, *, rpm: float | None, torque_nm: float | None
     if refine and used is None:  # relative-to-baseline matching has no local counterpart
         gb = gearbox if gearbox is not None else gearbox_for(None)
         grid_lib = matcher.matcher.library if matcher is not None else None
-        refiner = Refiner.for_library(gb, grid_lib)
-        if grid_lib is not None:
+        refiner = Refiner.for_library(gb, grid_lib, cache=local_signature_cache(),
+                                      simulate=refine != "cached")
+        if grid_lib is not None and refine is True:  # "cached": no advice (the job gives it)
             try:
                 obs_map = interval_width_map(grid_lib)
             except ValueError:  # a library too small to predict interval widths: no advice
@@ -100,6 +106,20 @@ def diagnose(recording: Recording, *, rpm: float | None, torque_nm: float | None
         out["baseline"] = {"recording_id": int(baseline["recording_id"]),
                            "used": used is not None}
     return out
+
+
+_LOCAL_CACHES: dict[Path, LocalSignatureCache] = {}
+
+
+def local_signature_cache() -> LocalSignatureCache:
+    """The local-signature cache of the data directory (``DATA_DIR/local-signatures``): in
+    this process and on disk, so that the signatures a ``refine`` job simulated serve the
+    uploads of every API process at that operating point."""
+    d = Path(get_settings().DATA_DIR) / "local-signatures"
+    cache = _LOCAL_CACHES.get(d)
+    if cache is None:
+        cache = _LOCAL_CACHES.setdefault(d, LocalSignatureCache(directory=d))
+    return cache
 
 
 def library_matcher(gearbox: Gearbox | None) -> MatcherHook | None:

@@ -239,6 +239,8 @@ def analyse(data: bytes, *, filename: str, params: IngestParams,
     tach = _tach(data, filename, params, float(rec.fs_hz), gearbox)
     if tach is not None:  # the tachometer's angle track: speed and order tracking from it
         kw["tach"] = tach
+    if baseline is None and get_settings().REFINE_AFTER_UPLOAD:
+        kw["refine"] = "cached"  # local signatures another upload's refine job simulated
     diag = analysis.diagnose(rec, rpm=params.rpm, torque_nm=params.torque_nm, gearbox=gearbox,
                              **kw)
     diag.setdefault("model_version", analysis.model_version(gearbox))

@@ -29,6 +29,14 @@ KIND = "refine"
 PROGRESS_AFTER_S = 1.0  # a refinement that took longer (it simulated its point) reports it
 
 
+def needed(diagnosis: Mapping[str, Any] | None) -> bool:
+    """Whether an upload's diagnosis still wants this job: not when the upload itself matched
+    signatures cached at its operating point (``estimate: "local"``) and came out with a
+    condition (an ``unknown`` one gets the job's observability advice)."""
+    d = diagnosis or {}
+    return not (d.get("estimate") == "local" and d.get("condition") != "unknown")
+
+
 def enqueue(*, session: Session, recording_id: int) -> str:
     """Queue the refinement of a stored recording; returns the job id."""
     return jobs_crud.create_job(session=session, kind=KIND,

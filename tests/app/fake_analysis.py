@@ -63,8 +63,9 @@ def read_recording(data: bytes, *, filename: str, fs_hz: float | None = None,
 def diagnose(recording: FakeRecording, *, rpm: float | None = None,
              torque_nm: float | None = None, gearbox: Any = None,
              teeth_pinion: int | None = None, teeth_wheel: int | None = None,
-             baseline: dict[str, Any] | None = None) -> dict[str, Any]:
-    """Stand-in: wear = RMS / 100 (relative to the baseline's RMS when one is given)."""
+             baseline: dict[str, Any] | None = None, refine: Any = False) -> dict[str, Any]:
+    """Stand-in: wear = RMS / 100 (relative to the baseline's RMS when one is given); no local
+    signatures, so ``refine`` changes nothing."""
     delay = float(os.environ.get("GEARWATCH_FAKE_DIAG_DELAY_S", "0"))
     if delay:
         time.sleep(delay)

@@ -22,14 +22,14 @@ def real_client(settings: Settings) -> Iterator[TestClient]:
         yield c
 
 
-def _csv(wear_mm: float) -> bytes:
+def _csv(wear_mm: float, noise_seed: int = 5) -> bytes:
     from simulator.dynamics import simulate
     from simulator.params import reference_gearbox
 
     res = simulate(reference_gearbox(), rpm=4800.0, torque_nm=400.0, wear_mm=wear_mm,
                    seconds=0.7, seed=5)
     x = np.asarray(res.accel_m_s2)
-    x = x + np.random.default_rng(5).normal(0, 0.1 * x.std(), x.size)
+    x = x + np.random.default_rng(noise_seed).normal(0, 0.1 * x.std(), x.size)
     t = np.arange(x.size) / res.fs_hz
     return ("time_s,accel_m_s2\n" + "\n".join(f"{a:.8f},{b:.6g}" for a, b in
                                               zip(t, x, strict=True)) + "\n").encode()
@@ -66,3 +66,14 @@ def test_upload_queues_a_refine_job_that_stores_the_local_estimate(
                              data={"rpm": "4800", "torque_nm": "400"},
                              files={"file": ("w.csv", _csv(0.3), "text/csv")})
     assert again.status_code == 200 and "X-Refine-Job" not in again.headers
+    # another recording at the same operating point: the upload matches the signatures the
+    # job simulated (cached on disk for every process) and needs no job of its own
+    other = real_client.post("/api/v1/recordings", headers={"X-API-Key": keys["ingest"]},
+                             data={"rpm": "4800", "torque_nm": "400"},
+                             files={"file": ("w2.csv", _csv(0.3, noise_seed=6), "text/csv")})
+    assert other.status_code == 201, other.text
+    d2 = other.json()["diagnosis"]
+    assert d2["estimate"] == "local" and d2["local_signatures"]["cached"] is True
+    lo, hi = d2["wear_interval_mm"]
+    assert lo <= 0.3 <= hi
+    assert ("X-Refine-Job" in other.headers) == (d2["condition"] == "unknown")

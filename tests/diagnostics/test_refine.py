@@ -89,6 +89,34 @@ def test_local_signatures_simulated_elsewhere_are_reused(refined, recording, gb)
     assert res["wear_interval_mm"] == pytest.approx(out["wear_interval_mm"], abs=0.02)
 
 
+def test_signatures_on_disk_serve_a_refiner_that_only_reads_the_cache(refined, recording, gb,
+                                                                      tmp_path):
+    ref, _, out = refined
+    loc = out["local_signatures"]
+    entry = ref.cache.get(ref.key, loc["shaft_hz"], TQ)
+    kw = {"settings": SETTINGS, "wear_mm": WEAR, "torque_levels_nm": (300.0, 425.0, 600.0)}
+    fs = compute_features(recording.signal, recording.fs_hz, pinion_hz=HZ, teeth_pinion=36,
+                          teeth_wheel=90)
+    op = {"pinion_hz": loc["shaft_hz"], "torque_nm": TQ}
+    reader = Refiner(gb, cache=LocalSignatureCache(directory=tmp_path), simulate=False, **kw)
+    assert reader(fs, op) is None  # nobody simulated the point yet: no answer, no simulation
+    assert diagnose(recording, rpm=60 * HZ, torque_nm=TQ, gearbox=gb,
+                    refiner=reader)["estimate"] is None  # no grid either: nothing refined
+    # the job's process simulated it (here: put with the same directory) ...
+    writer = Refiner(gb, cache=LocalSignatureCache(directory=tmp_path), **kw)
+    writer.add_local(entry.library, entry.shaft_hz, entry.torque_nm, 2.5)
+    assert len(list(tmp_path.rglob("*.json"))) == 1
+    # ... and a reader in another process (its own memory) finds it on disk
+    res = reader(fs, op)
+    assert res["estimate"] == "local" and res["local_signatures"]["cached"] is True
+    assert res["local_signatures"]["simulated_s"] == 2.5
+    assert res["wear_interval_mm"] == pytest.approx(out["wear_interval_mm"], abs=0.02)
+    assert reader(fs, {"pinion_hz": loc["shaft_hz"] * 1.02, "torque_nm": TQ}) is None
+    (next(tmp_path.rglob("*.json"))).write_text("{damaged")
+    fresh = Refiner(gb, cache=LocalSignatureCache(directory=tmp_path), simulate=False, **kw)
+    assert fresh(fs, op) is None  # a damaged file counts as absent
+
+
 def test_unknown_torque_is_marginalised_over_the_torque_levels(refined, recording, gb):
     ref, _, known = refined
     out = diagnose(recording, rpm=60 * HZ, torque_nm=None, gearbox=gb, refiner=ref)

@@ -115,7 +115,9 @@ def upload_recording(
     res = ingest_recording(session=session, data=data, filename=filename, params=params,
                            max_bytes=settings.max_upload_bytes,
                            compression=settings.BLOB_COMPRESSION, blob_dir=settings.blob_dir)
-    if res.created and settings.REFINE_AFTER_UPLOAD:  # the grid estimate now, the local later
+    if res.created and settings.REFINE_AFTER_UPLOAD and refine_job.needed(
+            res.recording.diagnoses[-1].result if res.recording.diagnoses else None):
+        # the grid estimate now, the local later (unless signatures cached at the point gave it)
         response.headers["X-Refine-Job"] = refine_job.enqueue(session=session,
                                                               recording_id=res.recording.id)
     # commit here, in this worker thread: a commit in the dependency's teardown runs in another
