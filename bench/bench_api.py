@@ -6,7 +6,10 @@ sidebands and noise, written here) through ``POST /api/v1/recordings``:
   2. 8 concurrent clients: recordings/s (bar 40/s), p99 (bar 300 ms), errors (bar 0);
   3. ``gearwatch batch`` over 1000 files (bar 60 s).
 Baselines measured in the same run: the in-process analysis (read + diagnose) of the same file,
-and a ``GET /healthz`` round trip, so the printed ratios show what HTTP + storage add.
+and a ``GET /healthz`` round trip, so the printed ratios show what HTTP + storage add. The
+refine jobs of the warm-up uploads (local signatures at the bench's operating point, once) are
+waited for before measuring: the steady state, where uploads at a known point are refined from
+the cache; the jobs the measured uploads queue are counted.
 
     .venv/bin/python bench/bench_api.py [--n-batch 1000] [--workers 2]
 """
@@ -67,6 +70,25 @@ def start(env: dict[str, str], port: int, workers: int) -> subprocess.Popen:
 
 
 SERVER_MS: list[float] = []
+REFINE_JOBS: list[str] = []  # the refine jobs the uploads queued (X-Refine-Job)
+
+
+def wait_jobs(c: httpx.Client, key: str, ids: list[str], timeout_s: float = 300.0) -> str:
+    """Wait until the jobs ``ids`` have ended; their statuses, counted, as text."""
+    t_end = time.monotonic() + timeout_s
+    status: dict[str, str] = {}
+    while time.monotonic() < t_end:
+        for j in ids:
+            if status.get(j) not in ("done", "failed"):
+                r = c.get(f"/api/v1/jobs/{j}", headers={"X-API-Key": key})
+                status[j] = r.json().get("status", "?") if r.status_code == 200 else "?"
+        if all(v in ("done", "failed") for v in status.values()):
+            break
+        time.sleep(0.5)
+    counts: dict[str, int] = {}
+    for v in status.values():
+        counts[v] = counts.get(v, 0) + 1
+    return ", ".join(f"{n} {k}" for k, n in sorted(counts.items()))
 
 
 BOUNDARY = "gearwatch-bench-3f9a1c"
@@ -91,6 +113,8 @@ def post(c: httpx.Client, key: str, data: bytes, i: int) -> tuple[float, int, st
                headers={"X-API-Key": key,
                         "Content-Type": f"multipart/form-data; boundary={BOUNDARY}"})
     dt_ = time.perf_counter() - t0
+    if r.headers.get("x-refine-job"):
+        REFINE_JOBS.append(r.headers["x-refine-job"])
     st = r.headers.get("server-timing", "")
     if st.startswith("app;dur="):
         SERVER_MS.append(float(st[8:]))
@@ -160,6 +184,14 @@ def main() -> int:
             print(f"baseline  GET /healthz p50 {hz * 1e3:.2f} ms")
             for i in range(4):  # warm every worker
                 post(c, key, variant(base, 100000 + i), i)
+            # the steady state of a depot: the refine jobs of the first uploads simulate the
+            # local signatures at the bench's operating point (seconds, once); later uploads
+            # there are refined from that cache in the upload and queue no job
+            t0 = time.perf_counter()
+            ended = wait_jobs(c, key, list(REFINE_JOBS))
+            print(f"warm-up   : {len(REFINE_JOBS)} refine job(s) of the warm-up uploads ended in "
+                  f"{time.perf_counter() - t0:.1f} s ({ended or 'none queued'})")
+            REFINE_JOBS.clear()
             dg = c.get("/api/v1/recordings", headers={"X-API-Key": key},
                        params={"limit": 1}).json()["items"][0]["diagnosis"]
             print(f"server    : wear matched against the library: {dg['wear_mm'] is not None}"
@@ -173,6 +205,8 @@ def main() -> int:
         print(f"1 client   : p50 {p50 * 1e3:.1f} ms  p99 {pct(lat, 99) * 1e3:.1f} ms  "
               f"errors {errs}  (bar p50 <= 40 ms: {'PASS' if p50 <= 0.040 else 'FAIL'}; "
               f"{p50 / inproc:.2f}x the in-process analysis)")
+        print(f"             refine jobs queued by these uploads: {len(REFINE_JOBS)}")
+        REFINE_JOBS.clear()
         ok &= p50 <= 0.040 and errs == 0
 
         lat_c: list[float] = []
@@ -204,7 +238,7 @@ def main() -> int:
               f"0 errors: {'PASS' if rate >= 40 and p99 <= 0.3 and not errs_c else 'FAIL'}; "
               f"{rate * inproc:.2f}x one in-process analyser)")
         print(f"             time inside the app (Server-Timing): p50 {pct(SERVER_MS, 50):.1f} ms"
-              f"  p99 {pct(SERVER_MS, 99):.1f} ms")
+              f"  p99 {pct(SERVER_MS, 99):.1f} ms; refine jobs queued: {len(REFINE_JOBS)}")
         if errs_c:
             print("   first error:", errs_c[0])
         ok &= rate >= 40 and p99 <= 0.3 and not errs_c
