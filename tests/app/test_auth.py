@@ -36,6 +36,9 @@ REQUIRED = {
     ("DELETE", "/api/v1/assets/{asset}/calibration"): "admin",
     ("PUT", "/api/v1/assets/{asset}/baseline"): "admin",
     ("DELETE", "/api/v1/assets/{asset}/baseline"): "admin",
+    ("POST", "/api/v1/assets/{asset}/baseline"): "ingest",
+    ("GET", "/api/v1/assets/{asset}/twins"): "read",
+    ("GET", "/api/v1/assets/{asset}/twins/{version}"): "read",
     ("POST", "/api/v1/calibrations"): "ingest",
     ("GET", "/api/v1/calibrations"): "read",
     ("GET", "/api/v1/calibrations/{calibration_id}"): "read",
@@ -60,7 +63,8 @@ def _routes(client: TestClient) -> set[tuple[str, str]]:
 
 def _call(client: TestClient, method: str, path: str, key: str | None):
     url = (path.replace("{recording_id}", "1").replace("{asset}", "A1")
-           .replace("{job_id}", "j").replace("{calibration_id}", "1").replace("{prefix}", "p"))
+           .replace("{job_id}", "j").replace("{calibration_id}", "1").replace("{prefix}", "p")
+           .replace("{version}", "1"))
     headers = {"X-API-Key": key} if key else {}
     return client.request(method, url, headers=headers)
 
