@@ -633,13 +633,10 @@ class LibraryMatcher:
         n = 0
         for m, w, hz, tq, vec in self._held_out():
             feats = {nm: float(v) for nm, v in zip(names, vec, strict=True) if np.isfinite(v)}
-            x, use = m._observed(feats)
-            if use.sum() == 0:
+            covered = m._covers(feats, w, OperatingPoint(hz, tq), lv)
+            if covered is None:
                 continue
-            parts, red, _ = m._evidence(x, use, OperatingPoint(hz, tq))
-            for t_i, temp in enumerate(lv):
-                lo, hi = m._hpd(m._log_posterior(parts, red, float(temp)))
-                hits[t_i] += lo - 1e-9 <= w <= hi + 1e-9
+            hits += covered
             n += 1
         cover = hits / max(n, 1)
         ok = np.nonzero(cover >= st.interval_level)[0]
@@ -647,6 +644,20 @@ class LibraryMatcher:
         return {"temperature": temp, "held_out": n,
                 "coverage": {f"{t:g}": round(float(c), 4) for t, c in zip(lv, cover,
                                                                          strict=True)}}
+
+    def _covers(self, feats: Mapping[str, float], wear_mm: float, op: OperatingPoint,
+                temperatures: np.ndarray) -> np.ndarray | None:
+        """Whether the HPD interval at each of ``temperatures`` covers ``wear_mm`` (the truth
+        of a held-out realisation ``feats``), or None when none of its features is observed."""
+        x, use = self._observed(feats)
+        if use.sum() == 0:
+            return None
+        parts, red, _ = self._evidence(x, use, op)
+        out = np.zeros(len(temperatures))
+        for t_i, temp in enumerate(temperatures):
+            lo, hi = self._hpd(self._log_posterior(parts, red, float(temp)))
+            out[t_i] = lo - 1e-9 <= wear_mm <= hi + 1e-9
+        return out
 
     def unknown_torque_calibration(self) -> dict[str, Any]:
         """Likelihood temperature for matching with the torque not given, calibrated on the
@@ -683,13 +694,10 @@ class LibraryMatcher:
                     for vec in self.library.samples[i, j, k]:
                         feats = {nm: float(v) for nm, v in zip(names, vec, strict=True)
                                  if np.isfinite(v)}
-                        x, use = m._observed(feats)
-                        if use.sum() == 0:
+                        covered = m._covers(feats, w, OperatingPoint(float(hz)), lv)
+                        if covered is None:
                             continue
-                        parts, red_chi2, _ = m._evidence(x, use, OperatingPoint(float(hz)))
-                        for t_i, temp in enumerate(lv):
-                            lo, hi = m._hpd(m._log_posterior(parts, red_chi2, float(temp)))
-                            hits[t_i] += lo - 1e-9 <= w <= hi + 1e-9
+                        hits += covered
                         n += 1
         cover = hits / max(n, 1)
         ok = np.nonzero(cover >= st.interval_level)[0]
