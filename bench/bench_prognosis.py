@@ -183,6 +183,9 @@ def run(grid_shape: tuple[int, int, int] = (9, 5, 3), seed: int = 0,
                 rid = res.recording.id
                 grid_diag = res.recording.diagnoses[-1].result
             diag = grid_diag
+            # an upload at a point another refine job simulated is refined in the upload
+            # already: its grid estimate is then kept under grid_estimate
+            grid = grid_diag.get("grid_estimate") or grid_diag
             if refine:  # what the upload's refine job stores as the newest diagnosis
                 outcome = refine_job.run_job({"recording_id": rid}, lambda _f: None)
                 with session_scope(settings.database_url) as s:  # as the worker stores it
@@ -195,9 +198,9 @@ def run(grid_shape: tuple[int, int, int] = (9, 5, 3), seed: int = 0,
                          "true_mm": round(r["true_mm"], 4), "wear_mm": diag["wear_mm"],
                          "interval_mm": diag["wear_interval_mm"],
                          "condition": diag["condition"], "estimate": diag.get("estimate"),
-                         "grid_wear_mm": grid_diag["wear_mm"],
-                         "grid_interval_mm": grid_diag["wear_interval_mm"],
-                         "grid_condition": grid_diag["condition"]})
+                         "grid_wear_mm": grid["wear_mm"],
+                         "grid_interval_mm": grid["wear_interval_mm"],
+                         "grid_condition": grid["condition"]})
         with session_scope(settings.database_url, write=False) as s:
             try:
                 p = asset_prognosis(session=s, settings=settings, asset=asset)
