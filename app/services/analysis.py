@@ -94,7 +94,7 @@ def diagnose(recording: Recording, *, rpm: float | None, torque_nm: float | None
         grid_lib = matcher.matcher.library if matcher is not None else None
         refiner = Refiner.for_library(gb, grid_lib, cache=local_signature_cache(),
                                       simulate=refine != "cached")
-        if grid_lib is not None and refine is True:  # "cached": no advice (the job gives it)
+        if grid_lib is not None:  # computed once per process and library (cached)
             try:
                 obs_map = interval_width_map(grid_lib)
             except ValueError:  # a library too small to predict interval widths: no advice

@@ -31,10 +31,9 @@ PROGRESS_AFTER_S = 1.0  # a refinement that took longer (it simulated its point)
 
 def needed(diagnosis: Mapping[str, Any] | None) -> bool:
     """Whether an upload's diagnosis still wants this job: not when the upload itself matched
-    signatures cached at its operating point (``estimate: "local"``) and came out with a
-    condition (an ``unknown`` one gets the job's observability advice)."""
-    d = diagnosis or {}
-    return not (d.get("estimate") == "local" and d.get("condition") != "unknown")
+    signatures cached at its operating point (``estimate: "local"``: what the job would
+    store, observability advice of an ``unknown`` one included)."""
+    return (diagnosis or {}).get("estimate") != "local"
 
 
 def enqueue(*, session: Session, recording_id: int) -> str:

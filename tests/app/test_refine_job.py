@@ -76,4 +76,4 @@ def test_upload_queues_a_refine_job_that_stores_the_local_estimate(
     assert d2["estimate"] == "local" and d2["local_signatures"]["cached"] is True
     lo, hi = d2["wear_interval_mm"]
     assert lo <= 0.3 <= hi
-    assert ("X-Refine-Job" in other.headers) == (d2["condition"] == "unknown")
+    assert "X-Refine-Job" not in other.headers
