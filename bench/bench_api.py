@@ -192,6 +192,26 @@ def main() -> int:
             print(f"warm-up   : {len(REFINE_JOBS)} refine job(s) of the warm-up uploads ended in "
                   f"{time.perf_counter() - t0:.1f} s ({ended or 'none queued'})")
             REFINE_JOBS.clear()
+            # and every API process's first upload at the point, over fresh connections (a
+            # keep-alive client stays on one process): each loads the cached signatures from
+            # disk and calibrates its matcher and observability map once
+            warm_lat: list[float] = []
+
+            def warm(k: int) -> None:
+                with httpx.Client(base_url=url, timeout=60) as cw:
+                    for j in range(2):
+                        warm_lat.append(post(cw, key, variant(base, 200000 + 2 * k + j), k)[0])
+
+            wt = [threading.Thread(target=warm, args=(k,)) for k in range(2 * a.workers + 2)]
+            for t in wt:
+                t.start()
+            for t in wt:
+                t.join()
+            print(f"warm-up   : {len(warm_lat)} uploads at the cached point over fresh "
+                  f"connections, slowest {max(warm_lat) * 1e3:.0f} ms (each process's first "
+                  f"load of the cached signatures); refine jobs they queued: {len(REFINE_JOBS)}")
+            wait_jobs(c, key, list(REFINE_JOBS))
+            REFINE_JOBS.clear()
             dg = c.get("/api/v1/recordings", headers={"X-API-Key": key},
                        params={"limit": 1}).json()["items"][0]["diagnosis"]
             print(f"server    : wear matched against the library: {dg['wear_mm'] is not None}"
