@@ -22,6 +22,7 @@ import collections
 import json
 import os
 import random
+import sqlite3
 import subprocess
 import sys
 import tempfile
@@ -182,7 +183,14 @@ def main() -> int:
         samples.append((time.perf_counter(), rss_mb(proc)))
     finally:
         stop_server(server)
-    n_err = sum(load.errors.values())
+    # nothing lost: every upload the service acknowledged (2xx with an id) is in the database
+    acked = set(load.ids)
+    with sqlite3.connect(tmp / "data" / "gearwatch.db") as db:
+        stored = {row[0] for row in db.execute("SELECT id FROM recordings")}
+    lost = sorted(acked - stored)
+    print(f"acknowledged uploads {len(acked)}, stored recordings {len(stored)}, acknowledged "
+          f"but not stored {len(lost)}{' ' + str(lost[:10]) if lost else ''}")
+    n_err = sum(load.errors.values()) + len(lost)
     done = np.array(load.done_at) - t0
     first = int(np.sum(done < 10.0)) / 10.0
     last = int(np.sum(done >= elapsed - 10.0)) / 10.0
