@@ -121,6 +121,34 @@ def post(c: httpx.Client, key: str, data: bytes, i: int) -> tuple[float, int, st
     return dt_, r.status_code, r.text[:200]
 
 
+def run_clients(url: str, key: str, base: bytes, clients: int, per: int, offset: int
+                ) -> tuple[list[float], list[str], float]:
+    """``clients`` threads, each on its own connection, each posting ``per`` new variants of
+    ``base`` (numbered from ``offset``); their latencies, the texts of the non-201 answers and
+    the wall time of the whole."""
+    lat: list[float] = []
+    errs: list[str] = []
+    lock = threading.Lock()
+
+    def client(k: int) -> None:
+        with httpx.Client(base_url=url, timeout=60) as c:
+            for j in range(per):
+                i = offset + k * per + j
+                dt_, code, text = post(c, key, variant(base, i), i)
+                with lock:
+                    lat.append(dt_)
+                    if code != 201:
+                        errs.append(f"{code} {text}")
+
+    t0 = time.perf_counter()
+    ts = [threading.Thread(target=client, args=(k,)) for k in range(clients)]
+    for t in ts:
+        t.start()
+    for t in ts:
+        t.join()
+    return lat, errs, time.perf_counter() - t0
+
+
 def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--n-single", type=int, default=60)
@@ -195,18 +223,7 @@ def main() -> int:
             # and every API process's first upload at the point, over fresh connections (a
             # keep-alive client stays on one process): each loads the cached signatures from
             # disk and calibrates its matcher and observability map once
-            warm_lat: list[float] = []
-
-            def warm(k: int) -> None:
-                with httpx.Client(base_url=url, timeout=60) as cw:
-                    for j in range(2):
-                        warm_lat.append(post(cw, key, variant(base, 200000 + 2 * k + j), k)[0])
-
-            wt = [threading.Thread(target=warm, args=(k,)) for k in range(2 * a.workers + 2)]
-            for t in wt:
-                t.start()
-            for t in wt:
-                t.join()
+            warm_lat, _, _ = run_clients(url, key, base, 2 * a.workers + 2, 2, 200000)
             print(f"warm-up   : {len(warm_lat)} uploads at the cached point over fresh "
                   f"connections, slowest {max(warm_lat) * 1e3:.0f} ms (each process's first "
                   f"load of the cached signatures); refine jobs they queued: {len(REFINE_JOBS)}")
@@ -229,29 +246,9 @@ def main() -> int:
         REFINE_JOBS.clear()
         ok &= p50 <= 0.040 and errs == 0
 
-        lat_c: list[float] = []
-        errs_c: list[str] = []
-        lock = threading.Lock()
-        per = a.n_concurrent // a.clients
-
-        def client(k: int) -> None:
-            with httpx.Client(base_url=url, timeout=60) as c2:
-                for j in range(per):
-                    i = 10000 + k * per + j
-                    dt_, code, text = post(c2, key, variant(base, i), i)
-                    with lock:
-                        lat_c.append(dt_)
-                        if code != 201:
-                            errs_c.append(f"{code} {text}")
-
         SERVER_MS.clear()
-        t0 = time.perf_counter()
-        ts = [threading.Thread(target=client, args=(k,)) for k in range(a.clients)]
-        for t in ts:
-            t.start()
-        for t in ts:
-            t.join()
-        wall = time.perf_counter() - t0
+        lat_c, errs_c, wall = run_clients(url, key, base, a.clients,
+                                          a.n_concurrent // a.clients, 10000)
         rate, p99 = len(lat_c) / wall, pct(lat_c, 99)
         print(f"{a.clients} clients  : {rate:.1f} recordings/s  p50 {pct(lat_c, 50) * 1e3:.1f} ms"
               f"  p99 {p99 * 1e3:.1f} ms  errors {len(errs_c)}  (bars >= 40/s, p99 <= 300 ms, "

@@ -25,14 +25,13 @@ import signal
 import subprocess
 import sys
 import tempfile
-import threading
 import time
 from pathlib import Path
 
 import httpx
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_api import REPO, free_port, make_csv, post, start, variant  # noqa: E402
+from bench_api import REPO, free_port, make_csv, post, run_clients, start, variant  # noqa: E402
 
 TICK = os.sysconf("SC_CLK_TCK")
 
@@ -136,28 +135,8 @@ def main() -> int:
                          "-o", str(a.py_spy / f"{role}-{pid}.txt"), "-p", str(pid)],
                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
             time.sleep(2.0)
-        cpu0, t0 = tree_cpu(srv.pid), time.perf_counter()
-        lat: list[float] = []
-        errs: list[str] = []
-        lock = threading.Lock()
-        per = a.n // a.clients
-
-        def client(k: int) -> None:
-            with httpx.Client(base_url=url, timeout=60) as c2:
-                for j in range(per):
-                    i = k * per + j
-                    dt_, code, text = post(c2, key, variant(base, i), i)
-                    with lock:
-                        lat.append(dt_)
-                        if code != 201:
-                            errs.append(f"{code} {text}")
-
-        ts = [threading.Thread(target=client, args=(k,)) for k in range(a.clients)]
-        for t in ts:
-            t.start()
-        for t in ts:
-            t.join()
-        wall = time.perf_counter() - t0
+        cpu0 = tree_cpu(srv.pid)
+        lat, errs, wall = run_clients(url, key, base, a.clients, a.n // a.clients, 0)
         cpu1 = tree_cpu(srv.pid)
         t_w = time.monotonic()
         while (left := pending_jobs(url, key)) and time.monotonic() - t_w < a.job_wait:

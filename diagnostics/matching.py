@@ -355,6 +355,17 @@ def _condition_probabilities(p: np.ndarray, wf: np.ndarray,
     return probs
 
 
+def _temperature_pick(levels: np.ndarray, hits: np.ndarray, n: int, interval_level: float
+                      ) -> dict[str, Any]:
+    """The calibration's answer from ``hits`` (held-out truths covered at each of ``levels``,
+    out of ``n``): the smallest temperature covering at least ``interval_level`` of them (the
+    last if none does), the count and the coverage at every level."""
+    cover = hits / max(n, 1)
+    ok = np.nonzero(cover >= interval_level)[0]
+    return {"temperature": float(levels[ok[0]] if ok.size else levels[-1]), "held_out": n,
+            "coverage": {f"{t:g}": round(float(c), 4)
+                         for t, c in zip(levels, cover, strict=True)}}
+
 class LibraryMatcher:
     """Wear estimation against one :class:`~diagnostics.library.Library`.
 
@@ -638,12 +649,7 @@ class LibraryMatcher:
                 continue
             hits += covered
             n += 1
-        cover = hits / max(n, 1)
-        ok = np.nonzero(cover >= st.interval_level)[0]
-        temp = float(lv[ok[0]] if ok.size else lv[-1])
-        return {"temperature": temp, "held_out": n,
-                "coverage": {f"{t:g}": round(float(c), 4) for t, c in zip(lv, cover,
-                                                                         strict=True)}}
+        return _temperature_pick(lv, hits, n, st.interval_level)
 
     def _covers(self, feats: Mapping[str, float], wear_mm: float, op: OperatingPoint,
                 temperatures: np.ndarray) -> np.ndarray | None:
@@ -699,11 +705,7 @@ class LibraryMatcher:
                             continue
                         hits += covered
                         n += 1
-        cover = hits / max(n, 1)
-        ok = np.nonzero(cover >= st.interval_level)[0]
-        hit = {"temperature": float(lv[ok[0]] if ok.size else lv[-1]), "held_out": n,
-               "coverage": {f"{t:g}": round(float(c), 4) for t, c in zip(lv, cover,
-                                                                        strict=True)}}
+        hit = _temperature_pick(lv, hits, n, st.interval_level)
         _CALIBRATION_CACHE[ck] = hit
         while len(_CALIBRATION_CACHE) > 32:
             _CALIBRATION_CACHE.pop(next(iter(_CALIBRATION_CACHE)))
