@@ -65,6 +65,7 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
     checkpointer.start()
     # the OpenAPI schema (about half a second of CPU) is built now, not on the first /docs
     await asyncio.to_thread(app.openapi)
+    await asyncio.to_thread(docs_offline.swagger_schema, app)  # and Swagger UI's 3.0 rendition
     if app.state.background:
         await asyncio.to_thread(analysis_service.warm_up)
         runner.start()

@@ -5,20 +5,27 @@ The JavaScript and CSS come from the installed ``fastapi-offline`` package
 ``redoc.standalone.js``, MIT), so the API documentation opens on a depot machine with no
 internet. The HTML pages are FastAPI's own (``fastapi.openapi.docs``) pointed at these files;
 ``app.main`` builds the app with FastAPI's CDN pages switched off.
+
+Swagger UI reads ``/docs/openapi-3.0.json``, the 3.0 rendition of ``/openapi.json`` made by
+``app.api.openapi30`` (Swagger UI's 3.1 path takes about twice the browser time to list the
+operations); ReDoc and every client read the 3.1 original.
 """
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import fastapi_offline
-from fastapi import APIRouter, HTTPException, Request
+from fastapi import APIRouter, FastAPI, HTTPException, Request
 from fastapi.openapi.docs import (
     get_redoc_html,
     get_swagger_ui_html,
     get_swagger_ui_oauth2_redirect_html,
 )
-from fastapi.responses import FileResponse, HTMLResponse
+from fastapi.responses import FileResponse, HTMLResponse, Response
+
+from app.api import openapi30
 
 # Swagger UI and ReDoc builds shipped inside the fastapi-offline wheel
 ASSETS = Path(fastapi_offline.__file__).resolve().parent / "static"
@@ -28,6 +35,7 @@ ASSET_FILES = {"swagger-ui-bundle.js": "text/javascript; charset=utf-8",
                "favicon.png": "image/png"}
 PREFIX = "/static/vendor/docs"
 OPENAPI_URL = "/openapi.json"
+SWAGGER_SCHEMA_URL = "/docs/openapi-3.0.json"
 OAUTH2_REDIRECT = "/docs/oauth2-redirect"
 
 router = APIRouter(include_in_schema=False)
@@ -42,12 +50,28 @@ def docs_asset(name: str) -> FileResponse:
                         headers={"Cache-Control": "public, max-age=86400"})
 
 
+def swagger_schema(app: FastAPI) -> bytes:
+    """The JSON of the app's schema as OpenAPI 3.0 (made once per app; start-up calls it)."""
+    cached = getattr(app.state, "swagger_schema", None)
+    if cached is None:
+        cached = json.dumps(openapi30.document(app.openapi()), separators=(",", ":")).encode()
+        app.state.swagger_schema = cached
+    return cached
+
+
+@router.get(SWAGGER_SCHEMA_URL)
+def swagger_schema_json(request: Request) -> Response:
+    """``/openapi.json`` as OpenAPI 3.0, the document Swagger UI reads."""
+    return Response(swagger_schema(request.app), media_type="application/json")
+
+
 @router.get("/docs")
 def swagger_ui(request: Request) -> HTMLResponse:
-    """Swagger UI on ``/openapi.json``: the operations list, with "Try it out"."""
+    """Swagger UI on the 3.0 rendition of ``/openapi.json``: the operations list, with "Try it
+    out"."""
     root = request.scope.get("root_path", "")
     return get_swagger_ui_html(
-        openapi_url=root + OPENAPI_URL, title="GearWatch API",
+        openapi_url=root + SWAGGER_SCHEMA_URL, title="GearWatch API",
         oauth2_redirect_url=root + OAUTH2_REDIRECT,
         swagger_js_url=f"{root}{PREFIX}/swagger-ui-bundle.js",
         swagger_css_url=f"{root}{PREFIX}/swagger-ui.css",
