@@ -43,7 +43,7 @@ STEP_S = 120.0  # start-up, the upload: longer than this is a failure, not a fig
 LOAD_S = 60.0  # one page load (each Playwright step)
 # page -> what says it is drawn (CSS selector that must exist)
 PAGES = {
-    "/fleet.html": "#trend-wear .main-svg",
+    "/fleet.html": "#trend-features svg.svgplot",  # the last of its two trends (inline SVG)
     "/": "#fields",
     "/recording.html?id={rid}": "#phase .main-svg",
     "/context.html?id={rid}": "#head .note, #ctx-rms .main-svg",

@@ -17,10 +17,10 @@ pytestmark = pytest.mark.browser
 XSS = "<img src=x onerror=alert(1)>"
 # Chromium logs every non-2xx response as a console error: any failed request and any console
 # error fails the test (every analysis piece is in the build).
-# pages that draw no plot on their first load (upload and calibration load plotly.js with
-# their first plot)
+# pages that load no plotly.js on their first load: they draw no plot then (upload and
+# calibration load plotly.js with their first plot), or draw theirs as inline SVG (fleet)
 NO_PLOTS = ("signin.html", "gearbox.html", "batch.html", "/", "calibration.html", "upload",
-            "calibration")
+            "calibration", "fleet.html", "fleet")
 RPM, FS, MESH = 4380.0, 25600.0, 4380.0 / 60 * 36  # seed Section 4 test bench: 2628 Hz mesh
 
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 import io
 import json
 import os
+import re
 import subprocess
 import sys
 
@@ -230,13 +231,16 @@ def test_fleet_orders_an_alarm_asset_above_an_ok_one_and_acknowledges(browser,
         w.page.locator("#audit-table").wait_for()
         assert "acknowledged the alarm: inspection booked" in w.page.locator(
             "#audit-table").inner_text()
-        # the trend's time axis is a date axis with labelled thresholds
-        w.page.locator("#trend-wear .main-svg").first.wait_for()
-        lay = w.page.evaluate("document.querySelector('#trend-wear').layout")
-        assert lay["xaxis"]["type"] == "date"
-        labels = [a["text"] for a in lay["annotations"]]
+        # the trend (inline SVG, no plotly on this page) has a date axis and labelled thresholds
+        w.page.locator("#trend-features svg.svgplot").wait_for()
+        assert not any("plotly" in u for u in w.requests), w.requests
+        ticks = w.page.locator("#trend-wear svg .xtick").all_text_contents()
+        assert len(ticks) >= 2 and all(re.fullmatch(
+            r"\d\d:\d\d\d\d [A-Z][a-z]{2}|\d\d [A-Z][a-z]{2}\d{4}", t) for t in ticks), ticks
+        labels = w.page.locator("#trend-wear svg .hline-label").all_text_contents()
         assert {"alarm 0.30 mm", "alarm clears 0.27 mm", "warning 0.20 mm",
                 "warning clears 0.17 mm"} <= set(labels), labels
+        assert w.page.locator("#trend-wear svg .series circle").count() >= 1
         shot(w, "fleet-alarm-1280")
         w.page.set_viewport_size({"width": 390, "height": 844})
         w.page.wait_for_timeout(500)

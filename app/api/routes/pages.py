@@ -45,7 +45,7 @@ class Page:
 PAGES = {p.name: p for p in (
     Page("index", "Upload", (*PLOTS, "js/upload.js")),
     Page("signin", "Sign in", (*BASE, "js/signin.js")),
-    Page("fleet", "Fleet", (*PLOTS, "js/fleet.js"), plotly=True),
+    Page("fleet", "Fleet", (*BASE, "js/svgplot.js", "js/fleet.js")),  # its trends are inline SVG
     Page("recording", "Recording", (*PLOTS, "js/recording.js"), plotly=True),
     Page("context", "Diagnosis in context", (*PLOTS, "js/context.js"), plotly=True),
     Page("gearbox", "Gearbox", (*BASE, "js/gearbox.js")),

@@ -2,7 +2,8 @@
 // with its last recording's age, wear and interval, a wear sparkline and the km left to the wear
 // limit (from the prognosis, when the service has one); grouped by train and car where given.
 // Choosing an asset shows its wear trend with the alarm thresholds, the acknowledgement of its
-// alarm, its own thresholds (admin) and its audit trail.
+// alarm, its own thresholds (admin) and its audit trail. The trends are inline SVG (static/js/svgplot.js):
+// this page loads no plotting library.
 "use strict";
 
 document.addEventListener("DOMContentLoaded", async () => {
@@ -145,14 +146,13 @@ document.addEventListener("DOMContentLoaded", async () => {
     try { tr = Shapes.trend(await GW.api(`/assets/${encodeURIComponent(it.asset)}/trend`)); } catch (err) { GW.showError(wearPlot, err); return; }
     const pts = tr.points.filter((p) => p.t);
     if (!pts.length) { GW.clear(wearPlot).append(GW.note("info", "No recordings for this gearbox yet.")); featPlot.remove(); return; }
-    await Plots.trend(wearPlot, pts, tr.thresholds);
+    SvgPlot.trend(wearPlot, pts, tr.thresholds);
     if (!pts.some((p) => p.wear !== null && p.wear !== undefined)) {
       wearPlot.before(GW.note("info", "No wear estimate yet for this gearbox: its recordings say unknown (open one to see why)."));
     }
-    const t = pts.map((p) => Plots.plotDate(p.t));
     const feats = [["rms", "RMS, m/s²", "#37474f"], ["kurtosis", "kurtosis", "#6a1b9a"], ["peak_to_peak", "peak-to-peak, m/s²", "#ef6c00"]];
-    await Plots.lines(featPlot, feats.map(([k, label, color]) => ({ x: t, y: pts.map((p) => p.features[k]),
-      mode: "lines+markers", name: label, color })), { title: "features over time", showlegend: true, xaxis: Plots.timeAxis(pts.map((p) => p.t), featPlot.clientWidth) });
+    SvgPlot.timeLines(featPlot, pts.map((p) => p.t), feats.map(([k, label, color]) => ({ name: label, color,
+      y: pts.map((p) => p.features[k]) })), { title: "features over time" });
     list.append(h("table", { id: "trend-table" },
       h("thead", {}, h("tr", {}, ["recorded", "wear, mm", "condition", "alarm", ""].map((c) => h("th", {}, c)))),
       h("tbody", {}, [...pts].reverse().map((p) => h("tr", {}, h("td", {}, GW.fmtDate(p.t)), h("td", { class: "num" }, GW.fmt(p.wear, 2)),
