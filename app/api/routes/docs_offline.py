@@ -13,6 +13,7 @@ operations); ReDoc and every client read the 3.1 original.
 
 from __future__ import annotations
 
+import functools
 import json
 from pathlib import Path
 
@@ -41,13 +42,27 @@ OAUTH2_REDIRECT = "/docs/oauth2-redirect"
 router = APIRouter(include_in_schema=False)
 
 
+# V8's explicit compile hint: chromium compiles the whole script while it streams it in, not
+# each function on its first call on the main thread (the 1.5 MB Swagger UI bundle is almost
+# all called on load); any other browser reads it as a comment
+COMPILE_HINT = b"//# allFunctionsCalledOnLoad\n"
+
+
+@functools.cache
+def _script(name: str) -> bytes:
+    return COMPILE_HINT + (ASSETS / name).read_bytes()
+
+
 @router.get(PREFIX + "/{name}")
-def docs_asset(name: str) -> FileResponse:
-    """One of the four Swagger UI / ReDoc files (cached a day by the browser)."""
+def docs_asset(name: str) -> Response:
+    """One of the four Swagger UI / ReDoc files (cached a day by the browser); the scripts
+    with the compile hint above their first line."""
     if name not in ASSET_FILES:
         raise HTTPException(404, f"no documentation asset `{name}`")
-    return FileResponse(ASSETS / name, media_type=ASSET_FILES[name],
-                        headers={"Cache-Control": "public, max-age=86400"})
+    headers = {"Cache-Control": "public, max-age=86400"}
+    if name.endswith(".js"):
+        return Response(_script(name), media_type=ASSET_FILES[name], headers=headers)
+    return FileResponse(ASSETS / name, media_type=ASSET_FILES[name], headers=headers)
 
 
 def swagger_schema(app: FastAPI) -> bytes:
