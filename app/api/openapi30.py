@@ -34,7 +34,7 @@ def schema(s: Any) -> Any:
     """One JSON Schema (2020-12, as in OpenAPI 3.1) as an OpenAPI 3.0 Schema Object."""
     if not isinstance(s, dict):
         return s  # `true`/`false` schemas, or not a schema
-    out = {k: v for k, v in s.items()}
+    out = dict(s)
     for k in _ONE:
         if isinstance(out.get(k), dict):
             out[k] = schema(out[k])

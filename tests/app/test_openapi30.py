@@ -9,6 +9,7 @@ from fastapi.testclient import TestClient
 
 from app.api import openapi30
 
+
 # 2020-12 keywords / forms OpenAPI 3.0 has no word for
 def _leftovers(node: Any, path: str = "") -> list[str]:
     out = []
