@@ -35,17 +35,21 @@ document.addEventListener("DOMContentLoaded", async () => {
     rec = Shapes.recording(await recP);
   } catch (err) { GW.showError(head, err); return; }
   const d = rec.diagnosis;
-  head.append(
-    h("p", { class: "muted" }, "file ", h("strong", { "data-testid": "filename" }, rec.filename ?? "–"),
-      " · asset ", h("strong", { "data-testid": "asset" }, rec.asset ?? "–"),
-      rec.rpm ? ` · ${GW.fmt(rec.rpm, 5)} r/min` : "", rec.torque_nm ? ` · ${GW.fmt(rec.torque_nm, 4)} N m` : "",
-      rec.created ? ` · recorded ${GW.fmtDate(rec.created)}` : ""),
-    Cards.diagnosis(d, rec.warnings, await Cards.normalRange(rec.asset)),
-    h("div", { class: "actions" },
-      h("button", { type: "button", id: "report-pdf", onclick: (e) => GW.download(`/recordings/${encodeURIComponent(id)}/report.pdf`,
-        `gearwatch-recording-${id}.pdf`).catch((err) => e.target.after(GW.note("error", err.message))) }, "Download the PDF report"),
-      h("a", { href: `/context.html?id=${encodeURIComponent(id)}` }, "Diagnosis in context"),
-      h("a", { href: `/calibration.html?id=${encodeURIComponent(id)}` }, "Calibrate on this recording")));
+  // the card waits for the asset's normal ranges (more requests): the plots do not wait for it
+  (async () => {
+    const normal = await Cards.normalRange(rec.asset);
+    head.append(
+      h("p", { class: "muted" }, "file ", h("strong", { "data-testid": "filename" }, rec.filename ?? "–"),
+        " · asset ", h("strong", { "data-testid": "asset" }, rec.asset ?? "–"),
+        rec.rpm ? ` · ${GW.fmt(rec.rpm, 5)} r/min` : "", rec.torque_nm ? ` · ${GW.fmt(rec.torque_nm, 4)} N m` : "",
+        rec.created ? ` · recorded ${GW.fmtDate(rec.created)}` : ""),
+      Cards.diagnosis(d, rec.warnings, normal),
+      h("div", { class: "actions" },
+        h("button", { type: "button", id: "report-pdf", onclick: (e) => GW.download(`/recordings/${encodeURIComponent(id)}/report.pdf`,
+          `gearwatch-recording-${id}.pdf`).catch((err) => e.target.after(GW.note("error", err.message))) }, "Download the PDF report"),
+        h("a", { href: `/context.html?id=${encodeURIComponent(id)}` }, "Diagnosis in context"),
+        h("a", { href: `/calibration.html?id=${encodeURIComponent(id)}` }, "Calibrate on this recording")));
+  })().catch((err) => GW.showError(head, err));
 
   const mesh = d.mesh_hz;
   const sidebands = (d.features || {}).sidebands || [];
