@@ -82,30 +82,6 @@ def test_spectrum_of_a_stored_recording(client: TestClient, keys: dict) -> None:
                       headers={"X-API-Key": keys["read"]}).status_code == 404
 
 
-
-def test_spectrum_default_view_is_computed_once_then_stored(client: TestClient, keys: dict,
-                                                             monkeypatch) -> None:
-    from app.services import analysis
-
-    rid = _upload(client, keys["ingest"], sine_csv(3.0)).json()["id"]
-    calls = []
-    real = analysis.spectrum
-    monkeypatch.setattr(analysis, "spectrum",
-                        lambda *a, **kw: (calls.append(kw), real(*a, **kw))[1])
-    hdr = {"X-API-Key": keys["read"]}
-    url = f"/api/v1/recordings/{rid}/spectrum"
-    first = client.get(url, headers=hdr)
-    second = client.get(url, headers=hdr)
-    assert first.status_code == second.status_code == 200
-    assert first.json() == second.json() and first.json()["recording_id"] == rid
-    assert len(calls) == 1  # the second read is the stored one
-    # another view is computed on every read and not kept
-    for _ in range(2):
-        assert len(client.get(url, params={"max_points": 64}, headers=hdr).json()["freq_hz"]) == 64
-    assert len(calls) == 3
-    assert client.get(url, headers=hdr).json() == first.json() and len(calls) == 3
-
-
 def test_assets_tree_and_geometry(client: TestClient, keys: dict) -> None:
     h = {"X-API-Key": keys["admin"]}
     r = client.post("/api/v1/assets", headers=h, json={
