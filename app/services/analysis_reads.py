@@ -29,7 +29,7 @@ from app.db.session import session_scope
 from app.services.ingest import analysis_pool
 
 log = logging.getLogger("gearwatch.analysis")
-ANALYSIS_VERSION = "1"  # bump when the computation changes: stored analyses are then redone
+ANALYSIS_VERSION = "2"  # bump when the computation changes: stored analyses are then redone
 
 
 def cache_key(**depends_on: Any) -> str:

@@ -31,7 +31,9 @@ router = APIRouter(prefix="/api/v1/recordings", tags=["recordings"])
 WAVEFORM_S = 0.1  # seconds of waveform shown at full rate (about 260 mesh periods at 2628 Hz)
 FRAMES = 48  # spectrogram time frames
 MAX_PHASE = 2000  # phase-plane points sent to the browser (about 200 mesh periods at 2628 Hz)
-MAX_POINCARE = 1500  # once-per-mesh points sent (the first; enough to show the motion's cloud)
+# the first once-per-mesh points: enough to show the motion's cloud; each is one SVG marker in
+# the browser's plot, and more of them slow the recording page's first draw, not its reading
+MAX_POINCARE = 600
 LEVEL_DB_DECIMALS = 1  # spectrogram levels to 0.1 dB: finer than a colour scale shows
 
 
