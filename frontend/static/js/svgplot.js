@@ -125,7 +125,7 @@ const SvgPlot = (() => {
         grid.append(el("line", { x1: M.l, x2: M.l + pw, y1: Y(v), y2: Y(v) }));
         svg.append(el("text", { class: "ytick", x: M.l - 6, y: Y(v) + 4, "text-anchor": "end", fill: "#444" }, tickText(v, yt.step)));
       }
-      const xt = dateTicks(x0, x1, Math.max(2, Math.min(8, Math.floor(pw / 110))));
+      const xt = dateTicks(x0, x1, Math.max(3, Math.min(8, Math.floor(pw / 100))));
       for (const t of xt) {
         grid.append(el("line", { x1: X(t.ms), x2: X(t.ms), y1: M.t, y2: M.t + ph }));
         const lab = el("text", { class: "xtick", x: X(t.ms), y: M.t + ph + 16, "text-anchor": "middle", fill: "#444" });
