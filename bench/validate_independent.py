@@ -31,16 +31,42 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from diagnostics.calibration import calibrate  # noqa: E402
+from diagnostics.residual import residual  # noqa: E402
 from simulator.params import reference_gearbox  # noqa: E402
 from tests.independent_gearbox import EXPECTED, FAMILIES, FS, baseline_of, generate  # noqa: E402
 
 PAIRS = (("runout", "bearing"),)
+VISIBLE = 2 ** 0.5  # a case's effect is visible when its error against the healthy recording
+# exceeds sqrt(2) x the healthy repeatability: errors of independent causes add in quadrature,
+# so the effect alone then exceeds what two healthy recordings of the gearbox differ by
+
+
+def _case(family: str, extra: tuple[str, ...], i: int):
+    rng = np.random.default_rng(7000 + 97 * i + 13 * FAMILIES.index(family))
+    return generate(family, rng, extra=extra)
+
+
+def visibility(family: str, extra: tuple[str, ...], i: int) -> dict:
+    """How far case ``i`` is from its gearbox's healthy recording (``effect_db``) and how far
+    two healthy recordings of that gearbox are from each other (``floor_db``), in the
+    calibration's own error metric (``diagnostics.residual``), at the declared speed. Nothing
+    is fitted: it says whether any loop reading these features could see the effect."""
+    case = _case(family, extra, i)
+    b1, b2 = baseline_of(case, seed=i), baseline_of(case, seed=i + 1000)
+    gb = reference_gearbox().gear_pair
+    kw = {"pinion_hz": case.rpm * 1.001 / 60, "teeth_pinion": gb.teeth_pinion,
+          "teeth_wheel": gb.teeth_wheel}
+    return {"effect_db": residual(case.x, b1.x, FS, **kw).error,
+            "floor_db": residual(b2.x, b1.x, FS, **kw).error}
+
+
+def _visible(r: dict) -> bool:
+    return r["effect_db"] > VISIBLE * r["floor_db"]
 
 
 def run_case(family: str, extra: tuple[str, ...], i: int, baseline: bool,
              nominal: bool = False) -> dict:
-    rng = np.random.default_rng(7000 + 97 * i + 13 * FAMILIES.index(family))
-    case = generate(family, rng, extra=extra)
+    case = _case(family, extra, i)
     gb = reference_gearbox()  # the sensor's direction is declared, as in a gearbox file
     gb = gb.replace(measurement=dataclasses.replace(gb.measurement,
                                                     sensor_direction_deg=case.sensor_deg))
@@ -48,15 +74,21 @@ def run_case(family: str, extra: tuple[str, ...], i: int, baseline: bool,
     base = baseline_of(case, seed=i).x if baseline else None
     out = calibrate(case.x, FS, gb=gb, rpm=case.rpm * 1.001, torque_nm=case.torque_nm,
                     baseline=base, nominal_fit=nominal)
-    return {"family": family, "extra": extra, "i": i, "truth": case.truth,
-            "added": [e["name"] for e in out["effects_added"]],
-            "before": out["error_before"], "after": out["error_after"],
-            "seconds": time.perf_counter() - t0}
+    row = {"family": family, "extra": extra, "i": i, "truth": case.truth,
+           "added": [e["name"] for e in out["effects_added"]],
+           "before": out["error_before"], "after": out["error_after"],
+           "seconds": time.perf_counter() - t0}
+    return row | visibility(family, extra, i)
 
 
 def summarise(rows: list[dict]) -> list[str]:
-    lines = ["| family | expected | named | named first | error halved | added (all cases) |",
-             "|---|---|---:|---:|---:|---|"]
+    """The table of ``rows``: per family how often the expected effects are named (first, at
+    all), the error halved; with each case's visibility (:func:`visibility`) also how many
+    cases are visible and how often the effects are named among those."""
+    vis = all("effect_db" in r for r in rows)
+    lines = ["| family | expected | named | named first | error halved |"
+             + (" visible | named where visible |" if vis else "") + " added (all cases) |",
+             "|---|---|---:|---:|---:|" + ("---:|---:|" if vis else "") + "---|"]
     keys = sorted({(r["family"], r["extra"]) for r in rows},
                   key=lambda k: (len(k[1]), FAMILIES.index(k[0])))
     for fam, extra in keys:
@@ -73,8 +105,14 @@ def summarise(rows: list[dict]) -> list[str]:
         halved = sum(r["after"] <= 0.5 * r["before"] for r in rs)
         added = "; ".join(",".join(r["added"]) or "-" for r in rs)
         label = "+".join((fam, *extra))
+        cols = ""
+        if vis:
+            seen = [r for r in rs if _visible(r)]
+            hit = (sum(not r["added"] for r in seen) if not want else
+                   sum(all(w in r["added"] for w in want) for r in seen))
+            cols = f" {len(seen)}/{n} | {hit}/{len(seen)} |"
         lines.append(f"| {label} | {', '.join(want) or 'nothing'} | {named} | {first} | "
-                     f"{halved}/{n} | {added} |")
+                     f"{halved}/{n} |{cols} {added} |")
     return lines
 
 
@@ -97,6 +135,12 @@ def main() -> None:
         rows = [json.loads(line) for line in a.from_rows.read_text().splitlines() if line]
         for r in rows:
             r["extra"] = tuple(r["extra"])
+        todo = [r for r in rows if "effect_db" not in r]  # rows of a run before visibility
+        if todo:
+            args = zip(*[(r["family"], r["extra"], r["i"]) for r in todo], strict=True)
+            with ProcessPoolExecutor(a.jobs) as ex:
+                for r, v in zip(todo, ex.map(visibility, *args), strict=True):
+                    r.update(v)
         lines = summarise(rows)
         print("\n".join(lines))
         if a.markdown:
