@@ -11,7 +11,7 @@ matcher), with 20 dB sensor noise. Every recording is diagnosed as the product d
 the torque not given. Reports the acceptance bars.
 
 Usage: python bench/study_matching.py [--cases 48] [--unknown-every 2] [--library FILE]
-       [--out docs/matching.md] [--dump FILE]
+       [--seed N] [--out docs/matching.md] [--dump FILE]
 
 ``--dump FILE`` pickles every case's matching features and refined operating point and the
 local signatures simulated for it (to study the matcher on the same recordings without
@@ -166,6 +166,8 @@ def main() -> None:
                     help="diagnose every N-th case also with the torque not given")
     ap.add_argument("--library", default=None, help="library JSON cache (read if its key "
                     "matches, written after a build)")
+    ap.add_argument("--seed", type=int, default=SEED, help="seed of the case draw; case n is "
+                    "simulated with seed + 1000 + n (the default is the documented study)")
     ap.add_argument("--out", default=str(ROOT / "docs" / "matching.md"))
     ap.add_argument("--dump", default=None, help="pickle the cases' features and local "
                     "signatures to this file")
@@ -180,7 +182,7 @@ def main() -> None:
     cal = grid_matcher.calibration()
     cal_s = time.perf_counter() - t0
     node_t = node_temperature(lib, grid_matcher.settings, th)["temperature"]
-    cases = draw_cases(args.cases, np.random.default_rng(SEED))
+    cases = draw_cases(args.cases, np.random.default_rng(args.seed))
     rows, rows_grid, rows_unknown, rows_unknown_known = [], [], [], []
     temps_unknown: list[float | None] = []
     t_local, t_sim, t_sim_unknown = [], [], []
@@ -192,7 +194,7 @@ def main() -> None:
         rec_refiner = _Recorder(refiner)
         reused = _reuse(args.reuse, refiner, lib.key) if args.reuse else None
         for n, (w, hz, tq) in enumerate(cases):
-            rec = recording(gb, w, hz, tq, seed=SEED + 1000 + n)
+            rec = recording(gb, w, hz, tq, seed=args.seed + 1000 + n)
             t1 = time.perf_counter()
             out = diagnose(rec, rpm=60 * hz, torque_nm=tq, gearbox=gb, matcher=grid_matcher,
                            refiner=rec_refiner)
