@@ -22,8 +22,11 @@ The method
    up by it (the PDG scale factor), and the log-likelihood is divided by ``T^2``, a temperature
    calibrated on the library's own held-out realisations (:meth:`LibraryMatcher.calibration`),
    never on test recordings. A flat prior over the library's wear range gives the posterior;
-   the point estimate is its maximum, the interval the hull of the highest-posterior-density
-   region of ``interval_level`` mass.
+   the point estimate is its median (the Bayes estimate under absolute error: it does not jump
+   to a narrow spike the way the posterior's maximum does, and on the library's own held-out
+   realisations it errs less than the maximum), the interval the hull of the
+   highest-posterior-density region of ``interval_level`` mass (which always contains the
+   median).
 5. Condition class of the point estimate (:class:`ConditionThresholds`), with the posterior
    probability of every class reported beside it. The condition is ``unknown`` when the
    interval is wide relative to the classes: wider than ``max_classes`` class widths (the
@@ -134,6 +137,8 @@ class MatchSettings:
         The temperature of a match with the torque not given, when it is calibrated apart
         (:meth:`LibraryMatcher.unknown_torque_calibration`); the larger of it and the
         temperature above is used. None: the temperature above.
+    point_estimate : str
+        ``"median"`` (default): the posterior median; ``"mode"``: the posterior's maximum.
     """
 
     interval_level: float = 0.95
@@ -149,8 +154,12 @@ class MatchSettings:
                                              6.0, 8.0)
     temperature: float | None = None
     unknown_torque_temperature: float | None = None
+    point_estimate: str = "median"
 
     def __post_init__(self) -> None:
+        if self.point_estimate not in ("median", "mode"):
+            raise ValueError(f"`point_estimate` must be 'median' or 'mode', got "
+                             f"{self.point_estimate!r}")
         if not 0.5 <= self.interval_level < 1:
             raise ValueError(f"`interval_level` must lie in [0.5, 1), got {self.interval_level!r}")
         if not self.model_floor > 0:
@@ -769,10 +778,13 @@ class LibraryMatcher:
         wf = self._fine
         p = np.exp(ll - ll.max())
         p /= p.sum()
-        i_map = int(np.argmax(p))
+        if st.point_estimate == "median":
+            i_est = int(min(np.searchsorted(np.cumsum(p), 0.5), wf.size - 1))
+        else:
+            i_est = int(np.argmax(p))
         step = wf[1] - wf[0]
         lo, hi = self._hpd(ll)
-        wear = float(wf[i_map])
+        wear = float(wf[i_est])
         probs = _condition_probabilities(p, wf, th)
         n_span = CONDITIONS.index(th.classify(max(lo, hi - 1e-9))) - CONDITIONS.index(
             th.classify(lo)) + 1

@@ -295,6 +295,30 @@ def test_condition_is_the_estimates_class_unless_the_interval_is_wider_than_two_
     assert matcher._summarise(two, op, use, False)["condition"] == "unknown"
 
 
+def test_point_estimate_is_the_posterior_median_not_a_narrow_spike(matcher):
+    # a tall narrow spike at 0.05 mm holding a fifth of the mass beside a broad bump at
+    # 0.17 mm holding the rest: the maximum sits on the spike, the median in the bump
+    op = OperatingPoint(60.0, 300.0)
+    use = np.ones(len(matcher.feature_names), bool)
+    w = matcher._fine
+    spike, bump = 0.002, 0.02
+    ll = np.logaddexp(np.log(0.2 / spike) - 0.5 * ((w - 0.05) / spike) ** 2,
+                      np.log(0.8 / bump) - 0.5 * ((w - 0.17) / bump) ** 2)
+    p = np.exp(ll - ll.max())
+    median = w[np.searchsorted(np.cumsum(p / p.sum()), 0.5)]
+    res = matcher._summarise(ll, op, use, False)
+    assert res["wear_mm"] == pytest.approx(median, abs=1e-9)
+    assert 0.15 < res["wear_mm"] < 0.17 and res["condition"] == "early_wear"
+    lo, hi = res["wear_interval_mm"]
+    assert lo <= res["wear_mm"] <= hi
+    mode = LibraryMatcher(matcher.library, settings=MatchSettings(point_estimate="mode"))
+    res_mode = mode._summarise(ll, op, use, False)
+    assert res_mode["wear_mm"] == pytest.approx(0.05, abs=0.003)
+    assert res_mode["condition"] == "healthy"
+    with pytest.raises(ValueError, match="`point_estimate`"):
+        MatchSettings(point_estimate="mean")
+
+
 def test_class_width_is_the_narrowest_bounded_class():
     assert ConditionThresholds().class_width() == pytest.approx(0.1)
     assert ConditionThresholds(0.05, 0.2, 0.3).class_width() == pytest.approx(0.05)
