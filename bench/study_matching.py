@@ -11,7 +11,8 @@ matcher), with 20 dB sensor noise. Every recording is diagnosed as the product d
 the torque not given. Reports the acceptance bars.
 
 Usage: python bench/study_matching.py [--cases 48] [--unknown-every 2] [--library FILE]
-       [--seed N] [--out docs/matching.md] [--dump FILE]
+       [--seed N] [--out docs/matching.md] [--dump FILE] [--reuse FILE]
+       [--bars-json FILE] [--check FILE ...]
 
 ``--dump FILE`` pickles every case's matching features and refined operating point and the
 local signatures simulated for it (to study the matcher on the same recordings without
@@ -19,7 +20,9 @@ simulating them again). ``--reuse FILE`` (an earlier ``--dump`` against the same
 loads its torque-given local signatures into the refiner's cache instead of simulating them
 again: they are the same signatures (same model, settings, seeds and operating point; the
 matchers are rebuilt by the current code); the per-diagnosis times then come from the
-earlier run.
+earlier run. ``--bars-json FILE`` writes the run's acceptance figures; ``--check FILE`` (such
+a file from a run on another ``--seed``) adds that run's figures to the document as a check
+that nothing was tuned to the documented seeds.
 """
 
 from __future__ import annotations
@@ -173,6 +176,10 @@ def main() -> None:
                     "signatures to this file")
     ap.add_argument("--reuse", default=None, help="an earlier --dump: its torque-given local "
                     "signatures are loaded instead of simulated")
+    ap.add_argument("--bars-json", default=None, help="write this run's acceptance figures "
+                    "(JSON) to this file")
+    ap.add_argument("--check", nargs="*", default=[], help="--bars-json files of runs on "
+                    "other seeds, summarised in the document")
     args = ap.parse_args()
     gb = reference_gearbox()
     th = ConditionThresholds()
@@ -261,7 +268,7 @@ def main() -> None:
         f"{cal['temperature']:g} from {cal['held_out']} held-out library realisations "
         f"({cal_s:.1f} s).",
         "",
-        f"Held-out recordings: {len(cases)}, wear uniform in 0-0.4 mm, pinion speed uniform in "
+        f"Held-out recordings: {len(cases)} (case draw seed {args.seed}), wear uniform in 0-0.4 mm, pinion speed uniform in "
         f"40-80 Hz, torque log-uniform in 100-{LIGHT_NM:.0f} N m for {b['n_light']} of them "
         f"and {LIGHT_NM:.0f}-3000 N m for the rest; each with its own seed (none of the "
         "library's) on a gearbox whose mesh and bearing damping ratios, static TE harmonics "
@@ -280,6 +287,7 @@ def main() -> None:
         "torque levels matched with the torque not given: median "
         f"{t_unknown_median:g}).",
         "",
+        "Point estimate: the posterior median (MatchSettings.point_estimate). "
         "Condition: the class of the point estimate; `unknown` when the 95 % interval is wider "
         f"than {grid_matcher.settings.max_classes} class widths "
         f"({grid_matcher.settings.max_classes * th.class_width():.2f} mm) or reaches from "
@@ -329,9 +337,21 @@ def main() -> None:
     if reused is not None:
         lines += ["", f"The {reused['entries']} torque-given and {reused['unknown_entries']} "
                   "torque-unknown local signature sets were loaded "
-                  f"from an earlier run of the same code against the same library (`--reuse`), "
-                  f"not simulated again; the per-diagnosis times above are from {times_from}, "
+                  f"from an earlier run against the same library (`--reuse`; the same simulator, "
+                  "settings, seeds and operating points, so the same signatures; their matchers "
+                  "built by this run's code), not simulated again; the per-diagnosis times above are from {times_from}, "
                   "the wall time is of this run."]
+    for path in args.check:
+        c = json.loads(Path(path).read_text())
+        cb, cu = c["bars"], c.get("bars_unknown")
+        lines += ["", f"Check on a fresh seed set (`--seed {c['seed']}`, {cb['n']} cases of the "
+                  f"same design, same code and library; `{Path(path).name}`): within +-0.05 mm "
+                  f"{100 * cb['close_light']:.1f} % of {cb['n_light']} at <= 500 N m and "
+                  f"{100 * cb['close_all']:.1f} % overall; coverage {100 * cb['coverage']:.1f} %; "
+                  f"median width {cb['median_width']:.3f} mm; condition right "
+                  f"{100 * cb['right']:.1f} % ({cb['unknown']} `unknown`); healthy <-> severe "
+                  f"{cb['gross']}" + (f"; torque not given: coverage {100 * cu['coverage']:.1f} % "
+                                      f"of {cu['n']}" if cu else "") + "."]
     lines += [
         "",
         f"Grid estimate alone (no local signatures), same cases: within +-0.05 mm "
@@ -361,6 +381,9 @@ def main() -> None:
             lines.append(f"| {r['wear']:.3f} | {r['hz']:.1f} | {r['torque']:.0f} | "
                          f"{r['est']:.3f} | [{r['lo']:.3f}, {r['hi']:.3f}] | {r['condition']}"
                          f"{pc} | {tmp} |")
+    if args.bars_json:
+        Path(args.bars_json).write_text(json.dumps({"seed": args.seed, "bars": b,
+                                                    "bars_unknown": bu, "bars_grid": bg}))
     Path(args.out).write_text("\n".join(lines) + "\n")
     print("\n".join(lines[lines.index("## Acceptance bars"):lines.index("## Every case")]))
 
