@@ -339,8 +339,8 @@ def main() -> None:
                   "torque-unknown local signature sets were loaded "
                   f"from an earlier run against the same library (`--reuse`; the same simulator, "
                   "settings, seeds and operating points, so the same signatures; their matchers "
-                  "built by this run's code), not simulated again; the per-diagnosis times above are from {times_from}, "
-                  "the wall time is of this run."]
+                  "built by this run's code), not simulated again; the per-diagnosis times "
+                  f"above are from {times_from}, the wall time is of this run."]
     for path in args.check:
         c = json.loads(Path(path).read_text())
         cb, cu = c["bars"], c.get("bars_unknown")
