@@ -269,7 +269,8 @@ def main() -> None:
         f"({cal_s:.1f} s).",
         "",
         f"Held-out recordings: {len(cases)} (case draw seed {args.seed}), wear uniform in "
-        f"0-0.4 mm, pinion speed uniform in 40-80 Hz, torque log-uniform in 100-{LIGHT_NM:.0f} N m for {b['n_light']} of them "
+        "0-0.4 mm, pinion speed uniform in 40-80 Hz, torque log-uniform in "
+        f"100-{LIGHT_NM:.0f} N m for {b['n_light']} of them "
         f"and {LIGHT_NM:.0f}-3000 N m for the rest; each with its own seed (none of the "
         "library's) on a gearbox whose mesh and bearing damping ratios, static TE harmonics "
         "and transverse bearing stiffness are scaled by independent U(0.95, 1.05) factors "
