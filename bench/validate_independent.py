@@ -106,7 +106,8 @@ def main() -> None:
     tasks = []
     for i in range(a.cases):
         tasks += [(f, (), i, a.baseline, a.nominal) for f in fams]
-        tasks += [(p[0], p[1:], i, a.baseline, a.nominal) for p in PAIRS]
+        tasks += [(p[0], p[1:], i, a.baseline, a.nominal) for p in PAIRS
+                  if set(p) <= set(fams)]  # a pair row only with both its families
     t0 = time.perf_counter()
     with ProcessPoolExecutor(a.jobs) as ex:
         rows = []

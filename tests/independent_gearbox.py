@@ -22,8 +22,10 @@ Model (a linear, transmission-error-excited gear pair, the classic textbook form
   angle ``sensor_deg`` from the line of action reads ``cos`` of the one and ``sin`` of the other.
 - Sensor noise (white) and structure noise (broadband, through a housing mode) on every case.
 
-Families (``FAMILIES``): ``clean``, ``runout``, ``wear`` (its own Archard profile: depth
-``~ p(s) |v_s(s)| / v(s)`` with Hertz pressure and pair load sharing), ``resonance`` (a housing
+Families (``FAMILIES``): ``clean``, ``runout``, ``wear`` (its own Archard wear of both flanks,
+run in: depth per pass ``k w |v1 - v2| / v_i`` with the exact load sharing of the worn helical
+contact lines recomputed as the flanks wear, each flank point at its own face position; the
+loaded TE of the worn mesh from the same load sharing), ``resonance`` (a housing
 mode between bearing and sensor), ``bearing`` (McFadden & Smith impacts with slip jitter, load
 zone modulation for the inner race, ringing a 2-10 kHz mode), ``speed`` (1-2 % at 1-3 Hz),
 ``friction`` (sensor >= 30 deg off the line of action).
@@ -97,57 +99,127 @@ class Pair:
 PAIR = Pair()
 
 
-def _contact_lines(u: np.ndarray, wear_um: float = 0.0, n_face: int = 256):
+def _contact_lines(u: np.ndarray, n_face: int = 256) -> np.ndarray:
     """Per mesh phase ``u`` (in base pitches, any real): the summed contact-line length
-    (relative to the face width) and the TE of a worn profile.
+    (relative to the face width).
 
     A tooth pair's transverse contact point at face position ``w`` (0..1) lies at path
     coordinate ``s = (u + j - eps_b w) p_bt``; it carries load where ``0 <= s <= path``.
     """
     p = PAIR
-    w = (np.arange(n_face) + 0.5) / n_face
     length = np.zeros_like(u)
-    wear_te = np.zeros_like(u)
     jmax = int(math.ceil(p.eps_a + p.eps_b)) + 1
-    depth = _archard_depth if wear_um > 0 else None
     for j in range(-jmax, jmax + 1):
         # exact loaded fraction of the face: w in [(u + j - eps_a) / eps_b, (u + j) / eps_b]
         # within [0, 1] (continuous, piecewise linear: no slice steps to alias)
         length += np.clip(np.minimum(1.0, (u + j) / p.eps_b)
                           - np.maximum(0.0, (u + j - p.eps_a) / p.eps_b), 0.0, None)
-        if depth is not None:
-            s = ((u[:, None] + j) - p.eps_b * w[None, :]) * p.pbt
-            on = (s >= 0) & (s <= p.path)
-            # a worn flank moves away by its local depth: the pair closes that gap under load;
-            # averaged over the pair's loaded length (a load-weighted deviation)
-            wear_te += np.where(on, depth(np.clip(s, 0, p.path)), 0.0).mean(axis=1)
-    if depth is not None:
-        wear_te = wear_um * 1e-6 * wear_te / np.maximum(length, 1e-9)
-    return length, wear_te
+    return length
 
 
-def _archard_depth(s: np.ndarray) -> np.ndarray:
-    """Normalised Archard depth profile (max 1) along the path coordinate ``s`` (m).
+# Archard run-in grid: mesh phases x face slices of the contacts, flank nodes along the path
+WEAR_PHASES, WEAR_SLICES, WEAR_NODES = 256, 48, 241
+WEAR_STEP_M = 2e-6  # increment of the pinion's maximum depth per step (load sharing redone)
 
-    Archard: ``dh = k p ds_slide``. Per mesh the slide distance at a point of the pinion flank is
-    the Hertz contact width ``2 b`` times the slide-to-roll ratio ``|v1 - v2| / v1``; ``p`` the
-    mean Hertz pressure of the load the pair carries there (two pairs share it in the double
-    contact zones, in proportion to nothing finer than halves here).
+
+class _WearGrid:
+    """Every contact (tooth pair j, face slice w) at every mesh phase u of one period; each
+    slice of each pair a spring of ``k_slice`` (the Winkler form of the ``c_gamma`` mesh)."""
+
+    def __init__(self, u: np.ndarray) -> None:
+        p = PAIR
+        self.w = (np.arange(WEAR_SLICES) + 0.5) / WEAR_SLICES
+        jmax = int(math.ceil(p.eps_a + p.eps_b)) + 1
+        j = np.arange(-jmax, jmax + 1)
+        s = (u[:, None, None] + j[None, :, None] - p.eps_b * self.w[None, None, :]) * p.pbt
+        self.on = (s >= 0) & (s <= p.path)
+        self.s = np.clip(s, 0.0, p.path)
+        self.nodes = np.linspace(0.0, p.path, WEAR_NODES)
+        k_mean = C_PRIME * FACE * (0.75 * p.eps_a + 0.25)
+        self.k_slice = k_mean / p.eps_a / WEAR_SLICES  # mean over a period: k_mean
+        # the flank node a contact sits on (per face slice)
+        self.node = np.rint(self.s / p.path * (WEAR_NODES - 1)).astype(int)
+        cb = math.cos(math.atan(math.tan(BETA) * math.cos(p.alpha_t)))
+        self.cos_bb = cb
+        # rolling speeds / pinion speed: the radii of curvature (transverse) at the contact
+        rho1 = p.rb1 * math.tan(p.alpha_t) - p.s_pitch + self.nodes
+        rho2 = (p.rb1 + p.rb2) * math.tan(p.alpha_t) - rho1
+        slide = np.abs(rho1 - rho2 * Z1 / Z2)
+        self.slide_p = slide / rho1  # pinion flank: one pass per pinion revolution
+        self.slide_w = slide / (rho2 * Z1 / Z2) * Z1 / Z2  # wheel flank: z1/z2 passes
+
+    def gaps(self, depth: np.ndarray) -> np.ndarray:
+        """Transverse gap of every contact for the normal depth ``depth`` (nodes x slices)."""
+        g = np.empty(self.on.shape)
+        for k in range(WEAR_SLICES):
+            g[:, :, k] = np.interp(self.s[:, :, k], self.nodes, depth[:, k])
+        return g / self.cos_bb
+
+    def approach(self, gaps: np.ndarray, force: float) -> np.ndarray:
+        """Exact load sharing: per phase the approach ``d`` with ``k sum max(d - g, 0) = W``
+        (contacts sorted by gap; the first count whose approach stays below the next gap)."""
+        g = np.sort(np.where(self.on, gaps, np.inf).reshape(gaps.shape[0], -1), axis=1)
+        n = np.arange(1, g.shape[1] + 1)
+        with np.errstate(invalid="ignore"):
+            d = (force / self.k_slice + np.cumsum(np.where(np.isfinite(g), g, 0.0), axis=1)) / n
+        nxt = np.concatenate([g[:, 1:], np.full((g.shape[0], 1), np.inf)], axis=1)
+        ok = np.isfinite(g) & (d <= nxt)
+        return d[np.arange(g.shape[0]), np.argmax(ok, axis=1)]
+
+    def flank_load(self, gaps: np.ndarray, force: float) -> np.ndarray:
+        """Load per unit contact length (N/m) at each flank node and face slice: a flank
+        point meets its mate once per pass, at one mesh phase."""
+        d = self.approach(gaps, force)
+        f = self.k_slice * np.clip(d[:, None, None] - gaps, 0.0, None)
+        per_len = f / (FACE / WEAR_SLICES / self.cos_bb)
+        out = np.zeros((WEAR_NODES, WEAR_SLICES))
+        for k in range(WEAR_SLICES):
+            m = self.on[:, :, k]
+            tot = np.bincount(self.node[:, :, k][m], per_len[:, :, k][m], WEAR_NODES)
+            cnt = np.bincount(self.node[:, :, k][m], minlength=WEAR_NODES)
+            have = cnt > 0
+            out[:, k] = np.interp(self.nodes, self.nodes[have], tot[have] / cnt[have])
+        return out
+
+
+_WEAR_CACHE: dict = {}
+
+
+def _archard_flanks(wear_um: float, runin_nm: float) -> tuple[np.ndarray, np.ndarray]:
+    """Normal wear depths (m) of the pinion and wheel flanks (nodes x face slices) when the
+    pinion's deepest point has lost ``wear_um``, run in at pinion torque ``runin_nm``.
+
+    Archard ``dh = k p ds``: a flank point crosses the Hertz band ``2a`` while the mate slides
+    ``2a |v1 - v2| / v_i`` past it, so its depth per pass is ``k w |v1 - v2| / v_i`` (``p_mean
+    2a = w``, the load per unit length of the contact line; the half-width cancels). ``w`` is
+    the exact load sharing of the worn flanks at the run-in torque, recomputed after every
+    step of ``WEAR_STEP_M``; each flank point keeps its own depth (its load depends on the
+    mesh phase at which it meets its mate, so a helical flank wears unevenly across the face).
+    Both flanks wear: the wheel's point ``z1 / z2`` times per pinion revolution.
     """
-    p = PAIR
-    rho1 = p.rb1 * math.tan(p.alpha_t) - p.s_pitch + s  # pinion's radius of curvature
-    rho1 = np.maximum(rho1, 1e-4)
-    rho2 = np.maximum((p.rb1 + p.rb2) * math.tan(p.alpha_t) - rho1, 1e-4)
-    r_eq = rho1 * rho2 / (rho1 + rho2)
-    two = (s < (p.eps_a - 1) * p.pbt) | (s > p.path - (p.eps_a - 1) * p.pbt)
-    load = np.where(two, 0.5, 1.0)  # share of the normal load per unit face
-    b = np.sqrt(4 * load * r_eq / (math.pi * E_STAR))  # Hertz half-width per unit load^0.5
-    pm = load / (2 * b)
-    v1 = rho1  # rolling speeds proportional to the radii of curvature at one angular speed
-    v2 = rho2 * Z1 / Z2
-    slide = np.abs(v1 - v2) / v1
-    h = pm * 2 * b * slide
-    return h / max(float(np.max(h)), 1e-30)
+    key = (round(wear_um, 6), round(runin_nm, 3))
+    if key not in _WEAR_CACHE:
+        g = _WearGrid(np.arange(WEAR_PHASES) / WEAR_PHASES)
+        force = runin_nm / PAIR.rb1
+        hp = np.zeros((WEAR_NODES, WEAR_SLICES))
+        hw = np.zeros_like(hp)
+        target = wear_um * 1e-6
+        while hp.max() < target - 1e-12:
+            w = g.flank_load(g.gaps(hp + hw), force)
+            rp, rw = w * g.slide_p[:, None], w * g.slide_w[:, None]
+            kn = min(WEAR_STEP_M, target - hp.max()) / rp.max()
+            hp, hw = hp + kn * rp, hw + kn * rw
+        _WEAR_CACHE[key] = (hp, hw)
+    return _WEAR_CACHE[key]
+
+
+def _worn_te(u: np.ndarray, wear_um: float, runin_nm: float, torque_nm: float) -> np.ndarray:
+    """Extra loaded TE (m) of the worn flanks at mesh phases ``u`` (one period) at the
+    operating torque: the approach of the worn mesh minus that of the perfect one."""
+    hp, hw = _archard_flanks(wear_um, runin_nm)
+    g = _WearGrid(u)
+    force = torque_nm / PAIR.rb1
+    return g.approach(g.gaps(hp + hw), force) - g.approach(np.zeros(g.on.shape), force)
 
 
 def _band_limited(tab: np.ndarray, h_max: int) -> np.ndarray:
@@ -233,11 +305,14 @@ def generate(family: str, rng: np.random.Generator, seconds: float = 2.0,
     u = rev * Z1  # mesh cycles
 
     wear_um = rng.uniform(20, 60) if "wear" in kinds else 0.0
-    if wear_um:
-        truth["wear"] = {"max_depth_um": wear_um}
     # one mesh period tabulated finely, read at the (warped) mesh phase
     grid = np.linspace(0.0, 1.0, 1024, endpoint=False)
-    length, wear_te = _contact_lines(grid, wear_um)
+    length = _contact_lines(grid)
+    wear_te = np.zeros_like(grid)
+    if wear_um:
+        runin = float(rng.uniform(max(torque, 1500.0), 3000.0))  # the load it wore at
+        wear_te = _worn_te(grid, wear_um, runin, torque)
+        truth["wear"] = {"max_depth_um": wear_um, "run_in_nm": runin}
     k_mean = C_PRIME * FACE * (0.75 * p.eps_a + 0.25)
     k_tab = k_mean * length / length.mean()
     frac = np.mod(u, 1.0) * grid.size

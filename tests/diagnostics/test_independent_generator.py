@@ -11,7 +11,8 @@ from scipy.signal import hilbert
 
 from diagnostics.calibration import calibrate
 from simulator.params import reference_gearbox
-from tests.independent_gearbox import FAMILIES, FS, PAIR, _archard_depth, _friction_sign, generate
+from tests.independent_gearbox import (FAMILIES, FS, PAIR, _archard_flanks, _friction_sign,
+                                      _worn_te, _WearGrid, generate)
 
 
 def _line(x: np.ndarray, f0: float) -> float:
@@ -28,18 +29,41 @@ def test_geometry_matches_the_textbook_contact_ratios():
     assert 0.0 < PAIR.s_pitch < PAIR.path
 
 
-def test_archard_depth_vanishes_at_the_pitch_point_and_grows_with_sliding():
-    s = np.linspace(0.0, PAIR.path, 401)
-    h = _archard_depth(s)
-    assert h.max() == pytest.approx(1.0)
-    i_min = int(np.argmin(h))
-    assert abs(s[i_min] - PAIR.s_pitch) < 0.02 * PAIR.path
-    assert h[i_min] < 0.05
-    # in the single-contact zone on each side of P, depth grows away from P
-    lo, hi = (PAIR.eps_a - 1) * PAIR.pbt, PAIR.path - (PAIR.eps_a - 1) * PAIR.pbt
-    left = (s > lo) & (s < PAIR.s_pitch)
-    right = (s > PAIR.s_pitch) & (s < hi)
-    assert np.all(np.diff(h[left]) < 0) and np.all(np.diff(h[right]) > 0)
+def test_archard_wear_of_both_flanks_vanishes_at_the_pitch_point():
+    hp, hw = _archard_flanks(40.0, 2500.0)
+    nodes = np.linspace(0.0, PAIR.path, hp.shape[0])
+    assert hp.max() == pytest.approx(40e-6, rel=1e-9)  # the depth is the pinion's maximum
+    i_p = int(np.argmin(np.abs(nodes - PAIR.s_pitch)))
+    assert hp[i_p].max() < 0.02 * hp.max() and hw[i_p].max() < 0.02 * hp.max()
+    # pure rolling at P, sliding grows away from it: the pinion wears most at its root (the
+    # start of the path), the wheel at its root (the end); the wheel's flank meets the pinion
+    # z1/z2 as often and wears less
+    prof_p, prof_w = hp.mean(axis=1), hw.mean(axis=1)
+    assert np.argmax(prof_p) < i_p and np.argmax(prof_w) > i_p
+    assert prof_w.max() < prof_p.max()
+
+
+def test_run_in_wear_keeps_every_contact_loaded_at_its_run_in_torque():
+    """Archard wear is proportional to the load, so a run-in flank keeps touching everywhere
+    at the load it wore at: the worn TE there is the linear mean gap of the loaded contacts
+    (all of them share), while at a light load part of the worn flank lifts off."""
+    u = np.arange(256) / 256
+    hp, hw = _archard_flanks(40.0, 2500.0)
+    g = _WearGrid(u)
+    gaps = g.gaps(hp + hw)
+    lin = np.where(g.on, gaps, 0.0).sum(axis=(1, 2)) / g.on.sum(axis=(1, 2))
+    te = _worn_te(u, 40.0, 2500.0, 2500.0)
+    assert np.ptp(te - lin) < 0.02 * np.ptp(te)
+    light = _worn_te(u, 40.0, 2500.0, 300.0)
+    assert np.ptp(light - lin) > 0.1 * np.ptp(light)
+
+
+def test_worn_te_is_mostly_the_first_mesh_harmonic():
+    """The run-in profile is smooth: its TE falls off with the harmonic (no spur-like load
+    steps in a helical pair of overlap 1.4)."""
+    u = np.arange(1024) / 1024
+    c = np.abs(np.fft.rfft(_worn_te(u, 55.0, 3000.0, 1600.0)))[1:7]
+    assert c[0] > 4 * c[1] > 4 * c[4]
 
 
 def test_friction_reverses_at_the_pitch_point():
