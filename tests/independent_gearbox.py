@@ -37,6 +37,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 from scipy.signal import bilinear, lfilter, resample_poly
 
 FS = 25600.0
@@ -222,6 +223,29 @@ def _worn_te(u: np.ndarray, wear_um: float, runin_nm: float, torque_nm: float) -
     return g.approach(g.gaps(hp + hw), force) - g.approach(np.zeros(g.on.shape), force)
 
 
+@njit(cache=False)
+def _mesh_in_time(k: np.ndarray, e: np.ndarray, de: np.ndarray, load: float, m_e: float,
+                  c: float, dt: float) -> np.ndarray:  # pragma: no cover (compiled)
+    """Mesh force (N) of the one-sided mesh ``m_e d'' = W - F``,
+    ``F = max(k(t) (d - e(t)) + c (d' - e'(t)), 0)`` while ``d > e`` (else 0), integrated by
+    semi-implicit Euler from the static state; ``d`` the approach along the line of action."""
+    n = k.size
+    out = np.empty(n)
+    d = e[0] + load / k[0]
+    v = de[0]
+    for i in range(n):
+        gap = d - e[i]
+        f = 0.0
+        if gap > 0.0:
+            f = k[i] * gap + c * (v - de[i])
+            if f < 0.0:
+                f = 0.0
+        out[i] = f
+        v += (load - f) / m_e * dt
+        d += v * dt
+    return out
+
+
 def _band_limited(tab: np.ndarray, h_max: int) -> np.ndarray:
     """One period tabulated on a uniform grid, its Fourier series cut after harmonic ``h_max``."""
     c = np.fft.rfft(tab)
@@ -260,6 +284,7 @@ class Case:
     truth: dict
     sensor_deg: float
     instance: int
+    contact_lost: float = 0.0  # share of the time the teeth are apart (mesh force zero)
 
 
 def generate(family: str, rng: np.random.Generator, seconds: float = 2.0,
@@ -331,7 +356,9 @@ def generate(family: str, rng: np.random.Generator, seconds: float = 2.0,
     w_static = torque / p.rb1  # transverse load along the line of action, N
     a1, a2 = inst.uniform(2.0, 5.0) * 1e-6, inst.uniform(0.5, 1.5) * 1e-6
     ph1, ph2 = inst.uniform(-math.pi, math.pi, 2)
-    te = read(w_static / k_tab + wear_te)
+    # unloaded separation of the flanks along the line of action (geometric TE, the worn
+    # flanks' gap at this load, runout): the loaded TE is this plus the deflection W / k(t)
+    te = read(wear_te)
     te += a1 * np.cos(2 * math.pi * u + ph1) + a2 * np.cos(4 * math.pi * u + ph2)
     if "runout" in kinds:
         e_r, phr = rng.uniform(10, 30) * 1e-6, rng.uniform(-math.pi, math.pi)
@@ -354,18 +381,18 @@ def generate(family: str, rng: np.random.Generator, seconds: float = 2.0,
     kb = BEARING_N_M * inst.uniform(0.9, 1.1)
     f_structure = inst.uniform(3000, 5000)
 
-    def mesh_force(f: np.ndarray) -> np.ndarray:  # W_d / e
-        w = 2 * math.pi * f
-        c = 2 * zeta_m * math.sqrt(k_mean * m_e)
-        y_over_e = (k_mean + 1j * w * c) / (k_mean + 1j * w * c - m_e * w**2)
-        return m_e * (w**2) * y_over_e
-
     def bearing(f: np.ndarray) -> np.ndarray:  # bearing force / applied force on the pinion
         w = 2 * math.pi * f
         cb = 2 * zeta_b * math.sqrt(kb * m1)
         return (kb + 1j * w * cb) / (kb + 1j * w * cb - m1 * w**2)
 
-    w_dyn = _fir_response(te, fs, mesh_force)
+    # the mesh in time: teeth push, never pull (contact is lost where the dynamic load would
+    # exceed the static one, as it does near the mesh resonance at light load)
+    k_t = read(k_tab)
+    c_m = 2 * zeta_m * math.sqrt(k_mean * m_e)
+    f_mesh = _mesh_in_time(k_t, te, np.gradient(te, 1.0 / fs), w_static, m_e, c_m, 1.0 / fs)
+    contact_lost = float(np.mean(f_mesh[pad:-pad] <= 0.0))
+    w_dyn = f_mesh - f_mesh.mean()
     a_loa = _fir_response(w_dyn, fs, bearing) / HOUSING_KG
     a_off = np.zeros(n)
     if "friction" in kinds:
@@ -373,7 +400,7 @@ def generate(family: str, rng: np.random.Generator, seconds: float = 2.0,
         # sign of sliding of each contact: + before the pitch point, - after; the net friction
         # force is mu x (load on the contacts before P - load on those after P)
         sgn_tab = _friction_sign(grid)
-        f_fric = mu * (w_static + w_dyn) * read(sgn_tab)
+        f_fric = mu * f_mesh * read(sgn_tab)
         a_off = _fir_response(f_fric - f_fric.mean(), fs, bearing) / HOUSING_KG
         truth["friction"] = {"mu": mu}
     th = math.radians(sensor_deg)
@@ -395,7 +422,7 @@ def generate(family: str, rng: np.random.Generator, seconds: float = 2.0,
     x = x + 0.03 * x.std() * s_noise / max(s_noise.std(), 1e-30)
     x = x + rng.normal(scale=0.1 * x.std(), size=n)
     return Case(x=x, rpm=rpm, torque_nm=torque, family=family, truth=truth,
-                sensor_deg=sensor_deg, instance=instance)
+                sensor_deg=sensor_deg, instance=instance, contact_lost=contact_lost)
 
 
 def baseline_of(case: Case, seed: int = 0, seconds: float = 2.0) -> Case:
