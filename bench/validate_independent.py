@@ -12,7 +12,7 @@ the same operating point (``calibrate(baseline=)``: it explains the change from 
 ``--nominal`` fits the model's nominal parameters to the recording first (the baseline twin's
 fit) when no baseline is given.
 
-Usage: python bench/validate_independent.py [--cases N] [--jobs J] [--baseline | --nominal]
+Usage: python bench/validate_independent.py [--cases N] [--first I] [--jobs J] [--baseline | --nominal]
        [--families a,b] [--markdown FILE] [--rows FILE] [--from-rows FILE]
 """
 
@@ -81,6 +81,8 @@ def summarise(rows: list[dict]) -> list[str]:
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--cases", type=int, default=10)
+    ap.add_argument("--first", type=int, default=0,
+                    help="index of the first case (a run split over processes)")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--families", default=",".join(FAMILIES))
     ap.add_argument("--markdown", type=Path)
@@ -104,7 +106,7 @@ def main() -> None:
         return
     # case i of every row before case i + 1 of any: a run stopped early still fills each row
     tasks = []
-    for i in range(a.cases):
+    for i in range(a.first, a.first + a.cases):
         tasks += [(f, (), i, a.baseline, a.nominal) for f in fams]
         tasks += [(p[0], p[1:], i, a.baseline, a.nominal) for p in PAIRS
                   if set(p) <= set(fams)]  # a pair row only with both its families

@@ -12,12 +12,15 @@ Model (a linear, transmission-error-excited gear pair, the classic textbook form
   stiffness ``c' = 14 N/(mm um)`` and ``c_gamma = c' (0.75 eps_alpha + 0.25)``.
 - Loaded transmission error: ``e(t) = W / k(t) + e_geo(t) + e_wear(t) + e_runout(t)`` with the
   geometric TE as two mesh harmonics of random phase and amplitude.
-- Dynamics in the frequency domain: the equivalent-mass mesh oscillator ``m_e y'' + c y' +
-  k_mean (y - e) = 0`` gives the dynamic mesh force ``W_d = m_e y''``; the pinion on its bearing
-  (``m_1``, ``k_b``, ``zeta_b``) passes ``W_d`` to the housing, whose acceleration is the bearing
-  force over the housing mass. Everything periodic is built against the pinion angle, so a
-  speed fluctuation warps all of it consistently; the time-invariant filters then act in time.
-- Off the line of action: Coulomb friction ``mu W`` of each contact, reversing at the pitch
+- Dynamics: the equivalent-mass mesh ``m_e d'' = W - F`` with the one-sided mesh force
+  ``F = max(k(t) (d - e_u) + c (d' - e_u'), 0)`` while the flanks touch (``d > e_u``, the
+  unloaded separation: geometric TE, worn gap, runout), integrated in time: near the mesh
+  resonance at light load the teeth lose contact, as a real pair's do. The pinion on its
+  bearing (``m_1``, ``k_b``, ``zeta_b``) passes the dynamic part of ``F`` to the housing, whose
+  acceleration is the bearing force over the housing mass (a time-invariant filter applied by
+  FFT). Everything periodic is built against the pinion angle, so a speed fluctuation warps
+  all of it consistently.
+- Off the line of action: Coulomb friction ``mu F`` of the contacts, reversing at the pitch
   point, through a bearing of the same stiffness in the perpendicular direction. A sensor at
   angle ``sensor_deg`` from the line of action reads ``cos`` of the one and ``sin`` of the other.
 - Sensor noise (white) and structure noise (broadband, through a housing mode) on every case.

@@ -66,6 +66,17 @@ def test_worn_te_is_mostly_the_first_mesh_harmonic():
     assert c[0] > 4 * c[1] > 4 * c[4]
 
 
+def test_the_mesh_pushes_and_never_pulls():
+    """Near the mesh resonance (about 1.48 kHz) at light load the dynamic load exceeds the
+    static one and the teeth part for part of each cycle; at 3000 N m they stay in contact."""
+    light = generate("clean", np.random.default_rng(5), seconds=0.5, rpm=3000.0,
+                     torque_nm=800.0, instance=11)
+    heavy = generate("clean", np.random.default_rng(5), seconds=0.5, rpm=3000.0,
+                     torque_nm=3000.0, instance=11)
+    assert light.contact_lost > 0.05
+    assert heavy.contact_lost == 0.0
+
+
 def test_friction_reverses_at_the_pitch_point():
     u = np.linspace(0.0, 1.0, 256, endpoint=False)
     sgn = _friction_sign(u)
