@@ -12,8 +12,8 @@ the same operating point (``calibrate(baseline=)``: it explains the change from 
 ``--nominal`` fits the model's nominal parameters to the recording first (the baseline twin's
 fit) when no baseline is given.
 
-Usage: python bench/validate_independent.py [--cases N] [--first I] [--jobs J] [--baseline | --nominal]
-       [--families a,b] [--markdown FILE] [--rows FILE] [--from-rows FILE]
+Usage: python bench/validate_independent.py [--cases N] [--first I] [--jobs J]
+       [--baseline | --nominal] [--families a,b] [--markdown FILE] [--rows FILE] [--from-rows FILE]
 """
 
 from __future__ import annotations

@@ -11,8 +11,16 @@ from scipy.signal import hilbert
 
 from diagnostics.calibration import calibrate
 from simulator.params import reference_gearbox
-from tests.independent_gearbox import (FAMILIES, FS, PAIR, _archard_flanks, _friction_sign,
-                                      _worn_te, _WearGrid, generate)
+from tests.independent_gearbox import (
+    FAMILIES,
+    FS,
+    PAIR,
+    _archard_flanks,
+    _friction_sign,
+    _WearGrid,
+    _worn_te,
+    generate,
+)
 
 
 def _line(x: np.ndarray, f0: float) -> float:
