@@ -58,6 +58,7 @@ MAX_ROUNDS = 4
 
 TRIAL = {  # trial amplitudes of the surrogate's basis simulations
     "eccentricity": 10.0,  # um
+    "eccentricity_load": 0.1,  # load-modulation depth Delta F / F
     "bearing_defect": 200.0,  # N
     "tooth_friction": 0.1,
     "wear_profile": 20.0,  # um
@@ -264,18 +265,35 @@ def _nonsync(st: _State, group: str) -> list[float]:
 
 
 def fit_eccentricity(st: _State, res: rs.Residual) -> dict:
+    """Runout of one gear of the stage: its amplitude and phase (the once-per-turn TE and the
+    mesh's phase modulation) and the load modulation it makes (depth and phase), fitted as
+    four coefficients of basis runs at the trial runout / depth (phase 0 and pi/2), for the
+    pinion and for the wheel in turn; the gear whose fit is better is kept."""
     a0 = TRIAL["eccentricity"]
-    keys = [("pinion", 0.0), ("pinion", math.pi / 2), ("wheel", 0.0), ("wheel", math.pi / 2)]
-    deltas = [_delta(st, "eccentricity", f"{g}{ph:.2f}", {f"{g}_um": a0, f"{g}_phase_rad": ph})
-              for g, ph in keys]
-    c = _fit_linear(st, deltas, [(-15.0, 15.0)] * 4,
-                    starts=[(0.5, 0.0, 0.0, 0.0), (0.0, 0.5, 0.0, 0.0), (0.0, 0.0, 0.5, 0.5)])
-    p = {}
-    for i, g in enumerate(("pinion", "wheel")):
-        amp = a0 * math.hypot(c[2 * i], c[2 * i + 1])
-        p[f"{g}_um"] = min(amp, 200.0)
-        p[f"{g}_phase_rad"] = math.atan2(c[2 * i + 1], c[2 * i])
-    return p
+    m0 = TRIAL["eccentricity_load"]
+    best = None
+    for g in ("pinion", "wheel"):
+        deltas = [_delta(st, "eccentricity", f"{g}{ph:.2f}", {f"{g}_um": a0,
+                                                              f"{g}_phase_rad": ph})
+                  for ph in (0.0, math.pi / 2)]
+        deltas += [_delta(st, "eccentricity", f"{g}L{ph:.2f}", {f"{g}_load_depth": m0,
+                                                                f"{g}_load_phase_rad": ph})
+                   for ph in (0.0, math.pi / 2)]
+        lim_a = fx.PARAMETERS["eccentricity"][f"{g}_um"][2] / a0
+        lim_m = fx.PARAMETERS["eccentricity"][f"{g}_load_depth"][2] / m0
+        c = _fit_linear(st, deltas, [(-lim_a, lim_a)] * 2 + [(-lim_m, lim_m)] * 2,
+                        starts=[(0.5, 0.0, 0.0, 0.0), (0.0, 0.5, 0.0, 0.0),
+                                (0.0, 0.0, 0.5, 0.0), (0.0, 0.0, 0.0, 0.5),
+                                (0.5, 0.5, 0.5, 0.5)])
+        x = st.raw + sum(ci * d for ci, d in zip(c, deltas, strict=True))
+        err = st.fit_error(st.signal(x, st.effects))
+        p = {f"{g}_um": min(a0 * math.hypot(c[0], c[1]), lim_a * a0),
+             f"{g}_phase_rad": math.atan2(c[1], c[0]),
+             f"{g}_load_depth": min(m0 * math.hypot(c[2], c[3]), lim_m * m0),
+             f"{g}_load_phase_rad": math.atan2(c[3], c[2])}
+        if best is None or err < best[0]:
+            best = (err, p)
+    return best[1]
 
 
 def fit_transfer_path(st: _State, res: rs.Residual) -> dict:
@@ -782,14 +800,20 @@ def gear_signature(st: _State, stage: int) -> np.ndarray:
     return (sb & near) | tsa
 
 
+def _runout_of(params: dict, gear: str) -> tuple[float, float]:
+    """How much of an eccentricity concerns ``gear``: (runout um, load-modulation depth)."""
+    return params.get(f"{gear}_um", 0.0), params.get(f"{gear}_load_depth", 0.0)
+
+
 def _target(gb, name: str, params: dict, stage: int, train: bool) -> dict:
     """``{"stage", "target_teeth"}`` of an added effect that concerns a gear: the pinion of its
     stage (a local tooth defect and the Archard profile are the pinion's in the effect
-    catalogue), for eccentricity the gear of the larger runout."""
+    catalogue), for eccentricity the gear of the larger runout (then load modulation)."""
     out: dict = {"stage": gb.train().stages[stage].name} if train else {}
     if name in GEAR_EFFECTS:
         s = gb.train().stages[stage]
-        wheel = name == "eccentricity" and params.get("wheel_um", 0) > params.get("pinion_um", 0)
+        wheel = name == "eccentricity" and _runout_of(params, "wheel") > _runout_of(params,
+                                                                                   "pinion")
         out["target_teeth"] = s.teeth_wheel if wheel else s.teeth_pinion
     return out
 

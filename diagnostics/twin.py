@@ -45,6 +45,12 @@ SENSOR_EVALS = 45  # Nelder-Mead evaluations of the sensor-side fit (first pass)
 SENSOR_EVALS_FINAL = 25
 RESONANCE_MIN_MESH = 0.3  # housing modes searched above 0.3 x the lowest mesh frequency
 NOISE_START = 0.1  # starting noise floor, x the model signal's RMS
+# Every stage's mesh force reaches the one sensor through the same housing: its bearings sit
+# in the same plates, a shaft apart. Structure-borne paths across one more bearing and joint of
+# a small housing differ by some 10 dB, not by the 30-40 dB an unbounded fit may take to
+# silence a stage (it then has nothing left for a fault there to change). A stage's gain is
+# held within this factor of stage 1's (the gains are relative to it).
+STAGE_GAIN_MAX_RATIO = 4.0
 
 
 @dataclasses.dataclass
@@ -109,7 +115,8 @@ def _sensor_fit(f: _Fit, raws: list[np.ndarray], twin: Twin, evals: int) -> tupl
     gains0 = twin.stage_gains or (1.0,) * n
 
     def make(v: np.ndarray) -> Twin:
-        g = (1.0,) + tuple(0.0 if f.only_first else float(math.exp(np.clip(u, -7, 7)))
+        lg = math.log(STAGE_GAIN_MAX_RATIO)
+        g = (1.0,) + tuple(0.0 if f.only_first else float(math.exp(np.clip(u, -lg, lg)))
                            for u in v[:n - 1])
         fr, dz, tg, nz = v[n - 1:]
         return dataclasses.replace(
@@ -122,7 +129,9 @@ def _sensor_fit(f: _Fit, raws: list[np.ndarray], twin: Twin, evals: int) -> tupl
     def cost(v: np.ndarray) -> float:
         return f.error_fit(model_signal(raws, make(v), f.fs, f.pinion_hz, sec))
 
-    g0 = [math.log(max(g, 1e-3) / max(gains0[0], 1e-3)) for g in gains0[1:]]
+    g0 = [float(np.clip(math.log(max(g, 1e-3) / max(gains0[0], 1e-3)),
+                        -math.log(STAGE_GAIN_MAX_RATIO), math.log(STAGE_GAIN_MAX_RATIO)))
+          for g in gains0[1:]]
     tg0 = math.log(twin.transfer_gain) if twin.transfer_gain > 0 else math.log(0.3)
     nz0 = math.log(twin.noise_rms_m_s2 / rms) if twin.noise_rms_m_s2 > 0 else \
         math.log(NOISE_START)

@@ -7,11 +7,19 @@ force table ``ext`` (forces on ``y_p, y_g, z_p, z_g``, moments on ``theta_p, the
 pinion's angle against time, or the path from the pinion bearing force to the sensor.
 
 ===========================  =============================================================
-``eccentricity``             runout ``E`` of pinion / wheel: TE term ``E cos(2 pi u / z + phi)``
-                             (once per revolution, projected on the line of action) and
-                             centre-distance modulation of the mesh: ``Delta a = E sin(...)``
-                             changes the transverse contact ratio by ``-Delta a / (p_bt sin
-                             alpha_t)`` and ``k_m`` in proportion to it
+``eccentricity``             runout ``E`` of pinion / wheel, as the mesh reaches the sensor
+                             (Randall 1982; McFadden 1986): TE term ``d = E cos alpha_t
+                             cos(2 pi u / z + phi)`` (once per revolution, projected on the
+                             line of action); phase modulation of the mesh: the runout moves
+                             the contact ``d`` along the line of action, so the tooth-pair
+                             tables are read at ``u + d / p_bt``; centre-distance modulation:
+                             ``Delta a = E sin(...)`` changes the transverse contact ratio by
+                             ``-Delta a / (p_bt sin alpha_t)`` and ``k_m`` in proportion; load
+                             (amplitude) modulation: the stage's response scaled by
+                             ``1 + mu cos(theta + phi_L)`` over the gear's turn ``theta``
+                             (``*_load_depth`` ``mu`` = ``Delta F / F``: the once-per-turn
+                             mesh-load change the drive line's torsional stiffness makes of the
+                             runout, which the free-rotating pair of Eq. 1-3 cannot carry)
 ``transfer_path_resonance``  a housing mode (``f_n``, ``zeta``) between bearing and sensor: the
                              sensor reads ``a_h + g a_rel``, ``a_rel`` the relative acceleration
                              of a base-excited oscillator driven by the housing acceleration
@@ -63,7 +71,11 @@ EFFECT_NAMES = ("eccentricity", "transfer_path_resonance", "bearing_defect", "sp
 # name -> {parameter: (default, low, high)}; units in the parameter names.
 PARAMETERS: dict[str, dict[str, tuple[float, float, float]]] = {
     "eccentricity": {"pinion_um": (0.0, 0.0, 200.0), "pinion_phase_rad": (0.0, -7.0, 7.0),
-                     "wheel_um": (0.0, 0.0, 200.0), "wheel_phase_rad": (0.0, -7.0, 7.0)},
+                     "wheel_um": (0.0, 0.0, 200.0), "wheel_phase_rad": (0.0, -7.0, 7.0),
+                     "pinion_load_depth": (0.0, 0.0, 1.0),
+                     "pinion_load_phase_rad": (0.0, -7.0, 7.0),
+                     "wheel_load_depth": (0.0, 0.0, 1.0),
+                     "wheel_load_phase_rad": (0.0, -7.0, 7.0)},
     "transfer_path_resonance": {"freq_hz": (3000.0, 10.0, 1e6), "damping_ratio": (0.03, 1e-3, 0.5),
                                 "gain": (0.0, 0.0, 50.0)},
     "bearing_defect": {"order": (4.3, 0.2, 50.0), "force_n": (0.0, 0.0, 1e6),
@@ -148,20 +160,25 @@ def excitation_tables(gb, m, effects, geo) -> tuple[np.ndarray, np.ndarray, int]
     span = _table_span(gb, effects)
     n = span * (256 if span == 1 else POINTS_PER_MESH)
     u = np.arange(n) * span / n
-    k, e = table_values(m.table, m.table_periods, u)
-    k, e = k.copy(), e.copy()
     zp, zw = gb.gear_pair.teeth_pinion, gb.gear_pair.teeth_wheel
     at = geo.transverse_pressure_angle_rad
+    d_loa = np.zeros_like(u)  # runout's displacement of the profiles along the line of action
+    d_eps = np.zeros_like(u)
     if "eccentricity" in effects:
         p = effects["eccentricity"]
-        d_eps = np.zeros_like(u)
         for z, key in ((zp, "pinion"), (zw, "wheel")):
             amp = p[f"{key}_um"] * 1e-6
             if amp > 0:
                 arg = 2 * np.pi * u / z + p[f"{key}_phase_rad"]
-                e += amp * np.cos(at) * np.cos(arg)  # runout projected on the line of action
+                d_loa += amp * np.cos(at) * np.cos(arg)  # runout projected on the line of action
                 da = amp * np.sin(arg)  # centre-distance change, m
                 d_eps += -da / (geo.base_pitch_m * math.sin(at))
+    # the contact sits d further along the line of action: the tooth pairs' stiffness and
+    # profile TE are those of mesh cycle u + d / p_bt (phase modulation of the mesh)
+    k, e = table_values(m.table, m.table_periods, np.mod(u + d_loa / geo.base_pitch_m, span))
+    k, e = k.copy(), e.copy()
+    if "eccentricity" in effects:
+        e += d_loa
         k *= 1.0 + d_eps / geo.contact_ratio_transverse
     if "wear_profile" in effects:
         h = effects["wear_profile"]["max_depth_um"] * 1e-6
@@ -380,7 +397,32 @@ def simulate_raw(gb, *, rpm: float, torque_nm: float, wear_mm: float = 0.0, seco
     m, _ = build_model(gb, rpm=rpm, torque_nm=torque_nm, wear_mm=wear_mm, effects=effects,
                        seconds=seconds)
     r = dynamics.run(m, seconds=seconds + RAW_MARGIN_S, fs_hz=fs, seed=seed, classify=False)
-    return np.asarray(r.accel_m_s2, dtype=float), m
+    a = np.asarray(r.accel_m_s2, dtype=float)
+    ecc = check_effects(gb.effects if effects is None else effects).get("eccentricity")
+    if ecc is not None:
+        a = a * load_modulation(ecc, r.t_s, r.transient_periods, m.mesh_hz,
+                                gb.gear_pair.teeth_pinion, gb.gear_pair.teeth_wheel)
+    return a, m
+
+
+def load_modulation(ecc: Mapping[str, float], t_s: np.ndarray, transient_periods: int,
+                    mesh_hz: float, teeth_pinion: int, teeth_wheel: int) -> np.ndarray:
+    """The eccentricity's load (amplitude) modulation of the stage's response at ``t_s``:
+    ``prod (1 + mu cos(theta + phi_L))`` over pinion and wheel, ``theta`` the gear's angle from
+    the same origin as the excitation tables (mesh cycle ``u = n_tr + f_m t``).
+
+    The mesh response scales with the mesh load (Randall 1982); a runout displaces the profile
+    along the line of action once per turn, and a drive line of finite torsional stiffness turns
+    that into a once-per-turn load change ``Delta F / F = mu``; the free-rotating pair of Eq. 1-3
+    (constant torques) absorbs it by rigid rotation, so it is applied to the stage's response.
+    """
+    u = transient_periods + mesh_hz * t_s
+    out = np.ones_like(t_s)
+    for z, key in ((teeth_pinion, "pinion"), (teeth_wheel, "wheel")):
+        mu = ecc.get(f"{key}_load_depth", 0.0)
+        if mu > 0:
+            out = out * (1.0 + mu * np.cos(2 * np.pi * u / z + ecc[f"{key}_load_phase_rad"]))
+    return out
 
 
 def sensor_chain(raw: np.ndarray, fs_hz: float, pinion_hz: float, effects, seconds: float

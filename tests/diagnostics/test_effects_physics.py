@@ -102,3 +102,62 @@ def test_ringing_bearing_impacts_have_their_rate_mode_and_load_zone():
     assert np.array_equal(x, fx.bearing_impacts(n, fs, fp, 7.3, 0.0, 6000.0, 0.03, 0.0))
     with pytest.raises(ValueError, match="ring_hz"):
         fx.bearing_impacts(n, fs, fp, 7.3, 0.0, 13000.0, 0.03, 0.0)
+
+
+def _phm_stage2():
+    from simulator.params import load_gearbox
+    from tests.conftest import REPO
+    return load_gearbox(REPO / "examples" / "gearboxes" / "phm09-spur.toml").stage_gearbox(1)
+
+
+def _sideband_ratio(r, h: int = 1) -> float:
+    x, fs = r.accel_m_s2, r.fs_hz
+    a = np.abs(np.fft.rfft(x * np.hanning(x.size))) * 4 / x.size
+
+    def line(f):
+        k = int(round(f * x.size / fs))
+        return a[k - 1:k + 2].max()
+
+    sb = 0.5 * (line(h * r.mesh_hz - r.pinion_hz) + line(h * r.mesh_hz + r.pinion_hz))
+    return sb / line(h * r.mesh_hz)
+
+
+def test_runout_phase_modulates_the_mesh_as_its_line_of_action_displacement():
+    """A runout E moves the contact E cos(alpha_t) along the line of action once per turn:
+    the mesh is phase modulated with index beta = 2 pi h E cos(alpha_t) / p_bt, whose first
+    sidebands stand beta / 2 below the mesh harmonic h (Randall 1982; McFadden 1986). On the
+    spur pair at 600 r/min (below its modes) 50 um give -32 dB; a once-per-turn TE term alone
+    (no phase modulation) leaves them 60 dB down."""
+    import math
+
+    from simulator.geometry import GearGeometry
+
+    gb = _phm_stage2()
+    geo = GearGeometry.from_gearbox(gb)
+    e_um = 50.0
+    r0 = fx.simulate(gb, rpm=600, torque_nm=60, seconds=1.0, fs_hz=8333.0, effects={})
+    r1 = fx.simulate(gb, rpm=600, torque_nm=60, seconds=1.0, fs_hz=8333.0,
+                     effects={"eccentricity": {"pinion_um": e_um}})
+    for h in (1, 2):
+        beta = 2 * math.pi * h * e_um * 1e-6 * math.cos(geo.transverse_pressure_angle_rad) \
+            / geo.base_pitch_m
+        assert _sideband_ratio(r0, h) < 0.01 * beta / 2
+        assert 20 * np.log10(_sideband_ratio(r1, h) / (beta / 2)) == pytest.approx(0.0, abs=2.0)
+
+
+def test_runout_load_modulation_makes_sidebands_of_half_its_depth():
+    """The load modulation 1 + mu cos(theta) of the stage's response: sidebands mu / 2."""
+    gb = _phm_stage2()
+    r = fx.simulate(gb, rpm=600, torque_nm=60, seconds=1.0, fs_hz=8333.0,
+                    effects={"eccentricity": {"pinion_load_depth": 0.3}})
+    assert 20 * np.log10(_sideband_ratio(r) / 0.15) == pytest.approx(0.0, abs=0.5)
+
+
+def test_load_modulation_follows_the_gear_angle_of_the_tables():
+    """The modulation's angle origin is the tables' (mesh cycle n_tr + f_m t): a pinion of
+    z teeth is at angle 2 pi (n_tr / z + f_p t)."""
+    t = np.array([0.0, 0.25, 0.5])
+    m = fx.load_modulation({"pinion_load_depth": 0.5, "pinion_load_phase_rad": 0.0}, t, 10,
+                           40.0, 20, 31)
+    theta = 2 * np.pi * (10 + 40.0 * t) / 20
+    np.testing.assert_allclose(m, 1 + 0.5 * np.cos(theta))

@@ -73,3 +73,25 @@ def test_fit_twin_halves_the_error_on_a_known_twin():
     res = fit_twin(x, fs, gb=gb, rpm=1800.0)
     assert res["error_after"] <= 0.5 * res["error_before"], res
     assert res["parameters"]["torque_fitted"] is True
+
+
+def test_sensor_fit_keeps_a_stage_within_the_gain_ratio_of_stage_1():
+    """A recording whose second stage is 40 dB down: the fit may not silence it beyond
+    STAGE_GAIN_MAX_RATIO (both meshes reach the sensor through one housing)."""
+    from diagnostics import residual as rs
+    from diagnostics.train import train_lines
+    from diagnostics.twin import STAGE_GAIN_MAX_RATIO, SENSOR_EVALS, _Fit, _sensor_fit
+
+    gb = load_gearbox(SPUR)
+    fs, sec = 8333.0, 1.0
+    f = _Fit(gb=gb, rpm=1800.0, fs=fs, pinion_hz=30.0, h=int(fs * sec), space_fit=None,
+             meas_fit=None)
+    raws = f.stage_raws(gb, 20.0, sec)
+    x = model_signal(raws, Twin(stage_gains=(1.0, 0.01)), fs, 30.0, sec)
+    x = x + 0.01 * x.std() * np.random.default_rng(1).standard_normal(x.size)
+    lines = train_lines(gb)
+    f.space_fit = rs.design(x, fs, pinion_hz=30.0, teeth_pinion=32, teeth_wheel=96, lines=lines)
+    f.meas_fit = rs.features(x, f.space_fit)
+    twin, _ = _sensor_fit(f, raws, Twin(), SENSOR_EVALS)
+    assert twin.stage_gains[1] >= 1.0 / STAGE_GAIN_MAX_RATIO - 1e-9
+    assert twin.stage_gains[1] <= STAGE_GAIN_MAX_RATIO + 1e-9
