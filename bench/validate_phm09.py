@@ -150,10 +150,14 @@ def physics_twins(gbs: dict) -> None:
 PROBES = (
     ("helical", "helical1", "helical2", "local_tooth_defect", 1,
      {"stiffness_loss": 0.9, "spall_um": 60.0},
-     ("sb_s2_h3_idler-2", "sb_s2_h3_idler-1", "sb_h1_wheel+1", "tsa_idler_residual_kurtosis",
-      "tsa_idler_residual_energy")),
+     ("s2_mesh_h1", "s2_mesh_h3", "sb_s2_h3_idler-2", "sb_s2_h3_idler-1", "sb_s2_h1_idler-1",
+      "sb_s2_h1_idler+1", "tsa_idler_residual_kurtosis", "tsa_idler_residual_energy")),
     ("spur", "spur1", "spur3", "eccentricity", 1, {"pinion_um": 50.0, "pinion_phase_rad": 0.0},
-     ("sb_h1_wheel+1", "sb_h1_wheel+2", "wheel_x1", "wheel_x2", "mesh_h1")),
+     ("sb_h1_wheel+1", "sb_h1_wheel+2", "wheel_x1", "mesh_h1", "s2_mesh_h1",
+      "sb_s2_h1_idler-1", "sb_s2_h1_idler+1")),
+    ("spur", "spur1", "spur3", "eccentricity", 1, {"pinion_um": 200.0, "pinion_load_depth": 1.0},
+     ("sb_h1_wheel+1", "sb_h1_wheel+2", "wheel_x1", "mesh_h1", "s2_mesh_h1",
+      "sb_s2_h1_idler-1", "sb_s2_h1_idler+1")),
 )
 
 
@@ -165,10 +169,13 @@ def probe_effects(gbs: dict) -> None:
     out("| effect (twin of) | line | healthy recording | faulty recording | twin | twin with "
         "the effect |")
     out("|---|---|---|---|---|---|")
+    twins: dict = {}
     for conf, healthy, faulty, name, stage, params, show in PROBES:
         gb = gbs[conf]
         hx, htr = load(healthy, gb, SECONDS)
-        twin = fit_twin(hx, FS, gb=gb, track=htr, source=healthy)["gearbox"]
+        if healthy not in twins:
+            twins[healthy] = fit_twin(hx, FS, gb=gb, track=htr, source=healthy)["gearbox"]
+        twin = twins[healthy]
         x, track = load(faulty, gb, SECONDS)
         x = order_track(x, FS, track)
         hx = baseline_at_speed(hx, FS, htr, track.pinion_hz)[:x.size]

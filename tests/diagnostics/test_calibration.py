@@ -55,11 +55,10 @@ def test_eccentricity_parameters_recovered():
     assert p["wheel_um"] < 5.0
 
 
-@pytest.mark.xfail(strict=True, reason="known failure: 5-15 % AM of the mesh family at f_p with no "
-                   "1x line is not eccentricity in this model: runout makes a 1x line ~14 dB above "
-                   "its own sidebands (10 % AM would need ~300 um and a 1x line at -12 dB re mesh "
-                   "that the signal lacks); local_tooth_defect fits it less badly")
 def test_independent_signal_model_am_traced_to_eccentricity():
+    """5-15 % AM of the mesh family at f_p with no 1x line: a runout's load modulation (it
+    was a strict xfail while eccentricity was only a once-per-turn TE term, whose 1x line
+    stands ~14 dB above its own sidebands)."""
     x, rpm, tq = independent_case("am", np.random.default_rng(21))
     out = _run(x, rpm, tq)
     assert "eccentricity" in [e["name"] for e in out["effects_added"]]
