@@ -80,7 +80,7 @@ def test_sensor_fit_keeps_a_stage_within_the_gain_ratio_of_stage_1():
     STAGE_GAIN_MAX_RATIO (both meshes reach the sensor through one housing)."""
     from diagnostics import residual as rs
     from diagnostics.train import train_lines
-    from diagnostics.twin import STAGE_GAIN_MAX_RATIO, SENSOR_EVALS, _Fit, _sensor_fit
+    from diagnostics.twin import SENSOR_EVALS, STAGE_GAIN_MAX_RATIO, _Fit, _sensor_fit
 
     gb = load_gearbox(SPUR)
     fs, sec = 8333.0, 1.0
