@@ -142,7 +142,7 @@ const Plots = (() => {
     return lo;
   }
 
-  /** Line plot of one or more (x, y) series (`xaxis`: extra x-axis settings, e.g. `timeAxis`). */
+  /** Line plot of one or more (x, y) series (`xaxis`: extra x-axis settings). */
   function lines(el, series, { title = "", xlabel = "", ylabel = "", shapes = [], showlegend = false, xaxis = {} } = {}) {
     const named = series.filter((s) => s.name && s.showlegend !== false);
     const longest = Math.max(8, ...named.map((s) => String(s.name).length));
@@ -152,63 +152,6 @@ const Plots = (() => {
     return draw(el, traces, { title: { text: title, font: { size: 13 } }, xaxis: Object.assign({ title: { text: xlabel } }, xaxis),
       yaxis: { title: { text: ylabel } }, shapes, showlegend, legend: LEGEND_BELOW,
       margin: { b: showlegend ? legendMargin(el, named.length, longest) : 46 } });
-  }
-
-  /** An API time (ISO 8601, UTC) as the local "YYYY-MM-DD HH:MM:SS" plotly reads as a date. */
-  function plotDate(iso) {
-    const d = new Date(iso);
-    const p = (n) => String(n).padStart(2, "0");
-    return `${d.getFullYear()}-${p(d.getMonth() + 1)}-${p(d.getDate())} ${p(d.getHours())}:${p(d.getMinutes())}:${p(d.getSeconds())}`;
-  }
-
-  /** A date x-axis for these API times: dates (not seconds) even for one point, which gets a
-   * day either side; tick labels by day, or by hour within a few days. */
-  function timeAxis(isoTimes, widthPx = 800) {
-    const ms = isoTimes.map((t) => new Date(t).getTime()).filter(Number.isFinite);
-    const lo = Math.min(...ms), hi = Math.max(...ms);
-    const span = hi - lo;
-    const DAY = 86400e3;
-    const axis = { type: "date", title: { text: "" }, hoverformat: "%Y-%m-%d %H:%M (local time)" };
-    if (span < 3600e3) axis.range = [plotDate(lo - DAY), plotDate(hi + DAY)];
-    else { const pad = span * 0.04; axis.range = [plotDate(lo - pad), plotDate(hi + pad)]; }
-    // two-line labels ("18 Dec" over "12:00") within a few days, so narrow plots do not crowd them
-    axis.tickformat = span > 3 * DAY ? "%d %b<br>%Y" : "%H:%M<br>%d %b";
-    axis.nticks = Math.max(2, Math.min(8, Math.floor(widthPx / 120)));  // labels ~110 px wide
-    return axis;
-  }
-
-  /** Wear over time: estimates with their intervals as error bars (never a band over the
-   * axis), the condition bands named at the left, and the alarm thresholds labelled (rise
-   * solid, clear dotted: the hysteresis) with a legend. */
-  function trend(el, pts, th) {
-    const x = pts.map((p) => plotDate(p.t));
-    const wear = pts.map((p) => p.wear);
-    const hasIv = pts.some((p) => p.lo !== null && p.lo !== undefined);
-    const traces = [{ x, y: wear, type: "scatter", mode: pts.length > 1 ? "lines+markers" : "markers", name: "wear estimate",
-      line: { color: "#1565c0", width: 1.5 }, marker: { color: "#1565c0", size: 7 },
-      error_y: hasIv ? { type: "data", symmetric: false, color: "rgba(21,101,192,0.55)", thickness: 1.2, width: 4,
-        array: pts.map((p) => (p.hi === null || p.hi === undefined || p.wear === null ? 0 : p.hi - p.wear)),
-        arrayminus: pts.map((p) => (p.lo === null || p.lo === undefined || p.wear === null ? 0 : p.wear - p.lo)) } : undefined,
-      hovertemplate: "%{x}<br>%{y:.3f} mm<extra></extra>" }];
-    const top = Math.max(0.42, ...pts.map((p) => (p.hi === null || p.hi === undefined ? 0 : Number(p.hi)))) * 1.02;
-    const shapes = wearBands("y");
-    const annotations = GW.WEAR_BANDS_MM.filter((b) => b.from < top).map((b) => ({
-      xref: "paper", yref: "y", x: 0.005, y: (b.from + Math.min(b.to, top)) / 2, xanchor: "left", showarrow: false,
-      text: b.condition.replace("_", " "), font: { size: 10, color: "#52606d" } }));
-    const TH = [["warning_rise_mm", "warning", "#ef6c00", "solid"], ["warning_fall_mm", "warning clears", "#ef6c00", "dot"],
-      ["alarm_rise_mm", "alarm", "#c62828", "solid"], ["alarm_fall_mm", "alarm clears", "#c62828", "dot"]];
-    for (const [k, label, color, dash] of TH) {
-      const v = Number((th || {})[k]);
-      if (!Number.isFinite(v)) continue;
-      shapes.push({ type: "line", xref: "paper", yref: "y", x0: 0, x1: 1, y0: v, y1: v, line: { color, width: 1.2, dash } });
-      annotations.push({ xref: "paper", yref: "y", x: 1, y: v, xanchor: "right", yanchor: dash === "dot" ? "top" : "bottom",
-        showarrow: false, text: `${label} ${GW.fmt(v, 2)} mm`, font: { size: 10, color } });
-    }
-    const legend = [["alarm / warning from", "#c62828", "solid"], ["clears below (hysteresis)", "#c62828", "dot"]]
-      .map(([name, color, dash]) => ({ x: [null], y: [null], type: "scatter", mode: "lines", name, line: { color, dash, width: 1.2 }, hoverinfo: "skip" }));
-    return draw(el, traces.concat(legend), { title: { text: "wear depth over time", font: { size: 13 } },
-      xaxis: timeAxis(pts.map((p) => p.t), el.clientWidth), yaxis: { title: { text: "wear, mm" }, range: [0, top], zeroline: false },
-      shapes, annotations, showlegend: true, legend: LEGEND_BELOW, margin: { b: legendMargin(el, traces.length + legend.length) } });
   }
 
   /** Wear alarm bands (healthy / early / worn / severe) as horizontal or vertical rectangles. */
@@ -225,5 +168,5 @@ const Plots = (() => {
       { title: { text: title, font: { size: 13 } }, xaxis: { title: { text: xlabel } }, yaxis: { title: { text: ylabel } } });
   }
 
-  return { ready, draw, spectrum, lines, trend, plotDate, timeAxis, heatmap, markers, markerLines, wearBands, layout, CONFIG };
+  return { ready, draw, spectrum, lines, heatmap, markers, markerLines, wearBands, layout, CONFIG };
 })();
