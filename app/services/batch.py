@@ -48,7 +48,7 @@ from simulator.errors import InputError
 log = logging.getLogger("gearwatch.batch")
 SKIP_SUFFIXES = (".json", ".part", ".tmp", ".partial", ".lock")
 SIDECAR_KEYS = {"rpm", "torque_nm", "fs_hz", "asset", "units", "channel", "recorded_at",
-                "odometer_km"}
+                "odometer_km", "tach_channel", "tach_ppr"}
 REPORT_SKIPPED_LISTED = 20  # skipped or pending files named in a report; the rest counted
 REPORT_MAX_FILES = 1000  # entries of any status in one report (the counts stay exact)
 REASON_CHARS = 500  # a rejection's reason as stored and reported
@@ -102,9 +102,15 @@ def sidecar_params(path: Path) -> IngestParams:
                     or (isinstance(v, int) and abs(v) > 1e300) or not math.isfinite(v)):
                 raise InputError(f"sidecar `{side.name}`: `{k}` must be a number, got {v!r}")
             kw[k] = float(v)
-    for k in ("asset", "units", "channel"):
+    for k in ("asset", "units", "channel", "tach_channel"):
         if meta.get(k) is not None:
             kw[k] = str(meta[k])
+    if meta.get("tach_ppr") is not None:  # the tachometer's pulses per revolution
+        v = meta["tach_ppr"]
+        if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= 100000:
+            raise InputError(f"sidecar `{side.name}`: `tach_ppr` must be a whole number of "
+                             f"pulses per revolution in [1, 100000], got {v!r}")
+        kw["tach_ppr"] = v
     if meta.get("recorded_at"):
         try:
             t = dt.datetime.fromisoformat(str(meta["recorded_at"]))

@@ -233,3 +233,34 @@ def test_upload_with_a_tachometer_channel(real_client: TestClient, keys: dict) -
                                "asset": "GB-T3"},
                          files={"file": ("tach.csv", csv, "text/csv")})
     assert r.status_code == 422 and "tach_ppr" in r.text
+
+
+def test_batch_sidecar_with_a_tachometer(settings: Settings, tmp_path: Path) -> None:
+    """A batch sidecar's `tach_channel` and `tach_ppr` reach the diagnosis as the form's do:
+    the speed comes from the pulses (the sidecar gives no rpm); a `tach_ppr` that is no whole
+    number rejects the file with the reason."""
+    from app.services.batch import run_batch
+
+    inbox = tmp_path / "inbox"
+    inbox.mkdir()
+    (inbox / "tach.csv").write_bytes(tach_csv(seconds=1.0, rpm=3900.0))
+    (inbox / "tach.json").write_text('{"channel": "accel_m_s2", "tach_channel": "tach_V", '
+                                     '"tach_ppr": 4, "torque_nm": 100}')
+    (inbox / "bad.csv").write_bytes(tach_csv(seconds=1.0, rpm=3000.0))
+    (inbox / "bad.json").write_text('{"tach_channel": "tach_V", "tach_ppr": 2.5}')
+    report = run_batch(settings=settings, directory=inbox)
+    by_file = {f["file"]: f for f in report["files"]}
+    assert by_file["tach.csv"]["status"] == "processed", by_file
+    assert by_file["bad.csv"]["status"] == "rejected"
+    assert "tach_ppr" in by_file["bad.csv"]["reason"]
+    from sqlalchemy import select
+
+    from app.db.models import Diagnosis, RecordingRow
+    from app.db.session import session_scope
+    with session_scope(settings.database_url) as s:
+        rec = s.scalar(select(RecordingRow).where(RecordingRow.filename == "tach.csv"))
+        assert rec.rpm is None  # no speed was declared: it is the pulses'
+        assert "tach_ppr" not in (rec.meta or {})
+        d = s.scalar(select(Diagnosis).where(Diagnosis.recording_id == rec.id)).result
+    assert d["speed_source"] == "tachometer"
+    assert d["rpm"] == pytest.approx(3900.0, rel=2e-3)
