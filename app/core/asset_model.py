@@ -19,8 +19,8 @@ from typing import Any, Protocol
 
 from simulator.params import Gearbox, gearbox_from_dict, reference_gearbox
 
-LAYOUT_KEY = "layout"  # the stored bearings and tachometer of a one-pair gearbox
-LAYOUT_PARTS = ("bearings", "tachometer")
+LAYOUT_KEY = "layout"  # the stored gear train, bearings and tachometer of an asset
+LAYOUT_PARTS = ("input_shaft", "stages", "bearings", "tachometer")
 TWIN_KEY = "twin"  # the overrides' key of the twin: {"id", "version", "gearbox_toml"}
 
 
@@ -100,20 +100,37 @@ def gearbox_for(model: Mapping[str, Any] | None) -> Gearbox:
 
 
 def with_layout(gb: Gearbox, layout: Mapping[str, Any]) -> Gearbox:
-    """``gb`` (one gear pair, shafts ``pinion`` and ``wheel``) with the bearings and the
-    tachometer of ``layout``, checked as a gearbox file's tables are (``ValueError`` in words:
-    ``simulator.gearbox_file.GearboxFileError``)."""
+    """``gb`` with the gear train, bearings and tachometer of ``layout``, checked as a gearbox
+    file's tables are (``ValueError`` in words: ``simulator.gearbox_file.GearboxFileError``).
+
+    Without ``stages`` the train is ``gb``'s own (one pair: shafts ``pinion`` and ``wheel``).
+    With them, the first stage is the gear pair of the geometry: its tooth counts must be
+    the geometry's (one place holds them), and the later stages take the pair's module,
+    helix, pressure angle and face width."""
     unknown = sorted(set(layout) - set(LAYOUT_PARTS))
     if unknown:
         raise ValueError(f"`layout` has unknown part(s) {unknown}; expected some of "
                          f"{list(LAYOUT_PARTS)}")
     train = gb.train()
     data = gb.to_dict()
-    data["input"] = {"shaft": train.input_shaft,
+    stages = [{"name": s.name, "pinion_shaft": s.pinion_shaft,
+               "wheel_shaft": s.wheel_shaft, "teeth_pinion": s.teeth_pinion,
+               "teeth_wheel": s.teeth_wheel} for s in train.stages]
+    input_shaft = train.input_shaft
+    if layout.get("stages"):
+        stages = [dict(s) for s in layout["stages"]]
+        gp = gb.gear_pair
+        first = (stages[0].get("teeth_pinion"), stages[0].get("teeth_wheel"))
+        if first != (gp.teeth_pinion, gp.teeth_wheel):
+            raise ValueError(f"the first stage is the gear pair: its teeth {first[0]}/{first[1]} "
+                             f"must be the pair's {gp.teeth_pinion}/{gp.teeth_wheel} "
+                             f"(`gear_pair.teeth_pinion`, `gear_pair.teeth_wheel`)")
+        input_shaft = str(layout.get("input_shaft") or stages[0]["pinion_shaft"])
+    elif layout.get("input_shaft"):
+        raise ValueError("`input_shaft` goes with `stages`: give the gear train it belongs to")
+    data["input"] = {"shaft": input_shaft,
                      "speed_range_hz": list(gb.operation.shaft_speed_range_hz)}
-    data["stages"] = [{"name": s.name, "pinion_shaft": s.pinion_shaft,
-                       "wheel_shaft": s.wheel_shaft, "teeth_pinion": s.teeth_pinion,
-                       "teeth_wheel": s.teeth_wheel} for s in train.stages]
+    data["stages"] = stages
     if layout.get("bearings"):
         data["bearings"] = [dict(b) for b in layout["bearings"]]
     if layout.get("tachometer"):

@@ -180,3 +180,41 @@ def test_whoami_names_the_keys_role(client: TestClient, keys: dict) -> None:
         r = client.get("/api/v1/whoami", headers={"X-API-Key": keys[role]})
         assert r.status_code == 200 and r.json()["role"] == role
     assert client.get("/api/v1/whoami").status_code == 401
+
+
+def test_gearbox_page_sets_a_two_stage_train(client: TestClient, keys: dict) -> None:
+    """The gear train is editable: two stages on named shafts give every shaft its speed and
+    stage 2 its mesh order; the first stage must be the geometry's pair; a train that leaves
+    a shaft unconnected, or a bearing on a shaft the new train lacks, is refused in words; a
+    later change of the pair's teeth carries into the stored first stage."""
+    admin = {"X-API-Key": keys["admin"]}
+    client.post("/api/v1/assets", headers=admin, json={"asset": "GB-2S"})
+    stages = [{"name": "s1", "pinion_shaft": "input", "wheel_shaft": "idler",
+               "teeth_pinion": 32, "teeth_wheel": 96},
+              {"name": "s2", "pinion_shaft": "idler", "wheel_shaft": "output",
+               "teeth_pinion": 48, "teeth_wheel": 80}]
+    geometry = {"gear_pair.teeth_pinion": 32, "gear_pair.teeth_wheel": 96,
+                "gear_pair.helix_angle_deg": 0}
+    put = lambda body: client.put("/api/v1/assets/GB-2S/gearbox", headers=admin, json=body)  # noqa: E731
+    r = put({"geometry": geometry, "layout": {"stages": stages}})
+    assert r.status_code == 200, r.text
+    g = r.json()
+    assert g["input_shaft"] == "input"
+    assert g["shaft_ratios"] == pytest.approx({"input": 1.0, "idler": 1 / 3, "output": 0.2})
+    assert [s["mesh_order"] for s in g["stages"]] == pytest.approx([32.0, 16.0])
+    r = put({"geometry": geometry, "layout": {"stages": [{**stages[0], "teeth_pinion": 30},
+                                                         stages[1]]}})
+    assert r.status_code == 422 and "first stage" in r.json()["detail"]
+    r = put({"geometry": geometry, "layout": {"stages": [stages[0], {
+        **stages[1], "pinion_shaft": "motor"}]}})
+    assert r.status_code == 422 and "not connected" in r.json()["detail"]
+    bearing = {"name": "out-DE", "shaft": "output", "rolling_elements": 8,
+               "element_diameter_mm": 8.0, "pitch_diameter_mm": 33.5}
+    assert put({"geometry": geometry, "layout": {"stages": stages,
+                                                 "bearings": [bearing]}}).status_code == 200
+    r = put({"geometry": geometry, "layout": {"bearings": [bearing]}})  # back to one pair
+    assert r.status_code == 422 and "output" in r.json()["detail"]
+    r = put({"geometry": {**geometry, "gear_pair.teeth_pinion": 31}})
+    assert r.status_code == 200, r.text
+    assert [(s["teeth_pinion"], s["teeth_wheel"]) for s in r.json()["stages"]] == [(31, 96),
+                                                                                  (48, 80)]

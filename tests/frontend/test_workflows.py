@@ -82,8 +82,11 @@ def test_gearbox_page_sets_sensor_bearings_and_tachometer_and_the_upload_uses_it
     w = open_watched(browser, live_server)
     try:
         register_in_gearbox_page(w, live_server, "GB-TACH")
-        stages = w.page.locator("#gb-stages tbody tr").all_inner_texts()
-        assert len(stages) == 1 and "pinion, 36" in stages[0] and "wheel, 90" in stages[0]
+        rows = w.page.locator("#gb-stages tbody tr")
+        assert rows.count() == 1
+        assert [rows.first.locator(f"[name={k}]").input_value() for k in (
+            "pinion_shaft", "teeth_pinion", "wheel_shaft", "teeth_wheel")] == [
+            "pinion", "36", "wheel", "90"]
         assert w.page.input_value("#gb-measurement-sensor_direction_deg") == "0"
         w.page.fill("#gb-measurement-sensor_direction_deg", "30")
         w.page.click("#gb-add-bearing")
@@ -104,7 +107,8 @@ def test_gearbox_page_sets_sensor_bearings_and_tachometer_and_the_upload_uses_it
         assert float(bpfo) == pytest.approx(6 * (1 - 20 / 110), rel=1e-3)  # n/2 (1 - d/D)
         assert w.page.input_value("#gb-measurement-sensor_direction_deg") == "30"
         assert w.page.input_value("#gb-tach-ppr") == "4"
-        assert "bearings or tachometer changed" in w.page.locator("#gb-history-table").inner_text()
+        assert "gear train, bearings or tachometer changed" in w.page.locator(
+            "#gb-history-table").inner_text()
         shot(w, "gearbox-train-1280")
 
         w.page.goto(live_server.url + "/?asset=GB-TACH")
@@ -128,6 +132,52 @@ def test_gearbox_page_sets_sensor_bearings_and_tachometer_and_the_upload_uses_it
         assert_clean(w, "gearbox train and tach upload")
     finally:
         w.page.context.close()
+
+def test_gearbox_page_edits_a_two_stage_train(browser, live_server) -> None:
+    """The gear train is edited in the page: the first stage's teeth follow the pair's fields,
+    an added stage on a new shaft is offered to the bearings, a stage on one shaft is refused
+    in words, and once saved the service's mesh order and shaft speeds are shown."""
+    w = open_watched(browser, live_server)
+    try:
+        register_in_gearbox_page(w, live_server, "GB-2STAGE")
+        w.page.fill("#gb-gear_pair-teeth_pinion", "32")
+        w.page.fill("#gb-gear_pair-teeth_wheel", "96")
+        first = w.page.locator("#gb-stages tbody tr").first
+        assert first.locator("[name=teeth_pinion]").input_value() == "32"  # mirrored
+        first.locator("[name=pinion_shaft]").fill("input")
+        first.locator("[name=wheel_shaft]").fill("idler")
+        w.page.click("#gb-add-stage")
+        second = w.page.locator("#gb-stages tbody tr").nth(1)
+        assert second.locator("[name=pinion_shaft]").input_value() == "idler"
+        second.locator("[name=wheel_shaft]").fill("idler")
+        w.page.click("#gb-save")
+        assert "two different shafts" in w.page.locator("#gb-saved .note.error").inner_text()
+        second.locator("[name=wheel_shaft]").fill("output")
+        second.locator("[name=teeth_pinion]").fill("48")
+        second.locator("[name=teeth_wheel]").fill("80")
+        w.page.click("#gb-add-bearing")
+        assert "output" in w.page.locator("#gb-bearings select[name=shaft]").first.locator(
+            "option").all_inner_texts()
+        w.page.locator("#gb-bearings tbody tr").first.locator("[name=name]").fill("out-DE")
+        w.page.select_option("#gb-bearings select[name=shaft]", "output")
+        row = w.page.locator("#gb-bearings tbody tr").first
+        row.locator("[name=rolling_elements]").fill("8")
+        row.locator("[name=element_diameter_mm]").fill("8")
+        row.locator("[name=pitch_diameter_mm]").fill("33.5")
+        w.page.click("#gb-save")
+        w.page.locator("#gb-saved .note").wait_for()
+        assert w.page.locator("#gb-saved .note.info").count(), w.page.locator(
+            "#gb-saved").inner_text()
+        orders = w.page.locator("#gb-stages [data-mesh-order]").all_inner_texts()
+        assert [float(o.split()[0]) for o in orders] == pytest.approx([32.0, 16.0])
+        ratios = w.page.locator("#gb-ratios").inner_text()
+        assert "output 0.2" in ratios and "idler 0.3333" in ratios, ratios
+        assert w.page.input_value("#gb-input-shaft") == "input"
+        assert_clean(w, "two-stage train on gearbox.html")
+        shot(w, "gearbox-two-stage-1280")
+    finally:
+        w.page.context.close()
+
 
 def _set_wear(server: LiveServer, recording_id: int, wear: float) -> None:
     """Store a known wear on a recording's diagnosis (the browser tests' service has no reference

@@ -1,7 +1,7 @@
 """The gearbox of an asset: its geometry (dotted overrides of the reference gearbox), sensor
-direction, bearings and tachometer read, edited with checks, and its history of changes (who,
-when, before and after). The gear train (stages, shaft speeds, bearing defect orders) is the
-model's own (``app.services.analysis.gearbox_layout``)."""
+direction, gear train (stages on named shafts), bearings and tachometer read, edited with checks,
+and its history of changes (who, when, before and after). The shaft speeds and the bearing
+defect orders shown are the model's own (``app.services.analysis.gearbox_layout``)."""
 
 from __future__ import annotations
 
@@ -52,6 +52,7 @@ FIELDS = (
                  max=180, integer=False),
 )
 MAX_BEARINGS = 20
+MAX_STAGES = 6
 
 
 class StagePublic(BaseModel):
@@ -91,7 +92,23 @@ class TachometerSet(BaseModel):
                                 description="the pulse column of the asset's files")
 
 
+class StageSet(BaseModel):
+    name: str = Field(min_length=1, max_length=60)
+    pinion_shaft: str = Field(min_length=1, max_length=60, description="shaft of its first gear")
+    wheel_shaft: str = Field(min_length=1, max_length=60, description="shaft of its second gear")
+    teeth_pinion: int = Field(ge=8, le=400)
+    teeth_wheel: int = Field(ge=8, le=400)
+
+
 class LayoutSet(BaseModel):
+    input_shaft: str | None = Field(default=None, min_length=1, max_length=60,
+                                    description="the shaft whose speed is declared (default "
+                                    "the first stage's pinion shaft); only with `stages`")
+    stages: list[StageSet] = Field(
+        default_factory=list, max_length=MAX_STAGES,
+        description="the gear train in power-flow order; the first stage is the gear pair of "
+        "the geometry (its teeth must be the geometry's), later stages take its module, helix, "
+        "pressure angle and face width; empty: the one-pair train")
     bearings: list[BearingSet] = Field(default_factory=list, max_length=MAX_BEARINGS)
     tachometer: TachometerSet | None = None
 
@@ -115,7 +132,8 @@ class GearboxSet(BaseModel):
         default_factory=dict,
         description="values of the fields (dotted keys); fields left out keep the reference")
     layout: LayoutSet | None = Field(
-        default=None, description="bearings and tachometer; given, it replaces the stored ones")
+        default=None, description="gear train, bearings and tachometer; given, it replaces the "
+        "stored ones")
     by: str | None = Field(default=None, max_length=60)
 
 
@@ -189,7 +207,7 @@ def set_gearbox(body: GearboxSet, session: SessionDep, key: AdminKey,
               **geometry} if body.geometry else dict(before)
     if body.layout is not None:
         layout = body.layout.model_dump(exclude_none=True)
-        layout = {k: v for k, v in layout.items() if v}  # no bearings, no tachometer: dropped
+        layout = {k: v for k, v in layout.items() if v}  # no stages, bearings, tachometer: dropped
         merged.pop(LAYOUT_KEY, None)
         if layout:
             merged[LAYOUT_KEY] = layout
@@ -197,6 +215,15 @@ def set_gearbox(body: GearboxSet, session: SessionDep, key: AdminKey,
             analysis.gearbox_for(merged)  # shafts named, tachometer on a shaft, ...
         except (ValueError, TypeError) as exc:
             raise HTTPException(422, f"gearbox not saved: {exc}") from exc
+    elif (merged.get(LAYOUT_KEY) or {}).get("stages"):
+        # the geometry alone changed: the stored train's first stage is the pair, so it
+        # follows the pair's teeth
+        lay = dict(merged[LAYOUT_KEY])
+        first = dict(lay["stages"][0])
+        for k in ("teeth_pinion", "teeth_wheel"):
+            first[k] = merged.get(f"gear_pair.{k}", _value(reference, f"gear_pair.{k}"))
+        lay["stages"] = [first, *lay["stages"][1:]]
+        merged[LAYOUT_KEY] = lay
     if merged != before:
         try:
             assets_crud.upsert_gearbox(session=session, asset=asset, geometry=merged,

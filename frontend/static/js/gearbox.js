@@ -1,5 +1,6 @@
 // Gearbox of an asset: its place (train, car), geometry (teeth, module, helix, ...), sensor
-// direction, gear train (stages, shaft speeds), bearings with their defect orders and tachometer,
+// direction, gear train (stages on named shafts, editable; shaft speeds from the server), bearings
+// with their defect orders and tachometer,
 // read from and saved to the service (checked there), with the history of its changes.
 // Every diagnosis and spectrum of the asset then uses this gearbox: the mesh and sideband
 // markers come from the server's answer, never from tooth counts assumed in the browser.
@@ -64,6 +65,61 @@ document.addEventListener("DOMContentLoaded", async () => {
     return tr;
   }
 
+  /** One editable stage row; the first stage is the gear pair above (its teeth mirror the
+   * pair's fields), its mesh order the server's (shown once saved). */
+  function stageRow(st, first, onRemove) {
+    const teeth = (name, value) => cell({ name, type: "number", min: "8", max: "400", step: "1", value: value ?? "",
+      "aria-label": name.replace("_", " "), disabled: !isAdmin || first, title: first ? "the gear pair's (above)" : "" });
+    const tr = h("tr", { class: "stage-row" },
+      cell({ name: "name", value: st.name || "", maxlength: "60", size: "8", "aria-label": "stage name" }),
+      cell({ name: "pinion_shaft", value: st.pinion_shaft || "", maxlength: "60", size: "8", "aria-label": "pinion shaft" }),
+      teeth("teeth_pinion", st.teeth_pinion),
+      cell({ name: "wheel_shaft", value: st.wheel_shaft || "", maxlength: "60", size: "8", "aria-label": "wheel shaft" }),
+      teeth("teeth_wheel", st.teeth_wheel),
+      h("td", { class: "num", "data-mesh-order": "" }, st.mesh_order === undefined ? "–" : `${GW.fmt(st.mesh_order, 4)} × input`),
+      h("td", {}, isAdmin && !first ? h("button", { type: "button", class: "link", onclick: () => { tr.remove(); onRemove(); } }, "remove") : null));
+    return tr;
+  }
+
+  /** The shafts the stage rows name, in order of first mention. */
+  function shaftsOf(stageBody) {
+    const out = [];
+    for (const tr of stageBody.querySelectorAll("tr")) {
+      for (const k of ["pinion_shaft", "wheel_shaft"]) {
+        const v = tr.querySelector(`[name=${k}]`).value.trim();
+        if (v && !out.includes(v)) out.push(v);
+      }
+    }
+    return out;
+  }
+
+  /** Refill a shaft select with ``shafts``, keeping its choice (marked when the train lost it). */
+  function refillShafts(select, shafts, extra) {
+    const cur = select.value;
+    GW.clear(select);
+    if (extra) select.append(extra());
+    for (const s of shafts) select.append(h("option", { value: s, selected: s === cur }, s));
+    if (cur && !shafts.includes(cur)) select.append(h("option", { value: cur, selected: true }, `${cur} (not in the train)`));
+  }
+
+  /** The gear train the rows hold ({input_shaft, stages}), or a message naming what is wrong. */
+  function readTrain(stageBody, inputSel, pairTeeth) {
+    const stages = [];
+    for (const [i, tr] of [...stageBody.querySelectorAll("tr")].entries()) {
+      const v = (name) => tr.querySelector(`[name=${name}]`).value.trim();
+      const st = { name: v("name") || `stage${i + 1}`, pinion_shaft: v("pinion_shaft"), wheel_shaft: v("wheel_shaft"),
+        teeth_pinion: i === 0 ? pairTeeth[0] : n(v("teeth_pinion")), teeth_wheel: i === 0 ? pairTeeth[1] : n(v("teeth_wheel")) };
+      if (!st.pinion_shaft || !st.wheel_shaft) return `Stage ${st.name}: name the shafts of both its gears.`;
+      if (st.pinion_shaft === st.wheel_shaft) return `Stage ${st.name}: its two gears must sit on two different shafts.`;
+      for (const k of ["teeth_pinion", "teeth_wheel"]) {
+        if (!Number.isInteger(st[k]) || st[k] < 8 || st[k] > 400) return `Stage ${st.name}: the ${k === "teeth_pinion" ? "pinion" : "wheel"} teeth must be a whole number from 8 to 400.`;
+      }
+      stages.push(st);
+    }
+    const one = stages.length === 1 && stages[0].pinion_shaft === "pinion" && stages[0].wheel_shaft === "wheel";
+    return one ? { stages: [] } : { input_shaft: inputSel.value || stages[0].pinion_shaft, stages };
+  }
+
   /** The layout the form holds ({bearings, tachometer}), or a message naming what is missing. */
   function readLayout(bearingBody, tachForm) {
     const bearings = [];
@@ -113,13 +169,23 @@ document.addEventListener("DOMContentLoaded", async () => {
         "The direction is measured in the transverse plane from the line of action of the first stage."),
       h("div", { class: "fields" }, sensorFields.map(fieldInput)));
     const shafts = Object.keys(gb.shaft_ratios);
+    const stageBody = h("tbody", {}, gb.stages.map((st, i) => stageRow(st, i === 0, () => onTrain())));
     const stages = h("div", { class: "table-wrap" }, h("table", { id: "gb-stages" },
-      h("thead", {}, h("tr", {}, ["stage", "pinion (shaft, teeth)", "wheel (shaft, teeth)", "mesh order"].map((c) => h("th", {}, c)))),
-      h("tbody", {}, gb.stages.map((st) => h("tr", {}, h("td", {}, st.name),
-        h("td", {}, `${st.pinion_shaft}, ${st.teeth_pinion}`), h("td", {}, `${st.wheel_shaft}, ${st.teeth_wheel}`),
-        h("td", { class: "num" }, `${GW.fmt(st.mesh_order, 4)} × input`))))));
-    const ratios = h("p", { class: "muted small" }, `Input shaft ${gb.input_shaft}; shaft speeds per input revolution: `,
-      shafts.map((s) => `${s} ${GW.fmt(gb.shaft_ratios[s], 4)}`).join(", "), ".");
+      h("thead", {}, h("tr", {}, ["stage", "pinion shaft", "pinion teeth", "wheel shaft", "wheel teeth", "mesh order", ""].map((c) => h("th", {}, c)))),
+      stageBody));
+    const inputSel = h("select", { id: "gb-input-shaft", name: "input_shaft", disabled: !isAdmin },
+      shafts.map((s) => h("option", { value: s, selected: s === gb.input_shaft }, s)));
+    const addStage = isAdmin ? h("button", { type: "button", id: "gb-add-stage",
+      onclick: () => {
+        const rows = stageBody.querySelectorAll("tr");
+        const last = rows[rows.length - 1];
+        const from = last ? last.querySelector("[name=wheel_shaft]").value.trim() : "";
+        stageBody.append(stageRow({ name: `stage${rows.length + 1}`, pinion_shaft: from, wheel_shaft: `shaft${rows.length + 2}` }, false, () => onTrain()));
+        onTrain();
+      } }, "Add a stage") : null;
+    const ratios = h("p", { class: "muted small", id: "gb-ratios" }, h("label", {}, "input shaft (its speed is the declared one) ", inputSel),
+      " — shaft speeds per input revolution: ",
+      shafts.map((s) => `${s} ${GW.fmt(gb.shaft_ratios[s], 4)}`).join(", "), " (as saved).");
     const bearingBody = h("tbody", {}, gb.bearings.map((b) => bearingRow(b, shafts)));
     const bearings = h("div", { class: "table-wrap" }, h("table", { id: "gb-bearings" },
       h("thead", {}, h("tr", {}, ["name", "shaft", "rolling elements", "element Ø, mm", "pitch Ø, mm", "contact angle, deg",
@@ -128,7 +194,7 @@ document.addEventListener("DOMContentLoaded", async () => {
     bearings.hidden = !gb.bearings.length;  // an empty table is only a header: shown with its first row
     const addBearing = isAdmin ? h("button", { type: "button", id: "gb-add-bearing",
       onclick: () => {
-        bearingBody.append(bearingRow({ shaft: shafts[0], contact_angle_deg: 0 }, shafts));
+        bearingBody.append(bearingRow({ shaft: currentShafts[0], contact_angle_deg: 0 }, currentShafts));
         bearings.hidden = false; noBearings.hidden = true;
       } }, "Add a bearing") : null;
     const t = gb.tachometer || {};
@@ -140,6 +206,25 @@ document.addEventListener("DOMContentLoaded", async () => {
         value: t.pulses_per_rev ?? "", disabled: !isAdmin })),
       h("label", {}, "pulse column in the files (optional)", h("input", { name: "channel", id: "gb-tach-channel", maxlength: "100",
         value: t.channel || "", placeholder: "e.g. tach_V", disabled: !isAdmin })));
+    const pairTeeth = () => ["gear_pair.teeth_pinion", "gear_pair.teeth_wheel"].map((k) => n(form.elements[k].value));
+    const mirror = () => {
+      const first = stageBody.querySelector("tr");
+      if (!first) return;
+      const [zp, zw] = pairTeeth();
+      first.querySelector("[name=teeth_pinion]").value = Number.isFinite(zp) ? String(zp) : "";
+      first.querySelector("[name=teeth_wheel]").value = Number.isFinite(zw) ? String(zw) : "";
+    };
+    function onTrain() {
+      const now = shaftsOf(stageBody);
+      if (!now.includes(inputSel.value)) inputSel.value = "";  // the input follows a renamed shaft
+      refillShafts(inputSel, now);
+      for (const sel of bearingBody.querySelectorAll("select[name=shaft]")) refillShafts(sel, now);
+      refillShafts(tachForm.elements.shaft, now, () => h("option", { value: "" }, "no tachometer"));
+      currentShafts = now;
+    }
+    let currentShafts = shafts;
+    form.addEventListener("input", mirror);
+    stageBody.addEventListener("input", onTrain);
     const by = h("input", { name: "by", id: "gb-by", placeholder: "your name (for the history)", maxlength: "60", disabled: !isAdmin });
     const save = h("button", { type: "button", class: "primary", id: "gb-save", disabled: !isAdmin }, "Save the gearbox");
     const saved = h("div", { "aria-live": "polite", id: "gb-saved" });
@@ -149,7 +234,10 @@ document.addEventListener("DOMContentLoaded", async () => {
       h("p", { class: "muted small" }, "Values not set here are those of the reference gearbox (the seed paper's 36/90 helical pair). ",
         "The mesh frequency of a recording is its pinion speed times the pinion's teeth."),
       form,
-      h("h2", {}, "Gear train"), stages, ratios,
+      h("h2", {}, "Gear train"),
+      h("p", { class: "muted small" }, "Stages in power-flow order, each a gear pair on two named shafts. The first stage is the gear pair above ",
+        "(its teeth are set there); later stages take its module, helix, pressure angle and face width."),
+      stages, addStage, ratios,
       h("h2", {}, "Bearings"),
       h("p", { class: "muted small" }, "Defect orders per revolution of the bearing's shaft (outer race fixed), computed by the service when the gearbox is saved: ",
         "BPFO and BPFI the outer- and inner-race ball-pass orders, BSF the rolling-element spin, FTF the cage."),
@@ -177,8 +265,11 @@ document.addEventListener("DOMContentLoaded", async () => {
         }
         geometry[input.name] = v;
       }
-      const layout = readLayout(bearingBody, tachForm);
-      if (typeof layout === "string") { saved.append(GW.note("error", layout)); return; }
+      const gearTrain = readTrain(stageBody, inputSel, pairTeeth());
+      if (typeof gearTrain === "string") { saved.append(GW.note("error", gearTrain)); return; }
+      const parts = readLayout(bearingBody, tachForm);
+      if (typeof parts === "string") { saved.append(GW.note("error", parts)); return; }
+      const layout = Object.assign({}, gearTrain, parts);
       save.disabled = true;
       try {
         const train = place.elements.train.value.trim(); const car = place.elements.car.value.trim();
@@ -198,7 +289,7 @@ document.addEventListener("DOMContentLoaded", async () => {
       const same = (a, b) => JSON.stringify(a) === JSON.stringify(b);
       const keys = [...new Set([...Object.keys(before), ...Object.keys(after)])].filter((k) => !same(before[k], after[k]));
       return h("tr", {}, h("td", {}, GW.fmtDate(it.at)), h("td", {}, it.actor),
-        h("td", {}, keys.length ? keys.map((k) => (k === "layout" ? "bearings or tachometer changed"
+        h("td", {}, keys.length ? keys.map((k) => (k === "layout" ? "gear train, bearings or tachometer changed"
           : `${k.replace(/^(gear_pair|measurement)\./, "")}: ${before[k] ?? "reference"} → ${after[k] ?? "reference"}`)).join("; ") : "no change"));
     });
     return h("section", { class: "card", id: "gb-history" }, h("h2", {}, "History"),
