@@ -179,6 +179,72 @@ def test_gearbox_page_edits_a_two_stage_train(browser, live_server) -> None:
         w.page.context.close()
 
 
+def _ask_for_a_twin(w, server: LiveServer, asset: str, csv) -> None:
+    """Register ``asset``, upload a healthy recording of it, and ask for its twin on the
+    gearbox page: the card says there is none, asks first (cancel leaves the asset as it
+    is), then the twin job is sent and its progress shown."""
+    register_in_gearbox_page(w, server, asset)
+    assert "No twin yet" in w.page.locator("#gb-twin").inner_text()
+    w.page.goto(server.url + f"/?asset={asset}")
+    settle(w)
+    w.page.set_input_files("#file", [str(csv)])
+    w.page.locator("#preview-table").wait_for()
+    w.page.select_option("#f-channel", "accel_m_s2")
+    w.page.fill("#f-rpm", "3900")
+    w.page.fill("#f-torque_nm", "1000")
+    w.page.click("#send")
+    w.page.locator("[data-testid=mesh-hz]").wait_for(timeout=90_000)
+    w.page.goto(server.url + f"/gearbox.html?asset={asset}")
+    w.page.locator("#gb-twin-make").wait_for()
+    w.page.click("#gb-twin-make")
+    assert f"becomes the model of asset {asset}" in w.page.locator("#gb-twin-confirm").inner_text()
+    w.page.click("#gb-twin-cancel")
+    assert w.page.locator("#gb-twin-confirm").inner_text() == ""
+    w.page.fill("#gb-twin-torque", "1000")
+    w.page.click("#gb-twin-make")
+    with w.page.expect_response(lambda r: r.url.endswith(f"/api/v1/assets/{asset}/baseline")
+                                and r.request.method == "POST") as resp:
+        w.page.click("#gb-twin-go")
+    assert resp.value.status == 202
+    w.page.locator("#gb-twin .progress").wait_for()
+
+
+def test_gearbox_page_asks_before_it_makes_the_twin(browser, live_server, tmp_path) -> None:
+    """The twin card asks before it sends the twin job, and shows the job's progress (the
+    fit itself runs in the slow test below)."""
+    csv = tmp_path / "healthy.csv"
+    csv.write_bytes(tach_csv(seconds=1.0, rpm=3900.0))
+    w = open_watched(browser, live_server)
+    try:
+        _ask_for_a_twin(w, live_server, "GB-TWIN-ASK", csv)
+        assert_clean(w, "twin asked on gearbox.html")
+    finally:
+        w.page.context.close()
+
+
+@pytest.mark.slow
+def test_gearbox_page_makes_the_twin(browser, live_server, tmp_path) -> None:
+    """The whole twin flow in the page: once the job is done the new version is listed as in
+    use, with the error of the gearbox file and of the twin on the healthy recording (the job
+    waits for the upload's refine job and fits for real: minutes on a loaded machine)."""
+    csv = tmp_path / "healthy.csv"
+    csv.write_bytes(tach_csv(seconds=1.0, rpm=3900.0))
+    w = open_watched(browser, live_server)
+    try:
+        _ask_for_a_twin(w, live_server, "GB-TWIN", csv)
+        w.page.locator("#gb-saved .note.info, #gb-twin-msg .note").first.wait_for(timeout=900_000)
+        assert w.page.locator("#gb-saved .note.info", has_text="Twin made").count(), \
+            w.page.locator("#gb-twin").inner_text()
+        row = w.page.locator("#gb-twins tbody tr").first
+        assert row.get_attribute("data-version") == "1" and "in use" in row.inner_text()
+        before, after = (float(c.split()[0]) for c in row.locator("td.num").all_inner_texts()[1:3])
+        assert after < before  # the fit lowered the error on its own recording
+        assert_clean(w, "twin made on gearbox.html")
+        shot(w, "gearbox-twin-1280")
+    finally:
+        w.page.context.close()
+
+
 def _set_wear(server: LiveServer, recording_id: int, wear: float) -> None:
     """Store a known wear on a recording's diagnosis (the browser tests' service has no reference
     library, so its own diagnoses say `unknown`)."""

@@ -249,6 +249,7 @@ document.addEventListener("DOMContentLoaded", async () => {
       isAdmin ? null : GW.note("info", "Changing the gearbox needs a key with role admin; ",
         h("a", { href: `/signin.html?role=admin&next=${encodeURIComponent(location.pathname + location.search)}` }, "sign in with one"), ".")));
     if (savedNote) saved.append(savedNote);
+    body.append(await twinCard(id));
     body.append(historyCard(gb.history));
     body.dataset.asset = id;  // the form shown is this asset's
 
@@ -281,6 +282,70 @@ document.addEventListener("DOMContentLoaded", async () => {
         await show(id, GW.note("info", "Saved. Recordings uploaded from now on are diagnosed with this gearbox."));
       } catch (err) { GW.showError(saved, err); } finally { save.disabled = false; }
     });
+  }
+
+  /** The asset's twin: its versions (error of the gearbox file and of the twin on the healthy
+   * recording), and a form that makes the next one from a healthy recording of the asset, asking
+   * first (the twin becomes the model of its later diagnoses; its calibrated effects go). */
+  async function twinCard(id) {
+    const enc = encodeURIComponent(id);
+    const card = h("section", { class: "card", id: "gb-twin" }, h("h2", {}, "Twin"),
+      h("p", { class: "muted small" }, "A twin is this gearbox's model fitted to one of its own healthy recordings ",
+        "(damping, transmission-error amplitude, stiffness scale, sensor gain and transfer path, noise floor). ",
+        "Once made, the asset's diagnoses and calibrations use it; while it exists the gear pair, train and bearings ",
+        "above are those it was fitted from, and a change above is used by the next twin."));
+    let twins = [], recs = [];
+    try {
+      [twins, recs] = await Promise.all([GW.api(`/assets/${enc}/twins`), GW.api(`/recordings?asset=${enc}&limit=200`)]);
+      twins = twins.items || []; recs = (recs.items || []).map(Shapes.recording);
+    } catch (err) { card.append(GW.note("error", GW.words(err.message || String(err)))); return card; }
+    const db = (v) => (v === null || v === undefined ? "–" : `${GW.fmt(v, 3)} dB`);
+    card.append(twins.length
+      ? h("div", { class: "table-wrap" }, h("table", { id: "gb-twins" },
+        h("thead", {}, h("tr", {}, ["version", "healthy recording", "error of the gearbox file", "error of the twin", "made", ""].map((c) => h("th", {}, c)))),
+        h("tbody", {}, twins.map((t) => h("tr", { "data-version": String(t.version) },
+          h("td", { class: "num" }, String(t.version)),
+          h("td", {}, h("a", { href: `/recording.html?id=${t.recording_id}` }, `#${t.recording_id}`)),
+          h("td", { class: "num" }, db(t.error_before)), h("td", { class: "num" }, db(t.error_after)),
+          h("td", {}, GW.fmtDate(t.created_at)), h("td", {}, t.current ? h("strong", {}, "in use") : ""))))))
+      : h("p", { class: "muted", id: "gb-no-twin" }, "No twin yet: diagnoses use the gearbox above as drawn."));
+    if (!(await GW.can("ingest"))) {
+      card.append(GW.note("info", "Making a twin needs a key with role ingest; ",
+        h("a", { href: `/signin.html?role=ingest&next=${encodeURIComponent(location.pathname + location.search)}` }, "sign in with one"), "."));
+      return card;
+    }
+    if (!recs.length) { card.append(h("p", { class: "muted" }, "Upload a healthy recording of this asset to make its twin from it.")); return card; }
+    const recSel = h("select", { id: "gb-twin-recording", name: "recording" },
+      recs.map((r) => h("option", { value: String(r.id) }, `#${r.id} ${r.filename} (${GW.fmtDate(r.created)})`)));
+    const torque = h("input", { id: "gb-twin-torque", name: "torque_nm", type: "number", min: "0", step: "any", placeholder: "fitted when empty" });
+    const make = h("button", { type: "button", class: "primary", id: "gb-twin-make" }, "Make the twin from this recording");
+    const ask = h("div", { id: "gb-twin-confirm" });
+    const progress = GW.progressBar(); progress.hidden = true;
+    const out = h("div", { id: "gb-twin-msg", "aria-live": "polite" });
+    card.append(h("div", { class: "fields" }, h("label", {}, "healthy recording", recSel), h("label", {}, "torque, N m (optional)", torque)),
+      h("div", { class: "actions" }, make), ask, progress, out);
+    const run = async () => {
+      GW.clear(ask); GW.clear(out);
+      const t = torque.value.trim();
+      if (t && !(Number(t) > 0)) { out.append(GW.note("error", "The torque must be a positive number of N m, or left empty to fit it.")); return; }
+      make.disabled = true; progress.hidden = false; progress.set(0, "queued");
+      try {
+        const job = await GW.api(`/assets/${enc}/baseline`, { method: "POST",
+          body: Object.assign({ recording_id: Number(recSel.value) }, t ? { torque_nm: Number(t) } : {}) });
+        const done = await GW.pollJob(job.id, (p, j) => progress.set(p, `${j.status === "queued" ? "queued" : "fitting"} ${Math.round(p * 100)} %`), 1000);
+        progress.set(1, "done");
+        const r = done.result || {};
+        await show(id, GW.note("info", `Twin made: the error on the healthy recording went from ${db(r.error_before)} to ${db(r.error_after)}. `,
+          "Diagnoses from now on use it."));
+      } catch (err) { progress.hidden = true; GW.showError(out, err); } finally { make.disabled = false; }
+    };
+    make.addEventListener("click", () => {
+      GW.clear(ask).append(GW.note("warn", `The twin becomes the model of asset ${id}: its later diagnoses and calibrations use it, `,
+        "its calibrated effects are dropped, and its reference library is rebuilt. Diagnoses made before keep their model. Fitting takes up to a minute. ",
+        h("button", { type: "button", class: "primary", id: "gb-twin-go", onclick: run }, "Make the twin"), " ",
+        h("button", { type: "button", id: "gb-twin-cancel", onclick: () => GW.clear(ask) }, "Cancel")));
+    });
+    return card;
   }
 
   function historyCard(items) {
