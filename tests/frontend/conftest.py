@@ -4,9 +4,11 @@ request and console error so tests can assert nothing leaves 127.0.0.1."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import shutil
+import signal
 import socket
 import subprocess
 import sys
@@ -46,9 +48,9 @@ class LiveServer:
         return method.lower() in spec.get("paths", {}).get(path, {})
 
 
-@pytest.fixture(scope="session")
-def live_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveServer]:
-    data = tmp_path_factory.mktemp("gw-data")
+@contextlib.contextmanager
+def serve(data: Path) -> Iterator[LiveServer]:
+    """A real uvicorn with its own sqlite and data dir under ``data`` and an admin key."""
     env = dict(os.environ, GEARWATCH_DATA_DIR=str(data),
                GEARWATCH_DATABASE_URL=f"sqlite:///{data / 'test.db'}", GEARWATCH_AUTH="on",
                GEARWATCH_INBOX_DIR="")
@@ -60,7 +62,8 @@ def live_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveServer
     log = open(data / "uvicorn.log", "w")  # noqa: SIM115 - closed below
     proc = subprocess.Popen([sys.executable, "-m", "uvicorn", "app.main:create_app", "--factory",
                              "--host", "127.0.0.1", "--port", str(port), "--log-level", "warning"],
-                            env=env, cwd=REPO, stdout=log, stderr=subprocess.STDOUT)
+                            env=env, cwd=REPO, stdout=log, stderr=subprocess.STDOUT,
+                            start_new_session=True)  # its job pool goes with it (killpg below)
     url = f"http://127.0.0.1:{port}"
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:
@@ -82,7 +85,22 @@ def live_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveServer
             proc.wait(timeout=10)
         except subprocess.TimeoutExpired:
             proc.kill()
+        with contextlib.suppress(ProcessLookupError):  # a job's worker processes still running
+            os.killpg(proc.pid, signal.SIGKILL)
         log.close()
+
+
+@pytest.fixture(scope="session")
+def live_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveServer]:
+    with serve(tmp_path_factory.mktemp("gw-data")) as server:
+        yield server
+
+
+@pytest.fixture
+def own_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveServer]:
+    """A service of the test's own, for a test whose jobs would hold up the shared one's."""
+    with serve(tmp_path_factory.mktemp("gw-own")) as server:
+        yield server
 
 
 @pytest.fixture(scope="session")

@@ -209,29 +209,29 @@ def _ask_for_a_twin(w, server: LiveServer, asset: str, csv) -> None:
     w.page.locator("#gb-twin .progress").wait_for()
 
 
-def test_gearbox_page_asks_before_it_makes_the_twin(browser, live_server, tmp_path) -> None:
+def test_gearbox_page_asks_before_it_makes_the_twin(browser, own_server, tmp_path) -> None:
     """The twin card asks before it sends the twin job, and shows the job's progress (the
     fit itself runs in the slow test below)."""
     csv = tmp_path / "healthy.csv"
     csv.write_bytes(tach_csv(seconds=1.0, rpm=3900.0))
-    w = open_watched(browser, live_server)
+    w = open_watched(browser, own_server)  # its twin job must not hold up the shared service
     try:
-        _ask_for_a_twin(w, live_server, "GB-TWIN-ASK", csv)
+        _ask_for_a_twin(w, own_server, "GB-TWIN-ASK", csv)
         assert_clean(w, "twin asked on gearbox.html")
     finally:
         w.page.context.close()
 
 
 @pytest.mark.slow
-def test_gearbox_page_makes_the_twin(browser, live_server, tmp_path) -> None:
+def test_gearbox_page_makes_the_twin(browser, own_server, tmp_path) -> None:
     """The whole twin flow in the page: once the job is done the new version is listed as in
     use, with the error of the gearbox file and of the twin on the healthy recording (the job
     waits for the upload's refine job and fits for real: minutes on a loaded machine)."""
     csv = tmp_path / "healthy.csv"
     csv.write_bytes(tach_csv(seconds=1.0, rpm=3900.0))
-    w = open_watched(browser, live_server)
+    w = open_watched(browser, own_server)
     try:
-        _ask_for_a_twin(w, live_server, "GB-TWIN", csv)
+        _ask_for_a_twin(w, own_server, "GB-TWIN", csv)
         w.page.locator("#gb-saved .note.info, #gb-twin-msg .note").first.wait_for(timeout=900_000)
         assert w.page.locator("#gb-saved .note.info", has_text="Twin made").count(), \
             w.page.locator("#gb-twin").inner_text()
