@@ -183,9 +183,9 @@ document.addEventListener("DOMContentLoaded", async () => {
         stageBody.append(stageRow({ name: `stage${rows.length + 1}`, pinion_shaft: from, wheel_shaft: `shaft${rows.length + 2}` }, false, () => onTrain()));
         onTrain();
       } }, "Add a stage") : null;
-    const ratios = h("p", { class: "muted small", id: "gb-ratios" }, h("label", {}, "input shaft (its speed is the declared one) ", inputSel),
-      " — shaft speeds per input revolution: ",
-      shafts.map((s) => `${s} ${GW.fmt(gb.shaft_ratios[s], 4)}`).join(", "), " (as saved).");
+    const ratios = h("div", {}, h("div", { class: "fields" }, h("label", {}, "input shaft (its speed is the declared one)", inputSel)),
+      h("p", { class: "muted small", id: "gb-ratios" }, "Shaft speeds per input revolution, as saved: ",
+        shafts.map((s) => `${s} ${GW.fmt(gb.shaft_ratios[s], 4)}`).join(", "), "."));
     const bearingBody = h("tbody", {}, gb.bearings.map((b) => bearingRow(b, shafts)));
     const bearings = h("div", { class: "table-wrap" }, h("table", { id: "gb-bearings" },
       h("thead", {}, h("tr", {}, ["name", "shaft", "rolling elements", "element Ø, mm", "pitch Ø, mm", "contact angle, deg",
