@@ -661,9 +661,11 @@ def _direct_1d(st: _State, name: str, pname: str, v_lin: float, grid: Sequence[f
         sec = st.seconds / 2.0
         return st.half_error(st.signal(st.raw_sim(eff, sec), eff, sec))
 
-    def weak() -> bool:  # the surrogate removed too little of a large fit error
+    def weak() -> bool:  # the surrogate removed too little of a large fit error (of any
+        # size against a baseline: there the error is the change's, see `_scan_due`)
         e0 = st.fit_error(st.signal(st.raw, st.effects))
-        return e0 > SCAN_MIN_DB and e_lin > (1.0 - MIN_RELATIVE_GAIN) * e0
+        return (e0 > SCAN_MIN_DB or st.base is not None) \
+            and e_lin > (1.0 - MIN_RELATIVE_GAIN) * e0
 
     d = _delta(st, name, pname, {pname: TRIAL[name]})
     predicted = st.fit_error(st.signal(st.raw + v_lin / TRIAL[name] * d, st.effects))
@@ -976,7 +978,7 @@ def calibrate(x: np.ndarray, fs_hz: float, *, gb, rpm: float, torque_nm: float,
         if not todo:
             break
         trials, step, scanned = _round_trials(st, todo, res0, scores, err_full, err_b, n_stages,
-                                              step, n_steps, scanned, report)
+                                              step, n_steps, scanned, report, res_b)
         if not trials:
             break
         why, chosen = _first_accepted(trials, err_b, res_b)
@@ -1058,10 +1060,27 @@ def _start_model(st: _State, x: np.ndarray, baseline: np.ndarray | None) -> np.n
     return model_x
 
 
+def _scan_due(st: _State, trials: list[tuple], err_b: float, res_b: rs.Residual) -> bool:
+    """Whether the round's non-linear candidates should scan their amplitude
+    (:data:`SCANNED`): no candidate came below :data:`SCAN_MIN_DB` on the held-out half or,
+    against a baseline, none earned its place (:func:`accepts`).
+
+    Against a baseline the error is the change from the healthy recording, whose scale is the
+    healthy repeatability (about 1-1.5 dB on the independent generator), not the model's
+    mismatch with the recording: an absolute 3 dB gate would keep the scan from a visible
+    wear whose change is 1.4-3 dB (docs/validation-independent.md), while the surrogate of a
+    wear that opens the contact is no guide (narrow wells, :func:`_direct_1d`)."""
+    best = min((t[0] for t in trials), default=np.inf)
+    if best > SCAN_MIN_DB:
+        return True
+    return st.base is not None and res_b is not None and not any(
+        accepts(err_b, t[0], res_b, t[6]) for t in trials)
+
+
 def _round_trials(st: _State, todo: list[str], res0: rs.Residual, scores: dict,
                   err_full: float, err_b: float, n_stages: int, step: int, n_steps: int,
-                  scanned: bool, report: Callable[[float, str], None]
-                  ) -> tuple[list[tuple], int, bool]:
+                  scanned: bool, report: Callable[[float, str], None],
+                  res_b: rs.Residual | None = None) -> tuple[list[tuple], int, bool]:
     """One round's trials of every candidate left (scanned once when none fits well), with
     the progress step and whether the scan has been spent."""
     trials = []
@@ -1071,8 +1090,7 @@ def _round_trials(st: _State, todo: list[str], res0: rs.Residual, scores: dict,
         trial = _trial_stages(st, name, res0, scores, err_full, err_b, n_stages)
         if trial is not None:
             trials.append(trial)
-    best = min((t[0] for t in trials), default=np.inf)
-    if best > SCAN_MIN_DB and not scanned and any(n in todo for n in SCANNED):
+    if _scan_due(st, trials, err_b, res_b) and not scanned and any(n in todo for n in SCANNED):
         # no candidate fits well: let the non-linear ones scan their amplitude by full
         # simulations (costly, so only then, and once per calibration)
         scanned = True
