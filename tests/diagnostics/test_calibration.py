@@ -244,6 +244,32 @@ def test_accepts_a_local_held_out_signature_but_not_diffuse_gains():
     assert rs.GROUPS  # the residual module is the one the calibration uses
 
 
+def test_scan_against_a_baseline_when_no_candidate_earns_its_place():
+    """Against a baseline the error is a change's (1.4-3 dB for a visible wear of the
+    independent generator, its healthy repeatability 1-1.5 dB): the wear scan may not wait for
+    3 dB, it runs when no candidate of the round is accepted. Without a baseline the 3 dB gate
+    stands (GearWatch's own families, and what a calibration costs there)."""
+    from types import SimpleNamespace
+
+    from diagnostics.calibration import SCAN_MIN_DB, _scan_due
+
+    rb0, rb1 = _space_and_residuals({"mesh_h2": 3.0}, {"mesh_h2": 2.8})
+    assert rb0.error < SCAN_MIN_DB  # a change below the absolute gate
+    weak = [(rb1.error, "transfer_path_resonance", {}, None, None, rb1.error, rb1)]
+    with_base, without = SimpleNamespace(base=np.zeros(4)), SimpleNamespace(base=None)
+    assert _scan_due(with_base, weak, rb0.error, rb0)
+    assert not _scan_due(without, weak, rb0.error, rb0)
+    # a candidate that earns its place (a local signature) leaves the scan for later
+    rb2, rb3 = _space_and_residuals(
+        {"sb_h1_pinion-1": 6.5, "sb_h1_pinion+1": 4.4, "pinion_x1": 4.2},
+        {"sb_h1_pinion-1": 1.7, "sb_h1_pinion+1": 0.1, "pinion_x1": 0.9})
+    good = [(rb3.error, "eccentricity", {}, None, None, rb3.error, rb3)]
+    assert not _scan_due(with_base, good, rb2.error, rb2)
+    # and above the absolute gate the scan is due with or without a baseline
+    assert _scan_due(without, [(SCAN_MIN_DB + 0.1, "x", {}, None, None, 4.0, rb1)],
+                     rb0.error, rb0)
+
+
 # ----------------------------------------------------------------------------- full families
 FAMILY_CASES = 10  # the seeds of bench/validate.py, so the test and docs/validation.md agree
 

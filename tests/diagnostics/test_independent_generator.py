@@ -178,3 +178,23 @@ def test_nominal_fit_tracks_a_slow_speed_wander_and_only_that():
     clean = generate("clean", np.random.default_rng(0))
     assert _wander_track(clean.x, FS, refine_operating_point(clean.x, FS, clean.rpm, 36),
                          36) is None
+
+
+@pytest.mark.slow
+def test_loop_names_a_visible_independent_wear_against_its_baseline():
+    """Wear case 5 of bench/validate_independent.py (48 um, 1118 N m, the teeth apart 47 % of
+    the time): against the healthy recording of its gearbox the change is 3.0 dB on the held-out
+    half, below the absolute scan gate (3 dB), and the surrogate's depth (about 0) explains
+    nothing; the scan that no accepted candidate now allows (``_scan_due``) finds the depth."""
+    from tests.independent_gearbox import baseline_of
+
+    i = 5
+    c = generate("wear", np.random.default_rng(7000 + 97 * i + 13 * FAMILIES.index("wear")))
+    b = baseline_of(c, seed=i)
+    out = calibrate(c.x, FS, gb=reference_gearbox(), rpm=c.rpm * 1.001, torque_nm=c.torque_nm,
+                    baseline=b.x, candidates=("wear_profile",))
+    found = {e["name"]: e["parameters"] for e in out["effects_added"]}
+    assert "wear_profile" in found, out["candidates"]
+    assert found["wear_profile"]["max_depth_um"] == pytest.approx(
+        c.truth["wear"]["max_depth_um"], abs=6.0)
+    assert out["error_after"] < 0.7 * out["error_before"]
