@@ -978,7 +978,8 @@ def calibrate(x: np.ndarray, fs_hz: float, *, gb, rpm: float, torque_nm: float,
         if not todo:
             break
         trials, step, scanned = _round_trials(st, todo, res0, scores, err_full, err_b, n_stages,
-                                              step, n_steps, scanned, report, res_b)
+                                              step, n_steps, scanned, report, res_b,
+                                              not added)
         if not trials:
             break
         why, chosen = _first_accepted(trials, err_b, res_b)
@@ -1060,10 +1061,13 @@ def _start_model(st: _State, x: np.ndarray, baseline: np.ndarray | None) -> np.n
     return model_x
 
 
-def _scan_due(st: _State, trials: list[tuple], err_b: float, res_b: rs.Residual) -> bool:
+def _scan_due(st: _State, trials: list[tuple], err_b: float, res_b: rs.Residual | None,
+              nothing_added: bool = True) -> bool:
     """Whether the round's non-linear candidates should scan their amplitude
     (:data:`SCANNED`): no candidate came below :data:`SCAN_MIN_DB` on the held-out half or,
-    against a baseline, none earned its place (:func:`accepts`).
+    against a baseline, none earned its place (:func:`accepts`) and none has been added by this
+    calibration (``nothing_added``: the scan is the last resort of a change nothing else
+    explains; once an effect is in, the 3 dB gate stands as without a baseline).
 
     Against a baseline the error is the change from the healthy recording, whose scale is the
     healthy repeatability (about 1-1.5 dB on the independent generator), not the model's
@@ -1073,14 +1077,15 @@ def _scan_due(st: _State, trials: list[tuple], err_b: float, res_b: rs.Residual)
     best = min((t[0] for t in trials), default=np.inf)
     if best > SCAN_MIN_DB:
         return True
-    return st.base is not None and res_b is not None and not any(
+    return st.base is not None and res_b is not None and nothing_added and not any(
         accepts(err_b, t[0], res_b, t[6]) for t in trials)
 
 
 def _round_trials(st: _State, todo: list[str], res0: rs.Residual, scores: dict,
                   err_full: float, err_b: float, n_stages: int, step: int, n_steps: int,
                   scanned: bool, report: Callable[[float, str], None],
-                  res_b: rs.Residual | None = None) -> tuple[list[tuple], int, bool]:
+                  res_b: rs.Residual | None = None, nothing_added: bool = True
+                  ) -> tuple[list[tuple], int, bool]:
     """One round's trials of every candidate left (scanned once when none fits well), with
     the progress step and whether the scan has been spent."""
     trials = []
@@ -1090,7 +1095,8 @@ def _round_trials(st: _State, todo: list[str], res0: rs.Residual, scores: dict,
         trial = _trial_stages(st, name, res0, scores, err_full, err_b, n_stages)
         if trial is not None:
             trials.append(trial)
-    if _scan_due(st, trials, err_b, res_b) and not scanned and any(n in todo for n in SCANNED):
+    if _scan_due(st, trials, err_b, res_b, nothing_added) and not scanned \
+            and any(n in todo for n in SCANNED):
         # no candidate fits well: let the non-linear ones scan their amplitude by full
         # simulations (costly, so only then, and once per calibration)
         scanned = True

@@ -265,6 +265,8 @@ def test_scan_against_a_baseline_when_no_candidate_earns_its_place():
         {"sb_h1_pinion-1": 1.7, "sb_h1_pinion+1": 0.1, "pinion_x1": 0.9})
     good = [(rb3.error, "eccentricity", {}, None, None, rb3.error, rb3)]
     assert not _scan_due(with_base, good, rb2.error, rb2)
+    # nor once an effect has been added by the calibration (the 3 dB gate stands then)
+    assert not _scan_due(with_base, weak, rb0.error, rb0, nothing_added=False)
     # and above the absolute gate the scan is due with or without a baseline
     assert _scan_due(without, [(SCAN_MIN_DB + 0.1, "x", {}, None, None, 4.0, rb1)],
                      rb0.error, rb0)
