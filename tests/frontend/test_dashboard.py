@@ -78,7 +78,7 @@ def assert_clean(w: Watched, where: str) -> None:
     assert not w.failed, f"{where}: failed requests {w.failed}"
     assert not w.foreign_requests(), f"{where}: requests leaving 127.0.0.1: {w.foreign_requests()}"
     assert not w.dialogs, f"{where}: a dialog fired: {w.dialogs}"
-    plotly = any(u.endswith("/static/vendor/plotly-cartesian.min.js") for u in w.requests)
+    plotly = any(u.endswith("/static/vendor/plotly-gearwatch.min.js") for u in w.requests)
     assert plotly or where.split("@")[0].endswith(NO_PLOTS), \
         f"{where}: plotly.js not loaded from this origin"
 

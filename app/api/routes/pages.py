@@ -24,10 +24,11 @@ TEMPLATES = FRONTEND_DIR / "templates"
 # script groups, in load order (all `defer`, so they run in this order after parsing)
 BASE = ("js/common.js", "js/shapes.js")
 PLOTS = (*BASE, "js/plots.js", "js/cards.js")
-# plotly.js (1.5 MB) is never a blocking script: pages that draw on their first load
-# (`plotly=True`) preload it with the page and static/js/plots.js runs it as soon as it is here,
-# while the page's own requests are already out; the other pages load it with their first plot.
-PLOTLY_SRC = "/static/vendor/plotly-cartesian.min.js"
+# plotly.js (1.2 MB, our bundle: frontend/static/vendor/README.md) is never a blocking script:
+# pages that draw on their first load (`plotly=True`) preload it with the page and
+# static/js/plots.js runs it as soon as it is here, while the page's own requests are already
+# out; the other pages load it with their first plot.
+PLOTLY_SRC = "/static/vendor/plotly-gearwatch.min.js"
 
 
 @dataclass(frozen=True)

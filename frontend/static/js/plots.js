@@ -31,7 +31,7 @@ const Plots = (() => {
   // (<body data-plotly="eager">, app/api/routes/pages.py) preload it with the page and start it
   // here, before their own requests go out, so it is parsed while the service answers; the
   // others (upload, calibration) load it with their first plot.
-  const PLOTLY_SRC = "/static/vendor/plotly-cartesian.min.js";
+  const PLOTLY_SRC = "/static/vendor/plotly-gearwatch.min.js";
   let loading = null;
   function ready() {
     if (typeof Plotly !== "undefined") return Promise.resolve();
@@ -48,9 +48,18 @@ const Plots = (() => {
   }
   if (document.body && document.body.dataset.plotly === "eager") ready().catch(() => {});
 
+  // tick labels are drawn where they fall: plotly's default ("hide past div") measures every
+  // label's box to hide those past the figure's edge, a forced layout per label (a fifth of a
+  // plot's drawing); the margins keep them inside the figure
+  const TICKS = { ticklabeloverflow: "allow" };
+
   async function draw(el, traces, lay) {
     await ready();
     const full = layout(lay);
+    for (const k of Object.keys(full)) if (/^[xy]axis\d*$/.test(k)) full[k] = Object.assign({}, TICKS, full[k]);
+    if (!full.xaxis) full.xaxis = Object.assign({}, TICKS);
+    if (!full.yaxis) full.yaxis = Object.assign({}, TICKS);
+    for (const t of traces) if (t.colorbar) t.colorbar = Object.assign({}, TICKS, t.colorbar);
     // a legend of many rows (a phone) takes its room below the plot, not out of the plot
     if (full.margin.b > 110) full.height = (parseFloat(getComputedStyle(el).minHeight) || 300) + full.margin.b - 90;
     return Plotly.newPlot(el, traces, full, CONFIG);
@@ -164,8 +173,10 @@ const Plots = (() => {
   }
 
   function heatmap(el, { x, y, z, title, xlabel, ylabel, zlabel }) {
+    // the right margin holds the colour bar (plotly would otherwise widen it and draw again)
     return draw(el, [{ x, y, z, type: "heatmap", colorscale: "Viridis", colorbar: { title: { text: zlabel || "" } } }],
-      { title: { text: title, font: { size: 13 } }, xaxis: { title: { text: xlabel } }, yaxis: { title: { text: ylabel } } });
+      { title: { text: title, font: { size: 13 } }, xaxis: { title: { text: xlabel } }, yaxis: { title: { text: ylabel } },
+        margin: { r: 96 } });
   }
 
   return { ready, draw, spectrum, lines, heatmap, markers, markerLines, wearBands, layout, CONFIG };
