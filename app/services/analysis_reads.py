@@ -12,6 +12,9 @@ seconds and about a gigabyte, and six at once more than 3 GB, for any read key. 
   later reads, from any process, return it without touching the recording. Only the default
   view is stored (a request with its own ``fmax_hz`` is computed, gated and bounded alike,
   but not kept, so one read key cannot fill the database with variants).
+
+``GET /api/v1/recordings/{id}/spectrum`` is kept the same way (its own key, ``view="spectrum"``;
+only the default ``max_points``).
 """
 
 from __future__ import annotations

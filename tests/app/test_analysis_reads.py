@@ -77,3 +77,34 @@ def test_analysis_is_bounded_gated_and_computed_once(settings: Settings, keys: d
         assert len(computed) == 2
     with session_scope(settings.database_url) as s:
         assert s.scalar(select(func.count()).select_from(RecordingAnalysis)) == 1
+
+
+def test_spectrum_is_computed_once_on_the_analysis_threads(settings: Settings,
+                                                          keys: dict[str, str],
+                                                          long_recording: int,
+                                                          monkeypatch: pytest.MonkeyPatch) -> None:
+    """``GET /recordings/{id}/spectrum`` parses the file and runs the features once: a second
+    read is the stored answer (the same JSON); another ``max_points`` is computed, not kept."""
+    from app.main import create_app
+
+    monkeypatch.setenv("GEARWATCH_MAX_UPLOAD_MB", "5")  # the file is 2.2 MB
+    get_settings.cache_clear()
+    real_spectrum = adapter.spectrum
+    threads: list[str] = []
+    monkeypatch.setattr(adapter, "spectrum", lambda *a, **kw: (
+        threads.append(threading.current_thread().name), real_spectrum(*a, **kw))[1])
+    h = {"X-API-Key": keys["read"]}
+    url = f"/api/v1/recordings/{long_recording}/spectrum"
+    with TestClient(create_app(background=False)) as c:
+        first = c.get(url, headers=h)
+        assert first.status_code == 200, first.text
+        body = first.json()
+        assert body["recording_id"] == long_recording and len(body["freq_hz"]) > 100
+        assert len(threads) == 1 and threads[0].startswith("analysis")
+        second = c.get(url, headers=h)
+        assert second.status_code == 200 and second.json() == body
+        assert len(threads) == 1  # the stored spectrum, not recomputed
+        assert c.get(url + "?max_points=64", headers=h).status_code == 200
+        assert len(threads) == 2
+    with session_scope(settings.database_url) as s:
+        assert s.scalar(select(func.count()).select_from(RecordingAnalysis)) == 1

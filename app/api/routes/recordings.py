@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import datetime as dt
+import json
 from typing import Annotated
 
 from fastapi import APIRouter, File, Form, Query, Response, UploadFile, status
+from fastapi.responses import JSONResponse
 from sqlalchemy.orm import object_session
 
 from app.api.deps import (
@@ -19,6 +21,7 @@ from app.api.deps import (
 from app.api.uploads import check_upload_filename, read_upload
 from app.crud import recordings as rec_crud
 from app.db.models import GearboxRow, RecordingRow
+from app.db.session import end_read, session_scope
 from app.schemas import (
     ASSET_PATTERN,
     DB_INT_MAX,
@@ -28,10 +31,11 @@ from app.schemas import (
     RecordingPublic,
     SpectrumPublic,
 )
-from app.services import analysis, refine_job
+from app.services import analysis, analysis_reads, refine_job
 from app.services.ingest import IngestParams, analysis_backlog, ingest_recording
 
 router = APIRouter(prefix="/api/v1/recordings", tags=["recordings"])
+SPECTRUM_POINTS = 4096  # the default (and the only stored) size of the compact spectrum
 BUSY_BACKLOG = 2  # other uploads of this process waiting for analysis: ask to reconnect
 ERRORS = {401: {"model": ErrorPublic}, 403: {"model": ErrorPublic}}
 
@@ -154,16 +158,39 @@ def get_recording(recording_id: RecordingId, session: SessionDep, _key: ReadKey)
             responses={404: {"model": ErrorPublic}, **ERRORS})
 def get_spectrum(recording_id: RecordingId, session: SessionDep, settings: SettingsDep,
                  _key: ReadKey,
-                 max_points: Annotated[int, Query(ge=16, le=65536)] = 4096) -> SpectrumPublic:
-    """Amplitude spectrum of the stored samples (computed by the diagnostics package)."""
+                 max_points: Annotated[int, Query(ge=16, le=65536)] = SPECTRUM_POINTS,
+                 ) -> JSONResponse:
+    """Amplitude spectrum of the stored samples (computed by the diagnostics package).
+
+    Computed once, like the dashboard analysis (``app.services.analysis_reads``: on the
+    analysis threads, then stored under a key of everything it depends on), so a page load no
+    longer parses the whole file and runs the features again; only the default ``max_points``
+    is stored (a read key cannot fill the database with variants)."""
     rec = recording_or_404(session, recording_id)
-    data = rec_crud.recording_bytes(session=session, recording_id=rec.id,
-                                    blob_root=settings.blob_root)
     gb = session.get(GearboxRow, rec.gearbox_id) if rec.gearbox_id else None
-    gearbox = analysis.gearbox_for(gb.geometry if gb else None)
-    parsed = analysis.read_recording(data, filename=rec.filename,
-                                     fs_hz=(rec.meta or {}).get("fs_hz_given"),
-                                     channel=rec.channel, units=rec.units,
-                                     max_bytes=settings.max_upload_bytes)
-    spec = analysis.spectrum(parsed, rpm=rec.rpm, gearbox=gearbox, max_points=max_points)
-    return SpectrumPublic(recording_id=rec.id, **spec)
+    geometry = gb.geometry if gb else None
+    url, blob_root, max_bytes = settings.database_url, settings.blob_root, \
+        settings.max_upload_bytes
+    reading = {"recording_id": rec.id, "filename": rec.filename, "channel": rec.channel,
+               "units": rec.units, "fs_hz": (rec.meta or {}).get("fs_hz_given"),
+               "rpm": rec.rpm}
+    key = analysis_reads.cache_key(view="spectrum", max_points=max_points, geometry=geometry,
+                                   reading=reading)
+    end_read(session)  # no snapshot held while it waits for the gate and computes
+
+    def compute() -> dict:
+        with session_scope(url, write=False) as s:  # the bytes are loaded on the gated thread
+            data = rec_crud.recording_bytes(session=s, recording_id=reading["recording_id"],
+                                            blob_root=blob_root)
+        parsed = analysis.read_recording(data, filename=reading["filename"],
+                                         fs_hz=reading["fs_hz"], channel=reading["channel"],
+                                         units=reading["units"], max_bytes=max_bytes)
+        del data
+        spec = analysis.spectrum(parsed, rpm=reading["rpm"],
+                                 gearbox=analysis.gearbox_for(geometry), max_points=max_points)
+        out = SpectrumPublic(recording_id=reading["recording_id"], **spec)
+        return json.loads(out.model_dump_json())  # as sent: NaN/inf already null
+
+    return JSONResponse(analysis_reads.analysis_of(
+        url=url, recording_id=rec.id, key=key, keep=max_points == SPECTRUM_POINTS,
+        compute=compute))

@@ -52,6 +52,9 @@ const Plots = (() => {
   // label's box to hide those past the figure's edge, a forced layout per label (a fifth of a
   // plot's drawing); the margins keep them inside the figure
   const TICKS = { ticklabeloverflow: "allow" };
+  // every axis of these helpers is numeric: said, so plotly does not scan the data for dates
+  // and categories to guess it (draw() callers with other axes say theirs)
+  const LINEAR = { type: "linear" };
 
   async function draw(el, traces, lay) {
     await ready();
@@ -141,7 +144,7 @@ const Plots = (() => {
       .filter(([, , dash], i) => (i === 0 ? lines.some((l) => l.kind === "mesh") : lines.some((l) => l.kind === "sideband" && l.shaft === (i === 1 ? "fp" : "fw"))))
       .map(([name, color, dash]) => ({ x: [null], y: [null], type: "scatter", mode: "lines", name, line: { color, dash, width: 1.5 }, hoverinfo: "skip" }));
     return draw(el, traces.concat(legend), { title: { text: title, font: { size: 13 } }, shapes: m.shapes, annotations: m.annotations,
-      xaxis: { title: { text: "frequency, Hz" }, range: [xmin, hi] }, yaxis: { title: { text: `amplitude, ${unit}` } },
+      xaxis: { ...LINEAR, title: { text: "frequency, Hz" }, range: [xmin, hi] }, yaxis: { ...LINEAR, title: { text: `amplitude, ${unit}` } },
       margin: { t: 48, b: withLegend ? legendMargin(el, traces.length + legend.length) : 46 }, showlegend: withLegend, legend: LEGEND_BELOW });
   }
 
@@ -158,8 +161,8 @@ const Plots = (() => {
     const traces = series.map((s) => ({ x: s.x, y: s.y, type: "scatter", mode: s.mode || "lines", name: s.name || "",
       line: { width: s.width || 1.2, color: s.color }, marker: { size: s.size || 4, color: s.color },
       fill: s.fill, fillcolor: s.fillcolor, showlegend: s.showlegend }));
-    return draw(el, traces, { title: { text: title, font: { size: 13 } }, xaxis: Object.assign({ title: { text: xlabel } }, xaxis),
-      yaxis: { title: { text: ylabel } }, shapes, showlegend, legend: LEGEND_BELOW,
+    return draw(el, traces, { title: { text: title, font: { size: 13 } }, xaxis: Object.assign({ ...LINEAR, title: { text: xlabel } }, xaxis),
+      yaxis: { ...LINEAR, title: { text: ylabel } }, shapes, showlegend, legend: LEGEND_BELOW,
       margin: { b: showlegend ? legendMargin(el, named.length, longest) : 46 } });
   }
 
@@ -175,8 +178,8 @@ const Plots = (() => {
   function heatmap(el, { x, y, z, title, xlabel, ylabel, zlabel }) {
     // the right margin holds the colour bar (plotly would otherwise widen it and draw again)
     return draw(el, [{ x, y, z, type: "heatmap", colorscale: "Viridis", colorbar: { title: { text: zlabel || "" } } }],
-      { title: { text: title, font: { size: 13 } }, xaxis: { title: { text: xlabel } }, yaxis: { title: { text: ylabel } },
-        margin: { r: 96 } });
+      { title: { text: title, font: { size: 13 } }, xaxis: { ...LINEAR, title: { text: xlabel } },
+        yaxis: { ...LINEAR, title: { text: ylabel } }, margin: { r: 96 } });
   }
 
   return { ready, draw, spectrum, lines, heatmap, markers, markerLines, wearBands, layout, CONFIG };
