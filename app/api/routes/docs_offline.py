@@ -85,7 +85,7 @@ def swagger_ui(request: Request) -> HTMLResponse:
     """Swagger UI on the 3.0 rendition of ``/openapi.json``: the operations list, with "Try it
     out"."""
     root = request.scope.get("root_path", "")
-    return get_swagger_ui_html(
+    page = get_swagger_ui_html(
         openapi_url=root + SWAGGER_SCHEMA_URL, title="GearWatch API",
         oauth2_redirect_url=root + OAUTH2_REDIRECT,
         swagger_js_url=f"{root}{PREFIX}/swagger-ui-bundle.js",
@@ -96,6 +96,11 @@ def swagger_ui(request: Request) -> HTMLResponse:
                                # the schemas are shown with each operation; the separate list
                                # of every model at the foot of the page is not rendered
                                "defaultModelsExpandDepth": -1})
+    # the schema is asked for with the page, while the browser still loads and runs the
+    # bundle, not after it (Swagger UI's own fetch of it, same mode, takes the preloaded one)
+    preload = (f'<link rel="preload" href="{root}{SWAGGER_SCHEMA_URL}" as="fetch" '
+               'crossorigin="anonymous">').encode()
+    return HTMLResponse(page.body.replace(b"<head>", b"<head>\n" + preload, 1))
 
 
 @router.get(OAUTH2_REDIRECT)
