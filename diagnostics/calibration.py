@@ -59,6 +59,7 @@ MAX_ROUNDS = 4
 TRIAL = {  # trial amplitudes of the surrogate's basis simulations
     "eccentricity": 10.0,  # um
     "eccentricity_load": 0.1,  # load-modulation depth Delta F / F
+    "eccentricity_dynamic": 0.1,  # dynamic_load_increase (against a twin only)
     "bearing_defect": 200.0,  # N
     "tooth_friction": 0.1,
     "wear_profile": 20.0,  # um
@@ -268,9 +269,18 @@ def fit_eccentricity(st: _State, res: rs.Residual) -> dict:
     """Runout of one gear of the stage: its amplitude and phase (the once-per-turn TE and the
     mesh's phase modulation) and the load modulation it makes (depth and phase), fitted as
     four coefficients of basis runs at the trial runout / depth (phase 0 and pi/2), for the
-    pinion and for the wheel in turn; the gear whose fit is better is kept."""
+    pinion and for the wheel in turn; the gear whose fit is better is kept.
+
+    Against a twin (its stages carry their as-built modulation) a fifth basis run, the stage's
+    dynamic mesh force raised by :data:`TRIAL` ``eccentricity_dynamic``
+    (``dynamic_load_increase``, :func:`simulator.effects.load_modulation`), lets the runout
+    raise its stage's mesh lines with their sidebands; the runout and load modulation say
+    which gear it is. The effect's load modulation multiplies the twin's own (to first order
+    in the depths the two add as phasors)."""
     a0 = TRIAL["eccentricity"]
     m0 = TRIAL["eccentricity_load"]
+    g0 = TRIAL["eccentricity_dynamic"]
+    dyn = st.train and st.gb.twin != Twin()
     best = None
     for g in ("pinion", "wheel"):
         deltas = [_delta(st, "eccentricity", f"{g}{ph:.2f}", {f"{g}_um": a0,
@@ -281,16 +291,23 @@ def fit_eccentricity(st: _State, res: rs.Residual) -> dict:
                    for ph in (0.0, math.pi / 2)]
         lim_a = fx.PARAMETERS["eccentricity"][f"{g}_um"][2] / a0
         lim_m = fx.PARAMETERS["eccentricity"][f"{g}_load_depth"][2] / m0
-        c = _fit_linear(st, deltas, [(-lim_a, lim_a)] * 2 + [(-lim_m, lim_m)] * 2,
-                        starts=[(0.5, 0.0, 0.0, 0.0), (0.0, 0.5, 0.0, 0.0),
-                                (0.0, 0.0, 0.5, 0.0), (0.0, 0.0, 0.0, 0.5),
-                                (0.5, 0.5, 0.5, 0.5)])
+        bounds = [(-lim_a, lim_a)] * 2 + [(-lim_m, lim_m)] * 2
+        starts = [(0.5, 0.0, 0.0, 0.0), (0.0, 0.5, 0.0, 0.0), (0.0, 0.0, 0.5, 0.0),
+                  (0.0, 0.0, 0.0, 0.5), (0.5, 0.5, 0.5, 0.5)]
+        if dyn:
+            deltas.append(_delta(st, "eccentricity", "D", {"dynamic_load_increase": g0}))
+            bounds.append((0.0, fx.PARAMETERS["eccentricity"]["dynamic_load_increase"][2] / g0))
+            starts = [s_ + (0.0,) for s_ in starts] + [(0.0, 0.0, 0.5, 0.0, 5.0),
+                                                       (0.0, 0.0, 0.0, 0.5, 5.0)]
+        c = _fit_linear(st, deltas, bounds, starts=starts)
         x = st.raw + sum(ci * d for ci, d in zip(c, deltas, strict=True))
         err = st.fit_error(st.signal(x, st.effects))
         p = {f"{g}_um": min(a0 * math.hypot(c[0], c[1]), lim_a * a0),
              f"{g}_phase_rad": math.atan2(c[1], c[0]),
              f"{g}_load_depth": min(m0 * math.hypot(c[2], c[3]), lim_m * m0),
              f"{g}_load_phase_rad": math.atan2(c[3], c[2])}
+        if dyn:
+            p["dynamic_load_increase"] = float(c[4] * g0)
         if best is None or err < best[0]:
             best = (err, p)
     return best[1]

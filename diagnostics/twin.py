@@ -19,6 +19,14 @@ sensor). Two groups of parameters, fitted in turn:
   ratio; a coordinate search over factors of each and one verified parabolic step in log value
   through the three points, keeping a value that lowers the error.
 
+- *as built* (after the kernel side; three basis runs per stage, then no new simulation):
+  each stage's 2x- and 3x-mesh static TE (the 1x harmonic of each stage is its gain) and each
+  gear's once-per-turn load modulation (:func:`simulator.train.as_built_modulation`), so that a
+  fault changes lines the twin already has. The response is linear in the static TE about the
+  steady motion (teeth in contact), so a stage's run at TE ``e + c Delta e`` is its run at ``e``
+  plus ``c`` times the change of one run at ``e + Delta e``; the fitted TE is then simulated and
+  kept only when it lowers the fit-half error.
+
 The fit works on the first half of the recording (its own feature space) and the errors
 reported (``error_before`` / ``error_after``) are those of the whole recording.
 """
@@ -36,13 +44,18 @@ from diagnostics import residual as rs
 from diagnostics.tacho import order_track
 from diagnostics.train import TrainLines, train_lines
 from diagnostics.tsa import AngleTrack, refine_operating_point
-from simulator.params import Gearbox, Twin
-from simulator.train import sensor_chain, simulate_train_raw
+from simulator.params import AS_BUILT_FIELDS, Gearbox, Twin
+from simulator.train import as_built_modulation, sensor_chain, simulate_train_raw, stage_shaft_hz
 
 KERNEL_FACTORS = (0.5, 2.0)  # trial factors of each kernel-side parameter, in turn
 TORQUE_FACTORS = (0.3, 3.0)
 SENSOR_EVALS = 45  # Nelder-Mead evaluations of the sensor-side fit (first pass)
 SENSOR_EVALS_FINAL = 25
+AS_BUILT_EVALS = 70  # Nelder-Mead evaluations of one stage's as-built parameters
+AS_BUILT_H3_TRIAL = 0.25  # the 3x TE basis runs at this fraction of the 1x amplitude
+AS_BUILT_MAX_DEPTH = 0.9  # a gear's as-built load modulation depth stays below this
+AS_BUILT_MAX_H2_SCALE = 5.0  # a stage's 2x TE at most this many times [mesh]'s
+AS_BUILT_MAX_H3 = 2.0  # a stage's 3x TE at most this many times the 1x amplitude
 RESONANCE_MIN_MESH = 0.3  # housing modes searched above 0.3 x the lowest mesh frequency
 NOISE_START = 0.1  # starting noise floor, x the model signal's RMS
 # Every stage's mesh force reaches the one sensor through the same housing: its bearings sit
@@ -67,6 +80,7 @@ class _Fit:
     cache: dict = dataclasses.field(default_factory=dict)
     sims: int = 0
     only_first: bool = False  # the single-pair alternative: stages after the first silent
+    shafts: list = dataclasses.field(default_factory=list)  # (pinion, wheel) Hz per stage
 
     @property
     def seconds_fit(self) -> float:
@@ -79,15 +93,19 @@ class _Fit:
         return self.residual_fit(m).error
 
     def stage_raws(self, gb: Gearbox, torque_nm: float, seconds: float) -> list[np.ndarray]:
-        """Each stage's run alone (gain 1), from the cache when it has them."""
+        """Each stage's run alone (gain 1, with ``gb.twin``'s as-built static TE but not its
+        load modulation, which :func:`model_signal` applies), from the cache when it has
+        them."""
         out = []
         n = len(gb.train().stages)
+        te = {k: getattr(gb.twin, k) for k in ("stage_te_h2_scale", "stage_te_h3_um",
+                                               "stage_te_h3_phase_rad")}
         for k in range(n):
             if self.only_first and k > 0:
                 out.append(np.zeros_like(out[0]))
                 continue
             gains = tuple(1.0 if j == k else 0.0 for j in range(n))
-            g = gb.replace(twin=dataclasses.replace(gb.twin, stage_gains=gains))
+            g = gb.replace(twin=Twin(stage_gains=gains, **te))
             before = len(self.cache)
             out.append(simulate_train_raw(g, rpm=self.rpm, torque_nm=torque_nm, seconds=seconds,
                                           fs_hz=self.fs, cache=self.cache, effects={}))
@@ -96,10 +114,23 @@ class _Fit:
 
 
 def model_signal(stage_raws: list[np.ndarray], twin: Twin, fs: float, pinion_hz: float,
-                 seconds: float) -> np.ndarray:
-    """The twin's sensor signal from the stages' runs: ``sum g_k raw_k`` through the chain."""
+                 seconds: float, shafts: list | None = None) -> np.ndarray:
+    """The twin's sensor signal from the stages' runs: ``sum g_k m_k raw_k`` through the
+    chain, ``m_k`` the stage's as-built load modulation (needs each stage's (pinion, wheel)
+    shaft rates ``shafts``, Hz, when the twin has one)."""
     gains = twin.stage_gains or (1.0,) * len(stage_raws)
-    raw = sum(g * r for g, r in zip(gains, stage_raws, strict=True))
+    raw = 0.0
+    for k, (g, r) in enumerate(zip(gains, stage_raws, strict=True)):
+        if g == 0.0:
+            continue
+        mod = None
+        if any(getattr(twin, n) for n in AS_BUILT_FIELDS[3:]):
+            if shafts is None:
+                raise ValueError("a twin with as-built load modulation needs `shafts`")
+            mod = as_built_modulation(twin, k, *shafts[k], r.size, fs)
+        raw = raw + (g * r if mod is None else g * r * mod)
+    if np.isscalar(raw):
+        raw = np.zeros_like(stage_raws[0])
     return sensor_chain(raw, fs, pinion_hz, {}, seconds, dataclasses.replace(twin,
                                                                               sensor_gain=1.0))
 
@@ -109,7 +140,7 @@ def _sensor_fit(f: _Fit, raws: list[np.ndarray], twin: Twin, evals: int) -> tupl
     sec = f.seconds_fit
     n = len(raws)
     base = model_signal(raws, dataclasses.replace(twin, noise_rms_m_s2=0.0, transfer_gain=0.0),
-                        f.fs, f.pinion_hz, sec)
+                        f.fs, f.pinion_hz, sec, f.shafts)
     rms = float(np.sqrt(np.mean(base ** 2))) + 1e-30
     lo_f = RESONANCE_MIN_MESH * min(f.gb.train().mesh_hz(f.rpm / 60.0))
     gains0 = twin.stage_gains or (1.0,) * n
@@ -127,7 +158,7 @@ def _sensor_fit(f: _Fit, raws: list[np.ndarray], twin: Twin, evals: int) -> tupl
             noise_rms_m_s2=float(rms * math.exp(np.clip(nz, -12, 3))))
 
     def cost(v: np.ndarray) -> float:
-        return f.error_fit(model_signal(raws, make(v), f.fs, f.pinion_hz, sec))
+        return f.error_fit(model_signal(raws, make(v), f.fs, f.pinion_hz, sec, f.shafts))
 
     g0 = [float(np.clip(math.log(max(g, 1e-3) / max(gains0[0], 1e-3)),
                         -math.log(STAGE_GAIN_MAX_RATIO), math.log(STAGE_GAIN_MAX_RATIO)))
@@ -139,7 +170,7 @@ def _sensor_fit(f: _Fit, raws: list[np.ndarray], twin: Twin, evals: int) -> tupl
         twin.transfer_damping_ratio), tg0, nz0])]
     if twin.transfer_gain == 0:  # also start with the mode where the model under-predicts most
         d = f.residual_fit(model_signal(raws, make(starts[0]), f.fs, f.pinion_hz,
-                                        sec)).centred()
+                                        sec, f.shafts)).centred()
         sel = np.nonzero((f.space_fit.groups == rs.GROUPS.index("band"))
                          & (f.space_fit.hz >= lo_f))[0]
         if sel.size:
@@ -159,10 +190,104 @@ def _sensor_fit(f: _Fit, raws: list[np.ndarray], twin: Twin, evals: int) -> tupl
             best = r
     t = make(best.x)
     e_off = f.error_fit(model_signal(raws, dataclasses.replace(t, transfer_gain=0.0), f.fs,
-                                     f.pinion_hz, sec))
+                                     f.pinion_hz, sec, f.shafts))
     if e_off <= best.fun + 1e-3:  # the housing mode does not earn its place
         return dataclasses.replace(t, transfer_gain=0.0), e_off
     return t, float(best.fun)
+
+
+def _as_built_twin(twin: Twin, coef: np.ndarray, h2: float, a3: float, n: int) -> Twin:
+    """The twin with the as-built values of coefficients ``coef`` (shape (n, 7): per stage the
+    2x TE change ``c`` (scale ``1 + c``), the 3x TE's cos / sin coefficients in units of the
+    basis amplitude ``a3`` um, and each gear's load modulation ``mu cos phi``, ``mu sin phi``,
+    pinion then wheel)."""
+    c = np.asarray(coef, dtype=float)
+    h3 = a3 * np.hypot(c[:, 1], c[:, 2])
+    vals = {"stage_te_h2_scale": 1.0 + c[:, 0] if h2 > 0 else np.ones(n),
+            "stage_te_h3_um": h3,
+            "stage_te_h3_phase_rad": np.where(h3 > 0, np.arctan2(c[:, 2], c[:, 1]), 0.0)}
+    for j, key in ((3, "pinion"), (5, "wheel")):
+        vals[f"stage_{key}_load_depth"] = np.hypot(c[:, j], c[:, j + 1])
+        vals[f"stage_{key}_load_phase_rad"] = np.arctan2(c[:, j + 1], c[:, j])
+    return dataclasses.replace(twin, **{k: tuple(float(x) for x in v) for k, v in vals.items()})
+
+
+def _clip_as_built(c: np.ndarray, h1: float, a3: float) -> np.ndarray:
+    """One stage's coefficients (:func:`_as_built_twin`) inside their bounds."""
+    c = np.array(c, dtype=float)
+    c[0] = np.clip(c[0], -1.0, AS_BUILT_MAX_H2_SCALE - 1.0)
+    r = math.hypot(c[1], c[2])
+    lim = AS_BUILT_MAX_H3 * h1 / a3
+    if r > lim:
+        c[1:3] *= lim / r
+    for j in (3, 5):
+        r = math.hypot(c[j], c[j + 1])
+        if r > AS_BUILT_MAX_DEPTH:
+            c[j:j + 2] *= AS_BUILT_MAX_DEPTH / r
+    return c
+
+
+def _fit_as_built(f: _Fit, gb: Gearbox, tq: float, twin: Twin, err: float, sec: float,
+                  report: Callable[[float, str], None]) -> tuple[Twin, float]:
+    """Each stage's as-built 2x / 3x static TE and its gears' load modulations, on the fit
+    half: the twin and its fit-half error (the twin unchanged unless it is lower).
+
+    Basis runs per stage (the others reused from the cache): without its 2x TE, and with a 3x
+    TE of :data:`AS_BUILT_H3_TRIAL` x the 1x amplitude at phases 0 and pi/2; the stage's run at
+    coefficients ``c`` is the current run plus ``c_i`` times each basis change (linear in the
+    TE). The load modulations act on the runs (no simulation). Nelder-Mead, stage by stage;
+    the fitted TE is then simulated, and the twin is kept only if its error is lower."""
+    n = len(gb.train().stages)
+    stages = [0] if f.only_first else list(range(n))
+    h1 = gb.mesh.static_te_mesh_harmonic_1_um
+    h2 = gb.mesh.static_te_mesh_harmonic_2_um
+    if h1 <= 0:
+        return twin, err
+    a3 = AS_BUILT_H3_TRIAL * h1
+    g0 = gb.replace(twin=twin)
+    base = f.stage_raws(g0, tq, sec)
+    basis = {}
+    for k in stages:
+        one = [1.0 if j != k else 0.0 for j in range(n)]
+        d2 = base[k] - f.stage_raws(gb.replace(twin=dataclasses.replace(
+            twin, stage_te_h2_scale=tuple(one))), tq, sec)[k] if h2 > 0 else 0.0 * base[k]
+        d3 = [f.stage_raws(gb.replace(twin=dataclasses.replace(
+            twin, stage_te_h3_um=tuple(a3 if j == k else 0.0 for j in range(n)),
+            stage_te_h3_phase_rad=tuple(ph if j == k else 0.0 for j in range(n)))), tq,
+            sec)[k] - base[k] for ph in (0.0, math.pi / 2)]
+        basis[k] = (d2, d3[0], d3[1])
+    coef = np.zeros((n, 7))
+
+    def signal(c: np.ndarray) -> np.ndarray:
+        raws = [base[k] + (sum(c[k, i] * basis[k][i] for i in range(3)) if k in basis else 0.0)
+                for k in range(n)]
+        return model_signal(raws, _as_built_twin(twin, c, h2, a3, n), f.fs, f.pinion_hz, sec,
+                            f.shafts)
+
+    e_cur = f.error_fit(signal(coef))
+    for k in stages:
+        def cost(v: np.ndarray, k: int = k) -> float:
+            c = coef.copy()
+            c[k] = _clip_as_built(v, h1, a3)
+            return f.error_fit(signal(c))
+
+        s0 = coef[k].copy()
+        steps = np.array([0.5, 1.0, 1.0, 0.15, 0.15, 0.15, 0.15])
+        simplex = np.vstack([s0] + [s0 + np.eye(7)[i] * steps[i] for i in range(7)])
+        r = minimize(cost, s0, method="Nelder-Mead",
+                     options={"maxfev": AS_BUILT_EVALS, "xatol": 0.01, "fatol": 1e-3,
+                              "initial_simplex": simplex})
+        if r.fun < e_cur:
+            coef[k] = _clip_as_built(r.x, h1, a3)
+            e_cur = float(r.fun)
+        report(0.82, f"as built, stage {k + 1}: {e_cur:.2f} dB (surrogate)")
+    new = _as_built_twin(twin, coef, h2, a3, n)
+    raws = f.stage_raws(gb.replace(twin=new), tq, sec)  # the fitted TE simulated
+    e_new = f.error_fit(model_signal(raws, new, f.fs, f.pinion_hz, sec, f.shafts))
+    report(0.84, f"as built, simulated: {e_new:.2f} dB (before {err:.2f} dB)")
+    if e_new < err - 1e-3:
+        return new, e_new
+    return twin, err
 
 
 def _kernel_params(gb: Gearbox) -> dict[str, float]:
@@ -210,7 +335,7 @@ def _fit_parameter(f: _Fit, name: str, v_cur: float, err: float, gb: Gearbox, gb
         else:
             g_try, t_try = _apply_kernel(gb0, kp | {name: v}), tq
         return f.error_fit(model_signal(f.stage_raws(g_try, t_try, sec), twin, fs_hz, fp,
-                                        sec))
+                                        sec, f.shafts))
 
     factors = TORQUE_FACTORS if name == "torque_nm" else KERNEL_FACTORS
     tried = [(err, v_cur)]
@@ -266,7 +391,7 @@ def _fit_kernel_side(f: _Fit, gb: Gearbox, gb0: Gearbox, tq: float, fit_torque: 
 def fit_twin(x: np.ndarray, fs_hz: float, *, gb: Gearbox, rpm: float | None = None,
              torque_nm: float | None = None, track: AngleTrack | None = None,
              progress: Callable[[float, str], None] | None = None,
-             source: str = "", only_first_stage: bool = False) -> dict:
+             source: str = "", only_first_stage: bool = False, as_built: bool = True) -> dict:
     """Fit the nominal parameters of ``gb`` to the healthy recording ``x``.
 
     Parameters
@@ -283,6 +408,8 @@ def fit_twin(x: np.ndarray, fs_hz: float, *, gb: Gearbox, rpm: float | None = No
     source : str   what the twin was fitted on (written to ``[twin] fitted_from``)
     only_first_stage : bool   the single-pair alternative: only stage 0 simulated (the other
         stages' gains 0), in the same feature space (to compare the physics choices)
+    as_built : bool   fit each stage's as-built 2x / 3x TE and gear load modulations (off:
+        the twin as before them, for the comparison)
 
     Returns
     -------
@@ -311,12 +438,13 @@ def fit_twin(x: np.ndarray, fs_hz: float, *, gb: Gearbox, rpm: float | None = No
     space_fit = rs.design(x[:h], fs_hz, pinion_hz=fp, teeth_pinion=zp, teeth_wheel=zw,
                           lines=lines)
     f = _Fit(gb=gb, rpm=rpm_in, fs=fs_hz, pinion_hz=fp, h=h, space_fit=space_fit,
-             meas_fit=rs.features(x[:h], space_fit), only_first=only_first_stage)
+             meas_fit=rs.features(x[:h], space_fit), only_first=only_first_stage,
+             shafts=stage_shaft_hz(gb, rpm_in))
     seconds = x.size / fs_hz
 
     def full_residual(g: Gearbox, torque: float) -> rs.Residual:
         raws = f.stage_raws(g, torque, seconds)
-        m = model_signal(raws, g.twin, fs_hz, fp, seconds)
+        m = model_signal(raws, g.twin, fs_hz, fp, seconds, f.shafts)
         return rs.compare(meas_full, rs.features(m, space_full), space_full)
 
     report(0.02, "simulating the gearbox file's model")
@@ -327,8 +455,12 @@ def fit_twin(x: np.ndarray, fs_hz: float, *, gb: Gearbox, rpm: float | None = No
     raws = f.stage_raws(gb0, tq, sec)
     twin, err = _sensor_fit(f, raws, Twin(), SENSOR_EVALS)
     cur_gb, kp, tq, err = _fit_kernel_side(f, gb, gb0, tq, fit_torque, twin, err, sec, report)
+    if as_built:
+        report(0.8, f"fitting each stage's as-built TE and modulation (fit-half error "
+                    f"{err:.2f} dB)")
+        twin, err = _fit_as_built(f, cur_gb, tq, twin, err, sec, report)
     report(0.85, "refitting the sensor side")
-    raws = f.stage_raws(cur_gb, tq, sec)
+    raws = f.stage_raws(cur_gb.replace(twin=twin), tq, sec)
     twin, err = _sensor_fit(f, raws, twin, SENSOR_EVALS_FINAL)
     twin_gb = cur_gb.replace(twin=dataclasses.replace(twin, fitted_from=source))
     report(0.92, "verifying the twin on the whole recording")
@@ -353,7 +485,8 @@ def _twin_result(twin_gb: Gearbox, twin: Twin, before: rs.Residual, after: rs.Re
               "stage_gains": list(twin.stage_gains) or [1.0],
               "sensor_gain": gain, "transfer_freq_hz": twin.transfer_freq_hz,
               "transfer_damping_ratio": twin.transfer_damping_ratio,
-              "transfer_gain": twin.transfer_gain, "noise_rms_m_s2": twin.noise_rms_m_s2}
+              "transfer_gain": twin.transfer_gain, "noise_rms_m_s2": twin.noise_rms_m_s2,
+              **{n: list(getattr(twin, n)) for n in AS_BUILT_FIELDS}}
     return {"metric": rs.METRIC, "error_before": float(before.error),
             "error_after": float(after.error), "parameters": params, "gearbox": twin_gb,
             "operating_point": {"rpm": float(rpm_in), "pinion_hz": float(fp),

@@ -19,7 +19,14 @@ pinion's angle against time, or the path from the pinion bearing force to the se
                              ``1 + mu cos(theta + phi_L)`` over the gear's turn ``theta``
                              (``*_load_depth`` ``mu`` = ``Delta F / F``: the once-per-turn
                              mesh-load change the drive line's torsional stiffness makes of the
-                             runout, which the free-rotating pair of Eq. 1-3 cannot carry)
+                             runout, which the free-rotating pair of Eq. 1-3 cannot carry);
+                             ``dynamic_load_increase`` ``g`` (default 0, off): the stage's
+                             dynamic mesh force times ``1 + g``, the rise of the dynamic
+                             factor's increment ``K_v - 1`` that a gear's runout (its
+                             accumulated pitch deviation ``F_p ~ 2 E`` entering the effective
+                             pitch deviation) makes (ISO 6336-1 Method B: ``K_v - 1`` linear in
+                             the effective pitch and profile deviations; Velex & Maatar 1996 on
+                             mounting errors); raises the mesh lines and their sidebands
 ``transfer_path_resonance``  a housing mode (``f_n``, ``zeta``) between bearing and sensor: the
                              sensor reads ``a_h + g a_rel``, ``a_rel`` the relative acceleration
                              of a base-excited oscillator driven by the housing acceleration
@@ -75,7 +82,8 @@ PARAMETERS: dict[str, dict[str, tuple[float, float, float]]] = {
                      "pinion_load_depth": (0.0, 0.0, 1.0),
                      "pinion_load_phase_rad": (0.0, -7.0, 7.0),
                      "wheel_load_depth": (0.0, 0.0, 1.0),
-                     "wheel_load_phase_rad": (0.0, -7.0, 7.0)},
+                     "wheel_load_phase_rad": (0.0, -7.0, 7.0),
+                     "dynamic_load_increase": (0.0, 0.0, 3.0)},
     "transfer_path_resonance": {"freq_hz": (3000.0, 10.0, 1e6), "damping_ratio": (0.03, 1e-3, 0.5),
                                 "gain": (0.0, 0.0, 50.0)},
     "bearing_defect": {"order": (4.3, 0.2, 50.0), "force_n": (0.0, 0.0, 1e6),
@@ -415,9 +423,12 @@ def load_modulation(ecc: Mapping[str, float], t_s: np.ndarray, transient_periods
     along the line of action once per turn, and a drive line of finite torsional stiffness turns
     that into a once-per-turn load change ``Delta F / F = mu``; the free-rotating pair of Eq. 1-3
     (constant torques) absorbs it by rigid rotation, so it is applied to the stage's response.
+    The ``dynamic_load_increase`` ``g`` scales it by ``1 + g``: the dynamic mesh force's
+    increment over the static load (ISO 6336-1's ``K_v - 1``) grows with the effective pitch
+    deviation, which a runout raises (Velex & Maatar 1996); its size is fitted, not predicted.
     """
     u = transient_periods + mesh_hz * t_s
-    out = np.ones_like(t_s)
+    out = np.full_like(t_s, 1.0 + ecc.get("dynamic_load_increase", 0.0))
     for z, key in ((teeth_pinion, "pinion"), (teeth_wheel, "wheel")):
         mu = ecc.get(f"{key}_load_depth", 0.0)
         if mu > 0:

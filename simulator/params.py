@@ -135,15 +135,19 @@ class Mesh:
     static_te_mesh_harmonic_2_um: float = 1.2
     static_te_harmonic_2_phase_rad: float = DEFAULT_TE_HARMONIC_2_PHASE_RAD
     wear_adds_to_half_backlash: bool = True
+    # a third mesh harmonic of the static TE (not in the seed's file: 0, the paper's model);
+    # a twin fits it per stage on its healthy recording ([twin] stage_te_h3_um)
+    static_te_mesh_harmonic_3_um: float = 0.0
+    static_te_harmonic_3_phase_rad: float = 0.0
     damping: str = "paper"  # form of the mesh damping force, one of MESH_DAMPING_FORMS
 
     def __post_init__(self) -> None:
         _nonneg(self, "half_backlash_um", "static_te_mesh_harmonic_1_um",
-                "static_te_mesh_harmonic_2_um")
+                "static_te_mesh_harmonic_2_um", "static_te_mesh_harmonic_3_um")
         _check(self.damping in MESH_DAMPING_FORMS, "mesh.damping",
                f"must be one of {MESH_DAMPING_FORMS}, got {self.damping!r}")
-        _check(math.isfinite(self.static_te_harmonic_2_phase_rad),
-               "static_te_harmonic_2_phase_rad", "must be finite")
+        for n in ("static_te_harmonic_2_phase_rad", "static_te_harmonic_3_phase_rad"):
+            _check(math.isfinite(getattr(self, n)), n, "must be finite")
 
 
 WEAR_SHAPES = ("uniform", "archard")
@@ -207,6 +211,14 @@ class Twin:
     ``stage_gains``: transfer gain of each stage's housing acceleration to the sensor (empty =
     all 1); ``sensor_gain``: common gain of the sensor chain; a housing mode ``transfer_*``
     between housing and sensor (gain 0 = none); ``noise_rms_m_s2``: the sensor's noise floor.
+
+    The as-built state of each stage (empty = none; one value per stage otherwise), fitted on
+    the healthy recording so that a fault changes lines the twin already has:
+    ``stage_te_h2_scale`` (the stage's 2x-mesh static TE over ``[mesh]``'s) and
+    ``stage_te_h3_um`` / ``stage_te_h3_phase_rad`` (its 3x-mesh harmonic; the 1x harmonic of
+    each stage is carried by its gain), kernel side; ``stage_{pinion,wheel}_load_depth`` and
+    ``..._load_phase_rad``: each gear's once-per-turn load modulation of its stage's response
+    (the as-built runout's ``a(t)``, Randall 1982; :func:`simulator.train.as_built_modulation`).
     """
 
     stage_gains: tuple[float, ...] = ()
@@ -216,6 +228,13 @@ class Twin:
     transfer_gain: float = 0.0
     noise_rms_m_s2: float = 0.0
     fitted_from: str = ""
+    stage_te_h2_scale: tuple[float, ...] = ()
+    stage_te_h3_um: tuple[float, ...] = ()
+    stage_te_h3_phase_rad: tuple[float, ...] = ()
+    stage_pinion_load_depth: tuple[float, ...] = ()
+    stage_pinion_load_phase_rad: tuple[float, ...] = ()
+    stage_wheel_load_depth: tuple[float, ...] = ()
+    stage_wheel_load_phase_rad: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
         _positive(self, "sensor_gain", "transfer_freq_hz", "transfer_damping_ratio")
@@ -223,7 +242,28 @@ class Twin:
         _check(all(isinstance(g, int | float) and math.isfinite(g) and g >= 0
                    for g in self.stage_gains), "twin.stage_gains",
                f"must be non-negative finite numbers, got {self.stage_gains!r}")
+        for n in AS_BUILT_FIELDS:
+            v = getattr(self, n)
+            _check(all(isinstance(g, int | float) and math.isfinite(g) for g in v)
+                   and (n.endswith("phase_rad") or all(g >= 0 for g in v)), f"twin.{n}",
+                   f"must be finite numbers (non-negative but phases), got {v!r}")
+        for n in ("stage_pinion_load_depth", "stage_wheel_load_depth"):
+            _check(all(g < 1 for g in getattr(self, n)), f"twin.{n}", "must lie below 1")
 
+    def as_built(self, name: str, stage: int, default: float = 0.0) -> float:
+        """The as-built value ``name`` (one of :data:`AS_BUILT_FIELDS`) of stage ``stage``."""
+        v = getattr(self, name)
+        return float(v[stage]) if stage < len(v) else default
+
+
+AS_BUILT_FIELDS = ("stage_te_h2_scale", "stage_te_h3_um", "stage_te_h3_phase_rad",
+                   "stage_pinion_load_depth", "stage_pinion_load_phase_rad",
+                   "stage_wheel_load_depth", "stage_wheel_load_phase_rad")
+# fields added after gearbox files and model hashes existed: left out of ``to_dict`` at their
+# defaults, so every model without them keeps its hash (and file)
+_LATE_DEFAULTS = {("mesh", "static_te_mesh_harmonic_3_um"): 0.0,
+                  ("mesh", "static_te_harmonic_3_phase_rad"): 0.0,
+                  **{("twin", n): () for n in AS_BUILT_FIELDS}}
 
 _SECTIONS: dict[str, type] = {
     "gear_pair": GearPair,
@@ -310,7 +350,8 @@ class Gearbox:
             if sec == "twin" and self.twin == Twin():  # a model with no twin: hash unchanged
                 continue
             d[sec] = {k: (list(v) if isinstance(v, tuple) else v)
-                      for k, v in dataclasses.asdict(getattr(self, sec)).items()}
+                      for k, v in dataclasses.asdict(getattr(self, sec)).items()
+                      if (sec, k) not in _LATE_DEFAULTS or v != _LATE_DEFAULTS[sec, k]}
         d["effects"] = {k: dict(v) for k, v in self.effects.items()}
         d["name"] = self.name
         if self.layout is not None:  # absent for a single-stage file: its hash is unchanged

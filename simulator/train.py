@@ -13,6 +13,11 @@ mesh's dynamic force is set by its own stiffness and TE, and the sensor sees the
 different paths, which the per-stage gain carries. The coupled alternative needs a kernel with
 more degrees of freedom (not in this module); the error of each choice on measured data is in
 ``docs/validation.md`` where measured.
+
+A twin's as-built state of each stage (``[twin] stage_*``, :class:`simulator.params.Twin`)
+enters here: its 2x / 3x static TE in the stage's pair (:func:`stage_pair`), and each gear's
+once-per-turn load modulation on the stage's response (:func:`as_built_modulation`), applied
+after the stage's run so that runs differing only in it share one simulation.
 """
 
 from __future__ import annotations
@@ -34,6 +39,54 @@ def stage_operating_points(gb, rpm: float, torque_nm: float) -> list[tuple[float
     for st in train.stages:
         r = train.ratios[st.pinion_shaft] / train.ratios[train.input_shaft]
         out.append((rpm * r, torque_nm / r))
+    return out
+
+
+def stage_pair(gb, k: int):
+    """Stage ``k``'s single pair as the simulator runs it: its geometry, the twin's as-built
+    2x / 3x static TE of that stage in ``[mesh]``, and no twin (the sensor side acts after the
+    sum)."""
+    sg = gb.stage_gearbox(k) if gb.layout is not None else gb.replace(effects={})
+    tw = gb.twin
+    ch = {}
+    if k < len(tw.stage_te_h2_scale):
+        ch["mesh.static_te_mesh_harmonic_2_um"] = (sg.mesh.static_te_mesh_harmonic_2_um
+                                                   * tw.stage_te_h2_scale[k])
+    if k < len(tw.stage_te_h3_um):
+        ch["mesh.static_te_mesh_harmonic_3_um"] = tw.stage_te_h3_um[k]
+        ch["mesh.static_te_harmonic_3_phase_rad"] = tw.as_built("stage_te_h3_phase_rad", k)
+    return sg.replace(twin=Twin(), **ch)
+
+
+def stage_shaft_hz(gb, rpm: float) -> list[tuple[float, float]]:
+    """(pinion, wheel) shaft rates of every stage, Hz, at input speed ``rpm``."""
+    out = []
+    for k, (rpm_k, _) in enumerate(stage_operating_points(gb, rpm, 1.0)):
+        st = gb.train().stages[k]
+        out.append((rpm_k / 60.0, rpm_k / 60.0 * st.teeth_pinion / st.teeth_wheel))
+    return out
+
+
+def as_built_modulation(twin, k: int, pinion_hz: float, wheel_hz: float, n: int,
+                        fs_hz: float) -> np.ndarray | None:
+    """The as-built load modulation of stage ``k``'s response over ``n`` samples (from the
+    run's start), or None when the twin has none: ``prod_g (1 + mu_g cos(2 pi f_g t +
+    phi_g))`` over its pinion and wheel (``[twin] stage_*_load_depth``, ``..._phase_rad``).
+
+    Every real gear runs out a little; through the drive line's torsional stiffness its runout
+    makes a once-per-turn change of the mesh load and the mesh response follows the load
+    (Randall 1982, the ``a(t)`` of ``(1 + a(t)) x(t)``; :func:`simulator.effects.load_modulation`
+    is the same law for a fault's runout). A runout effect of the calibration multiplies on
+    top of it: to first order in the depths the two add as phasors."""
+    out = None
+    t = None
+    for f, key in ((pinion_hz, "pinion"), (wheel_hz, "wheel")):
+        mu = twin.as_built(f"stage_{key}_load_depth", k)
+        if mu > 0:
+            t = np.arange(n) / fs_hz if t is None else t
+            m = 1.0 + mu * np.cos(2 * np.pi * f * t + twin.as_built(
+                f"stage_{key}_load_phase_rad", k))
+            out = m if out is None else out * m
     return out
 
 
@@ -60,13 +113,13 @@ def simulate_train_raw(gb, *, rpm: float, torque_nm: float, seconds: float, fs_h
     where = dict(gb.train().effect_stages if effect_stages is None else effect_stages)
     gains = gb.twin.stage_gains
     out = None
+    shafts = stage_shaft_hz(gb, rpm)
     for k, (rpm_k, tq_k) in enumerate(stage_operating_points(gb, rpm, torque_nm)):
         g = gains[k] if k < len(gains) else 1.0
         if g == 0.0:
             continue
         eff_k = {n: p for n, p in eff.items() if where.get(n, 0) == k}
-        sg = gb.stage_gearbox(k) if gb.layout is not None else gb.replace(effects={})
-        sg = sg.replace(twin=Twin())  # the sensor side acts after the sum
+        sg = stage_pair(gb, k)
         key = repr((sg.model_hash(), rpm_k, tq_k, seconds, fs_hz, wear_mm,
                     sorted((n, sorted(p.items())) for n, p in eff_k.items())))
         raw = None if cache is None else cache.get(key)
@@ -77,6 +130,9 @@ def simulate_train_raw(gb, *, rpm: float, torque_nm: float, seconds: float, fs_h
                 if len(cache) > 32:
                     cache.pop(next(iter(cache)))
                 cache[key] = raw
+        mod = as_built_modulation(gb.twin, k, *shafts[k], raw.size, fs_hz)
+        if mod is not None:
+            raw = raw * mod
         out = g * raw if out is None else out + g * raw
     if out is None:
         n = int(round((seconds + fx.RAW_MARGIN_S) * fs_hz))

@@ -3,10 +3,11 @@
 Unloaded error e_0 (metres) over the mesh phase phi (mesh periods, phase 0 as in
 :mod:`simulator.stiffness`), from ``[mesh]`` of the gearbox file:
 
-    e_0(phi) = A_1 sin(2 pi phi) + A_2 sin(4 pi phi - psi_2)
+    e_0(phi) = A_1 sin(2 pi phi) + A_2 sin(4 pi phi - psi_2) + A_3 sin(6 pi phi - psi_3)
 
 with A_1, A_2 the peak amplitudes at 1x and 2x mesh and psi_2 the lag of the 2x harmonic
-("phase 0.7 rad after the first").
+("phase 0.7 rad after the first"); A_3, psi_3 a 3x harmonic (0 in the seed's file, which
+has two; a twin fits it per stage on its healthy recording).
 
 Loaded error (Eq. 15): the mesh force P = T / r_b1 along the transverse line of action is
 shared by the contact points i (every tooth pair in contact x every thin face slice) with
@@ -40,9 +41,13 @@ def static_te_m(gb: Gearbox, phase: np.ndarray | float) -> np.ndarray:
         raise ValueError("`phase` must be finite")
     m = gb.mesh
     w = 2.0 * np.pi * p
-    return (m.static_te_mesh_harmonic_1_um * 1e-6 * np.sin(w)
-            + m.static_te_mesh_harmonic_2_um * 1e-6
-            * np.sin(2.0 * w - m.static_te_harmonic_2_phase_rad))
+    e = (m.static_te_mesh_harmonic_1_um * 1e-6 * np.sin(w)
+         + m.static_te_mesh_harmonic_2_um * 1e-6
+         * np.sin(2.0 * w - m.static_te_harmonic_2_phase_rad))
+    if m.static_te_mesh_harmonic_3_um > 0:
+        e = e + m.static_te_mesh_harmonic_3_um * 1e-6 * np.sin(
+            3.0 * w - m.static_te_harmonic_3_phase_rad)
+    return e
 
 
 def solve_load_balance(stiffness: np.ndarray, gaps: np.ndarray, force: float) -> np.ndarray:

@@ -95,3 +95,87 @@ def test_sensor_fit_keeps_a_stage_within_the_gain_ratio_of_stage_1():
     twin, _ = _sensor_fit(f, raws, Twin(), SENSOR_EVALS)
     assert twin.stage_gains[1] >= 1.0 / STAGE_GAIN_MAX_RATIO - 1e-9
     assert twin.stage_gains[1] <= STAGE_GAIN_MAX_RATIO + 1e-9
+
+
+def test_static_te_third_harmonic_and_unchanged_hash():
+    """The 3x-mesh static TE harmonic: its amplitude at 3x mesh, phase as given; at its
+    default 0 the model (and its hash) is the one before it existed."""
+    from simulator.transmission_error import static_te_m
+
+    gb = load_gearbox(SPUR)
+    g3 = gb.replace(**{"mesh.static_te_mesh_harmonic_3_um": 0.7,
+                       "mesh.static_te_harmonic_3_phase_rad": 0.4})
+    ph = np.arange(128) / 128
+    spec = np.fft.rfft(static_te_m(g3, ph) - static_te_m(gb, ph)) / 64
+    assert_allclose(abs(spec[3]), 0.7e-6, rtol=1e-9)
+    assert np.max(np.abs(np.delete(spec, 3))) < 1e-18
+    assert_allclose(np.angle(spec[3]), -0.4 - np.pi / 2, atol=1e-9)
+    assert g3.model_hash() != gb.model_hash()
+    assert "static_te_mesh_harmonic_3_um" not in gb.to_dict()["mesh"]
+
+
+def test_as_built_modulation_makes_the_gears_sidebands():
+    """A twin's as-built load modulation of a stage's pinion: first sidebands of that
+    stage's mesh at the pinion's shaft rate, mu / 2 of the mesh line; the file keeps it."""
+    gb = load_gearbox(SPUR)
+    fs, sec = 8000.0, 2.0
+    plain = gb.replace(twin=Twin(stage_gains=(0.0, 1.0)))
+    mod = gb.replace(twin=Twin(stage_gains=(0.0, 1.0), stage_pinion_load_depth=(0.0, 0.4),
+                               stage_pinion_load_phase_rad=(0.0, 0.3)))
+    cache: dict = {}
+    a, b = (simulate_train_raw(g, rpm=1800.0, torque_nm=20.0, seconds=sec, fs_hz=fs,
+                               cache=cache, effects={})[:int(fs * sec)] for g in (plain, mod))
+    assert len(cache) == 1  # the modulation acts after the (shared) stage run
+
+    def line(x, f):
+        s = np.abs(np.fft.rfft(x * np.hanning(x.size)))
+        return s[int(round(f * sec))]
+
+    fm, fi = 480.0, 10.0  # stage-2 mesh (48 x idler), idler 10 Hz
+    assert line(b, fm + fi) / line(b, fm) == pytest.approx(0.2, rel=0.15)
+    assert line(a, fm + fi) / line(a, fm) < 0.05
+    back = gearbox_from_dict(tomllib.loads(gearbox_toml(mod)), name=mod.name)
+    assert back.twin == mod.twin
+
+
+def test_dynamic_load_increase_scales_the_stage_and_is_off_by_default():
+    from simulator import effects as fx
+
+    gb = load_gearbox(SPUR).stage_gearbox(1)
+    kw = {"rpm": 600.0, "torque_nm": 60.0, "seconds": 0.3, "fs_hz": 8000.0}
+    a, _ = fx.simulate_raw(gb, effects={}, **kw)
+    b, _ = fx.simulate_raw(gb, effects={"eccentricity": {"dynamic_load_increase": 1.5}}, **kw)
+    c, _ = fx.simulate_raw(gb, effects={"eccentricity": {}}, **kw)
+    assert_allclose(b, 2.5 * c, rtol=1e-9)
+    assert_allclose(c, a, rtol=1e-6, atol=1e-9 * np.abs(a).max())
+
+
+def test_as_built_fit_reproduces_a_given_third_harmonic_and_modulation():
+    """A recording of the spur train whose stage 2 has a 3x-mesh TE of 2 um and a 48T load
+    modulation of 0.4 (the twin's other parameters true): the as-built fit finds both (the
+    twin before it had neither: no 3x TE, no sidebands) and lowers the error."""
+    from diagnostics import residual as rs
+    from diagnostics.train import train_lines
+    from diagnostics.twin import _fit_as_built, _Fit
+    from simulator.train import stage_shaft_hz
+
+    gb = load_gearbox(SPUR)
+    fs, sec = 8333.0, 2.0
+    truth = Twin(stage_gains=(1.0, 0.8), stage_te_h3_um=(0.0, 2.0),
+                 stage_te_h3_phase_rad=(0.0, 1.0), stage_pinion_load_depth=(0.0, 0.4),
+                 stage_pinion_load_phase_rad=(0.0, -0.5))
+    raw = simulate_train_raw(gb.replace(twin=truth), rpm=1800.0, torque_nm=20.0,
+                             seconds=sec, fs_hz=fs, effects={})
+    x = raw[:int(fs * sec)]
+    x = x + 0.01 * x.std() * np.random.default_rng(2).standard_normal(x.size)
+    h = x.size // 2
+    lines = train_lines(gb)
+    space = rs.design(x[:h], fs, pinion_hz=30.0, teeth_pinion=32, teeth_wheel=96, lines=lines)
+    f = _Fit(gb=gb, rpm=1800.0, fs=fs, pinion_hz=30.0, h=h, space_fit=space,
+             meas_fit=rs.features(x[:h], space), shafts=stage_shaft_hz(gb, 1800.0))
+    start = Twin(stage_gains=(1.0, 0.8))
+    err0 = f.error_fit(model_signal(f.stage_raws(gb, 20.0, h / fs), start, fs, 30.0, h / fs))
+    twin, err = _fit_as_built(f, gb, 20.0, start, err0, h / fs, lambda *_: None)
+    assert err < err0 - 1.0, (err0, err)
+    assert 1.0 <= twin.stage_te_h3_um[1] <= 4.0, twin
+    assert 0.2 <= twin.stage_pinion_load_depth[1] <= 0.6, twin
