@@ -208,7 +208,11 @@ def main() -> None:
                     help="only show what the effect on each faulty gear does to its lines")
     ap.add_argument("--physics", action="store_true",
                     help="only compare the superposed twin with a single-stage twin")
+    ap.add_argument("--rows", default=None,
+                    help="comma-separated rows to run (e.g. helical2,spur3 or helical1 for its "
+                         "control): a quick probe of one row; default every row")
     args = ap.parse_args()
+    only = None if args.rows is None else set(args.rows.split(","))
     if not PHM.exists():
         print(f"PHM09 data folder absent ({PHM}): nothing to validate", file=sys.stderr)
         return
@@ -241,6 +245,8 @@ def main() -> None:
     out()
     twins, base_rows, healthy_rec = {}, [], {}
     for healthy, conf in (("helical1", "helical"), ("spur1", "spur")):
+        if only is not None and not any(r[1] == healthy and r[0] in only for r in ROWS):
+            continue
         x, track = load(healthy, gbs[conf], SECONDS)
         healthy_rec[conf] = (x, track)
         choice = physics_choice(x, track, gbs[conf])
@@ -264,6 +270,8 @@ def main() -> None:
         "| time (s) |")
     out("|---|---|---|---|---|---|---|---|---|")
     for faulty, healthy, conf, expected in ROWS:
+        if only is not None and faulty not in only:
+            continue
         x, track = load(faulty, gbs[conf], SECONDS)
         twin = twins[conf]["gearbox"]
         t0 = time.perf_counter()
@@ -282,6 +290,8 @@ def main() -> None:
             f"{top_lines(o['residual_before'])} | {top_lines(o['residual_after'])} | "
             f"{sec:.0f} |")
     for healthy, conf in CONTROLS:
+        if only is not None and healthy not in only:
+            continue
         x, track = load(healthy, gbs[conf])
         h = x.size // 2
         tr_a, tr_b = half_track(track, 0.0, h / FS), half_track(track, h / FS, x.size / FS)

@@ -281,6 +281,7 @@ def fit_eccentricity(st: _State, res: rs.Residual) -> dict:
     m0 = TRIAL["eccentricity_load"]
     g0 = TRIAL["eccentricity_dynamic"]
     dyn = st.train and st.gb.twin != Twin()
+    dyn_c = None
     best = None
     for g in ("pinion", "wheel"):
         deltas = [_delta(st, "eccentricity", f"{g}{ph:.2f}", {f"{g}_um": a0,
@@ -294,17 +295,32 @@ def fit_eccentricity(st: _State, res: rs.Residual) -> dict:
         bounds = [(-lim_a, lim_a)] * 2 + [(-lim_m, lim_m)] * 2
         starts = [(0.5, 0.0, 0.0, 0.0), (0.0, 0.5, 0.0, 0.0), (0.0, 0.0, 0.5, 0.0),
                   (0.0, 0.0, 0.0, 0.5), (0.5, 0.5, 0.5, 0.5)]
-        if dyn:
-            deltas.append(_delta(st, "eccentricity", "D", {"dynamic_load_increase": g0}))
-            bounds.append((0.0, fx.PARAMETERS["eccentricity"]["dynamic_load_increase"][2] / g0))
-            starts = [s_ + (0.0,) for s_ in starts] + [(0.0, 0.0, 0.5, 0.0, 5.0),
-                                                       (0.0, 0.0, 0.0, 0.5, 5.0)]
+        if dyn:  # the dynamic load alone first (1-D), then every coefficient from there
+            if dyn_c is None:
+                d_dyn = _delta(st, "eccentricity", "D", {"dynamic_load_increase": g0})
+                b_dyn = (0.0, fx.PARAMETERS["eccentricity"]["dynamic_load_increase"][2] / g0)
+                # on every feature: the metric removes a common gain, so a stage's rise is
+                # seen against the other stages' lines, which the gear's signature leaves out
+                focus, st.focus = st.focus, None
+                try:
+                    dyn_c = float(_fit_linear(st, [d_dyn], [b_dyn], starts=[(1.0,)])[0])
+                finally:
+                    st.focus = focus
+            deltas.append(d_dyn)
+            bounds.append(b_dyn)
+            starts = [s_ + (0.0,) for s_ in starts] + [
+                (0.0, 0.0, 0.0, 0.0, dyn_c), (0.0, 0.0, 3.0, 0.0, dyn_c),
+                (0.0, 0.0, 0.0, 3.0, dyn_c), (0.0, 0.0, -3.0, 0.0, dyn_c),
+                (0.0, 0.0, 0.0, -3.0, dyn_c)]
         c = _fit_linear(st, deltas, bounds, starts=starts)
         x = st.raw + sum(ci * d for ci, d in zip(c, deltas, strict=True))
         err = st.fit_error(st.signal(x, st.effects))
-        p = {f"{g}_um": min(a0 * math.hypot(c[0], c[1]), lim_a * a0),
+        # the simulated effect scales the whole stage response by 1 + g, its runout's and
+        # load modulation's changes too: the surrogate's sum is their product's first order
+        k = 1.0 + float(c[4] * g0) if dyn else 1.0
+        p = {f"{g}_um": min(a0 * math.hypot(c[0], c[1]) / k, lim_a * a0),
              f"{g}_phase_rad": math.atan2(c[1], c[0]),
-             f"{g}_load_depth": min(m0 * math.hypot(c[2], c[3]), lim_m * m0),
+             f"{g}_load_depth": min(m0 * math.hypot(c[2], c[3]) / k, lim_m * m0),
              f"{g}_load_phase_rad": math.atan2(c[3], c[2])}
         if dyn:
             p["dynamic_load_increase"] = float(c[4] * g0)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import tomllib
 
 import numpy as np
@@ -156,7 +157,7 @@ def test_as_built_fit_reproduces_a_given_third_harmonic_and_modulation():
     twin before it had neither: no 3x TE, no sidebands) and lowers the error."""
     from diagnostics import residual as rs
     from diagnostics.train import train_lines
-    from diagnostics.twin import _fit_as_built, _Fit
+    from diagnostics.twin import _Fit, _fit_as_built
     from simulator.train import stage_shaft_hz
 
     gb = load_gearbox(SPUR)
@@ -179,3 +180,35 @@ def test_as_built_fit_reproduces_a_given_third_harmonic_and_modulation():
     assert err < err0 - 1.0, (err0, err)
     assert 1.0 <= twin.stage_te_h3_um[1] <= 4.0, twin
     assert 0.2 <= twin.stage_pinion_load_depth[1] <= 0.6, twin
+
+
+def test_eccentricity_against_a_twin_raises_its_stage_with_the_twins_own_sidebands():
+    """Against a twin whose stage 2 carries an as-built 48T load modulation, a recording with
+    that stage's dynamic mesh force 2.2 x (a runout's ``dynamic_load_increase`` 1.2) and the
+    48T's load modulation changed: the eccentricity candidate is fitted with the dynamic load
+    (before it had only runout and load depth, which cannot raise a mesh line) and names the
+    48T of stage 2 (the gear is told by its modulation: the dynamic load alone names none)."""
+    from diagnostics.calibration import calibrate
+
+    gb = load_gearbox(SPUR)
+    fs, sec = 8333.0, 1.2
+    from simulator.train import sensor_chain
+
+    tw = Twin(stage_gains=(1.0, 0.8), stage_pinion_load_depth=(0.0, 0.3),
+              stage_pinion_load_phase_rad=(0.0, 0.5))
+    kw = {"rpm": 1800.0, "torque_nm": 20.0, "seconds": sec, "fs_hz": fs}
+    raw0 = simulate_train_raw(gb.replace(twin=tw), effects={}, **kw)
+    tw = dataclasses.replace(tw, noise_rms_m_s2=0.01 * float(raw0.std()))
+    twin = gb.replace(twin=tw)
+    raw1 = simulate_train_raw(twin, effects={"eccentricity": {
+        "dynamic_load_increase": 1.2, "pinion_load_depth": 0.3, "pinion_load_phase_rad": 2.0}},
+        effect_stages={"eccentricity": 1}, **kw)
+    base, x = (sensor_chain(r, fs, 30.0, {}, sec, tw, seed=s)
+               for r, s in ((raw0, 1), (raw1, 2)))  # the twin's own draw is seed 0
+    out = calibrate(x, fs, gb=twin, rpm=1800.0, torque_nm=20.0, refine_speed=False,
+                    baseline=base, candidates=["eccentricity"])
+    assert [e["name"] for e in out["effects_added"]] == ["eccentricity"], out["candidates"]
+    e = out["effects_added"][0]
+    assert e["stage"] == "stage2" and e["target_teeth"] == 48
+    assert 0.3 <= e["parameters"]["dynamic_load_increase"] <= 2.0, e["parameters"]
+    assert out["error_after"] <= 0.6 * out["error_before"]
