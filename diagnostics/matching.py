@@ -5,14 +5,18 @@ The method
 1. Every matching feature is put on a scale where its scatter is roughly Gaussian: the log of a
    feature that is positive everywhere in the library (RMS, peak-to-peak, kurtosis, FM4, ...),
    the value itself otherwise.
-2. Per (speed, torque) node of the library the mean of each feature is a smooth trend in wear
-   (a cubic through all realisations of all wear levels, :func:`_trend_and_spread`) and its
-   spread the node's residual variance about it, shrunk towards the residual variance pooled
-   over the wear levels. Few-sample node means would not do: in a chaotic response they
-   scatter from level to level and make the likelihood spiky where the features carry no wear
-   information (the uniform wear of the seed barely changes the features:
-   docs/wear-observability.md). The correlation of the residuals is pooled over the whole
-   library and shrunk towards the identity.
+2. Per (speed, torque) node of the library the mean of each feature is a wear model fitted
+   to all realisations of all wear levels (:func:`_trend_and_spread`), chosen per node and
+   feature by leave-one-level-out cross-validation among polynomials of degree 1-5 and the
+   level means themselves: in a chaotic response the level means scatter from level to level
+   (they would make the likelihood spiky where the features carry no wear information) and a
+   smooth polynomial predicts a held-out level better; in a period-1 response (moderate and
+   heavy load) the level means are precise and a cubic misses them by many times their
+   scatter, which biased the estimate (up to +0.05 mm at 1278 N m, docs/matching.md). Its
+   spread is the node's residual variance about it, shrunk towards the residual variance
+   pooled over the wear levels, and at least the model's cross-validated error. The
+   correlation of the residuals is pooled over the whole library and shrunk towards the
+   identity.
 3. Mean and spread are interpolated in (shaft speed, log torque) to the recording's operating
    point, for each wear level (PCHIP), then in wear onto a fine grid. The interpolation error
    (distance of the cubic from the linear interpolant, plus a cell-range term because the
@@ -118,8 +122,21 @@ class MatchSettings:
     max_classes : int
         An interval wider than this many condition-class widths (of the narrowest bounded
         class, :meth:`ConditionThresholds.class_width`) gives condition ``unknown``.
+    trend : str
+        ``"cv"`` (default): the wear model of each feature at each (speed, torque) node is
+        chosen by leave-one-level-out cross-validation among polynomials of degree
+        1..``trend_degree_max`` and the level means (:func:`_trend_and_spread`);
+        ``"polynomial"``: the polynomial of degree ``trend_degree`` everywhere.
     trend_degree : int
-        Degree of the polynomial in wear fitted to each feature at each (speed, torque) node.
+        Degree of the polynomial in wear with ``trend = "polynomial"``.
+    trend_degree_max : int
+        Highest polynomial degree tried with ``trend = "cv"``.
+    cv_spread_scale : float
+        With ``trend = "cv"``: the weight of the model's cross-validated squared error in the
+        spread (:func:`_node_trend`). The cross-validation holds one level out, so it measures
+        the error over twice the levels' spacing; a recording lies within one spacing of a
+        level, and the error of an interpolant through smooth level means scales as the
+        spacing squared: 1/4.
     cell_range_weight : float
         Weight of the cell-range term of the interpolation error (``LibraryMatcher._at``).
     spread_prior : float
@@ -146,7 +163,10 @@ class MatchSettings:
     correlation_shrinkage: float = 0.3
     wear_step_mm: float = 0.0025
     max_classes: int = 2
+    trend: str = "cv"
     trend_degree: int = 3
+    trend_degree_max: int = 5
+    cv_spread_scale: float = 0.25
     cell_range_weight: float = 0.5
     spread_prior: float = 6.0
     calibrate: bool = True
@@ -171,6 +191,13 @@ class MatchSettings:
             raise ValueError(f"`wear_step_mm` must be positive, got {self.wear_step_mm!r}")
         if self.max_classes not in (1, 2, 3, 4):
             raise ValueError(f"`max_classes` must be 1..4, got {self.max_classes!r}")
+        if self.trend not in ("cv", "polynomial"):
+            raise ValueError(f"`trend` must be 'cv' or 'polynomial', got {self.trend!r}")
+        if not (math.isfinite(self.cv_spread_scale) and self.cv_spread_scale >= 0):
+            raise ValueError(f"`cv_spread_scale` must be >= 0, got {self.cv_spread_scale!r}")
+        if not isinstance(self.trend_degree_max, int) or not 1 <= self.trend_degree_max <= 6:
+            raise ValueError(f"`trend_degree_max` must be an integer in [1, 6], got "
+                             f"{self.trend_degree_max!r}")
         if not isinstance(self.trend_degree, int) or not 0 <= self.trend_degree <= 5:
             raise ValueError(f"`trend_degree` must be an integer in [0, 5], got "
                              f"{self.trend_degree!r}")
@@ -265,44 +292,129 @@ def _interp_axis(levels: np.ndarray, values: np.ndarray, x: float, axis: int
     return np.asarray(cub), lin
 
 
+def _trend_candidates(wear: np.ndarray, st: MatchSettings) -> list[int]:
+    """The wear models a node's trend is chosen from: polynomial degrees (>= 0) and, -1, the
+    level means themselves (interpolated in wear by PCHIP, as :meth:`LibraryMatcher._factor`
+    does)."""
+    nw = len(wear)
+    if st.trend != "cv" or nw < 4:
+        return [max(0, min(st.trend_degree, nw - 2))]
+    # a degree must stay below the levels left when one is held out (nw - 1 points)
+    return [*range(1, min(st.trend_degree_max, nw - 3) + 1), -1]
+
+
+def _fit(wear: np.ndarray, y: np.ndarray, deg: int, at: np.ndarray) -> np.ndarray:
+    """The wear model ``deg`` (a polynomial degree, or -1: PCHIP through the level means)
+    fitted to ``y`` (n_wear, realisations, n_feat; every value finite), evaluated at wear
+    ``at``: shape (len(at), n_feat)."""
+    nw, nr, nf = y.shape
+    if deg < 0:
+        return PchipInterpolator(wear, y.mean(axis=1), axis=0)(np.clip(at, wear[0], wear[-1]))
+    basis = np.vander(wear, deg + 1)
+    coef, *_ = np.linalg.lstsq(np.repeat(basis, nr, axis=0), y.reshape(nw * nr, nf),
+                               rcond=None)
+    return np.vander(np.asarray(at, float), deg + 1) @ coef
+
+
+def _cv_errors(wear: np.ndarray, y: np.ndarray, deg: int) -> np.ndarray:
+    """Leave-one-level-out cross-validation of the wear model ``deg`` on ``y`` (n_wear,
+    realisations, n_feat; finite): every interior wear level in turn left out, the model
+    fitted to the others, the mean squared distance of its prediction from the left-out
+    level's mean, per feature."""
+    nw = len(wear)
+    err = np.zeros(y.shape[2])
+    for i in range(1, nw - 1):
+        keep = np.arange(nw) != i
+        err += (y[i].mean(axis=0) - _fit(wear[keep], y[keep], deg, wear[i:i + 1])[0]) ** 2
+    return err / max(nw - 2, 1)
+
+
+def _node_trend(wear: np.ndarray, y: np.ndarray, st: MatchSettings
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Mean (n_wear, n_feat), spread (n_wear, n_feat) and residuals (shape of ``y``) of one
+    (speed, torque) node's matching-scale samples ``y`` (n_wear, realisations, n_feat)."""
+    nw, nr, nf = y.shape
+    cands = _trend_candidates(wear, st)
+    mu = np.empty((nw, nf))
+    sd = np.empty((nw, nf))
+    resid = np.full(y.shape, np.nan)
+    finite = np.all(np.isfinite(y), axis=(0, 1))
+    cv = None
+    if len(cands) > 1 and finite.any():  # every candidate on every finite feature at once
+        cv = np.full((len(cands), nf), np.nan)
+        for c, d in enumerate(cands):
+            cv[c, finite] = _cv_errors(wear, y[:, :, finite], d)
+    for f in range(nf):
+        yf = y[:, :, f:f + 1]
+        if cv is not None and finite[f]:
+            deg = cands[int(np.argmin(cv[:, f]))]
+            cv_best = float(cv[:, f].min())
+        else:
+            deg, cv_best = max(0, min(st.trend_degree, nw - 2)), None
+        ok = np.isfinite(yf[:, :, 0])
+        p = nw if deg < 0 else deg + 1
+        if deg < 0:
+            trend = yf.mean(axis=1)[:, 0]
+        elif nw > 1:
+            basis = np.vander(wear, deg + 1)
+            rows = np.repeat(basis, nr, axis=0)[ok.ravel()]
+            coef, *_ = np.linalg.lstsq(rows, yf[:, :, 0].ravel()[ok.ravel()], rcond=None)
+            trend = basis @ coef
+        else:
+            trend = np.full(1, float(np.nanmean(yf)))
+        r = yf[:, :, 0] - trend[:, None]
+        n = int(ok.sum())
+        dof = max(n - p, 1)
+        pooled = float(np.nansum(r**2)) / dof
+        n_i = ok.sum(axis=1) * (dof / max(n, 1) if deg < 0 else 1.0)
+        var = (np.nansum(r**2, axis=1) + st.spread_prior * pooled) / (n_i + st.spread_prior)
+        var = var * (1 + p / max(n, 1))
+        if cv_best is not None:
+            # the model's cross-validated error at an unseen wear (scaled from twice the
+            # levels' spacing to the spacing), plus the scatter of one realisation about its
+            # level's mean (the within-level variance)
+            within = float(np.sum((yf[:, :, 0] - yf.mean(axis=1)) ** 2)) / max(nw * (nr - 1), 1)
+            var = np.maximum(var, st.cv_spread_scale * cv_best + within * (1 - 1 / nr))
+        mu[:, f] = trend
+        sd[:, f] = np.sqrt(var)
+        resid[:, :, f] = r
+    return mu, sd, resid
+
+
 def _trend_and_spread(tv: np.ndarray, wear: np.ndarray, st: MatchSettings
                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Smooth wear trend and spread of every feature at every (speed, torque) node.
+    """Wear trend and spread of every feature at every (speed, torque) node.
 
     ``tv``: matching-scale samples, shape (n_wear, n_speed, n_torque, realisations, n_feat).
-    The mean is a least-squares polynomial in wear of degree ``st.trend_degree`` through all
-    realisations of all wear levels (not the few-realisation node means: in a chaotic
-    response those scatter from level to level and would make the likelihood spiky where the
-    features carry no wear information). The spread of a node is its own residual variance
-    about the trend shrunk towards the residual variance pooled over the wear levels (weight
-    ``st.spread_prior`` pseudo-samples), inflated for one new draw against an estimated trend
-    (``1 + p / n``). Returns mean and spread, shape (n_wear, n_speed, n_torque, n_feat), and
-    the standardised residuals (for the pooled correlation), the shape of ``tv``.
+    The mean of a feature at a node is a wear model fitted to all realisations of all its wear
+    levels. With ``st.trend = "cv"`` (default) the model is chosen per node and feature among
+    least-squares polynomials in wear of degree 1..``st.trend_degree_max`` and the level means
+    themselves (PCHIP in wear) by leave-one-level-out cross-validation (:func:`_cv_errors`):
+    where the response is deterministic in wear (period-1, at moderate and heavy load) the
+    level means are precise and a cubic misses them by many times the realisation scatter - a
+    bias at the recording's wear, disguised as spread; where it is chaotic the level means
+    scatter from level to level and a smooth polynomial predicts a held-out level better.
+    ``st.trend = "polynomial"``: the polynomial of degree ``st.trend_degree`` everywhere
+    (the matcher before the cross-validation).
+
+    The spread of a node is its own residual variance about the model shrunk towards the
+    residual variance pooled over the wear levels (weight ``st.spread_prior`` pseudo-samples;
+    each level's residuals counted with the model's residual degrees of freedom), inflated for
+    one new draw against an estimated mean (``1 + p / n``, ``p`` the model's parameters); with
+    the cross-validation it is at least the model's cross-validated error plus the
+    within-level scatter of one realisation (a wear model that follows the level means leaves
+    no residual between them, so its spread comes from how well it predicted held-out
+    levels - over twice the levels' spacing, conservative). Returns mean and spread, shape
+    (n_wear, n_speed, n_torque, n_feat), and the standardised residuals (for the pooled
+    correlation), the shape of ``tv``.
     """
     nw, ns, nt, nr, nf = tv.shape
-    deg = max(0, min(st.trend_degree, nw - 2))
-    basis = np.vander(wear, deg + 1) if nw > 1 else np.ones((1, 1))
     mu = np.empty((nw, ns, nt, nf))
     sd = np.empty((nw, ns, nt, nf))
     resid = np.full(tv.shape, np.nan)
     for j in range(ns):
         for k in range(nt):
-            for f in range(nf):
-                y = tv[:, j, k, :, f]  # (nw, nr)
-                ok = np.isfinite(y)
-                rows = np.repeat(basis, nr, axis=0)[ok.ravel()]
-                coef, *_ = np.linalg.lstsq(rows, y.ravel()[ok.ravel()], rcond=None)
-                trend = basis @ coef
-                r = y - trend[:, None]
-                n = int(ok.sum())
-                dof = max(n - (deg + 1), 1)
-                pooled = float(np.nansum(r**2)) / dof
-                n_i = ok.sum(axis=1)
-                local = np.nansum(r**2, axis=1)
-                var = (local + st.spread_prior * pooled) / (n_i + st.spread_prior)
-                mu[:, j, k, f] = trend
-                sd[:, j, k, f] = np.sqrt(var * (1 + (deg + 1) / max(n, 1)))
-                resid[:, j, k, :, f] = r
+            mu[:, j, k], sd[:, j, k], resid[:, j, k] = _node_trend(wear, tv[:, j, k], st)
     z = resid / np.where(sd > 0, sd, np.inf)[..., None, :]
     return mu, sd, z
 

@@ -357,3 +357,68 @@ def test_torque_unknown_match_reports_a_posterior_over_torque(matcher):
     assert sum(tp["probability"]) == pytest.approx(1.0, abs=1e-3)
     assert tp["most_probable_nm"] in tp["torque_nm"]
     assert "torque_posterior" not in matcher(obs, {"pinion_hz": 55.0, "torque_nm": 300.0})
+
+
+def _one_node_library(curve, scatter: float, seed: int = 3, realisations: int = 2):
+    """One (speed, torque) node, 9 wear levels, three features following ``curve(h)`` (log
+    scale) with Gaussian realisation scatter ``scatter``."""
+    from diagnostics.library import Library
+
+    grid = LibraryGrid(tuple(np.linspace(0, 0.4, 9)), (60.0,), (1000.0,))
+    rng = np.random.default_rng(seed)
+    mu = np.array([curve(h) for h in grid.wear_mm])  # (nw, 3)
+    samples = np.exp(mu[:, None, None, None, :] + rng.normal(
+        0, scatter, size=(9, 1, 1, realisations, 3)))
+    return Library(key=f"one-node-{seed}", grid=grid, feature_names=("rms", "kurtosis", "fm4"),
+                   samples=samples, motion=np.full(grid.shape, "period-1"),
+                   features=[{} for _ in grid.points()], meta={})
+
+
+def _sigmoid_curve(h: float) -> np.ndarray:
+    # a deterministic response whose features change steeply about 0.2 mm (a contact regime
+    # changing with wear): smooth, but no cubic in wear follows it
+    return np.array([1.0 + 0.6 * np.tanh((h - 0.2) / 0.04), 0.5 + 0.3 * np.tanh((h - 0.21) / 0.05),
+                     0.2 + 0.4 * h])
+
+
+def test_a_precise_response_no_cubic_follows_is_not_biased():
+    # on the matcher before the cross-validated wear model (a cubic everywhere) the recording
+    # between two levels is pulled by the cubic's misfit of the level means
+    lib = _one_node_library(_sigmoid_curve, scatter=0.004)
+    op = {"pinion_hz": 60.0, "torque_nm": 1000.0}
+    rng = np.random.default_rng(11)
+    errs = {"cv": [], "polynomial": []}
+    for trend in errs:
+        m = LibraryMatcher(lib, settings=MatchSettings(trend=trend, temperature=1.5))
+        for h in (0.16, 0.17, 0.18, 0.22, 0.235, 0.26):
+            x = np.exp(_sigmoid_curve(h) + rng.normal(0, 0.004, 3))
+            errs[trend].append(m(dict(zip(("rms", "kurtosis", "fm4"), x, strict=True)), op)
+                               ["wear_mm"] - h)
+    assert np.mean(np.abs(errs["cv"])) < 0.01
+    assert np.mean(np.abs(errs["polynomial"])) > 0.02
+
+
+def test_a_scattering_response_keeps_a_smooth_trend_and_its_spread():
+    # level means that scatter from level to level (a chaotic response): the cross-validation
+    # keeps a polynomial, whose spread covers the scatter; a recording between levels is
+    # covered by its interval
+    lib = _one_node_library(lambda h: np.array([1.0 + 2.0 * h, 0.5 + h, 0.2 + 0.4 * h]),
+                            scatter=0.08, seed=5)
+    m = LibraryMatcher(lib, settings=MatchSettings(trend="cv", temperature=1.5))
+    rng = np.random.default_rng(2)
+    covered = []
+    for h in np.linspace(0.03, 0.37, 24):
+        x = np.exp(np.array([1.0 + 2.0 * h, 0.5 + h, 0.2 + 0.4 * h]) + rng.normal(0, 0.08, 3))
+        lo, hi = m(dict(zip(("rms", "kurtosis", "fm4"), x, strict=True)),
+                   {"pinion_hz": 60.0, "torque_nm": 1000.0})["wear_interval_mm"]
+        covered.append(lo <= h <= hi)
+    assert np.mean(covered) >= 0.85
+
+
+def test_trend_settings_are_validated():
+    with pytest.raises(ValueError, match="`trend`"):
+        MatchSettings(trend="spline")
+    with pytest.raises(ValueError, match="`cv_spread_scale`"):
+        MatchSettings(cv_spread_scale=-1.0)
+    with pytest.raises(ValueError, match="`trend_degree_max`"):
+        MatchSettings(trend_degree_max=0)
