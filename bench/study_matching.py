@@ -288,6 +288,11 @@ def main() -> None:
         "torque levels matched with the torque not given: median "
         f"{t_unknown_median:g}).",
         "",
+        f"Wear model of each feature at each signature node: `MatchSettings.trend = "
+        f"\"{grid_matcher.settings.trend}\"` (\"cv\": chosen by leave-one-level-out "
+        "cross-validation on the signatures' own realisations among polynomials of degree "
+        f"1-{grid_matcher.settings.trend_degree_max} and the level means; \"polynomial\": a "
+        "cubic everywhere). "
         "Point estimate: the posterior median (MatchSettings.point_estimate). "
         "Condition: the class of the point estimate; `unknown` when the 95 % interval is wider "
         f"than {grid_matcher.settings.max_classes} class widths "
