@@ -154,6 +154,10 @@ class MatchSettings:
         The temperature of a match with the torque not given, when it is calibrated apart
         (:meth:`LibraryMatcher.unknown_torque_calibration`); the larger of it and the
         temperature above is used. None: the temperature above.
+    unknown_torque_rule : str
+        How :meth:`LibraryMatcher.unknown_torque_calibration` picks its temperature:
+        ``"every_level"`` (default): covering at every held-out torque level; ``"pooled"``:
+        covering pooled over them.
     point_estimate : str
         ``"median"`` (default): the posterior median; ``"mode"``: the posterior's maximum.
     """
@@ -174,6 +178,7 @@ class MatchSettings:
                                              6.0, 8.0)
     temperature: float | None = None
     unknown_torque_temperature: float | None = None
+    unknown_torque_rule: str = "every_level"
     point_estimate: str = "median"
 
     def __post_init__(self) -> None:
@@ -191,6 +196,9 @@ class MatchSettings:
             raise ValueError(f"`wear_step_mm` must be positive, got {self.wear_step_mm!r}")
         if self.max_classes not in (1, 2, 3, 4):
             raise ValueError(f"`max_classes` must be 1..4, got {self.max_classes!r}")
+        if self.unknown_torque_rule not in ("every_level", "pooled"):
+            raise ValueError(f"`unknown_torque_rule` must be 'every_level' or 'pooled', got "
+                             f"{self.unknown_torque_rule!r}")
         if self.trend not in ("cv", "polynomial"):
             raise ValueError(f"`trend` must be 'cv' or 'polynomial', got {self.trend!r}")
         if not (math.isfinite(self.cv_spread_scale) and self.cv_spread_scale >= 0):
@@ -793,10 +801,16 @@ class LibraryMatcher:
         Every realisation of every wear level at an interior torque level is matched *with
         the torque not given* against the library without that torque level (the likelihood
         averaged over log torque, :meth:`_evidence`): what the marginalisation over torque
-        errs by, over twice the library's torque spacing (conservative). The smallest of
-        ``settings.calibration_levels`` whose ``interval_level`` HPD interval covers the
-        held-out truth at least at that rate is taken (the last if none does). Needs at least
-        three torque levels; cached like :meth:`calibration`.
+        errs by, over twice the library's torque spacing (conservative). With
+        ``settings.unknown_torque_rule = "every_level"`` (default) the temperature is the
+        largest over the held-out torque levels of the smallest of
+        ``settings.calibration_levels`` whose ``interval_level`` HPD interval covers that
+        level's held-out truths at least at that rate: the torque is unknown but fixed, so the
+        interval must cover whatever it is (pooled over the levels, ``"pooled"``, the light
+        levels' over-coverage hid the heavy ones' under-coverage: on local signatures at
+        54-61 Hz the levels asked for 1.5-2.5 at 176-311 N m and 4-8 at 1702 N m, the pooled
+        pick 2.5-4). The last level is taken if none suffices. Needs at least three torque
+        levels; cached like :meth:`calibration`.
         """
         g, st = self.library.grid, self.settings
         nt = len(g.torque_nm)
@@ -812,7 +826,9 @@ class LibraryMatcher:
         lv = np.asarray(st.calibration_levels, dtype=float)
         hits = np.zeros(lv.size)
         n = 0
+        per_level = []
         for k in range(1, nt - 1):
+            hits_k, n_k = hits.copy(), n
             red = _sub_library(self.library, 2, np.arange(nt) != k)
             m = LibraryMatcher(red, thresholds=self.thresholds, settings=sub,
                                features=self.feature_names)
@@ -826,7 +842,14 @@ class LibraryMatcher:
                             continue
                         hits += covered
                         n += 1
+            per_level.append(_temperature_pick(lv, hits - hits_k, n - n_k, st.interval_level))
         hit = _temperature_pick(lv, hits, n, st.interval_level)
+        hit["per_level"] = {f"{g.torque_nm[k]:g}": p["temperature"]
+                            for k, p in zip(range(1, nt - 1), per_level, strict=True)}
+        hit["pooled_temperature"] = hit["temperature"]
+        if st.unknown_torque_rule == "every_level":
+            hit["temperature"] = max([hit["temperature"], *(p["temperature"] for p in per_level
+                                                            if p["held_out"])])
         _CALIBRATION_CACHE[ck] = hit
         while len(_CALIBRATION_CACHE) > 32:
             _CALIBRATION_CACHE.pop(next(iter(_CALIBRATION_CACHE)))

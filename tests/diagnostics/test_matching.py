@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import warnings
+from dataclasses import replace as dataclass_replace
 
 import numpy as np
 import pytest
@@ -330,11 +331,15 @@ def test_unknown_torque_calibration_holds_out_the_interior_torque_levels(lib):
     nw, ns, nt = lib.grid.shape
     assert cal["held_out"] == nw * ns * (nt - 2) * lib.samples.shape[3]
     assert cal["temperature"] in MatchSettings().calibration_levels
-    # the taken temperature is the first whose held-out coverage reaches the interval level
+    # the pooled pick is the first temperature whose held-out coverage reaches the interval
+    # level; the one taken covers every held-out torque level
     cover = cal["coverage"]
-    below = [t for t in MatchSettings().calibration_levels if t < cal["temperature"]]
-    assert cover[f"{cal['temperature']:g}"] >= 0.95 or cal["temperature"] == 8.0
+    pooled = cal["pooled_temperature"]
+    below = [t for t in MatchSettings().calibration_levels if t < pooled]
+    assert cover[f"{pooled:g}"] >= 0.95 or pooled == 8.0
     assert all(cover[f"{t:g}"] < 0.95 for t in below)
+    assert set(cal["per_level"]) == {f"{t:g}" for t in lib.grid.torque_nm[1:-1]}
+    assert cal["temperature"] == max(pooled, *cal["per_level"].values())
     # the temperature of a torque-unknown match is the larger one; a torque-known one is not
     # affected
     hot = LibraryMatcher(lib, settings=MatchSettings(temperature=1.0,
@@ -422,3 +427,24 @@ def test_trend_settings_are_validated():
         MatchSettings(cv_spread_scale=-1.0)
     with pytest.raises(ValueError, match="`trend_degree_max`"):
         MatchSettings(trend_degree_max=0)
+
+
+def test_unknown_torque_temperature_covers_every_held_out_torque_level():
+    # a library whose features change regime at one heavy torque level: interpolating over it
+    # (that level held out) errs there alone; pooled over the levels the light ones' coverage
+    # hides it, the every-level rule does not
+    tq = tuple(float(t) for t in np.round(np.geomspace(100, 3000, 7), 3))
+    grid = LibraryGrid(tuple(np.linspace(0, 0.4, 9)), (60.0,), tq)
+    base = syn.make_library(grid, realisations=2, seed=4)
+    samples = base.samples.copy()
+    wear = np.asarray(grid.wear_mm)
+    samples[:, 0, 5, :, :2] *= np.exp(0.25 * wear)[:, None, None]  # at 1702 N m only
+    lib = dataclass_replace(base, samples=samples, key="regime-at-1702")
+    every = LibraryMatcher(lib).unknown_torque_calibration()
+    pooled = LibraryMatcher(lib, settings=MatchSettings(unknown_torque_rule="pooled")
+                            ).unknown_torque_calibration()
+    assert pooled["temperature"] == pooled["pooled_temperature"]
+    assert every["per_level"]["1701.9"] > pooled["temperature"]
+    assert every["temperature"] == max(every["per_level"].values())
+    with pytest.raises(ValueError, match="`unknown_torque_rule`"):
+        MatchSettings(unknown_torque_rule="mean")
