@@ -182,6 +182,7 @@ def test_as_built_fit_reproduces_a_given_third_harmonic_and_modulation():
     assert 0.2 <= twin.stage_pinion_load_depth[1] <= 0.6, twin
 
 
+@pytest.mark.slow  # 23 s CPU (77 s wall loaded); the parameter itself: the test above
 def test_eccentricity_against_a_twin_raises_its_stage_with_the_twins_own_sidebands():
     """Against a twin whose stage 2 carries an as-built 48T load modulation, a recording with
     that stage's dynamic mesh force 2.2 x (a runout's ``dynamic_load_increase`` 1.2) and the

@@ -142,6 +142,7 @@ def test_new_gearbox_keys_are_validated():
         GB.replace(**{"supports.bearing_stiffness_off_loa_n_m": -1.0})
 
 
+@pytest.mark.slow  # the 16-state DP45 and Lyapunov kernels' compile: minutes in a fresh clone
 def test_sixteen_states_through_dp45_and_the_lyapunov_classifier():
     """DP45 (error control over all 16 states) agrees with RK4 on the sensor at 45 deg, and
     the motion classifier (Lyapunov exponent with the x coordinates in the distance) runs
