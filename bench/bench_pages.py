@@ -45,7 +45,7 @@ LOAD_S = 60.0  # one page load (each Playwright step)
 PAGES = {
     "/fleet.html": "#trend-features svg.svgplot",  # the last of its two trends (inline SVG)
     "/": "#fields",
-    "/recording.html?id={rid}": "#phase .main-svg",
+    "/recording.html?id={rid}": "main[data-plots=drawn] #phase .main-svg",  # all 8 drawn
     "/context.html?id={rid}": "#head .note, #ctx-rms .main-svg",
     "/gearbox.html": "#gearbox-form",
     "/batch.html": "#runs .note, #runs section",

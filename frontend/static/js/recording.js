@@ -53,53 +53,65 @@ document.addEventListener("DOMContentLoaded", async () => {
 
   const mesh = d.mesh_hz;
   const sidebands = (d.features || {}).sidebands || [];
-  try {
-    const spec = Shapes.spectrum(await specP);
-    const m = spec.meshHz || mesh;
-    const top = m ? Math.min(spec.freq[spec.freq.length - 1], 3.4 * m) : null;
-    await Plots.spectrum(P.spectrum, spec, m, { xmax: top, sidebands, unit: spec.unit });
-    if (m) {
-      // wide enough for the sideband families the server located around 1x mesh (+ a margin)
-      const offs = spec.sidebands.filter((x) => x.harmonic === 1)
-        .map((x) => Math.abs(Number(x.predicted_hz ?? x.hz) - m)).filter(Number.isFinite);
-      const fw = offs.length ? 1.3 * Math.max(...offs) : 0.1 * m;
-      await Plots.spectrum(P.zoom1, spec, m, { xmin: m - fw, xmax: m + fw, title: "zoom around 1× mesh", sidebands,
-        labelSidebands: true, unit: spec.unit, legend: false });
-      await Plots.spectrum(P.zoom2, spec, m, { xmin: 2 * m - fw, xmax: 2 * m + fw, title: "zoom around 2× mesh",
-        sidebands, labelSidebands: true, unit: spec.unit, legend: false });
-    }
-  } catch (err) { GW.showError(P.spectrum, err); }
+  // two chains, each drawing as soon as its data is in (plotly's newPlot ends asynchronously:
+  // the plots of one chain are started together, not one after another's promise)
+  const spectra = (async () => {
+    try {
+      const spec = Shapes.spectrum(await specP);
+      const m = spec.meshHz || mesh;
+      const top = m ? Math.min(spec.freq[spec.freq.length - 1], 3.4 * m) : null;
+      const drawn = [Plots.spectrum(P.spectrum, spec, m, { xmax: top, sidebands, unit: spec.unit })];
+      if (m) {
+        // wide enough for the sideband families the server located around 1x mesh (+ a margin)
+        const offs = spec.sidebands.filter((x) => x.harmonic === 1)
+          .map((x) => Math.abs(Number(x.predicted_hz ?? x.hz) - m)).filter(Number.isFinite);
+        const fw = offs.length ? 1.3 * Math.max(...offs) : 0.1 * m;
+        drawn.push(Plots.spectrum(P.zoom1, spec, m, { xmin: m - fw, xmax: m + fw, title: "zoom around 1× mesh", sidebands,
+          labelSidebands: true, unit: spec.unit, legend: false }));
+        drawn.push(Plots.spectrum(P.zoom2, spec, m, { xmin: 2 * m - fw, xmax: 2 * m + fw, title: "zoom around 2× mesh",
+          sidebands, labelSidebands: true, unit: spec.unit, legend: false }));
+      }
+      await Promise.all(drawn);
+    } catch (err) { GW.showError(P.spectrum, err); }
+  })();
 
-  let an;
-  try {
-    an = await anP;
-  } catch (err) {
-    for (const k of ["wave", "sgram", "env", "tsa", "phase"]) GW.showError(P[k], err);
-    return;
-  }
-  const w = an.waveform;
-  await Plots.lines(P.wave, [{ x: w.time_s, y: w.accel, color: "#37474f", width: 0.8 }],
-    { title: `time waveform (first ${GW.fmt(w.time_s[w.time_s.length - 1], 2)} s)`, xlabel: "time, s", ylabel: "acceleration, m/s²" });
-  const s = an.spectrogram;
-  await Plots.heatmap(P.sgram, { x: s.time_s, y: s.freq_hz, z: s.level_db, title: "spectrogram",
-    xlabel: "time, s", ylabel: "frequency, Hz", zlabel: "dB" });
-  const e = an.envelope;
-  await Plots.lines(P.env, [{ x: e.freq_hz, y: e.amplitude, color: "#6a1b9a" }],
-    { title: `envelope spectrum (band ${GW.fmt(e.band_hz[0], 4)}–${GW.fmt(e.band_hz[1], 4)} Hz)`,
-      xlabel: "frequency, Hz", ylabel: "envelope amplitude, m/s²",
-      shapes: [1, 2, 3].flatMap((k) => ["pinion", "wheel"].map((sh) => ({ type: "line", xref: "x", yref: "paper",
-        x0: k * an.shaft_hz[sh], x1: k * an.shaft_hz[sh], y0: 0, y1: 1,
-        line: { dash: "dot", width: 1, color: sh === "pinion" ? "#1565c0" : "#2e7d32" } }))) });
-  const t = an.tsa;
-  await Plots.lines(P.tsa, [
-    { x: t.pinion.angle_deg, y: t.pinion.signal, name: "over pinion revolutions", color: "#1565c0" },
-    { x: t.wheel.angle_deg, y: t.wheel.signal, name: "over wheel revolutions", color: "#2e7d32" },
-  ], { title: "time-synchronous average", xlabel: "shaft angle, deg", ylabel: "m/s²", showlegend: true });
-  const ph = an.phase;
-  await Plots.lines(P.phase, [
-    { x: ph.velocity, y: ph.accel, name: "phase plane", color: "#90a4ae", width: 0.6 },
-    { x: ph.poincare_velocity, y: ph.poincare_accel, name: "Poincaré (once per mesh)", mode: "markers",
-      color: "#c62828", size: 4 },
-  ], { title: `phase plane and Poincaré section (motion: ${an.motion || d.motion || "–"})`,
-    xlabel: "velocity, m/s", ylabel: "acceleration, m/s²", showlegend: true });
+  const transforms = (async () => {
+    let an;
+    try {
+      an = await anP;
+    } catch (err) {
+      for (const k of ["wave", "sgram", "env", "tsa", "phase"]) GW.showError(P[k], err);
+      return;
+    }
+    const w = an.waveform;
+    const s = an.spectrogram;
+    const e = an.envelope;
+    const t = an.tsa;
+    const ph = an.phase;
+    await Promise.all([
+      Plots.lines(P.wave, [{ x: w.time_s, y: w.accel, color: "#37474f", width: 0.8 }],
+        { title: `time waveform (first ${GW.fmt(w.time_s[w.time_s.length - 1], 2)} s)`, xlabel: "time, s", ylabel: "acceleration, m/s²" }),
+      Plots.heatmap(P.sgram, { x: s.time_s, y: s.freq_hz, z: s.level_db, title: "spectrogram",
+        xlabel: "time, s", ylabel: "frequency, Hz", zlabel: "dB" }),
+      Plots.lines(P.env, [{ x: e.freq_hz, y: e.amplitude, color: "#6a1b9a" }],
+        { title: `envelope spectrum (band ${GW.fmt(e.band_hz[0], 4)}–${GW.fmt(e.band_hz[1], 4)} Hz)`,
+          xlabel: "frequency, Hz", ylabel: "envelope amplitude, m/s²",
+          shapes: [1, 2, 3].flatMap((k) => ["pinion", "wheel"].map((sh) => ({ type: "line", xref: "x", yref: "paper",
+            x0: k * an.shaft_hz[sh], x1: k * an.shaft_hz[sh], y0: 0, y1: 1,
+            line: { dash: "dot", width: 1, color: sh === "pinion" ? "#1565c0" : "#2e7d32" } }))) }),
+      Plots.lines(P.tsa, [
+        { x: t.pinion.angle_deg, y: t.pinion.signal, name: "over pinion revolutions", color: "#1565c0" },
+        { x: t.wheel.angle_deg, y: t.wheel.signal, name: "over wheel revolutions", color: "#2e7d32" },
+      ], { title: "time-synchronous average", xlabel: "shaft angle, deg", ylabel: "m/s²", showlegend: true }),
+      Plots.lines(P.phase, [
+        { x: ph.velocity, y: ph.accel, name: "phase plane", color: "#90a4ae", width: 0.6 },
+        { x: ph.poincare_velocity, y: ph.poincare_accel, name: "Poincaré (once per mesh)", mode: "markers",
+          color: "#c62828", size: 4 },
+      ], { title: `phase plane and Poincaré section (motion: ${an.motion || d.motion || "–"})`,
+        xlabel: "velocity, m/s", ylabel: "acceleration, m/s²", showlegend: true }),
+    ]);
+  })();
+
+  await Promise.all([spectra, transforms]);
+  main.dataset.plots = "drawn";  // every plot of the page is drawn (the page-load bench waits for it)
 });
