@@ -35,8 +35,12 @@ def test_clean_control_adds_nothing():
     assert {c["name"] for c in out["candidates"]} == set(fx.EFFECT_NAMES)
 
 
-@pytest.mark.parametrize("name", ["eccentricity", "local_tooth_defect", "bearing_defect",
-                                  "speed_fluctuation", "transfer_path_resonance"])
+@pytest.mark.parametrize("name", [
+    "eccentricity",
+    # 85 s in a fresh clone (the slowest of the suite's calibrations); its family is a row of
+    # `make validate`, and the scan that finds it has its fast tests below
+    pytest.param("local_tooth_defect", marks=pytest.mark.slow),
+    "bearing_defect", "speed_fluctuation", "transfer_path_resonance"])
 def test_undeclared_effect_is_named_and_error_halves(name):
     rng = np.random.default_rng(100 + fx.EFFECT_NAMES.index(name))
     x, rpm, tq = simulated_case({name: random_effect(name, rng)}, rng)
@@ -75,6 +79,7 @@ def test_independent_signal_model_am_is_traced_to_a_shaft_effect():
     assert out["error_after"] < 0.7 * out["error_before"]
 
 
+@pytest.mark.slow  # 34 s; the independent generator's bearing case (test_independent_generator)
 def test_independent_signal_model_impacts_traced_to_bearing():
     """Impacts ringing a 6-8 kHz resonance: the ringing (sensor-side) form of the bearing
     defect, found in the kurtogram's band, explains them."""
